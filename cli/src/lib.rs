@@ -1,0 +1,10 @@
+//! The `psurf` command line as a library: scene files, rendering, output.
+//! `main.rs` is a thin argument parser over this.
+#![warn(missing_docs)]
+
+pub mod json;
+pub mod output;
+pub mod render;
+pub mod scene_file;
+
+pub use json::SceneError;

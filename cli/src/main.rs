@@ -1,0 +1,233 @@
+//! `psurf`: render scenes with homogeneous participating media.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use psurf::output::{write_exr, write_png};
+use psurf::render::{Budget, RenderSettings, render};
+use psurf::scene_file::{self, BUILTIN, DEFAULT_SCENE};
+use psurf_core::pt::{PathClass, PtConfig};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+#[derive(Parser)]
+#[command(
+    name = "psurf",
+    version,
+    about = "Unbiased volumetric light transport with photon surfaces"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Paths {
+    /// light -> exactly one medium scattering vertex -> camera
+    Single,
+    /// every vertex between light and camera is a medium scattering vertex
+    Medium,
+    /// everything, including surface bounces and directly seen emitters
+    All,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene file or a built-in scene (builtin:NAME).
+    Render {
+        /// Scene file or builtin:NAME.
+        #[arg(default_value = DEFAULT_SCENE)]
+        scene: String,
+        /// Estimator (pt: the reference volumetric path tracer).
+        #[arg(long, default_value = "pt")]
+        estimator: String,
+        /// Which light transport paths to compute.
+        #[arg(long, value_enum, default_value = "all")]
+        paths: Paths,
+        /// Most scattering vertices (medium or surface) per path.
+        #[arg(long, default_value_t = 16)]
+        max_bounces: u32,
+        /// Samples per pixel.
+        #[arg(long, conflicts_with = "time")]
+        spp: Option<u32>,
+        /// Render for this many seconds instead (passes of 1 sample per pixel).
+        #[arg(long)]
+        time: Option<f64>,
+        /// Random seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Worker threads (0 = one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Output OpenEXR file (linear float32 RGB).
+        #[arg(long, default_value = "psurf.exr")]
+        out: PathBuf,
+        /// Tone-mapped sRGB PNG preview.
+        #[arg(long, default_value = "psurf.png")]
+        png: PathBuf,
+        /// Do not write the PNG preview.
+        #[arg(long)]
+        no_png: bool,
+        /// Exposure of the PNG preview in stops.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        exposure: f32,
+    },
+    /// List the built-in scenes, or print one as JSON.
+    Scenes {
+        /// Print this built-in scene's JSON.
+        #[arg(long, value_name = "NAME")]
+        dump: Option<String>,
+    },
+}
+
+/// A failure and its exit code: 2 for bad input, 1 for anything else.
+struct Failure(u8, String);
+
+const DEFAULT_SPP: u32 = 16;
+
+fn run(cli: Cli) -> Result<(), Failure> {
+    match cli.command {
+        Command::Scenes { dump: None } => {
+            for (name, about, _) in BUILTIN {
+                println!("builtin:{name:<12} {about}");
+            }
+            Ok(())
+        }
+        Command::Scenes { dump: Some(name) } => {
+            let name = name.strip_prefix("builtin:").unwrap_or(&name);
+            let text = scene_file::builtin_text(name).ok_or_else(|| {
+                Failure(
+                    2,
+                    format!(
+                        "no built-in scene named \"{name}\"; expected one of {}",
+                        BUILTIN
+                            .iter()
+                            .map(|(n, _, _)| *n)
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )
+            })?;
+            print!("{text}");
+            Ok(())
+        }
+        Command::Render {
+            scene,
+            estimator,
+            paths,
+            max_bounces,
+            spp,
+            time,
+            seed,
+            threads,
+            out,
+            png,
+            no_png,
+            exposure,
+        } => {
+            if estimator != "pt" {
+                return Err(Failure(
+                    2,
+                    format!("--estimator: unknown estimator \"{estimator}\"; available: pt"),
+                ));
+            }
+            let budget = match (spp, time) {
+                (Some(0), _) => {
+                    return Err(Failure(
+                        2,
+                        "--spp: expected a positive integer, found 0".into(),
+                    ));
+                }
+                (Some(n), _) => Budget::Spp(n),
+                (None, Some(t)) if t.is_finite() && t > 0.0 => {
+                    Budget::Time(Duration::from_secs_f64(t))
+                }
+                (None, Some(t)) => {
+                    return Err(Failure(
+                        2,
+                        format!("--time: expected a positive number of seconds, found {t}"),
+                    ));
+                }
+                (None, None) => Budget::Spp(DEFAULT_SPP),
+            };
+            if !exposure.is_finite() {
+                return Err(Failure(
+                    2,
+                    format!("--exposure: expected a finite number, found {exposure}"),
+                ));
+            }
+            let loaded = scene_file::load(&scene).map_err(|e| Failure(2, e.to_string()))?;
+            for w in &loaded.warnings {
+                eprintln!("warning: {w}");
+            }
+            let class = match paths {
+                Paths::Single => PathClass::Single,
+                Paths::Medium => PathClass::Medium,
+                Paths::All => PathClass::All,
+            };
+            let settings = RenderSettings {
+                pt: PtConfig { class, max_bounces },
+                budget,
+                seed,
+                threads,
+            };
+            let (img, stats) = render(&loaded, &settings).map_err(|e| Failure(1, e))?;
+            let cam = &loaded.scene.camera;
+            let secs = stats.elapsed.as_secs_f64();
+            println!("scene:      {}", loaded.name);
+            println!("estimator:  pt (volumetric path tracing, NEE + MIS)");
+            println!(
+                "paths:      {} (at most {max_bounces} scattering vertices)",
+                class.name()
+            );
+            println!("resolution: {}x{}", cam.width, cam.height);
+            println!(
+                "samples:    {} spp in {} pass{} ({} camera samples), seed {seed}",
+                stats.spp,
+                stats.passes,
+                if stats.passes == 1 { "" } else { "es" },
+                stats.spp * cam.width as u64 * cam.height as u64
+            );
+            println!(
+                "threads:    {}",
+                if threads == 0 {
+                    rayon::current_num_threads()
+                } else {
+                    threads
+                }
+            );
+            println!(
+                "time:       {secs:.3} s (scene set-up {:.3} s)",
+                stats.setup.as_secs_f64()
+            );
+            println!(
+                "rays:       {} ({:.2} M rays/s)",
+                stats.rays,
+                stats.rays as f64 / secs.max(1e-9) / 1e6
+            );
+            if stats.non_finite > 0 {
+                eprintln!(
+                    "warning: {} camera samples were not finite and were dropped",
+                    stats.non_finite
+                );
+            }
+            write_exr(&out, &img).map_err(|e| Failure(1, e))?;
+            println!("wrote:      {}", out.display());
+            if !no_png {
+                write_png(&png, &img, exposure).map_err(|e| Failure(1, e))?;
+                println!("wrote:      {}", png.display());
+            }
+            Ok(())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure(code, msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(code)
+        }
+    }
+}

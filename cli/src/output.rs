@@ -1,0 +1,89 @@
+//! Image output: float EXR and a tone-mapped sRGB PNG preview, both written
+//! atomically (a temporary file in the same folder, then a rename).
+
+use crate::render::Image;
+use std::path::{Path, PathBuf};
+
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
+}
+
+/// Writes to a temporary file with `write`, then renames it onto `path`.
+fn atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
+    let tmp = temp_path(path);
+    match write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| e.to_string())) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(format!("cannot write {}: {e}", path.display()))
+        }
+    }
+}
+
+/// Writes a linear float32 RGB OpenEXR file.
+pub fn write_exr(path: &Path, img: &Image) -> Result<(), String> {
+    atomically(path, |tmp| {
+        let w = img.width as usize;
+        exr::prelude::write_rgb_file(tmp, w, img.height as usize, |x, y| {
+            let p = img.pixels[y * w + x];
+            (p[0], p[1], p[2])
+        })
+        .map_err(|e| e.to_string())
+    })
+}
+
+/// Reads the first RGB(A) layer of an EXR file.
+pub fn read_exr(path: &Path) -> Result<Image, String> {
+    use exr::prelude::*;
+    let img = read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
+        |(w, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = [r, g, b],
+    )
+    .map_err(|e| format!("cannot read {} as an OpenEXR image: {e}", path.display()))?;
+    let size = img.layer_data.size;
+    Ok(crate::render::Image {
+        width: size.width() as u32,
+        height: size.height() as u32,
+        pixels: img.layer_data.channel_data.pixels.1,
+    })
+}
+
+/// Linear to sRGB-encoded 8-bit, with clamping to [0, 1].
+pub fn srgb8(v: f32) -> u8 {
+    let v = if v.is_finite() {
+        v.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let s = if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0 + 0.5) as u8
+}
+
+/// Writes an 8-bit sRGB PNG preview, scaled by 2^`exposure`.
+pub fn write_png(path: &Path, img: &Image, exposure: f32) -> Result<(), String> {
+    let scale = 2f32.powf(exposure);
+    let data: Vec<u8> = img
+        .pixels
+        .iter()
+        .flat_map(|p| p.map(|c| srgb8(c * scale)))
+        .collect();
+    atomically(path, |tmp| {
+        let file = std::fs::File::create(tmp).map_err(|e| e.to_string())?;
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), img.width, img.height);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        let mut writer = enc.write_header().map_err(|e| e.to_string())?;
+        writer.write_image_data(&data).map_err(|e| e.to_string())?;
+        writer.finish().map_err(|e| e.to_string())
+    })
+}

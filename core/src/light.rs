@@ -1,0 +1,271 @@
+//! Lights: point, spot, and the diffuse area lights (quad, sphere, triangle mesh).
+//!
+//! Area lights emit constant radiance from their front side and are opaque
+//! black surfaces otherwise; the host adds their geometry to the scene
+//! (see [`crate::scene::Scene::primitives`]).
+
+use crate::geometry::Shape;
+use crate::math::{PI, safe_sqrt};
+use crate::sampling::{Discrete, uniform_cone, uniform_triangle};
+use crate::{Rgb, Vec3};
+use alloc::vec::Vec;
+
+/// A light source.
+#[derive(Clone, Debug)]
+pub enum Light {
+    /// Isotropic point light of intensity `intensity` (W/sr).
+    Point {
+        /// Position.
+        position: Vec3,
+        /// Intensity.
+        intensity: Rgb,
+    },
+    /// A point light that emits `intensity` inside the cone of half-angle
+    /// acos(`cos_cone`) about `direction` and nothing outside.
+    Spot {
+        /// Position.
+        position: Vec3,
+        /// Unit axis.
+        direction: Vec3,
+        /// Intensity inside the cone.
+        intensity: Rgb,
+        /// Cosine of the cone's half-angle.
+        cos_cone: f32,
+        /// `1 - cos_cone`, kept separately for narrow cones.
+        one_minus_cos_cone: f32,
+    },
+    /// A diffuse area light.
+    Area(AreaLight),
+}
+
+/// A diffuse emitter: a shape (or a triangle mesh) with constant radiance on its front side.
+#[derive(Clone, Debug)]
+pub struct AreaLight {
+    /// The emitting shapes (one for a quad or sphere, the triangles of a mesh).
+    pub shapes: Vec<Shape>,
+    /// Area-proportional distribution over `shapes`.
+    pub distribution: Discrete,
+    /// Total area.
+    pub area: f32,
+    /// Emitted radiance.
+    pub radiance: Rgb,
+}
+
+impl AreaLight {
+    /// An area light from its shapes; zero-area shapes never get sampled.
+    pub fn new(shapes: Vec<Shape>, radiance: Rgb) -> Self {
+        let areas: Vec<f32> = shapes.iter().map(|s| s.area()).collect();
+        let distribution = Discrete::new(&areas);
+        let area = areas.iter().sum();
+        AreaLight {
+            shapes,
+            distribution,
+            area,
+            radiance,
+        }
+    }
+}
+
+/// A light sample for next-event estimation from a point `x`.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    /// Unit direction from `x` towards the light.
+    pub wi: Vec3,
+    /// Distance to the sampled point.
+    pub dist: f32,
+    /// Radiance arriving at `x` along `-wi` (for point and spot lights, intensity / dist²).
+    pub li: Rgb,
+    /// Solid-angle pdf of the sample (1 for point and spot lights).
+    pub pdf: f32,
+    /// Whether the light is a delta light (no MIS with direction sampling).
+    pub delta: bool,
+}
+
+impl Light {
+    /// A spot light; `cone_rad` is the half-angle.
+    pub fn spot(position: Vec3, direction: Vec3, intensity: Rgb, cone_rad: f32) -> Self {
+        let (s, c) = crate::math::sin_cos(cone_rad);
+        // 1 - cos = sin² / (1 + cos), exact for tiny cones.
+        let omc = s * s / (1.0 + c);
+        Light::Spot {
+            position,
+            direction: direction.normalize(),
+            intensity,
+            cos_cone: c,
+            one_minus_cos_cone: omc,
+        }
+    }
+
+    /// Total emitted power (channel average), used to pick lights.
+    pub fn power(&self) -> f32 {
+        let avg = |c: Rgb| (c.x + c.y + c.z) / 3.0;
+        match self {
+            Light::Point { intensity, .. } => 4.0 * PI * avg(*intensity),
+            Light::Spot {
+                intensity,
+                one_minus_cos_cone,
+                ..
+            } => 2.0 * PI * one_minus_cos_cone * avg(*intensity),
+            Light::Area(a) => PI * a.area * avg(a.radiance),
+        }
+    }
+
+    /// Samples a point on the light as seen from `x`.
+    pub fn sample_li(&self, x: Vec3, u: [f32; 2], u_pick: f32) -> Option<LightSample> {
+        match self {
+            Light::Point {
+                position,
+                intensity,
+            } => {
+                let v = *position - x;
+                let d2 = v.length_squared();
+                let dist = crate::math::sqrt(d2);
+                (dist > 0.0).then(|| LightSample {
+                    wi: v / dist,
+                    dist,
+                    li: *intensity / d2,
+                    pdf: 1.0,
+                    delta: true,
+                })
+            }
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                cos_cone,
+                ..
+            } => {
+                let v = *position - x;
+                let d2 = v.length_squared();
+                let dist = crate::math::sqrt(d2);
+                if dist <= 0.0 {
+                    return None;
+                }
+                let wi = v / dist;
+                (direction.dot(-wi) >= *cos_cone).then(|| LightSample {
+                    wi,
+                    dist,
+                    li: *intensity / d2,
+                    pdf: 1.0,
+                    delta: true,
+                })
+            }
+            Light::Area(a) => {
+                let (i, p_shape) = a.distribution.sample(u_pick)?;
+                let (point, n, pdf) = match a.shapes[i] {
+                    Shape::Sphere { center, radius } => {
+                        return sample_sphere_cone(x, center, radius, u, a.radiance);
+                    }
+                    Shape::Quad {
+                        corner,
+                        edge_u,
+                        edge_v,
+                    } => (
+                        corner + edge_u * u[0] + edge_v * u[1],
+                        edge_u.cross(edge_v).normalize(),
+                        p_shape / a.shapes[i].area(),
+                    ),
+                    Shape::Triangle { p } => {
+                        let (b1, b2) = uniform_triangle(u);
+                        let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+                        (
+                            p[0] + e1 * b1 + e2 * b2,
+                            e1.cross(e2).normalize(),
+                            p_shape / a.shapes[i].area(),
+                        )
+                    }
+                };
+                let v = point - x;
+                let d2 = v.length_squared();
+                let dist = crate::math::sqrt(d2);
+                if dist <= 0.0 {
+                    return None;
+                }
+                let wi = v / dist;
+                let cos_l = n.dot(-wi);
+                if cos_l <= 0.0 {
+                    return None;
+                }
+                let pdf_sa = pdf * d2 / cos_l;
+                (pdf_sa.is_finite() && pdf_sa > 0.0).then(|| LightSample {
+                    wi,
+                    dist,
+                    li: a.radiance,
+                    pdf: pdf_sa,
+                    delta: false,
+                })
+            }
+        }
+    }
+
+    /// The solid-angle pdf with which [`Light::sample_li`] from `x` would have
+    /// produced the point `p` (normal `n`, distance `dist`) on shape `shape`
+    /// of this light. Zero for delta lights.
+    pub fn pdf_li(&self, x: Vec3, shape: usize, p: Vec3, n: Vec3, dist: f32) -> f32 {
+        let Light::Area(a) = self else { return 0.0 };
+        match a.shapes[shape] {
+            Shape::Sphere { center, radius } => {
+                sphere_cone(x, center, radius).map_or(0.0, |omc| 1.0 / (2.0 * PI * omc))
+                    * a.distribution.prob(shape)
+            }
+            _ => {
+                let wi = (p - x) / dist;
+                let cos_l = n.dot(-wi).abs();
+                let area = a.shapes[shape].area();
+                if cos_l <= 0.0 || area <= 0.0 {
+                    return 0.0;
+                }
+                a.distribution.prob(shape) / area * dist * dist / cos_l
+            }
+        }
+    }
+
+    /// Radiance emitted from a point with front normal `n` towards direction `wo`.
+    #[inline]
+    pub fn emitted(&self, n: Vec3, wo: Vec3) -> Rgb {
+        match self {
+            Light::Area(a) if n.dot(wo) > 0.0 => a.radiance,
+            _ => Rgb::ZERO,
+        }
+    }
+}
+
+/// `1 - cos θ_max` of the cone that a sphere subtends from `x`, or `None` inside it.
+fn sphere_cone(x: Vec3, center: Vec3, radius: f32) -> Option<f32> {
+    let dc2 = (center - x).length_squared();
+    let r2 = radius * radius;
+    if dc2 <= r2 {
+        return None;
+    }
+    let sin2 = r2 / dc2;
+    let cos = safe_sqrt(1.0 - sin2);
+    Some(sin2 / (1.0 + cos))
+}
+
+/// Samples the cone of directions from `x` that hit the sphere, uniformly.
+fn sample_sphere_cone(
+    x: Vec3,
+    center: Vec3,
+    radius: f32,
+    u: [f32; 2],
+    le: Rgb,
+) -> Option<LightSample> {
+    let omc_max = sphere_cone(x, center, radius)?;
+    let to_c = center - x;
+    let dc = to_c.length();
+    let axis = to_c / dc;
+    let wi = uniform_cone(axis, omc_max, u);
+    // Distance to the near side: dc cos θ - sqrt(r² - dc² sin² θ), with
+    // sin² θ from the cross product so that it never cancels.
+    let cos = wi.dot(axis);
+    let sin2 = wi.cross(axis).length_squared();
+    let dist = dc * cos - safe_sqrt(radius * radius - dc * dc * sin2);
+    let pdf = 1.0 / (2.0 * PI * omc_max);
+    (dist > 0.0 && pdf.is_finite()).then(|| LightSample {
+        wi,
+        dist,
+        li: le,
+        pdf,
+        delta: false,
+    })
+}

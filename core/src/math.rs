@@ -1,0 +1,110 @@
+//! The only module that calls transcendental functions.
+//!
+//! With the `std` feature the primitives' own methods are used; without it,
+//! `libm`. Everything else in core calls these wrappers, so the crate builds
+//! for bare-metal targets.
+
+/// Defines each wrapper twice: with the primitive's std method, and with libm.
+macro_rules! shim {
+    ($($(#[$doc:meta])* fn $name:ident($($a:ident),*) -> $ret:ty = $std:ident / $libm:ident;)*) => {
+        $(
+            $(#[$doc])*
+            #[cfg(feature = "std")]
+            #[inline]
+            pub fn $name(x: f32 $(, $a: f32)*) -> $ret {
+                x.$std($($a),*)
+            }
+            $(#[$doc])*
+            #[cfg(not(feature = "std"))]
+            #[inline]
+            pub fn $name(x: f32 $(, $a: f32)*) -> $ret {
+                libm::$libm(x $(, $a)*)
+            }
+        )*
+    };
+}
+
+shim! {
+    /// Square root.
+    fn sqrt() -> f32 = sqrt / sqrtf;
+    /// e^x.
+    fn exp() -> f32 = exp / expf;
+    /// Natural logarithm.
+    fn ln() -> f32 = ln / logf;
+    /// ln(1 + x), accurate for small x.
+    fn ln_1p() -> f32 = ln_1p / log1pf;
+    /// (sin x, cos x).
+    fn sin_cos() -> (f32, f32) = sin_cos / sincosf;
+    /// Tangent.
+    fn tan() -> f32 = tan / tanf;
+    /// Arc cosine.
+    fn acos() -> f32 = acos / acosf;
+    /// x^y.
+    fn powf(y) -> f32 = powf / powf;
+}
+
+use crate::Vec3;
+
+/// π as f32.
+pub const PI: f32 = core::f32::consts::PI;
+/// 1/π.
+pub const INV_PI: f32 = core::f32::consts::FRAC_1_PI;
+/// 1/(4π).
+pub const INV_4PI: f32 = 0.25 * core::f32::consts::FRAC_1_PI;
+
+/// `sqrt(max(x, 0))`: a square root that tolerates tiny negative rounding errors.
+#[inline]
+pub fn safe_sqrt(x: f32) -> f32 {
+    sqrt(x.max(0.0))
+}
+
+/// `exp(-x)` per channel.
+#[inline]
+pub fn exp_neg(v: Vec3) -> Vec3 {
+    Vec3::new(exp(-v.x), exp(-v.y), exp(-v.z))
+}
+
+/// An orthonormal frame `(e1, e2)` perpendicular to the unit vector `n`
+/// (Duff et al. 2017, branchless and continuous except at one meridian).
+#[inline]
+pub fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
+    let sign = 1.0f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        Vec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
+}
+
+/// The direction at polar angle θ about `axis` and azimuth φ, from `1 - cos θ`,
+/// `1 + cos θ` (both given, so that sin θ stays accurate near θ = 0 and θ = π) and φ.
+#[inline]
+pub fn spherical_about(axis: Vec3, one_minus_cos: f32, one_plus_cos: f32, phi: f32) -> Vec3 {
+    let cos = if one_minus_cos < one_plus_cos {
+        1.0 - one_minus_cos
+    } else {
+        one_plus_cos - 1.0
+    };
+    let sin = safe_sqrt(one_minus_cos * one_plus_cos);
+    let (e1, e2) = orthonormal_basis(axis);
+    let (sp, cp) = sin_cos(phi);
+    (axis * cos + (e1 * cp + e2 * sp) * sin).normalize()
+}
+
+/// The largest absolute coordinate, used to scale ray-spawn offsets.
+#[inline]
+pub fn max_abs(p: Vec3) -> f32 {
+    p.abs().max_element()
+}
+
+/// Relative distance by which rays leaving a surface are offset: a few
+/// thousand f32 ulps of the hit point's magnitude, far above the intersection
+/// error and far below any feature of a scene at that scale.
+pub const SPAWN_EPS: f32 = 2.0e-5;
+
+/// The offset for rays leaving a surface at `p`.
+#[inline]
+pub fn spawn_offset(p: Vec3) -> f32 {
+    SPAWN_EPS * max_abs(p).max(1.0e-30)
+}

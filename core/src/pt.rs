@@ -1,0 +1,259 @@
+//! The reference volumetric path tracer.
+//!
+//! Unidirectional path tracing with free-flight distance sampling (throughput-
+//! weighted channel choice with the mixture pdf, so chromatic media stay
+//! unbiased), next-event estimation to every light, and MIS (power heuristic)
+//! between light sampling and phase/BSDF sampling for area lights.
+//!
+//! It computes exactly one [`PathClass`] and at most `max_bounces` scattering
+//! vertices (medium or surface), the same convention every estimator in psurf
+//! uses, so any estimator can be checked against it on the same path class.
+
+use crate::geometry::Ray;
+use crate::light::Light;
+use crate::math::{INV_PI, spawn_offset};
+use crate::medium::FreeFlight;
+use crate::rng::Rng;
+use crate::sampling::{cosine_hemisphere, power_heuristic};
+use crate::scene::{Material, Scene, SceneGeometry};
+use crate::{Rgb, Vec3};
+
+/// Which light transport paths are computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum PathClass {
+    /// light → exactly one medium scattering vertex → camera.
+    Single,
+    /// Every vertex between light and camera is a medium scattering vertex
+    /// (at least one); surfaces only occlude. Directly seen emitters are excluded.
+    Medium,
+    /// Everything: diffuse surface bounces and directly seen emitters included.
+    All,
+}
+
+impl PathClass {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PathClass::Single => "single",
+            PathClass::Medium => "medium",
+            PathClass::All => "all",
+        }
+    }
+}
+
+/// Path tracer settings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PtConfig {
+    /// The path class to compute.
+    pub class: PathClass,
+    /// The most scattering vertices (medium or surface) a path may have.
+    pub max_bounces: u32,
+}
+
+impl Default for PtConfig {
+    fn default() -> Self {
+        PtConfig {
+            class: PathClass::All,
+            max_bounces: 16,
+        }
+    }
+}
+
+/// Shadow rays towards area lights stop this fraction short of the sampled
+/// point, so that the emitter's own surface (hit at the full distance up to
+/// rounding) does not occlude it.
+pub const SHADOW_END_EPS: f32 = 1.0e-4;
+
+/// The origin of the last scattering vertex and its direction-sampling pdf,
+/// needed to weight emitter hits by MIS.
+#[derive(Clone, Copy)]
+struct Prev {
+    x: Vec3,
+    pdf_dir: f32,
+}
+
+/// The path tracer over a scene and the host's geometry.
+pub struct PathTracer<'a, G: SceneGeometry + ?Sized> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// The host's intersector.
+    pub geometry: &'a G,
+    /// Settings.
+    pub config: PtConfig,
+}
+
+impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
+    /// A path tracer.
+    pub fn new(scene: &'a Scene, geometry: &'a G, config: PtConfig) -> Self {
+        PathTracer {
+            scene,
+            geometry,
+            config,
+        }
+    }
+
+    /// Radiance arriving at `ray.o` along `-ray.d`, restricted to the configured
+    /// path class. Adds the number of rays traced to `rays`.
+    pub fn radiance(&self, mut ray: Ray, rng: &mut Rng, rays: &mut u64) -> Rgb {
+        let cfg = self.config;
+        let scene = self.scene;
+        let mut l = Rgb::ZERO;
+        let mut beta = Rgb::ONE;
+        let mut vertices = 0u32;
+        let mut prev: Option<Prev> = None;
+        loop {
+            *rays += 1;
+            let hit = self.geometry.intersect(&ray, f32::INFINITY);
+            let tsurf = hit.map_or(f32::INFINITY, |h| h.t);
+            let mut scatter = None;
+            if let Some(m) = &scene.medium {
+                match m.sample_free_flight(&ray, tsurf, beta, rng.uniform(), rng.uniform()) {
+                    FreeFlight::Scatter { t, weight } => {
+                        beta *= weight;
+                        scatter = Some(t);
+                    }
+                    FreeFlight::Pass { weight } => beta *= weight,
+                }
+            }
+            if !beta.is_finite() || beta == Rgb::ZERO {
+                break;
+            }
+
+            if let Some(t) = scatter {
+                vertices += 1;
+                if vertices > cfg.max_bounces || (cfg.class == PathClass::Single && vertices > 1) {
+                    break;
+                }
+                let phase = scene
+                    .medium
+                    .as_ref()
+                    .map(|m| m.phase)
+                    .unwrap_or(crate::phase::Phase::Isotropic);
+                let x = ray.at(t);
+                let wi = ray.d;
+                l += beta
+                    * self.next_event(
+                        x,
+                        x,
+                        |w| Rgb::splat(phase.eval(wi, w)),
+                        |w| phase.eval(wi, w),
+                        rng,
+                        rays,
+                    );
+                let wo = phase.sample(wi, rng.uniform2());
+                prev = Some(Prev {
+                    x,
+                    pdf_dir: phase.eval(wi, wo),
+                });
+                ray = Ray::new(x, wo);
+                continue;
+            }
+
+            let Some(h) = hit else { break };
+            let x = ray.at(h.t);
+            match h.material {
+                Material::Emitter { light, shape } => {
+                    let allowed = match cfg.class {
+                        PathClass::All => true,
+                        PathClass::Medium => vertices >= 1,
+                        PathClass::Single => vertices == 1,
+                    };
+                    let light_ref = &scene.lights[light as usize];
+                    let le = light_ref.emitted(h.n, -ray.d);
+                    if allowed && le != Rgb::ZERO {
+                        let w = match prev {
+                            None => 1.0,
+                            Some(p) => {
+                                let dist = (x - p.x).length();
+                                let p_light = scene.light_distribution.prob(light as usize)
+                                    * light_ref.pdf_li(p.x, shape as usize, x, h.n, dist);
+                                power_heuristic(p.pdf_dir, p_light)
+                            }
+                        };
+                        l += beta * le * w;
+                    }
+                    break;
+                }
+                Material::Diffuse(albedo) => {
+                    if cfg.class != PathClass::All {
+                        break;
+                    }
+                    vertices += 1;
+                    if vertices > cfg.max_bounces {
+                        break;
+                    }
+                    let n = if h.n.dot(ray.d) < 0.0 { h.n } else { -h.n };
+                    let origin = x + n * spawn_offset(x);
+                    let f = albedo * INV_PI;
+                    l += beta
+                        * self.next_event(
+                            x,
+                            origin,
+                            |w| f * n.dot(w).max(0.0),
+                            |w| n.dot(w).max(0.0) * INV_PI,
+                            rng,
+                            rays,
+                        );
+                    let wo = cosine_hemisphere(n, rng.uniform2());
+                    beta *= albedo;
+                    prev = Some(Prev {
+                        x,
+                        pdf_dir: n.dot(wo).max(0.0) * INV_PI,
+                    });
+                    ray = Ray::new(origin, wo);
+                }
+            }
+        }
+        l
+    }
+
+    /// Next-event estimation from vertex `x` (shadow rays start at `origin`):
+    /// one light picked by power, one point on it, MIS against direction
+    /// sampling with `pdf_dir`. `f` is the phase function or BSDF·cos.
+    fn next_event(
+        &self,
+        x: Vec3,
+        origin: Vec3,
+        f: impl Fn(Vec3) -> Rgb,
+        pdf_dir: impl Fn(Vec3) -> f32,
+        rng: &mut Rng,
+        rays: &mut u64,
+    ) -> Rgb {
+        let scene = self.scene;
+        let u_light = rng.uniform();
+        let u_pick = rng.uniform();
+        let u = rng.uniform2();
+        let Some((li, p_sel)) = scene.light_distribution.sample(u_light) else {
+            return Rgb::ZERO;
+        };
+        let light = &scene.lights[li];
+        let Some(ls) = light.sample_li(x, u, u_pick) else {
+            return Rgb::ZERO;
+        };
+        let fv = f(ls.wi);
+        if fv == Rgb::ZERO {
+            return Rgb::ZERO;
+        }
+        let shadow = Ray::new(origin, ls.wi);
+        let dist = (x + ls.wi * ls.dist - origin).length();
+        let tmax = match light {
+            Light::Area(_) => dist * (1.0 - SHADOW_END_EPS),
+            _ => dist,
+        };
+        *rays += 1;
+        if self.geometry.occluded(&shadow, tmax) {
+            return Rgb::ZERO;
+        }
+        let tr = scene
+            .medium
+            .as_ref()
+            .map_or(Rgb::ONE, |m| m.transmittance(&shadow, dist));
+        let p_light = p_sel * ls.pdf;
+        let w = if ls.delta {
+            1.0
+        } else {
+            power_heuristic(p_light, pdf_dir(ls.wi))
+        };
+        fv * ls.li * tr * (w / p_light)
+    }
+}

@@ -1,0 +1,129 @@
+//! Sampling routines shared by the integrators.
+
+use crate::Vec3;
+use crate::math::{INV_PI, PI, orthonormal_basis, safe_sqrt, sin_cos};
+use alloc::vec::Vec;
+
+/// Cosine-weighted direction about the unit normal `n`; pdf `cos θ / π`.
+#[inline]
+pub fn cosine_hemisphere(n: Vec3, u: [f32; 2]) -> Vec3 {
+    let r = safe_sqrt(u[0]);
+    let (s, c) = sin_cos(2.0 * PI * u[1]);
+    let z = safe_sqrt(1.0 - u[0]);
+    let (e1, e2) = orthonormal_basis(n);
+    (e1 * (r * c) + e2 * (r * s) + n * z).normalize()
+}
+
+/// The pdf of [`cosine_hemisphere`] for `cos θ`.
+#[inline]
+pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
+    cos_theta.max(0.0) * INV_PI
+}
+
+/// Uniform direction on the unit sphere; pdf `1 / (4π)`.
+#[inline]
+pub fn uniform_sphere(u: [f32; 2]) -> Vec3 {
+    let z = 1.0 - 2.0 * u[0];
+    let r = safe_sqrt(1.0 - z * z);
+    let (s, c) = sin_cos(2.0 * PI * u[1]);
+    Vec3::new(r * c, r * s, z)
+}
+
+/// Uniform direction in the cone of directions within θ_max of `axis`, given
+/// `1 - cos θ_max` (passed directly so that tiny cones stay accurate);
+/// pdf `1 / (2π (1 - cos θ_max))`.
+#[inline]
+pub fn uniform_cone(axis: Vec3, one_minus_cos_max: f32, u: [f32; 2]) -> Vec3 {
+    let omc = u[0] * one_minus_cos_max;
+    crate::math::spherical_about(axis, omc, 2.0 - omc, 2.0 * PI * u[1])
+}
+
+/// Uniform point in a triangle as barycentrics `(b1, b2)` (the weights of the
+/// second and third vertex), by the square-root parameterization.
+#[inline]
+pub fn uniform_triangle(u: [f32; 2]) -> (f32, f32) {
+    let su = safe_sqrt(u[0]);
+    (su * (1.0 - u[1]), su * u[1])
+}
+
+/// Power heuristic (β = 2) weight of a strategy with pdf `a` against one with pdf `b`.
+#[inline]
+pub fn power_heuristic(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 && (a2 + b2).is_finite() {
+        a2 / (a2 + b2)
+    } else if a.is_infinite() {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// A discrete distribution over `n` items with the given non-negative weights.
+#[derive(Clone, Debug)]
+pub struct Discrete {
+    cdf: Vec<f32>,
+    total: f32,
+}
+
+impl Discrete {
+    /// Builds the distribution. Non-finite or negative weights count as zero;
+    /// if every weight is zero the distribution is uniform.
+    pub fn new(weights: &[f32]) -> Self {
+        let clean = |w: f32| if w.is_finite() && w > 0.0 { w } else { 0.0 };
+        let mut total: f32 = weights.iter().map(|&w| clean(w)).sum();
+        let uniform = total <= 0.0;
+        if uniform {
+            total = weights.len() as f32;
+        }
+        let mut acc = 0.0;
+        let cdf = weights
+            .iter()
+            .map(|&w| {
+                acc += if uniform { 1.0 } else { clean(w) };
+                acc / total
+            })
+            .collect();
+        let mut d = Discrete { cdf, total };
+        if let Some(last) = d.cdf.last_mut() {
+            *last = 1.0;
+        }
+        d.total = total;
+        d
+    }
+
+    /// Number of items.
+    pub fn len(&self) -> usize {
+        self.cdf.len()
+    }
+
+    /// Whether there are no items.
+    pub fn is_empty(&self) -> bool {
+        self.cdf.is_empty()
+    }
+
+    /// The probability of item `i`.
+    pub fn prob(&self, i: usize) -> f32 {
+        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        self.cdf[i] - lo
+    }
+
+    /// Picks an item for `u` in [0, 1); returns it with its probability.
+    pub fn sample(&self, u: f32) -> Option<(usize, f32)> {
+        if self.cdf.is_empty() {
+            return None;
+        }
+        let i = self
+            .cdf
+            .partition_point(|&c| c <= u)
+            .min(self.cdf.len() - 1);
+        // Skip zero-probability items that share a CDF value.
+        let p = self.prob(i);
+        if p > 0.0 { Some((i, p)) } else { None }
+    }
+
+    /// The sum of the (clean) weights.
+    pub fn total(&self) -> f32 {
+        self.total
+    }
+}

@@ -1,0 +1,8 @@
+//! `psurf-simd`: the std side of psurf's acceleration.
+//!
+//! [`scene_bvh::SceneBvh`] implements [`psurf_core::scene::SceneGeometry`]
+//! with an obvhs BVH2 over the scene's primitives. The 8-wide camera-ray
+//! packets and the BVH over photon-surface bounds live here as well.
+#![warn(missing_docs)]
+
+pub mod scene_bvh;
