@@ -93,11 +93,7 @@ pub struct SceneError {
 impl fmt::Display for SceneError {
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
         if self.path.is_empty() {
-            write!(
-                f,
-                "{}: expected {}, found {}",
-                self.file, self.expected, self.found
-            )
+            write!(f, "{}: expected {}, found {}", self.file, self.expected, self.found)
         } else {
             write!(
                 f,
@@ -132,11 +128,10 @@ pub fn describe(v: &Json) -> String {
             format!("a string \"{}…\"", s.chars().take(40).collect::<String>())
         }
         Json::Str(s) => format!("\"{s}\""),
-        Json::Arr(a) => format!(
-            "an array of {} element{}",
-            a.len(),
-            if a.len() == 1 { "" } else { "s" }
-        ),
+        Json::Arr(a) if a.len() <= 4 && a.iter().all(|x| matches!(x, Json::Num(_))) => {
+            format!("[{}]", a.iter().map(describe).collect::<Vec<_>>().join(", "))
+        }
+        Json::Arr(a) => format!("an array of {} element{}", a.len(), if a.len() == 1 { "" } else { "s" }),
         Json::Obj(_) => "an object".into(),
     }
 }
@@ -254,13 +249,7 @@ impl<'a> Node<'a> {
     }
 
     /// Reads a number in `[lo, hi]` (inclusive flags per end).
-    pub fn number_in(
-        &self,
-        lo: f32,
-        lo_incl: bool,
-        hi: f32,
-        hi_incl: bool,
-    ) -> Result<f32, SceneError> {
+    pub fn number_in(&self, lo: f32, lo_incl: bool, hi: f32, hi_incl: bool) -> Result<f32, SceneError> {
         let x = self.number()?;
         let ok_lo = if lo_incl { x >= lo } else { x > lo };
         let ok_hi = if hi_incl { x <= hi } else { x < hi };
@@ -294,13 +283,9 @@ impl<'a> Node<'a> {
                 let mut v = [0.0; 3];
                 for (i, x) in a.iter().enumerate() {
                     match x {
-                        Json::Num(n) if n.is_finite() && n.abs() <= f32::MAX as f64 => {
-                            v[i] = *n as f32
-                        }
+                        Json::Num(n) if n.is_finite() && n.abs() <= f32::MAX as f64 => v[i] = *n as f32,
                         _ => {
-                            return Err(
-                                self.error_found(expected, format!("{} at index {i}", describe(x)))
-                            );
+                            return Err(self.error_found(expected, format!("{} at index {i}", describe(x))));
                         }
                     }
                 }
@@ -329,17 +314,14 @@ impl<'a> Node<'a> {
         };
         let expected = format!("a number {range} or an array [r, g, b] of numbers {range}");
         let v = match self.value {
-            Json::Num(_) => {
-                glam::Vec3::splat(self.number().map_err(|_| self.error(expected.clone()))?)
-            }
+            Json::Num(_) => glam::Vec3::splat(self.number().map_err(|_| self.error(expected.clone()))?),
             Json::Arr(_) => self.vec3().map_err(|e| SceneError {
                 expected: expected.clone(),
                 ..e
             })?,
             _ => return Err(self.error(expected)),
         };
-        let ok = v.cmpge(glam::Vec3::ZERO).all()
-            && max.is_none_or(|m| v.cmple(glam::Vec3::splat(m)).all());
+        let ok = v.cmpge(glam::Vec3::ZERO).all() && max.is_none_or(|m| v.cmple(glam::Vec3::splat(m)).all());
         if ok { Ok(v) } else { Err(self.error(expected)) }
     }
 

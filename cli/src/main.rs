@@ -99,11 +99,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     2,
                     format!(
                         "no built-in scene named \"{name}\"; expected one of {}",
-                        BUILTIN
-                            .iter()
-                            .map(|(n, _, _)| *n)
-                            .collect::<Vec<_>>()
-                            .join(", ")
+                        BUILTIN.iter().map(|(n, _, _)| *n).collect::<Vec<_>>().join(", ")
                     ),
                 )
             })?;
@@ -132,15 +128,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             let budget = match (spp, time) {
                 (Some(0), _) => {
-                    return Err(Failure(
-                        2,
-                        "--spp: expected a positive integer, found 0".into(),
-                    ));
+                    return Err(Failure(2, "--spp: expected a positive integer, found 0".into()));
                 }
                 (Some(n), _) => Budget::Spp(n),
-                (None, Some(t)) if t.is_finite() && t > 0.0 => {
-                    Budget::Time(Duration::from_secs_f64(t))
-                }
+                (None, Some(t)) if t.is_finite() && t > 0.0 => Budget::Time(Duration::from_secs_f64(t)),
                 (None, Some(t)) => {
                     return Err(Failure(
                         2,

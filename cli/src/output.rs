@@ -55,11 +55,7 @@ pub fn read_exr(path: &Path) -> Result<Image, String> {
 
 /// Linear to sRGB-encoded 8-bit, with clamping to [0, 1].
 pub fn srgb8(v: f32) -> u8 {
-    let v = if v.is_finite() {
-        v.clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
+    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
     let s = if v <= 0.003_130_8 {
         12.92 * v
     } else {
@@ -71,11 +67,7 @@ pub fn srgb8(v: f32) -> u8 {
 /// Writes an 8-bit sRGB PNG preview, scaled by 2^`exposure`.
 pub fn write_png(path: &Path, img: &Image, exposure: f32) -> Result<(), String> {
     let scale = 2f32.powf(exposure);
-    let data: Vec<u8> = img
-        .pixels
-        .iter()
-        .flat_map(|p| p.map(|c| srgb8(c * scale)))
-        .collect();
+    let data: Vec<u8> = img.pixels.iter().flat_map(|p| p.map(|c| srgb8(c * scale))).collect();
     atomically(path, |tmp| {
         let file = std::fs::File::create(tmp).map_err(|e| e.to_string())?;
         let mut enc = png::Encoder::new(std::io::BufWriter::new(file), img.width, img.height);

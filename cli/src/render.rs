@@ -50,12 +50,7 @@ pub struct Image {
 impl Image {
     /// The mean over pixels and channels.
     pub fn mean(&self) -> f64 {
-        let s: f64 = self
-            .pixels
-            .iter()
-            .flat_map(|p| p.iter())
-            .map(|&v| v as f64)
-            .sum();
+        let s: f64 = self.pixels.iter().flat_map(|p| p.iter()).map(|&v| v as f64).sum();
         s / (3 * self.pixels.len()).max(1) as f64
     }
 }
@@ -78,10 +73,7 @@ pub struct RenderStats {
 }
 
 /// Renders an image with the reference path tracer.
-pub fn render(
-    scene: &LoadedScene,
-    settings: &RenderSettings,
-) -> Result<(Image, RenderStats), String> {
+pub fn render(scene: &LoadedScene, settings: &RenderSettings) -> Result<(Image, RenderStats), String> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads)
         .build()
@@ -89,10 +81,7 @@ pub fn render(
     pool.install(|| render_in_pool(scene, settings))
 }
 
-fn render_in_pool(
-    loaded: &LoadedScene,
-    settings: &RenderSettings,
-) -> Result<(Image, RenderStats), String> {
+fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Image, RenderStats), String> {
     let t_setup = Instant::now();
     let scene = &loaded.scene;
     let bvh = SceneBvh::new(&scene.primitives());
@@ -146,13 +135,7 @@ fn render_in_pool(
     let inv = 1.0 / spp.max(1) as f64;
     let pixels = sum
         .iter()
-        .map(|p| {
-            [
-                (p[0] * inv) as f32,
-                (p[1] * inv) as f32,
-                (p[2] * inv) as f32,
-            ]
-        })
+        .map(|p| [(p[0] * inv) as f32, (p[1] * inv) as f32, (p[2] * inv) as f32])
         .collect();
     Ok((
         Image {

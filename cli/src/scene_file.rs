@@ -49,10 +49,7 @@ pub struct LoadedScene {
 
 /// The JSON text of a built-in scene.
 pub fn builtin_text(name: &str) -> Option<&'static str> {
-    BUILTIN
-        .iter()
-        .find(|(n, _, _)| *n == name)
-        .map(|(_, _, t)| *t)
+    BUILTIN.iter().find(|(n, _, _)| *n == name).map(|(_, _, t)| *t)
 }
 
 /// Loads `builtin:NAME` or a scene file.
@@ -140,16 +137,12 @@ fn read_camera(l: &Located) -> Result<Camera, SceneError> {
     let res_l = o.req("resolution", "[width, height]")?;
     let res = res_l.node().array()?;
     if res.len() != 2 {
-        return Err(res_l
-            .node()
-            .error("an array [width, height] of two positive integers"));
+        return Err(res_l.node().error("an array [width, height] of two positive integers"));
     }
     let w = res[0].node().integer(1, 1 << 16)? as u32;
     let h = res[1].node().integer(1, 1 << 16)? as u32;
     if (look_at - position).length_squared() <= 0.0 {
-        return Err(look_at_l
-            .node()
-            .error("a point different from camera.position"));
+        return Err(look_at_l.node().error("a point different from camera.position"));
     }
     Camera::new(position, look_at, up, fov, w, h).ok_or_else(|| {
         up_l.node()
@@ -158,9 +151,7 @@ fn read_camera(l: &Located) -> Result<Camera, SceneError> {
 }
 
 fn read_medium(l: &Located) -> Result<Medium, SceneError> {
-    let o = l
-        .node()
-        .object(&["sigma_s", "sigma_a", "phase", "bounds"])?;
+    let o = l.node().object(&["sigma_s", "sigma_a", "phase", "bounds"])?;
     let sigma_s = o.req("sigma_s", "a colour >= 0")?.node().rgb(None)?;
     let sigma_a = o.req("sigma_a", "a colour >= 0")?.node().rgb(None)?;
     let phase = match o.get("phase") {
@@ -207,9 +198,7 @@ fn read_bounds(l: &Located) -> Result<Aabb, SceneError> {
     let max_l = o.req("max", "a point [x, y, z]")?;
     let max = max_l.node().vec3()?;
     if !min.cmplt(max).all() {
-        return Err(max_l
-            .node()
-            .error("a point greater than `min` in every coordinate"));
+        return Err(max_l.node().error("a point greater than `min` in every coordinate"));
     }
     Ok(Aabb::new(min, max))
 }
@@ -217,14 +206,11 @@ fn read_bounds(l: &Located) -> Result<Aabb, SceneError> {
 /// Reads `corner`, `edge_u`, `edge_v` of a quad.
 fn read_quad(o: &Object) -> Result<Shape, SceneError> {
     let corner = o.req("corner", "a point [x, y, z]")?.node().vec3()?;
-    let eu = o
-        .req("edge_u", "a non-zero vector [x, y, z]")?
-        .node()
-        .direction()?;
+    let eu = o.req("edge_u", "a non-zero vector [x, y, z]")?.node().direction()?;
     let ev_l = o.req("edge_v", "a non-zero vector [x, y, z]")?;
     let ev = ev_l.node().direction()?;
     let cross = eu.cross(ev).length();
-    if !(cross > 1.0e-6 * eu.length() * ev.length()) || !cross.is_finite() {
+    if cross.is_nan() || cross <= 1.0e-6 * eu.length() * ev.length() || !cross.is_finite() {
         return Err(ev_l.node().error("a vector not parallel to edge_u"));
     }
     Ok(Shape::Quad {
@@ -278,8 +264,7 @@ fn read_light(l: &Located, dir: &Path, warnings: &mut Vec<String>) -> Result<Lig
         _ => return Err(type_error(&t, TYPES)),
     };
     let o = l.node().object(fields)?;
-    let rgb =
-        |key: &str| -> Result<Vec3, SceneError> { o.req(key, "a colour >= 0")?.node().rgb(None) };
+    let rgb = |key: &str| -> Result<Vec3, SceneError> { o.req(key, "a colour >= 0")?.node().rgb(None) };
     Ok(match ty.as_str() {
         "point" => Light::Point {
             position: o.req("position", "a point [x, y, z]")?.node().vec3()?,
@@ -287,10 +272,7 @@ fn read_light(l: &Located, dir: &Path, warnings: &mut Vec<String>) -> Result<Lig
         },
         "spot" => {
             let position = o.req("position", "a point [x, y, z]")?.node().vec3()?;
-            let direction = o
-                .req("direction", "a non-zero vector [x, y, z]")?
-                .node()
-                .direction()?;
+            let direction = o.req("direction", "a non-zero vector [x, y, z]")?.node().direction()?;
             let intensity = rgb("intensity")?;
             let cone = o
                 .req("cone_deg", "a number in (0, 180)")?
@@ -304,11 +286,10 @@ fn read_light(l: &Located, dir: &Path, warnings: &mut Vec<String>) -> Result<Lig
             let file = o.req("file", "an OBJ file name")?;
             let mesh = load_obj(&file, dir, warnings)?;
             let area: f32 = mesh.triangles.iter().map(Shape::area).sum();
-            if !(area > 0.0) {
-                return Err(file.node().error_found(
-                    "an OBJ with non-zero surface area",
-                    "only degenerate triangles",
-                ));
+            if area.is_nan() || area <= 0.0 {
+                return Err(file
+                    .node()
+                    .error_found("an OBJ with non-zero surface area", "only degenerate triangles"));
             }
             Light::Area(AreaLight::new(mesh.triangles, rgb("radiance")?))
         }
@@ -333,10 +314,7 @@ fn read_surface(
         _ => return Err(type_error(&t, TYPES)),
     };
     let o = l.node().object(fields)?;
-    let albedo = o
-        .get("albedo")
-        .map(|a| a.node().rgb(Some(1.0)))
-        .transpose()?;
+    let albedo = o.get("albedo").map(|a| a.node().rgb(Some(1.0))).transpose()?;
     const DEFAULT_ALBEDO: f32 = 0.8;
     let diffuse = |a: Option<Vec3>| Material::Diffuse(a.unwrap_or(Vec3::splat(DEFAULT_ALBEDO)));
     match ty.as_str() {
@@ -416,18 +394,15 @@ fn load_obj(file: &Located, dir: &Path, warnings: &mut Vec<String>) -> Result<Ob
             let mut p = [Vec3::ZERO; 3];
             for k in 0..3 {
                 let i = tri[k] as usize * 3;
-                let v = pos
-                    .get(i..i + 3)
-                    .map(|s| Vec3::new(s[0], s[1], s[2]))
-                    .ok_or_else(|| {
-                        node.error_found(
-                            "a valid OBJ file",
-                            format!(
-                                "\"{name}\": face {ti} of object \"{}\" indexes a missing vertex",
-                                m.name
-                            ),
-                        )
-                    })?;
+                let v = pos.get(i..i + 3).map(|s| Vec3::new(s[0], s[1], s[2])).ok_or_else(|| {
+                    node.error_found(
+                        "a valid OBJ file",
+                        format!(
+                            "\"{name}\": face {ti} of object \"{}\" indexes a missing vertex",
+                            m.name
+                        ),
+                    )
+                })?;
                 if !v.is_finite() {
                     return Err(node.error_found(
                         "an OBJ file with finite vertex positions",

@@ -25,14 +25,7 @@ impl Camera {
     /// A camera at `position` looking at `look_at`; `fov_deg` is the full
     /// vertical field of view. Returns `None` if the view direction is zero
     /// or parallel to `up`.
-    pub fn new(
-        position: Vec3,
-        look_at: Vec3,
-        up: Vec3,
-        fov_deg: f32,
-        width: u32,
-        height: u32,
-    ) -> Option<Self> {
+    pub fn new(position: Vec3, look_at: Vec3, up: Vec3, fov_deg: f32, width: u32, height: u32) -> Option<Self> {
         let forward = (look_at - position).try_normalize()?;
         let right = forward.cross(up).try_normalize()?;
         let up = right.cross(forward);

@@ -133,18 +133,12 @@ impl Shape {
     #[inline]
     pub fn intersect(&self, ray: &Ray, tmin: f32, tmax: f32) -> Option<ShapeHit> {
         match *self {
-            Shape::Quad {
-                corner,
-                edge_u,
-                edge_v,
-            } => {
+            Shape::Quad { corner, edge_u, edge_v } => {
                 let (t, a, b) = mt(ray, corner, edge_u, edge_v)?;
-                ((0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b) && t > tmin && t < tmax).then(
-                    || ShapeHit {
-                        t,
-                        n: edge_u.cross(edge_v).normalize(),
-                    },
-                )
+                ((0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b) && t > tmin && t < tmax).then(|| ShapeHit {
+                    t,
+                    n: edge_u.cross(edge_v).normalize(),
+                })
             }
             Shape::Triangle { p } => {
                 let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
@@ -197,17 +191,8 @@ impl Shape {
     /// The bounding box.
     pub fn bounds(&self) -> Aabb {
         match *self {
-            Shape::Quad {
-                corner,
-                edge_u,
-                edge_v,
-            } => {
-                let pts = [
-                    corner,
-                    corner + edge_u,
-                    corner + edge_v,
-                    corner + edge_u + edge_v,
-                ];
+            Shape::Quad { corner, edge_u, edge_v } => {
+                let pts = [corner, corner + edge_u, corner + edge_v, corner + edge_u + edge_v];
                 let mut b = Aabb::new(pts[0], pts[0]);
                 for p in &pts[1..] {
                     b.min = b.min.min(*p);
@@ -216,9 +201,7 @@ impl Shape {
                 b
             }
             Shape::Triangle { p } => Aabb::new(p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2])),
-            Shape::Sphere { center, radius } => {
-                Aabb::new(center - Vec3::splat(radius), center + Vec3::splat(radius))
-            }
+            Shape::Sphere { center, radius } => Aabb::new(center - Vec3::splat(radius), center + Vec3::splat(radius)),
         }
     }
 }

@@ -11,7 +11,7 @@
 //! through the [`scene::SceneGeometry`] trait, which the host implements (the
 //! `psurf` CLI does so with an obvhs BVH; an embedding engine uses its own).
 #![cfg_attr(not(feature = "std"), no_std)]
-#![warn(missing_docs)]
+#![warn(missing_docs, clippy::std_instead_of_core, clippy::alloc_instead_of_core)]
 
 extern crate alloc;
 

@@ -113,10 +113,7 @@ impl Light {
     /// Samples a point on the light as seen from `x`.
     pub fn sample_li(&self, x: Vec3, u: [f32; 2], u_pick: f32) -> Option<LightSample> {
         match self {
-            Light::Point {
-                position,
-                intensity,
-            } => {
+            Light::Point { position, intensity } => {
                 let v = *position - x;
                 let d2 = v.length_squared();
                 let dist = crate::math::sqrt(d2);
@@ -156,11 +153,7 @@ impl Light {
                     Shape::Sphere { center, radius } => {
                         return sample_sphere_cone(x, center, radius, u, a.radiance);
                     }
-                    Shape::Quad {
-                        corner,
-                        edge_u,
-                        edge_v,
-                    } => (
+                    Shape::Quad { corner, edge_u, edge_v } => (
                         corner + edge_u * u[0] + edge_v * u[1],
                         edge_u.cross(edge_v).normalize(),
                         p_shape / a.shapes[i].area(),
@@ -187,7 +180,7 @@ impl Light {
                     return None;
                 }
                 let pdf_sa = pdf * d2 / cos_l;
-                (pdf_sa.is_finite() && pdf_sa > 0.0).then(|| LightSample {
+                (pdf_sa.is_finite() && pdf_sa > 0.0).then_some(LightSample {
                     wi,
                     dist,
                     li: a.radiance,
@@ -205,8 +198,7 @@ impl Light {
         let Light::Area(a) = self else { return 0.0 };
         match a.shapes[shape] {
             Shape::Sphere { center, radius } => {
-                sphere_cone(x, center, radius).map_or(0.0, |omc| 1.0 / (2.0 * PI * omc))
-                    * a.distribution.prob(shape)
+                sphere_cone(x, center, radius).map_or(0.0, |omc| 1.0 / (2.0 * PI * omc)) * a.distribution.prob(shape)
             }
             _ => {
                 let wi = (p - x) / dist;
@@ -243,13 +235,7 @@ fn sphere_cone(x: Vec3, center: Vec3, radius: f32) -> Option<f32> {
 }
 
 /// Samples the cone of directions from `x` that hit the sphere, uniformly.
-fn sample_sphere_cone(
-    x: Vec3,
-    center: Vec3,
-    radius: f32,
-    u: [f32; 2],
-    le: Rgb,
-) -> Option<LightSample> {
+fn sample_sphere_cone(x: Vec3, center: Vec3, radius: f32, u: [f32; 2], le: Rgb) -> Option<LightSample> {
     let omc_max = sphere_cone(x, center, radius)?;
     let to_c = center - x;
     let dc = to_c.length();
@@ -261,7 +247,7 @@ fn sample_sphere_cone(
     let sin2 = wi.cross(axis).length_squared();
     let dist = dc * cos - safe_sqrt(radius * radius - dc * dc * sin2);
     let pdf = 1.0 / (2.0 * PI * omc_max);
-    (dist > 0.0 && pdf.is_finite()).then(|| LightSample {
+    (dist > 0.0 && pdf.is_finite()).then_some(LightSample {
         wi,
         dist,
         li: le,

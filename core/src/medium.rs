@@ -80,14 +80,7 @@ impl Medium {
     /// `beta` is the current throughput (it picks the sampling channel);
     /// `u_channel`, `u_dist` are uniform numbers.
     #[inline]
-    pub fn sample_free_flight(
-        &self,
-        ray: &Ray,
-        tmax: f32,
-        beta: Rgb,
-        u_channel: f32,
-        u_dist: f32,
-    ) -> FreeFlight {
+    pub fn sample_free_flight(&self, ray: &Ray, tmax: f32, beta: Rgb, u_channel: f32, u_dist: f32) -> FreeFlight {
         let Some((t0, t1)) = self.interval(ray, tmax) else {
             return FreeFlight::Pass { weight: Rgb::ONE };
         };
@@ -101,11 +94,7 @@ impl Medium {
         };
         let st = self.sigma_t[c];
         // -ln(1 - u) / σ_t, through ln_1p for accuracy at small u.
-        let s = if st > 0.0 {
-            -ln_1p(-u_dist) / st
-        } else {
-            f32::INFINITY
-        };
+        let s = if st > 0.0 { -ln_1p(-u_dist) / st } else { f32::INFINITY };
         if t0 + s < t1 {
             let tr = exp_neg(self.sigma_t * s);
             let pdf = (q * self.sigma_t * tr).element_sum();
@@ -125,11 +114,7 @@ impl Medium {
 
     /// Single-scattering albedo per channel (0 where σ_t = 0).
     pub fn albedo(&self) -> Rgb {
-        Rgb::select(
-            self.sigma_t.cmpgt(Vec3::ZERO),
-            self.sigma_s / self.sigma_t,
-            Rgb::ZERO,
-        )
+        Rgb::select(self.sigma_t.cmpgt(Vec3::ZERO), self.sigma_s / self.sigma_t, Rgb::ZERO)
     }
 }
 

@@ -112,3 +112,123 @@ impl Phase {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    const GS: [f32; 9] = [-0.99, -0.9, -0.5, -0.1, 0.0, 0.1, 0.5, 0.9, 0.99];
+
+    /// 2π ∫ p(θ) sin θ dθ over [0, π] by composite Simpson in θ, where the
+    /// g = ±0.99 lobes (about 0.01 rad wide) are resolved by 2·10⁵ intervals.
+    fn integral(phase: Phase) -> f64 {
+        let n = 200_000;
+        let h = core::f64::consts::PI / n as f64;
+        let f = |theta: f64| {
+            let (s, c) = (theta.sin(), theta.cos());
+            // Evaluate through directions so that the direction-based path is the one tested.
+            let wi = Vec3::Z;
+            let wo = Vec3::new(s as f32, 0.0, c as f32);
+            phase.eval(wi, wo) as f64 * s
+        };
+        let mut acc = f(0.0) + f(core::f64::consts::PI);
+        for i in 1..n {
+            acc += f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        2.0 * core::f64::consts::PI * acc * h / 3.0
+    }
+
+    #[test]
+    fn hg_is_normalized() {
+        for g in GS {
+            let phase = Phase::HenyeyGreenstein { g };
+            let i = integral(phase);
+            assert!((i - 1.0).abs() < 2e-4, "g = {g}: ∫p dω = {i}");
+        }
+        assert!((integral(Phase::Isotropic) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn hg_eval_cos_matches_eval() {
+        for g in GS {
+            let phase = Phase::HenyeyGreenstein { g };
+            for k in 0..=20 {
+                let theta = k as f32 * PI / 20.0;
+                let wo = Vec3::new(theta.sin(), 0.0, theta.cos());
+                let (a, b) = (phase.eval(Vec3::Z, wo), phase.eval_cos(theta.cos()));
+                assert!((a - b).abs() <= 1e-3 * a.max(b), "g = {g}, θ = {theta}: {a} vs {b}");
+            }
+        }
+    }
+
+    /// Kolmogorov–Smirnov test of sampled cos θ against the exact HG CDF.
+    /// The 0.1% critical value of D·√n is 1.95; 1.95 is used for each g.
+    #[test]
+    fn hg_sampling_matches_cdf() {
+        let n = 20_000;
+        for (k, g) in GS.iter().copied().enumerate() {
+            let seed = 1000 + k as u64;
+            let mut rng = Rng::new(seed, 7);
+            let phase = Phase::HenyeyGreenstein { g };
+            let wi = Vec3::new(0.3, -0.5, 0.81).normalize();
+            let mut mus: alloc::vec::Vec<f64> = (0..n)
+                .map(|_| {
+                    let wo = phase.sample(wi, rng.uniform2());
+                    assert!(wo.is_finite() && (wo.length() - 1.0).abs() < 1e-5, "g = {g}: {wo}");
+                    wi.dot(wo) as f64
+                })
+                .collect();
+            mus.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            let mut d: f64 = 0.0;
+            for (i, &mu) in mus.iter().enumerate() {
+                let f = hg_cdf(g as f64, mu.clamp(-1.0, 1.0));
+                d = d
+                    .max((f - i as f64 / n as f64).abs())
+                    .max((f - (i + 1) as f64 / n as f64).abs());
+            }
+            let stat = d * (n as f64).sqrt();
+            assert!(stat < 1.95, "seed {seed}, g = {g}: KS statistic {stat}");
+        }
+    }
+
+    /// The azimuth must be uniform too: the mean of the sampled direction is g·wi.
+    #[test]
+    fn hg_sample_mean_is_g_times_axis() {
+        for (k, g) in GS.iter().copied().enumerate() {
+            let seed = 2000 + k as u64;
+            let mut rng = Rng::new(seed, 3);
+            let phase = Phase::HenyeyGreenstein { g };
+            let wi = Vec3::new(-0.2, 0.9, 0.1).normalize();
+            let n = 40_000;
+            let mut m = glam::DVec3::ZERO;
+            for _ in 0..n {
+                m += phase.sample(wi, rng.uniform2()).as_dvec3();
+            }
+            m /= n as f64;
+            let err = (m - wi.as_dvec3() * g as f64).length();
+            // Each component has variance ≤ 1/n: 5/√n bounds the error vector.
+            assert!(
+                err < 5.0 / (n as f64).sqrt(),
+                "seed {seed}, g = {g}: mean {m}, error {err}"
+            );
+        }
+    }
+
+    #[test]
+    fn hg_extreme_g_stays_finite() {
+        for g in [-0.999, -0.99, 0.99, 0.999] {
+            let phase = Phase::HenyeyGreenstein { g };
+            for k in 0..=1000 {
+                let c = -1.0 + 2.0 * k as f32 / 1000.0;
+                let v = phase.eval_cos(c);
+                assert!(v.is_finite() && v >= 0.0, "g = {g}, cos = {c}: {v}");
+            }
+            for u in [0.0, 1e-7, 0.5, 1.0 - 1e-7, 0.999_999_9] {
+                let wo = phase.sample(Vec3::X, [u, 0.3]);
+                assert!(wo.is_finite(), "g = {g}, u = {u}");
+                assert!(phase.eval(Vec3::X, wo).is_finite());
+            }
+        }
+    }
+}

@@ -113,10 +113,7 @@ impl Discrete {
         if self.cdf.is_empty() {
             return None;
         }
-        let i = self
-            .cdf
-            .partition_point(|&c| c <= u)
-            .min(self.cdf.len() - 1);
+        let i = self.cdf.partition_point(|&c| c <= u).min(self.cdf.len() - 1);
         // Skip zero-probability items that share a CDF value.
         let p = self.prob(i);
         if p > 0.0 { Some((i, p)) } else { None }

@@ -91,12 +91,7 @@ pub struct Scene {
 
 impl Scene {
     /// Assembles a scene and its light-selection distribution.
-    pub fn new(
-        camera: Camera,
-        medium: Option<Medium>,
-        lights: Vec<Light>,
-        surfaces: Vec<Primitive>,
-    ) -> Self {
+    pub fn new(camera: Camera, medium: Option<Medium>, lights: Vec<Light>, surfaces: Vec<Primitive>) -> Self {
         let powers: Vec<f32> = lights.iter().map(Light::power).collect();
         Scene {
             camera,

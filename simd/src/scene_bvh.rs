@@ -57,11 +57,7 @@ impl SceneBvh {
         let boxes: Vec<OAabb> = prims.iter().map(to_oaabb).collect();
         let mut time = core::time::Duration::default();
         let bvh = build_bvh2(&boxes, BvhBuildParams::medium_build(), &mut time);
-        let prims = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| prims[i as usize])
-            .collect();
+        let prims = bvh.primitive_indices.iter().map(|&i| prims[i as usize]).collect();
         SceneBvh { bvh, prims }
     }
 
@@ -78,21 +74,20 @@ impl SceneGeometry for SceneBvh {
         }
         let mut best: Option<SurfaceHit> = None;
         let mut hit = RayHit::none();
-        self.bvh
-            .ray_traverse(obvhs_ray(ray, tmax), &mut hit, |r, slot| {
-                let p = &self.prims[slot];
-                match p.shape.intersect(ray, 0.0, r.tmax) {
-                    Some(h) => {
-                        best = Some(SurfaceHit {
-                            t: h.t,
-                            n: h.n,
-                            material: p.material,
-                        });
-                        h.t
-                    }
-                    None => f32::INFINITY,
+        self.bvh.ray_traverse(obvhs_ray(ray, tmax), &mut hit, |r, slot| {
+            let p = &self.prims[slot];
+            match p.shape.intersect(ray, 0.0, r.tmax) {
+                Some(h) => {
+                    best = Some(SurfaceHit {
+                        t: h.t,
+                        n: h.n,
+                        material: p.material,
+                    });
+                    h.t
                 }
-            });
+                None => f32::INFINITY,
+            }
+        });
         best
     }
 

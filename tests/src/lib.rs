@@ -1,1 +1,148 @@
+//! Shared helpers of psurf's integration tests.
 
+use psurf::render::{Budget, Image, RenderSettings, render};
+use psurf::scene_file::{LoadedScene, load_str};
+use psurf_core::pt::PtConfig;
+use std::path::Path;
+
+/// Loads a scene from JSON text, panicking with the loader's message.
+pub fn scene(json: &str) -> LoadedScene {
+    load_str("test-scene.json", json, Path::new(".")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Per-pixel, per-channel mean and standard error over independent passes.
+pub struct PassStats {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+    /// Mean per pixel and channel.
+    pub mean: Vec<[f64; 3]>,
+    /// Standard error of the mean per pixel and channel.
+    pub se: Vec<[f64; 3]>,
+    /// Mean over the whole image of each pass (for the image-mean test).
+    pub image_means: Vec<f64>,
+}
+
+impl PassStats {
+    /// Mean of the image mean over passes and its standard error.
+    pub fn image_mean(&self) -> (f64, f64) {
+        mean_se(&self.image_means)
+    }
+}
+
+/// Sample mean and standard error of the mean.
+pub fn mean_se(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let m = xs.iter().sum::<f64>() / n;
+    let var = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+/// Renders `passes` independent passes (seeds `seed0 + k`) of `spp` samples each.
+pub fn render_passes(scene: &LoadedScene, pt: PtConfig, spp: u32, passes: u32, seed0: u64) -> PassStats {
+    let images: Vec<Image> = (0..passes)
+        .map(|k| {
+            let settings = RenderSettings {
+                pt,
+                budget: Budget::Spp(spp),
+                seed: seed0 + k as u64,
+                threads: 0,
+            };
+            render(scene, &settings).expect("render").0
+        })
+        .collect();
+    let (w, h) = (images[0].width, images[0].height);
+    let np = (w * h) as usize;
+    let mut mean = vec![[0.0; 3]; np];
+    let mut se = vec![[0.0; 3]; np];
+    for i in 0..np {
+        for c in 0..3 {
+            let xs: Vec<f64> = images.iter().map(|im| im.pixels[i][c] as f64).collect();
+            let (m, s) = mean_se(&xs);
+            mean[i][c] = m;
+            se[i][c] = s;
+        }
+    }
+    PassStats {
+        width: w,
+        height: h,
+        mean,
+        se,
+        image_means: images.iter().map(Image::mean).collect(),
+    }
+}
+
+/// 1D composite Gauss–Legendre quadrature (8 nodes per panel) of `f` over [a, b].
+pub fn gauss_legendre(f: impl Fn(f64) -> f64, a: f64, b: f64, panels: usize) -> f64 {
+    const X: [f64; 4] = [
+        0.183_434_642_495_649_8,
+        0.525_532_409_916_329,
+        0.796_666_477_413_626_7,
+        0.960_289_856_497_536_3,
+    ];
+    const W: [f64; 4] = [
+        0.362_683_783_378_362,
+        0.313_706_645_877_887_3,
+        0.222_381_034_453_374_5,
+        0.101_228_536_290_376_3,
+    ];
+    let h = (b - a) / panels as f64;
+    let mut acc = 0.0;
+    for p in 0..panels {
+        let c = a + (p as f64 + 0.5) * h;
+        for k in 0..4 {
+            let dx = 0.5 * h * X[k];
+            acc += W[k] * (f(c - dx) + f(c + dx));
+        }
+    }
+    acc * 0.5 * h
+}
+
+/// An f64 pinhole camera with the scene-format conventions: full vertical
+/// field of view, pixel (0, 0) at the top-left. Written independently of
+/// `psurf_core::camera` so that it checks that code too.
+pub struct PinholeF64 {
+    /// Eye.
+    pub pos: [f64; 3],
+    /// Target.
+    pub look_at: [f64; 3],
+    /// Up vector.
+    pub up: [f64; 3],
+    /// Full vertical field of view in degrees.
+    pub fov_deg: f64,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+}
+
+impl PinholeF64 {
+    /// The unit direction of the ray through image position (x, y).
+    pub fn dir(&self, x: f64, y: f64) -> [f64; 3] {
+        let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+        let cross = |a: [f64; 3], b: [f64; 3]| {
+            [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ]
+        };
+        let norm = |a: [f64; 3]| {
+            let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+            [a[0] / l, a[1] / l, a[2] / l]
+        };
+        let f = norm(sub(self.look_at, self.pos));
+        let r = norm(cross(f, self.up));
+        let u = cross(r, f);
+        let t = (0.5 * self.fov_deg.to_radians()).tan();
+        let (w, h) = (self.width as f64, self.height as f64);
+        let sx = (2.0 * x / w - 1.0) * t * w / h;
+        let sy = (1.0 - 2.0 * y / h) * t;
+        norm([
+            f[0] + sx * r[0] + sy * u[0],
+            f[1] + sx * r[1] + sy * u[1],
+            f[2] + sx * r[2] + sy * u[2],
+        ])
+    }
+}

@@ -1,0 +1,151 @@
+//! End-to-end tests of the `psurf` binary.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn psurf(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_psurf"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run psurf")
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("psurf-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const TINY: &str = r#"{
+  "camera": {"position": [0, 1, 3], "look_at": [0, 1, 0], "up": [0, 1, 0], "fov_deg": 50, "resolution": [20, 12]},
+  "medium": {"sigma_s": [0.3, 0.4, 0.5], "sigma_a": 0.05, "phase": {"type": "hg", "g": 0.4}},
+  "lights": [{"type": "sphere", "center": [0, 1.5, 0], "radius": 0.2, "radiance": 5}],
+  "surfaces": [{"type": "quad", "corner": [-2, 0, -2], "edge_u": [0, 0, 4], "edge_v": [4, 0, 0]}]
+}"#;
+
+#[test]
+fn render_writes_exr_and_png_and_reports() {
+    let dir = temp_dir("render");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    let out = psurf(
+        &["render", "tiny.json", "--spp", "4", "--out", "a.exr", "--png", "a.png"],
+        &dir,
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for key in [
+        "scene:",
+        "estimator:  pt",
+        "paths:      all",
+        "resolution: 20x12",
+        "4 spp",
+        "time:",
+        "rays/s",
+    ] {
+        assert!(stdout.contains(key), "report lacks {key:?}:\n{stdout}");
+    }
+    let img = psurf::output::read_exr(&dir.join("a.exr")).unwrap();
+    assert_eq!((img.width, img.height), (20, 12));
+    assert!(img.pixels.iter().flatten().all(|v| v.is_finite() && *v >= 0.0));
+    assert!(img.mean() > 0.0);
+    let png = std::fs::read(dir.join("a.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // Nothing but the scene and the two outputs is left behind (no temporary files).
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["a.exr", "a.png", "tiny.json"]);
+}
+
+#[test]
+fn render_defaults_to_fog_room() {
+    let dir = temp_dir("default");
+    let out = psurf(&["render", "--spp", "1", "--no-png"], &dir);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    assert!(
+        stdout.contains("builtin:fog-room") && stdout.contains("256x256"),
+        "{stdout}"
+    );
+    assert!(dir.join("psurf.exr").exists());
+}
+
+#[test]
+fn time_budget_runs_passes() {
+    let dir = temp_dir("time");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    let out = psurf(&["render", "tiny.json", "--time", "0.3", "--no-png"], &dir);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    assert!(stdout.contains("passes"), "{stdout}");
+}
+
+#[test]
+fn bad_scene_exits_2_with_the_field_named() {
+    let dir = temp_dir("bad");
+    std::fs::write(
+        dir.join("bad.json"),
+        TINY.replace(r#""radius": 0.2"#, r#""radius": -1"#),
+    )
+    .unwrap();
+    let out = psurf(&["render", "bad.json", "--spp", "1"], &dir);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("bad.json") && stderr.contains("`lights[0].radius`"),
+        "{stderr}"
+    );
+    assert!(!dir.join("psurf.exr").exists(), "an image was written for a bad scene");
+}
+
+#[test]
+fn bad_arguments_exit_2() {
+    let dir = temp_dir("args");
+    for args in [
+        &["render", "--spp", "0"][..],
+        &["render", "--spp", "x"],
+        &["render", "--time", "-1"],
+        &["render", "--estimator", "nope"],
+        &["render", "--paths", "some"],
+        &["render", "missing.json"],
+        &["scenes", "--dump", "nope"],
+    ] {
+        let out = psurf(args, &dir);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(!out.stderr.is_empty());
+    }
+}
+
+#[test]
+fn scenes_lists_and_dumps_builtins() {
+    let dir = temp_dir("scenes");
+    let out = psurf(&["scenes"], &dir);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    for name in ["builtin:fog-room", "builtin:fog-point", "builtin:fog-spot"] {
+        assert!(stdout.contains(name), "{stdout}");
+    }
+    for name in ["fog-room", "fog-point", "builtin:fog-spot"] {
+        let out = psurf(&["scenes", "--dump", name], &dir);
+        assert!(out.status.success());
+        let text = String::from_utf8(out.stdout).unwrap();
+        // The dump is a loadable scene identical to the built-in.
+        let a = psurf::scene_file::load_str("dump.json", &text, &dir).unwrap();
+        let b = psurf::scene_file::load(&format!("builtin:{}", name.trim_start_matches("builtin:"))).unwrap();
+        assert_eq!(a.scene.camera, b.scene.camera);
+        assert_eq!(a.scene.surfaces, b.scene.surfaces);
+        assert_eq!(a.scene.lights.len(), b.scene.lights.len());
+    }
+}

@@ -1,0 +1,38 @@
+//! The image is the same bit for bit whatever the thread count.
+
+use psurf::render::{Budget, RenderSettings, render};
+use psurf::scene_file::{builtin_text, load_str};
+use psurf_core::pt::{PathClass, PtConfig};
+use std::path::Path;
+
+#[test]
+fn image_is_identical_across_thread_counts() {
+    for name in ["fog-room", "fog-spot"] {
+        let text = builtin_text(name).unwrap().replace("[256, 256]", "[40, 30]");
+        let scene = load_str(name, &text, Path::new(".")).unwrap();
+        let img = |threads| {
+            let s = RenderSettings {
+                pt: PtConfig {
+                    class: PathClass::All,
+                    max_bounces: 16,
+                },
+                budget: Budget::Spp(4),
+                seed: 9,
+                threads,
+            };
+            render(&scene, &s).unwrap().0
+        };
+        let (a, b, c) = (img(1), img(2), img(3));
+        assert!(a.mean() > 0.0);
+        assert_eq!(a, b, "{name}: 1 vs 2 threads");
+        assert_eq!(a, c, "{name}: 1 vs 3 threads");
+        // A different seed must change it (the comparison is not vacuous).
+        let s = RenderSettings {
+            pt: PtConfig::default(),
+            budget: Budget::Spp(4),
+            seed: 10,
+            threads: 2,
+        };
+        assert_ne!(a, render(&scene, &s).unwrap().0, "{name}: seed has no effect");
+    }
+}
