@@ -44,7 +44,7 @@ fn path_tracer(c: &mut Criterion) {
     ] {
         let loaded = load(scene).unwrap();
         let bvh = SceneBvh::new(&loaded.scene.primitives());
-        let pt = PathTracer::new(&loaded.scene, &bvh, PtConfig { class, max_bounces: 16 });
+        let pt = PathTracer::new(&loaded.scene, &bvh, PtConfig::new(class, 16));
         let cam = loaded.scene.camera;
         let rays: Vec<Ray> = (0..1024)
             .map(|i| cam.ray((i % 32) as f32 * 8.0 + 0.5, (i / 32) as f32 * 8.0 + 0.5))

@@ -156,7 +156,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 Paths::All => PathClass::All,
             };
             let settings = RenderSettings {
-                pt: PtConfig { class, max_bounces },
+                pt: PtConfig::new(class, max_bounces),
                 budget,
                 seed,
                 threads,

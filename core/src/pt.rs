@@ -41,6 +41,21 @@ impl PathClass {
     }
 }
 
+/// How paths that end on an area light are sampled. `Mis` is the renderer's
+/// choice; the two single strategies exist so that tests can check the MIS
+/// weights against two independent estimators. Delta lights are always
+/// reached by next-event estimation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LightStrategy {
+    /// Light sampling and phase/BSDF sampling, power-heuristic MIS.
+    #[default]
+    Mis,
+    /// Light sampling only.
+    LightOnly,
+    /// Phase/BSDF sampling only.
+    DirectionOnly,
+}
+
 /// Path tracer settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PtConfig {
@@ -48,14 +63,24 @@ pub struct PtConfig {
     pub class: PathClass,
     /// The most scattering vertices (medium or surface) a path may have.
     pub max_bounces: u32,
+    /// Sampling of paths that end on area lights.
+    pub strategy: LightStrategy,
+}
+
+impl PtConfig {
+    /// Settings for a path class and bounce limit, with MIS.
+    pub fn new(class: PathClass, max_bounces: u32) -> Self {
+        PtConfig {
+            class,
+            max_bounces,
+            strategy: LightStrategy::Mis,
+        }
+    }
 }
 
 impl Default for PtConfig {
     fn default() -> Self {
-        PtConfig {
-            class: PathClass::All,
-            max_bounces: 16,
-        }
+        PtConfig::new(PathClass::All, 16)
     }
 }
 
@@ -161,9 +186,10 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
                     let light_ref = &scene.lights[light as usize];
                     let le = light_ref.emitted(h.n, -ray.d);
                     if allowed && le != Rgb::ZERO {
-                        let w = match prev {
-                            None => 1.0,
-                            Some(p) => {
+                        let w = match (prev, cfg.strategy) {
+                            (None, _) | (_, LightStrategy::DirectionOnly) => 1.0,
+                            (Some(_), LightStrategy::LightOnly) => 0.0,
+                            (Some(p), LightStrategy::Mis) => {
                                 let dist = (x - p.x).length();
                                 let p_light = scene.light_distribution.prob(light as usize)
                                     * light_ref.pdf_li(p.x, shape as usize, x, h.n, dist);
@@ -230,8 +256,16 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
         let Some(ls) = light.sample_li(x, u, u_pick) else {
             return Rgb::ZERO;
         };
+        let weight_of = |pdf_light: f32| match self.config.strategy {
+            _ if ls.delta => 1.0,
+            LightStrategy::Mis => power_heuristic(pdf_light, pdf_dir(ls.wi)),
+            LightStrategy::LightOnly => 1.0,
+            LightStrategy::DirectionOnly => 0.0,
+        };
+        let p_light = p_sel * ls.pdf;
+        let w = weight_of(p_light);
         let fv = f(ls.wi);
-        if fv == Rgb::ZERO {
+        if fv == Rgb::ZERO || w == 0.0 {
             return Rgb::ZERO;
         }
         let shadow = Ray::new(origin, ls.wi);
@@ -248,12 +282,6 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             .medium
             .as_ref()
             .map_or(Rgb::ONE, |m| m.transmittance(&shadow, dist));
-        let p_light = p_sel * ls.pdf;
-        let w = if ls.delta {
-            1.0
-        } else {
-            power_heuristic(p_light, pdf_dir(ls.wi))
-        };
         fv * ls.li * tr * (w / p_light)
     }
 }

@@ -21,10 +21,7 @@ fn max_bounces_mean_grows_and_converges() {
     let means: Vec<f64> = (0..=12)
         .map(|n| {
             let s = RenderSettings {
-                pt: PtConfig {
-                    class: PathClass::All,
-                    max_bounces: n,
-                },
+                pt: PtConfig::new(PathClass::All, n),
                 budget: Budget::Spp(32),
                 seed,
                 threads: 0,
@@ -61,7 +58,7 @@ fn medium_class_is_all_minus_surface_and_direct_paths() {
     let scene = small_room();
     let mean = |class| {
         let s = RenderSettings {
-            pt: PtConfig { class, max_bounces: 8 },
+            pt: PtConfig::new(class, 8),
             budget: Budget::Spp(16),
             seed: 7,
             threads: 0,

@@ -12,10 +12,7 @@ fn image_is_identical_across_thread_counts() {
         let scene = load_str(name, &text, Path::new(".")).unwrap();
         let img = |threads| {
             let s = RenderSettings {
-                pt: PtConfig {
-                    class: PathClass::All,
-                    max_bounces: 16,
-                },
+                pt: PtConfig::new(PathClass::All, 16),
                 budget: Budget::Spp(4),
                 seed: 9,
                 threads,

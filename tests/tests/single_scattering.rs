@@ -123,10 +123,7 @@ fn pixel_reference(case: &Case, px: u32, py: u32) -> [f64; 3] {
 
 fn check(case: Case) {
     let sc = scene(&scene_json(&case));
-    let pt = PtConfig {
-        class: PathClass::Single,
-        max_bounces: 16,
-    };
+    let pt = PtConfig::new(PathClass::Single, 16);
     let passes = 64;
     let stats = render_passes(&sc, pt, 64, passes, case.seed);
     let mut worst: f64 = 0.0;
