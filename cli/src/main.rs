@@ -2,8 +2,9 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use psurf::output::{write_exr, write_png};
-use psurf::render::{Budget, RenderSettings, render};
+use psurf::render::{Method, Passes, RenderSettings, coverage, render};
 use psurf::scene_file::{self, BUILTIN, DEFAULT_SCENE};
+use psurf_core::estimator::{Combine, EstimatorSet};
 use psurf_core::pt::{PathClass, PtConfig};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -30,6 +31,14 @@ enum Paths {
     All,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum CombineArg {
+    /// Balance heuristic, estimator values as pdf proxies.
+    Mis,
+    /// Plain average.
+    Avg,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene file or a built-in scene (builtin:NAME).
@@ -37,19 +46,36 @@ enum Command {
         /// Scene file or builtin:NAME.
         #[arg(default_value = DEFAULT_SCENE)]
         scene: String,
-        /// Estimator (pt: the reference volumetric path tracer).
+        /// Estimator: pt (reference path tracer), planes, planes:I,J, 3-planes,
+        /// beams, points, or a combination a+b+c.
         #[arg(long, default_value = "pt")]
         estimator: String,
+        /// How the members of a combination are combined.
+        #[arg(long, value_enum, default_value = "mis")]
+        combine: CombineArg,
+        /// Render only what the estimators compute (no path-traced complement).
+        #[arg(long)]
+        only: bool,
+        /// Photon paths per pass.
+        #[arg(long, default_value_t = 20_000)]
+        photons: u32,
+        /// Kernel radius of beams and points.
+        #[arg(long, default_value_t = 0.02)]
+        radius: f32,
+        /// Number of passes (independent photon sets and camera samples).
+        #[arg(long, conflicts_with = "time")]
+        passes: Option<u32>,
         /// Which light transport paths to compute.
         #[arg(long, value_enum, default_value = "all")]
         paths: Paths,
         /// Most scattering vertices (medium or surface) per path.
         #[arg(long, default_value_t = 16)]
         max_bounces: u32,
-        /// Samples per pixel.
-        #[arg(long, conflicts_with = "time")]
+        /// Camera samples per pixel per pass (default: 16 for pt, 4 with photons;
+        /// 1 for pt under --time).
+        #[arg(long)]
         spp: Option<u32>,
-        /// Render for this many seconds instead (passes of 1 sample per pixel).
+        /// Render passes until this many seconds have passed (at least one).
         #[arg(long)]
         time: Option<f64>,
         /// Random seed.
@@ -109,6 +135,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Render {
             scene,
             estimator,
+            combine,
+            only,
+            photons,
+            radius,
+            passes,
             paths,
             max_bounces,
             spp,
@@ -120,25 +151,47 @@ fn run(cli: Cli) -> Result<(), Failure> {
             no_png,
             exposure,
         } => {
-            if estimator != "pt" {
+            let method = if estimator == "pt" {
+                if only {
+                    return Err(Failure(2, "--only: needs a photon estimator, not pt".into()));
+                }
+                Method::Pt
+            } else {
+                let combine = match combine {
+                    CombineArg::Mis => Combine::Mis,
+                    CombineArg::Avg => Combine::Avg,
+                };
+                let set = EstimatorSet::parse(&estimator, combine, radius)
+                    .map_err(|e| Failure(2, format!("--estimator: {e}")))?;
+                if photons == 0 {
+                    return Err(Failure(2, "--photons: expected a positive integer, found 0".into()));
+                }
+                Method::Photons { set, photons, only }
+            };
+            if max_bounces > 127 {
                 return Err(Failure(
                     2,
-                    format!("--estimator: unknown estimator \"{estimator}\"; available: pt"),
+                    format!("--max-bounces: expected at most 127, found {max_bounces}"),
                 ));
             }
-            let budget = match (spp, time) {
-                (Some(0), _) => {
-                    return Err(Failure(2, "--spp: expected a positive integer, found 0".into()));
-                }
-                (Some(n), _) => Budget::Spp(n),
-                (None, Some(t)) if t.is_finite() && t > 0.0 => Budget::Time(Duration::from_secs_f64(t)),
+            let pass_budget = match (passes, time) {
+                (Some(0), _) => return Err(Failure(2, "--passes: expected a positive integer, found 0".into())),
+                (Some(n), _) => Passes::Count(n),
+                (None, Some(t)) if t.is_finite() && t > 0.0 => Passes::Time(Duration::from_secs_f64(t)),
                 (None, Some(t)) => {
                     return Err(Failure(
                         2,
                         format!("--time: expected a positive number of seconds, found {t}"),
                     ));
                 }
-                (None, None) => Budget::Spp(DEFAULT_SPP),
+                (None, None) => Passes::Count(1),
+            };
+            let spp = match (spp, &method, pass_budget) {
+                (Some(0), _, _) => return Err(Failure(2, "--spp: expected a positive integer, found 0".into())),
+                (Some(n), _, _) => n,
+                (None, Method::Pt, Passes::Time(_)) => 1,
+                (None, Method::Pt, _) => DEFAULT_SPP,
+                (None, Method::Photons { .. }, _) => 4,
             };
             if !exposure.is_finite() {
                 return Err(Failure(
@@ -157,15 +210,54 @@ fn run(cli: Cli) -> Result<(), Failure> {
             };
             let settings = RenderSettings {
                 pt: PtConfig::new(class, max_bounces),
-                budget,
+                method,
+                spp,
+                passes: pass_budget,
                 seed,
                 threads,
             };
+            let planned = coverage(&settings);
             let (img, stats) = render(&loaded, &settings).map_err(|e| Failure(1, e))?;
             let cam = &loaded.scene.camera;
             let secs = stats.elapsed.as_secs_f64();
             println!("scene:      {}", loaded.name);
-            println!("estimator:  pt (volumetric path tracing, NEE + MIS)");
+            match &settings.method {
+                Method::Pt => println!("estimator:  pt (volumetric path tracing, NEE + MIS)"),
+                Method::Photons { set, photons, only } => {
+                    let combine = if set.members.len() > 1 {
+                        match set.combine {
+                            Combine::Mis => " (MIS, balance heuristic)",
+                            Combine::Avg => " (average)",
+                        }
+                    } else {
+                        ""
+                    };
+                    println!("estimator:  {}{combine}", set.name());
+                    if set.members.iter().any(|k| !k.unbiased()) {
+                        println!("radius:     {}", set.radius);
+                    }
+                    println!("photons:    {photons} paths per pass");
+                    let runs = |s: psurf_core::pt::LengthSet| {
+                        let r: Vec<String> = s
+                            .runs(max_bounces)
+                            .map(|(a, b)| if a == b { format!("{a}") } else { format!("{a}-{b}") })
+                            .collect();
+                        if r.is_empty() { "none".to_owned() } else { r.join(", ") }
+                    };
+                    println!(
+                        "split:      estimators compute all-medium paths with {} scattering vertices; {}",
+                        runs(stats.coverage),
+                        if *only {
+                            "the rest is left out (--only)".to_owned()
+                        } else {
+                            format!("pt computes the rest of `{}`", class.name())
+                        }
+                    );
+                    if stats.coverage.is_empty() && !planned.is_empty() {
+                        println!("            (no photon pass: the scene has no scattering medium)");
+                    }
+                }
+            }
             println!(
                 "paths:      {} (at most {max_bounces} scattering vertices)",
                 class.name()
@@ -186,6 +278,16 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     threads
                 }
             );
+            if stats.photon_paths > 0 {
+                println!(
+                    "photons:    {} paths traced, {} primitives, {:.3} s tracing, {:.3} s building; {} ray-primitive tests",
+                    stats.photon_paths,
+                    stats.primitives,
+                    stats.photon_time.as_secs_f64(),
+                    stats.build_time.as_secs_f64(),
+                    stats.prim_tests
+                );
+            }
             println!(
                 "time:       {secs:.3} s (scene set-up {:.3} s)",
                 stats.setup.as_secs_f64()

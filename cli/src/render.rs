@@ -1,39 +1,83 @@
-//! Full-image rendering with rayon.
+//! Full-image rendering with rayon: the reference path tracer alone, or a
+//! photon estimator set plus the path tracer on the part of the path class
+//! the set does not compute.
 //!
-//! Every camera sample draws its random numbers from its own stream, keyed
-//! by (seed, pixel, sample index), and each pixel sums its samples in order,
-//! so an image is the same bit for bit whatever the thread count, and a
-//! render split into passes equals one long render with the same samples.
+//! A render runs in passes. Each pass traces its own photon paths (new
+//! random streams), builds their primitives and BVH, and takes `spp` camera
+//! samples per pixel; passes are independent and averaged, so a render can
+//! go on as long as wanted and stays unbiased. Every camera sample and every
+//! photon path draws from its own random stream keyed by (seed, pixel or
+//! pass, sample or path index), and each pixel sums its samples in order, so
+//! an image is the same bit for bit whatever the thread count.
 
 use crate::scene_file::LoadedScene;
 use psurf_core::Rgb;
-use psurf_core::pt::{PathTracer, PtConfig};
-use psurf_core::rng::Rng;
+use psurf_core::estimator::{EstimatorSet, EvalContext, Segment, build_primitives};
+use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path};
+use psurf_core::pt::{LengthSet, PathFilter, PathTracer, PtConfig};
+use psurf_core::rng::{Rng, mix64};
+use psurf_core::scene::SceneGeometry;
+use psurf_simd::photon_bvh::{EvalCounters, PhotonBvh};
 use psurf_simd::scene_bvh::SceneBvh;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-/// How long to render.
+/// How many passes to run.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Budget {
-    /// A fixed number of samples per pixel.
-    Spp(u32),
-    /// Passes of one sample per pixel until the wall time is spent (at least one pass).
+pub enum Passes {
+    /// A fixed number.
+    Count(u32),
+    /// Until the wall time is spent (at least one pass).
     Time(Duration),
 }
 
+/// What computes the image.
+#[derive(Clone, Debug)]
+pub enum Method {
+    /// The reference path tracer.
+    Pt,
+    /// A photon estimator set; the path tracer adds what the set does not
+    /// cover unless `only` is set.
+    Photons {
+        /// The estimators.
+        set: EstimatorSet,
+        /// Photon paths per pass.
+        photons: u32,
+        /// Drop the path tracer's complement (per-estimator images).
+        only: bool,
+    },
+}
+
 /// Render settings.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct RenderSettings {
-    /// Path tracer settings.
+    /// Path class, bounce limit and path-tracer options.
     pub pt: PtConfig,
-    /// Sample budget.
-    pub budget: Budget,
+    /// What computes the image.
+    pub method: Method,
+    /// Camera samples per pixel per pass.
+    pub spp: u32,
+    /// Pass budget.
+    pub passes: Passes,
     /// Random seed.
     pub seed: u64,
     /// Worker threads; 0 = one per core.
     pub threads: usize,
+}
+
+impl RenderSettings {
+    /// Path-tracer settings with `spp` samples in one pass.
+    pub fn pt(pt: PtConfig, spp: u32, seed: u64) -> Self {
+        RenderSettings {
+            pt,
+            method: Method::Pt,
+            spp,
+            passes: Passes::Count(1),
+            seed,
+            threads: 0,
+        }
+    }
 }
 
 /// A linear RGB float image; row-major, (0, 0) top-left.
@@ -56,23 +100,48 @@ impl Image {
 }
 
 /// What a render did.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct RenderStats {
-    /// Samples per pixel.
+    /// Samples per pixel (all passes).
     pub spp: u64,
     /// Passes run.
     pub passes: u64,
-    /// Rays traced (camera, continuation and shadow rays).
+    /// Rays traced (camera, continuation, shadow, photon).
     pub rays: u64,
+    /// Photon paths traced.
+    pub photon_paths: u64,
+    /// Photon primitives built (all passes).
+    pub primitives: u64,
+    /// Ray–primitive tests (BVH candidates evaluated).
+    pub prim_tests: u64,
     /// Camera samples whose estimate was not finite (dropped, counted here; expected 0).
     pub non_finite: u64,
-    /// Wall time of the sampling (excluding scene set-up).
+    /// Wall time of all passes (excluding scene set-up).
     pub elapsed: Duration,
+    /// Time spent tracing photons.
+    pub photon_time: Duration,
+    /// Time spent building primitives and their BVH.
+    pub build_time: Duration,
     /// Time to build the scene BVH.
     pub setup: Duration,
+    /// The all-medium path lengths the estimators computed.
+    pub coverage: LengthSet,
 }
 
-/// Renders an image with the reference path tracer.
+/// The random stream of photon path `path` of pass `pass`.
+fn photon_rng(seed: u64, pass: u64, path: u64) -> Rng {
+    Rng::for_sample(mix64(seed ^ 0x7068_6f74_6f6e_7321), pass, path)
+}
+
+/// The coverage of a method for the settings' path class.
+pub fn coverage(settings: &RenderSettings) -> LengthSet {
+    match &settings.method {
+        Method::Pt => LengthSet::EMPTY,
+        Method::Photons { set, .. } => set.coverage(settings.pt.class, settings.pt.max_bounces),
+    }
+}
+
+/// Renders an image.
 pub fn render(scene: &LoadedScene, settings: &RenderSettings) -> Result<(Image, RenderStats), String> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads)
@@ -81,36 +150,143 @@ pub fn render(scene: &LoadedScene, settings: &RenderSettings) -> Result<(Image, 
     pool.install(|| render_in_pool(scene, settings))
 }
 
+/// Traces `n` photon paths of one pass in parallel (in path order).
+fn trace_photons(
+    scene: &LoadedScene,
+    bvh: &SceneBvh,
+    cfg: &PhotonConfig,
+    seed: u64,
+    pass: u64,
+    n: u32,
+    rays: &AtomicU64,
+) -> PhotonPaths {
+    const CHUNK: u32 = 256;
+    let chunks: Vec<PhotonPaths> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut out = PhotonPaths::new();
+            let mut buf = Vec::new();
+            let mut local_rays = 0;
+            for p in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let mut rng = photon_rng(seed, pass, p as u64);
+                trace_path(&scene.scene, bvh, cfg, &mut rng, &mut buf, &mut local_rays);
+                out.push_path(&buf);
+            }
+            rays.fetch_add(local_rays, Ordering::Relaxed);
+            out
+        })
+        .collect();
+    let mut all = PhotonPaths::new();
+    for c in &chunks {
+        all.append(c);
+    }
+    all
+}
+
 fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Image, RenderStats), String> {
     let t_setup = Instant::now();
     let scene = &loaded.scene;
-    let bvh = SceneBvh::new(&scene.primitives());
-    let setup = t_setup.elapsed();
-    let pt = PathTracer::new(scene, &bvh, settings.pt);
+    let scene_prims = scene.primitives();
+    let bvh = SceneBvh::new(&scene_prims);
+    // Moved photon segments have both ends in the medium: only surfaces
+    // reaching into the medium box can block them.
+    let occluders = SceneBvh::interior(&scene_prims, scene.medium.as_ref().and_then(|m| m.bounds.as_ref()));
+    let mut stats = RenderStats {
+        setup: t_setup.elapsed(),
+        coverage: coverage(settings),
+        ..RenderStats::default()
+    };
+    let (set, photons, only) = match &settings.method {
+        Method::Pt => (None, 0, false),
+        Method::Photons { set, photons, only } => (Some(set), *photons, *only),
+    };
+    // The photon pass is needed only if the set computes some path of the class in this medium.
+    let medium = scene.medium.as_ref().filter(|m| m.sigma_t.max_element() > 0.0);
+    let active_set = set.filter(|_| !stats.coverage.is_empty() && medium.is_some() && photons > 0);
+    if active_set.is_none() {
+        stats.coverage = LengthSet::EMPTY;
+    }
+    let mut pt_cfg = settings.pt;
+    if !stats.coverage.is_empty() {
+        pt_cfg.filter = PathFilter {
+            all_medium: stats.coverage.complement(),
+            other: true,
+        };
+    }
+    let run_pt = !(only && set.is_some());
+    let pt = PathTracer::new(scene, &bvh, pt_cfg);
+    let photon_cfg = PhotonConfig {
+        max_vertices: settings.pt.max_bounces,
+        virtual_depth: active_set.map_or(0, EstimatorSet::virtual_depth),
+    };
+
     let cam = &scene.camera;
     let (w, h) = (cam.width as usize, cam.height as usize);
     let mut sum = vec![[0.0f64; 3]; w * h];
     let rays = AtomicU64::new(0);
+    let tests = AtomicU64::new(0);
     let non_finite = AtomicU64::new(0);
     let start = Instant::now();
-    let mut spp = 0u64;
-    let mut passes = 0u64;
+    let spp = settings.spp as u64;
+    let mut pass = 0u64;
     loop {
-        let pass_spp = match settings.budget {
-            Budget::Spp(n) => n as u64,
-            Budget::Time(_) => 1,
+        // Photon pass.
+        let photon_bvh = if let (Some(set), Some(medium)) = (active_set, medium) {
+            let t0 = Instant::now();
+            let paths = trace_photons(loaded, &bvh, &photon_cfg, settings.seed, pass, photons, &rays);
+            stats.photon_time += t0.elapsed();
+            stats.photon_paths += paths.traced;
+            let t1 = Instant::now();
+            let prims = build_primitives(set, &paths, medium, stats.coverage);
+            stats.primitives += prims.len() as u64;
+            let pb = PhotonBvh::new(prims);
+            stats.build_time += t1.elapsed();
+            Some((paths, pb))
+        } else {
+            None
         };
-        let (s0, s1) = (spp, spp + pass_spp);
+
+        // Camera pass.
+        let (s0, s1) = (pass * spp, (pass + 1) * spp);
         sum.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
             let mut local_rays = 0u64;
+            let mut local_tests = 0u64;
             let mut local_bad = 0u64;
+            let ctx = match (&photon_bvh, active_set, medium) {
+                (Some((paths, _)), Some(set), Some(medium)) => Some(EvalContext {
+                    set,
+                    medium,
+                    vertices: &paths.vertices,
+                    geometry: &occluders,
+                }),
+                _ => None,
+            };
             for (x, acc) in row.iter_mut().enumerate() {
                 let pixel = (y * w + x) as u64;
                 for s in s0..s1 {
                     let mut rng = Rng::for_sample(settings.seed, pixel, s);
                     let [jx, jy] = rng.uniform2();
                     let ray = cam.ray(x as f32 + jx, y as f32 + jy);
-                    let l: Rgb = pt.radiance(ray, &mut rng, &mut local_rays);
+                    let mut l = Rgb::ZERO;
+                    if let (Some(ctx), Some((_, pb))) = (&ctx, &photon_bvh) {
+                        local_rays += 1;
+                        let t_surf = bvh.intersect(&ray, f32::INFINITY).map_or(f32::INFINITY, |h| h.t);
+                        if let Some((s_min, s_max)) = ctx.medium.interval(&ray, t_surf) {
+                            let seg = Segment {
+                                ray,
+                                s_min,
+                                s_max,
+                                s_enter: s_min,
+                            };
+                            let mut counters = EvalCounters::default();
+                            l += pb.radiance(ctx, &seg, &mut counters);
+                            local_rays += counters.rays;
+                            local_tests += counters.tests;
+                        }
+                    }
+                    if run_pt {
+                        l += pt.radiance(ray, &mut rng, &mut local_rays);
+                    }
                     if l.is_finite() {
                         for c in 0..3 {
                             acc[c] += l[c] as f64;
@@ -121,18 +297,23 @@ fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Im
                 }
             }
             rays.fetch_add(local_rays, Ordering::Relaxed);
+            tests.fetch_add(local_tests, Ordering::Relaxed);
             non_finite.fetch_add(local_bad, Ordering::Relaxed);
         });
-        spp = s1;
-        passes += 1;
-        match settings.budget {
-            Budget::Spp(_) => break,
-            Budget::Time(t) if start.elapsed() >= t => break,
-            Budget::Time(_) => {}
+        pass += 1;
+        match settings.passes {
+            Passes::Count(n) if pass >= n as u64 => break,
+            Passes::Time(t) if start.elapsed() >= t => break,
+            _ => {}
         }
     }
-    let elapsed = start.elapsed();
-    let inv = 1.0 / spp.max(1) as f64;
+    stats.elapsed = start.elapsed();
+    stats.passes = pass;
+    stats.spp = pass * spp;
+    stats.rays = rays.into_inner();
+    stats.prim_tests = tests.into_inner();
+    stats.non_finite = non_finite.into_inner();
+    let inv = 1.0 / stats.spp.max(1) as f64;
     let pixels = sum
         .iter()
         .map(|p| [(p[0] * inv) as f32, (p[1] * inv) as f32, (p[2] * inv) as f32])
@@ -143,13 +324,6 @@ fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Im
             height: cam.height,
             pixels,
         },
-        RenderStats {
-            spp,
-            passes,
-            rays: rays.into_inner(),
-            non_finite: non_finite.into_inner(),
-            elapsed,
-            setup,
-        },
+        stats,
     ))
 }

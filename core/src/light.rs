@@ -6,7 +6,7 @@
 
 use crate::geometry::Shape;
 use crate::math::{PI, safe_sqrt};
-use crate::sampling::{Discrete, uniform_cone, uniform_triangle};
+use crate::sampling::{Discrete, cosine_hemisphere, uniform_cone, uniform_sphere, uniform_triangle};
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -66,6 +66,21 @@ impl AreaLight {
     }
 }
 
+/// An emitted photon (see [`Light::sample_emission`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Emission {
+    /// Start point.
+    pub origin: Vec3,
+    /// Unit direction.
+    pub dir: Vec3,
+    /// Surface normal at the origin (zero for point and spot lights).
+    pub normal: Vec3,
+    /// Emitted quantity over the sampling density.
+    pub weight: Rgb,
+    /// Whether the origin lies on an emitting surface.
+    pub on_surface: bool,
+}
+
 /// A light sample for next-event estimation from a point `x`.
 #[derive(Clone, Copy, Debug)]
 pub struct LightSample {
@@ -107,6 +122,62 @@ impl Light {
                 ..
             } => 2.0 * PI * one_minus_cos_cone * avg(*intensity),
             Light::Area(a) => PI * a.area * avg(a.radiance),
+        }
+    }
+
+    /// Samples an emitted photon: origin, direction, and the emitted weight
+    /// `E / p` (intensity or radiance·cos over the sampling density, not yet
+    /// divided by the light-selection probability). `on_surface` is true for
+    /// area lights, whose rays must be offset from the surface.
+    pub fn sample_emission(&self, u_pos: [f32; 2], u_dir: [f32; 2], u_pick: f32) -> Option<Emission> {
+        match self {
+            Light::Point { position, intensity } => Some(Emission {
+                origin: *position,
+                dir: uniform_sphere(u_dir),
+                normal: Vec3::ZERO,
+                weight: *intensity * (4.0 * PI),
+                on_surface: false,
+            }),
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                one_minus_cos_cone,
+                ..
+            } => Some(Emission {
+                origin: *position,
+                dir: uniform_cone(*direction, *one_minus_cos_cone, u_dir),
+                normal: Vec3::ZERO,
+                weight: *intensity * (2.0 * PI * one_minus_cos_cone),
+                on_surface: false,
+            }),
+            Light::Area(a) => {
+                let (i, _) = a.distribution.sample(u_pick)?;
+                let (origin, normal) = match a.shapes[i] {
+                    Shape::Quad { corner, edge_u, edge_v } => (
+                        corner + edge_u * u_pos[0] + edge_v * u_pos[1],
+                        edge_u.cross(edge_v).normalize(),
+                    ),
+                    Shape::Triangle { p } => {
+                        let (b1, b2) = uniform_triangle(u_pos);
+                        let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+                        (p[0] + e1 * b1 + e2 * b2, e1.cross(e2).normalize())
+                    }
+                    Shape::Sphere { center, radius } => {
+                        let n = uniform_sphere(u_pos);
+                        (center + n * radius, n)
+                    }
+                };
+                // Uniform area (pdf 1/A over the whole light) and cosine
+                // direction (pdf cos/π): L cos / (cos / (π A)) = π A L.
+                Some(Emission {
+                    origin,
+                    dir: cosine_hemisphere(normal, u_dir),
+                    normal,
+                    weight: a.radiance * (PI * a.area),
+                    on_surface: true,
+                })
+            }
         }
     }
 

@@ -31,6 +31,8 @@ shim! {
     fn exp() -> f32 = exp / expf;
     /// Natural logarithm.
     fn ln() -> f32 = ln / logf;
+    /// e^x - 1, accurate for small x.
+    fn exp_m1() -> f32 = exp_m1 / expm1f;
     /// ln(1 + x), accurate for small x.
     fn ln_1p() -> f32 = ln_1p / log1pf;
     /// (sin x, cos x).

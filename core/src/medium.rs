@@ -112,6 +112,82 @@ impl Medium {
         }
     }
 
+    /// `exp(-σ_t len)` per channel (one exponential in a gray medium).
+    #[inline]
+    pub fn transmittance_along(&self, len: f32) -> Rgb {
+        if self.is_gray() {
+            Rgb::splat(crate::math::exp(-self.sigma_t.x * len))
+        } else {
+            exp_neg(self.sigma_t * len)
+        }
+    }
+
+    /// Whether σ_t is the same in every channel (then survival and free-flight
+    /// weights need no per-channel correction).
+    #[inline]
+    pub fn is_gray(&self) -> bool {
+        self.sigma_t.x == self.sigma_t.y && self.sigma_t.y == self.sigma_t.z
+    }
+
+    /// A free-flight distance for photon tracing, from the mixture of the three
+    /// channels' exponentials with equal weights (pdf [`Medium::distance_pdf`]).
+    /// Infinite where the chosen channel has σ_t = 0.
+    #[inline]
+    pub fn sample_distance(&self, u_channel: f32, u_dist: f32) -> f32 {
+        let c = ((u_channel * 3.0) as usize).min(2);
+        let st = self.sigma_t[c];
+        if st > 0.0 { -ln_1p(-u_dist) / st } else { f32::INFINITY }
+    }
+
+    /// The density of [`Medium::sample_distance`]: (1/3) Σ_c σ_t,c e^{-σ_t,c s}.
+    #[inline]
+    pub fn distance_pdf(&self, s: f32) -> f32 {
+        (self.sigma_t * exp_neg(self.sigma_t * s)).element_sum() / 3.0
+    }
+
+    /// `T(s) / pdf(s)` per channel for a sampled distance `s` (the tracer weight
+    /// of a sampled segment); `1/σ_t` in a gray medium. Zero where the pdf underflows.
+    #[inline]
+    pub fn distance_weight(&self, s: f32) -> Rgb {
+        if self.is_gray() {
+            return Rgb::splat(1.0 / self.sigma_t.x);
+        }
+        let pdf = self.distance_pdf(s);
+        if pdf > 0.0 {
+            exp_neg(self.sigma_t * s) / pdf
+        } else {
+            Rgb::ZERO
+        }
+    }
+
+    /// `T(s) / P(sample > s)` per channel: the correction that turns the
+    /// survival indicator 1[s < sampled distance] into the transmittance of
+    /// each channel. Exactly 1 in a gray medium.
+    #[inline]
+    pub fn survival_weight(&self, s: f32) -> Rgb {
+        if self.is_gray() {
+            return Rgb::ONE;
+        }
+        let t = exp_neg(self.sigma_t * s);
+        let p = t.element_sum() / 3.0;
+        if p > 0.0 { t / p } else { Rgb::ZERO }
+    }
+
+    /// Whether a point lies in the medium (always, when unbounded).
+    #[inline]
+    pub fn contains(&self, p: Vec3) -> bool {
+        self.bounds.as_ref().is_none_or(|b| b.contains(p))
+    }
+
+    /// The interval `[t0, t1]` of the whole line `o + t d`, t ≥ 0, inside the medium box.
+    #[inline]
+    pub fn line_interval(&self, ray: &Ray) -> Option<(f32, f32)> {
+        match &self.bounds {
+            None => Some((0.0, f32::INFINITY)),
+            Some(b) => b.clip(ray, 0.0, f32::INFINITY),
+        }
+    }
+
     /// Single-scattering albedo per channel (0 where σ_t = 0).
     pub fn albedo(&self) -> Rgb {
         Rgb::select(self.sigma_t.cmpgt(Vec3::ZERO), self.sigma_s / self.sigma_t, Rgb::ZERO)

@@ -56,6 +56,105 @@ pub enum LightStrategy {
     DirectionOnly,
 }
 
+/// A set of path lengths (numbers of scattering vertices) 1..=127; lengths
+/// of 127 and more share the last bit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct LengthSet(u128);
+
+impl LengthSet {
+    /// The empty set.
+    pub const EMPTY: LengthSet = LengthSet(0);
+    /// Every length.
+    pub const ALL: LengthSet = LengthSet(!0);
+
+    #[inline]
+    fn bit(n: u32) -> u128 {
+        1u128 << n.min(127)
+    }
+
+    /// `lo..=hi`.
+    pub fn range(lo: u32, hi: u32) -> Self {
+        let mut s = LengthSet::EMPTY;
+        for n in lo..=hi.min(127) {
+            s.0 |= Self::bit(n);
+        }
+        s
+    }
+
+    /// Whether `n` is in the set.
+    #[inline]
+    pub fn contains(self, n: u32) -> bool {
+        self.0 & Self::bit(n) != 0
+    }
+
+    /// Union.
+    pub fn union(self, o: Self) -> Self {
+        LengthSet(self.0 | o.0)
+    }
+
+    /// Intersection.
+    pub fn intersect(self, o: Self) -> Self {
+        LengthSet(self.0 & o.0)
+    }
+
+    /// Complement.
+    pub fn complement(self) -> Self {
+        LengthSet(!self.0)
+    }
+
+    /// Whether the set is empty.
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// The members within `1..=max`, as maximal runs `(lo, hi)`.
+    pub fn runs(self, max: u32) -> impl Iterator<Item = (u32, u32)> {
+        let mut n = 1;
+        core::iter::from_fn(move || {
+            while n <= max && !self.contains(n) {
+                n += 1;
+            }
+            if n > max {
+                return None;
+            }
+            let lo = n;
+            while n <= max && self.contains(n) {
+                n += 1;
+            }
+            Some((lo, n - 1))
+        })
+    }
+}
+
+/// Which paths of the class the path tracer adds: the photon estimators
+/// compute some all-medium paths and the path tracer the rest, so that no
+/// path is counted twice or missed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PathFilter {
+    /// Paths whose scattering vertices are all medium vertices, by length.
+    pub all_medium: LengthSet,
+    /// Every other path (with a surface vertex, or an emitter seen directly).
+    pub other: bool,
+}
+
+impl PathFilter {
+    /// Every path.
+    pub const ALL: PathFilter = PathFilter {
+        all_medium: LengthSet::ALL,
+        other: true,
+    };
+
+    /// Whether a path of `n` scattering vertices is included.
+    #[inline]
+    pub fn includes(&self, all_medium: bool, n: u32) -> bool {
+        if all_medium && n >= 1 {
+            self.all_medium.contains(n)
+        } else {
+            self.other
+        }
+    }
+}
+
 /// Path tracer settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PtConfig {
@@ -65,6 +164,8 @@ pub struct PtConfig {
     pub max_bounces: u32,
     /// Sampling of paths that end on area lights.
     pub strategy: LightStrategy,
+    /// Which paths of the class are added.
+    pub filter: PathFilter,
 }
 
 impl PtConfig {
@@ -74,6 +175,7 @@ impl PtConfig {
             class,
             max_bounces,
             strategy: LightStrategy::Mis,
+            filter: PathFilter::ALL,
         }
     }
 }
@@ -125,6 +227,7 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
         let mut l = Rgb::ZERO;
         let mut beta = Rgb::ONE;
         let mut vertices = 0u32;
+        let mut all_medium = true;
         let mut prev: Option<Prev> = None;
         loop {
             *rays += 1;
@@ -156,15 +259,20 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
                     .unwrap_or(crate::phase::Phase::Isotropic);
                 let x = ray.at(t);
                 let wi = ray.d;
-                l += beta
-                    * self.next_event(
-                        x,
-                        x,
-                        |w| Rgb::splat(phase.eval(wi, w)),
-                        |w| phase.eval(wi, w),
-                        rng,
-                        rays,
-                    );
+                if cfg.filter.includes(all_medium, vertices) {
+                    l += beta
+                        * self.next_event(
+                            x,
+                            x,
+                            |w| Rgb::splat(phase.eval(wi, w)),
+                            |w| phase.eval(wi, w),
+                            rng,
+                            rays,
+                        );
+                } else {
+                    // Keep the random stream aligned with unfiltered runs.
+                    skip_next_event(rng);
+                }
                 let wo = phase.sample(wi, rng.uniform2());
                 prev = Some(Prev {
                     x,
@@ -182,7 +290,7 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
                         PathClass::All => true,
                         PathClass::Medium => vertices >= 1,
                         PathClass::Single => vertices == 1,
-                    };
+                    } && cfg.filter.includes(all_medium, vertices);
                     let light_ref = &scene.lights[light as usize];
                     let le = light_ref.emitted(h.n, -ray.d);
                     if allowed && le != Rgb::ZERO {
@@ -205,21 +313,26 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
                         break;
                     }
                     vertices += 1;
+                    all_medium = false;
                     if vertices > cfg.max_bounces {
                         break;
                     }
                     let n = if h.n.dot(ray.d) < 0.0 { h.n } else { -h.n };
                     let origin = x + n * spawn_offset(x);
                     let f = albedo * INV_PI;
-                    l += beta
-                        * self.next_event(
-                            x,
-                            origin,
-                            |w| f * n.dot(w).max(0.0),
-                            |w| n.dot(w).max(0.0) * INV_PI,
-                            rng,
-                            rays,
-                        );
+                    if cfg.filter.other {
+                        l += beta
+                            * self.next_event(
+                                x,
+                                origin,
+                                |w| f * n.dot(w).max(0.0),
+                                |w| n.dot(w).max(0.0) * INV_PI,
+                                rng,
+                                rays,
+                            );
+                    } else {
+                        skip_next_event(rng);
+                    }
                     let wo = cosine_hemisphere(n, rng.uniform2());
                     beta *= albedo;
                     prev = Some(Prev {
@@ -283,5 +396,13 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             .as_ref()
             .map_or(Rgb::ONE, |m| m.transmittance(&shadow, dist));
         fv * ls.li * tr * (w / p_light)
+    }
+}
+
+/// Consumes the random numbers of one [`PathTracer::next_event`] call.
+#[inline]
+fn skip_next_event(rng: &mut Rng) {
+    for _ in 0..4 {
+        rng.uniform();
     }
 }

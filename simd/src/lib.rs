@@ -5,4 +5,5 @@
 //! packets and the BVH over photon-surface bounds live here as well.
 #![warn(missing_docs)]
 
+pub mod photon_bvh;
 pub mod scene_bvh;

@@ -33,8 +33,14 @@ fn to_oaabb(p: &Primitive) -> OAabb {
     OAabb::new(Vec3A::from(b.min - pad), Vec3A::from(b.max + pad))
 }
 
-/// An obvhs ray with a capped reciprocal direction.
+/// An obvhs ray over `[0, tmax]` with a capped reciprocal direction.
 pub fn obvhs_ray(ray: &Ray, tmax: f32) -> ORay {
+    obvhs_ray_segment(ray, 0.0, tmax)
+}
+
+/// The reciprocal of a direction, each component capped at ±1e18.
+#[inline]
+pub fn inv_dir(d: glam::Vec3) -> glam::Vec3 {
     let inv = |d: f32| {
         if d.abs() * INV_DIR_CAP < 1.0 {
             INV_DIR_CAP.copysign(d)
@@ -42,11 +48,16 @@ pub fn obvhs_ray(ray: &Ray, tmax: f32) -> ORay {
             1.0 / d
         }
     };
+    glam::Vec3::new(inv(d.x), inv(d.y), inv(d.z))
+}
+
+/// An obvhs ray over `[tmin, tmax]` with a capped reciprocal direction.
+pub fn obvhs_ray_segment(ray: &Ray, tmin: f32, tmax: f32) -> ORay {
     ORay {
         origin: Vec3A::from(ray.o),
         direction: Vec3A::from(ray.d),
-        inv_direction: Vec3A::new(inv(ray.d.x), inv(ray.d.y), inv(ray.d.z)),
-        tmin: 0.0,
+        inv_direction: Vec3A::from(inv_dir(ray.d)),
+        tmin,
         tmax,
     }
 }
@@ -54,11 +65,38 @@ pub fn obvhs_ray(ray: &Ray, tmax: f32) -> ORay {
 impl SceneBvh {
     /// Builds the BVH.
     pub fn new(prims: &[Primitive]) -> Self {
+        if prims.is_empty() {
+            return SceneBvh {
+                bvh: Bvh2::default(),
+                prims: Vec::new(),
+            };
+        }
         let boxes: Vec<OAabb> = prims.iter().map(to_oaabb).collect();
         let mut time = core::time::Duration::default();
         let bvh = build_bvh2(&boxes, BvhBuildParams::medium_build(), &mut time);
         let prims = bvh.primitive_indices.iter().map(|&i| prims[i as usize]).collect();
         SceneBvh { bvh, prims }
+    }
+
+    /// A BVH over the primitives that can block a segment whose end points
+    /// lie in the medium box `bounds`: those whose bounds reach into the
+    /// box's interior. Surfaces on the box's faces (the walls of a room the
+    /// medium fills) cannot, so shadow rays of moved photon segments skip them.
+    pub fn interior(prims: &[Primitive], bounds: Option<&psurf_core::geometry::Aabb>) -> Self {
+        match bounds {
+            None => Self::new(prims),
+            Some(b) => {
+                let inside: Vec<Primitive> = prims
+                    .iter()
+                    .filter(|p| {
+                        let pb = p.shape.bounds();
+                        pb.max.cmpgt(b.min).all() && pb.min.cmplt(b.max).all()
+                    })
+                    .copied()
+                    .collect();
+                Self::new(&inside)
+            }
+        }
     }
 
     /// The primitives, in BVH order.

@@ -1,6 +1,6 @@
 //! Shared helpers of psurf's integration tests.
 
-use psurf::render::{Budget, Image, RenderSettings, render};
+use psurf::render::{Image, Method, Passes, RenderSettings, render};
 use psurf::scene_file::{LoadedScene, load_str};
 use psurf_core::pt::PtConfig;
 use std::path::Path;
@@ -22,12 +22,47 @@ pub struct PassStats {
     pub se: Vec<[f64; 3]>,
     /// Mean over the whole image of each pass (for the image-mean test).
     pub image_means: Vec<f64>,
+    /// The passes' images.
+    pub images: Vec<Image>,
 }
 
 impl PassStats {
     /// Mean of the image mean over passes and its standard error.
     pub fn image_mean(&self) -> (f64, f64) {
         mean_se(&self.image_means)
+    }
+
+    /// Mean and standard error of the mean over pixels `[x0, x1) × [y0, y1)`
+    /// and channels, from the passes' region means: valid even when pixels
+    /// of one pass are correlated (photon estimators share their photons).
+    pub fn region(&self, x0: u32, y0: u32, x1: u32, y1: u32) -> (f64, f64) {
+        let w = self.width as usize;
+        let per_pass: Vec<f64> = self
+            .images
+            .iter()
+            .map(|im| {
+                let mut acc = 0.0;
+                for y in y0 as usize..y1 as usize {
+                    for x in x0 as usize..x1 as usize {
+                        acc += im.pixels[y * w + x].iter().map(|&v| v as f64).sum::<f64>();
+                    }
+                }
+                acc / (3 * (x1 - x0) * (y1 - y0)) as f64
+            })
+            .collect();
+        mean_se(&per_pass)
+    }
+
+    /// The image and its four quadrants (top-left, top-right, bottom-left,
+    /// bottom-right) as (mean, standard error).
+    pub fn regions(&self) -> Vec<(f64, f64)> {
+        let (w, h) = (self.width, self.height);
+        let mut out = vec![self.image_mean()];
+        for q in 0..4 {
+            let (qx, qy) = (q % 2, q / 2);
+            out.push(self.region(qx * w / 2, qy * h / 2, (qx + 1) * w / 2, (qy + 1) * h / 2));
+        }
+        out
     }
 }
 
@@ -39,19 +74,29 @@ pub fn mean_se(xs: &[f64]) -> (f64, f64) {
     (m, (var / n).sqrt())
 }
 
-/// Renders `passes` independent passes (seeds `seed0 + k`) of `spp` samples each.
+/// Renders `passes` independent passes (seeds `seed0 + k`) of `spp` samples each
+/// with the path tracer.
 pub fn render_passes(scene: &LoadedScene, pt: PtConfig, spp: u32, passes: u32, seed0: u64) -> PassStats {
+    render_passes_with(scene, &RenderSettings::pt(pt, spp, 0), passes, seed0)
+}
+
+/// Renders `passes` independent one-pass renders of `settings` with seeds `seed0 + k`.
+pub fn render_passes_with(scene: &LoadedScene, settings: &RenderSettings, passes: u32, seed0: u64) -> PassStats {
     let images: Vec<Image> = (0..passes)
         .map(|k| {
-            let settings = RenderSettings {
-                pt,
-                budget: Budget::Spp(spp),
+            let s = RenderSettings {
                 seed: seed0 + k as u64,
-                threads: 0,
+                passes: Passes::Count(1),
+                ..settings.clone()
             };
-            render(scene, &settings).expect("render").0
+            render(scene, &s).expect("render").0
         })
         .collect();
+    stats_of(&images)
+}
+
+/// Per-pixel statistics of independent images.
+pub fn stats_of(images: &[Image]) -> PassStats {
     let (w, h) = (images[0].width, images[0].height);
     let np = (w * h) as usize;
     let mut mean = vec![[0.0; 3]; np];
@@ -70,6 +115,31 @@ pub fn render_passes(scene: &LoadedScene, pt: PtConfig, spp: u32, passes: u32, s
         mean,
         se,
         image_means: images.iter().map(Image::mean).collect(),
+        images: images.to_vec(),
+    }
+}
+
+/// Photon-estimator settings: `estimator` with `photons` paths and `spp`
+/// camera samples per pass, only what the estimators compute.
+pub fn photon_settings(
+    pt: PtConfig,
+    estimator: &str,
+    combine: psurf_core::estimator::Combine,
+    photons: u32,
+    spp: u32,
+) -> RenderSettings {
+    let set = psurf_core::estimator::EstimatorSet::parse(estimator, combine, 0.02).expect("estimator");
+    RenderSettings {
+        pt,
+        method: Method::Photons {
+            set,
+            photons,
+            only: true,
+        },
+        spp,
+        passes: Passes::Count(1),
+        seed: 0,
+        threads: 0,
     }
 }
 

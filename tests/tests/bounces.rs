@@ -4,7 +4,7 @@
 //! at a rate bounded by the largest albedo in the scene (0.8 in the fog,
 //! 0.73 on the walls).
 
-use psurf::render::{Budget, RenderSettings, render};
+use psurf::render::{RenderSettings, render};
 use psurf::scene_file::{builtin_text, load_str};
 use psurf_core::pt::{PathClass, PtConfig};
 use std::path::Path;
@@ -21,10 +21,8 @@ fn max_bounces_mean_grows_and_converges() {
     let means: Vec<f64> = (0..=12)
         .map(|n| {
             let s = RenderSettings {
-                pt: PtConfig::new(PathClass::All, n),
-                budget: Budget::Spp(32),
-                seed,
                 threads: 0,
+                ..RenderSettings::pt(PtConfig::new(PathClass::All, n), 32, seed)
             };
             render(&scene, &s).unwrap().0.mean()
         })
@@ -58,10 +56,8 @@ fn medium_class_is_all_minus_surface_and_direct_paths() {
     let scene = small_room();
     let mean = |class| {
         let s = RenderSettings {
-            pt: PtConfig::new(class, 8),
-            budget: Budget::Spp(16),
-            seed: 7,
             threads: 0,
+            ..RenderSettings::pt(PtConfig::new(class, 8), 16, 7)
         };
         render(&scene, &s).unwrap().0.mean()
     };

@@ -1,6 +1,6 @@
 //! The image is the same bit for bit whatever the thread count.
 
-use psurf::render::{Budget, RenderSettings, render};
+use psurf::render::{RenderSettings, render};
 use psurf::scene_file::{builtin_text, load_str};
 use psurf_core::pt::{PathClass, PtConfig};
 use std::path::Path;
@@ -12,10 +12,8 @@ fn image_is_identical_across_thread_counts() {
         let scene = load_str(name, &text, Path::new(".")).unwrap();
         let img = |threads| {
             let s = RenderSettings {
-                pt: PtConfig::new(PathClass::All, 16),
-                budget: Budget::Spp(4),
-                seed: 9,
                 threads,
+                ..RenderSettings::pt(PtConfig::new(PathClass::All, 16), 4, 9)
             };
             render(&scene, &s).unwrap().0
         };
@@ -25,10 +23,8 @@ fn image_is_identical_across_thread_counts() {
         assert_eq!(a, c, "{name}: 1 vs 3 threads");
         // A different seed must change it (the comparison is not vacuous).
         let s = RenderSettings {
-            pt: PtConfig::default(),
-            budget: Budget::Spp(4),
-            seed: 10,
             threads: 2,
+            ..RenderSettings::pt(PtConfig::default(), 4, 10)
         };
         assert_ne!(a, render(&scene, &s).unwrap().0, "{name}: seed has no effect");
     }

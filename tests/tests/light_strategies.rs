@@ -12,35 +12,13 @@
 
 use psurf::scene_file::{LoadedScene, load_str};
 use psurf_core::pt::{LightStrategy, PathClass, PtConfig};
-use psurf_tests::{PassStats, render_passes};
+use psurf_tests::render_passes;
 use std::path::Path;
 
 const CAMERA: &str = r#""camera": {"position": [0, 1, 3.2], "look_at": [0, 0.9, 0], "up": [0, 1, 0], "fov_deg": 55, "resolution": [16, 16]}"#;
 const MEDIUM: &str = r#""medium": {"sigma_s": [0.5, 0.4, 0.3], "sigma_a": 0.1, "phase": {"type": "hg", "g": 0.4}, "bounds": {"min": [-2, 0, -2], "max": [2, 2.5, 2]}}"#;
 const FLOOR: &str =
     r#""surfaces": [{"type": "quad", "corner": [-2, 0, -2], "edge_u": [0, 0, 4], "edge_v": [4, 0, 0], "albedo": 0.6}]"#;
-
-/// (mean, standard error) of the whole image and of its four quadrants.
-/// Pixels use independent random streams, so region errors add in quadrature.
-fn regions(stats: &PassStats) -> Vec<(f64, f64)> {
-    let (w, h) = (stats.width as usize, stats.height as usize);
-    let mut out = vec![stats.image_mean()];
-    for q in 0..4 {
-        let (qx, qy) = (q % 2, q / 2);
-        let (mut m, mut v, mut n) = (0.0, 0.0, 0.0);
-        for y in qy * h / 2..(qy + 1) * h / 2 {
-            for x in qx * w / 2..(qx + 1) * w / 2 {
-                for c in 0..3 {
-                    m += stats.mean[y * w + x][c];
-                    v += stats.se[y * w + x][c].powi(2);
-                    n += 1.0;
-                }
-            }
-        }
-        out.push((m / n, v.sqrt() / n));
-    }
-    out
-}
 
 fn check(name: &str, scene: &LoadedScene, seed: u64) {
     for class in [PathClass::Single, PathClass::Medium, PathClass::All] {
@@ -49,7 +27,7 @@ fn check(name: &str, scene: &LoadedScene, seed: u64) {
                 strategy,
                 ..PtConfig::new(class, 4)
             };
-            regions(&render_passes(scene, pt, 32, 32, s))
+            render_passes(scene, pt, 32, 32, s).regions()
         };
         let mis = run(LightStrategy::Mis, seed);
         let dir = run(LightStrategy::DirectionOnly, seed + 1000);

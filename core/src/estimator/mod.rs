@@ -1,0 +1,290 @@
+//! Photon estimators: which exist, which paths each computes, the primitives
+//! built from photon paths, and their evaluation on camera-ray segments with
+//! MIS between the members of a set (estimators.md §3, §5, §6).
+//!
+//! An [`EstimatorSet`] is parsed from names such as `planes`, `planes:1,3`,
+//! `3-planes`, `beams`, `points` joined by `+`. The members of a set that
+//! holds more than one unbiased estimator are combined by the balance
+//! heuristic with each estimator's value as its pdf proxy (`mis`), or by the
+//! plain average over the members that can produce a path (`avg`).
+//!
+//! Every estimator merges on the first segment of the camera path, so it
+//! computes all-medium paths of some lengths (numbers of scattering
+//! vertices); [`EstimatorSet::coverage`] says which, and the path tracer
+//! computes the rest of the path class ([`crate::pt::PathFilter`]).
+
+pub mod beam;
+pub mod plane;
+pub mod point;
+
+use crate::geometry::Ray;
+use crate::medium::Medium;
+use crate::photon::{PhotonPaths, PhotonVertex};
+use crate::pt::{LengthSet, PathClass};
+use crate::scene::SceneGeometry;
+use crate::{Rgb, Vec3};
+use alloc::format;
+use alloc::string::String;
+use alloc::vec::Vec;
+
+/// One estimator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kind {
+    /// The (t_i, t_j)-plane, i > j ≥ 1; (2, 1) is the 0D photon plane of Bitterli & Jarosz 2017.
+    Plane {
+        /// Deeper integrated segment.
+        i: u8,
+        /// Shallower integrated segment.
+        j: u8,
+    },
+    /// Photon beams with a 1D box kernel of the set's radius (biased).
+    Beam,
+    /// Photon points, beam radiance estimate with a 3D box kernel of the set's radius (biased).
+    Point,
+}
+
+impl Kind {
+    /// The name `--estimator` takes for it.
+    pub fn name(&self) -> String {
+        match self {
+            Kind::Plane { i, j } => format!("planes:{j},{i}"),
+            Kind::Beam => "beams".into(),
+            Kind::Point => "points".into(),
+        }
+    }
+
+    /// Whether the estimator is unbiased.
+    pub fn unbiased(&self) -> bool {
+        matches!(self, Kind::Plane { .. })
+    }
+
+    /// The shortest path it computes.
+    pub fn min_length(&self) -> u32 {
+        match self {
+            Kind::Plane { i, .. } => *i as u32,
+            Kind::Beam | Kind::Point => 1,
+        }
+    }
+
+    /// How many virtual vertices past the end of the real photon path it uses.
+    pub fn virtual_depth(&self) -> u32 {
+        match self {
+            Kind::Plane { i, .. } => *i as u32,
+            Kind::Beam | Kind::Point => 0,
+        }
+    }
+}
+
+/// How the members of a set are combined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Combine {
+    /// Balance heuristic with the estimator values as pdf proxies.
+    Mis,
+    /// Plain average over the members that can produce the path.
+    Avg,
+}
+
+/// A set of estimators and how they combine.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EstimatorSet {
+    /// Members, without duplicates.
+    pub members: Vec<Kind>,
+    /// Combination rule.
+    pub combine: Combine,
+    /// Kernel radius of beams and points.
+    pub radius: f32,
+}
+
+/// The deepest plane index a set may use (paths store a few more vertices per level).
+pub const MAX_PLANE_INDEX: u8 = 8;
+
+impl EstimatorSet {
+    /// Parses `a+b+c`. Members are `planes` (= `planes:1,2`), `planes:I,J`
+    /// (any order, I ≠ J, both in 1..=8), `3-planes` (= `planes:1,2+planes:1,3+planes:2,3`),
+    /// `beams`, `points`. Biased estimators cannot be combined with others.
+    pub fn parse(spec: &str, combine: Combine, radius: f32) -> Result<Self, String> {
+        let mut members = Vec::new();
+        for tok in spec.split('+') {
+            let tok = tok.trim();
+            let add: Vec<Kind> = match tok {
+                "planes" => alloc::vec![Kind::Plane { i: 2, j: 1 }],
+                "3-planes" => alloc::vec![
+                    Kind::Plane { i: 2, j: 1 },
+                    Kind::Plane { i: 3, j: 1 },
+                    Kind::Plane { i: 3, j: 2 }
+                ],
+                "beams" => alloc::vec![Kind::Beam],
+                "points" => alloc::vec![Kind::Point],
+                _ => match tok.strip_prefix("planes:") {
+                    Some(rest) => {
+                        let parts: Vec<&str> = rest.split(',').collect();
+                        let nums: Option<Vec<u8>> = parts.iter().map(|p| p.trim().parse::<u8>().ok()).collect();
+                        match nums.as_deref() {
+                            Some([a, b])
+                                if a != b && (1..=MAX_PLANE_INDEX).contains(a) && (1..=MAX_PLANE_INDEX).contains(b) =>
+                            {
+                                alloc::vec![Kind::Plane {
+                                    i: *a.max(b),
+                                    j: *a.min(b)
+                                }]
+                            }
+                            _ => {
+                                return Err(format!(
+                                    "\"{tok}\": expected planes:I,J with two different integers in 1..={MAX_PLANE_INDEX}"
+                                ));
+                            }
+                        }
+                    }
+                    None => {
+                        return Err(format!(
+                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, beams, points, or a combination a+b"
+                        ));
+                    }
+                },
+            };
+            for k in add {
+                if !members.contains(&k) {
+                    members.push(k);
+                }
+            }
+        }
+        if members.len() > 1 && members.iter().any(|k| !k.unbiased()) {
+            return Err(format!(
+                "\"{spec}\": beams and points are biased baselines and render alone, not in a combination"
+            ));
+        }
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(format!("--radius: expected a positive number, found {radius}"));
+        }
+        Ok(EstimatorSet {
+            members,
+            combine,
+            radius,
+        })
+    }
+
+    /// The display name, e.g. `planes:1,2+planes:1,3`.
+    pub fn name(&self) -> String {
+        self.members.iter().map(Kind::name).collect::<Vec<_>>().join("+")
+    }
+
+    /// The all-medium path lengths the set computes within `class` and `max_bounces`.
+    pub fn coverage(&self, class: PathClass, max_bounces: u32) -> LengthSet {
+        let class_lengths = match class {
+            PathClass::Single => LengthSet::range(1, 1),
+            PathClass::Medium | PathClass::All => LengthSet::range(1, max_bounces),
+        };
+        self.members
+            .iter()
+            .fold(LengthSet::EMPTY, |s, k| {
+                s.union(LengthSet::range(k.min_length(), max_bounces))
+            })
+            .intersect(class_lengths)
+    }
+
+    /// Virtual vertices the photon tracer must keep.
+    pub fn virtual_depth(&self) -> u32 {
+        self.members.iter().map(Kind::virtual_depth).max().unwrap_or(0)
+    }
+
+    /// The plane members as (i, j).
+    fn planes(&self) -> impl Iterator<Item = (usize, (usize, usize))> + '_ {
+        self.members.iter().enumerate().filter_map(|(m, k)| match k {
+            Kind::Plane { i, j } => Some((m, (*i as usize, *j as usize))),
+            _ => None,
+        })
+    }
+}
+
+/// The primitives of one photon pass, by type.
+#[derive(Clone, Debug, Default)]
+pub struct Primitives {
+    /// (t_i, t_j)-planes.
+    pub planes: Vec<plane::PlanePrim>,
+    /// Beams.
+    pub beams: Vec<beam::BeamPrim>,
+    /// Points.
+    pub points: Vec<point::PointPrim>,
+}
+
+impl Primitives {
+    /// Total count.
+    pub fn len(&self) -> usize {
+        self.planes.len() + self.beams.len() + self.points.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Builds every primitive of `set` from the photon paths, for merge lengths in `coverage`.
+/// Weights are divided by the number of traced paths.
+pub fn build_primitives(set: &EstimatorSet, paths: &PhotonPaths, medium: &Medium, coverage: LengthSet) -> Primitives {
+    let mut prims = Primitives::default();
+    let inv_n = 1.0 / paths.traced.max(1) as f32;
+    for p in 0..paths.len() {
+        let base = paths.starts[p] as usize;
+        let path = paths.path(p);
+        for (member, kind) in set.members.iter().enumerate() {
+            match *kind {
+                Kind::Plane { i, j } => plane::build(
+                    path,
+                    base,
+                    member as u8,
+                    i as usize,
+                    j as usize,
+                    medium,
+                    coverage,
+                    inv_n,
+                    &mut prims.planes,
+                ),
+                Kind::Beam => beam::build(path, medium, set.radius, coverage, inv_n, &mut prims.beams),
+                Kind::Point => point::build(path, medium, set.radius, coverage, inv_n, &mut prims.points),
+            }
+        }
+    }
+    prims
+}
+
+/// What evaluating a primitive on a camera segment needs.
+pub struct EvalContext<'a, G: SceneGeometry + ?Sized> {
+    /// The estimator set.
+    pub set: &'a EstimatorSet,
+    /// The medium.
+    pub medium: &'a Medium,
+    /// All photon vertices (primitives refer to them by index).
+    pub vertices: &'a [PhotonVertex],
+    /// Scene geometry, for shadow rays of moved photon segments.
+    pub geometry: &'a G,
+}
+
+/// A camera-ray segment in the medium: `ray.o + s ray.d`, `s ∈ (s_min, s_max)`;
+/// the medium starts at `s_enter` along the ray (for transmittance).
+#[derive(Clone, Copy, Debug)]
+pub struct Segment {
+    /// The camera ray (unit direction).
+    pub ray: Ray,
+    /// Start of the medium interval.
+    pub s_min: f32,
+    /// End of the medium interval (at most the first surface).
+    pub s_max: f32,
+    /// Where the medium starts along the ray.
+    pub s_enter: f32,
+}
+
+impl<G: SceneGeometry + ?Sized> EvalContext<'_, G> {
+    /// Camera-segment transmittance from the medium entry to `s`.
+    #[inline]
+    pub fn camera_transmittance(&self, seg: &Segment, s: f32) -> Rgb {
+        self.medium.transmittance_along((s - seg.s_enter).max(0.0))
+    }
+
+    /// Whether the open segment from `p` along unit `dir` of length `len` is unoccluded.
+    #[inline]
+    pub fn visible(&self, p: Vec3, dir: Vec3, len: f32, rays: &mut u64) -> bool {
+        *rays += 1;
+        !self.geometry.occluded(&Ray::new(p, dir), len)
+    }
+}

@@ -1,0 +1,354 @@
+//! (t_i, t_j)-planes: shift the lengths of photon segments i and j (i > j);
+//! the merge vertex sweeps the parallelogram x_i + Σ_{k≠i,j} t_k ω_k + a ω_i + b ω_j
+//! (estimators.md §3.1). (t_1, t_2) is the 0D photon plane of Bitterli & Jarosz 2017.
+//!
+//! Survival form: a ∈ [0, min(t̂_i, t_vis)] (the sampled length bounds the
+//! transmittance, the visible part bounds occlusion from the unmoved x_i),
+//! b ∈ [0, t̂_j]; every moved vertex must lie in the medium and every moved
+//! segment is re-connected with a shadow ray. Per hit
+//!
+//! ```text
+//! C = W · S(a) S(b) · ρ(ω_1 · -d) · T_cam(s) / J,   J = |(ω_i × ω_j) · d|,
+//! W = β_i⁺ σ_s^i Π_{k<i, k≠j} [T/p](t_k) / N
+//! ```
+//!
+//! with S the chromatic survival correction (1 in gray media).
+
+use super::{EvalContext, Kind, Segment};
+use crate::geometry::Aabb;
+use crate::medium::Medium;
+use crate::photon::PhotonVertex;
+use crate::pt::LengthSet;
+use crate::scene::SceneGeometry;
+use crate::{Rgb, Vec3};
+use alloc::vec::Vec;
+
+/// Hits with J = |(ω_i × ω_j)·d| below this are dropped. J is a sine, and
+/// in f32 the determinant of the 3×3 system carries a rounding error of
+/// about 1e-7 relative to the edge lengths, so smaller values are noise.
+/// For a ray direction spread over the sphere the dropped set has probability
+/// O(1e-6), and since the hit probability is ∝ J while the value is ∝ 1/J,
+/// it holds an O(1e-6) fraction of the plane's expected value: that is the
+/// bias bound. MIS partners (other planes) carry these paths instead.
+pub const PLANE_MIN_SIN: f32 = 1.0e-6;
+
+/// The deepest segment index a plane path view holds.
+const MAX_K: usize = super::MAX_PLANE_INDEX as usize;
+
+/// A (t_i, t_j)-plane primitive.
+#[derive(Clone, Copy, Debug)]
+pub struct PlanePrim {
+    /// Corner at a = a0, b = 0.
+    pub o: Vec3,
+    /// Edge along ω_i, of length `len_a`.
+    pub e_a: Vec3,
+    /// Edge along ω_j, of length `len_b`.
+    pub e_b: Vec3,
+    /// a at the corner: where the medium starts along segment i.
+    pub a0: f32,
+    /// Extent of a past `a0`.
+    pub len_a: f32,
+    /// Extent of b.
+    pub len_b: f32,
+    /// Ray-independent weight W.
+    pub weight: Rgb,
+    /// Index of the merge vertex x_0 in the photon vertex array.
+    pub vertex: u32,
+    /// Which member of the estimator set built it.
+    pub member: u8,
+    /// Number of scattering vertices of the paths it makes (x_0's index from the light).
+    pub length: u8,
+}
+
+/// The part of a plane the intersection test reads, kept apart from the
+/// rest so that the primitives a ray is tested against stay compact (40 bytes).
+#[derive(Clone, Copy, Debug)]
+#[repr(C)]
+pub struct PlaneHot {
+    /// Corner.
+    pub o: Vec3,
+    /// First edge.
+    pub e_a: Vec3,
+    /// Second edge.
+    pub e_b: Vec3,
+    /// Determinants at or below this are dropped: [`PLANE_MIN_SIN`] × the edge lengths.
+    pub min_det: f32,
+}
+
+/// Where a camera ray crosses a plane: `o + u e_a + v e_b = ray.o + s d`.
+#[derive(Clone, Copy, Debug)]
+pub struct PlaneHit {
+    /// Parameter along `e_a`, in [0, 1].
+    pub u: f32,
+    /// Parameter along `e_b`, in [0, 1].
+    pub v: f32,
+    /// Distance along the camera ray.
+    pub s: f32,
+    /// `e_a · (d × e_b)`.
+    pub det: f32,
+}
+
+/// The ray–parallelogram test (Möller–Trumbore without the triangle bound)
+/// on the open segment `(s_min, s_max)`.
+#[inline(always)]
+pub fn intersect(h: &PlaneHot, ray: &crate::geometry::Ray, s_min: f32, s_max: f32) -> Option<PlaneHit> {
+    let d = ray.d;
+    let pvec = d.cross(h.e_b);
+    let det = h.e_a.dot(pvec);
+    if !(det.abs() > h.min_det) {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let tvec = ray.o - h.o;
+    let u = tvec.dot(pvec) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let qvec = tvec.cross(h.e_a);
+    let v = d.dot(qvec) * inv;
+    if !(0.0..=1.0).contains(&v) {
+        return None;
+    }
+    let s = h.e_b.dot(qvec) * inv;
+    (s > s_min && s < s_max).then_some(PlaneHit { u, v, s, det })
+}
+
+impl PlanePrim {
+    /// The data the intersection test reads.
+    pub fn hot(&self) -> PlaneHot {
+        PlaneHot {
+            o: self.o,
+            e_a: self.e_a,
+            e_b: self.e_b,
+            min_det: PLANE_MIN_SIN * self.len_a * self.len_b,
+        }
+    }
+
+    /// Bounding box of the parallelogram.
+    pub fn bounds(&self) -> Aabb {
+        let c = [
+            self.o,
+            self.o + self.e_a,
+            self.o + self.e_b,
+            self.o + self.e_a + self.e_b,
+        ];
+        let mut b = Aabb::new(c[0], c[0]);
+        for p in &c[1..] {
+            b.min = b.min.min(*p);
+            b.max = b.max.max(*p);
+        }
+        b
+    }
+}
+
+/// Builds the (t_i, t_j)-planes of one photon path (`base` = index of its
+/// first vertex in the global array) for every merge length in `coverage`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn build(
+    path: &[PhotonVertex],
+    base: usize,
+    member: u8,
+    i: usize,
+    j: usize,
+    medium: &Medium,
+    coverage: LengthSet,
+    inv_n: f32,
+    out: &mut Vec<PlanePrim>,
+) {
+    for m in i..path.len() {
+        if !coverage.contains(m as u32) {
+            continue;
+        }
+        let xi = &path[m - i];
+        if !xi.is_real() {
+            continue;
+        }
+        let a_max = xi.t_hat.min(xi.t_vis);
+        let len_b = path[m - j].t_hat;
+        if !(a_max > xi.t_enter && a_max.is_finite() && len_b > 0.0 && len_b.is_finite()) {
+            continue;
+        }
+        let mut o = xi.pos + xi.dir * xi.t_enter;
+        let mut weight = xi.beta * inv_n;
+        for k in 1..i {
+            weight *= medium.sigma_s;
+            if k != j {
+                let v = &path[m - k];
+                o += v.dir * v.t_hat;
+                weight *= v.seg_weight;
+            }
+        }
+        weight *= medium.sigma_s;
+        if !(weight.is_finite() && weight.max_element() > 0.0 && o.is_finite()) {
+            continue;
+        }
+        let len_a = a_max - xi.t_enter;
+        out.push(PlanePrim {
+            o,
+            e_a: xi.dir * len_a,
+            e_b: path[m - j].dir * len_b,
+            a0: xi.t_enter,
+            len_a,
+            len_b,
+            weight,
+            vertex: m as u32 + base as u32,
+            member,
+            length: m as u8,
+        });
+    }
+}
+
+/// The geometry of a found path that the MIS proxies need: its length `n`,
+/// and for segments k = 1..=depth (1 ends at the merge vertex) the unit
+/// direction and the in-medium length.
+#[derive(Clone, Copy, Debug)]
+pub struct PathView {
+    /// Number of scattering vertices.
+    pub n: usize,
+    /// How many segments `dirs` and `lens` hold (index 0 unused).
+    pub depth: usize,
+    /// Directions ω_k.
+    pub dirs: [Vec3; MAX_K + 1],
+    /// In-medium lengths t_k.
+    pub lens: [f32; MAX_K + 1],
+    /// Camera ray direction.
+    pub d: Vec3,
+}
+
+/// The MIS weight of plane member `own` for the path `z`, among the plane
+/// members of `set` that can produce it (those with i ≤ n). Balance
+/// heuristic with p̂_(i,j) = Π_{k ≤ D, k ∉ {i,j}} p_t(t_k) · |(ω_i × ω_j)·d|
+/// (estimators.md §5 (b), generalized; D = the deepest applicable i), or
+/// the plain average. Falls back to the average if every proxy is zero.
+pub fn mis_weight(set: &super::EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> f32 {
+    let applicable = || set.planes().filter(|(_, (i, _))| *i <= z.n);
+    let count = applicable().count();
+    if count <= 1 {
+        return 1.0;
+    }
+    if set.combine == super::Combine::Avg {
+        return 1.0 / count as f32;
+    }
+    let depth = applicable().map(|(_, (i, _))| i).max().unwrap_or(0);
+    debug_assert!(depth <= z.depth);
+    let mut pdf = [0.0f32; MAX_K + 1];
+    for k in 1..=depth {
+        pdf[k] = medium.distance_pdf(z.lens[k]);
+    }
+    let proxy = |(i, j): (usize, usize)| {
+        let mut p = z.dirs[i].cross(z.dirs[j]).dot(z.d).abs();
+        for (k, pk) in pdf.iter().enumerate().take(depth + 1).skip(1) {
+            if k != i && k != j {
+                p *= pk;
+            }
+        }
+        p
+    };
+    let mut own_p = 0.0;
+    let mut sum = 0.0;
+    for (m, ij) in applicable() {
+        let p = proxy(ij);
+        sum += p;
+        if m == own {
+            own_p = p;
+        }
+    }
+    if sum > 0.0 && sum.is_finite() {
+        own_p / sum
+    } else {
+        1.0 / count as f32
+    }
+}
+
+/// The contribution of a plane hit (from [`intersect`]) to the radiance
+/// arriving along the camera segment: re-connects the moved photon chain,
+/// and applies the MIS weight when the set has several members.
+pub fn shade<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    p: &PlanePrim,
+    hit: PlaneHit,
+    seg: &Segment,
+    rays: &mut u64,
+) -> Rgb {
+    let ray = &seg.ray;
+    let d = ray.d;
+    let PlaneHit { u, v, s, det } = hit;
+    let jac = det.abs() / (p.len_a * p.len_b);
+    let Kind::Plane { i, j } = ctx.set.members[p.member as usize] else {
+        return Rgb::ZERO;
+    };
+    let (i, j) = (i as usize, j as usize);
+    let m = p.vertex as usize;
+    let verts = ctx.vertices;
+    let a = p.a0 + u * p.len_a;
+    let b = v * p.len_b;
+    let y0 = ray.at(s);
+
+    let medium = ctx.medium;
+    // ω_1, the direction arriving at the merge vertex: for j = 1 it is the
+    // plane's own edge, so (t_1, t_i)-planes need no photon-vertex lookup.
+    let w1 = if j == 1 { p.e_b / p.len_b } else { verts[m - 1].dir };
+    if i == 2 {
+        // x'_1 = y0 - b ω_1, then trace back to it from the hit point.
+        if !medium.contains(y0 - w1 * b) || !ctx.visible(y0, -w1, b, rays) {
+            return Rgb::ZERO;
+        }
+    } else {
+        // Re-connect the moved chain x'_{i-1} … x'_1 → y0.
+        let xi = &verts[m - i];
+        let mut x = xi.pos + xi.dir * a;
+        for k in (1..i).rev() {
+            if !medium.contains(x) {
+                return Rgb::ZERO;
+            }
+            let w = verts[m - k].dir;
+            let len = if k == j { b } else { verts[m - k].t_hat };
+            // The last moved segment is traced back from the hit point, which is exact.
+            let visible = if k == 1 {
+                ctx.visible(y0, -w, len, rays)
+            } else {
+                ctx.visible(x, w, len, rays)
+            };
+            if !visible {
+                return Rgb::ZERO;
+            }
+            x += w * len;
+        }
+    }
+
+    let mut c = p.weight * (medium.phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, s);
+    if !medium.is_gray() {
+        c *= medium.survival_weight(a - p.a0) * medium.survival_weight(b);
+    }
+    if ctx.set.members.len() > 1 {
+        let n = p.length as usize;
+        let mut z = PathView {
+            n,
+            depth: 0,
+            dirs: [Vec3::ZERO; MAX_K + 1],
+            lens: [0.0; MAX_K + 1],
+            d,
+        };
+        let depth = ctx
+            .set
+            .planes()
+            .map(|(_, (ii, _))| ii)
+            .filter(|&ii| ii <= m)
+            .max()
+            .unwrap_or(i);
+        z.depth = depth;
+        for k in 1..=depth {
+            let vk = &verts[m - k];
+            z.dirs[k] = vk.dir;
+            z.lens[k] = if k == i {
+                a - p.a0
+            } else if k == j {
+                b
+            } else {
+                vk.t_hat - vk.t_enter
+            };
+        }
+        c *= mis_weight(ctx.set, p.member as usize, &z, medium);
+    }
+    c
+}
