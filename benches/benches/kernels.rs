@@ -6,7 +6,10 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use psurf::scene_file::load;
 use psurf_core::Vec3;
+use psurf_core::estimator::plane::{self, PlanePrim};
 use psurf_core::geometry::Ray;
+use psurf_core::sampling::uniform_sphere;
+use psurf_simd::photon_bvh::{PHOTON_BUILD, PrimBvh};
 use psurf_core::phase::Phase;
 use psurf_core::pt::{PathClass, PathTracer, PtConfig};
 use psurf_core::rng::Rng;
@@ -70,5 +73,61 @@ fn path_tracer(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, phase, path_tracer);
+fn random_planes(n: usize, seed: u64) -> Vec<PlanePrim> {
+    let mut rng = Rng::new(seed, 0);
+    (0..n)
+        .map(|_| {
+            let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0 - 1.0;
+            let (la, lb) = (0.05 + rng.uniform(), 0.05 + rng.uniform());
+            PlanePrim {
+                o,
+                e_a: uniform_sphere(rng.uniform2()) * la,
+                e_b: uniform_sphere(rng.uniform2()) * lb,
+                a0: 0.0,
+                len_a: la,
+                len_b: lb,
+                weight: Vec3::ONE,
+                vertex: 0,
+                member: 0,
+                length: 2,
+            }
+        })
+        .collect()
+}
+
+fn planes(c: &mut Criterion) {
+    let mut g = c.benchmark_group("plane");
+    let prims = random_planes(N, 3);
+    let hot: Vec<_> = prims.iter().map(PlanePrim::hot).collect();
+    let mut rng = Rng::new(4, 0);
+    let rays: Vec<Ray> = (0..64)
+        .map(|_| Ray::new(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5, uniform_sphere(rng.uniform2())))
+        .collect();
+    g.throughput(Throughput::Elements((N * rays.len()) as u64));
+    g.bench_function("intersect_scalar", |b| {
+        b.iter(|| {
+            let mut hits = 0u32;
+            for r in &rays {
+                for h in &hot {
+                    hits += plane::intersect(black_box(h), r, 0.0, 4.0).is_some() as u32;
+                }
+            }
+            hits
+        })
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("photon_bvh");
+    g.sample_size(10);
+    for n in [100_000usize, 1_000_000] {
+        let prims = random_planes(n, 5);
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_function(format!("build_planes_{n}"), |b| {
+            b.iter(|| PrimBvh::new(black_box(prims.clone()), PlanePrim::bounds, PHOTON_BUILD).len())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, phase, path_tracer, planes);
 criterion_main!(benches);

@@ -1,7 +1,7 @@
 //! `psurf`: render scenes with homogeneous participating media.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use psurf::output::{write_exr, write_png};
+use psurf::output::{read_exr, write_exr, write_png};
 use psurf::render::{Method, Passes, RenderSettings, coverage, render};
 use psurf::scene_file::{self, BUILTIN, DEFAULT_SCENE};
 use psurf_core::estimator::{Combine, EstimatorSet};
@@ -93,6 +93,9 @@ enum Command {
         /// Do not write the PNG preview.
         #[arg(long)]
         no_png: bool,
+        /// A reference image (EXR of the same size): print the error against it.
+        #[arg(long, value_name = "REF.exr")]
+        reference: Option<PathBuf>,
         /// Exposure of the PNG preview in stops.
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         exposure: f32,
@@ -150,7 +153,12 @@ fn run(cli: Cli) -> Result<(), Failure> {
             png,
             no_png,
             exposure,
+            reference,
         } => {
+            let reference = match &reference {
+                Some(p) => Some(read_exr(p).map_err(|e| Failure(2, format!("--reference: {e}")))?),
+                None => None,
+            };
             let method = if estimator == "pt" {
                 if only {
                     return Err(Failure(2, "--only: needs a photon estimator, not pt".into()));
@@ -217,6 +225,21 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 threads,
             };
             let planned = coverage(&settings);
+            if let Some(r) = &reference {
+                let cam = &loaded.scene.camera;
+                if (r.width, r.height) != (cam.width, cam.height) {
+                    return Err(Failure(
+                        2,
+                        format!(
+                            "--reference: the image is {}x{}, the scene renders {}x{}",
+                            r.width, r.height, cam.width, cam.height
+                        ),
+                    ));
+                }
+                if r.pixels.iter().flatten().any(|v| !v.is_finite()) {
+                    return Err(Failure(2, "--reference: the image has NaN or infinite pixels".into()));
+                }
+            }
             let (img, stats) = render(&loaded, &settings).map_err(|e| Failure(1, e))?;
             let cam = &loaded.scene.camera;
             let secs = stats.elapsed.as_secs_f64();
@@ -301,6 +324,17 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 eprintln!(
                     "warning: {} camera samples were not finite and were dropped",
                     stats.non_finite
+                );
+            }
+            if let Some(r) = &reference {
+                let e = psurf::output::error_against(&img, r);
+                println!(
+                    "error:      relMSE {:.4e}, MSE {:.4e}, mean {:.6} vs reference {:.6} (bias {:+.3}%)",
+                    e.rel_mse,
+                    e.mse,
+                    e.mean,
+                    e.reference_mean,
+                    100.0 * (e.mean / e.reference_mean - 1.0)
                 );
             }
             write_exr(&out, &img).map_err(|e| Failure(1, e))?;

@@ -79,3 +79,35 @@ pub fn write_png(path: &Path, img: &Image, exposure: f32) -> Result<(), String> 
         writer.finish().map_err(|e| e.to_string())
     })
 }
+
+/// Error of an image against a reference of the same size.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImageError {
+    /// Mean over pixels and channels of (x - r)² / (r² + 0.01).
+    pub rel_mse: f64,
+    /// Mean over pixels and channels of (x - r)².
+    pub mse: f64,
+    /// Mean of the image.
+    pub mean: f64,
+    /// Mean of the reference.
+    pub reference_mean: f64,
+}
+
+/// The error of `img` against `reference` (same size).
+pub fn error_against(img: &Image, reference: &Image) -> ImageError {
+    let (mut rel, mut mse) = (0.0, 0.0);
+    for (p, r) in img.pixels.iter().zip(&reference.pixels) {
+        for c in 0..3 {
+            let (x, r) = (p[c] as f64, r[c] as f64);
+            mse += (x - r) * (x - r);
+            rel += (x - r) * (x - r) / (r * r + 0.01);
+        }
+    }
+    let n = (3 * img.pixels.len()).max(1) as f64;
+    ImageError {
+        rel_mse: rel / n,
+        mse: mse / n,
+        mean: img.mean(),
+        reference_mean: reference.mean(),
+    }
+}

@@ -149,3 +149,45 @@ fn scenes_lists_and_dumps_builtins() {
         assert_eq!(a.scene.lights.len(), b.scene.lights.len());
     }
 }
+
+#[test]
+fn photon_estimators_render_and_report_the_split() {
+    let dir = temp_dir("photons");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    for (est, extra) in [
+        ("planes", &["--only"][..]),
+        ("3-planes", &["--combine", "avg"]),
+        ("planes:1,3+planes:2,3", &[]),
+        ("beams", &["--radius", "0.05"]),
+        ("points", &["--radius", "0.1"]),
+    ] {
+        let mut args = vec!["render", "tiny.json", "--estimator", est, "--paths", "medium", "--photons", "300"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--passes", "2", "--spp", "1", "--out", "e.exr", "--no-png"]);
+        let out = psurf(&args, &dir);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{est}: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+        assert!(stdout.contains("split:") && stdout.contains("2 passes"), "{est}: {stdout}");
+        let img = psurf::output::read_exr(&dir.join("e.exr")).unwrap();
+        assert!(img.pixels.iter().flatten().all(|v| v.is_finite()), "{est}: non-finite pixels");
+        assert!(img.mean() > 0.0, "{est}: black image");
+    }
+}
+
+#[test]
+fn bad_estimator_arguments_exit_2() {
+    let dir = temp_dir("bad-est");
+    for args in [
+        &["render", "--estimator", "planes:1,1"][..],
+        &["render", "--estimator", "planes:0,2"],
+        &["render", "--estimator", "beams+planes"],
+        &["render", "--estimator", "planes", "--photons", "0"],
+        &["render", "--estimator", "beams", "--radius", "0"],
+        &["render", "--only"],
+        &["render", "--passes", "0"],
+        &["render", "--max-bounces", "500"],
+    ] {
+        let out = psurf(args, &dir);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    }
+}

@@ -92,25 +92,19 @@ pub struct PlaneHit {
 /// on the open segment `(s_min, s_max)`.
 #[inline(always)]
 pub fn intersect(h: &PlaneHot, ray: &crate::geometry::Ray, s_min: f32, s_max: f32) -> Option<PlaneHit> {
+    // Computed without early exits: one well-predicted branch at the end is
+    // cheaper than three data-dependent ones (most tests miss).
     let d = ray.d;
     let pvec = d.cross(h.e_b);
     let det = h.e_a.dot(pvec);
-    if !(det.abs() > h.min_det) {
-        return None;
-    }
-    let inv = 1.0 / det;
     let tvec = ray.o - h.o;
-    let u = tvec.dot(pvec) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
     let qvec = tvec.cross(h.e_a);
+    let inv = 1.0 / det;
+    let u = tvec.dot(pvec) * inv;
     let v = d.dot(qvec) * inv;
-    if !(0.0..=1.0).contains(&v) {
-        return None;
-    }
     let s = h.e_b.dot(qvec) * inv;
-    (s > s_min && s < s_max).then_some(PlaneHit { u, v, s, det })
+    let ok = (det.abs() > h.min_det) & (u >= 0.0) & (u <= 1.0) & (v >= 0.0) & (v <= 1.0) & (s > s_min) & (s < s_max);
+    ok.then_some(PlaneHit { u, v, s, det })
 }
 
 impl PlanePrim {

@@ -1,0 +1,165 @@
+//! The machinery every photon estimator shares: MIS weights that sum to one,
+//! and a photon-primitive BVH that finds every crossing exactly once.
+
+use psurf_core::Vec3;
+use psurf_core::estimator::plane::{self, PathView, PlanePrim};
+use psurf_core::estimator::{Combine, EstimatorSet, Segment};
+use psurf_core::geometry::Ray;
+use psurf_core::medium::Medium;
+use psurf_core::phase::Phase;
+use psurf_core::rng::Rng;
+use psurf_core::sampling::uniform_sphere;
+use psurf_simd::photon_bvh::{PHOTON_BUILD, PrimBvh};
+
+fn random_view(rng: &mut Rng, n: usize) -> PathView {
+    let mut z = PathView {
+        n,
+        depth: n.min(8),
+        dirs: [Vec3::ZERO; 9],
+        lens: [0.0; 9],
+        d: uniform_sphere(rng.uniform2()),
+    };
+    for k in 1..=z.depth {
+        z.dirs[k] = uniform_sphere(rng.uniform2());
+        z.lens[k] = -(1.0 - rng.uniform()).ln() * 2.0;
+    }
+    z
+}
+
+#[test]
+fn mis_weights_sum_to_one() {
+    let media = [
+        Medium::new(Vec3::splat(0.4), Vec3::splat(0.1), Phase::Isotropic, None),
+        Medium::new(Vec3::new(0.1, 1.0, 10.0), Vec3::new(0.0, 0.5, 1.0), Phase::Isotropic, None),
+    ];
+    let sets = [
+        "3-planes",
+        "planes:1,2+planes:1,3",
+        "planes:2,3+planes:1,4+planes:3,4",
+        "planes:1,2+planes:1,3+planes:2,3+planes:1,4+planes:2,4+planes:3,4",
+        "planes:5,6+planes:1,2",
+    ];
+    let seed = 5;
+    let mut rng = Rng::new(seed, 0);
+    for spec in sets {
+        for combine in [Combine::Mis, Combine::Avg] {
+            let set = EstimatorSet::parse(spec, combine, 0.1).unwrap();
+            for medium in &media {
+                for trial in 0..500 {
+                    let n = 1 + (rng.next_u32() % 8) as usize;
+                    let z = random_view(&mut rng, n);
+                    let applicable: Vec<usize> = set
+                        .members
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, k)| k.min_length() as usize <= n)
+                        .map(|(m, _)| m)
+                        .collect();
+                    if applicable.is_empty() {
+                        continue;
+                    }
+                    let weights: Vec<f32> = applicable.iter().map(|&m| plane::mis_weight(&set, m, &z, medium)).collect();
+                    let sum: f32 = weights.iter().sum();
+                    assert!(
+                        weights.iter().all(|w| w.is_finite() && *w >= 0.0) && (sum - 1.0).abs() < 1e-5,
+                        "seed {seed}, {spec} {combine:?}, trial {trial}, n = {n}: weights {weights:?} sum to {sum}"
+                    );
+                    if combine == Combine::Avg {
+                        for w in &weights {
+                            assert!((w - 1.0 / weights.len() as f32).abs() < 1e-6);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn mis_weight_vanishes_where_a_plane_is_singular() {
+    // A camera ray in the span of ω_1, ω_2 makes the (t_1, t_2)-plane
+    // singular (J = 0); MIS hands the path to the other planes.
+    let set = EstimatorSet::parse("3-planes", Combine::Mis, 0.1).unwrap();
+    let medium = Medium::new(Vec3::splat(0.4), Vec3::splat(0.1), Phase::Isotropic, None);
+    let mut z = PathView {
+        n: 3,
+        depth: 3,
+        dirs: [Vec3::ZERO; 9],
+        lens: [0.0; 9],
+        d: Vec3::ZERO,
+    };
+    z.dirs[1] = Vec3::X;
+    z.dirs[2] = Vec3::Y;
+    z.dirs[3] = Vec3::new(0.3, -0.2, 0.93).normalize();
+    z.lens[1..4].copy_from_slice(&[0.5, 1.0, 2.0]);
+    z.d = Vec3::new(0.6, 0.8, 0.0);
+    let w12 = plane::mis_weight(&set, 0, &z, &medium);
+    assert!(w12.abs() < 1e-6, "(t1,t2) weight {w12} for a ray in its plane");
+    let w_other = plane::mis_weight(&set, 1, &z, &medium) + plane::mis_weight(&set, 2, &z, &medium);
+    assert!((w_other - 1.0).abs() < 1e-5);
+}
+
+fn random_plane(rng: &mut Rng) -> PlanePrim {
+    let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 10.0 - 5.0;
+    let (la, lb) = (0.05 + 3.0 * rng.uniform(), 0.05 + 3.0 * rng.uniform());
+    PlanePrim {
+        o,
+        e_a: uniform_sphere(rng.uniform2()) * la,
+        e_b: uniform_sphere(rng.uniform2()) * lb,
+        a0: 0.0,
+        len_a: la,
+        len_b: lb,
+        weight: Vec3::ONE,
+        vertex: 0,
+        member: 0,
+        length: 2,
+    }
+}
+
+#[test]
+fn photon_bvh_finds_every_crossing_exactly_once() {
+    let seed = 77;
+    let mut rng = Rng::new(seed, 1);
+    for &count in &[1usize, 7, 500, 20_000] {
+        let prims: Vec<PlanePrim> = (0..count).map(|_| random_plane(&mut rng)).collect();
+        let bvh = PrimBvh::new(prims.clone(), PlanePrim::bounds, PHOTON_BUILD);
+        assert_eq!(bvh.len(), count);
+        let hot: Vec<_> = bvh.prims.iter().map(PlanePrim::hot).collect();
+        let brute_hot: Vec<_> = prims.iter().map(PlanePrim::hot).collect();
+        let mut total_hits = 0;
+        for r in 0..300 {
+            // Coherent, incoherent and axis-parallel rays, finite segments.
+            let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 14.0 - 7.0;
+            let d = match r % 3 {
+                0 => uniform_sphere(rng.uniform2()),
+                1 => [Vec3::X, Vec3::NEG_Y, Vec3::Z][(r / 3) % 3],
+                _ => (Vec3::new(1.0, 1e-9, -1e-8) * if r % 2 == 0 { 1.0 } else { -1.0 }).normalize(),
+            };
+            let seg = Segment {
+                ray: Ray::new(o, d),
+                s_min: 0.5 * rng.uniform(),
+                s_max: 2.0 + 10.0 * rng.uniform(),
+                s_enter: 0.0,
+            };
+            // Brute force: crossings by the exact test over the original list,
+            // identified by their hit distance (primitives are random, so distinct).
+            let mut expected: Vec<f32> = brute_hot
+                .iter()
+                .filter_map(|h| plane::intersect(h, &seg.ray, seg.s_min, seg.s_max).map(|x| x.s))
+                .collect();
+            let mut found = Vec::new();
+            bvh.for_each_candidate(&seg, |i| {
+                if let Some(x) = plane::intersect(&hot[i], &seg.ray, seg.s_min, seg.s_max) {
+                    found.push(x.s);
+                }
+            });
+            expected.sort_by(f32::total_cmp);
+            found.sort_by(f32::total_cmp);
+            assert_eq!(found, expected, "seed {seed}, {count} planes, ray {r}: BVH crossings differ from brute force");
+            total_hits += found.len();
+        }
+        if count >= 500 {
+            assert!(total_hits > 100, "too few crossings ({total_hits}) for the test to mean much");
+        }
+    }
+}
