@@ -8,11 +8,11 @@ use psurf::scene_file::load;
 use psurf_core::Vec3;
 use psurf_core::estimator::plane::{self, PlanePrim};
 use psurf_core::geometry::Ray;
-use psurf_core::sampling::uniform_sphere;
-use psurf_simd::photon_bvh::{PHOTON_BUILD, PrimBvh};
 use psurf_core::phase::Phase;
 use psurf_core::pt::{PathClass, PathTracer, PtConfig};
 use psurf_core::rng::Rng;
+use psurf_core::sampling::uniform_sphere;
+use psurf_simd::photon_bvh::{PHOTON_BUILD, PrimBvh};
 use psurf_simd::scene_bvh::SceneBvh;
 use std::hint::black_box;
 
@@ -101,7 +101,12 @@ fn planes(c: &mut Criterion) {
     let hot: Vec<_> = prims.iter().map(PlanePrim::hot).collect();
     let mut rng = Rng::new(4, 0);
     let rays: Vec<Ray> = (0..64)
-        .map(|_| Ray::new(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5, uniform_sphere(rng.uniform2())))
+        .map(|_| {
+            Ray::new(
+                Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5,
+                uniform_sphere(rng.uniform2()),
+            )
+        })
         .collect();
     g.throughput(Throughput::Elements((N * rays.len()) as u64));
     g.bench_function("intersect_scalar", |b| {

@@ -161,15 +161,34 @@ fn photon_estimators_render_and_report_the_split() {
         ("beams", &["--radius", "0.05"]),
         ("points", &["--radius", "0.1"]),
     ] {
-        let mut args = vec!["render", "tiny.json", "--estimator", est, "--paths", "medium", "--photons", "300"];
+        let mut args = vec![
+            "render",
+            "tiny.json",
+            "--estimator",
+            est,
+            "--paths",
+            "medium",
+            "--photons",
+            "300",
+        ];
         args.extend_from_slice(extra);
         args.extend_from_slice(&["--passes", "2", "--spp", "1", "--out", "e.exr", "--no-png"]);
         let out = psurf(&args, &dir);
         let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success(), "{est}: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-        assert!(stdout.contains("split:") && stdout.contains("2 passes"), "{est}: {stdout}");
+        assert!(
+            out.status.success(),
+            "{est}: {stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            stdout.contains("split:") && stdout.contains("2 passes"),
+            "{est}: {stdout}"
+        );
         let img = psurf::output::read_exr(&dir.join("e.exr")).unwrap();
-        assert!(img.pixels.iter().flatten().all(|v| v.is_finite()), "{est}: non-finite pixels");
+        assert!(
+            img.pixels.iter().flatten().all(|v| v.is_finite()),
+            "{est}: non-finite pixels"
+        );
         assert!(img.mean() > 0.0, "{est}: black image");
     }
 }
@@ -188,6 +207,11 @@ fn bad_estimator_arguments_exit_2() {
         &["render", "--max-bounces", "500"],
     ] {
         let out = psurf(args, &dir);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
 }

@@ -6,4 +6,5 @@
 #![warn(missing_docs)]
 
 pub mod photon_bvh;
+pub mod plane8;
 pub mod scene_bvh;

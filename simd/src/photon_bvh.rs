@@ -2,6 +2,7 @@
 //! answering "every primitive whose box a camera-ray segment crosses". Each
 //! primitive sits in exactly one leaf, so a crossing is reported once.
 
+use crate::plane8::{PlaneBlock, intersect8};
 use crate::scene_bvh::inv_dir;
 use glam::Vec3A;
 use obvhs::BvhBuildParams;
@@ -11,7 +12,7 @@ use obvhs::bvh2::builder::build_bvh2;
 use obvhs::bvh2::node::Bvh2Node;
 use psurf_core::Rgb;
 use psurf_core::estimator::beam::BeamPrim;
-use psurf_core::estimator::plane::{self, PlaneHot, PlanePrim};
+use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim};
 use psurf_core::estimator::point::PointPrim;
 use psurf_core::estimator::{EvalContext, Primitives, Segment};
 use psurf_core::geometry::Aabb;
@@ -49,6 +50,15 @@ fn tree_depth(nodes: &[Bvh2Node]) -> usize {
 pub const PHOTON_BUILD: BvhBuildParams = BvhBuildParams {
     max_prims_per_leaf: 16,
     collapse_traversal_cost: 6.0,
+    ..BvhBuildParams::fast_build()
+};
+
+/// Build settings for planes, whose leaves are tested 8 at a time: larger
+/// leaves still (measured on fog-room, 64x64, 20k photon paths, one thread:
+/// leaves of up to 8, 16, 32, 64, 128 planes took 9.5, 7.2, 6.1, 5.3, 5.9 s).
+pub const PLANE_BUILD: BvhBuildParams = BvhBuildParams {
+    max_prims_per_leaf: 64,
+    collapse_traversal_cost: 24.0,
     ..BvhBuildParams::fast_build()
 };
 
@@ -102,6 +112,16 @@ impl<P: Copy> PrimBvh<P> {
     /// overlaps the segment `[s_min, s_max]`.
     #[inline]
     pub fn for_each_candidate(&self, seg: &Segment, mut f: impl FnMut(usize)) {
+        self.for_each_leaf(seg, |first, count| {
+            for p in first..first + count {
+                f(p as usize);
+            }
+        });
+    }
+
+    /// Calls `f(first, count)` for every leaf whose box overlaps the segment.
+    #[inline]
+    pub fn for_each_leaf(&self, seg: &Segment, mut f: impl FnMut(u32, u32)) {
         if self.nodes.is_empty() {
             return;
         }
@@ -120,9 +140,7 @@ impl<P: Copy> PrimBvh<P> {
                     continue;
                 }
                 if n.prim_count > 0 {
-                    for p in n.first_index..n.first_index + n.prim_count {
-                        f(p as usize);
-                    }
+                    f(n.first_index, n.prim_count);
                 } else {
                     stack.push(n.first_index + 1);
                     stack.push(n.first_index);
@@ -142,12 +160,70 @@ impl<P: Copy> PrimBvh<P> {
     }
 }
 
+/// Planes in a BVH whose leaves hold whole blocks of 8 ([`PlaneBlock`]):
+/// one camera ray is tested against 8 planes at a time.
+pub struct PlaneBvh {
+    /// Leaves index blocks: `first_index` is the first block, `prim_count` the number of blocks.
+    tree: PrimBvh<PlanePrim>,
+    blocks: Vec<PlaneBlock>,
+}
+
+impl PlaneBvh {
+    /// Builds the BVH and packs each leaf's planes into blocks of 8; the cold
+    /// data of lane `l` of block `b` is `prims()[8 b + l]` (padding lanes
+    /// repeat a real plane and never hit).
+    pub fn new(prims: Vec<PlanePrim>) -> Self {
+        let mut tree = PrimBvh::new(prims, PlanePrim::bounds, PLANE_BUILD);
+        let mut blocks = Vec::new();
+        let mut cold = Vec::new();
+        for n in tree.nodes.iter_mut() {
+            if n.prim_count == 0 {
+                continue;
+            }
+            let leaf = &tree.prims[n.first_index as usize..(n.first_index + n.prim_count) as usize];
+            let first_block = blocks.len() as u32;
+            for chunk in leaf.chunks(8) {
+                let hot: Vec<PlaneHot> = chunk.iter().map(PlanePrim::hot).collect();
+                blocks.push(PlaneBlock::new(&hot));
+                cold.extend_from_slice(chunk);
+                cold.extend(std::iter::repeat_n(chunk[0], 8 - chunk.len()));
+            }
+            n.first_index = first_block;
+            n.prim_count = blocks.len() as u32 - first_block;
+        }
+        tree.prims = cold;
+        PlaneBvh { tree, blocks }
+    }
+
+    /// Number of stored lanes (planes plus padding).
+    pub fn lanes(&self) -> usize {
+        self.tree.prims.len()
+    }
+
+    /// Calls `f(plane, hit)` for every plane the segment crosses.
+    #[inline]
+    pub fn for_each_hit(&self, seg: &Segment, tests: &mut u64, mut f: impl FnMut(&PlanePrim, PlaneHit)) {
+        self.tree.for_each_leaf(seg, |first, count| {
+            for b in first..first + count {
+                *tests += 8;
+                let hits = intersect8(&self.blocks[b as usize], &seg.ray, seg.s_min, seg.s_max);
+                let mut mask = hits.mask;
+                while mask != 0 {
+                    let l = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    f(&self.tree.prims[8 * b as usize + l], hits.lane(l));
+                }
+            }
+        });
+    }
+}
+
 /// Every photon primitive of a pass, by type, each type with its own BVH.
 pub struct PhotonBvh {
-    /// Planes (cold data, in BVH order).
-    pub planes: PrimBvh<PlanePrim>,
-    /// The planes' intersection data, in the same order.
-    pub plane_hot: Vec<PlaneHot>,
+    /// Planes.
+    pub planes: PlaneBvh,
+    /// Number of planes (without padding).
+    pub plane_count: usize,
     /// Beams.
     pub beams: PrimBvh<BeamPrim>,
     /// Points.
@@ -166,11 +242,10 @@ pub struct EvalCounters {
 impl PhotonBvh {
     /// Builds the BVHs.
     pub fn new(prims: Primitives) -> Self {
-        let planes = PrimBvh::new(prims.planes, PlanePrim::bounds, PHOTON_BUILD);
-        let plane_hot = planes.prims.iter().map(PlanePrim::hot).collect();
+        let plane_count = prims.planes.len();
         PhotonBvh {
-            planes,
-            plane_hot,
+            planes: PlaneBvh::new(prims.planes),
+            plane_count,
             beams: PrimBvh::new(prims.beams, BeamPrim::bounds, PHOTON_BUILD),
             points: PrimBvh::new(prims.points, PointPrim::bounds, PHOTON_BUILD),
         }
@@ -178,7 +253,7 @@ impl PhotonBvh {
 
     /// Total number of primitives.
     pub fn len(&self) -> usize {
-        self.planes.len() + self.beams.len() + self.points.len()
+        self.plane_count + self.beams.len() + self.points.len()
     }
 
     /// Whether there are none.
@@ -196,11 +271,8 @@ impl PhotonBvh {
         let mut l = Rgb::ZERO;
         let mut tests = 0u64;
         let mut rays = 0u64;
-        self.planes.for_each_candidate(seg, |i| {
-            tests += 1;
-            if let Some(hit) = plane::intersect(&self.plane_hot[i], &seg.ray, seg.s_min, seg.s_max) {
-                l += plane::shade(ctx, &self.planes.prims[i], hit, seg, &mut rays);
-            }
+        self.planes.for_each_hit(seg, &mut tests, |p, hit| {
+            l += plane::shade(ctx, p, hit, seg, &mut rays);
         });
         self.beams.for_each_candidate(seg, |i| {
             tests += 1;

@@ -54,9 +54,20 @@ fn check(estimator: &str, radii: [f32; 2], seed: u64) {
             squared_bias(&s, &reference)
         })
         .collect();
-    eprintln!("{estimator}: relative squared bias at r = {}: {:.3e} ± {:.1e}; at r = {}: {:.3e} ± {:.1e}", radii[0], b[0].0, b[0].1, radii[1], b[1].0, b[1].1);
-    assert!(b[0].0 > 4.0 * b[0].1, "{estimator} (seed {seed}): the bias at r = {} is not measurable: {:?}", radii[0], b[0]);
-    assert!(b[1].0 < 0.5 * b[0].0, "{estimator} (seed {seed}): bias did not shrink with the radius: {b:?}");
+    eprintln!(
+        "{estimator}: relative squared bias at r = {}: {:.3e} ± {:.1e}; at r = {}: {:.3e} ± {:.1e}",
+        radii[0], b[0].0, b[0].1, radii[1], b[1].0, b[1].1
+    );
+    assert!(
+        b[0].0 > 4.0 * b[0].1,
+        "{estimator} (seed {seed}): the bias at r = {} is not measurable: {:?}",
+        radii[0],
+        b[0]
+    );
+    assert!(
+        b[1].0 < 0.5 * b[0].0,
+        "{estimator} (seed {seed}): bias did not shrink with the radius: {b:?}"
+    );
 }
 
 #[test]

@@ -9,7 +9,8 @@ use psurf_core::medium::Medium;
 use psurf_core::phase::Phase;
 use psurf_core::rng::Rng;
 use psurf_core::sampling::uniform_sphere;
-use psurf_simd::photon_bvh::{PHOTON_BUILD, PrimBvh};
+use psurf_simd::photon_bvh::{PHOTON_BUILD, PlaneBvh, PrimBvh};
+use psurf_simd::plane8::{PlaneBlock, intersect8};
 
 fn random_view(rng: &mut Rng, n: usize) -> PathView {
     let mut z = PathView {
@@ -30,7 +31,12 @@ fn random_view(rng: &mut Rng, n: usize) -> PathView {
 fn mis_weights_sum_to_one() {
     let media = [
         Medium::new(Vec3::splat(0.4), Vec3::splat(0.1), Phase::Isotropic, None),
-        Medium::new(Vec3::new(0.1, 1.0, 10.0), Vec3::new(0.0, 0.5, 1.0), Phase::Isotropic, None),
+        Medium::new(
+            Vec3::new(0.1, 1.0, 10.0),
+            Vec3::new(0.0, 0.5, 1.0),
+            Phase::Isotropic,
+            None,
+        ),
     ];
     let sets = [
         "3-planes",
@@ -58,7 +64,10 @@ fn mis_weights_sum_to_one() {
                     if applicable.is_empty() {
                         continue;
                     }
-                    let weights: Vec<f32> = applicable.iter().map(|&m| plane::mis_weight(&set, m, &z, medium)).collect();
+                    let weights: Vec<f32> = applicable
+                        .iter()
+                        .map(|&m| plane::mis_weight(&set, m, &z, medium))
+                        .collect();
                     let sum: f32 = weights.iter().sum();
                     assert!(
                         weights.iter().all(|w| w.is_finite() && *w >= 0.0) && (sum - 1.0).abs() < 1e-5,
@@ -155,11 +164,111 @@ fn photon_bvh_finds_every_crossing_exactly_once() {
             });
             expected.sort_by(f32::total_cmp);
             found.sort_by(f32::total_cmp);
-            assert_eq!(found, expected, "seed {seed}, {count} planes, ray {r}: BVH crossings differ from brute force");
+            assert_eq!(
+                found, expected,
+                "seed {seed}, {count} planes, ray {r}: BVH crossings differ from brute force"
+            );
             total_hits += found.len();
         }
         if count >= 500 {
-            assert!(total_hits > 100, "too few crossings ({total_hits}) for the test to mean much");
+            assert!(
+                total_hits > 100,
+                "too few crossings ({total_hits}) for the test to mean much"
+            );
+        }
+    }
+}
+
+/// Rays for lane tests: random, axis-parallel, grazing a plane, with NaN or
+/// infinite components, and empty or inverted intervals.
+fn special_rays(rng: &mut Rng, planes: &[PlanePrim]) -> Vec<(Ray, f32, f32)> {
+    let mut v = Vec::new();
+    for i in 0..200 {
+        let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 12.0 - 6.0;
+        v.push((Ray::new(o, uniform_sphere(rng.uniform2())), 0.0, 20.0));
+        let p = &planes[i % planes.len()];
+        // Along the plane (grazing) from a point inside it.
+        let inside = p.o + p.e_a * 0.5 + p.e_b * 0.5;
+        let along = (p.e_a.normalize() + p.e_b.normalize() * 0.3).normalize();
+        v.push((Ray::new(inside - along, along), 0.0, 5.0));
+        v.push((Ray::new(o, [Vec3::X, Vec3::NEG_Y, Vec3::Z][i % 3]), 0.0, 20.0));
+    }
+    v.push((Ray::new(Vec3::new(f32::NAN, 0.0, 0.0), Vec3::X), 0.0, 10.0));
+    v.push((Ray::new(Vec3::ZERO, Vec3::new(f32::INFINITY, 0.0, 0.0)), 0.0, 10.0));
+    v.push((Ray::new(Vec3::ZERO, Vec3::X), 3.0, 3.0));
+    v.push((Ray::new(Vec3::ZERO, Vec3::X), 5.0, 1.0));
+    v
+}
+
+#[test]
+fn plane8_lanes_match_scalar() {
+    let seed = 91;
+    let mut rng = Rng::new(seed, 2);
+    let planes: Vec<PlanePrim> = (0..64).map(|_| random_plane(&mut rng)).collect();
+    let rays = special_rays(&mut rng, &planes);
+    let mut hits = 0;
+    for chunk in planes.chunks(8).chain(std::iter::once(&planes[..5])) {
+        let hot: Vec<_> = chunk.iter().map(PlanePrim::hot).collect();
+        let blk = PlaneBlock::new(&hot);
+        for (k, (ray, s0, s1)) in rays.iter().enumerate() {
+            let h8 = intersect8(&blk, ray, *s0, *s1);
+            for l in 0..8 {
+                let scalar = hot.get(l).and_then(|h| plane::intersect(h, ray, *s0, *s1));
+                let lane = (h8.mask >> l) & 1 == 1;
+                assert_eq!(
+                    lane,
+                    scalar.is_some(),
+                    "seed {seed}, ray {k}, lane {l}: packet {lane} vs scalar {scalar:?}"
+                );
+                if let Some(x) = scalar {
+                    hits += 1;
+                    let y = h8.lane(l);
+                    // Same operations in the same order, without FMA contraction: equal bits.
+                    assert_eq!(
+                        (x.u, x.v, x.s, x.det),
+                        (y.u, y.v, y.s, y.det),
+                        "seed {seed}, ray {k}, lane {l}"
+                    );
+                }
+            }
+            assert_eq!(h8.mask >> hot.len(), 0, "padding lanes must never hit");
+        }
+    }
+    assert!(hits > 50, "too few hits ({hits}) for the test to mean much");
+}
+
+#[test]
+fn plane_bvh_blocks_find_every_crossing_exactly_once() {
+    let seed = 93;
+    let mut rng = Rng::new(seed, 3);
+    for &count in &[3usize, 100, 5000] {
+        let prims: Vec<PlanePrim> = (0..count)
+            .map(|k| PlanePrim {
+                vertex: k as u32,
+                ..random_plane(&mut rng)
+            })
+            .collect();
+        let bvh = PlaneBvh::new(prims.clone());
+        assert!(bvh.lanes() >= count && bvh.lanes() % 8 == 0);
+        for r in 0..200 {
+            let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 14.0 - 7.0;
+            let seg = Segment {
+                ray: Ray::new(o, uniform_sphere(rng.uniform2())),
+                s_min: 0.0,
+                s_max: 12.0,
+                s_enter: 0.0,
+            };
+            let mut expected: Vec<u32> = prims
+                .iter()
+                .filter(|p| plane::intersect(&p.hot(), &seg.ray, seg.s_min, seg.s_max).is_some())
+                .map(|p| p.vertex)
+                .collect();
+            let mut found = Vec::new();
+            let mut tests = 0;
+            bvh.for_each_hit(&seg, &mut tests, |p, _| found.push(p.vertex));
+            expected.sort();
+            found.sort();
+            assert_eq!(found, expected, "seed {seed}, {count} planes, ray {r}");
         }
     }
 }

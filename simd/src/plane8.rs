@@ -1,0 +1,108 @@
+//! 8-wide plane intersection: one camera ray against a block of 8 planes
+//! (structure of arrays, `wide::f32x8`), the vectorized form of
+//! [`psurf_core::estimator::plane::intersect`] with the same operations in
+//! the same order. Padding lanes have an infinite `min_det`, so they never hit.
+
+use psurf_core::Vec3;
+use psurf_core::estimator::plane::{PlaneHit, PlaneHot};
+use psurf_core::geometry::Ray;
+use wide::f32x8;
+
+/// Eight planes' intersection data.
+#[derive(Clone, Copy, Debug)]
+pub struct PlaneBlock {
+    o: [f32x8; 3],
+    a: [f32x8; 3],
+    b: [f32x8; 3],
+    min_det: f32x8,
+}
+
+/// Per-lane results of [`intersect8`].
+#[derive(Clone, Copy, Debug)]
+pub struct Hits8 {
+    /// Bit `l` set: lane `l` hits.
+    pub mask: u32,
+    u: [f32; 8],
+    v: [f32; 8],
+    s: [f32; 8],
+    det: [f32; 8],
+}
+
+impl Hits8 {
+    /// The hit of lane `l` (meaningful where `mask` has bit `l`).
+    #[inline]
+    pub fn lane(&self, l: usize) -> PlaneHit {
+        PlaneHit {
+            u: self.u[l],
+            v: self.v[l],
+            s: self.s[l],
+            det: self.det[l],
+        }
+    }
+}
+
+impl PlaneBlock {
+    /// A block from up to 8 planes; missing lanes are padding.
+    pub fn new(planes: &[PlaneHot]) -> Self {
+        assert!(planes.len() <= 8);
+        let lane = |f: &dyn Fn(&PlaneHot) -> f32, pad: f32| {
+            let mut v = [pad; 8];
+            for (i, p) in planes.iter().enumerate() {
+                v[i] = f(p);
+            }
+            f32x8::from(v)
+        };
+        let comp =
+            |f: &dyn Fn(&PlaneHot) -> Vec3| [lane(&|p| f(p).x, 0.0), lane(&|p| f(p).y, 0.0), lane(&|p| f(p).z, 0.0)];
+        PlaneBlock {
+            o: comp(&|p| p.o),
+            a: comp(&|p| p.e_a),
+            b: comp(&|p| p.e_b),
+            min_det: lane(&|p| p.min_det, f32::INFINITY),
+        }
+    }
+}
+
+#[inline(always)]
+fn cross(a: [f32x8; 3], b: [f32x8; 3]) -> [f32x8; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[inline(always)]
+fn dot(a: [f32x8; 3], b: [f32x8; 3]) -> f32x8 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Intersects the ray's open segment `(s_min, s_max)` with the 8 planes of a block.
+#[inline]
+pub fn intersect8(blk: &PlaneBlock, ray: &Ray, s_min: f32, s_max: f32) -> Hits8 {
+    let d = [f32x8::splat(ray.d.x), f32x8::splat(ray.d.y), f32x8::splat(ray.d.z)];
+    let ro = [f32x8::splat(ray.o.x), f32x8::splat(ray.o.y), f32x8::splat(ray.o.z)];
+    let pvec = cross(d, blk.b);
+    let det = dot(blk.a, pvec);
+    let tvec = [ro[0] - blk.o[0], ro[1] - blk.o[1], ro[2] - blk.o[2]];
+    let qvec = cross(tvec, blk.a);
+    let inv = f32x8::ONE / det;
+    let u = dot(tvec, pvec) * inv;
+    let v = dot(d, qvec) * inv;
+    let s = dot(blk.b, qvec) * inv;
+    let (zero, one) = (f32x8::ZERO, f32x8::ONE);
+    let ok = det.abs().simd_gt(blk.min_det)
+        & u.simd_ge(zero)
+        & u.simd_le(one)
+        & v.simd_ge(zero)
+        & v.simd_le(one)
+        & s.simd_gt(f32x8::splat(s_min))
+        & s.simd_lt(f32x8::splat(s_max));
+    Hits8 {
+        mask: ok.to_bitmask(),
+        u: u.to_array(),
+        v: v.to_array(),
+        s: s.to_array(),
+        det: det.to_array(),
+    }
+}
