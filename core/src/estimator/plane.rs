@@ -103,7 +103,7 @@ pub fn intersect(h: &PlaneHot, ray: &crate::geometry::Ray, s_min: f32, s_max: f3
     let u = tvec.dot(pvec) * inv;
     let v = d.dot(qvec) * inv;
     let s = h.e_b.dot(qvec) * inv;
-    let ok = (det.abs() > h.min_det) & (u >= 0.0) & (u <= 1.0) & (v >= 0.0) & (v <= 1.0) & (s > s_min) & (s < s_max);
+    let ok = (det.abs() > h.min_det) & (0.0..=1.0).contains(&u) & (0.0..=1.0).contains(&v) & (s > s_min) & (s < s_max);
     ok.then_some(PlaneHit { u, v, s, det })
 }
 
