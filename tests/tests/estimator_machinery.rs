@@ -249,7 +249,7 @@ fn plane_bvh_blocks_find_every_crossing_exactly_once() {
             })
             .collect();
         let bvh = PlaneBvh::new(prims.clone());
-        assert!(bvh.lanes() >= count && bvh.lanes() % 8 == 0);
+        assert!(bvh.lanes() >= count && bvh.lanes().is_multiple_of(8));
         for r in 0..200 {
             let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 14.0 - 7.0;
             let seg = Segment {
