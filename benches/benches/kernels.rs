@@ -13,6 +13,7 @@ use psurf_core::pt::{PathClass, PathTracer, PtConfig};
 use psurf_core::rng::Rng;
 use psurf_core::sampling::uniform_sphere;
 use psurf_simd::photon_bvh::{PHOTON_BUILD, PrimBvh};
+use psurf_simd::plane8::{PlaneBlock, intersect8};
 use psurf_simd::scene_bvh::SceneBvh;
 use std::hint::black_box;
 
@@ -115,6 +116,18 @@ fn planes(c: &mut Criterion) {
             for r in &rays {
                 for h in &hot {
                     hits += plane::intersect(black_box(h), r, 0.0, 4.0).is_some() as u32;
+                }
+            }
+            hits
+        })
+    });
+    let blocks: Vec<PlaneBlock> = hot.chunks(8).map(PlaneBlock::new).collect();
+    g.bench_function("intersect_8wide", |b| {
+        b.iter(|| {
+            let mut hits = 0u32;
+            for r in &rays {
+                for blk in &blocks {
+                    hits += intersect8(black_box(blk), r, 0.0, 4.0).mask.count_ones();
                 }
             }
             hits
