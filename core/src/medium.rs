@@ -142,6 +142,10 @@ impl Medium {
     /// The density of [`Medium::sample_distance`]: (1/3) Σ_c σ_t,c e^{-σ_t,c s}.
     #[inline]
     pub fn distance_pdf(&self, s: f32) -> f32 {
+        if self.is_gray() {
+            let st = self.sigma_t.x;
+            return st * crate::math::exp(-st * s);
+        }
         (self.sigma_t * exp_neg(self.sigma_t * s)).element_sum() / 3.0
     }
 

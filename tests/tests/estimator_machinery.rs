@@ -272,3 +272,34 @@ fn plane_bvh_blocks_find_every_crossing_exactly_once() {
         }
     }
 }
+
+#[test]
+fn plane_singular_rays_never_give_non_finite_values() {
+    // Rays in the span of the plane's two directions (J = 0), and ever closer
+    // to it: either no hit, or a hit with 1/J bounded by 1/PLANE_MIN_SIN.
+    let seed = 95;
+    let mut rng = Rng::new(seed, 4);
+    for trial in 0..2000 {
+        let p = random_plane(&mut rng);
+        let h = p.hot();
+        let (wa, wb) = (p.e_a / p.len_a, p.e_b / p.len_b);
+        let inside = p.o + p.e_a * rng.uniform() + p.e_b * rng.uniform();
+        let along = (wa * (rng.uniform() - 0.5) + wb * (rng.uniform() - 0.5)).normalize();
+        let normal = wa.cross(wb).normalize();
+        for eps in [0.0f32, 1e-9, 1e-7, 1e-6, 1e-5, 1e-3] {
+            let d = (along + normal * eps).normalize();
+            let ray = Ray::new(inside - d * 2.0, d);
+            if let Some(hit) = plane::intersect(&h, &ray, 0.0, 10.0) {
+                let jac = hit.det.abs() / (p.len_a * p.len_b);
+                assert!(
+                    hit.u.is_finite() && hit.v.is_finite() && hit.s.is_finite(),
+                    "seed {seed}, trial {trial}, eps {eps}: {hit:?}"
+                );
+                assert!(
+                    jac >= 0.99 * plane::PLANE_MIN_SIN,
+                    "seed {seed}, trial {trial}: J = {jac} below the documented threshold"
+                );
+            }
+        }
+    }
+}
