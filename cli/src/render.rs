@@ -271,13 +271,7 @@ fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Im
                     if let (Some(ctx), Some((_, pb))) = (&ctx, &photon_bvh) {
                         local_rays += 1;
                         let t_surf = bvh.intersect(&ray, f32::INFINITY).map_or(f32::INFINITY, |h| h.t);
-                        if let Some((s_min, s_max)) = ctx.medium.interval(&ray, t_surf) {
-                            let seg = Segment {
-                                ray,
-                                s_min,
-                                s_max,
-                                s_enter: s_min,
-                            };
+                        if let Some(seg) = Segment::in_medium(ctx.medium, ray, t_surf) {
                             let mut counters = EvalCounters::default();
                             l += pb.radiance(ctx, &seg, &mut counters);
                             local_rays += counters.rays;

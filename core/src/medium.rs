@@ -165,7 +165,7 @@ impl Medium {
     }
 
     /// `T(s) / P(sample > s)` per channel: the correction that turns the
-    /// survival indicator 1[s < sampled distance] into the transmittance of
+    /// survival indicator `1[s < sampled distance]` into the transmittance of
     /// each channel. Exactly 1 in a gray medium.
     #[inline]
     pub fn survival_weight(&self, s: f32) -> Rgb {

@@ -1,4 +1,6 @@
-//! Shared helpers of psurf's integration tests.
+//! Shared helpers of psurf's integration tests, and an example host engine ([`embed`]).
+
+pub mod embed;
 
 use psurf::render::{Image, Method, Passes, RenderSettings, render};
 use psurf::scene_file::{LoadedScene, load_str};

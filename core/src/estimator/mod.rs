@@ -274,6 +274,46 @@ pub struct Segment {
     pub s_enter: f32,
 }
 
+impl Segment {
+    /// The part of the camera ray `[0, t_surf)` that lies in the medium, or
+    /// `None` if it misses the medium.
+    #[inline]
+    pub fn in_medium(medium: &Medium, ray: Ray, t_surf: f32) -> Option<Segment> {
+        medium.interval(&ray, t_surf).map(|(s_min, s_max)| Segment {
+            ray,
+            s_min,
+            s_max,
+            s_enter: s_min,
+        })
+    }
+}
+
+/// The radiance arriving along a camera segment from every primitive,
+/// testing each one in turn (no acceleration structure). This is the
+/// reference that accelerated evaluation is tested against, and all a host
+/// needs for small photon counts; `psurf-simd` evaluates the same sum through
+/// BVHs and 8-wide kernels.
+pub fn radiance_all<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    prims: &Primitives,
+    seg: &Segment,
+    rays: &mut u64,
+) -> Rgb {
+    let mut l = Rgb::ZERO;
+    for p in &prims.planes {
+        if let Some(hit) = plane::intersect(&p.hot(), &seg.ray, seg.s_min, seg.s_max) {
+            l += plane::shade(ctx, p, hit, seg, rays);
+        }
+    }
+    for b in &prims.beams {
+        l += b.eval(ctx.medium, seg);
+    }
+    for p in &prims.points {
+        l += p.eval(ctx.medium, seg);
+    }
+    l
+}
+
 impl<G: SceneGeometry + ?Sized> EvalContext<'_, G> {
     /// Camera-segment transmittance from the medium entry to `s`.
     #[inline]
