@@ -93,6 +93,9 @@ enum Command {
         /// Do not write the PNG preview.
         #[arg(long)]
         no_png: bool,
+        /// Evaluate photon estimators one ray at a time instead of in 8-ray packets.
+        #[arg(long)]
+        no_simd: bool,
         /// A reference image (EXR of the same size): print the error against it.
         #[arg(long, value_name = "REF.exr")]
         reference: Option<PathBuf>,
@@ -154,6 +157,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             no_png,
             exposure,
             reference,
+            no_simd,
         } => {
             let reference = match &reference {
                 Some(p) => Some(read_exr(p).map_err(|e| Failure(2, format!("--reference: {e}")))?),
@@ -223,6 +227,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 passes: pass_budget,
                 seed,
                 threads,
+                simd: !no_simd,
             };
             let planned = coverage(&settings);
             if let Some(r) = &reference {

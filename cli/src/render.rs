@@ -17,6 +17,7 @@ use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path};
 use psurf_core::pt::{LengthSet, PathFilter, PathTracer, PtConfig};
 use psurf_core::rng::{Rng, mix64};
 use psurf_core::scene::SceneGeometry;
+use psurf_simd::occluders::Occluders;
 use psurf_simd::photon_bvh::{EvalCounters, PhotonBvh};
 use psurf_simd::scene_bvh::SceneBvh;
 use rayon::prelude::*;
@@ -64,7 +65,15 @@ pub struct RenderSettings {
     pub seed: u64,
     /// Worker threads; 0 = one per core.
     pub threads: usize,
+    /// Evaluate photon estimators on 8-ray packets (4x2 pixel tiles); off:
+    /// one ray at a time (the same image, for comparison).
+    pub simd: bool,
 }
+
+/// Packet tile width in pixels.
+const TILE_W: usize = 4;
+/// Packet tile height in pixels (and the height of a band of rows per task).
+const TILE_H: usize = 2;
 
 impl RenderSettings {
     /// Path-tracer settings with `spp` samples in one pass.
@@ -76,6 +85,7 @@ impl RenderSettings {
             passes: Passes::Count(1),
             seed,
             threads: 0,
+            simd: true,
         }
     }
 }
@@ -190,7 +200,10 @@ fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Im
     let bvh = SceneBvh::new(&scene_prims);
     // Moved photon segments have both ends in the medium: only surfaces
     // reaching into the medium box can block them.
-    let occluders = SceneBvh::interior(&scene_prims, scene.medium.as_ref().and_then(|m| m.bounds.as_ref()));
+    let occluders = Occluders::new(&SceneBvh::interior_primitives(
+        &scene_prims,
+        scene.medium.as_ref().and_then(|m| m.bounds.as_ref()),
+    ));
     let mut stats = RenderStats {
         setup: t_setup.elapsed(),
         coverage: coverage(settings),
@@ -246,11 +259,11 @@ fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Im
             None
         };
 
-        // Camera pass.
+        // Camera pass: bands of TILE_H rows; with packets, tiles of 4x2 pixels.
         let (s0, s1) = (pass * spp, (pass + 1) * spp);
-        sum.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        sum.par_chunks_mut(TILE_H * w).enumerate().for_each(|(band, rows)| {
+            let mut counters = EvalCounters::default();
             let mut local_rays = 0u64;
-            let mut local_tests = 0u64;
             let mut local_bad = 0u64;
             let ctx = match (&photon_bvh, active_set, medium) {
                 (Some((paths, _)), Some(set), Some(medium)) => Some(EvalContext {
@@ -261,37 +274,70 @@ fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Im
                 }),
                 _ => None,
             };
-            for (x, acc) in row.iter_mut().enumerate() {
-                let pixel = (y * w + x) as u64;
+            let y0 = band * TILE_H;
+            let band_h = rows.len() / w;
+            let estimate = ctx.as_ref().zip(photon_bvh.as_ref().map(|(_, pb)| pb));
+            let mut add = |acc: &mut [f64; 3], l: Rgb| {
+                if l.is_finite() {
+                    for c in 0..3 {
+                        acc[c] += l[c] as f64;
+                    }
+                } else {
+                    local_bad += 1;
+                }
+            };
+            for x0 in (0..w).step_by(TILE_W) {
+                // The tile's pixels, lane = ty * TILE_W + tx.
+                let lanes: Vec<(usize, usize)> = (0..band_h)
+                    .flat_map(|ty| (x0..(x0 + TILE_W).min(w)).map(move |x| (x, y0 + ty)))
+                    .collect();
                 for s in s0..s1 {
-                    let mut rng = Rng::for_sample(settings.seed, pixel, s);
-                    let [jx, jy] = rng.uniform2();
-                    let ray = cam.ray(x as f32 + jx, y as f32 + jy);
-                    let mut l = Rgb::ZERO;
-                    if let (Some(ctx), Some((_, pb))) = (&ctx, &photon_bvh) {
-                        local_rays += 1;
-                        let t_surf = bvh.intersect(&ray, f32::INFINITY).map_or(f32::INFINITY, |h| h.t);
-                        if let Some(seg) = Segment::in_medium(ctx.medium, ray, t_surf) {
-                            let mut counters = EvalCounters::default();
-                            l += pb.radiance(ctx, &seg, &mut counters);
-                            local_rays += counters.rays;
-                            local_tests += counters.tests;
+                    let mut rngs: Vec<Rng> = lanes
+                        .iter()
+                        .map(|&(x, y)| Rng::for_sample(settings.seed, (y * w + x) as u64, s))
+                        .collect();
+                    let cam_rays: Vec<_> = lanes
+                        .iter()
+                        .zip(rngs.iter_mut())
+                        .map(|(&(x, y), rng)| {
+                            let [jx, jy] = rng.uniform2();
+                            cam.ray(x as f32 + jx, y as f32 + jy)
+                        })
+                        .collect();
+                    let mut l = vec![Rgb::ZERO; lanes.len()];
+                    if let Some((ctx, pb)) = estimate {
+                        let segs: Vec<Option<Segment>> = cam_rays
+                            .iter()
+                            .map(|ray| {
+                                local_rays += 1;
+                                let t_surf = bvh.intersect(ray, f32::INFINITY).map_or(f32::INFINITY, |h| h.t);
+                                Segment::in_medium(ctx.medium, *ray, t_surf)
+                            })
+                            .collect();
+                        if settings.simd {
+                            let mut packet = [None; 8];
+                            packet[..segs.len()].copy_from_slice(&segs);
+                            let r = pb.radiance8(ctx, &packet, &mut counters);
+                            l.copy_from_slice(&r[..lanes.len()]);
+                        } else {
+                            for (li, seg) in l.iter_mut().zip(&segs) {
+                                if let Some(seg) = seg {
+                                    *li = pb.radiance(ctx, seg, &mut counters);
+                                }
+                            }
                         }
                     }
-                    if run_pt {
-                        l += pt.radiance(ray, &mut rng, &mut local_rays);
-                    }
-                    if l.is_finite() {
-                        for c in 0..3 {
-                            acc[c] += l[c] as f64;
+                    for (k, &(x, y)) in lanes.iter().enumerate() {
+                        let mut lk = l[k];
+                        if run_pt {
+                            lk += pt.radiance(cam_rays[k], &mut rngs[k], &mut local_rays);
                         }
-                    } else {
-                        local_bad += 1;
+                        add(&mut rows[(y - y0) * w + x], lk);
                     }
                 }
             }
-            rays.fetch_add(local_rays, Ordering::Relaxed);
-            tests.fetch_add(local_tests, Ordering::Relaxed);
+            rays.fetch_add(local_rays + counters.rays, Ordering::Relaxed);
+            tests.fetch_add(counters.tests, Ordering::Relaxed);
             non_finite.fetch_add(local_bad, Ordering::Relaxed);
         });
         pass += 1;

@@ -5,6 +5,8 @@
 //! packets and the BVH over photon-surface bounds live here as well.
 #![warn(missing_docs)]
 
+pub mod occluders;
+pub mod packet;
 pub mod photon_bvh;
 pub mod plane8;
 pub mod scene_bvh;

@@ -2,7 +2,8 @@
 //! answering "every primitive whose box a camera-ray segment crosses". Each
 //! primitive sits in exactly one leaf, so a crossing is reported once.
 
-use crate::plane8::{PlaneBlock, intersect8};
+use crate::packet::RayPacket8;
+use crate::plane8::{PlaneBlock, intersect_packet, intersect8};
 use crate::scene_bvh::inv_dir;
 use glam::Vec3A;
 use obvhs::BvhBuildParams;
@@ -160,12 +161,54 @@ impl<P: Copy> PrimBvh<P> {
     }
 }
 
+impl<P: Copy> PrimBvh<P> {
+    /// Calls `f(first, count, lanes)` for every leaf whose box some live lane
+    /// of the packet overlaps; `lanes` has a bit per such lane. Leaves come
+    /// in the same order as [`PrimBvh::for_each_leaf`] visits them for each
+    /// lane alone.
+    #[inline]
+    pub fn for_each_leaf8(&self, pkt: &RayPacket8, mut f: impl FnMut(u32, u32, u32)) {
+        if self.nodes.is_empty() || pkt.live == 0 {
+            return;
+        }
+        let mut visit = |stack: &mut dyn Stack| {
+            stack.push(0);
+            while let Some(i) = stack.pop() {
+                let n = &self.nodes[i as usize];
+                let lanes = pkt.hit_box(n.aabb.min.to_array(), n.aabb.max.to_array());
+                if lanes == 0 {
+                    continue;
+                }
+                if n.prim_count > 0 {
+                    f(n.first_index, n.prim_count, lanes);
+                } else {
+                    stack.push(n.first_index + 1);
+                    stack.push(n.first_index);
+                }
+            }
+        };
+        if self.depth < ARRAY_STACK {
+            let mut s = ArrayStack {
+                data: [0; ARRAY_STACK],
+                len: 0,
+            };
+            visit(&mut s);
+        } else {
+            let mut s = Vec::with_capacity(self.depth + 1);
+            visit(&mut s);
+        }
+    }
+}
+
 /// Planes in a BVH whose leaves hold whole blocks of 8 ([`PlaneBlock`]):
 /// one camera ray is tested against 8 planes at a time.
 pub struct PlaneBvh {
     /// Leaves index blocks: `first_index` is the first block, `prim_count` the number of blocks.
     tree: PrimBvh<PlanePrim>,
     blocks: Vec<PlaneBlock>,
+    /// The same planes one by one (for packets: one plane against 8 rays),
+    /// padding lanes included (with an infinite threshold).
+    hot: Vec<PlaneHot>,
 }
 
 impl PlaneBvh {
@@ -176,6 +219,7 @@ impl PlaneBvh {
         let mut tree = PrimBvh::new(prims, PlanePrim::bounds, PLANE_BUILD);
         let mut blocks = Vec::new();
         let mut cold = Vec::new();
+        let mut hots = Vec::new();
         for n in tree.nodes.iter_mut() {
             if n.prim_count == 0 {
                 continue;
@@ -185,6 +229,14 @@ impl PlaneBvh {
             for chunk in leaf.chunks(8) {
                 let hot: Vec<PlaneHot> = chunk.iter().map(PlanePrim::hot).collect();
                 blocks.push(PlaneBlock::new(&hot));
+                hots.extend_from_slice(&hot);
+                hots.extend(std::iter::repeat_n(
+                    PlaneHot {
+                        min_det: f32::INFINITY,
+                        ..hot[0]
+                    },
+                    8 - chunk.len(),
+                ));
                 cold.extend_from_slice(chunk);
                 cold.extend(std::iter::repeat_n(chunk[0], 8 - chunk.len()));
             }
@@ -192,7 +244,11 @@ impl PlaneBvh {
             n.prim_count = blocks.len() as u32 - first_block;
         }
         tree.prims = cold;
-        PlaneBvh { tree, blocks }
+        PlaneBvh {
+            tree,
+            blocks,
+            hot: hots,
+        }
     }
 
     /// Number of stored lanes (planes plus padding).
@@ -212,6 +268,31 @@ impl PlaneBvh {
                     let l = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
                     f(&self.tree.prims[8 * b as usize + l], hits.lane(l));
+                }
+            }
+        });
+    }
+}
+
+impl PlaneBvh {
+    /// Calls `f(lane, plane, hit)` for every plane each live lane of the
+    /// packet crosses, in the order [`PlaneBvh::for_each_hit`] finds them for
+    /// that lane alone.
+    #[inline]
+    pub fn for_each_hit8(&self, pkt: &RayPacket8, tests: &mut u64, mut f: impl FnMut(usize, &PlanePrim, PlaneHit)) {
+        self.tree.for_each_leaf8(pkt, |first, count, lanes| {
+            for i in 8 * first as usize..8 * (first + count) as usize {
+                let h = &self.hot[i];
+                if h.min_det == f32::INFINITY {
+                    continue;
+                }
+                *tests += lanes.count_ones() as u64;
+                let hits = intersect_packet(h, pkt);
+                let mut mask = hits.mask & lanes;
+                while mask != 0 {
+                    let l = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    f(l, &self.tree.prims[i], hits.lane(l));
                 }
             }
         });
@@ -261,6 +342,59 @@ impl PhotonBvh {
         self.len() == 0
     }
 
+    /// The radiance arriving along each live segment of a packet, lane by
+    /// lane equal to [`PhotonBvh::radiance`] of that segment alone (same hits,
+    /// same order). Planes are traversed and tested 8 rays at a time; beams
+    /// and points per lane.
+    pub fn radiance8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        segs: &[Option<Segment>; 8],
+        counters: &mut EvalCounters,
+    ) -> [Rgb; 8] {
+        let pkt = RayPacket8::new(segs);
+        let mut l = [Rgb::ZERO; 8];
+        let mut tests = 0u64;
+        let mut rays = 0u64;
+        self.planes.for_each_hit8(&pkt, &mut tests, |lane, p, hit| {
+            if let Some(seg) = &segs[lane] {
+                l[lane] += plane::shade(ctx, p, hit, seg, &mut rays);
+            }
+        });
+        counters.tests += tests;
+        counters.rays += rays;
+        if !self.beams.is_empty() || !self.points.is_empty() {
+            for (lane, seg) in segs.iter().enumerate() {
+                if let Some(seg) = seg {
+                    let mut c = EvalCounters::default();
+                    l[lane] += self.radiance_beams_points(ctx, seg, &mut c);
+                    counters.tests += c.tests;
+                }
+            }
+        }
+        l
+    }
+
+    fn radiance_beams_points<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        counters: &mut EvalCounters,
+    ) -> Rgb {
+        let mut l = Rgb::ZERO;
+        let mut tests = 0u64;
+        self.beams.for_each_candidate(seg, |i| {
+            tests += 1;
+            l += self.beams.prims[i].eval(ctx.medium, seg);
+        });
+        self.points.for_each_candidate(seg, |i| {
+            tests += 1;
+            l += self.points.prims[i].eval(ctx.medium, seg);
+        });
+        counters.tests += tests;
+        l
+    }
+
     /// The radiance arriving along a camera segment from every primitive.
     pub fn radiance<G: SceneGeometry + ?Sized>(
         &self,
@@ -274,17 +408,9 @@ impl PhotonBvh {
         self.planes.for_each_hit(seg, &mut tests, |p, hit| {
             l += plane::shade(ctx, p, hit, seg, &mut rays);
         });
-        self.beams.for_each_candidate(seg, |i| {
-            tests += 1;
-            l += self.beams.prims[i].eval(ctx.medium, seg);
-        });
-        self.points.for_each_candidate(seg, |i| {
-            tests += 1;
-            l += self.points.prims[i].eval(ctx.medium, seg);
-        });
         counters.tests += tests;
         counters.rays += rays;
-        l
+        l + self.radiance_beams_points(ctx, seg, counters)
     }
 }
 

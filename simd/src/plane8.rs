@@ -106,3 +106,38 @@ pub fn intersect8(blk: &PlaneBlock, ray: &Ray, s_min: f32, s_max: f32) -> Hits8 
         det: det.to_array(),
     }
 }
+
+/// Per-lane results of [`intersect_packet`]: one plane against 8 rays.
+pub type PacketHits = Hits8;
+
+/// Intersects one plane with the 8 rays of a packet (lane = ray), the same
+/// operations in the same order as the scalar test.
+#[inline]
+pub fn intersect_packet(h: &PlaneHot, pkt: &crate::packet::RayPacket8) -> PacketHits {
+    let sp = |v: Vec3| [f32x8::splat(v.x), f32x8::splat(v.y), f32x8::splat(v.z)];
+    let (po, pa, pb) = (sp(h.o), sp(h.e_a), sp(h.e_b));
+    let d = pkt.d;
+    let pvec = cross(d, pb);
+    let det = dot(pa, pvec);
+    let tvec = [pkt.o[0] - po[0], pkt.o[1] - po[1], pkt.o[2] - po[2]];
+    let qvec = cross(tvec, pa);
+    let inv = f32x8::ONE / det;
+    let u = dot(tvec, pvec) * inv;
+    let v = dot(d, qvec) * inv;
+    let s = dot(pb, qvec) * inv;
+    let (zero, one) = (f32x8::ZERO, f32x8::ONE);
+    let ok = det.abs().simd_gt(f32x8::splat(h.min_det))
+        & u.simd_ge(zero)
+        & u.simd_le(one)
+        & v.simd_ge(zero)
+        & v.simd_le(one)
+        & s.simd_gt(pkt.t_min)
+        & s.simd_lt(pkt.t_max);
+    Hits8 {
+        mask: ok.to_bitmask() & pkt.live,
+        u: u.to_array(),
+        v: v.to_array(),
+        s: s.to_array(),
+        det: det.to_array(),
+    }
+}

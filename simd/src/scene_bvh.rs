@@ -78,24 +78,21 @@ impl SceneBvh {
         SceneBvh { bvh, prims }
     }
 
-    /// A BVH over the primitives that can block a segment whose end points
-    /// lie in the medium box `bounds`: those whose bounds reach into the
-    /// box's interior. Surfaces on the box's faces (the walls of a room the
-    /// medium fills) cannot, so shadow rays of moved photon segments skip them.
-    pub fn interior(prims: &[Primitive], bounds: Option<&psurf_core::geometry::Aabb>) -> Self {
+    /// The primitives that can block a segment whose end points lie in the
+    /// medium box `bounds`: those whose bounds reach into the box's interior.
+    /// Surfaces on the box's faces (the walls of a room the medium fills)
+    /// cannot, so shadow rays of moved photon segments skip them.
+    pub fn interior_primitives(prims: &[Primitive], bounds: Option<&psurf_core::geometry::Aabb>) -> Vec<Primitive> {
         match bounds {
-            None => Self::new(prims),
-            Some(b) => {
-                let inside: Vec<Primitive> = prims
-                    .iter()
-                    .filter(|p| {
-                        let pb = p.shape.bounds();
-                        pb.max.cmpgt(b.min).all() && pb.min.cmplt(b.max).all()
-                    })
-                    .copied()
-                    .collect();
-                Self::new(&inside)
-            }
+            None => prims.to_vec(),
+            Some(b) => prims
+                .iter()
+                .filter(|p| {
+                    let pb = p.shape.bounds();
+                    pb.max.cmpgt(b.min).all() && pb.min.cmplt(b.max).all()
+                })
+                .copied()
+                .collect(),
         }
     }
 

@@ -142,6 +142,7 @@ pub fn photon_settings(
         passes: Passes::Count(1),
         seed: 0,
         threads: 0,
+        simd: true,
     }
 }
 

@@ -303,3 +303,46 @@ fn plane_singular_rays_never_give_non_finite_values() {
         }
     }
 }
+
+#[test]
+fn occluders_match_scalar_occlusion() {
+    use psurf_core::geometry::Shape;
+    use psurf_core::scene::{Material, Primitive, SceneGeometry};
+    use psurf_simd::occluders::Occluders;
+    let seed = 97;
+    let mut rng = Rng::new(seed, 5);
+    let mut v = || Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 4.0 - 2.0;
+    for count in [1usize, 5, 13, 30, 40] {
+        let prims: Vec<Primitive> = (0..count)
+            .map(|k| Primitive {
+                shape: match k % 3 {
+                    0 => Shape::Quad {
+                        corner: v(),
+                        edge_u: v() * 0.5,
+                        edge_v: v() * 0.5,
+                    },
+                    1 => Shape::Triangle { p: [v(), v(), v()] },
+                    _ => Shape::Sphere {
+                        center: v(),
+                        radius: 0.2,
+                    },
+                },
+                material: Material::Diffuse(Vec3::splat(0.5)),
+            })
+            .collect();
+        let occ = Occluders::new(&prims);
+        let mut blocked = 0;
+        for r in 0..2000 {
+            let o = v();
+            let d = (v() + Vec3::new(0.0, 1e-3, 0.0)).normalize();
+            let len = 0.1 + 3.0 * (r % 7) as f32 / 7.0;
+            let ray = Ray::new(o, d);
+            let a = prims[..].occluded(&ray, len);
+            assert_eq!(occ.occluded(&ray, len), a, "seed {seed}, {count} occluders, ray {r}");
+            blocked += a as u32;
+        }
+        if count >= 5 {
+            assert!(blocked > 20, "{count} occluders: too few blocked rays ({blocked})");
+        }
+    }
+}

@@ -1,0 +1,74 @@
+//! 8-wide camera-ray packets: structure-of-arrays rays with per-lane
+//! intervals. Dead lanes carry the empty interval (+∞, -∞), so box tests
+//! need no separate mask and never report them.
+
+use crate::scene_bvh::inv_dir;
+use psurf_core::estimator::Segment;
+use wide::f32x8;
+
+/// Eight ray segments.
+#[derive(Clone, Copy, Debug)]
+pub struct RayPacket8 {
+    /// Origins.
+    pub o: [f32x8; 3],
+    /// Unit directions.
+    pub d: [f32x8; 3],
+    /// Reciprocal directions, capped at ±1e18.
+    pub inv: [f32x8; 3],
+    /// Interval start per lane (+∞ in dead lanes).
+    pub t_min: f32x8,
+    /// Interval end per lane (-∞ in dead lanes).
+    pub t_max: f32x8,
+    /// Bit `l` set: lane `l` is live.
+    pub live: u32,
+}
+
+impl RayPacket8 {
+    /// A packet from up to 8 segments; `None` entries are dead lanes.
+    pub fn new(segs: &[Option<Segment>; 8]) -> Self {
+        let mut a = [[0.0f32; 8]; 11];
+        let mut live = 0;
+        for (l, s) in segs.iter().enumerate() {
+            match s {
+                Some(s) => {
+                    let inv = inv_dir(s.ray.d);
+                    for c in 0..3 {
+                        a[c][l] = s.ray.o[c];
+                        a[3 + c][l] = s.ray.d[c];
+                        a[6 + c][l] = inv[c];
+                    }
+                    a[9][l] = s.s_min;
+                    a[10][l] = s.s_max;
+                    live |= 1 << l;
+                }
+                None => {
+                    a[9][l] = f32::INFINITY;
+                    a[10][l] = f32::NEG_INFINITY;
+                }
+            }
+        }
+        let v = |i: usize| f32x8::from(a[i]);
+        RayPacket8 {
+            o: [v(0), v(1), v(2)],
+            d: [v(3), v(4), v(5)],
+            inv: [v(6), v(7), v(8)],
+            t_min: v(9),
+            t_max: v(10),
+            live,
+        }
+    }
+
+    /// The lanes whose intervals overlap the box `[min, max]`.
+    #[inline]
+    pub fn hit_box(&self, min: [f32; 3], max: [f32; 3]) -> u32 {
+        let mut near = self.t_min;
+        let mut far = self.t_max;
+        for c in 0..3 {
+            let ta = (f32x8::splat(min[c]) - self.o[c]) * self.inv[c];
+            let tb = (f32x8::splat(max[c]) - self.o[c]) * self.inv[c];
+            near = near.max(ta.min(tb));
+            far = far.min(ta.max(tb));
+        }
+        near.simd_le(far).to_bitmask() & self.live
+    }
+}
