@@ -29,3 +29,29 @@ fn image_is_identical_across_thread_counts() {
         assert_ne!(a, render(&scene, &s).unwrap().0, "{name}: seed has no effect");
     }
 }
+
+#[test]
+fn packets_and_single_rays_give_the_same_image() {
+    use psurf::render::Method;
+    use psurf_core::estimator::{Combine, EstimatorSet};
+    // 18x10: tiles of 4x2 with partial tiles at the right edge.
+    let text = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
+    let scene = load_str("fog-room", &text, Path::new(".")).unwrap();
+    for est in ["planes", "3-planes", "beams", "points"] {
+        let img = |simd| {
+            let s = RenderSettings {
+                method: Method::Photons {
+                    set: EstimatorSet::parse(est, Combine::Mis, 0.05).unwrap(),
+                    photons: 500,
+                    only: false,
+                },
+                simd,
+                ..RenderSettings::pt(PtConfig::new(PathClass::Medium, 8), 2, 4)
+            };
+            render(&scene, &s).unwrap().0
+        };
+        let (a, b) = (img(true), img(false));
+        assert!(a.mean() > 0.0);
+        assert_eq!(a, b, "{est}: packet and single-ray images differ");
+    }
+}
