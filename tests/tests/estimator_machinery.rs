@@ -1,3 +1,5 @@
+#![allow(clippy::needless_range_loop)] // lane loops index several arrays
+
 //! The machinery every photon estimator shares: MIS weights that sum to one,
 //! and a photon-primitive BVH that finds every crossing exactly once.
 
@@ -345,4 +347,54 @@ fn occluders_match_scalar_occlusion() {
             assert!(blocked > 20, "{count} occluders: too few blocked rays ({blocked})");
         }
     }
+}
+
+#[test]
+fn plane_packet_lanes_match_scalar_and_dead_lanes_stay_dead() {
+    use psurf_simd::packet::RayPacket8;
+    use psurf_simd::plane8::intersect_packet;
+    let seed = 99;
+    let mut rng = Rng::new(seed, 6);
+    let planes: Vec<PlanePrim> = (0..200).map(|_| random_plane(&mut rng)).collect();
+    let rays = special_rays(&mut rng, &planes);
+    let mut hits = 0;
+    for (pi, p) in planes.iter().enumerate() {
+        let h = p.hot();
+        for (ci, chunk) in rays.chunks(8).enumerate() {
+            // Every third lane dead.
+            let mut segs = [None; 8];
+            for (l, (ray, s0, s1)) in chunk.iter().enumerate() {
+                if (l + ci) % 3 != 0 {
+                    segs[l] = Some(Segment {
+                        ray: *ray,
+                        s_min: *s0,
+                        s_max: *s1,
+                        s_enter: 0.0,
+                    });
+                }
+            }
+            let pkt = RayPacket8::new(&segs);
+            let got = intersect_packet(&h, &pkt);
+            for l in 0..8 {
+                let lane_hit = (got.mask >> l) & 1 == 1;
+                match &segs[l] {
+                    None => assert!(!lane_hit, "seed {seed}: dead lane {l} reported a hit"),
+                    Some(s) => {
+                        let want = plane::intersect(&h, &s.ray, s.s_min, s.s_max);
+                        assert_eq!(
+                            lane_hit,
+                            want.is_some(),
+                            "seed {seed}, plane {pi}, chunk {ci}, lane {l}"
+                        );
+                        if let Some(x) = want {
+                            hits += 1;
+                            let y = got.lane(l);
+                            assert_eq!((x.u, x.v, x.s, x.det), (y.u, y.v, y.s, y.det));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(hits > 100, "too few hits ({hits})");
 }
