@@ -42,19 +42,7 @@ enum Repr {
     Many(SceneBvh),
 }
 
-#[inline(always)]
-fn cross(a: [f32x8; 3], b: [f32x8; 3]) -> [f32x8; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-#[inline(always)]
-fn dot(a: [f32x8; 3], b: [f32x8; 3]) -> f32x8 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
+use crate::packet::{cross, dot};
 
 impl Occluders {
     /// Chooses the representation for `prims`.

@@ -72,3 +72,20 @@ impl RayPacket8 {
         near.simd_le(far).to_bitmask() & self.live
     }
 }
+
+/// Lane-wise cross product, in the operand order of glam's scalar `Vec3::cross`
+/// (so that lanes equal the scalar result bit for bit).
+#[inline(always)]
+pub(crate) fn cross(a: [f32x8; 3], b: [f32x8; 3]) -> [f32x8; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// Lane-wise dot product, summed left to right as glam's scalar `Vec3::dot`.
+#[inline(always)]
+pub(crate) fn dot(a: [f32x8; 3], b: [f32x8; 3]) -> f32x8 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}

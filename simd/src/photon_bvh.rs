@@ -123,64 +123,53 @@ impl<P: Copy> PrimBvh<P> {
     /// Calls `f(first, count)` for every leaf whose box overlaps the segment.
     #[inline]
     pub fn for_each_leaf(&self, seg: &Segment, mut f: impl FnMut(u32, u32)) {
-        if self.nodes.is_empty() {
-            return;
-        }
         let o = Vec3A::from(seg.ray.o);
         let inv = Vec3A::from(inv_dir(seg.ray.d));
         let (t0, t1) = (seg.s_min, seg.s_max);
-        let mut visit = |stack: &mut dyn Stack| {
-            stack.push(0);
-            while let Some(i) = stack.pop() {
-                let n = &self.nodes[i as usize];
+        self.traverse(
+            |n| {
                 let ta = (n.aabb.min - o) * inv;
                 let tb = (n.aabb.max - o) * inv;
                 let near = ta.min(tb).max_element().max(t0);
                 let far = ta.max(tb).min_element().min(t1);
-                if near > far {
-                    continue;
-                }
-                if n.prim_count > 0 {
-                    f(n.first_index, n.prim_count);
-                } else {
-                    stack.push(n.first_index + 1);
-                    stack.push(n.first_index);
-                }
-            }
-        };
-        if self.depth < ARRAY_STACK {
-            let mut s = ArrayStack {
-                data: [0; ARRAY_STACK],
-                len: 0,
-            };
-            visit(&mut s);
-        } else {
-            let mut s = Vec::with_capacity(self.depth + 1);
-            visit(&mut s);
-        }
+                (near <= far).then_some(())
+            },
+            |first, count, ()| f(first, count),
+        );
     }
-}
 
-impl<P: Copy> PrimBvh<P> {
     /// Calls `f(first, count, lanes)` for every leaf whose box some live lane
     /// of the packet overlaps; `lanes` has a bit per such lane. Leaves come
     /// in the same order as [`PrimBvh::for_each_leaf`] visits them for each
     /// lane alone.
     #[inline]
-    pub fn for_each_leaf8(&self, pkt: &RayPacket8, mut f: impl FnMut(u32, u32, u32)) {
-        if self.nodes.is_empty() || pkt.live == 0 {
+    pub fn for_each_leaf8(&self, pkt: &RayPacket8, f: impl FnMut(u32, u32, u32)) {
+        if pkt.live == 0 {
+            return;
+        }
+        self.traverse(
+            |n| {
+                let lanes = pkt.hit_box(n.aabb.min.to_array(), n.aabb.max.to_array());
+                (lanes != 0).then_some(lanes)
+            },
+            f,
+        );
+    }
+
+    /// Depth-first traversal: `test` decides whether to enter a node (and
+    /// what to pass to its leaf), `leaf` gets `(first, count, test result)`.
+    #[inline]
+    fn traverse<M>(&self, mut test: impl FnMut(&Bvh2Node) -> Option<M>, mut leaf: impl FnMut(u32, u32, M)) {
+        if self.nodes.is_empty() {
             return;
         }
         let mut visit = |stack: &mut dyn Stack| {
             stack.push(0);
             while let Some(i) = stack.pop() {
                 let n = &self.nodes[i as usize];
-                let lanes = pkt.hit_box(n.aabb.min.to_array(), n.aabb.max.to_array());
-                if lanes == 0 {
-                    continue;
-                }
+                let Some(m) = test(n) else { continue };
                 if n.prim_count > 0 {
-                    f(n.first_index, n.prim_count, lanes);
+                    leaf(n.first_index, n.prim_count, m);
                 } else {
                     stack.push(n.first_index + 1);
                     stack.push(n.first_index);

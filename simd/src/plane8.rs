@@ -63,19 +63,7 @@ impl PlaneBlock {
     }
 }
 
-#[inline(always)]
-fn cross(a: [f32x8; 3], b: [f32x8; 3]) -> [f32x8; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-#[inline(always)]
-fn dot(a: [f32x8; 3], b: [f32x8; 3]) -> f32x8 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
+use crate::packet::{cross, dot};
 
 /// Intersects the ray's open segment `(s_min, s_max)` with the 8 planes of a block.
 #[inline]
