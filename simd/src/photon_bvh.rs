@@ -355,9 +355,7 @@ impl PhotonBvh {
         if !self.beams.is_empty() || !self.points.is_empty() {
             for (lane, seg) in segs.iter().enumerate() {
                 if let Some(seg) = seg {
-                    let mut c = EvalCounters::default();
-                    l[lane] += self.radiance_beams_points(ctx, seg, &mut c);
-                    counters.tests += c.tests;
+                    l[lane] += self.radiance_beams_points(ctx, seg, counters);
                 }
             }
         }
