@@ -2,7 +2,7 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use psurf::output::{read_exr, write_exr, write_png};
-use psurf::render::{Method, Passes, RenderSettings, coverage, render};
+use psurf::render::{Method, Passes, RenderSettings, coverage, render_with_progress};
 use psurf::scene_file::{self, BUILTIN, DEFAULT_SCENE};
 use psurf_core::estimator::{Combine, EstimatorSet};
 use psurf_core::pt::{PathClass, PtConfig};
@@ -93,6 +93,10 @@ enum Command {
         /// Do not write the PNG preview.
         #[arg(long)]
         no_png: bool,
+        /// Write a CSV line per pass: time, samples, mean and its standard
+        /// error, and with --reference relMSE, MSE and bias.
+        #[arg(long, value_name = "REPORT.csv")]
+        report: Option<PathBuf>,
         /// Evaluate photon estimators one ray at a time instead of in 8-ray packets.
         #[arg(long)]
         no_simd: bool,
@@ -158,6 +162,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             exposure,
             reference,
             no_simd,
+            report,
         } => {
             let reference = match &reference {
                 Some(p) => Some(read_exr(p).map_err(|e| Failure(2, format!("--reference: {e}")))?),
@@ -245,7 +250,21 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     return Err(Failure(2, "--reference: the image has NaN or infinite pixels".into()));
                 }
             }
-            let (img, stats) = render(&loaded, &settings).map_err(|e| Failure(1, e))?;
+            let mut csv = format!("{}\n", psurf::output::REPORT_HEADER);
+            let mut report_error = None;
+            let (img, stats) = render_with_progress(&loaded, &settings, |p| {
+                if let Some(path) = &report {
+                    csv.push_str(&psurf::output::report_line(p, reference.as_ref()));
+                    csv.push('\n');
+                    if let Err(e) = psurf::output::write_text(path, &csv) {
+                        report_error.get_or_insert(e);
+                    }
+                }
+            })
+            .map_err(|e| Failure(1, e))?;
+            if let Some(e) = report_error {
+                return Err(Failure(1, e));
+            }
             let cam = &loaded.scene.camera;
             let secs = stats.elapsed.as_secs_f64();
             println!("scene:      {}", loaded.name);

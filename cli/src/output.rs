@@ -24,6 +24,11 @@ fn atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> R
     }
 }
 
+/// Writes a text file atomically.
+pub fn write_text(path: &Path, text: &str) -> Result<(), String> {
+    atomically(path, |tmp| std::fs::write(tmp, text).map_err(|e| e.to_string()))
+}
+
 /// Writes a linear float32 RGB OpenEXR file.
 pub fn write_exr(path: &Path, img: &Image) -> Result<(), String> {
     atomically(path, |tmp| {
@@ -110,4 +115,40 @@ pub fn error_against(img: &Image, reference: &Image) -> ImageError {
         mean: img.mean(),
         reference_mean: reference.mean(),
     }
+}
+
+/// The header of the per-pass error report (`--report`).
+pub const REPORT_HEADER: &str = "pass,elapsed_s,photon_paths,camera_samples,spp,mean,mean_se,rel_mse,mse,bias,bias_se";
+
+/// One line of the per-pass report: the running image's mean and the
+/// standard error of that mean from the passes' own means, and, with a
+/// reference, relMSE, MSE and the bias of the mean (with the same s.e.).
+/// Unknown values are left empty.
+pub fn report_line(report: &crate::render::PassReport, reference: Option<&Image>) -> String {
+    let img = report.image;
+    let n = report.pass_means.len();
+    let mean = img.mean();
+    let se = if n > 1 {
+        let m = report.pass_means.iter().sum::<f64>() / n as f64;
+        let var = report.pass_means.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1) as f64;
+        format!("{:.6e}", (var / n as f64).sqrt())
+    } else {
+        String::new()
+    };
+    let err = reference.map(|r| error_against(img, r));
+    let opt = |v: Option<f64>| v.map(|x| format!("{x:.6e}")).unwrap_or_default();
+    format!(
+        "{},{:.4},{},{},{},{:.6e},{},{},{},{},{}",
+        report.passes,
+        report.elapsed.as_secs_f64(),
+        report.photon_paths,
+        report.spp * img.width as u64 * img.height as u64,
+        report.spp,
+        mean,
+        se,
+        opt(err.map(|e| e.rel_mse)),
+        opt(err.map(|e| e.mse)),
+        opt(err.map(|e| e.mean - e.reference_mean)),
+        if err.is_some() { se.clone() } else { String::new() },
+    )
 }

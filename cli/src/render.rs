@@ -153,11 +153,49 @@ pub fn coverage(settings: &RenderSettings) -> LengthSet {
 
 /// Renders an image.
 pub fn render(scene: &LoadedScene, settings: &RenderSettings) -> Result<(Image, RenderStats), String> {
+    render_with_progress(scene, settings, |_| {})
+}
+
+/// What a render has after one more pass (for error-against-time reports).
+pub struct PassReport<'a> {
+    /// Passes done.
+    pub passes: u64,
+    /// Wall time since the first pass started.
+    pub elapsed: Duration,
+    /// Photon paths traced so far.
+    pub photon_paths: u64,
+    /// Camera samples per pixel so far.
+    pub spp: u64,
+    /// The image so far (the mean of all passes).
+    pub image: &'a Image,
+    /// The image mean of each pass alone, in order.
+    pub pass_means: &'a [f64],
+}
+
+/// Renders an image, calling `on_pass` after every pass.
+pub fn render_with_progress(
+    scene: &LoadedScene,
+    settings: &RenderSettings,
+    on_pass: impl FnMut(&PassReport) + Send,
+) -> Result<(Image, RenderStats), String> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads)
         .build()
         .map_err(|e| format!("cannot start {} threads: {e}", settings.threads))?;
-    pool.install(|| render_in_pool(scene, settings))
+    pool.install(|| render_in_pool(scene, settings, on_pass))
+}
+
+/// The mean image of `sum` over `spp` samples per pixel.
+fn mean_image(sum: &[[f64; 3]], spp: u64, width: u32, height: u32) -> Image {
+    let inv = 1.0 / spp.max(1) as f64;
+    Image {
+        width,
+        height,
+        pixels: sum
+            .iter()
+            .map(|p| [(p[0] * inv) as f32, (p[1] * inv) as f32, (p[2] * inv) as f32])
+            .collect(),
+    }
 }
 
 /// Traces `n` photon paths of one pass in parallel (in path order).
@@ -193,7 +231,11 @@ fn trace_photons(
     all
 }
 
-fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Image, RenderStats), String> {
+fn render_in_pool(
+    loaded: &LoadedScene,
+    settings: &RenderSettings,
+    mut on_pass: impl FnMut(&PassReport),
+) -> Result<(Image, RenderStats), String> {
     let t_setup = Instant::now();
     let scene = &loaded.scene;
     let scene_prims = scene.primitives();
@@ -242,6 +284,8 @@ fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Im
     let start = Instant::now();
     let spp = settings.spp as u64;
     let mut pass = 0u64;
+    let mut previous_total = 0.0f64;
+    let mut pass_means = Vec::new();
     loop {
         // Photon pass.
         let photon_bvh = if let (Some(set), Some(medium)) = (active_set, medium) {
@@ -341,6 +385,21 @@ fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Im
             non_finite.fetch_add(local_bad, Ordering::Relaxed);
         });
         pass += 1;
+        {
+            let total: f64 = sum.iter().flatten().sum();
+            let pass_total = total - previous_total;
+            previous_total = total;
+            pass_means.push(pass_total / (3 * w * h) as f64 / spp.max(1) as f64);
+            let image = mean_image(&sum, pass * spp, cam.width, cam.height);
+            on_pass(&PassReport {
+                passes: pass,
+                elapsed: start.elapsed(),
+                photon_paths: stats.photon_paths,
+                spp: pass * spp,
+                image: &image,
+                pass_means: &pass_means,
+            });
+        }
         match settings.passes {
             Passes::Count(n) if pass >= n as u64 => break,
             Passes::Time(t) if start.elapsed() >= t => break,
@@ -353,17 +412,5 @@ fn render_in_pool(loaded: &LoadedScene, settings: &RenderSettings) -> Result<(Im
     stats.rays = rays.into_inner();
     stats.prim_tests = tests.into_inner();
     stats.non_finite = non_finite.into_inner();
-    let inv = 1.0 / stats.spp.max(1) as f64;
-    let pixels = sum
-        .iter()
-        .map(|p| [(p[0] * inv) as f32, (p[1] * inv) as f32, (p[2] * inv) as f32])
-        .collect();
-    Ok((
-        Image {
-            width: cam.width,
-            height: cam.height,
-            pixels,
-        },
-        stats,
-    ))
+    Ok((mean_image(&sum, stats.spp, cam.width, cam.height), stats))
 }

@@ -215,3 +215,127 @@ fn bad_estimator_arguments_exit_2() {
         );
     }
 }
+
+#[test]
+fn report_columns_match_errors_computed_from_the_images() {
+    let dir = temp_dir("report");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    let out = psurf(
+        &["render", "tiny.json", "--spp", "32", "--out", "ref.exr", "--no-png"],
+        &dir,
+    );
+    assert!(out.status.success());
+    let args = [
+        "render",
+        "tiny.json",
+        "--estimator",
+        "planes",
+        "--paths",
+        "medium",
+        "--photons",
+        "300",
+        "--spp",
+        "1",
+        "--passes",
+        "3",
+        "--seed",
+        "8",
+        "--reference",
+        "ref.exr",
+        "--report",
+        "r.csv",
+        "--out",
+        "x.exr",
+        "--no-png",
+    ];
+    let out = psurf(&args, &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.join("r.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "pass,elapsed_s,photon_paths,camera_samples,spp,mean,mean_se,rel_mse,mse,bias,bias_se"
+    );
+    assert_eq!(lines.len(), 4, "{csv}");
+    let last: Vec<&str> = lines[3].split(',').collect();
+    let num = |i: usize| {
+        last[i]
+            .parse::<f64>()
+            .unwrap_or_else(|_| panic!("column {i} of {:?}", lines[3]))
+    };
+    assert_eq!((num(0), num(2), num(3), num(4)), (3.0, 900.0, 3.0 * 20.0 * 12.0, 3.0));
+    // Independent computation from the written images.
+    let x = psurf::output::read_exr(&dir.join("x.exr")).unwrap();
+    let r = psurf::output::read_exr(&dir.join("ref.exr")).unwrap();
+    let (mut rel, mut mse, mut mx, mut mr) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for (a, b) in x.pixels.iter().zip(&r.pixels) {
+        for c in 0..3 {
+            let (a, b) = (a[c] as f64, b[c] as f64);
+            rel += (a - b).powi(2) / (b * b + 0.01);
+            mse += (a - b).powi(2);
+            mx += a;
+            mr += b;
+        }
+    }
+    let n = (3 * x.pixels.len()) as f64;
+    let close = |got: f64, want: f64, what: &str| {
+        assert!(
+            (got - want).abs() <= 1e-5 * want.abs().max(1e-9),
+            "{what}: report {got}, images {want}"
+        );
+    };
+    close(num(5), mx / n, "mean");
+    close(num(7), rel / n, "rel_mse");
+    close(num(8), mse / n, "mse");
+    close(num(9), (mx - mr) / n, "bias");
+    assert!(num(6) > 0.0 && num(10) == num(6));
+    // Without a reference the error columns stay empty.
+    let out = psurf(
+        &[
+            "render",
+            "tiny.json",
+            "--spp",
+            "1",
+            "--passes",
+            "2",
+            "--report",
+            "s.csv",
+            "--out",
+            "y.exr",
+            "--no-png",
+        ],
+        &dir,
+    );
+    assert!(out.status.success());
+    let csv = std::fs::read_to_string(dir.join("s.csv")).unwrap();
+    let row: Vec<&str> = csv.lines().nth(2).unwrap().split(',').collect();
+    assert!(
+        !row[6].is_empty() && row[7].is_empty() && row[8].is_empty() && row[9].is_empty(),
+        "{csv}"
+    );
+    // Bad references: not an EXR, wrong size.
+    std::fs::write(dir.join("bad.exr"), "not an image").unwrap();
+    for (refname, scene) in [
+        ("bad.exr", "tiny.json"),
+        ("missing.exr", "tiny.json"),
+        ("ref.exr", "builtin:fog-point"),
+    ] {
+        let out = psurf(
+            &[
+                "render",
+                scene,
+                "--spp",
+                "1",
+                "--reference",
+                refname,
+                "--no-png",
+                "--out",
+                "z.exr",
+            ],
+            &dir,
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{refname} with {scene}: {err}");
+        assert!(err.contains("--reference"), "{err}");
+    }
+}
