@@ -225,6 +225,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 Paths::Medium => PathClass::Medium,
                 Paths::All => PathClass::All,
             };
+            // Ctrl-C: finish the pass in flight, write what there is, exit 130.
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            let flag = stop.clone();
+            let _ = ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::Relaxed));
             let settings = RenderSettings {
                 pt: PtConfig::new(class, max_bounces),
                 method,
@@ -233,8 +237,18 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 seed,
                 threads,
                 simd: !no_simd,
+                stop: Some(stop.clone()),
             };
             let planned = coverage(&settings);
+            let bar = match pass_budget {
+                Passes::Count(n) => indicatif::ProgressBar::new(n as u64),
+                Passes::Time(t) => indicatif::ProgressBar::new(t.as_millis() as u64),
+            };
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {msg} (eta {eta})")
+                    .map_err(|e| Failure(1, e.to_string()))?
+                    .progress_chars("=> "),
+            );
             if let Some(r) = &reference {
                 let cam = &loaded.scene.camera;
                 if (r.width, r.height) != (cam.width, cam.height) {
@@ -250,18 +264,28 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     return Err(Failure(2, "--reference: the image has NaN or infinite pixels".into()));
                 }
             }
-            let mut csv = format!("{}\n", psurf::output::REPORT_HEADER);
+            // The report is created now and gets one line per pass, appended
+            // and flushed as each pass ends, so an interrupted render keeps it.
+            let mut report_file = match &report {
+                Some(path) => Some(psurf::output::ReportFile::create(path).map_err(|e| Failure(1, e))?),
+                None => None,
+            };
             let mut report_error = None;
             let (img, stats) = render_with_progress(&loaded, &settings, |p| {
-                if let Some(path) = &report {
-                    csv.push_str(&psurf::output::report_line(p, reference.as_ref()));
-                    csv.push('\n');
-                    if let Err(e) = psurf::output::write_text(path, &csv) {
-                        report_error.get_or_insert(e);
-                    }
+                match pass_budget {
+                    Passes::Count(_) => bar.set_position(p.passes),
+                    Passes::Time(_) => bar.set_position(p.elapsed.as_millis() as u64),
+                }
+                bar.set_message(format!("{} passes, {} spp", p.passes, p.spp));
+                if let Some(Err(e)) = report_file
+                    .as_mut()
+                    .map(|f| f.append(&psurf::output::report_line(p, reference.as_ref())))
+                {
+                    report_error.get_or_insert(e);
                 }
             })
             .map_err(|e| Failure(1, e))?;
+            bar.finish_and_clear();
             if let Some(e) = report_error {
                 return Err(Failure(1, e));
             }
@@ -366,6 +390,15 @@ fn run(cli: Cli) -> Result<(), Failure> {
             if !no_png {
                 write_png(&png, &img, exposure).map_err(|e| Failure(1, e))?;
                 println!("wrote:      {}", png.display());
+            }
+            if stats.interrupted {
+                return Err(Failure(
+                    130,
+                    format!(
+                        "interrupted after {} passes; the image and report so far were written",
+                        stats.passes
+                    ),
+                ));
             }
             Ok(())
         }

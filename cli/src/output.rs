@@ -24,9 +24,33 @@ fn atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> R
     }
 }
 
-/// Writes a text file atomically.
-pub fn write_text(path: &Path, text: &str) -> Result<(), String> {
-    atomically(path, |tmp| std::fs::write(tmp, text).map_err(|e| e.to_string()))
+/// A per-pass report file: created with its header, then one line appended
+/// (in one write, flushed) per pass.
+pub struct ReportFile {
+    file: std::fs::File,
+    path: PathBuf,
+}
+
+impl ReportFile {
+    /// Creates (or truncates) the file and writes the header.
+    pub fn create(path: &Path) -> Result<Self, String> {
+        let mut r = ReportFile {
+            file: std::fs::File::create(path).map_err(|e| format!("cannot write {}: {e}", path.display()))?,
+            path: path.to_path_buf(),
+        };
+        r.append(REPORT_HEADER)?;
+        Ok(r)
+    }
+
+    /// Appends one line.
+    pub fn append(&mut self, line: &str) -> Result<(), String> {
+        use std::io::Write;
+        let text = format!("{line}\n");
+        self.file
+            .write_all(text.as_bytes())
+            .and_then(|_| self.file.flush())
+            .map_err(|e| format!("cannot write {}: {e}", self.path.display()))
+    }
 }
 
 /// Writes a linear float32 RGB OpenEXR file.

@@ -68,6 +68,8 @@ pub struct RenderSettings {
     /// Evaluate photon estimators on 8-ray packets (4x2 pixel tiles); off:
     /// one ray at a time (the same image, for comparison).
     pub simd: bool,
+    /// When set (e.g. by Ctrl-C), the render stops after the pass in flight.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// Packet tile width in pixels.
@@ -86,6 +88,7 @@ impl RenderSettings {
             seed,
             threads: 0,
             simd: true,
+            stop: None,
         }
     }
 }
@@ -136,6 +139,8 @@ pub struct RenderStats {
     pub setup: Duration,
     /// The all-medium path lengths the estimators computed.
     pub coverage: LengthSet,
+    /// Whether the render stopped early on request.
+    pub interrupted: bool,
 }
 
 /// The random stream of photon path `path` of pass `pass`.
@@ -399,6 +404,10 @@ fn render_in_pool(
                 image: &image,
                 pass_means: &pass_means,
             });
+        }
+        if settings.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
+            stats.interrupted = true;
+            break;
         }
         match settings.passes {
             Passes::Count(n) if pass >= n as u64 => break,

@@ -339,3 +339,52 @@ fn report_columns_match_errors_computed_from_the_images() {
         assert!(err.contains("--reference"), "{err}");
     }
 }
+
+#[test]
+fn sigint_keeps_the_image_and_the_report() {
+    let dir = temp_dir("sigint");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_psurf"))
+        .args([
+            "render",
+            "tiny.json",
+            "--time",
+            "60",
+            "--report",
+            "r.csv",
+            "--out",
+            "i.exr",
+            "--no-png",
+        ])
+        .current_dir(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until a few passes are reported, then send a real SIGINT.
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(dir.join("r.csv")).map_or(0, |s| s.lines().count()) < 4 {
+        assert!(start.elapsed().as_secs() < 30, "no passes reported");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    assert!(start.elapsed().as_secs() < 30, "the render did not stop on SIGINT");
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    let img = psurf::output::read_exr(&dir.join("i.exr")).unwrap();
+    assert_eq!((img.width, img.height), (20, 12));
+    assert!(img.mean() > 0.0 && img.pixels.iter().flatten().all(|v| v.is_finite()));
+    let csv = std::fs::read_to_string(dir.join("r.csv")).unwrap();
+    let last = csv.lines().last().unwrap();
+    let passes: u64 = last.split(',').next().unwrap().parse().unwrap();
+    assert_eq!(
+        csv.lines().count() as u64,
+        passes + 1,
+        "one line per pass plus the header"
+    );
+}

@@ -143,6 +143,7 @@ pub fn photon_settings(
         seed: 0,
         threads: 0,
         simd: true,
+        stop: None,
     }
 }
 
