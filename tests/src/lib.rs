@@ -68,6 +68,30 @@ impl PassStats {
     }
 }
 
+/// Asserts that two independent renders agree on the image mean and each
+/// quadrant within 4 combined standard errors (from per-pass region means);
+/// `what` names the comparison (with its seed) in messages. Also asserts
+/// that the first is not black.
+pub fn assert_regions_agree(a: &PassStats, b: &PassStats, what: &str) {
+    let (ra, rb) = (a.regions(), b.regions());
+    assert!(ra[0].0 > 0.0, "{what}: black image");
+    for (r, (x, y)) in ra.iter().zip(&rb).enumerate() {
+        let z = (x.0 - y.0) / (x.1 * x.1 + y.1 * y.1).sqrt();
+        eprintln!(
+            "{what}: region {r}: {:.6} ± {:.6} vs {:.6} ± {:.6}, z = {z:.2}",
+            x.0, x.1, y.0, y.1
+        );
+        assert!(
+            z.abs() < 4.0,
+            "{what}: region {r} (0 = image, 1-4 = quadrants): {:.6} ± {:.6} vs {:.6} ± {:.6}, z = {z:.2}",
+            x.0,
+            x.1,
+            y.0,
+            y.1
+        );
+    }
+}
+
 /// Sample mean and standard error of the mean.
 pub fn mean_se(xs: &[f64]) -> (f64, f64) {
     let n = xs.len() as f64;

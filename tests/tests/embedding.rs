@@ -8,7 +8,7 @@ use psurf::scene_file::load_str;
 use psurf_core::estimator::{Combine, EstimatorSet};
 use psurf_core::pt::{PathClass, PtConfig};
 use psurf_tests::embed::{demo, demo_json, render_pass};
-use psurf_tests::{render_passes_with, stats_of};
+use psurf_tests::{assert_regions_agree, render_passes_with, stats_of};
 use std::path::Path;
 
 #[test]
@@ -37,21 +37,5 @@ fn example_host_agrees_with_psurf_render() {
         ..RenderSettings::pt(PtConfig::new(PathClass::Medium, max_bounces), spp, 0)
     };
     let b = render_passes_with(&loaded, &settings, passes as u32, seed + 1000);
-    let (ra, rb) = (a.regions(), b.regions());
-    assert!(ra[0].0 > 0.0);
-    for (r, (x, y)) in ra.iter().zip(&rb).enumerate() {
-        let z = (x.0 - y.0) / (x.1 * x.1 + y.1 * y.1).sqrt();
-        eprintln!(
-            "region {r}: host {:.5} ± {:.5}, psurf {:.5} ± {:.5}, z = {z:.2}",
-            x.0, x.1, y.0, y.1
-        );
-        assert!(
-            z.abs() < 4.0,
-            "seed {seed}: region {r}: host {:.5} ± {:.5} vs psurf {:.5} ± {:.5}",
-            x.0,
-            x.1,
-            y.0,
-            y.1
-        );
-    }
+    assert_regions_agree(&a, &b, &format!("host (seed {seed}) vs psurf (seed {})", seed + 1000));
 }

@@ -11,7 +11,7 @@ use psurf::render::{RenderSettings, coverage};
 use psurf::scene_file::{LoadedScene, builtin_text, load_str};
 use psurf_core::estimator::Combine;
 use psurf_core::pt::{PathClass, PathFilter, PtConfig};
-use psurf_tests::{PassStats, photon_settings, render_passes_with};
+use psurf_tests::{PassStats, assert_regions_agree, photon_settings, render_passes_with};
 use std::path::Path;
 
 const MAX_BOUNCES: u32 = 6;
@@ -84,23 +84,11 @@ fn check(label: &str, setup: &Setup, estimators: &[(&str, Combine)], seed: u64) 
         let reference = &reference_cache.iter().find(|(c, _)| *c == cov).unwrap().1;
         let s = seed + 100 * k as u64;
         let stats = render_passes_with(&setup.scene, &settings, setup.passes, s);
-        let (a, b) = (stats.regions(), reference.regions());
-        assert!(a[0].0 > 0.0, "{label} {est}: black image");
-        for (r, (x, y)) in a.iter().zip(b.iter()).enumerate() {
-            let z = (x.0 - y.0) / (x.1 * x.1 + y.1 * y.1).sqrt();
-            eprintln!(
-                "{label} {est} {combine:?} region {r}: {:.6} ± {:.6} vs pt {:.6} ± {:.6}, z = {z:.2}",
-                x.0, x.1, y.0, y.1
-            );
-            assert!(
-                z.abs() < 4.0,
-                "{label} {est} {combine:?} (seed {s}): region {r}: {:.6} ± {:.6} vs pt {:.6} ± {:.6}, z = {z:.2}",
-                x.0,
-                x.1,
-                y.0,
-                y.1
-            );
-        }
+        assert_regions_agree(
+            &stats,
+            reference,
+            &format!("{label} {est} {combine:?} (seed {s}) vs restricted pt"),
+        );
         // Convergence: with 16x the passes, the error to the reference must
         // fall clearly (the reference's own noise sets a floor: about half of
         // the 2-pass error for 3-planes on fog-point).
