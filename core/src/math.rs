@@ -6,19 +6,19 @@
 
 /// Defines each wrapper twice: with the primitive's std method, and with libm.
 macro_rules! shim {
-    ($($(#[$doc:meta])* fn $name:ident($($a:ident),*) -> $ret:ty = $std:ident / $libm:ident;)*) => {
+    ($($(#[$doc:meta])* fn $name:ident() -> $ret:ty = $std:ident / $libm:ident;)*) => {
         $(
             $(#[$doc])*
             #[cfg(feature = "std")]
             #[inline]
-            pub fn $name(x: f32 $(, $a: f32)*) -> $ret {
-                x.$std($($a),*)
+            pub fn $name(x: f32) -> $ret {
+                x.$std()
             }
             $(#[$doc])*
             #[cfg(not(feature = "std"))]
             #[inline]
-            pub fn $name(x: f32 $(, $a: f32)*) -> $ret {
-                libm::$libm(x $(, $a)*)
+            pub fn $name(x: f32) -> $ret {
+                libm::$libm(x)
             }
         )*
     };
@@ -29,8 +29,6 @@ shim! {
     fn sqrt() -> f32 = sqrt / sqrtf;
     /// e^x.
     fn exp() -> f32 = exp / expf;
-    /// Natural logarithm.
-    fn ln() -> f32 = ln / logf;
     /// e^x - 1, accurate for small x.
     fn exp_m1() -> f32 = exp_m1 / expm1f;
     /// ln(1 + x), accurate for small x.
@@ -39,10 +37,6 @@ shim! {
     fn sin_cos() -> (f32, f32) = sin_cos / sincosf;
     /// Tangent.
     fn tan() -> f32 = tan / tanf;
-    /// Arc cosine.
-    fn acos() -> f32 = acos / acosf;
-    /// x^y.
-    fn powf(y) -> f32 = powf / powf;
 }
 
 use crate::Vec3;
