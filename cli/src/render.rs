@@ -13,6 +13,7 @@
 use crate::scene_file::LoadedScene;
 use psurf_core::Rgb;
 use psurf_core::estimator::{EstimatorSet, EvalContext, Segment, build_primitives};
+use psurf_core::geometry::Ray;
 use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path};
 use psurf_core::pt::{LengthSet, PathFilter, PathTracer, PtConfig};
 use psurf_core::rng::{Rng, mix64};
@@ -76,6 +77,8 @@ pub struct RenderSettings {
 const TILE_W: usize = 4;
 /// Packet tile height in pixels (and the height of a band of rows per task).
 const TILE_H: usize = 2;
+/// Rays per packet.
+const LANES: usize = TILE_W * TILE_H;
 
 impl RenderSettings {
     /// Path-tracer settings with `spp` samples in one pass.
@@ -336,47 +339,42 @@ fn render_in_pool(
                 }
             };
             for x0 in (0..w).step_by(TILE_W) {
-                // The tile's pixels, lane = ty * TILE_W + tx.
-                let lanes: Vec<(usize, usize)> = (0..band_h)
-                    .flat_map(|ty| (x0..(x0 + TILE_W).min(w)).map(move |x| (x, y0 + ty)))
-                    .collect();
+                // The tile's pixels, lane = ty * tile width + tx (partial tiles at the edges).
+                let tw = TILE_W.min(w - x0);
+                let n = tw * band_h;
+                let pixel = |k: usize| (x0 + k % tw, y0 + k / tw);
                 for s in s0..s1 {
-                    let mut rngs: Vec<Rng> = lanes
-                        .iter()
-                        .map(|&(x, y)| Rng::for_sample(settings.seed, (y * w + x) as u64, s))
-                        .collect();
-                    let cam_rays: Vec<_> = lanes
-                        .iter()
-                        .zip(rngs.iter_mut())
-                        .map(|(&(x, y), rng)| {
-                            let [jx, jy] = rng.uniform2();
-                            cam.ray(x as f32 + jx, y as f32 + jy)
-                        })
-                        .collect();
-                    let mut l = vec![Rgb::ZERO; lanes.len()];
+                    let mut rngs: [Rng; LANES] = core::array::from_fn(|k| {
+                        let (x, y) = pixel(k.min(n - 1));
+                        Rng::for_sample(settings.seed, (y * w + x) as u64, s)
+                    });
+                    let cam_rays: [Ray; LANES] = core::array::from_fn(|k| {
+                        let (x, y) = pixel(k.min(n - 1));
+                        let [jx, jy] = rngs[k].uniform2();
+                        cam.ray(x as f32 + jx, y as f32 + jy)
+                    });
+                    let mut l = [Rgb::ZERO; LANES];
                     if let Some((ctx, pb)) = estimate {
-                        let segs: Vec<Option<Segment>> = cam_rays
-                            .iter()
-                            .map(|ray| {
-                                local_rays += 1;
-                                let t_surf = bvh.intersect(ray, f32::INFINITY).map_or(f32::INFINITY, |h| h.t);
-                                Segment::in_medium(ctx.medium, *ray, t_surf)
-                            })
-                            .collect();
+                        let mut segs = [None; LANES];
+                        for k in 0..n {
+                            local_rays += 1;
+                            let t_surf = bvh
+                                .intersect(&cam_rays[k], f32::INFINITY)
+                                .map_or(f32::INFINITY, |h| h.t);
+                            segs[k] = Segment::in_medium(ctx.medium, cam_rays[k], t_surf);
+                        }
                         if settings.simd {
-                            let mut packet = [None; 8];
-                            packet[..segs.len()].copy_from_slice(&segs);
-                            let r = pb.radiance8(ctx, &packet, &mut counters);
-                            l.copy_from_slice(&r[..lanes.len()]);
+                            l = pb.radiance8(ctx, &segs, &mut counters);
                         } else {
-                            for (li, seg) in l.iter_mut().zip(&segs) {
+                            for (lk, seg) in l.iter_mut().zip(&segs) {
                                 if let Some(seg) = seg {
-                                    *li = pb.radiance(ctx, seg, &mut counters);
+                                    *lk = pb.radiance(ctx, seg, &mut counters);
                                 }
                             }
                         }
                     }
-                    for (k, &(x, y)) in lanes.iter().enumerate() {
+                    for k in 0..n {
+                        let (x, y) = pixel(k);
                         let mut lk = l[k];
                         if run_pt {
                             lk += pt.radiance(cam_rays[k], &mut rngs[k], &mut local_rays);
