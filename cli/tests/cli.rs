@@ -117,6 +117,14 @@ fn bad_arguments_exit_2() {
         &["render", "--paths", "some"],
         &["render", "missing.json"],
         &["scenes", "--dump", "nope"],
+        &["render", "--estimator", "planes:1,1"],
+        &["render", "--estimator", "planes:0,2"],
+        &["render", "--estimator", "beams+planes"],
+        &["render", "--estimator", "planes", "--photons", "0"],
+        &["render", "--estimator", "beams", "--radius", "0"],
+        &["render", "--only"],
+        &["render", "--passes", "0"],
+        &["render", "--max-bounces", "500"],
     ] {
         let out = psurf(args, &dir);
         assert_eq!(
@@ -190,29 +198,6 @@ fn photon_estimators_render_and_report_the_split() {
             "{est}: non-finite pixels"
         );
         assert!(img.mean() > 0.0, "{est}: black image");
-    }
-}
-
-#[test]
-fn bad_estimator_arguments_exit_2() {
-    let dir = temp_dir("bad-est");
-    for args in [
-        &["render", "--estimator", "planes:1,1"][..],
-        &["render", "--estimator", "planes:0,2"],
-        &["render", "--estimator", "beams+planes"],
-        &["render", "--estimator", "planes", "--photons", "0"],
-        &["render", "--estimator", "beams", "--radius", "0"],
-        &["render", "--only"],
-        &["render", "--passes", "0"],
-        &["render", "--max-bounces", "500"],
-    ] {
-        let out = psurf(args, &dir);
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
     }
 }
 
