@@ -76,24 +76,7 @@ fn path_tracer(c: &mut Criterion) {
 
 fn random_planes(n: usize, seed: u64) -> Vec<PlanePrim> {
     let mut rng = Rng::new(seed, 0);
-    (0..n)
-        .map(|_| {
-            let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0 - 1.0;
-            let (la, lb) = (0.05 + rng.uniform(), 0.05 + rng.uniform());
-            PlanePrim {
-                o,
-                e_a: uniform_sphere(rng.uniform2()) * la,
-                e_b: uniform_sphere(rng.uniform2()) * lb,
-                a0: 0.0,
-                len_a: la,
-                len_b: lb,
-                weight: Vec3::ONE,
-                vertex: 0,
-                member: 0,
-                length: 2,
-            }
-        })
-        .collect()
+    (0..n).map(|_| psurf_tests::random_plane(&mut rng, 1.0, 1.0)).collect()
 }
 
 fn planes(c: &mut Criterion) {

@@ -244,3 +244,29 @@ impl PinholeF64 {
         ])
     }
 }
+
+/// A random (t_1, t_2)-plane primitive with its corner in the cube
+/// [-extent, extent]³ and edge lengths in [0.05, 0.05 + max_len), in uniformly
+/// random directions: for kernel and BVH tests and benchmarks.
+pub fn random_plane(
+    rng: &mut psurf_core::rng::Rng,
+    extent: f32,
+    max_len: f32,
+) -> psurf_core::estimator::plane::PlanePrim {
+    use psurf_core::Vec3;
+    use psurf_core::sampling::uniform_sphere;
+    let o = (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0 - 1.0) * extent;
+    let (la, lb) = (0.05 + max_len * rng.uniform(), 0.05 + max_len * rng.uniform());
+    psurf_core::estimator::plane::PlanePrim {
+        o,
+        e_a: uniform_sphere(rng.uniform2()) * la,
+        e_b: uniform_sphere(rng.uniform2()) * lb,
+        a0: 0.0,
+        len_a: la,
+        len_b: lb,
+        weight: Vec3::ONE,
+        vertex: 0,
+        member: 0,
+        length: 2,
+    }
+}

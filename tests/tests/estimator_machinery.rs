@@ -111,20 +111,7 @@ fn mis_weight_vanishes_where_a_plane_is_singular() {
 }
 
 fn random_plane(rng: &mut Rng) -> PlanePrim {
-    let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 10.0 - 5.0;
-    let (la, lb) = (0.05 + 3.0 * rng.uniform(), 0.05 + 3.0 * rng.uniform());
-    PlanePrim {
-        o,
-        e_a: uniform_sphere(rng.uniform2()) * la,
-        e_b: uniform_sphere(rng.uniform2()) * lb,
-        a0: 0.0,
-        len_a: la,
-        len_b: lb,
-        weight: Vec3::ONE,
-        vertex: 0,
-        member: 0,
-        length: 2,
-    }
+    psurf_tests::random_plane(rng, 5.0, 3.0)
 }
 
 #[test]
