@@ -33,6 +33,8 @@ shim! {
     fn exp_m1() -> f32 = exp_m1 / expm1f;
     /// ln(1 + x), accurate for small x.
     fn ln_1p() -> f32 = ln_1p / log1pf;
+    /// Natural logarithm.
+    fn ln() -> f32 = ln / logf;
     /// (sin x, cos x).
     fn sin_cos() -> (f32, f32) = sin_cos / sincosf;
     /// Tangent.
@@ -103,4 +105,25 @@ pub const SPAWN_EPS: f32 = 2.0e-5;
 #[inline]
 pub fn spawn_offset(p: Vec3) -> f32 {
     SPAWN_EPS * max_abs(p).max(1.0e-30)
+}
+
+/// The real roots of `a x² + 2 b x + c = 0` (note the half linear
+/// coefficient), as `[r0, r1]` with NaN for a missing root.
+///
+/// The discriminant `b² - a c` is formed in f64 from the f32 coefficients, in
+/// which both products are exact, so it is correctly rounded: no cancellation
+/// when the roots are close (tangent rays). The roots are then
+/// `q / a` and `c / q` with `q = -(b + sign(b) sqrt(disc))`, which never
+/// subtracts nearly equal numbers. When `a` is zero or tiny (the degree drops,
+/// e.g. a ray parallel to a cone's generator) `q / a` is huge or infinite and
+/// `c / q` is still the accurate finite root; callers range-check both.
+#[inline]
+pub fn quadratic_roots(a: f32, b: f32, c: f32) -> [f32; 2] {
+    let disc = (b as f64) * (b as f64) - (a as f64) * (c as f64);
+    if !(disc >= 0.0) {
+        return [f32::NAN; 2];
+    }
+    let root = sqrt(disc as f32);
+    let q = -(b + root.copysign(b));
+    [q / a, c / q]
 }

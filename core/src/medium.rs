@@ -149,6 +149,23 @@ impl Medium {
         (self.sigma_t * exp_neg(self.sigma_t * s)).element_sum() / 3.0
     }
 
+    /// `ln` of [`Medium::distance_pdf`], without underflow for large `σ_t s`
+    /// (a log-sum-exp over the channels); `-inf` where a channel mix has σ_t = 0 everywhere.
+    #[inline]
+    pub fn ln_distance_pdf(&self, s: f32) -> f32 {
+        use crate::math::{exp, ln};
+        let term = |st: f32| if st > 0.0 { ln(st) - st * s } else { f32::NEG_INFINITY };
+        if self.is_gray() {
+            return term(self.sigma_t.x);
+        }
+        let t = [term(self.sigma_t.x), term(self.sigma_t.y), term(self.sigma_t.z)];
+        let top = t[0].max(t[1]).max(t[2]);
+        if top == f32::NEG_INFINITY {
+            return top;
+        }
+        top + ln((exp(t[0] - top) + exp(t[1] - top) + exp(t[2] - top)) / 3.0)
+    }
+
     /// `T(s) / pdf(s)` per channel for a sampled distance `s` (the tracer weight
     /// of a sampled segment); `1/σ_t` in a gray medium. Zero where the pdf underflows.
     #[inline]

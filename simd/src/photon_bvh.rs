@@ -13,9 +13,14 @@ use obvhs::bvh2::builder::build_bvh2;
 use obvhs::bvh2::node::Bvh2Node;
 use psurf_core::Rgb;
 use psurf_core::estimator::beam::BeamPrim;
+use psurf_core::estimator::cone::ConePrim;
+use psurf_core::estimator::cylinder::CylinderPrim;
+use psurf_core::estimator::disk::DiskPrim;
+use psurf_core::estimator::hyperboloid::HyperboloidPrim;
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim};
 use psurf_core::estimator::point::PointPrim;
-use psurf_core::estimator::{EvalContext, Primitives, Segment};
+use psurf_core::estimator::sphere::SpherePrim;
+use psurf_core::estimator::{EvalContext, Primitives, Segment, Surface};
 use psurf_core::geometry::Aabb;
 use psurf_core::math::max_abs;
 use psurf_core::scene::SceneGeometry;
@@ -298,6 +303,42 @@ pub struct PhotonBvh {
     pub beams: PrimBvh<BeamPrim>,
     /// Points.
     pub points: PrimBvh<PointPrim>,
+    /// Spheres.
+    pub spheres: PrimBvh<SpherePrim>,
+    /// Cones.
+    pub cones: PrimBvh<ConePrim>,
+    /// Disks.
+    pub disks: PrimBvh<DiskPrim>,
+    /// Cylinders.
+    pub cylinders: PrimBvh<CylinderPrim>,
+    /// Hyperboloids.
+    pub hyperboloids: PrimBvh<HyperboloidPrim>,
+}
+
+impl<P: Surface> PrimBvh<P> {
+    /// Builds the BVH of photon surfaces over their bounds.
+    pub fn surfaces(prims: Vec<P>) -> Self {
+        PrimBvh::new(prims, P::bounds, PHOTON_BUILD)
+    }
+
+    /// The radiance the surfaces add along a camera segment.
+    #[inline]
+    pub fn radiance<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        counters: &mut EvalCounters,
+    ) -> Rgb {
+        let mut l = Rgb::ZERO;
+        let (mut tests, mut rays) = (0u64, 0u64);
+        self.for_each_candidate(seg, |i| {
+            tests += 1;
+            l += self.prims[i].eval(ctx, seg, &mut rays);
+        });
+        counters.tests += tests;
+        counters.rays += rays;
+        l
+    }
 }
 
 /// Counters of one segment evaluation.
@@ -318,12 +359,22 @@ impl PhotonBvh {
             plane_count,
             beams: PrimBvh::new(prims.beams, BeamPrim::bounds, PHOTON_BUILD),
             points: PrimBvh::new(prims.points, PointPrim::bounds, PHOTON_BUILD),
+            spheres: PrimBvh::surfaces(prims.spheres),
+            cones: PrimBvh::surfaces(prims.cones),
+            disks: PrimBvh::surfaces(prims.disks),
+            cylinders: PrimBvh::surfaces(prims.cylinders),
+            hyperboloids: PrimBvh::surfaces(prims.hyperboloids),
         }
     }
 
     /// Total number of primitives.
     pub fn len(&self) -> usize {
-        self.plane_count + self.beams.len() + self.points.len()
+        self.plane_count + self.beams.len() + self.points.len() + self.surface_count()
+    }
+
+    /// Number of spinning-surface primitives.
+    pub fn surface_count(&self) -> usize {
+        self.spheres.len() + self.cones.len() + self.disks.len() + self.cylinders.len() + self.hyperboloids.len()
     }
 
     /// Whether there are none.
@@ -333,8 +384,8 @@ impl PhotonBvh {
 
     /// The radiance arriving along each live segment of a packet, lane by
     /// lane equal to [`PhotonBvh::radiance`] of that segment alone (same hits,
-    /// same order). Planes are traversed and tested 8 rays at a time; beams
-    /// and points per lane.
+    /// same order). Planes are traversed and tested 8 rays at a time; beams,
+    /// points and the spinning surfaces per lane.
     pub fn radiance8<G: SceneGeometry + ?Sized>(
         &self,
         ctx: &EvalContext<'_, G>,
@@ -352,17 +403,18 @@ impl PhotonBvh {
         });
         counters.tests += tests;
         counters.rays += rays;
-        if !self.beams.is_empty() || !self.points.is_empty() {
+        if self.len() > self.plane_count {
             for (lane, seg) in segs.iter().enumerate() {
                 if let Some(seg) = seg {
-                    l[lane] += self.radiance_beams_points(ctx, seg, counters);
+                    l[lane] += self.radiance_others(ctx, seg, counters);
                 }
             }
         }
         l
     }
 
-    fn radiance_beams_points<G: SceneGeometry + ?Sized>(
+    /// Everything but the planes.
+    fn radiance_others<G: SceneGeometry + ?Sized>(
         &self,
         ctx: &EvalContext<'_, G>,
         seg: &Segment,
@@ -379,6 +431,13 @@ impl PhotonBvh {
             l += self.points.prims[i].eval(ctx.medium, seg);
         });
         counters.tests += tests;
+        if self.surface_count() > 0 {
+            l += self.spheres.radiance(ctx, seg, counters);
+            l += self.cones.radiance(ctx, seg, counters);
+            l += self.disks.radiance(ctx, seg, counters);
+            l += self.cylinders.radiance(ctx, seg, counters);
+            l += self.hyperboloids.radiance(ctx, seg, counters);
+        }
         l
     }
 
@@ -397,7 +456,7 @@ impl PhotonBvh {
         });
         counters.tests += tests;
         counters.rays += rays;
-        l + self.radiance_beams_points(ctx, seg, counters)
+        l + self.radiance_others(ctx, seg, counters)
     }
 }
 

@@ -1,6 +1,7 @@
 //! Shared helpers of psurf's integration tests, and an example host engine ([`embed`]).
 
 pub mod embed;
+pub mod unbiased;
 
 use psurf::render::{Image, Method, Passes, RenderSettings, render};
 use psurf::scene_file::{LoadedScene, load_str};

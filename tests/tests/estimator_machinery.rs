@@ -4,7 +4,8 @@
 //! and a photon-primitive BVH that finds every crossing exactly once.
 
 use psurf_core::Vec3;
-use psurf_core::estimator::plane::{self, PathView, PlanePrim};
+use psurf_core::estimator::mis::{self, PathView};
+use psurf_core::estimator::plane::{self, PlanePrim};
 use psurf_core::estimator::{Combine, EstimatorSet, Segment};
 use psurf_core::geometry::Ray;
 use psurf_core::medium::Medium;
@@ -17,9 +18,10 @@ use psurf_simd::plane8::{PlaneBlock, intersect8};
 fn random_view(rng: &mut Rng, n: usize) -> PathView {
     let mut z = PathView {
         n,
-        depth: n.min(8),
-        dirs: [Vec3::ZERO; 9],
-        lens: [0.0; 9],
+        depth: n.min(mis::MAX_DEPTH),
+        dirs: [Vec3::ZERO; mis::MAX_DEPTH + 1],
+        lens: [0.0; mis::MAX_DEPTH + 1],
+        x0: Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 4.0 - 2.0,
         d: uniform_sphere(rng.uniform2()),
     };
     for k in 1..=z.depth {
@@ -46,6 +48,10 @@ fn mis_weights_sum_to_one() {
         "planes:2,3+planes:1,4+planes:3,4",
         "planes:1,2+planes:1,3+planes:2,3+planes:1,4+planes:2,4+planes:3,4",
         "planes:5,6+planes:1,2",
+        "cones+spheres",
+        "cones+cylinders",
+        "3-planes+cones+cylinders",
+        "spheres+cones+disks+cylinders+hyperboloids+hyperboloids:3+planes:1,2+planes:2,4",
     ];
     let seed = 5;
     let mut rng = Rng::new(seed, 0);
@@ -54,22 +60,19 @@ fn mis_weights_sum_to_one() {
             let set = EstimatorSet::parse(spec, combine, 0.1).unwrap();
             for medium in &media {
                 for trial in 0..500 {
-                    let n = 1 + (rng.next_u32() % 8) as usize;
+                    let n = 1 + (rng.next_u32() % 9) as usize;
                     let z = random_view(&mut rng, n);
                     let applicable: Vec<usize> = set
                         .members
                         .iter()
                         .enumerate()
-                        .filter(|(_, k)| k.min_length() as usize <= n)
+                        .filter(|(_, k)| k.applies(n))
                         .map(|(m, _)| m)
                         .collect();
                     if applicable.is_empty() {
                         continue;
                     }
-                    let weights: Vec<f32> = applicable
-                        .iter()
-                        .map(|&m| plane::mis_weight(&set, m, &z, medium))
-                        .collect();
+                    let weights: Vec<f32> = applicable.iter().map(|&m| mis::weight(&set, m, &z, medium)).collect();
                     let sum: f32 = weights.iter().sum();
                     assert!(
                         weights.iter().all(|w| w.is_finite() && *w >= 0.0) && (sum - 1.0).abs() < 1e-5,
@@ -95,8 +98,9 @@ fn mis_weight_vanishes_where_a_plane_is_singular() {
     let mut z = PathView {
         n: 3,
         depth: 3,
-        dirs: [Vec3::ZERO; 9],
-        lens: [0.0; 9],
+        dirs: [Vec3::ZERO; mis::MAX_DEPTH + 1],
+        lens: [0.0; mis::MAX_DEPTH + 1],
+        x0: Vec3::ZERO,
         d: Vec3::ZERO,
     };
     z.dirs[1] = Vec3::X;
@@ -104,9 +108,9 @@ fn mis_weight_vanishes_where_a_plane_is_singular() {
     z.dirs[3] = Vec3::new(0.3, -0.2, 0.93).normalize();
     z.lens[1..4].copy_from_slice(&[0.5, 1.0, 2.0]);
     z.d = Vec3::new(0.6, 0.8, 0.0);
-    let w12 = plane::mis_weight(&set, 0, &z, &medium);
+    let w12 = mis::weight(&set, 0, &z, &medium);
     assert!(w12.abs() < 1e-6, "(t1,t2) weight {w12} for a ray in its plane");
-    let w_other = plane::mis_weight(&set, 1, &z, &medium) + plane::mis_weight(&set, 2, &z, &medium);
+    let w_other = mis::weight(&set, 1, &z, &medium) + mis::weight(&set, 2, &z, &medium);
     assert!((w_other - 1.0).abs() < 1e-5);
 }
 

@@ -14,10 +14,16 @@
 //! computes the rest of the path class ([`crate::pt::PathFilter`]).
 
 pub mod beam;
+pub mod cone;
+pub mod cylinder;
+pub mod disk;
+pub mod hyperboloid;
+pub mod mis;
 pub mod plane;
 pub mod point;
+pub mod sphere;
 
-use crate::geometry::Ray;
+use crate::geometry::{Aabb, Ray};
 use crate::medium::Medium;
 use crate::photon::{PhotonPaths, PhotonVertex};
 use crate::pt::{LengthSet, PathClass};
@@ -37,6 +43,19 @@ pub enum Kind {
         /// Shallower integrated segment.
         j: u8,
     },
+    /// Photon spheres: integrate the direction leaving the last medium vertex.
+    Sphere,
+    /// Photon cones: integrate the azimuth and length of the last segment.
+    Cone,
+    /// Photon disks: integrate the polar cosine and length of the last segment.
+    Disk,
+    /// Photon cylinders: integrate the length of segment 2 and the azimuth at x_1.
+    Cylinder,
+    /// Photon hyperboloids: integrate the azimuth at x_i (i ≥ 2) and the length of the last segment.
+    Hyperboloid {
+        /// The spin vertex.
+        i: u8,
+    },
     /// Photon beams with a 1D box kernel of the set's radius (biased).
     Beam,
     /// Photon points, beam radiance estimate with a 3D box kernel of the set's radius (biased).
@@ -48,6 +67,12 @@ impl Kind {
     pub fn name(&self) -> String {
         match self {
             Kind::Plane { i, j } => format!("planes:{j},{i}"),
+            Kind::Sphere => "spheres".into(),
+            Kind::Cone => "cones".into(),
+            Kind::Disk => "disks".into(),
+            Kind::Cylinder => "cylinders".into(),
+            Kind::Hyperboloid { i: 2 } => "hyperboloids".into(),
+            Kind::Hyperboloid { i } => format!("hyperboloids:{i}"),
             Kind::Beam => "beams".into(),
             Kind::Point => "points".into(),
         }
@@ -55,13 +80,15 @@ impl Kind {
 
     /// Whether the estimator is unbiased.
     pub fn unbiased(&self) -> bool {
-        matches!(self, Kind::Plane { .. })
+        !matches!(self, Kind::Beam | Kind::Point)
     }
 
     /// The shortest path it computes.
     pub fn min_length(&self) -> u32 {
         match self {
             Kind::Plane { i, .. } => *i as u32,
+            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
+            Kind::Hyperboloid { i } => *i as u32 + 1,
             Kind::Beam | Kind::Point => 1,
         }
     }
@@ -70,7 +97,9 @@ impl Kind {
     pub fn virtual_depth(&self) -> u32 {
         match self {
             Kind::Plane { i, .. } => *i as u32,
-            Kind::Beam | Kind::Point => 0,
+            Kind::Cylinder => 1,
+            Kind::Hyperboloid { i } => *i as u32 - 1,
+            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Beam | Kind::Point => 0,
         }
     }
 }
@@ -101,7 +130,8 @@ pub const MAX_PLANE_INDEX: u8 = 8;
 impl EstimatorSet {
     /// Parses `a+b+c`. Members are `planes` (= `planes:1,2`), `planes:I,J`
     /// (any order, I ≠ J, both in 1..=8), `3-planes` (= `planes:1,2+planes:1,3+planes:2,3`),
-    /// `beams`, `points`. Biased estimators cannot be combined with others.
+    /// `spheres`, `cones`, `disks`, `cylinders`, `hyperboloids` (= `hyperboloids:2`),
+    /// `hyperboloids:I` (I in 2..=7), `beams`, `points`. Biased estimators cannot be combined with others.
     pub fn parse(spec: &str, combine: Combine, radius: f32) -> Result<Self, String> {
         let mut members = Vec::new();
         for tok in spec.split('+') {
@@ -113,8 +143,22 @@ impl EstimatorSet {
                     Kind::Plane { i: 3, j: 1 },
                     Kind::Plane { i: 3, j: 2 }
                 ],
+                "spheres" => alloc::vec![Kind::Sphere],
+                "cones" => alloc::vec![Kind::Cone],
+                "disks" => alloc::vec![Kind::Disk],
+                "cylinders" => alloc::vec![Kind::Cylinder],
+                "hyperboloids" => alloc::vec![Kind::Hyperboloid { i: 2 }],
                 "beams" => alloc::vec![Kind::Beam],
                 "points" => alloc::vec![Kind::Point],
+                _ if tok.starts_with("hyperboloids:") => match tok["hyperboloids:".len()..].trim().parse::<u8>() {
+                    Ok(i) if (2..MAX_PLANE_INDEX).contains(&i) => alloc::vec![Kind::Hyperboloid { i }],
+                    _ => {
+                        return Err(format!(
+                            "\"{tok}\": expected hyperboloids:I with an integer I in 2..={}",
+                            MAX_PLANE_INDEX - 1
+                        ));
+                    }
+                },
                 _ => match tok.strip_prefix("planes:") {
                     Some(rest) => {
                         let parts: Vec<&str> = rest.split(',').collect();
@@ -137,7 +181,7 @@ impl EstimatorSet {
                     }
                     None => {
                         return Err(format!(
-                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, beams, points, or a combination a+b"
+                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, beams, points, or a combination a+b"
                         ));
                     }
                 },
@@ -186,14 +230,25 @@ impl EstimatorSet {
     pub fn virtual_depth(&self) -> u32 {
         self.members.iter().map(Kind::virtual_depth).max().unwrap_or(0)
     }
+}
 
-    /// The plane members as (i, j).
-    fn planes(&self) -> impl Iterator<Item = (usize, (usize, usize))> + '_ {
-        self.members.iter().enumerate().filter_map(|(m, k)| match k {
-            Kind::Plane { i, j } => Some((m, (*i as usize, *j as usize))),
-            _ => None,
-        })
-    }
+/// A photon surface primitive: its bounds, and its contribution to a camera
+/// segment (every root, shadow rays, MIS weight).
+pub trait Surface: Copy + Send + Sync {
+    /// Bounding box (within the medium).
+    fn bounds(&self) -> Aabb;
+    /// The radiance it adds along the camera segment; `rays` counts shadow rays.
+    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb;
+}
+
+/// `b` cut to the medium's box (all of `b` in an unbounded medium); `None` if
+/// they do not overlap or `b` is not finite.
+pub(crate) fn clip_bounds(b: Aabb, medium: &Medium) -> Option<Aabb> {
+    let b = match &medium.bounds {
+        None => b,
+        Some(m) => Aabb::new(b.min.max(m.min), b.max.min(m.max)),
+    };
+    (b.min.is_finite() && b.max.is_finite() && b.min.cmple(b.max).all()).then_some(b)
 }
 
 /// The primitives of one photon pass, by type.
@@ -205,12 +260,29 @@ pub struct Primitives {
     pub beams: Vec<beam::BeamPrim>,
     /// Points.
     pub points: Vec<point::PointPrim>,
+    /// Spheres.
+    pub spheres: Vec<sphere::SpherePrim>,
+    /// Cones.
+    pub cones: Vec<cone::ConePrim>,
+    /// Disks.
+    pub disks: Vec<disk::DiskPrim>,
+    /// Cylinders.
+    pub cylinders: Vec<cylinder::CylinderPrim>,
+    /// Hyperboloids.
+    pub hyperboloids: Vec<hyperboloid::HyperboloidPrim>,
 }
 
 impl Primitives {
     /// Total count.
     pub fn len(&self) -> usize {
-        self.planes.len() + self.beams.len() + self.points.len()
+        self.planes.len()
+            + self.beams.len()
+            + self.points.len()
+            + self.spheres.len()
+            + self.cones.len()
+            + self.disks.len()
+            + self.cylinders.len()
+            + self.hyperboloids.len()
     }
 
     /// Whether there are none.
@@ -239,6 +311,22 @@ pub fn build_primitives(set: &EstimatorSet, paths: &PhotonPaths, medium: &Medium
                     coverage,
                     inv_n,
                     &mut prims.planes,
+                ),
+                Kind::Sphere => sphere::build(path, base, member as u8, medium, coverage, inv_n, &mut prims.spheres),
+                Kind::Cone => cone::build(path, base, member as u8, medium, coverage, inv_n, &mut prims.cones),
+                Kind::Disk => disk::build(path, base, member as u8, medium, coverage, inv_n, &mut prims.disks),
+                Kind::Cylinder => {
+                    cylinder::build(path, base, member as u8, medium, coverage, inv_n, &mut prims.cylinders)
+                }
+                Kind::Hyperboloid { i } => hyperboloid::build(
+                    path,
+                    base,
+                    member as u8,
+                    i as usize,
+                    medium,
+                    coverage,
+                    inv_n,
+                    &mut prims.hyperboloids,
                 ),
                 Kind::Beam => beam::build(path, medium, set.radius, coverage, inv_n, &mut prims.beams),
                 Kind::Point => point::build(path, medium, set.radius, coverage, inv_n, &mut prims.points),
@@ -310,6 +398,24 @@ pub fn radiance_all<G: SceneGeometry + ?Sized>(
     }
     for p in &prims.points {
         l += p.eval(ctx.medium, seg);
+    }
+    l += eval_each(ctx, &prims.spheres, seg, rays);
+    l += eval_each(ctx, &prims.cones, seg, rays);
+    l += eval_each(ctx, &prims.disks, seg, rays);
+    l += eval_each(ctx, &prims.cylinders, seg, rays);
+    l += eval_each(ctx, &prims.hyperboloids, seg, rays);
+    l
+}
+
+fn eval_each<G: SceneGeometry + ?Sized, P: Surface>(
+    ctx: &EvalContext<'_, G>,
+    prims: &[P],
+    seg: &Segment,
+    rays: &mut u64,
+) -> Rgb {
+    let mut l = Rgb::ZERO;
+    for p in prims {
+        l += p.eval(ctx, seg, rays);
     }
     l
 }

@@ -32,9 +32,6 @@ use alloc::vec::Vec;
 /// bias bound. MIS partners (other planes) carry these paths instead.
 pub const PLANE_MIN_SIN: f32 = 1.0e-6;
 
-/// The deepest segment index a plane path view holds.
-const MAX_K: usize = super::MAX_PLANE_INDEX as usize;
-
 /// A (t_i, t_j)-plane primitive.
 #[derive(Clone, Copy, Debug)]
 pub struct PlanePrim {
@@ -192,68 +189,6 @@ pub(super) fn build(
     }
 }
 
-/// The geometry of a found path that the MIS proxies need: its length `n`,
-/// and for segments k = 1..=depth (1 ends at the merge vertex) the unit
-/// direction and the in-medium length.
-#[derive(Clone, Copy, Debug)]
-pub struct PathView {
-    /// Number of scattering vertices.
-    pub n: usize,
-    /// How many segments `dirs` and `lens` hold (index 0 unused).
-    pub depth: usize,
-    /// Directions ω_k.
-    pub dirs: [Vec3; MAX_K + 1],
-    /// In-medium lengths t_k.
-    pub lens: [f32; MAX_K + 1],
-    /// Camera ray direction.
-    pub d: Vec3,
-}
-
-/// The MIS weight of plane member `own` for the path `z`, among the plane
-/// members of `set` that can produce it (those with i ≤ n). Balance
-/// heuristic with p̂_(i,j) = Π_{k ≤ D, k ∉ {i,j}} p_t(t_k) · |(ω_i × ω_j)·d|
-/// (estimators.md §5 (b), generalized; D = the deepest applicable i), or
-/// the plain average. Falls back to the average if every proxy is zero.
-pub fn mis_weight(set: &super::EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> f32 {
-    let applicable = || set.planes().filter(|(_, (i, _))| *i <= z.n);
-    let count = applicable().count();
-    if count <= 1 {
-        return 1.0;
-    }
-    if set.combine == super::Combine::Avg {
-        return 1.0 / count as f32;
-    }
-    let depth = applicable().map(|(_, (i, _))| i).max().unwrap_or(0);
-    debug_assert!(depth <= z.depth);
-    let mut pdf = [0.0f32; MAX_K + 1];
-    for k in 1..=depth {
-        pdf[k] = medium.distance_pdf(z.lens[k]);
-    }
-    let proxy = |(i, j): (usize, usize)| {
-        let mut p = z.dirs[i].cross(z.dirs[j]).dot(z.d).abs();
-        for (k, pk) in pdf.iter().enumerate().take(depth + 1).skip(1) {
-            if k != i && k != j {
-                p *= pk;
-            }
-        }
-        p
-    };
-    let mut own_p = 0.0;
-    let mut sum = 0.0;
-    for (m, ij) in applicable() {
-        let p = proxy(ij);
-        sum += p;
-        if m == own {
-            own_p = p;
-        }
-    }
-    if sum > 0.0 && sum.is_finite() {
-        own_p / sum
-    } else {
-        1.0 / count as f32
-    }
-}
-
 /// The contribution of a plane hit (from [`intersect`]) to the radiance
 /// arriving along the camera segment: re-connects the moved photon chain,
 /// and applies the MIS weight when the set has several members.
@@ -316,33 +251,10 @@ pub fn shade<G: SceneGeometry + ?Sized>(
     }
     if ctx.set.members.len() > 1 {
         let n = p.length as usize;
-        let mut z = PathView {
-            n,
-            depth: 0,
-            dirs: [Vec3::ZERO; MAX_K + 1],
-            lens: [0.0; MAX_K + 1],
-            d,
-        };
-        let depth = ctx
-            .set
-            .planes()
-            .map(|(_, (ii, _))| ii)
-            .filter(|&ii| ii <= m)
-            .max()
-            .unwrap_or(i);
-        z.depth = depth;
-        for k in 1..=depth {
-            let vk = &verts[m - k];
-            z.dirs[k] = vk.dir;
-            z.lens[k] = if k == i {
-                a - p.a0
-            } else if k == j {
-                b
-            } else {
-                vk.t_hat - vk.t_enter
-            };
-        }
-        c *= mis_weight(ctx.set, p.member as usize, &z, medium);
+        let mut z = super::mis::PathView::new(verts, m, n, ctx.set.mis_depth(n), y0, d);
+        z.lens[i] = a - p.a0;
+        z.lens[j] = b;
+        c *= super::mis::weight(ctx.set, p.member as usize, &z, medium);
     }
     c
 }

@@ -1,0 +1,242 @@
+//! Photon cones: integrate the azimuth φ_1 and the length t_1 of the segment
+//! leaving the last medium vertex x_1; the merge vertex sweeps the cone of
+//! apex x_1, axis ω_2 (the direction arriving at x_1, about which the phase
+//! sample's azimuth is uniform) and half-angle θ_1 (estimators.md §3.3).
+//! Survival form: t_1 ∈ (0, t̂_1]. Per root,
+//!
+//! ```text
+//! C = W · S(t_1*) ρ(ω_1* · -d) T_cam(s) / J,   J = t_1* |(ω_2 - μ_1 ω_1*) · d|,
+//! W = β_1⁺ σ_s / (2π N)
+//! ```
+//!
+//! (ρ(μ_1)/p(μ_1) = 1/(2π) under phase sampling), one shadow ray x_1 → y_0*.
+
+use super::{EvalContext, Segment, Surface, mis};
+use crate::geometry::Aabb;
+use crate::math::{PI, safe_sqrt};
+use crate::medium::Medium;
+use crate::photon::{PhotonVertex, VertexKind};
+use crate::pt::LengthSet;
+use crate::scene::SceneGeometry;
+use crate::{Rgb, Vec3};
+use alloc::vec::Vec;
+
+/// Roots with J / t_1* = |(ω_2 - μ_1 ω_1*)·d| = sin θ_1 |n̂ · d| at or below
+/// this are dropped (grazing hits and needle cones, where the f32 root is
+/// noise); as for planes ([`super::plane::PLANE_MIN_SIN`]) the dropped part
+/// of the estimate is O(1e-6) and MIS partners carry these paths.
+pub const CONE_MIN_SIN: f32 = 1.0e-6;
+
+/// Roots whose point lies farther than this times the configuration's size
+/// (distance of the ray from the apex + distance along it + t) from the nappe after polishing are rejected: 64 ε, well
+/// above the rounding of the distance itself.
+pub const CONE_ROOT_TOL: f32 = 64.0 * f32::EPSILON;
+
+/// A photon cone.
+#[derive(Clone, Copy, Debug)]
+pub struct ConePrim {
+    /// Apex x_1.
+    pub apex: Vec3,
+    /// Unit axis ω_2.
+    pub axis: Vec3,
+    /// cos θ_1 = ω_2 · ω_1.
+    pub mu: f32,
+    /// Slant length bound t̂_1.
+    pub len: f32,
+    /// Ray-independent weight W.
+    pub weight: Rgb,
+    /// Bounds (clipped to the medium box).
+    pub bbox: Aabb,
+    /// Index the merge vertex x_0 would have in the photon vertex array.
+    pub vertex: u32,
+    /// Member of the estimator set.
+    pub member: u8,
+    /// Path length (scattering vertices).
+    pub length: u8,
+}
+
+/// The camera-ray distances where the ray `o + s d` crosses the nappe
+/// {x : (x - apex)·axis = μ |x - apex|}, with slant length in (0, len] and
+/// s in (s_min, s_max) (NaN where absent).
+///
+/// Squaring gives A s² + 2B s + C = 0 with A = (d·a)² - μ², B = (v·a)(d·a) -
+/// μ²(v·d), C = (v·a)² - μ²|v|², v = o - apex. A and C are formed as
+/// products (d·a - μ)(d·a + μ) and (v·a - μ|v|)(v·a + μ|v|), so they keep
+/// their relative accuracy near zero (a ray parallel to a generator: degree
+/// drop; an origin on the cone); the roots come from
+/// [`crate::math::quadratic_roots`]. The squared equation also holds on the
+/// mirrored nappe; each root is polished by two Newton steps on the signed
+/// distance to the nappe and kept only if that distance is below
+/// [`CONE_ROOT_TOL`], which rejects the mirrored nappe and the spurious roots
+/// of nearly double roots.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn intersect(apex: Vec3, axis: Vec3, mu: f32, len: f32, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [f32; 2] {
+    // Solve from the ray's point nearest the apex: the coefficients then
+    // involve only the (small) offset of the line from the apex, so a ray
+    // passing close to the apex from afar loses no digits to cancellation.
+    let s_c = -(o - apex).dot(d);
+    let v = (o - apex) + d * s_c;
+    let (da, va) = (d.dot(axis), v.dot(axis));
+    let vl = v.length();
+    let a = (da - mu) * (da + mu);
+    let b = va * da - mu * mu * v.dot(d);
+    let c = (va - mu * vl) * (va + mu * vl);
+    let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
+    // Roots are distances from the nearest point.
+    let mut out = crate::math::quadratic_roots(a, b, c);
+    let (s_min, s_max) = (s_min - s_c, s_max - s_c);
+    for s in out.iter_mut() {
+        // The squared equation's roots on the mirrored nappe are dropped
+        // before polishing, which could otherwise pull them onto this one.
+        if !(*s > s_min && *s < s_max && (v + d * *s).dot(axis) * mu >= 0.0) {
+            *s = f32::NAN;
+            continue;
+        }
+        // Polish on the signed distance to the nappe in the meridian plane,
+        // r(s) = μ ρ - sin θ h (ρ: distance to the axis, h: height), and keep
+        // the root only if it really lies on the nappe: near a double root
+        // (a ray through the apex along a needle cone's axis) the squared
+        // equation's roots can be far off, and the mirrored nappe has r ≠ 0.
+        let resid = |s: f32| {
+            let x = v + d * s;
+            let h = x.dot(axis);
+            let radial = x - axis * h;
+            let rho = radial.length();
+            (mu * rho - sin * h, mu * radial.dot(d) / rho - sin * da)
+        };
+        let (mut r, mut dr) = resid(*s);
+        for _ in 0..2 {
+            // A step is taken only where it reduces the distance (near the
+            // apex ρ → 0 and the derivative is noise).
+            let next = *s - r / dr;
+            let (r1, dr1) = resid(next);
+            if !(r1.abs() < r.abs()) {
+                break;
+            }
+            (*s, r, dr) = (next, r1, dr1);
+        }
+        // The distance to the nappe is |r| where the point projects onto the
+        // generator half-line, and its distance to the apex elsewhere.
+        let x = v + d * *s;
+        let t = x.length();
+        let h = x.dot(axis);
+        let along = (x - axis * h).length() * sin + h * mu;
+        let dist = if along >= 0.0 { r.abs() } else { t };
+        let ok = *s > s_min && *s < s_max && dist <= CONE_ROOT_TOL * (vl + s.abs() + t) && t > 0.0 && t <= len;
+        *s = if ok { *s + s_c } else { f32::NAN };
+    }
+    // Two roots polished onto one crossing count once.
+    if out[0] == out[1] {
+        out[1] = f32::NAN;
+    }
+    out
+}
+
+/// The scaled normal ∂x_0/∂φ_1 × ∂x_0/∂t_1 = t_1 (ω_2 - μ_1 ω_1) (up to
+/// sign; length t_1 sin θ_1) of the cone of axis `axis` and cosine `mu` at
+/// the point at distance `t1` from the apex in direction `w1`.
+#[inline]
+pub fn scaled_normal(axis: Vec3, mu: f32, w1: Vec3, t1: f32) -> Vec3 {
+    (axis - w1 * mu) * t1
+}
+
+impl Surface for ConePrim {
+    fn bounds(&self) -> Aabb {
+        self.bbox
+    }
+
+    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
+        let mut l = Rgb::ZERO;
+        let roots = intersect(
+            self.apex, self.axis, self.mu, self.len, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max,
+        );
+        for s in roots {
+            if !s.is_nan() {
+                l += self.shade(ctx, seg, s, rays);
+            }
+        }
+        l
+    }
+}
+
+impl ConePrim {
+    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
+        let d = seg.ray.d;
+        let y0 = seg.ray.at(s);
+        let x = y0 - self.apex;
+        let t1 = x.length();
+        let w1 = x / t1;
+        let jac = scaled_normal(self.axis, self.mu, w1, t1).dot(d).abs();
+        if !(jac > CONE_MIN_SIN * t1) || !ctx.visible(y0, -w1, t1, rays) {
+            return Rgb::ZERO;
+        }
+        let medium = ctx.medium;
+        let mut c = self.weight * (medium.phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, s);
+        if !medium.is_gray() {
+            c *= medium.survival_weight(t1);
+        }
+        if ctx.set.members.len() == 1 {
+            return c;
+        }
+        let n = self.length as usize;
+        let mut z = mis::PathView::new(ctx.vertices, self.vertex as usize, n, ctx.set.mis_depth(n), y0, d);
+        z.dirs[1] = w1;
+        z.lens[1] = t1;
+        c * mis::weight(ctx.set, self.member as usize, &z, medium)
+    }
+}
+
+/// The box of a circle of centre `c`, unit normal `n` and radius `r`.
+pub(super) fn circle_bounds(c: Vec3, n: Vec3, r: f32) -> Aabb {
+    let e = Vec3::new(
+        safe_sqrt(1.0 - n.x * n.x),
+        safe_sqrt(1.0 - n.y * n.y),
+        safe_sqrt(1.0 - n.z * n.z),
+    ) * r;
+    Aabb::new(c - e, c + e)
+}
+
+/// Cones with apex at every real medium vertex x_1 = `path[k]` of one photon
+/// path, for merge lengths k + 1 in `coverage`.
+pub(super) fn build(
+    path: &[PhotonVertex],
+    base: usize,
+    member: u8,
+    medium: &Medium,
+    coverage: LengthSet,
+    inv_n: f32,
+    out: &mut Vec<ConePrim>,
+) {
+    for k in 1..path.len() {
+        let x1 = &path[k];
+        if x1.kind != VertexKind::Medium || !coverage.contains(k as u32 + 1) {
+            continue;
+        }
+        let axis = path[k - 1].dir;
+        let mu = axis.dot(x1.dir).clamp(-1.0, 1.0);
+        let len = x1.t_hat;
+        let weight = x1.beta * medium.sigma_s * (inv_n / (2.0 * PI));
+        if !(len > 0.0 && len.is_finite() && weight.is_finite() && weight.max_element() > 0.0) {
+            continue;
+        }
+        let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
+        let mut bbox = circle_bounds(x1.pos + axis * (len * mu), axis, len * sin);
+        bbox.min = bbox.min.min(x1.pos);
+        bbox.max = bbox.max.max(x1.pos);
+        let Some(bbox) = super::clip_bounds(bbox, medium) else {
+            continue;
+        };
+        out.push(ConePrim {
+            apex: x1.pos,
+            axis,
+            mu,
+            len,
+            weight,
+            bbox,
+            vertex: (base + k + 1) as u32,
+            member,
+            length: (k + 1) as u8,
+        });
+    }
+}

@@ -1,0 +1,234 @@
+//! Photon cylinders: integrate the length t_2 of the segment arriving at x_1
+//! and the azimuth φ_1 about it; x_1 slides along the segment from x_2 and the
+//! merge vertex sweeps the cylinder of axis line (x_2, ω_2) and radius
+//! r = t̂_1 sin θ_1, at axial heights t_2 + t̂_1 μ_1 (estimators.md §3.5).
+//! Survival form on t_2 (bounded by the sampled length and the visible,
+//! in-medium part of segment 2, as for planes). Per root,
+//!
+//! ```text
+//! C = W · S(t_2*) ρ(ω_1* · -d) T_cam(s) / J,   J = t̂_1 |(ω_1* - μ_1 ω_2) · d|,
+//! W = β_2⁺ σ_s² [T/p](t̂_1) / (2π N),
+//! ```
+//!
+//! with x_1* = x_2 + t_2* ω_2, ω_1* = (y_0* - x_1*)/t̂_1 and one shadow ray
+//! x_1* → y_0* (x_2 → x_1* is visible by the bound on t_2).
+
+use super::cone::circle_bounds;
+use super::{EvalContext, Segment, Surface, mis};
+use crate::geometry::Aabb;
+use crate::math::{PI, safe_sqrt};
+use crate::medium::Medium;
+use crate::photon::PhotonVertex;
+use crate::pt::LengthSet;
+use crate::scene::SceneGeometry;
+use crate::{Rgb, Vec3};
+use alloc::vec::Vec;
+
+/// Roots with J / t̂_1 = |(ω_1* - μ_1 ω_2)·d| = sin θ_1 |n̂ · d| at or below
+/// this are dropped (grazing hits, thin cylinders); see
+/// [`super::cone::CONE_MIN_SIN`] for the bias bound.
+pub const CYLINDER_MIN_SIN: f32 = 1.0e-6;
+
+/// A photon cylinder.
+#[derive(Clone, Copy, Debug)]
+pub struct CylinderPrim {
+    /// x_2, a point of the axis line (t_2 = 0).
+    pub base: Vec3,
+    /// Unit axis ω_2.
+    pub axis: Vec3,
+    /// cos θ_1.
+    pub mu: f32,
+    /// t̂_1 (the radius is t̂_1 sin θ_1).
+    pub len1: f32,
+    /// Smallest t_2: where segment 2 enters the medium.
+    pub t2_min: f32,
+    /// Largest t_2.
+    pub t2_max: f32,
+    /// Ray-independent weight W.
+    pub weight: Rgb,
+    /// Bounds (clipped to the medium box).
+    pub bbox: Aabb,
+    /// Index the merge vertex x_0 would have in the photon vertex array.
+    pub vertex: u32,
+    /// Member of the estimator set.
+    pub member: u8,
+    /// Path length (scattering vertices).
+    pub length: u8,
+}
+
+/// The camera-ray distances where `o + s d` crosses the infinite cylinder of
+/// axis line (p, a) and radius r, with the axial coordinate (x - p)·a in
+/// [h_min, h_max] and s in (s_min, s_max) (NaN where absent).
+///
+/// With v⊥, d⊥ the parts of v = o - p and d perpendicular to a, the equation
+/// is |d⊥|² s² + 2(v⊥·d⊥) s + |v⊥|² - r² = 0, whose discriminant equals
+/// |d⊥|² r² - ((v × d)·a)² (Lagrange's identity): formed that way it has no
+/// cancellation for rays far from the axis; the ray is taken from its point
+/// nearest the axis line, so distant origins cost no digits. Rays parallel to the axis
+/// (|d⊥| = 0) have no isolated crossing.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn intersect(
+    p: Vec3,
+    a: Vec3,
+    r: f32,
+    h_min: f32,
+    h_max: f32,
+    o: Vec3,
+    d: Vec3,
+    s_min: f32,
+    s_max: f32,
+) -> [f32; 2] {
+    let dp = d - a * d.dot(a);
+    let qa = dp.length_squared();
+    // Work from the ray's point nearest the axis line, where the linear
+    // coefficient vanishes and the roots are ±sqrt(disc)/|d⊥|².
+    let v0 = o - p;
+    let s_c = -(v0 - a * v0.dot(a)).dot(dp) / qa;
+    let v = v0 + d * s_c;
+    let vp = v - a * v.dot(a);
+    let b = vp.dot(dp);
+    let m = v.cross(d).dot(a);
+    let disc = qa * r * r - m * m;
+    let mut out = [f32::NAN; 2];
+    if !(disc >= 0.0 && qa > 0.0) {
+        return out;
+    }
+    let q = -(b + safe_sqrt(disc).copysign(b));
+    let c = (vp.length() - r) * (vp.length() + r);
+    let roots = [q / qa, c / q];
+    for (o_, s) in out.iter_mut().zip(roots) {
+        let h = (v + d * s).dot(a);
+        if s + s_c > s_min && s + s_c < s_max && h >= h_min && h <= h_max {
+            *o_ = s + s_c;
+        }
+    }
+    out
+}
+
+/// The scaled normal ∂x_0/∂t_2 × ∂x_0/∂φ_1 = t̂_1 (ω_1 - μ_1 ω_2) (up to
+/// sign; length t̂_1 sin θ_1 = the radius) at the point reached along `w1`.
+#[inline]
+pub fn scaled_normal(axis: Vec3, mu: f32, w1: Vec3, len1: f32) -> Vec3 {
+    (w1 - axis * mu) * len1
+}
+
+impl CylinderPrim {
+    /// Radius t̂_1 sin θ_1.
+    #[inline]
+    pub fn radius(&self) -> f32 {
+        self.len1 * safe_sqrt((1.0 - self.mu) * (1.0 + self.mu))
+    }
+}
+
+impl Surface for CylinderPrim {
+    fn bounds(&self) -> Aabb {
+        self.bbox
+    }
+
+    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
+        let h0 = self.len1 * self.mu;
+        let roots = intersect(
+            self.base,
+            self.axis,
+            self.radius(),
+            self.t2_min + h0,
+            self.t2_max + h0,
+            seg.ray.o,
+            seg.ray.d,
+            seg.s_min,
+            seg.s_max,
+        );
+        let mut l = Rgb::ZERO;
+        for s in roots {
+            if !s.is_nan() {
+                l += self.shade(ctx, seg, s, rays);
+            }
+        }
+        l
+    }
+}
+
+impl CylinderPrim {
+    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
+        let d = seg.ray.d;
+        let y0 = seg.ray.at(s);
+        let t2 = ((y0 - self.base).dot(self.axis) - self.len1 * self.mu).clamp(self.t2_min, self.t2_max);
+        let x1 = self.base + self.axis * t2;
+        let w1 = (y0 - x1).normalize();
+        let jac = scaled_normal(self.axis, self.mu, w1, self.len1).dot(d).abs();
+        if !(jac > CYLINDER_MIN_SIN * self.len1) || !ctx.visible(y0, -w1, self.len1, rays) {
+            return Rgb::ZERO;
+        }
+        let medium = ctx.medium;
+        let mut c = self.weight * (medium.phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, s);
+        if !medium.is_gray() {
+            c *= medium.survival_weight(t2 - self.t2_min);
+        }
+        if ctx.set.members.len() == 1 {
+            return c;
+        }
+        let n = self.length as usize;
+        let mut z = mis::PathView::new(ctx.vertices, self.vertex as usize, n, ctx.set.mis_depth(n), y0, d);
+        z.dirs[1] = w1;
+        z.lens[1] = self.len1;
+        z.lens[2] = t2 - self.t2_min;
+        c * mis::weight(ctx.set, self.member as usize, &z, medium)
+    }
+}
+
+/// Cylinders about every real segment x_2 → x_1 (x_2 = `path[k - 2]` real,
+/// x_1 possibly virtual) of one photon path, for merge lengths k in `coverage`.
+pub(super) fn build(
+    path: &[PhotonVertex],
+    base: usize,
+    member: u8,
+    medium: &Medium,
+    coverage: LengthSet,
+    inv_n: f32,
+    out: &mut Vec<CylinderPrim>,
+) {
+    for k in 2..=path.len() {
+        if !coverage.contains(k as u32) {
+            continue;
+        }
+        let x2 = &path[k - 2];
+        let x1 = &path[k - 1];
+        if !x2.is_real() {
+            continue;
+        }
+        let t2_max = x2.t_hat.min(x2.t_vis);
+        let len1 = x1.t_hat;
+        if !(t2_max > x2.t_enter && t2_max.is_finite() && len1 > 0.0 && len1.is_finite()) {
+            continue;
+        }
+        let weight = x2.beta * medium.sigma_s * medium.sigma_s * x1.seg_weight * (inv_n / (2.0 * PI));
+        if !(weight.is_finite() && weight.max_element() > 0.0) {
+            continue;
+        }
+        let axis = x2.dir;
+        let mu = axis.dot(x1.dir).clamp(-1.0, 1.0);
+        let r = len1 * safe_sqrt((1.0 - mu) * (1.0 + mu));
+        let h0 = len1 * mu;
+        let c0 = x2.pos + axis * (x2.t_enter + h0);
+        let c1 = x2.pos + axis * (t2_max + h0);
+        let (b0, b1) = (circle_bounds(c0, axis, r), circle_bounds(c1, axis, r));
+        let bbox = Aabb::new(b0.min.min(b1.min), b0.max.max(b1.max));
+        let Some(bbox) = super::clip_bounds(bbox, medium) else {
+            continue;
+        };
+        out.push(CylinderPrim {
+            base: x2.pos,
+            axis,
+            mu,
+            len1,
+            t2_min: x2.t_enter,
+            t2_max,
+            weight,
+            bbox,
+            vertex: (base + k) as u32,
+            member,
+            length: k as u8,
+        });
+    }
+}

@@ -1,0 +1,160 @@
+//! Photon disks: integrate the polar cosine μ_1 and the length t_1 of the
+//! segment leaving the last medium vertex x_1, keeping its azimuth φ_1; the
+//! merge vertex sweeps the meridian half-plane through x_1 that holds the
+//! axis ω_2 and the sampled ω_1 (estimators.md §3.4), cut to the half-disk of
+//! radius t̂_1 (survival on t_1). Per root,
+//!
+//! ```text
+//! C = W · ρ(μ_1*) S(t_1*) ρ(ω_1* · -d) T_cam(s) / J,   J = t_1* |m · d| / sin θ_1*,
+//! W = 2π β_1⁺ σ_s / N,
+//! ```
+//!
+//! with m the half-plane's unit normal and one shadow ray x_1 → y_0*. The
+//! phase function at x_1 is evaluated, so forward-peaked media give high
+//! variance.
+
+use super::{EvalContext, Segment, Surface, mis};
+use crate::geometry::Aabb;
+use crate::math::PI;
+use crate::medium::Medium;
+use crate::photon::{PhotonVertex, VertexKind};
+use crate::pt::LengthSet;
+use crate::scene::SceneGeometry;
+use crate::{Rgb, Vec3};
+use alloc::vec::Vec;
+
+/// Hits with |m · d| at or below this are dropped (rays within the
+/// half-plane); as for planes, an O(1e-6) part of the estimate.
+pub const DISK_MIN_COS: f32 = 1.0e-6;
+
+/// A photon disk (a half-disk in the meridian plane).
+#[derive(Clone, Copy, Debug)]
+pub struct DiskPrim {
+    /// Centre x_1.
+    pub center: Vec3,
+    /// Unit axis ω_2.
+    pub axis: Vec3,
+    /// Unit direction in the half-plane perpendicular to the axis (the half-plane is β ≥ 0 along it).
+    pub e_phi: Vec3,
+    /// Unit normal ω_2 × e_φ.
+    pub normal: Vec3,
+    /// Radius t̂_1.
+    pub radius: f32,
+    /// Ray-independent weight W.
+    pub weight: Rgb,
+    /// Bounds (clipped to the medium box).
+    pub bbox: Aabb,
+    /// Index the merge vertex x_0 would have in the photon vertex array.
+    pub vertex: u32,
+    /// Member of the estimator set.
+    pub member: u8,
+    /// Path length (scattering vertices).
+    pub length: u8,
+}
+
+/// The camera-ray distance where `o + s d` crosses the half-disk, if it does
+/// within (s_min, s_max) (NaN otherwise): a ray–plane test, then the
+/// half-plane side and the radius.
+#[inline]
+pub fn intersect(p: &DiskPrim, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> f32 {
+    let dn = d.dot(p.normal);
+    let s = (p.center - o).dot(p.normal) / dn;
+    let x = o + d * s - p.center;
+    let ok = s > s_min && s < s_max && x.dot(p.e_phi) >= 0.0 && x.length_squared() <= p.radius * p.radius;
+    if ok { s } else { f32::NAN }
+}
+
+/// The scaled normal ∂x_0/∂μ_1 × ∂x_0/∂t_1 = t_1 (ω_2 × ω_1) / sin² θ_1
+/// (up to sign; length t_1 / sin θ_1) at the point at distance `t1` in
+/// direction `w1` from the centre.
+#[inline]
+pub fn scaled_normal(axis: Vec3, w1: Vec3, t1: f32) -> Vec3 {
+    let c = axis.cross(w1);
+    c * (t1 / c.length_squared())
+}
+
+impl Surface for DiskPrim {
+    fn bounds(&self) -> Aabb {
+        self.bbox
+    }
+
+    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
+        let s = intersect(self, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max);
+        if s.is_nan() {
+            return Rgb::ZERO;
+        }
+        let d = seg.ray.d;
+        let y0 = seg.ray.at(s);
+        let x = y0 - self.center;
+        let t1 = x.length();
+        let w1 = x / t1;
+        let cos = self.normal.dot(d).abs();
+        if !(cos > DISK_MIN_COS && t1 > 0.0 && ctx.visible(y0, -w1, t1, rays)) {
+            return Rgb::ZERO;
+        }
+        let medium = ctx.medium;
+        let jac = scaled_normal(self.axis, w1, t1).dot(d).abs();
+        let mut c = self.weight
+            * (medium.phase.eval(self.axis, w1) * medium.phase.eval(w1, -d) / jac)
+            * ctx.camera_transmittance(seg, s);
+        if !medium.is_gray() {
+            c *= medium.survival_weight(t1);
+        }
+        if !c.is_finite() {
+            return Rgb::ZERO;
+        }
+        if ctx.set.members.len() == 1 {
+            return c;
+        }
+        let n = self.length as usize;
+        let mut z = mis::PathView::new(ctx.vertices, self.vertex as usize, n, ctx.set.mis_depth(n), y0, d);
+        z.dirs[1] = w1;
+        z.lens[1] = t1;
+        c * mis::weight(ctx.set, self.member as usize, &z, medium)
+    }
+}
+
+/// Half-disks at every real medium vertex x_1 = `path[k]` of one photon path,
+/// for merge lengths k + 1 in `coverage`.
+pub(super) fn build(
+    path: &[PhotonVertex],
+    base: usize,
+    member: u8,
+    medium: &Medium,
+    coverage: LengthSet,
+    inv_n: f32,
+    out: &mut Vec<DiskPrim>,
+) {
+    for k in 1..path.len() {
+        let x1 = &path[k];
+        if x1.kind != VertexKind::Medium || !coverage.contains(k as u32 + 1) {
+            continue;
+        }
+        let axis = path[k - 1].dir;
+        let normal = axis.cross(x1.dir);
+        let sin = normal.length();
+        let radius = x1.t_hat;
+        let weight = x1.beta * medium.sigma_s * (2.0 * PI * inv_n);
+        // A sampled direction along the axis has no meridian plane (probability 0).
+        if !(sin > 0.0 && radius > 0.0 && radius.is_finite() && weight.is_finite() && weight.max_element() > 0.0) {
+            continue;
+        }
+        let normal = normal / sin;
+        let e_phi = normal.cross(axis).normalize();
+        let Some(bbox) = super::clip_bounds(super::cone::circle_bounds(x1.pos, normal, radius), medium) else {
+            continue;
+        };
+        out.push(DiskPrim {
+            center: x1.pos,
+            axis,
+            e_phi,
+            normal,
+            radius,
+            weight,
+            bbox,
+            vertex: (base + k + 1) as u32,
+            member,
+            length: (k + 1) as u8,
+        });
+    }
+}

@@ -1,0 +1,314 @@
+//! Photon hyperboloids: integrate the azimuth φ_i (i ≥ 2) at the medium
+//! vertex x_i, which spins the sub-path x_{i-1} … x_1 rigidly about the axis
+//! line (x_i, a_i = ω_{i+1}), and the length t_1 of the last segment; the
+//! merge vertex sweeps the surface of revolution of the segment
+//! x_1 + t ω_1, t ∈ (0, t̂_1] (survival on t_1), a one-sheet hyperboloid
+//! (estimators.md §3.6). Per root,
+//!
+//! ```text
+//! C = W · S(t_1*) ρ(ω_1* · -d) T_cam(s) / J,   J = |((a × (y_0* - x_i)) × ω_1*) · d|,
+//! W = β_1⁺ σ_s / (2π N).
+//! ```
+//!
+//! The spin leaves every relative angle and length unchanged, so β_1⁺ holds
+//! (the phase function at x_i depends only on the angle to a_i). The frames
+//! of the downstream vertices co-rotate: the rotation is applied to the
+//! stored directions themselves, so no frame is ever rebuilt. Every rotated
+//! segment x_i → x_{i-1}^Δ → … → x_1^Δ → y_0* is re-connected with a shadow
+//! ray and every rotated vertex must lie in the medium.
+
+use super::{EvalContext, Segment, Surface, mis};
+use crate::geometry::Aabb;
+use crate::math::{PI, quadratic_roots, safe_sqrt};
+use crate::medium::Medium;
+use crate::photon::{PhotonVertex, VertexKind};
+use crate::pt::LengthSet;
+use crate::scene::SceneGeometry;
+use crate::{Rgb, Vec3};
+use alloc::vec::Vec;
+
+/// Hits with J at or below this times the spin radius |a × (y_0* - x_i)| are
+/// dropped (grazing hits); the bias bound is that of
+/// [`super::plane::PLANE_MIN_SIN`].
+pub const HYPERBOLOID_MIN_SIN: f32 = 1.0e-6;
+
+/// Roots whose ray point lies farther than this times the configuration's
+/// size from the surface are rejected (see [`intersect`]).
+pub const HYPERBOLOID_ROOT_TOL: f32 = 64.0 * f32::EPSILON;
+
+/// A photon hyperboloid.
+#[derive(Clone, Copy, Debug)]
+pub struct HyperboloidPrim {
+    /// x_i, on the spin axis.
+    pub pivot: Vec3,
+    /// Unit spin axis a_i.
+    pub axis: Vec3,
+    /// x_1, the start of the revolved segment.
+    pub x1: Vec3,
+    /// Unit direction ω_1 of the revolved segment.
+    pub w1: Vec3,
+    /// Its length bound t̂_1.
+    pub len: f32,
+    /// Ray-independent weight W.
+    pub weight: Rgb,
+    /// Bounds (clipped to the medium box).
+    pub bbox: Aabb,
+    /// Index the merge vertex x_0 would have in the photon vertex array.
+    pub vertex: u32,
+    /// Spin vertex index i.
+    pub i: u8,
+    /// Member of the estimator set.
+    pub member: u8,
+    /// Path length (scattering vertices).
+    pub length: u8,
+}
+
+/// Camera-ray distance and segment parameter of a crossing.
+#[derive(Clone, Copy, Debug)]
+pub struct HyperboloidHit {
+    /// Distance along the camera ray.
+    pub s: f32,
+    /// Parameter t of the revolved segment x_1 + t ω_1.
+    pub t: f32,
+}
+
+/// The crossings of `o + s d` with the revolution of `x1 + t w1`,
+/// t ∈ (0, len], about the line (pivot, a), with s in (s_min, s_max).
+///
+/// A point is on the surface iff it has the same axial height and the same
+/// distance from the pivot as some point of the line:
+/// (1) α s - β t = γ with α = d·a, β = ω_1·a, γ = (P - Q)·a, and
+/// (2) |Q + s d|² = |P + t ω_1|², with P = x_1 - pivot, Q = o - pivot.
+/// (1) is solved as (s, t) = (s0, t0) + λ (β, α), which needs no division by
+/// β (the revolution of a line perpendicular to the axis is a planar annulus)
+/// nor by α; (2) is then A λ² + 2B λ + C = 0 with A = (β - α)(β + α),
+/// B = β (U·d) - α (V·ω_1), C = (U - V)·(U + V), U = Q + s0 d, V = P + t0 ω_1,
+/// solved by [`quadratic_roots`] (A → 0 when the ray makes the generator's
+/// angle with the axis: the degree drops and one root goes to infinity).
+/// The ray is taken from its point nearest the pivot, and each root is kept
+/// only if its point lies within [`HYPERBOLOID_ROOT_TOL`] of the surface.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn intersect(
+    pivot: Vec3,
+    a: Vec3,
+    x1: Vec3,
+    w1: Vec3,
+    len: f32,
+    o: Vec3,
+    d: Vec3,
+    s_min: f32,
+    s_max: f32,
+) -> [Option<HyperboloidHit>; 2] {
+    // Work from the ray's point nearest the pivot (no cancellation for rays from afar).
+    let s_c = -(o - pivot).dot(d);
+    let p = x1 - pivot;
+    let q = (o - pivot) + d * s_c;
+    let (alpha, beta) = (d.dot(a), w1.dot(a));
+    let gamma = (p - q).dot(a);
+    let n2 = alpha * alpha + beta * beta;
+    if !(n2 > 0.0) {
+        return [None; 2];
+    }
+    let s0 = gamma * alpha / n2;
+    let t0 = -gamma * beta / n2;
+    let u = q + d * s0;
+    let v = p + w1 * t0;
+    let qa = (beta - alpha) * (beta + alpha);
+    let qb = beta * u.dot(d) - alpha * v.dot(w1);
+    let qc = (u - v).dot(u + v);
+    let mut out = [None; 2];
+    for (o_, lambda) in out.iter_mut().zip(quadratic_roots(qa, qb, qc)) {
+        let s = s0 + lambda * beta;
+        let t = t0 + lambda * alpha;
+        if !(s + s_c > s_min && s + s_c < s_max && t > 0.0 && t <= len) {
+            continue;
+        }
+        // Keep the root only if the ray point lies on the surface: at equal
+        // heights, the radius mismatch times the cosine of the meridian slope
+        // (near-double roots of the squared equation can be far off).
+        let (y, l) = (q + d * s, p + w1 * t);
+        let (yr, lr) = (y - a * y.dot(a), l - a * l.dot(a));
+        let big_r = lr.length();
+        let run = lr.dot(w1 - a * beta);
+        let cos_slope = (beta * big_r).abs() / safe_sqrt(beta * beta * big_r * big_r + run * run);
+        let dist = (yr.length() - big_r).abs() * if cos_slope.is_finite() { cos_slope } else { 1.0 };
+        let size = q.length() + p.length() + s.abs() + t;
+        if dist <= HYPERBOLOID_ROOT_TOL * size {
+            *o_ = Some(HyperboloidHit { s: s + s_c, t });
+        }
+    }
+    out
+}
+
+/// Rotation about a unit axis by the angle with the given cosine and sine (Rodrigues).
+#[derive(Clone, Copy, Debug)]
+pub struct Spin {
+    /// Unit axis.
+    pub axis: Vec3,
+    /// cos Δ.
+    pub cos: f32,
+    /// sin Δ.
+    pub sin: f32,
+}
+
+impl Spin {
+    /// The spin about `axis` that takes the direction of `from`'s part
+    /// perpendicular to the axis to that of `to`'s; `None` if either is on the axis.
+    #[inline]
+    pub fn between(axis: Vec3, from: Vec3, to: Vec3) -> Option<Spin> {
+        let u = from - axis * from.dot(axis);
+        let w = to - axis * to.dot(axis);
+        let norm = u.length() * w.length();
+        if !(norm > 0.0 && norm.is_finite()) {
+            return None;
+        }
+        Some(Spin {
+            axis,
+            cos: u.dot(w) / norm,
+            sin: axis.dot(u.cross(w)) / norm,
+        })
+    }
+
+    /// The rotated vector.
+    #[inline]
+    pub fn apply(&self, v: Vec3) -> Vec3 {
+        let a = self.axis;
+        v * self.cos + a.cross(v) * self.sin + a * (a.dot(v) * (1.0 - self.cos))
+    }
+}
+
+/// The scaled normal ∂x_0/∂φ_i × ∂x_0/∂t_1 = (a × (x_0 - x_i)) × ω_1 at
+/// the merge vertex `x0` reached along the spun direction `w1`.
+#[inline]
+pub fn scaled_normal(axis: Vec3, pivot: Vec3, x0: Vec3, w1: Vec3) -> Vec3 {
+    axis.cross(x0 - pivot).cross(w1)
+}
+
+impl Surface for HyperboloidPrim {
+    fn bounds(&self) -> Aabb {
+        self.bbox
+    }
+
+    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
+        let hits = intersect(
+            self.pivot, self.axis, self.x1, self.w1, self.len, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max,
+        );
+        let mut l = Rgb::ZERO;
+        for h in hits.into_iter().flatten() {
+            l += self.shade(ctx, seg, h, rays);
+        }
+        l
+    }
+}
+
+impl HyperboloidPrim {
+    fn shade<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        hit: HyperboloidHit,
+        rays: &mut u64,
+    ) -> Rgb {
+        let d = seg.ray.d;
+        let y0 = seg.ray.at(hit.s);
+        let a = self.axis;
+        let Some(spin) = Spin::between(a, self.x1 + self.w1 * hit.t - self.pivot, y0 - self.pivot) else {
+            return Rgb::ZERO;
+        };
+        let w1 = spin.apply(self.w1).normalize();
+        let jac = scaled_normal(a, self.pivot, y0, w1).dot(d).abs();
+        if !(jac > HYPERBOLOID_MIN_SIN * a.cross(y0 - self.pivot).length()) {
+            return Rgb::ZERO;
+        }
+        // Re-connect the spun chain x_i → x_{i-1}^Δ → … → x_1^Δ → y_0*.
+        let medium = ctx.medium;
+        let verts = ctx.vertices;
+        let m = self.vertex as usize;
+        let i = self.i as usize;
+        let mut x = self.pivot;
+        for k in (2..=i).rev() {
+            let v = &verts[m - k];
+            let w = spin.apply(v.dir);
+            if !ctx.visible(x, w, v.t_hat, rays) {
+                return Rgb::ZERO;
+            }
+            x += w * v.t_hat;
+            if !medium.contains(x) {
+                return Rgb::ZERO;
+            }
+        }
+        if !ctx.visible(y0, -w1, hit.t, rays) {
+            return Rgb::ZERO;
+        }
+        let mut c = self.weight * (medium.phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, hit.s);
+        if !medium.is_gray() {
+            c *= medium.survival_weight(hit.t);
+        }
+        if ctx.set.members.len() == 1 {
+            return c;
+        }
+        let n = self.length as usize;
+        let mut z = mis::PathView::new(verts, m, n, ctx.set.mis_depth(n), y0, d);
+        for k in 1..=i.min(z.depth) {
+            z.dirs[k] = spin.apply(z.dirs[k]);
+        }
+        z.dirs[1] = w1;
+        z.lens[1] = hit.t;
+        c * mis::weight(ctx.set, self.member as usize, &z, medium)
+    }
+}
+
+/// Hyperboloids spinning about every real medium vertex x_i = `path[k - i]`
+/// of one photon path, for merge lengths k in `coverage`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn build(
+    path: &[PhotonVertex],
+    base: usize,
+    member: u8,
+    i: usize,
+    medium: &Medium,
+    coverage: LengthSet,
+    inv_n: f32,
+    out: &mut Vec<HyperboloidPrim>,
+) {
+    for k in i + 1..=path.len() {
+        if !coverage.contains(k as u32) {
+            continue;
+        }
+        let xi = &path[k - i];
+        if xi.kind != VertexKind::Medium {
+            continue;
+        }
+        let x1 = &path[k - 1];
+        let axis = path[k - i - 1].dir;
+        let len = x1.t_hat;
+        let weight = x1.beta * medium.sigma_s * (inv_n / (2.0 * PI));
+        if !(len > 0.0 && len.is_finite() && weight.is_finite() && weight.max_element() > 0.0) {
+            continue;
+        }
+        // Axial heights are linear along the segment and the distance to the
+        // axis is convex, so the box of the two end circles' cylinder bounds it.
+        let (p0, p1) = (x1.pos - xi.pos, x1.pos + x1.dir * len - xi.pos);
+        let radial = |p: Vec3| safe_sqrt(p.length_squared() - p.dot(axis) * p.dot(axis));
+        let r = radial(p0).max(radial(p1)) * (1.0 + 1.0e-6);
+        let b0 = super::cone::circle_bounds(xi.pos + axis * p0.dot(axis), axis, r);
+        let b1 = super::cone::circle_bounds(xi.pos + axis * p1.dot(axis), axis, r);
+        let Some(bbox) = super::clip_bounds(Aabb::new(b0.min.min(b1.min), b0.max.max(b1.max)), medium) else {
+            continue;
+        };
+        out.push(HyperboloidPrim {
+            pivot: xi.pos,
+            axis,
+            x1: x1.pos,
+            w1: x1.dir,
+            len,
+            weight,
+            bbox,
+            vertex: (base + k) as u32,
+            i: i as u8,
+            member,
+            length: k as u8,
+        });
+    }
+}

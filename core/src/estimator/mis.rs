@@ -1,0 +1,182 @@
+//! MIS between the members of an estimator set (estimators.md §5).
+//!
+//! Every unbiased estimator integrates two photon dimensions A_s analytically
+//! and divides by its Jacobian J_s, so its value on a path z is
+//! C_s(z) = F(z) / p̂_s(z) with the pdf proxy
+//!
+//! ```text
+//! p̂_s(z) = Π_{dims ∉ A_s} p(dim) · J_s(z) = [Π_all p(dim)] · J_s(z) / Π_{dims ∈ A_s} p(dim).
+//! ```
+//!
+//! The bracket is the same for every member, so the balance heuristic only
+//! needs the ratio r_s = J_s / Π_{A_s} p(dim). The tracer's densities are
+//! p(t_k) = the free-flight pdf of the in-medium length, and for a direction
+//! sampled at x_k about ω_{k+1} with the phase function, p(μ_k) = 2π ρ(μ_k)
+//! and p(φ_k) = 1/(2π). The ratios are formed in log space, so that
+//! transmittances that underflow f32 (thousands of mean free paths) still
+//! give weights that sum to one.
+
+use super::{Combine, EstimatorSet, Kind};
+use crate::Vec3;
+use crate::math::{PI, ln};
+use crate::medium::Medium;
+use crate::photon::PhotonVertex;
+
+/// The most segments a path view holds: plane index 8, or the axis segment
+/// above a hyperboloid's spin vertex.
+pub const MAX_DEPTH: usize = super::MAX_PLANE_INDEX as usize + 1;
+
+/// The geometry of a found path z that the MIS proxies read: for segments
+/// k = 1..=depth (segment 1 ends at the merge vertex x_0) the unit direction
+/// ω_k and the in-medium length t_k, the merge vertex and the camera direction.
+#[derive(Clone, Copy, Debug)]
+pub struct PathView {
+    /// Number of scattering vertices (x_0 is the n-th after the light).
+    pub n: usize,
+    /// How many segments `dirs` and `lens` hold (index 0 unused).
+    pub depth: usize,
+    /// Directions ω_k.
+    pub dirs: [Vec3; MAX_DEPTH + 1],
+    /// In-medium lengths t_k.
+    pub lens: [f32; MAX_DEPTH + 1],
+    /// The merge vertex x_0.
+    pub x0: Vec3,
+    /// Camera ray direction.
+    pub d: Vec3,
+}
+
+impl PathView {
+    /// The view of the stored path whose merge vertex would be
+    /// `verts[m]` (which need not be stored), of length `n`, with the
+    /// segments `depth` deep the set's proxies read; the estimator then
+    /// overwrites what it moved.
+    pub fn new(verts: &[PhotonVertex], m: usize, n: usize, depth: usize, x0: Vec3, d: Vec3) -> Self {
+        debug_assert!(depth <= n && depth <= MAX_DEPTH && m >= depth);
+        let mut z = PathView {
+            n,
+            depth,
+            dirs: [Vec3::ZERO; MAX_DEPTH + 1],
+            lens: [0.0; MAX_DEPTH + 1],
+            x0,
+            d,
+        };
+        for k in 1..=depth {
+            let v = &verts[m - k];
+            z.dirs[k] = v.dir;
+            z.lens[k] = v.t_hat - v.t_enter;
+        }
+        z
+    }
+
+    /// The vertex x_k = x_0 - Σ_{k' ≤ k} t_k' ω_k', for k < n (a medium
+    /// vertex, whose outgoing segment lies wholly in the medium).
+    #[inline]
+    pub fn pos(&self, k: usize) -> Vec3 {
+        let mut x = self.x0;
+        for q in 1..=k {
+            x -= self.dirs[q] * self.lens[q];
+        }
+        x
+    }
+}
+
+impl Kind {
+    /// How many segments of a found path its proxy reads.
+    pub fn mis_depth(&self) -> usize {
+        match *self {
+            Kind::Plane { i, .. } => i as usize,
+            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
+            Kind::Hyperboloid { i } => i as usize + 1,
+            Kind::Beam | Kind::Point => 0,
+        }
+    }
+
+    /// Whether it can produce a path with `n` scattering vertices.
+    #[inline]
+    pub fn applies(&self, n: usize) -> bool {
+        n >= self.min_length() as usize
+    }
+
+    /// ln r_s(z) = ln J_s(z) - Σ_{dims ∈ A_s} ln p(dim) on the path `z`
+    /// (module docs); `-inf` where J_s vanishes.
+    pub fn ln_proxy(&self, z: &PathView, medium: &Medium) -> f32 {
+        let w = &z.dirs;
+        let ln_pt = |k: usize| medium.ln_distance_pdf(z.lens[k]);
+        let ln_2pi = ln(2.0 * PI);
+        match *self {
+            Kind::Plane { i, j } => {
+                let (i, j) = (i as usize, j as usize);
+                ln(w[i].cross(w[j]).dot(z.d).abs()) - ln_pt(i) - ln_pt(j)
+            }
+            Kind::Sphere => {
+                let t1 = z.lens[1];
+                ln(t1 * t1 * w[1].dot(z.d).abs()) - ln(medium.phase.eval(w[2], w[1]))
+            }
+            Kind::Cone => {
+                let mu = w[2].dot(w[1]);
+                ln(z.lens[1] * (w[2] - w[1] * mu).dot(z.d).abs()) + ln_2pi - ln_pt(1)
+            }
+            Kind::Disk => {
+                let c = w[2].cross(w[1]);
+                let sin2 = c.length_squared();
+                ln(z.lens[1] * c.dot(z.d).abs() / sin2) - ln(2.0 * PI * medium.phase.eval(w[2], w[1])) - ln_pt(1)
+            }
+            Kind::Cylinder => {
+                let mu = w[2].dot(w[1]);
+                ln(z.lens[1] * (w[1] - w[2] * mu).dot(z.d).abs()) + ln_2pi - ln_pt(2)
+            }
+            Kind::Hyperboloid { i } => {
+                let i = i as usize;
+                let axis = w[i + 1];
+                let xi = z.pos(i);
+                ln(axis.cross(z.x0 - xi).cross(w[1]).dot(z.d).abs()) + ln_2pi - ln_pt(1)
+            }
+            Kind::Beam | Kind::Point => f32::NEG_INFINITY,
+        }
+    }
+}
+
+impl EstimatorSet {
+    /// The path depth the proxies of the members that apply at length `n` read.
+    pub fn mis_depth(&self, n: usize) -> usize {
+        self.members
+            .iter()
+            .filter(|k| k.applies(n))
+            .map(Kind::mis_depth)
+            .max()
+            .unwrap_or(0)
+            .min(n)
+    }
+}
+
+/// The MIS weight of member `own` for the path `z` it found, among the
+/// members of `set` that can produce a path of that length: the balance
+/// heuristic on the proxies (module docs), or the plain average. Falls back
+/// to the average if the proxies are not comparable (all zero or NaN).
+pub fn weight(set: &EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> f32 {
+    let count = set.members.iter().filter(|k| k.applies(z.n)).count();
+    if count <= 1 {
+        return 1.0;
+    }
+    if set.combine == Combine::Avg {
+        return 1.0 / count as f32;
+    }
+    let own_lp = set.members[own].ln_proxy(z, medium);
+    let mut sum = 0.0f32;
+    for (m, k) in set.members.iter().enumerate() {
+        if !k.applies(z.n) {
+            continue;
+        }
+        sum += if m == own {
+            1.0
+        } else {
+            crate::math::exp(k.ln_proxy(z, medium) - own_lp)
+        };
+    }
+    let w = 1.0 / sum;
+    if w.is_finite() && w >= 0.0 {
+        w
+    } else {
+        1.0 / count as f32
+    }
+}

@@ -1,0 +1,171 @@
+//! Photon spheres: integrate the direction ω_1 leaving the last medium vertex
+//! x_1; the merge vertex sweeps the sphere of centre x_1 and radius t̂_1, the
+//! sampled length (estimators.md §3.2). Per root of the camera ray,
+//!
+//! ```text
+//! C = W · ρ(ω_2 · ω_1*) ρ(ω_1* · -d) T_cam(s) / J,   J = t̂_1² |ω_1* · d|,
+//! W = β_1⁺ [T/p](t̂_1) σ_s / N,
+//! ```
+//!
+//! with ω_1* = (y_0* - x_1)/t̂_1 and one shadow ray x_1 → y_0*. The phase
+//! function at x_1 is evaluated, not sampled, so strongly forward-scattering
+//! media give high variance (MIS partners: cones, cylinders).
+
+use super::{EvalContext, Segment, Surface, mis};
+use crate::geometry::Aabb;
+use crate::math::safe_sqrt;
+use crate::medium::Medium;
+use crate::photon::{PhotonVertex, VertexKind};
+use crate::pt::LengthSet;
+use crate::scene::SceneGeometry;
+use crate::{Rgb, Vec3};
+use alloc::vec::Vec;
+
+/// Roots with |ω_1* · d| (the cosine between the camera ray and the sphere
+/// normal) at or below this are dropped: grazing hits, where the f32 root
+/// carries an error of order ε/cos² (see [`intersect`]) and the value ∝ 1/cos.
+/// The hit probability of such roots is ∝ cos, so for rays spread over the
+/// sphere the dropped part of the estimate is O(1e-6) of it; MIS partners
+/// carry these paths.
+pub const SPHERE_MIN_COS: f32 = 1.0e-6;
+
+/// A photon sphere.
+#[derive(Clone, Copy, Debug)]
+pub struct SpherePrim {
+    /// Centre x_1.
+    pub center: Vec3,
+    /// Radius t̂_1.
+    pub radius: f32,
+    /// ω_2, the direction arriving at x_1.
+    pub w2: Vec3,
+    /// Ray-independent weight W.
+    pub weight: Rgb,
+    /// Bounds (clipped to the medium box).
+    pub bbox: Aabb,
+    /// Index the merge vertex x_0 would have in the photon vertex array.
+    pub vertex: u32,
+    /// Member of the estimator set.
+    pub member: u8,
+    /// Path length (scattering vertices).
+    pub length: u8,
+}
+
+/// The camera-ray distances of the sphere's crossings within `(s_min, s_max)`
+/// (NaN where absent).
+///
+/// With v = o - c and b = d·v, the discriminant is formed as
+/// R² - |v - b d|² (the squared distance of the ray's closest point to the
+/// centre), which has no cancellation for distant rays; the roots then come
+/// from [`crate::math::quadratic_roots`]-style stable forms. Error: the
+/// closest point is accurate to a few ε·(|v| + R), so each root is accurate
+/// to about 4ε(|v| + R)/cos, with cos = |ω_1*·d| (the root moves by δ/cos
+/// for a perturbation δ of the surface along the ray).
+#[inline]
+pub fn intersect(center: Vec3, radius: f32, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [f32; 2] {
+    let v = o - center;
+    let b = d.dot(v);
+    let f = v - d * b;
+    let fl = f.length();
+    let disc = (radius - fl) * (radius + fl);
+    let mut out = [f32::NAN; 2];
+    if !(disc >= 0.0) {
+        return out;
+    }
+    let root = safe_sqrt(disc);
+    // c0 = |v|² - R² = |f|² - R² + b² = b² - disc; the far root is -b ± root,
+    // the near one c0 / q.
+    let q = -(b + root.copysign(b));
+    let c0 = (fl - radius) * (fl + radius) + b * b;
+    let r = [q, c0 / q];
+    for (o, s) in out.iter_mut().zip(r) {
+        if s > s_min && s < s_max {
+            *o = s;
+        }
+    }
+    out
+}
+
+/// The scaled normal ∂x_0/∂μ_1 × ∂x_0/∂φ_1 = t̂_1² ω_1 (up to sign) of the
+/// sphere of radius `radius` at the point in direction `w1` from the centre.
+#[inline]
+pub fn scaled_normal(radius: f32, w1: Vec3) -> Vec3 {
+    w1 * (radius * radius)
+}
+
+impl Surface for SpherePrim {
+    fn bounds(&self) -> Aabb {
+        self.bbox
+    }
+
+    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
+        let mut l = Rgb::ZERO;
+        for s in intersect(self.center, self.radius, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max) {
+            if s.is_nan() {
+                continue;
+            }
+            l += self.shade(ctx, seg, s, rays);
+        }
+        l
+    }
+}
+
+impl SpherePrim {
+    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
+        let d = seg.ray.d;
+        let y0 = seg.ray.at(s);
+        let w1 = (y0 - self.center).normalize();
+        let jac = scaled_normal(self.radius, w1).dot(d).abs();
+        if !(jac > SPHERE_MIN_COS * self.radius * self.radius) || !ctx.visible(y0, -w1, self.radius, rays) {
+            return Rgb::ZERO;
+        }
+        let medium = ctx.medium;
+        let c = self.weight
+            * (medium.phase.eval(self.w2, w1) * medium.phase.eval(w1, -d) / jac)
+            * ctx.camera_transmittance(seg, s);
+        if ctx.set.members.len() == 1 {
+            return c;
+        }
+        let n = self.length as usize;
+        let mut z = mis::PathView::new(ctx.vertices, self.vertex as usize, n, ctx.set.mis_depth(n), y0, d);
+        z.dirs[1] = w1;
+        z.lens[1] = self.radius;
+        c * mis::weight(ctx.set, self.member as usize, &z, medium)
+    }
+}
+
+/// Spheres around every real medium vertex x_1 = `path[k]` of one photon path
+/// (`base` = index of its first vertex), for merge lengths k + 1 in `coverage`.
+pub(super) fn build(
+    path: &[PhotonVertex],
+    base: usize,
+    member: u8,
+    medium: &Medium,
+    coverage: LengthSet,
+    inv_n: f32,
+    out: &mut Vec<SpherePrim>,
+) {
+    for k in 1..path.len() {
+        let x1 = &path[k];
+        if x1.kind != VertexKind::Medium || !coverage.contains(k as u32 + 1) {
+            continue;
+        }
+        let r = x1.t_hat;
+        let weight = x1.beta * x1.seg_weight * medium.sigma_s * inv_n;
+        if !(r > 0.0 && r.is_finite() && weight.is_finite() && weight.max_element() > 0.0) {
+            continue;
+        }
+        let Some(bbox) = super::clip_bounds(Aabb::new(x1.pos - r, x1.pos + r), medium) else {
+            continue;
+        };
+        out.push(SpherePrim {
+            center: x1.pos,
+            radius: r,
+            w2: path[k - 1].dir,
+            weight,
+            bbox,
+            vertex: (base + k + 1) as u32,
+            member,
+            length: (k + 1) as u8,
+        });
+    }
+}

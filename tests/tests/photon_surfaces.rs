@@ -1,0 +1,82 @@
+//! The spinning photon surfaces against the path tracer on the same path
+//! class: spheres, cones, disks, cylinders and hyperboloids alone, and the
+//! combinations of the paper's Table 1 (cones+spheres, cones+cylinders,
+//! 3-planes+cones+cylinders) with MIS and with averaging, rendered with
+//! `--paths medium --only` on fog-room and fog-point, isotropic and with a
+//! Henyey–Greenstein phase function of g = 0.8, agree with the path tracer
+//! restricted to the all-medium path lengths the estimator computes within
+//! 4 standard errors on the image mean and on each quadrant, and converge.
+
+use psurf_core::estimator::Combine;
+use psurf_tests::unbiased::{Setup, check, small, small_with};
+
+const SINGLE: [(&str, Combine); 5] = [
+    ("spheres", Combine::Mis),
+    ("cones", Combine::Mis),
+    ("disks", Combine::Mis),
+    ("cylinders", Combine::Mis),
+    ("hyperboloids", Combine::Mis),
+];
+
+const TABLE1: [(&str, Combine); 4] = [
+    ("cones+spheres", Combine::Mis),
+    ("cones+cylinders", Combine::Mis),
+    ("3-planes+cones+cylinders", Combine::Mis),
+    ("3-planes+cones+cylinders", Combine::Avg),
+];
+
+fn fog_room() -> Setup {
+    Setup {
+        scene: small("fog-room", "[16, 16]"),
+        photons: 600,
+        spp: 2,
+        passes: 32,
+        reference_spp: 64,
+    }
+}
+
+#[test]
+fn single_surfaces_match_path_tracer_fog_room() {
+    check("fog-room", &fog_room(), &SINGLE, 31);
+}
+
+#[test]
+fn table1_sets_match_path_tracer_fog_room() {
+    check("fog-room", &fog_room(), &TABLE1, 37);
+}
+
+#[test]
+fn surfaces_match_path_tracer_fog_point() {
+    let setup = Setup {
+        scene: small("fog-point", "[16, 16]"),
+        photons: 300,
+        spp: 2,
+        passes: 32,
+        reference_spp: 256,
+    };
+    check(
+        "fog-point",
+        &setup,
+        &[SINGLE[0], SINGLE[1], SINGLE[3], SINGLE[4], TABLE1[2]],
+        41,
+    );
+}
+
+#[test]
+fn surfaces_match_path_tracer_forward_scattering() {
+    let setup = Setup {
+        scene: small_with("fog-room", "[16, 16]", |t| {
+            t.replace(r#""type": "isotropic""#, r#""type": "hg", "g": 0.8"#)
+        }),
+        photons: 600,
+        spp: 2,
+        passes: 32,
+        reference_spp: 64,
+    };
+    check(
+        "fog-room g=0.8",
+        &setup,
+        &[SINGLE[1], SINGLE[3], TABLE1[0], TABLE1[2]],
+        43,
+    );
+}
