@@ -130,5 +130,116 @@ fn planes(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, phase, path_tracer, planes);
+/// Scalar ray–surface tests of the spinning photon surfaces: random
+/// configurations of unit size, rays from inside the unit cube.
+fn surfaces(c: &mut Criterion) {
+    use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere};
+    const M: usize = 1 << 11;
+    let mut rng = Rng::new(6, 0);
+    let mut p3 = || Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5;
+    let pts: Vec<[Vec3; 3]> = (0..M).map(|_| [p3(), p3(), p3()]).collect();
+    let mut rng = Rng::new(7, 0);
+    let dirs: Vec<[Vec3; 2]> = (0..M)
+        .map(|_| [uniform_sphere(rng.uniform2()), uniform_sphere(rng.uniform2())])
+        .collect();
+    let mu: Vec<f32> = (0..M).map(|_| 2.0 * rng.uniform() - 1.0).collect();
+    let rays: Vec<Ray> = (0..64)
+        .map(|_| {
+            Ray::new(
+                Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5,
+                uniform_sphere(rng.uniform2()),
+            )
+        })
+        .collect();
+    let disks: Vec<disk::DiskPrim> = (0..M)
+        .map(|i| {
+            let [a, w] = dirs[i];
+            let normal = a.cross(w).normalize();
+            disk::DiskPrim {
+                center: pts[i][0],
+                axis: a,
+                e_phi: normal.cross(a),
+                normal,
+                radius: 0.5,
+                weight: Vec3::ONE,
+                bbox: psurf_core::geometry::Aabb::new(Vec3::ZERO, Vec3::ZERO),
+                vertex: 0,
+                member: 0,
+                length: 2,
+            }
+        })
+        .collect();
+    let mut g = c.benchmark_group("surface_intersect_scalar");
+    g.throughput(Throughput::Elements((M * rays.len()) as u64));
+    let count = |f: &dyn Fn(usize, &Ray) -> u32| {
+        let mut hits = 0u32;
+        for r in &rays {
+            for i in 0..M {
+                hits += f(i, r);
+            }
+        }
+        hits
+    };
+    let n = |r: [f32; 2]| r.iter().filter(|s| !s.is_nan()).count() as u32;
+    g.bench_function("sphere", |b| {
+        b.iter(|| count(&|i, r| n(sphere::intersect(pts[i][0], 0.5, r.o, black_box(r.d), 0.0, 4.0))))
+    });
+    g.bench_function("cone", |b| {
+        b.iter(|| {
+            count(&|i, r| {
+                n(cone::intersect(
+                    pts[i][0],
+                    dirs[i][0],
+                    mu[i],
+                    0.7,
+                    r.o,
+                    black_box(r.d),
+                    0.0,
+                    4.0,
+                ))
+            })
+        })
+    });
+    g.bench_function("disk", |b| {
+        b.iter(|| count(&|i, r| (!disk::intersect(&disks[i], r.o, black_box(r.d), 0.0, 4.0).is_nan()) as u32))
+    });
+    g.bench_function("cylinder", |b| {
+        b.iter(|| {
+            count(&|i, r| {
+                n(cylinder::intersect(
+                    pts[i][0],
+                    dirs[i][0],
+                    0.3,
+                    0.0,
+                    0.8,
+                    r.o,
+                    black_box(r.d),
+                    0.0,
+                    4.0,
+                ))
+            })
+        })
+    });
+    g.bench_function("hyperboloid", |b| {
+        b.iter(|| {
+            count(&|i, r| {
+                let h = hyperboloid::intersect(
+                    pts[i][0],
+                    dirs[i][0],
+                    pts[i][1],
+                    dirs[i][1],
+                    0.7,
+                    r.o,
+                    black_box(r.d),
+                    0.0,
+                    4.0,
+                );
+                h.iter().flatten().count() as u32
+            })
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, phase, path_tracer, planes, surfaces);
 criterion_main!(benches);

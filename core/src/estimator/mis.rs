@@ -136,6 +136,44 @@ impl Kind {
     }
 }
 
+impl Kind {
+    /// r_s(z) = J_s(z) / Π_{dims ∈ A_s} p(dim) in linear form (module docs);
+    /// may be 0 or infinite where the densities underflow.
+    pub fn proxy(&self, z: &PathView, medium: &Medium) -> f32 {
+        let w = &z.dirs;
+        let pt = |k: usize| medium.distance_pdf(z.lens[k]);
+        let two_pi = 2.0 * PI;
+        match *self {
+            Kind::Plane { i, j } => {
+                let (i, j) = (i as usize, j as usize);
+                w[i].cross(w[j]).dot(z.d).abs() / (pt(i) * pt(j))
+            }
+            Kind::Sphere => {
+                let t1 = z.lens[1];
+                t1 * t1 * w[1].dot(z.d).abs() / medium.phase.eval(w[2], w[1])
+            }
+            Kind::Cone => {
+                let mu = w[2].dot(w[1]);
+                two_pi * z.lens[1] * (w[2] - w[1] * mu).dot(z.d).abs() / pt(1)
+            }
+            Kind::Disk => {
+                let c = w[2].cross(w[1]);
+                z.lens[1] * c.dot(z.d).abs() / (c.length_squared() * two_pi * medium.phase.eval(w[2], w[1]) * pt(1))
+            }
+            Kind::Cylinder => {
+                let mu = w[2].dot(w[1]);
+                two_pi * z.lens[1] * (w[1] - w[2] * mu).dot(z.d).abs() / pt(2)
+            }
+            Kind::Hyperboloid { i } => {
+                let i = i as usize;
+                let xi = z.pos(i);
+                two_pi * w[i + 1].cross(z.x0 - xi).cross(w[1]).dot(z.d).abs() / pt(1)
+            }
+            Kind::Beam | Kind::Point => 0.0,
+        }
+    }
+}
+
 impl EstimatorSet {
     /// The path depth the proxies of the members that apply at length `n` read.
     pub fn mis_depth(&self, n: usize) -> usize {
@@ -161,8 +199,24 @@ pub fn weight(set: &EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> 
     if set.combine == Combine::Avg {
         return 1.0 / count as f32;
     }
-    let own_lp = set.members[own].ln_proxy(z, medium);
+    // Linear proxies first (the common case, no logarithms); log space only
+    // where they underflow or overflow.
+    let mut own_p = 0.0f32;
     let mut sum = 0.0f32;
+    for (m, k) in set.members.iter().enumerate() {
+        if k.applies(z.n) {
+            let p = k.proxy(z, medium);
+            sum += p;
+            if m == own {
+                own_p = p;
+            }
+        }
+    }
+    if own_p > 0.0 && own_p.is_finite() && sum.is_finite() {
+        return own_p / sum;
+    }
+    let own_lp = set.members[own].ln_proxy(z, medium);
+    sum = 0.0;
     for (m, k) in set.members.iter().enumerate() {
         if !k.applies(z.n) {
             continue;
