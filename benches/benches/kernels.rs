@@ -163,9 +163,11 @@ fn surfaces(c: &mut Criterion) {
                 radius: 0.5,
                 weight: Vec3::ONE,
                 bbox: psurf_core::geometry::Aabb::new(Vec3::ZERO, Vec3::ZERO),
-                vertex: 0,
-                member: 0,
-                length: 2,
+                key: psurf_core::estimator::mis::PathKey {
+                    vertex: 0,
+                    member: 0,
+                    length: 2,
+                },
             }
         })
         .collect();

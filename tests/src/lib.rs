@@ -266,8 +266,10 @@ pub fn random_plane(
         len_a: la,
         len_b: lb,
         weight: Vec3::ONE,
-        vertex: 0,
-        member: 0,
-        length: 2,
+        key: psurf_core::estimator::mis::PathKey {
+            vertex: 0,
+            member: 0,
+            length: 2,
+        },
     }
 }

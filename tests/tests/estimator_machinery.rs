@@ -236,9 +236,10 @@ fn plane_bvh_blocks_find_every_crossing_exactly_once() {
     let mut rng = Rng::new(seed, 3);
     for &count in &[3usize, 100, 5000] {
         let prims: Vec<PlanePrim> = (0..count)
-            .map(|k| PlanePrim {
-                vertex: k as u32,
-                ..random_plane(&mut rng)
+            .map(|k| {
+                let mut p = random_plane(&mut rng);
+                p.key.vertex = k as u32;
+                p
             })
             .collect();
         let bvh = PlaneBvh::new(prims.clone());
@@ -254,11 +255,11 @@ fn plane_bvh_blocks_find_every_crossing_exactly_once() {
             let mut expected: Vec<u32> = prims
                 .iter()
                 .filter(|p| plane::intersect(&p.hot(), &seg.ray, seg.s_min, seg.s_max).is_some())
-                .map(|p| p.vertex)
+                .map(|p| p.key.vertex)
                 .collect();
             let mut found = Vec::new();
             let mut tests = 0;
-            bvh.for_each_hit(&seg, &mut tests, |p, _| found.push(p.vertex));
+            bvh.for_each_hit(&seg, &mut tests, |p, _| found.push(p.key.vertex));
             expected.sort();
             found.sort();
             assert_eq!(found, expected, "seed {seed}, {count} planes, ray {r}");

@@ -9,7 +9,7 @@
 //! C = σ_s β⁺ / (2r N) · S(v) · ρ(ω · -d) · T_cam(s) / sin θ    if the lines pass within r.
 //! ```
 
-use super::Segment;
+use super::{Segment, usable};
 use crate::geometry::Aabb;
 use crate::math::safe_sqrt;
 use crate::medium::Medium;
@@ -68,11 +68,7 @@ impl BeamPrim {
             return Rgb::ZERO;
         }
         let t_cam = medium.transmittance_along((s - seg.s_enter).max(0.0));
-        let mut c = self.weight * t_cam * (medium.phase.eval(self.dir, -d) / safe_sqrt(sin2));
-        if !medium.is_gray() {
-            c *= medium.survival_weight(v);
-        }
-        c
+        self.weight * t_cam * (medium.phase.eval(self.dir, -d) / safe_sqrt(sin2)) * medium.survival_weight(v)
     }
 }
 
@@ -95,7 +91,7 @@ pub(super) fn build(
             continue;
         }
         let weight = medium.sigma_s * v.beta * (inv_n / (2.0 * radius));
-        if !(weight.is_finite() && weight.max_element() > 0.0) {
+        if !usable(weight) {
             continue;
         }
         out.push(BeamPrim {

@@ -11,11 +11,12 @@
 //!
 //! (ρ(μ_1)/p(μ_1) = 1/(2π) under phase sampling), one shadow ray x_1 → y_0*.
 
-use super::{EvalContext, Segment, Surface, mis};
+use super::mis::{self, PathKey};
+use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::math::{PI, safe_sqrt};
 use crate::medium::Medium;
-use crate::photon::{PhotonVertex, VertexKind};
+use crate::photon::PhotonVertex;
 use crate::pt::LengthSet;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -47,12 +48,8 @@ pub struct ConePrim {
     pub weight: Rgb,
     /// Bounds (clipped to the medium box).
     pub bbox: Aabb,
-    /// Index the merge vertex x_0 would have in the photon vertex array.
-    pub vertex: u32,
-    /// Member of the estimator set.
-    pub member: u8,
-    /// Path length (scattering vertices).
-    pub length: u8,
+    /// The photon path it was built from.
+    pub key: PathKey,
 }
 
 /// The camera-ray distances where the ray `o + s d` crosses the nappe
@@ -82,7 +79,6 @@ pub fn intersect(apex: Vec3, axis: Vec3, mu: f32, len: f32, o: Vec3, d: Vec3, s_
     let a = (da - mu) * (da + mu);
     let b = va * da - mu * mu * v.dot(d);
     let c = (va - mu * vl) * (va + mu * vl);
-    let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
     // Roots are distances from the nearest point.
     let mut out = crate::math::quadratic_roots(a, b, c);
     let (s_min, s_max) = (s_min - s_c, s_max - s_c);
@@ -93,36 +89,36 @@ pub fn intersect(apex: Vec3, axis: Vec3, mu: f32, len: f32, o: Vec3, d: Vec3, s_
             *s = f32::NAN;
             continue;
         }
+        let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
         // Polish on the signed distance to the nappe in the meridian plane,
         // r(s) = μ ρ - sin θ h (ρ: distance to the axis, h: height), and keep
         // the root only if it really lies on the nappe: near a double root
         // (a ray through the apex along a needle cone's axis) the squared
         // equation's roots can be far off, and the mirrored nappe has r ≠ 0.
+        // Returns (r, dr/ds, ρ, h) at s.
         let resid = |s: f32| {
             let x = v + d * s;
             let h = x.dot(axis);
             let radial = x - axis * h;
             let rho = radial.length();
-            (mu * rho - sin * h, mu * radial.dot(d) / rho - sin * da)
+            (mu * rho - sin * h, mu * radial.dot(d) / rho - sin * da, rho, h)
         };
-        let (mut r, mut dr) = resid(*s);
+        let mut at = resid(*s);
         for _ in 0..2 {
             // A step is taken only where it reduces the distance (near the
             // apex ρ → 0 and the derivative is noise).
-            let next = *s - r / dr;
-            let (r1, dr1) = resid(next);
-            if !(r1.abs() < r.abs()) {
+            let next = *s - at.0 / at.1;
+            let at_next = resid(next);
+            if !(at_next.0.abs() < at.0.abs()) {
                 break;
             }
-            (*s, r, dr) = (next, r1, dr1);
+            (*s, at) = (next, at_next);
         }
         // The distance to the nappe is |r| where the point projects onto the
         // generator half-line, and its distance to the apex elsewhere.
-        let x = v + d * *s;
-        let t = x.length();
-        let h = x.dot(axis);
-        let along = (x - axis * h).length() * sin + h * mu;
-        let dist = if along >= 0.0 { r.abs() } else { t };
+        let (r, _, rho, h) = at;
+        let t = safe_sqrt(rho * rho + h * h);
+        let dist = if rho * sin + h * mu >= 0.0 { r.abs() } else { t };
         let ok = *s > s_min && *s < s_max && dist <= CONE_ROOT_TOL * (vl + s.abs() + t) && t > 0.0 && t <= len;
         *s = if ok { *s + s_c } else { f32::NAN };
     }
@@ -142,25 +138,20 @@ pub fn scaled_normal(axis: Vec3, mu: f32, w1: Vec3, t1: f32) -> Vec3 {
 }
 
 impl Surface for ConePrim {
+    type Hit = f32;
+
     fn bounds(&self) -> Aabb {
         self.bbox
     }
 
-    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
-        let mut l = Rgb::ZERO;
-        let roots = intersect(
-            self.apex, self.axis, self.mu, self.len, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max,
-        );
-        for s in roots {
-            if !s.is_nan() {
-                l += self.shade(ctx, seg, s, rays);
-            }
-        }
-        l
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
+        let (o, d) = (seg.ray.o, seg.ray.d);
+        roots(intersect(
+            self.apex, self.axis, self.mu, self.len, o, d, seg.s_min, seg.s_max,
+        ))
     }
-}
 
-impl ConePrim {
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
         let d = seg.ray.d;
         let y0 = seg.ray.at(s);
@@ -168,33 +159,19 @@ impl ConePrim {
         let t1 = x.length();
         let w1 = x / t1;
         let jac = scaled_normal(self.axis, self.mu, w1, t1).dot(d).abs();
-        if !(jac > CONE_MIN_SIN * t1) || !ctx.visible(y0, -w1, t1, rays) {
+        if !(jac > CONE_MIN_SIN * t1 && ctx.visible(y0, -w1, t1, rays)) {
             return Rgb::ZERO;
         }
         let medium = ctx.medium;
-        let mut c = self.weight * (medium.phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, s);
-        if !medium.is_gray() {
-            c *= medium.survival_weight(t1);
-        }
-        if ctx.set.members.len() == 1 {
-            return c;
-        }
-        let n = self.length as usize;
-        let mut z = mis::PathView::new(ctx.vertices, self.vertex as usize, n, ctx.set.mis_depth(n), y0, d);
-        z.dirs[1] = w1;
-        z.lens[1] = t1;
-        c * mis::weight(ctx.set, self.member as usize, &z, medium)
+        let c = self.weight
+            * (medium.phase.eval(w1, -d) / jac)
+            * ctx.camera_transmittance(seg, s)
+            * medium.survival_weight(t1);
+        mis::weighted(ctx, self.key, c, y0, d, |z| {
+            z.dirs[1] = w1;
+            z.lens[1] = t1;
+        })
     }
-}
-
-/// The box of a circle of centre `c`, unit normal `n` and radius `r`.
-pub(super) fn circle_bounds(c: Vec3, n: Vec3, r: f32) -> Aabb {
-    let e = Vec3::new(
-        safe_sqrt(1.0 - n.x * n.x),
-        safe_sqrt(1.0 - n.y * n.y),
-        safe_sqrt(1.0 - n.z * n.z),
-    ) * r;
-    Aabb::new(c - e, c + e)
 }
 
 /// Cones with apex at every real medium vertex x_1 = `path[k]` of one photon
@@ -208,23 +185,18 @@ pub(super) fn build(
     inv_n: f32,
     out: &mut Vec<ConePrim>,
 ) {
-    for k in 1..path.len() {
+    for k in last_medium_vertices(path, coverage) {
         let x1 = &path[k];
-        if x1.kind != VertexKind::Medium || !coverage.contains(k as u32 + 1) {
-            continue;
-        }
         let axis = path[k - 1].dir;
         let mu = axis.dot(x1.dir).clamp(-1.0, 1.0);
         let len = x1.t_hat;
         let weight = x1.beta * medium.sigma_s * (inv_n / (2.0 * PI));
-        if !(len > 0.0 && len.is_finite() && weight.is_finite() && weight.max_element() > 0.0) {
+        if !(positive(len) && usable(weight)) {
             continue;
         }
         let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
-        let mut bbox = circle_bounds(x1.pos + axis * (len * mu), axis, len * sin);
-        bbox.min = bbox.min.min(x1.pos);
-        bbox.max = bbox.max.max(x1.pos);
-        let Some(bbox) = super::clip_bounds(bbox, medium) else {
+        let bbox = circle_bounds(x1.pos + axis * (len * mu), axis, len * sin).with_point(x1.pos);
+        let Some(bbox) = clip_bounds(bbox, medium) else {
             continue;
         };
         out.push(ConePrim {
@@ -234,9 +206,11 @@ pub(super) fn build(
             len,
             weight,
             bbox,
-            vertex: (base + k + 1) as u32,
-            member,
-            length: (k + 1) as u8,
+            key: PathKey {
+                vertex: (base + k + 1) as u32,
+                member,
+                length: (k + 1) as u8,
+            },
         });
     }
 }

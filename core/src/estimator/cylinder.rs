@@ -13,8 +13,8 @@
 //! with x_1* = x_2 + t_2* ω_2, ω_1* = (y_0* - x_1*)/t̂_1 and one shadow ray
 //! x_1* → y_0* (x_2 → x_1* is visible by the bound on t_2).
 
-use super::cone::circle_bounds;
-use super::{EvalContext, Segment, Surface, mis};
+use super::mis::{self, PathKey};
+use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::math::{PI, safe_sqrt};
 use crate::medium::Medium;
@@ -38,8 +38,10 @@ pub struct CylinderPrim {
     pub axis: Vec3,
     /// cos θ_1.
     pub mu: f32,
-    /// t̂_1 (the radius is t̂_1 sin θ_1).
+    /// t̂_1.
     pub len1: f32,
+    /// Radius t̂_1 sin θ_1.
+    pub radius: f32,
     /// Smallest t_2: where segment 2 enters the medium.
     pub t2_min: f32,
     /// Largest t_2.
@@ -48,12 +50,8 @@ pub struct CylinderPrim {
     pub weight: Rgb,
     /// Bounds (clipped to the medium box).
     pub bbox: Aabb,
-    /// Index the merge vertex x_0 would have in the photon vertex array.
-    pub vertex: u32,
-    /// Member of the estimator set.
-    pub member: u8,
-    /// Path length (scattering vertices).
-    pub length: u8,
+    /// The photon path it was built from.
+    pub key: PathKey,
 }
 
 /// The camera-ray distances where `o + s d` crosses the infinite cylinder of
@@ -95,7 +93,8 @@ pub fn intersect(
         return out;
     }
     let q = -(b + safe_sqrt(disc).copysign(b));
-    let c = (vp.length() - r) * (vp.length() + r);
+    let vl = vp.length();
+    let c = (vl - r) * (vl + r);
     let roots = [q / qa, c / q];
     for (o_, s) in out.iter_mut().zip(roots) {
         let h = (v + d * s).dot(a);
@@ -113,43 +112,31 @@ pub fn scaled_normal(axis: Vec3, mu: f32, w1: Vec3, len1: f32) -> Vec3 {
     (w1 - axis * mu) * len1
 }
 
-impl CylinderPrim {
-    /// Radius t̂_1 sin θ_1.
-    #[inline]
-    pub fn radius(&self) -> f32 {
-        self.len1 * safe_sqrt((1.0 - self.mu) * (1.0 + self.mu))
-    }
-}
-
 impl Surface for CylinderPrim {
+    type Hit = f32;
+
     fn bounds(&self) -> Aabb {
         self.bbox
     }
 
-    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
         let h0 = self.len1 * self.mu;
-        let roots = intersect(
+        let (h_min, h_max) = (self.t2_min + h0, self.t2_max + h0);
+        let (o, d) = (seg.ray.o, seg.ray.d);
+        roots(intersect(
             self.base,
             self.axis,
-            self.radius(),
-            self.t2_min + h0,
-            self.t2_max + h0,
-            seg.ray.o,
-            seg.ray.d,
+            self.radius,
+            h_min,
+            h_max,
+            o,
+            d,
             seg.s_min,
             seg.s_max,
-        );
-        let mut l = Rgb::ZERO;
-        for s in roots {
-            if !s.is_nan() {
-                l += self.shade(ctx, seg, s, rays);
-            }
-        }
-        l
+        ))
     }
-}
 
-impl CylinderPrim {
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
         let d = seg.ray.d;
         let y0 = seg.ray.at(s);
@@ -157,23 +144,19 @@ impl CylinderPrim {
         let x1 = self.base + self.axis * t2;
         let w1 = (y0 - x1).normalize();
         let jac = scaled_normal(self.axis, self.mu, w1, self.len1).dot(d).abs();
-        if !(jac > CYLINDER_MIN_SIN * self.len1) || !ctx.visible(y0, -w1, self.len1, rays) {
+        if !(jac > CYLINDER_MIN_SIN * self.len1 && ctx.visible(y0, -w1, self.len1, rays)) {
             return Rgb::ZERO;
         }
         let medium = ctx.medium;
-        let mut c = self.weight * (medium.phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, s);
-        if !medium.is_gray() {
-            c *= medium.survival_weight(t2 - self.t2_min);
-        }
-        if ctx.set.members.len() == 1 {
-            return c;
-        }
-        let n = self.length as usize;
-        let mut z = mis::PathView::new(ctx.vertices, self.vertex as usize, n, ctx.set.mis_depth(n), y0, d);
-        z.dirs[1] = w1;
-        z.lens[1] = self.len1;
-        z.lens[2] = t2 - self.t2_min;
-        c * mis::weight(ctx.set, self.member as usize, &z, medium)
+        let c = self.weight
+            * (medium.phase.eval(w1, -d) / jac)
+            * ctx.camera_transmittance(seg, s)
+            * medium.survival_weight(t2 - self.t2_min);
+        mis::weighted(ctx, self.key, c, y0, d, |z| {
+            z.dirs[1] = w1;
+            z.lens[1] = self.len1;
+            z.lens[2] = t2 - self.t2_min;
+        })
     }
 }
 
@@ -199,22 +182,18 @@ pub(super) fn build(
         }
         let t2_max = x2.t_hat.min(x2.t_vis);
         let len1 = x1.t_hat;
-        if !(t2_max > x2.t_enter && t2_max.is_finite() && len1 > 0.0 && len1.is_finite()) {
-            continue;
-        }
         let weight = x2.beta * medium.sigma_s * medium.sigma_s * x1.seg_weight * (inv_n / (2.0 * PI));
-        if !(weight.is_finite() && weight.max_element() > 0.0) {
+        if !(t2_max > x2.t_enter && t2_max.is_finite() && positive(len1) && usable(weight)) {
             continue;
         }
         let axis = x2.dir;
         let mu = axis.dot(x1.dir).clamp(-1.0, 1.0);
-        let r = len1 * safe_sqrt((1.0 - mu) * (1.0 + mu));
+        let radius = len1 * safe_sqrt((1.0 - mu) * (1.0 + mu));
         let h0 = len1 * mu;
         let c0 = x2.pos + axis * (x2.t_enter + h0);
         let c1 = x2.pos + axis * (t2_max + h0);
-        let (b0, b1) = (circle_bounds(c0, axis, r), circle_bounds(c1, axis, r));
-        let bbox = Aabb::new(b0.min.min(b1.min), b0.max.max(b1.max));
-        let Some(bbox) = super::clip_bounds(bbox, medium) else {
+        let bbox = circle_bounds(c0, axis, radius).union(&circle_bounds(c1, axis, radius));
+        let Some(bbox) = clip_bounds(bbox, medium) else {
             continue;
         };
         out.push(CylinderPrim {
@@ -222,13 +201,16 @@ pub(super) fn build(
             axis,
             mu,
             len1,
+            radius,
             t2_min: x2.t_enter,
             t2_max,
             weight,
             bbox,
-            vertex: (base + k) as u32,
-            member,
-            length: k as u8,
+            key: PathKey {
+                vertex: (base + k) as u32,
+                member,
+                length: k as u8,
+            },
         });
     }
 }

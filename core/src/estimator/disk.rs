@@ -13,11 +13,12 @@
 //! phase function at x_1 is evaluated, so forward-peaked media give high
 //! variance.
 
-use super::{EvalContext, Segment, Surface, mis};
+use super::mis::{self, PathKey};
+use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
 use crate::math::PI;
 use crate::medium::Medium;
-use crate::photon::{PhotonVertex, VertexKind};
+use crate::photon::PhotonVertex;
 use crate::pt::LengthSet;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -44,12 +45,8 @@ pub struct DiskPrim {
     pub weight: Rgb,
     /// Bounds (clipped to the medium box).
     pub bbox: Aabb,
-    /// Index the merge vertex x_0 would have in the photon vertex array.
-    pub vertex: u32,
-    /// Member of the estimator set.
-    pub member: u8,
-    /// Path length (scattering vertices).
-    pub length: u8,
+    /// The photon path it was built from.
+    pub key: PathKey,
 }
 
 /// The camera-ray distance where `o + s d` crosses the half-disk, if it does
@@ -74,43 +71,38 @@ pub fn scaled_normal(axis: Vec3, w1: Vec3, t1: f32) -> Vec3 {
 }
 
 impl Surface for DiskPrim {
+    type Hit = f32;
+
     fn bounds(&self) -> Aabb {
         self.bbox
     }
 
-    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
         let s = intersect(self, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max);
-        if s.is_nan() {
-            return Rgb::ZERO;
-        }
+        [(!s.is_nan()).then_some(s), None]
+    }
+
+    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
         let d = seg.ray.d;
         let y0 = seg.ray.at(s);
         let x = y0 - self.center;
         let t1 = x.length();
         let w1 = x / t1;
-        let cos = self.normal.dot(d).abs();
-        if !(cos > DISK_MIN_COS && t1 > 0.0 && ctx.visible(y0, -w1, t1, rays)) {
+        // Infinite (then NaN) on the axis, where the meridian has no polar cosine.
+        let jac = scaled_normal(self.axis, w1, t1).dot(d).abs();
+        if !(self.normal.dot(d).abs() > DISK_MIN_COS && jac.is_finite() && ctx.visible(y0, -w1, t1, rays)) {
             return Rgb::ZERO;
         }
         let medium = ctx.medium;
-        let jac = scaled_normal(self.axis, w1, t1).dot(d).abs();
-        let mut c = self.weight
+        let c = self.weight
             * (medium.phase.eval(self.axis, w1) * medium.phase.eval(w1, -d) / jac)
-            * ctx.camera_transmittance(seg, s);
-        if !medium.is_gray() {
-            c *= medium.survival_weight(t1);
-        }
-        if !c.is_finite() {
-            return Rgb::ZERO;
-        }
-        if ctx.set.members.len() == 1 {
-            return c;
-        }
-        let n = self.length as usize;
-        let mut z = mis::PathView::new(ctx.vertices, self.vertex as usize, n, ctx.set.mis_depth(n), y0, d);
-        z.dirs[1] = w1;
-        z.lens[1] = t1;
-        c * mis::weight(ctx.set, self.member as usize, &z, medium)
+            * ctx.camera_transmittance(seg, s)
+            * medium.survival_weight(t1);
+        mis::weighted(ctx, self.key, c, y0, d, |z| {
+            z.dirs[1] = w1;
+            z.lens[1] = t1;
+        })
     }
 }
 
@@ -125,23 +117,20 @@ pub(super) fn build(
     inv_n: f32,
     out: &mut Vec<DiskPrim>,
 ) {
-    for k in 1..path.len() {
+    for k in last_medium_vertices(path, coverage) {
         let x1 = &path[k];
-        if x1.kind != VertexKind::Medium || !coverage.contains(k as u32 + 1) {
-            continue;
-        }
         let axis = path[k - 1].dir;
         let normal = axis.cross(x1.dir);
         let sin = normal.length();
         let radius = x1.t_hat;
         let weight = x1.beta * medium.sigma_s * (2.0 * PI * inv_n);
         // A sampled direction along the axis has no meridian plane (probability 0).
-        if !(sin > 0.0 && radius > 0.0 && radius.is_finite() && weight.is_finite() && weight.max_element() > 0.0) {
+        if !(sin > 0.0 && positive(radius) && usable(weight)) {
             continue;
         }
         let normal = normal / sin;
         let e_phi = normal.cross(axis).normalize();
-        let Some(bbox) = super::clip_bounds(super::cone::circle_bounds(x1.pos, normal, radius), medium) else {
+        let Some(bbox) = clip_bounds(circle_bounds(x1.pos, normal, radius), medium) else {
             continue;
         };
         out.push(DiskPrim {
@@ -152,9 +141,11 @@ pub(super) fn build(
             radius,
             weight,
             bbox,
-            vertex: (base + k + 1) as u32,
-            member,
-            length: (k + 1) as u8,
+            key: PathKey {
+                vertex: (base + k + 1) as u32,
+                member,
+                length: (k + 1) as u8,
+            },
         });
     }
 }

@@ -17,7 +17,8 @@
 //! segment x_i → x_{i-1}^Δ → … → x_1^Δ → y_0* is re-connected with a shadow
 //! ray and every rotated vertex must lie in the medium.
 
-use super::{EvalContext, Segment, Surface, mis};
+use super::mis::{self, PathKey};
+use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::math::{PI, quadratic_roots, safe_sqrt};
 use crate::medium::Medium;
@@ -53,14 +54,10 @@ pub struct HyperboloidPrim {
     pub weight: Rgb,
     /// Bounds (clipped to the medium box).
     pub bbox: Aabb,
-    /// Index the merge vertex x_0 would have in the photon vertex array.
-    pub vertex: u32,
     /// Spin vertex index i.
     pub i: u8,
-    /// Member of the estimator set.
-    pub member: u8,
-    /// Path length (scattering vertices).
-    pub length: u8,
+    /// The photon path it was built from.
+    pub key: PathKey,
 }
 
 /// Camera-ray distance and segment parameter of a crossing.
@@ -186,23 +183,20 @@ pub fn scaled_normal(axis: Vec3, pivot: Vec3, x0: Vec3, w1: Vec3) -> Vec3 {
 }
 
 impl Surface for HyperboloidPrim {
+    type Hit = HyperboloidHit;
+
     fn bounds(&self) -> Aabb {
         self.bbox
     }
 
-    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
-        let hits = intersect(
-            self.pivot, self.axis, self.x1, self.w1, self.len, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max,
-        );
-        let mut l = Rgb::ZERO;
-        for h in hits.into_iter().flatten() {
-            l += self.shade(ctx, seg, h, rays);
-        }
-        l
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<HyperboloidHit>; 2] {
+        let (o, d) = (seg.ray.o, seg.ray.d);
+        intersect(
+            self.pivot, self.axis, self.x1, self.w1, self.len, o, d, seg.s_min, seg.s_max,
+        )
     }
-}
 
-impl HyperboloidPrim {
     fn shade<G: SceneGeometry + ?Sized>(
         &self,
         ctx: &EvalContext<'_, G>,
@@ -222,40 +216,26 @@ impl HyperboloidPrim {
             return Rgb::ZERO;
         }
         // Re-connect the spun chain x_i → x_{i-1}^Δ → … → x_1^Δ → y_0*.
-        let medium = ctx.medium;
         let verts = ctx.vertices;
-        let m = self.vertex as usize;
-        let i = self.i as usize;
-        let mut x = self.pivot;
-        for k in (2..=i).rev() {
-            let v = &verts[m - k];
-            let w = spin.apply(v.dir);
-            if !ctx.visible(x, w, v.t_hat, rays) {
-                return Rgb::ZERO;
-            }
-            x += w * v.t_hat;
-            if !medium.contains(x) {
-                return Rgb::ZERO;
-            }
-        }
-        if !ctx.visible(y0, -w1, hit.t, rays) {
+        let (m, i) = (self.key.vertex as usize, self.i as usize);
+        let spun = (2..=i)
+            .rev()
+            .map(|k| (spin.apply(verts[m - k].dir), verts[m - k].t_hat));
+        if !ctx.reconnect(self.pivot, spun, y0, w1, hit.t, rays) {
             return Rgb::ZERO;
         }
-        let mut c = self.weight * (medium.phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, hit.s);
-        if !medium.is_gray() {
-            c *= medium.survival_weight(hit.t);
-        }
-        if ctx.set.members.len() == 1 {
-            return c;
-        }
-        let n = self.length as usize;
-        let mut z = mis::PathView::new(verts, m, n, ctx.set.mis_depth(n), y0, d);
-        for k in 1..=i.min(z.depth) {
-            z.dirs[k] = spin.apply(z.dirs[k]);
-        }
-        z.dirs[1] = w1;
-        z.lens[1] = hit.t;
-        c * mis::weight(ctx.set, self.member as usize, &z, medium)
+        let medium = ctx.medium;
+        let c = self.weight
+            * (medium.phase.eval(w1, -d) / jac)
+            * ctx.camera_transmittance(seg, hit.s)
+            * medium.survival_weight(hit.t);
+        mis::weighted(ctx, self.key, c, y0, d, |z| {
+            for k in 2..=i {
+                z.dirs[k] = spin.apply(z.dirs[k]);
+            }
+            z.dirs[1] = w1;
+            z.lens[1] = hit.t;
+        })
     }
 }
 
@@ -284,17 +264,17 @@ pub(super) fn build(
         let axis = path[k - i - 1].dir;
         let len = x1.t_hat;
         let weight = x1.beta * medium.sigma_s * (inv_n / (2.0 * PI));
-        if !(len > 0.0 && len.is_finite() && weight.is_finite() && weight.max_element() > 0.0) {
+        if !(positive(len) && usable(weight)) {
             continue;
         }
         // Axial heights are linear along the segment and the distance to the
         // axis is convex, so the box of the two end circles' cylinder bounds it.
         let (p0, p1) = (x1.pos - xi.pos, x1.pos + x1.dir * len - xi.pos);
         let radial = |p: Vec3| safe_sqrt(p.length_squared() - p.dot(axis) * p.dot(axis));
-        let r = radial(p0).max(radial(p1)) * (1.0 + 1.0e-6);
-        let b0 = super::cone::circle_bounds(xi.pos + axis * p0.dot(axis), axis, r);
-        let b1 = super::cone::circle_bounds(xi.pos + axis * p1.dot(axis), axis, r);
-        let Some(bbox) = super::clip_bounds(Aabb::new(b0.min.min(b1.min), b0.max.max(b1.max)), medium) else {
+        let r = radial(p0).max(radial(p1));
+        let b0 = circle_bounds(xi.pos + axis * p0.dot(axis), axis, r);
+        let b1 = circle_bounds(xi.pos + axis * p1.dot(axis), axis, r);
+        let Some(bbox) = clip_bounds(b0.union(&b1), medium) else {
             continue;
         };
         out.push(HyperboloidPrim {
@@ -305,10 +285,12 @@ pub(super) fn build(
             len,
             weight,
             bbox,
-            vertex: (base + k) as u32,
             i: i as u8,
-            member,
-            length: k as u8,
+            key: PathKey {
+                vertex: (base + k) as u32,
+                member,
+                length: k as u8,
+            },
         });
     }
 }

@@ -16,11 +16,12 @@
 //! transmittances that underflow f32 (thousands of mean free paths) still
 //! give weights that sum to one.
 
-use super::{Combine, EstimatorSet, Kind};
-use crate::Vec3;
+use super::{Combine, EstimatorSet, EvalContext, Kind};
 use crate::math::{PI, ln};
 use crate::medium::Medium;
 use crate::photon::PhotonVertex;
+use crate::scene::SceneGeometry;
+use crate::{Rgb, Vec3};
 
 /// The most segments a path view holds: plane index 8, or the axis segment
 /// above a hyperboloid's spin vertex.
@@ -80,6 +81,36 @@ impl PathView {
     }
 }
 
+/// A density of the photon tracer over one dimension of a path.
+#[derive(Clone, Copy, Debug)]
+enum Density {
+    /// p(t_k): the free-flight pdf of the in-medium length of segment k.
+    Distance(usize),
+    /// p(μ_1) = 2π ρ(ω_2 · ω_1): the polar cosine of the phase sample at x_1.
+    Polar,
+    /// p(φ) = 1/(2π): an azimuth about the phase sample's axis.
+    Azimuth,
+}
+
+impl Density {
+    #[inline]
+    fn eval(self, z: &PathView, medium: &Medium) -> f32 {
+        match self {
+            Density::Distance(k) => medium.distance_pdf(z.lens[k]),
+            Density::Polar => 2.0 * PI * medium.phase.eval(z.dirs[2], z.dirs[1]),
+            Density::Azimuth => 1.0 / (2.0 * PI),
+        }
+    }
+
+    #[inline]
+    fn ln_eval(self, z: &PathView, medium: &Medium) -> f32 {
+        match self {
+            Density::Distance(k) => medium.ln_distance_pdf(z.lens[k]),
+            _ => ln(self.eval(z, medium)),
+        }
+    }
+}
+
 impl Kind {
     /// How many segments of a found path its proxy reads.
     pub fn mis_depth(&self) -> usize {
@@ -97,81 +128,86 @@ impl Kind {
         n >= self.min_length() as usize
     }
 
-    /// ln r_s(z) = ln J_s(z) - Σ_{dims ∈ A_s} ln p(dim) on the path `z`
-    /// (module docs); `-inf` where J_s vanishes.
-    pub fn ln_proxy(&self, z: &PathView, medium: &Medium) -> f32 {
+    /// The Jacobian J_s of the estimator on the path `z` (the same scaled
+    /// normals the kernels divide by), and the densities of the two
+    /// dimensions A_s it integrates.
+    fn jacobian_and_dims(&self, z: &PathView) -> (f32, [Density; 2]) {
+        use Density::{Azimuth, Distance, Polar};
         let w = &z.dirs;
-        let ln_pt = |k: usize| medium.ln_distance_pdf(z.lens[k]);
-        let ln_2pi = ln(2.0 * PI);
+        let on = |n: Vec3| n.dot(z.d).abs();
         match *self {
             Kind::Plane { i, j } => {
                 let (i, j) = (i as usize, j as usize);
-                ln(w[i].cross(w[j]).dot(z.d).abs()) - ln_pt(i) - ln_pt(j)
+                (on(w[i].cross(w[j])), [Distance(i), Distance(j)])
             }
-            Kind::Sphere => {
-                let t1 = z.lens[1];
-                ln(t1 * t1 * w[1].dot(z.d).abs()) - ln(medium.phase.eval(w[2], w[1]))
-            }
-            Kind::Cone => {
-                let mu = w[2].dot(w[1]);
-                ln(z.lens[1] * (w[2] - w[1] * mu).dot(z.d).abs()) + ln_2pi - ln_pt(1)
-            }
-            Kind::Disk => {
-                let c = w[2].cross(w[1]);
-                let sin2 = c.length_squared();
-                ln(z.lens[1] * c.dot(z.d).abs() / sin2) - ln(2.0 * PI * medium.phase.eval(w[2], w[1])) - ln_pt(1)
-            }
-            Kind::Cylinder => {
-                let mu = w[2].dot(w[1]);
-                ln(z.lens[1] * (w[1] - w[2] * mu).dot(z.d).abs()) + ln_2pi - ln_pt(2)
-            }
+            Kind::Sphere => (on(super::sphere::scaled_normal(z.lens[1], w[1])), [Polar, Azimuth]),
+            Kind::Cone => (
+                on(super::cone::scaled_normal(w[2], w[2].dot(w[1]), w[1], z.lens[1])),
+                [Azimuth, Distance(1)],
+            ),
+            Kind::Disk => (
+                on(super::disk::scaled_normal(w[2], w[1], z.lens[1])),
+                [Polar, Distance(1)],
+            ),
+            Kind::Cylinder => (
+                on(super::cylinder::scaled_normal(w[2], w[2].dot(w[1]), w[1], z.lens[1])),
+                [Distance(2), Azimuth],
+            ),
             Kind::Hyperboloid { i } => {
                 let i = i as usize;
-                let axis = w[i + 1];
-                let xi = z.pos(i);
-                ln(axis.cross(z.x0 - xi).cross(w[1]).dot(z.d).abs()) + ln_2pi - ln_pt(1)
+                let n = super::hyperboloid::scaled_normal(w[i + 1], z.pos(i), z.x0, w[1]);
+                (on(n), [Azimuth, Distance(1)])
             }
-            Kind::Beam | Kind::Point => f32::NEG_INFINITY,
+            Kind::Beam | Kind::Point => (0.0, [Azimuth, Azimuth]),
         }
+    }
+
+    /// r_s(z) = J_s(z) / Π_{dims ∈ A_s} p(dim) (module docs); may be 0 or
+    /// infinite where the densities underflow.
+    pub fn proxy(&self, z: &PathView, medium: &Medium) -> f32 {
+        let (jac, [a, b]) = self.jacobian_and_dims(z);
+        jac / (a.eval(z, medium) * b.eval(z, medium))
+    }
+
+    /// ln r_s(z), finite where [`Kind::proxy`] underflows or overflows;
+    /// `-inf` where J_s vanishes.
+    pub fn ln_proxy(&self, z: &PathView, medium: &Medium) -> f32 {
+        let (jac, [a, b]) = self.jacobian_and_dims(z);
+        ln(jac) - a.ln_eval(z, medium) - b.ln_eval(z, medium)
     }
 }
 
-impl Kind {
-    /// r_s(z) = J_s(z) / Π_{dims ∈ A_s} p(dim) in linear form (module docs);
-    /// may be 0 or infinite where the densities underflow.
-    pub fn proxy(&self, z: &PathView, medium: &Medium) -> f32 {
-        let w = &z.dirs;
-        let pt = |k: usize| medium.distance_pdf(z.lens[k]);
-        let two_pi = 2.0 * PI;
-        match *self {
-            Kind::Plane { i, j } => {
-                let (i, j) = (i as usize, j as usize);
-                w[i].cross(w[j]).dot(z.d).abs() / (pt(i) * pt(j))
-            }
-            Kind::Sphere => {
-                let t1 = z.lens[1];
-                t1 * t1 * w[1].dot(z.d).abs() / medium.phase.eval(w[2], w[1])
-            }
-            Kind::Cone => {
-                let mu = w[2].dot(w[1]);
-                two_pi * z.lens[1] * (w[2] - w[1] * mu).dot(z.d).abs() / pt(1)
-            }
-            Kind::Disk => {
-                let c = w[2].cross(w[1]);
-                z.lens[1] * c.dot(z.d).abs() / (c.length_squared() * two_pi * medium.phase.eval(w[2], w[1]) * pt(1))
-            }
-            Kind::Cylinder => {
-                let mu = w[2].dot(w[1]);
-                two_pi * z.lens[1] * (w[1] - w[2] * mu).dot(z.d).abs() / pt(2)
-            }
-            Kind::Hyperboloid { i } => {
-                let i = i as usize;
-                let xi = z.pos(i);
-                two_pi * w[i + 1].cross(z.x0 - xi).cross(w[1]).dot(z.d).abs() / pt(1)
-            }
-            Kind::Beam | Kind::Point => 0.0,
-        }
+/// The photon path a primitive was built from, as MIS needs it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PathKey {
+    /// Index the merge vertex x_0 has (or would have) in the photon vertex
+    /// array; the path's other vertices precede it.
+    pub vertex: u32,
+    /// Member of the estimator set that built the primitive.
+    pub member: u8,
+    /// Path length (scattering vertices; x_0 is the `length`-th after the light).
+    pub length: u8,
+}
+
+/// `c` times the MIS weight of the primitive `key` for the path it found,
+/// with merge vertex `x0` and camera direction `d`; `moved` writes into the
+/// path view what the estimator moved. Nothing is computed for a one-member set.
+#[inline]
+pub fn weighted<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    key: PathKey,
+    c: Rgb,
+    x0: Vec3,
+    d: Vec3,
+    moved: impl FnOnce(&mut PathView),
+) -> Rgb {
+    if ctx.set.members.len() == 1 {
+        return c;
     }
+    let n = key.length as usize;
+    let mut z = PathView::new(ctx.vertices, key.vertex as usize, n, ctx.set.mis_depth(n), x0, d);
+    moved(&mut z);
+    c * weight(ctx.set, key.member as usize, &z, ctx.medium)
 }
 
 impl EstimatorSet {

@@ -24,8 +24,9 @@ pub mod point;
 pub mod sphere;
 
 use crate::geometry::{Aabb, Ray};
+use crate::math::safe_sqrt;
 use crate::medium::Medium;
-use crate::photon::{PhotonPaths, PhotonVertex};
+use crate::photon::{PhotonPaths, PhotonVertex, VertexKind};
 use crate::pt::{LengthSet, PathClass};
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -232,13 +233,38 @@ impl EstimatorSet {
     }
 }
 
-/// A photon surface primitive: its bounds, and its contribution to a camera
-/// segment (every root, shadow rays, MIS weight).
+/// A photon surface primitive: its bounds, its crossings with a camera
+/// segment, and the contribution of each (shadow rays, MIS weight).
 pub trait Surface: Copy + Send + Sync {
+    /// What a crossing carries from the intersection test to shading.
+    type Hit: Copy;
     /// Bounding box (within the medium).
     fn bounds(&self) -> Aabb;
-    /// The radiance it adds along the camera segment; `rays` counts shadow rays.
-    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb;
+    /// The crossings of the segment's open interval (at most two).
+    fn hits(&self, seg: &Segment) -> [Option<Self::Hit>; 2];
+    /// The radiance one crossing adds; `rays` counts shadow rays.
+    fn shade<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        hit: Self::Hit,
+        rays: &mut u64,
+    ) -> Rgb;
+    /// The radiance all crossings add.
+    #[inline]
+    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
+        let mut l = Rgb::ZERO;
+        for h in self.hits(seg).into_iter().flatten() {
+            l += self.shade(ctx, seg, h, rays);
+        }
+        l
+    }
+}
+
+/// NaN-coded roots (as the intersection kernels return them) as options.
+#[inline]
+pub(crate) fn roots(r: [f32; 2]) -> [Option<f32>; 2] {
+    r.map(|s| (!s.is_nan()).then_some(s))
 }
 
 /// `b` cut to the medium's box (all of `b` in an unbounded medium); `None` if
@@ -249,6 +275,36 @@ pub(crate) fn clip_bounds(b: Aabb, medium: &Medium) -> Option<Aabb> {
         Some(m) => Aabb::new(b.min.max(m.min), b.max.min(m.max)),
     };
     (b.min.is_finite() && b.max.is_finite() && b.min.cmple(b.max).all()).then_some(b)
+}
+
+/// The box of a circle of centre `c`, unit normal `n` and radius `r`.
+pub(crate) fn circle_bounds(c: Vec3, n: Vec3, r: f32) -> Aabb {
+    let e = Vec3::new(
+        safe_sqrt(1.0 - n.x * n.x),
+        safe_sqrt(1.0 - n.y * n.y),
+        safe_sqrt(1.0 - n.z * n.z),
+    ) * r;
+    Aabb::new(c - e, c + e)
+}
+
+/// Whether a primitive weight can contribute: finite, and positive in some channel.
+#[inline]
+pub(crate) fn usable(weight: Rgb) -> bool {
+    weight.is_finite() && weight.max_element() > 0.0
+}
+
+/// Whether a length is positive and finite.
+#[inline]
+pub(crate) fn positive(x: f32) -> bool {
+    x > 0.0 && x.is_finite()
+}
+
+/// The indices k of the real medium vertices x_1 = `path[k]` of one photon
+/// path whose merge length k + 1 is in `coverage`: where the estimators that
+/// integrate the last segment's direction or length (spheres, cones, disks)
+/// build their primitives.
+pub(crate) fn last_medium_vertices(path: &[PhotonVertex], coverage: LengthSet) -> impl Iterator<Item = usize> + '_ {
+    (1..path.len()).filter(move |&k| path[k].kind == VertexKind::Medium && coverage.contains(k as u32 + 1))
 }
 
 /// The primitives of one photon pass, by type.
@@ -432,5 +488,33 @@ impl<G: SceneGeometry + ?Sized> EvalContext<'_, G> {
     pub fn visible(&self, p: Vec3, dir: Vec3, len: f32, rays: &mut u64) -> bool {
         *rays += 1;
         !self.geometry.occluded(&Ray::new(p, dir), len)
+    }
+
+    /// Whether a moved photon chain is a real path: `start` lies in the
+    /// medium; from it, each segment (unit direction, length) of `segs` ends
+    /// in the medium and is unoccluded; and the last segment, of unit
+    /// direction `w1` and length `len1`, reaches the merge vertex `y0`
+    /// unoccluded (traced back from `y0`, which is exact at the hit point).
+    pub fn reconnect(
+        &self,
+        start: Vec3,
+        segs: impl Iterator<Item = (Vec3, f32)>,
+        y0: Vec3,
+        w1: Vec3,
+        len1: f32,
+        rays: &mut u64,
+    ) -> bool {
+        if !self.medium.contains(start) {
+            return false;
+        }
+        let mut x = start;
+        for (w, len) in segs {
+            let next = x + w * len;
+            if !self.medium.contains(next) || !self.visible(x, w, len, rays) {
+                return false;
+            }
+            x = next;
+        }
+        self.visible(y0, -w1, len1, rays)
     }
 }

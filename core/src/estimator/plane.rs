@@ -14,7 +14,8 @@
 //!
 //! with S the chromatic survival correction (1 in gray media).
 
-use super::{EvalContext, Kind, Segment};
+use super::mis::PathKey;
+use super::{EvalContext, Kind, Segment, usable};
 use crate::geometry::Aabb;
 use crate::medium::Medium;
 use crate::photon::PhotonVertex;
@@ -49,12 +50,8 @@ pub struct PlanePrim {
     pub len_b: f32,
     /// Ray-independent weight W.
     pub weight: Rgb,
-    /// Index of the merge vertex x_0 in the photon vertex array.
-    pub vertex: u32,
-    /// Which member of the estimator set built it.
-    pub member: u8,
-    /// Number of scattering vertices of the paths it makes (x_0's index from the light).
-    pub length: u8,
+    /// The photon path it was built from.
+    pub key: PathKey,
 }
 
 /// The part of a plane the intersection test reads, kept apart from the
@@ -123,12 +120,7 @@ impl PlanePrim {
             self.o + self.e_b,
             self.o + self.e_a + self.e_b,
         ];
-        let mut b = Aabb::new(c[0], c[0]);
-        for p in &c[1..] {
-            b.min = b.min.min(*p);
-            b.max = b.max.max(*p);
-        }
-        b
+        c[1..].iter().fold(Aabb::new(c[0], c[0]), |b, p| b.with_point(*p))
     }
 }
 
@@ -170,7 +162,7 @@ pub(super) fn build(
             }
         }
         weight *= medium.sigma_s;
-        if !(weight.is_finite() && weight.max_element() > 0.0 && o.is_finite()) {
+        if !(usable(weight) && o.is_finite()) {
             continue;
         }
         let len_a = a_max - xi.t_enter;
@@ -182,9 +174,11 @@ pub(super) fn build(
             len_a,
             len_b,
             weight,
-            vertex: m as u32 + base as u32,
-            member,
-            length: m as u8,
+            key: PathKey {
+                vertex: (base + m) as u32,
+                member,
+                length: m as u8,
+            },
         });
     }
 }
@@ -203,58 +197,41 @@ pub fn shade<G: SceneGeometry + ?Sized>(
     let d = ray.d;
     let PlaneHit { u, v, s, det } = hit;
     let jac = det.abs() / (p.len_a * p.len_b);
-    let Kind::Plane { i, j } = ctx.set.members[p.member as usize] else {
+    let Kind::Plane { i, j } = ctx.set.members[p.key.member as usize] else {
         return Rgb::ZERO;
     };
     let (i, j) = (i as usize, j as usize);
-    let m = p.vertex as usize;
+    let m = p.key.vertex as usize;
     let verts = ctx.vertices;
     let a = p.a0 + u * p.len_a;
     let b = v * p.len_b;
     let y0 = ray.at(s);
 
-    let medium = ctx.medium;
     // ω_1, the direction arriving at the merge vertex: for j = 1 it is the
     // plane's own edge, so (t_1, t_i)-planes need no photon-vertex lookup.
     let w1 = if j == 1 { p.e_b / p.len_b } else { verts[m - 1].dir };
-    if i == 2 {
-        // x'_1 = y0 - b ω_1, then trace back to it from the hit point.
-        if !medium.contains(y0 - w1 * b) || !ctx.visible(y0, -w1, b, rays) {
-            return Rgb::ZERO;
-        }
+    // Re-connect the moved chain x'_{i-1} … x'_1 → y0. For i = 2 the chain is
+    // the last segment alone, and x'_1 = y0 - b ω_1 needs no vertex lookup.
+    let start = if i == 2 {
+        y0 - w1 * b
     } else {
-        // Re-connect the moved chain x'_{i-1} … x'_1 → y0.
         let xi = &verts[m - i];
-        let mut x = xi.pos + xi.dir * a;
-        for k in (1..i).rev() {
-            if !medium.contains(x) {
-                return Rgb::ZERO;
-            }
-            let w = verts[m - k].dir;
-            let len = if k == j { b } else { verts[m - k].t_hat };
-            // The last moved segment is traced back from the hit point, which is exact.
-            let visible = if k == 1 {
-                ctx.visible(y0, -w, len, rays)
-            } else {
-                ctx.visible(x, w, len, rays)
-            };
-            if !visible {
-                return Rgb::ZERO;
-            }
-            x += w * len;
-        }
+        xi.pos + xi.dir * a
+    };
+    let len = |k: usize| if k == j { b } else { verts[m - k].t_hat };
+    let moved = (2..i).rev().map(|k| (verts[m - k].dir, len(k)));
+    if !ctx.reconnect(start, moved, y0, w1, len(1), rays) {
+        return Rgb::ZERO;
     }
 
-    let mut c = p.weight * (medium.phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, s);
-    if !medium.is_gray() {
-        c *= medium.survival_weight(a - p.a0) * medium.survival_weight(b);
-    }
-    if ctx.set.members.len() > 1 {
-        let n = p.length as usize;
-        let mut z = super::mis::PathView::new(verts, m, n, ctx.set.mis_depth(n), y0, d);
+    let medium = ctx.medium;
+    let c = p.weight
+        * (medium.phase.eval(w1, -d) / jac)
+        * ctx.camera_transmittance(seg, s)
+        * medium.survival_weight(a - p.a0)
+        * medium.survival_weight(b);
+    super::mis::weighted(ctx, p.key, c, y0, d, |z| {
         z.lens[i] = a - p.a0;
         z.lens[j] = b;
-        c *= super::mis::weight(ctx.set, p.member as usize, &z, medium);
-    }
-    c
+    })
 }

@@ -8,7 +8,7 @@
 //! C = β⁻ σ_s · 3/(4π r³ N) · ρ(ω_1 · -d) · ∫_chord T_cam(s) ds.
 //! ```
 
-use super::Segment;
+use super::{Segment, usable};
 use crate::geometry::Aabb;
 use crate::math::{PI, exp, exp_m1, safe_sqrt};
 use crate::medium::Medium;
@@ -85,7 +85,7 @@ pub(super) fn build(
         }
         let prev = &path[m - 1];
         let weight = prev.beta_next() * medium.sigma_s * (norm * inv_n);
-        if !(weight.is_finite() && weight.max_element() > 0.0) {
+        if !usable(weight) {
             continue;
         }
         out.push(PointPrim {

@@ -11,11 +11,12 @@
 //! function at x_1 is evaluated, not sampled, so strongly forward-scattering
 //! media give high variance (MIS partners: cones, cylinders).
 
-use super::{EvalContext, Segment, Surface, mis};
+use super::mis::{self, PathKey};
+use super::{EvalContext, Segment, Surface, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::math::safe_sqrt;
 use crate::medium::Medium;
-use crate::photon::{PhotonVertex, VertexKind};
+use crate::photon::PhotonVertex;
 use crate::pt::LengthSet;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -42,12 +43,8 @@ pub struct SpherePrim {
     pub weight: Rgb,
     /// Bounds (clipped to the medium box).
     pub bbox: Aabb,
-    /// Index the merge vertex x_0 would have in the photon vertex array.
-    pub vertex: u32,
-    /// Member of the estimator set.
-    pub member: u8,
-    /// Path length (scattering vertices).
-    pub length: u8,
+    /// The photon path it was built from.
+    pub key: PathKey,
 }
 
 /// The camera-ray distances of the sphere's crossings within `(s_min, s_max)`
@@ -93,43 +90,38 @@ pub fn scaled_normal(radius: f32, w1: Vec3) -> Vec3 {
 }
 
 impl Surface for SpherePrim {
+    type Hit = f32;
+
     fn bounds(&self) -> Aabb {
         self.bbox
     }
 
-    fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
-        let mut l = Rgb::ZERO;
-        for s in intersect(self.center, self.radius, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max) {
-            if s.is_nan() {
-                continue;
-            }
-            l += self.shade(ctx, seg, s, rays);
-        }
-        l
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
+        roots(intersect(
+            self.center,
+            self.radius,
+            seg.ray.o,
+            seg.ray.d,
+            seg.s_min,
+            seg.s_max,
+        ))
     }
-}
 
-impl SpherePrim {
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
         let d = seg.ray.d;
         let y0 = seg.ray.at(s);
         let w1 = (y0 - self.center).normalize();
         let jac = scaled_normal(self.radius, w1).dot(d).abs();
-        if !(jac > SPHERE_MIN_COS * self.radius * self.radius) || !ctx.visible(y0, -w1, self.radius, rays) {
+        if !(jac > SPHERE_MIN_COS * self.radius * self.radius && ctx.visible(y0, -w1, self.radius, rays)) {
             return Rgb::ZERO;
         }
-        let medium = ctx.medium;
-        let c = self.weight
-            * (medium.phase.eval(self.w2, w1) * medium.phase.eval(w1, -d) / jac)
-            * ctx.camera_transmittance(seg, s);
-        if ctx.set.members.len() == 1 {
-            return c;
-        }
-        let n = self.length as usize;
-        let mut z = mis::PathView::new(ctx.vertices, self.vertex as usize, n, ctx.set.mis_depth(n), y0, d);
-        z.dirs[1] = w1;
-        z.lens[1] = self.radius;
-        c * mis::weight(ctx.set, self.member as usize, &z, medium)
+        let phase = &ctx.medium.phase;
+        let c = self.weight * (phase.eval(self.w2, w1) * phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, s);
+        mis::weighted(ctx, self.key, c, y0, d, |z| {
+            z.dirs[1] = w1;
+            z.lens[1] = self.radius;
+        })
     }
 }
 
@@ -144,14 +136,11 @@ pub(super) fn build(
     inv_n: f32,
     out: &mut Vec<SpherePrim>,
 ) {
-    for k in 1..path.len() {
+    for k in last_medium_vertices(path, coverage) {
         let x1 = &path[k];
-        if x1.kind != VertexKind::Medium || !coverage.contains(k as u32 + 1) {
-            continue;
-        }
         let r = x1.t_hat;
         let weight = x1.beta * x1.seg_weight * medium.sigma_s * inv_n;
-        if !(r > 0.0 && r.is_finite() && weight.is_finite() && weight.max_element() > 0.0) {
+        if !(positive(r) && usable(weight)) {
             continue;
         }
         let Some(bbox) = super::clip_bounds(Aabb::new(x1.pos - r, x1.pos + r), medium) else {
@@ -163,9 +152,11 @@ pub(super) fn build(
             w2: path[k - 1].dir,
             weight,
             bbox,
-            vertex: (base + k + 1) as u32,
-            member,
-            length: (k + 1) as u8,
+            key: PathKey {
+                vertex: (base + k + 1) as u32,
+                member,
+                length: (k + 1) as u8,
+            },
         });
     }
 }
