@@ -114,6 +114,60 @@ fn mis_weight_vanishes_where_a_plane_is_singular() {
     assert!((w_other - 1.0).abs() < 1e-5);
 }
 
+#[test]
+fn mis_weight_vanishes_where_a_surface_is_singular() {
+    // A camera ray perpendicular to a surface's scaled normal (J = 0) gives
+    // that surface no weight against a partner that is not singular there; a
+    // random ray does. This checks that each proxy uses its own estimator's
+    // Jacobian. The partner is a (t_1, t_2)-plane, except for disks: a disk
+    // lies in the plane of ω_1 and ω_2, so it is singular on the same rays.
+    use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere};
+    let medium = Medium::new(Vec3::splat(0.4), Vec3::splat(0.1), Phase::Isotropic, None);
+    let seed = 8;
+    let mut rng = Rng::new(seed, 2);
+    let mut carried = 0;
+    let trials = 50;
+    for trial in 0..trials {
+        let mut z = random_view(&mut rng, 4);
+        let (w, t1) = (z.dirs, z.lens[1]);
+        let normals = [
+            ("spheres", "planes:1,2", sphere::scaled_normal(t1, w[1])),
+            (
+                "cones",
+                "planes:1,2",
+                cone::scaled_normal(w[2], w[2].dot(w[1]), w[1], t1),
+            ),
+            ("disks", "spheres", disk::scaled_normal(w[2], w[1], t1)),
+            (
+                "cylinders",
+                "planes:1,2",
+                cylinder::scaled_normal(w[2], w[2].dot(w[1]), w[1], t1),
+            ),
+            (
+                "hyperboloids",
+                "planes:1,2",
+                hyperboloid::scaled_normal(w[3], z.pos(2), z.x0, w[1]),
+            ),
+        ];
+        for (name, partner, n) in normals {
+            let set = EstimatorSet::parse(&format!("{name}+{partner}"), Combine::Mis, 0.1).unwrap();
+            z.d = n.cross(uniform_sphere(rng.uniform2())).normalize();
+            let singular = mis::weight(&set, 0, &z, &medium);
+            assert!(
+                singular < 1e-4,
+                "seed {seed}, trial {trial}: {name} keeps weight {singular} for a ray along its surface"
+            );
+            z.d = uniform_sphere(rng.uniform2());
+            carried += (mis::weight(&set, 0, &z, &medium) > 1e-3) as u32;
+        }
+    }
+    assert!(
+        carried > trials * 5 / 2,
+        "the surfaces carried only {carried} of {} random rays",
+        trials * 5
+    );
+}
+
 fn random_plane(rng: &mut Rng) -> PlanePrim {
     psurf_tests::random_plane(rng, 5.0, 3.0)
 }

@@ -15,6 +15,7 @@
 //!   (a root moves by δ/cos when the surface moves by δ); roots with
 //!   cos < 1e-3 (tangent rays, where two roots merge and f32 may see none)
 //!   and roots within the bound of a range end may be missing on either side.
+//!   Every configuration is also run scaled by 2^-14 and 2^17.
 
 use glam::DVec3;
 use psurf_core::Vec3;
@@ -252,15 +253,19 @@ fn rays(rng: &mut Rng, c: DVec3, a: DVec3, generator: DVec3, k: usize) -> (DVec3
 fn intersections_match_f64_roots() {
     let seed = 99;
     let mut rng = Rng::new(seed, 3);
-    let (s_min, s_max) = (1.0e-3f32, 100.0f32);
     let mut stats = [(0u32, 0u32, 0.0f64); 8];
     let add = |st: &mut (u32, u32, f64), r: (u32, u32, f64)| {
         st.0 += r.0;
         st.1 += r.1;
         st.2 = st.2.max(r.2);
     };
-    let in_range = |s: f64| s > s_min as f64 && s < s_max as f64;
-    for k in 0..6000 {
+    for k in 0..30000 {
+        // The configuration is drawn at unit size and then scaled by a power
+        // of two (exactly, so f32 sees the same digits): an absolute epsilon
+        // anywhere in the kernels would show at 2^-14 or 2^17.
+        let lam = [1.0, 2f64.powi(-14), 2f64.powi(17)][(k / 6) % 3];
+        let (s_min, s_max) = ((1.0e-3 * lam) as f32, (100.0 * lam) as f32);
+        let in_range = |s: f64| s > s_min as f64 && s < s_max as f64;
         let c = v64(v32(DVec3::new(
             rng.uniform() as f64,
             rng.uniform() as f64,
@@ -280,6 +285,7 @@ fn intersections_match_f64_roots() {
                 c + e1 * len * (1.0 + 1.0e-4 * (rng.uniform() as f64 - 0.5)) - d * 3.0
             ));
         }
+        let (c, o, len) = (c * lam, o * lam, len * lam);
         let got: Vec<f32> = sphere::intersect(v32(c), len as f32, v32(o), v32(d), s_min, s_max)
             .into_iter()
             .filter(|s| !s.is_nan())
@@ -388,7 +394,7 @@ fn intersections_match_f64_roots() {
         // Hyperboloid: the segment x_1 + t ω_1, t ∈ (0, len], spun about (c, a).
         // Every sixth configuration has ω_1 ⊥ a (a planar annulus) and
         // another sixth a ray at the generator's angle to the axis (degree drop).
-        let x1 = v64(v32(c + random_unit(&mut rng) * 0.8));
+        let x1 = v64(v32(c + random_unit(&mut rng) * (0.8 * lam)));
         let w1 = match k % 6 {
             3 => v64(v32(dir(a, 0.0, 2.0))).normalize(),
             _ => v64(v32(random_unit(&mut rng))).normalize(),
