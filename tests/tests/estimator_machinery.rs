@@ -90,6 +90,58 @@ fn mis_weights_sum_to_one() {
 }
 
 #[test]
+fn mis_weights_survive_underflowing_densities() {
+    // In a stiff medium (σ_t t in the thousands) the free-flight densities
+    // underflow f32 and the linear proxies are 0/0 or ∞/∞; the weights must
+    // still be the balance heuristic, computed here in f64 from the log
+    // proxies, whose agreement with the linear ones is checked where both exist.
+    let seed = 12;
+    let mut rng = Rng::new(seed, 4);
+    let moderate = Medium::new(Vec3::splat(0.4), Vec3::splat(0.1), Phase::Isotropic, None);
+    let stiff = [
+        Medium::new(Vec3::splat(800.0), Vec3::splat(200.0), Phase::Isotropic, None),
+        Medium::new(
+            Vec3::new(1.0, 300.0, 3000.0),
+            Vec3::new(0.0, 50.0, 500.0),
+            Phase::HenyeyGreenstein { g: 0.7 },
+            None,
+        ),
+    ];
+    let set = EstimatorSet::parse("3-planes+spheres+cones+disks+cylinders+hyperboloids", Combine::Mis, 0.1).unwrap();
+    let mut off_average = 0;
+    for trial in 0..300 {
+        let z = random_view(&mut rng, 4);
+        for k in &set.members {
+            let (p, lp) = (k.proxy(&z, &moderate), k.ln_proxy(&z, &moderate));
+            if p > 0.0 && p.is_finite() {
+                assert!(
+                    (p.ln() - lp).abs() <= 1e-4 * lp.abs().max(1.0),
+                    "seed {seed}, trial {trial}: {} proxy {p} but ln proxy {lp}",
+                    k.name()
+                );
+            }
+        }
+        for medium in &stiff {
+            let lps: Vec<f64> = set.members.iter().map(|k| k.ln_proxy(&z, medium) as f64).collect();
+            for (own, lp_own) in lps.iter().enumerate() {
+                let want = 1.0 / lps.iter().map(|lp| (lp - lp_own).exp()).sum::<f64>();
+                let got = mis::weight(&set, own, &z, medium) as f64;
+                assert!(
+                    (got - want).abs() < 1e-4,
+                    "seed {seed}, trial {trial}: {} weight {got}, balance heuristic {want}",
+                    set.members[own].name()
+                );
+                off_average += ((got - 1.0 / lps.len() as f64).abs() > 0.01) as u32;
+            }
+        }
+    }
+    assert!(
+        off_average > 1000,
+        "the stiff weights were mostly the plain average ({off_average})"
+    );
+}
+
+#[test]
 fn mis_weight_vanishes_where_a_plane_is_singular() {
     // A camera ray in the span of ω_1, ω_2 makes the (t_1, t_2)-plane
     // singular (J = 0); MIS hands the path to the other planes.
