@@ -431,13 +431,11 @@ impl PhotonBvh {
             l += self.points.prims[i].eval(ctx.medium, seg);
         });
         counters.tests += tests;
-        if self.surface_count() > 0 {
-            l += self.spheres.radiance(ctx, seg, counters);
-            l += self.cones.radiance(ctx, seg, counters);
-            l += self.disks.radiance(ctx, seg, counters);
-            l += self.cylinders.radiance(ctx, seg, counters);
-            l += self.hyperboloids.radiance(ctx, seg, counters);
-        }
+        l += self.spheres.radiance(ctx, seg, counters);
+        l += self.cones.radiance(ctx, seg, counters);
+        l += self.disks.radiance(ctx, seg, counters);
+        l += self.cylinders.radiance(ctx, seg, counters);
+        l += self.hyperboloids.radiance(ctx, seg, counters);
         l
     }
 

@@ -14,7 +14,7 @@
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::math::{PI, safe_sqrt};
+use crate::math::{PI, quadratic_roots, safe_sqrt};
 use crate::medium::Medium;
 use crate::photon::PhotonVertex;
 use crate::pt::LengthSet;
@@ -80,7 +80,7 @@ pub fn intersect(apex: Vec3, axis: Vec3, mu: f32, len: f32, o: Vec3, d: Vec3, s_
     let b = va * da - mu * mu * v.dot(d);
     let c = (va - mu * vl) * (va + mu * vl);
     // Roots are distances from the nearest point.
-    let mut out = crate::math::quadratic_roots(a, b, c);
+    let mut out = quadratic_roots(a, b, c);
     let (s_min, s_max) = (s_min - s_c, s_max - s_c);
     for s in out.iter_mut() {
         // The squared equation's roots on the mirrored nappe are dropped

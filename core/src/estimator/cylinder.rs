@@ -95,8 +95,8 @@ pub fn intersect(
     let q = -(b + safe_sqrt(disc).copysign(b));
     let vl = vp.length();
     let c = (vl - r) * (vl + r);
-    let roots = [q / qa, c / q];
-    for (o_, s) in out.iter_mut().zip(roots) {
+    let candidates = [q / qa, c / q];
+    for (o_, s) in out.iter_mut().zip(candidates) {
         let h = (v + d * s).dot(a);
         if s + s_c > s_min && s + s_c < s_max && h >= h_min && h <= h_max {
             *o_ = s + s_c;
