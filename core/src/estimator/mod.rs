@@ -495,6 +495,7 @@ impl<G: SceneGeometry + ?Sized> EvalContext<'_, G> {
     /// in the medium and is unoccluded; and the last segment, of unit
     /// direction `w1` and length `len1`, reaches the merge vertex `y0`
     /// unoccluded (traced back from `y0`, which is exact at the hit point).
+    #[inline]
     pub fn reconnect(
         &self,
         start: Vec3,
