@@ -151,41 +151,17 @@ impl EstimatorSet {
                 "hyperboloids" => alloc::vec![Kind::Hyperboloid { i: 2 }],
                 "beams" => alloc::vec![Kind::Beam],
                 "points" => alloc::vec![Kind::Point],
-                _ if tok.starts_with("hyperboloids:") => match tok["hyperboloids:".len()..].trim().parse::<u8>() {
-                    Ok(i) if (2..MAX_PLANE_INDEX).contains(&i) => alloc::vec![Kind::Hyperboloid { i }],
-                    _ => {
-                        return Err(format!(
-                            "\"{tok}\": expected hyperboloids:I with an integer I in 2..={}",
-                            MAX_PLANE_INDEX - 1
-                        ));
-                    }
-                },
-                _ => match tok.strip_prefix("planes:") {
-                    Some(rest) => {
-                        let parts: Vec<&str> = rest.split(',').collect();
-                        let nums: Option<Vec<u8>> = parts.iter().map(|p| p.trim().parse::<u8>().ok()).collect();
-                        match nums.as_deref() {
-                            Some([a, b])
-                                if a != b && (1..=MAX_PLANE_INDEX).contains(a) && (1..=MAX_PLANE_INDEX).contains(b) =>
-                            {
-                                alloc::vec![Kind::Plane {
-                                    i: *a.max(b),
-                                    j: *a.min(b)
-                                }]
-                            }
-                            _ => {
-                                return Err(format!(
-                                    "\"{tok}\": expected planes:I,J with two different integers in 1..={MAX_PLANE_INDEX}"
-                                ));
-                            }
-                        }
-                    }
-                    None => {
+                _ => {
+                    if let Some(rest) = tok.strip_prefix("hyperboloids:") {
+                        alloc::vec![parse_hyperboloid(tok, rest)?]
+                    } else if let Some(rest) = tok.strip_prefix("planes:") {
+                        alloc::vec![parse_plane(tok, rest)?]
+                    } else {
                         return Err(format!(
                             "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, beams, points, or a combination a+b"
                         ));
                     }
-                },
+                }
             };
             for k in add {
                 if !members.contains(&k) {
@@ -230,6 +206,33 @@ impl EstimatorSet {
     /// Virtual vertices the photon tracer must keep.
     pub fn virtual_depth(&self) -> u32 {
         self.members.iter().map(Kind::virtual_depth).max().unwrap_or(0)
+    }
+}
+
+/// `planes:I,J` from the text after the colon.
+fn parse_plane(tok: &str, rest: &str) -> Result<Kind, String> {
+    let nums: Option<Vec<u8>> = rest.split(',').map(|p| p.trim().parse::<u8>().ok()).collect();
+    match nums.as_deref() {
+        Some([a, b]) if a != b && (1..=MAX_PLANE_INDEX).contains(a) && (1..=MAX_PLANE_INDEX).contains(b) => {
+            Ok(Kind::Plane {
+                i: *a.max(b),
+                j: *a.min(b),
+            })
+        }
+        _ => Err(format!(
+            "\"{tok}\": expected planes:I,J with two different integers in 1..={MAX_PLANE_INDEX}"
+        )),
+    }
+}
+
+/// `hyperboloids:I` from the text after the colon.
+fn parse_hyperboloid(tok: &str, rest: &str) -> Result<Kind, String> {
+    match rest.trim().parse::<u8>() {
+        Ok(i) if (2..MAX_PLANE_INDEX).contains(&i) => Ok(Kind::Hyperboloid { i }),
+        _ => Err(format!(
+            "\"{tok}\": expected hyperboloids:I with an integer I in 2..={}",
+            MAX_PLANE_INDEX - 1
+        )),
     }
 }
 
