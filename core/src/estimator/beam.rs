@@ -9,12 +9,11 @@
 //! C = σ_s β⁺ / (2r N) · S(v) · ρ(ω · -d) · T_cam(s) / sin θ    if the lines pass within r.
 //! ```
 
+use super::Build;
 use super::{Segment, usable};
 use crate::geometry::Aabb;
 use crate::math::safe_sqrt;
 use crate::medium::Medium;
-use crate::photon::PhotonVertex;
-use crate::pt::LengthSet;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -74,14 +73,14 @@ impl BeamPrim {
 
 /// Beams from the real vertices of one path: the beam from x_k ends on the
 /// merge vertex of a path of length k + 1.
-pub(super) fn build(
-    path: &[PhotonVertex],
-    medium: &Medium,
-    radius: f32,
-    coverage: LengthSet,
-    inv_n: f32,
-    out: &mut Vec<BeamPrim>,
-) {
+pub(super) fn build(b: &Build<'_>, radius: f32, out: &mut Vec<BeamPrim>) {
+    let Build {
+        path,
+        medium,
+        coverage,
+        inv_n,
+        ..
+    } = *b;
     for (k, v) in path.iter().enumerate() {
         if !v.is_real() || !coverage.contains(k as u32 + 1) {
             continue;

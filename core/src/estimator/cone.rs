@@ -11,13 +11,11 @@
 //!
 //! (ρ(μ_1)/p(μ_1) = 1/(2π) under phase sampling), one shadow ray x_1 → y_0*.
 
+use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::math::{PI, quadratic_roots, safe_sqrt};
-use crate::medium::Medium;
-use crate::photon::PhotonVertex;
-use crate::pt::LengthSet;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -176,15 +174,14 @@ impl Surface for ConePrim {
 
 /// Cones with apex at every real medium vertex x_1 = `path[k]` of one photon
 /// path, for merge lengths k + 1 in `coverage`.
-pub(super) fn build(
-    path: &[PhotonVertex],
-    base: usize,
-    member: u8,
-    medium: &Medium,
-    coverage: LengthSet,
-    inv_n: f32,
-    out: &mut Vec<ConePrim>,
-) {
+pub(super) fn build(b: &Build<'_>, out: &mut Vec<ConePrim>) {
+    let Build {
+        path,
+        medium,
+        coverage,
+        inv_n,
+        ..
+    } = *b;
     for k in last_medium_vertices(path, coverage) {
         let x1 = &path[k];
         let axis = path[k - 1].dir;
@@ -206,11 +203,7 @@ pub(super) fn build(
             len,
             weight,
             bbox,
-            key: PathKey {
-                vertex: (base + k + 1) as u32,
-                member,
-                length: (k + 1) as u8,
-            },
+            key: b.key(k + 1),
         });
     }
 }

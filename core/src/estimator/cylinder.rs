@@ -13,13 +13,11 @@
 //! with x_1* = x_2 + t_2* ω_2, ω_1* = (y_0* - x_1*)/t̂_1 and one shadow ray
 //! x_1* → y_0* (x_2 → x_1* is visible by the bound on t_2).
 
+use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::math::{PI, safe_sqrt};
-use crate::medium::Medium;
-use crate::photon::PhotonVertex;
-use crate::pt::LengthSet;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -162,15 +160,14 @@ impl Surface for CylinderPrim {
 
 /// Cylinders about every real segment x_2 → x_1 (x_2 = `path[k - 2]` real,
 /// x_1 possibly virtual) of one photon path, for merge lengths k in `coverage`.
-pub(super) fn build(
-    path: &[PhotonVertex],
-    base: usize,
-    member: u8,
-    medium: &Medium,
-    coverage: LengthSet,
-    inv_n: f32,
-    out: &mut Vec<CylinderPrim>,
-) {
+pub(super) fn build(b: &Build<'_>, out: &mut Vec<CylinderPrim>) {
+    let Build {
+        path,
+        medium,
+        coverage,
+        inv_n,
+        ..
+    } = *b;
     for k in 2..=path.len() {
         if !coverage.contains(k as u32) {
             continue;
@@ -206,11 +203,7 @@ pub(super) fn build(
             t2_max,
             weight,
             bbox,
-            key: PathKey {
-                vertex: (base + k) as u32,
-                member,
-                length: k as u8,
-            },
+            key: b.key(k),
         });
     }
 }

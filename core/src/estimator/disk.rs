@@ -13,13 +13,11 @@
 //! phase function at x_1 is evaluated, so forward-peaked media give high
 //! variance.
 
+use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
 use crate::math::PI;
-use crate::medium::Medium;
-use crate::photon::PhotonVertex;
-use crate::pt::LengthSet;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -108,15 +106,14 @@ impl Surface for DiskPrim {
 
 /// Half-disks at every real medium vertex x_1 = `path[k]` of one photon path,
 /// for merge lengths k + 1 in `coverage`.
-pub(super) fn build(
-    path: &[PhotonVertex],
-    base: usize,
-    member: u8,
-    medium: &Medium,
-    coverage: LengthSet,
-    inv_n: f32,
-    out: &mut Vec<DiskPrim>,
-) {
+pub(super) fn build(b: &Build<'_>, out: &mut Vec<DiskPrim>) {
+    let Build {
+        path,
+        medium,
+        coverage,
+        inv_n,
+        ..
+    } = *b;
     for k in last_medium_vertices(path, coverage) {
         let x1 = &path[k];
         let axis = path[k - 1].dir;
@@ -141,11 +138,7 @@ pub(super) fn build(
             radius,
             weight,
             bbox,
-            key: PathKey {
-                vertex: (base + k + 1) as u32,
-                member,
-                length: (k + 1) as u8,
-            },
+            key: b.key(k + 1),
         });
     }
 }

@@ -17,13 +17,12 @@
 //! segment x_i → x_{i-1}^Δ → … → x_1^Δ → y_0* is re-connected with a shadow
 //! ray and every rotated vertex must lie in the medium.
 
+use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::math::{PI, quadratic_roots, safe_sqrt};
-use crate::medium::Medium;
-use crate::photon::{PhotonVertex, VertexKind};
-use crate::pt::LengthSet;
+use crate::photon::VertexKind;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -241,17 +240,14 @@ impl Surface for HyperboloidPrim {
 
 /// Hyperboloids spinning about every real medium vertex x_i = `path[k - i]`
 /// of one photon path, for merge lengths k in `coverage`.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn build(
-    path: &[PhotonVertex],
-    base: usize,
-    member: u8,
-    i: usize,
-    medium: &Medium,
-    coverage: LengthSet,
-    inv_n: f32,
-    out: &mut Vec<HyperboloidPrim>,
-) {
+pub(super) fn build(b: &Build<'_>, i: usize, out: &mut Vec<HyperboloidPrim>) {
+    let Build {
+        path,
+        medium,
+        coverage,
+        inv_n,
+        ..
+    } = *b;
     for k in i + 1..=path.len() {
         if !coverage.contains(k as u32) {
             continue;
@@ -286,11 +282,7 @@ pub(super) fn build(
             weight,
             bbox,
             i: i as u8,
-            key: PathKey {
-                vertex: (base + k) as u32,
-                member,
-                length: k as u8,
-            },
+            key: b.key(k),
         });
     }
 }

@@ -209,6 +209,35 @@ impl EstimatorSet {
     }
 }
 
+/// What building the primitives of one set member from one photon path needs.
+#[derive(Clone, Copy)]
+pub(crate) struct Build<'a> {
+    /// The path's vertices.
+    pub path: &'a [PhotonVertex],
+    /// Index of its first vertex in the global vertex array.
+    pub base: usize,
+    /// The member being built.
+    pub member: u8,
+    /// The medium.
+    pub medium: &'a Medium,
+    /// The merge lengths to build for.
+    pub coverage: LengthSet,
+    /// 1 / the number of traced paths.
+    pub inv_n: f32,
+}
+
+impl Build<'_> {
+    /// The key of the primitive whose merge vertex is `path[m]` (a path of length m).
+    #[inline]
+    pub fn key(&self, m: usize) -> mis::PathKey {
+        mis::PathKey {
+            vertex: (self.base + m) as u32,
+            member: self.member,
+            length: m as u8,
+        }
+    }
+}
+
 /// `planes:I,J` from the text after the colon.
 fn parse_plane(tok: &str, rest: &str) -> Result<Kind, String> {
     let nums: Option<Vec<u8>> = rest.split(',').map(|p| p.trim().parse::<u8>().ok()).collect();
@@ -359,36 +388,23 @@ pub fn build_primitives(set: &EstimatorSet, paths: &PhotonPaths, medium: &Medium
         let base = paths.starts[p] as usize;
         let path = paths.path(p);
         for (member, kind) in set.members.iter().enumerate() {
+            let b = Build {
+                path,
+                base,
+                member: member as u8,
+                medium,
+                coverage,
+                inv_n,
+            };
             match *kind {
-                Kind::Plane { i, j } => plane::build(
-                    path,
-                    base,
-                    member as u8,
-                    i as usize,
-                    j as usize,
-                    medium,
-                    coverage,
-                    inv_n,
-                    &mut prims.planes,
-                ),
-                Kind::Sphere => sphere::build(path, base, member as u8, medium, coverage, inv_n, &mut prims.spheres),
-                Kind::Cone => cone::build(path, base, member as u8, medium, coverage, inv_n, &mut prims.cones),
-                Kind::Disk => disk::build(path, base, member as u8, medium, coverage, inv_n, &mut prims.disks),
-                Kind::Cylinder => {
-                    cylinder::build(path, base, member as u8, medium, coverage, inv_n, &mut prims.cylinders)
-                }
-                Kind::Hyperboloid { i } => hyperboloid::build(
-                    path,
-                    base,
-                    member as u8,
-                    i as usize,
-                    medium,
-                    coverage,
-                    inv_n,
-                    &mut prims.hyperboloids,
-                ),
-                Kind::Beam => beam::build(path, medium, set.radius, coverage, inv_n, &mut prims.beams),
-                Kind::Point => point::build(path, medium, set.radius, coverage, inv_n, &mut prims.points),
+                Kind::Plane { i, j } => plane::build(&b, i as usize, j as usize, &mut prims.planes),
+                Kind::Sphere => sphere::build(&b, &mut prims.spheres),
+                Kind::Cone => cone::build(&b, &mut prims.cones),
+                Kind::Disk => disk::build(&b, &mut prims.disks),
+                Kind::Cylinder => cylinder::build(&b, &mut prims.cylinders),
+                Kind::Hyperboloid { i } => hyperboloid::build(&b, i as usize, &mut prims.hyperboloids),
+                Kind::Beam => beam::build(&b, set.radius, &mut prims.beams),
+                Kind::Point => point::build(&b, set.radius, &mut prims.points),
             }
         }
     }

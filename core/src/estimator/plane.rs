@@ -14,12 +14,10 @@
 //!
 //! with S the chromatic survival correction (1 in gray media).
 
+use super::Build;
 use super::mis::PathKey;
 use super::{EvalContext, Kind, Segment, usable};
 use crate::geometry::Aabb;
-use crate::medium::Medium;
-use crate::photon::PhotonVertex;
-use crate::pt::LengthSet;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -126,18 +124,14 @@ impl PlanePrim {
 
 /// Builds the (t_i, t_j)-planes of one photon path (`base` = index of its
 /// first vertex in the global array) for every merge length in `coverage`.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn build(
-    path: &[PhotonVertex],
-    base: usize,
-    member: u8,
-    i: usize,
-    j: usize,
-    medium: &Medium,
-    coverage: LengthSet,
-    inv_n: f32,
-    out: &mut Vec<PlanePrim>,
-) {
+pub(super) fn build(b: &Build<'_>, i: usize, j: usize, out: &mut Vec<PlanePrim>) {
+    let Build {
+        path,
+        medium,
+        coverage,
+        inv_n,
+        ..
+    } = *b;
     for m in i..path.len() {
         if !coverage.contains(m as u32) {
             continue;
@@ -174,11 +168,7 @@ pub(super) fn build(
             len_a,
             len_b,
             weight,
-            key: PathKey {
-                vertex: (base + m) as u32,
-                member,
-                length: m as u8,
-            },
+            key: b.key(m),
         });
     }
 }

@@ -8,12 +8,12 @@
 //! C = β⁻ σ_s · 3/(4π r³ N) · ρ(ω_1 · -d) · ∫_chord T_cam(s) ds.
 //! ```
 
+use super::Build;
 use super::{Segment, usable};
 use crate::geometry::Aabb;
 use crate::math::{PI, exp, exp_m1, safe_sqrt};
 use crate::medium::Medium;
-use crate::photon::{PhotonVertex, VertexKind};
-use crate::pt::LengthSet;
+use crate::photon::VertexKind;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -69,14 +69,14 @@ impl PointPrim {
 }
 
 /// Points at the real medium vertices of one path (vertex m merges a path of length m).
-pub(super) fn build(
-    path: &[PhotonVertex],
-    medium: &Medium,
-    radius: f32,
-    coverage: LengthSet,
-    inv_n: f32,
-    out: &mut Vec<PointPrim>,
-) {
+pub(super) fn build(b: &Build<'_>, radius: f32, out: &mut Vec<PointPrim>) {
+    let Build {
+        path,
+        medium,
+        coverage,
+        inv_n,
+        ..
+    } = *b;
     let norm = 3.0 / (4.0 * PI * radius * radius * radius);
     for m in 1..path.len() {
         let v = &path[m];

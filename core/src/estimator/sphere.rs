@@ -11,13 +11,11 @@
 //! function at x_1 is evaluated, not sampled, so strongly forward-scattering
 //! media give high variance (MIS partners: cones, cylinders).
 
+use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::math::safe_sqrt;
-use crate::medium::Medium;
-use crate::photon::PhotonVertex;
-use crate::pt::LengthSet;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -127,15 +125,14 @@ impl Surface for SpherePrim {
 
 /// Spheres around every real medium vertex x_1 = `path[k]` of one photon path
 /// (`base` = index of its first vertex), for merge lengths k + 1 in `coverage`.
-pub(super) fn build(
-    path: &[PhotonVertex],
-    base: usize,
-    member: u8,
-    medium: &Medium,
-    coverage: LengthSet,
-    inv_n: f32,
-    out: &mut Vec<SpherePrim>,
-) {
+pub(super) fn build(b: &Build<'_>, out: &mut Vec<SpherePrim>) {
+    let Build {
+        path,
+        medium,
+        coverage,
+        inv_n,
+        ..
+    } = *b;
     for k in last_medium_vertices(path, coverage) {
         let x1 = &path[k];
         let r = x1.t_hat;
@@ -152,11 +149,7 @@ pub(super) fn build(
             w2: path[k - 1].dir,
             weight,
             bbox,
-            key: PathKey {
-                vertex: (base + k + 1) as u32,
-                member,
-                length: (k + 1) as u8,
-            },
+            key: b.key(k + 1),
         });
     }
 }
