@@ -74,13 +74,7 @@ impl BeamPrim {
 /// Beams from the real vertices of one path: the beam from x_k ends on the
 /// merge vertex of a path of length k + 1.
 pub(super) fn build(b: &Build<'_>, radius: f32, out: &mut Vec<BeamPrim>) {
-    let Build {
-        path,
-        medium,
-        coverage,
-        inv_n,
-        ..
-    } = *b;
+    let (path, medium, coverage, inv_n) = (b.path, b.medium, b.coverage, b.inv_n);
     for (k, v) in path.iter().enumerate() {
         if !v.is_real() || !coverage.contains(k as u32 + 1) {
             continue;

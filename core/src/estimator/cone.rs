@@ -175,13 +175,7 @@ impl Surface for ConePrim {
 /// Cones with apex at every real medium vertex x_1 = `path[k]` of one photon
 /// path, for merge lengths k + 1 in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<ConePrim>) {
-    let Build {
-        path,
-        medium,
-        coverage,
-        inv_n,
-        ..
-    } = *b;
+    let (path, medium, coverage, inv_n) = (b.path, b.medium, b.coverage, b.inv_n);
     for k in last_medium_vertices(path, coverage) {
         let x1 = &path[k];
         let axis = path[k - 1].dir;

@@ -161,13 +161,7 @@ impl Surface for CylinderPrim {
 /// Cylinders about every real segment x_2 → x_1 (x_2 = `path[k - 2]` real,
 /// x_1 possibly virtual) of one photon path, for merge lengths k in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<CylinderPrim>) {
-    let Build {
-        path,
-        medium,
-        coverage,
-        inv_n,
-        ..
-    } = *b;
+    let (path, medium, coverage, inv_n) = (b.path, b.medium, b.coverage, b.inv_n);
     for k in 2..=path.len() {
         if !coverage.contains(k as u32) {
             continue;

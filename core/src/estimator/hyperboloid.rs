@@ -241,13 +241,7 @@ impl Surface for HyperboloidPrim {
 /// Hyperboloids spinning about every real medium vertex x_i = `path[k - i]`
 /// of one photon path, for merge lengths k in `coverage`.
 pub(super) fn build(b: &Build<'_>, i: usize, out: &mut Vec<HyperboloidPrim>) {
-    let Build {
-        path,
-        medium,
-        coverage,
-        inv_n,
-        ..
-    } = *b;
+    let (path, medium, coverage, inv_n) = (b.path, b.medium, b.coverage, b.inv_n);
     for k in i + 1..=path.len() {
         if !coverage.contains(k as u32) {
             continue;

@@ -125,13 +125,7 @@ impl PlanePrim {
 /// Builds the (t_i, t_j)-planes of one photon path (`base` = index of its
 /// first vertex in the global array) for every merge length in `coverage`.
 pub(super) fn build(b: &Build<'_>, i: usize, j: usize, out: &mut Vec<PlanePrim>) {
-    let Build {
-        path,
-        medium,
-        coverage,
-        inv_n,
-        ..
-    } = *b;
+    let (path, medium, coverage, inv_n) = (b.path, b.medium, b.coverage, b.inv_n);
     for m in i..path.len() {
         if !coverage.contains(m as u32) {
             continue;

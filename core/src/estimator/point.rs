@@ -70,13 +70,7 @@ impl PointPrim {
 
 /// Points at the real medium vertices of one path (vertex m merges a path of length m).
 pub(super) fn build(b: &Build<'_>, radius: f32, out: &mut Vec<PointPrim>) {
-    let Build {
-        path,
-        medium,
-        coverage,
-        inv_n,
-        ..
-    } = *b;
+    let (path, medium, coverage, inv_n) = (b.path, b.medium, b.coverage, b.inv_n);
     let norm = 3.0 / (4.0 * PI * radius * radius * radius);
     for m in 1..path.len() {
         let v = &path[m];

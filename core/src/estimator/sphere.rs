@@ -126,13 +126,7 @@ impl Surface for SpherePrim {
 /// Spheres around every real medium vertex x_1 = `path[k]` of one photon path
 /// (`base` = index of its first vertex), for merge lengths k + 1 in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<SpherePrim>) {
-    let Build {
-        path,
-        medium,
-        coverage,
-        inv_n,
-        ..
-    } = *b;
+    let (path, medium, coverage, inv_n) = (b.path, b.medium, b.coverage, b.inv_n);
     for k in last_medium_vertices(path, coverage) {
         let x1 = &path[k];
         let r = x1.t_hat;
