@@ -133,7 +133,7 @@ fn planes(c: &mut Criterion) {
 /// Scalar ray–surface tests of the spinning photon surfaces: random
 /// configurations of unit size, rays from inside the unit cube.
 fn surfaces(c: &mut Criterion) {
-    use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere};
+    use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere, toroid};
     const M: usize = 1 << 11;
     let mut rng = Rng::new(6, 0);
     let mut p3 = || Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5;
@@ -168,6 +168,36 @@ fn surfaces(c: &mut Criterion) {
                     member: 0,
                     length: 2,
                 },
+            }
+        })
+        .collect();
+    // Toroids of non-adjacent spins (the quartic) and of adjacent ones (zones).
+    let toroids: Vec<toroid::Toroid> = (0..M)
+        .map(|i| {
+            let [a, aj] = dirs[i];
+            let center = pts[i][1];
+            let a_in = a - aj * a.dot(aj);
+            let e1 = a_in.normalize();
+            toroid::Toroid {
+                pivot: pts[i][0],
+                axis: a,
+                center,
+                e1,
+                e2: aj.cross(e1),
+                radius: 0.3,
+                zone: false,
+            }
+        })
+        .collect();
+    let zones: Vec<toroid::Toroid> = toroids
+        .iter()
+        .map(|t| {
+            // Put the pivot on the circle's axis.
+            let aj = t.e1.cross(t.e2);
+            toroid::Toroid {
+                pivot: t.center - aj * 0.4,
+                zone: true,
+                ..*t
             }
         })
         .collect();
@@ -236,6 +266,22 @@ fn surfaces(c: &mut Criterion) {
                     0.0,
                     4.0,
                 );
+                h.iter().flatten().count() as u32
+            })
+        })
+    });
+    g.bench_function("toroid", |b| {
+        b.iter(|| {
+            count(&|i, r| {
+                let h = toroid::intersect(&toroids[i], r.o, black_box(r.d), 0.0, 4.0);
+                h.iter().flatten().count() as u32
+            })
+        })
+    });
+    g.bench_function("toroid_zone", |b| {
+        b.iter(|| {
+            count(&|i, r| {
+                let h = toroid::intersect(&zones[i], r.o, black_box(r.d), 0.0, 4.0);
                 h.iter().flatten().count() as u32
             })
         })

@@ -47,8 +47,8 @@ enum Command {
         #[arg(default_value = DEFAULT_SCENE)]
         scene: String,
         /// Estimator: pt (reference path tracer), planes, planes:I,J, 3-planes,
-        /// spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I,
-        /// beams, points, or a combination a+b+c (e.g. cones+cylinders).
+        /// spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids,
+        /// toroids:I,J, beams, points, or a combination a+b+c (e.g. cones+cylinders).
         #[arg(long, default_value = "pt")]
         estimator: String,
         /// How the members of a combination are combined.

@@ -20,6 +20,7 @@ use psurf_core::estimator::hyperboloid::HyperboloidPrim;
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim};
 use psurf_core::estimator::point::PointPrim;
 use psurf_core::estimator::sphere::SpherePrim;
+use psurf_core::estimator::toroid::ToroidPrim;
 use psurf_core::estimator::{EvalContext, Primitives, Segment, Surface};
 use psurf_core::geometry::Aabb;
 use psurf_core::math::max_abs;
@@ -313,6 +314,8 @@ pub struct PhotonBvh {
     pub cylinders: PrimBvh<CylinderPrim>,
     /// Hyperboloids.
     pub hyperboloids: PrimBvh<HyperboloidPrim>,
+    /// Toroids.
+    pub toroids: PrimBvh<ToroidPrim>,
 }
 
 impl<P: Surface> PrimBvh<P> {
@@ -364,6 +367,7 @@ impl PhotonBvh {
             disks: PrimBvh::surfaces(prims.disks),
             cylinders: PrimBvh::surfaces(prims.cylinders),
             hyperboloids: PrimBvh::surfaces(prims.hyperboloids),
+            toroids: PrimBvh::surfaces(prims.toroids),
         }
     }
 
@@ -374,7 +378,12 @@ impl PhotonBvh {
 
     /// Number of spinning-surface primitives.
     pub fn surface_count(&self) -> usize {
-        self.spheres.len() + self.cones.len() + self.disks.len() + self.cylinders.len() + self.hyperboloids.len()
+        self.spheres.len()
+            + self.cones.len()
+            + self.disks.len()
+            + self.cylinders.len()
+            + self.hyperboloids.len()
+            + self.toroids.len()
     }
 
     /// Whether there are none.
@@ -436,6 +445,7 @@ impl PhotonBvh {
         l += self.disks.radiance(ctx, seg, counters);
         l += self.cylinders.radiance(ctx, seg, counters);
         l += self.hyperboloids.radiance(ctx, seg, counters);
+        l += self.toroids.radiance(ctx, seg, counters);
         l
     }
 

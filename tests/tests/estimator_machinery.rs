@@ -52,6 +52,7 @@ fn mis_weights_sum_to_one() {
         "cones+cylinders",
         "3-planes+cones+cylinders",
         "spheres+cones+disks+cylinders+hyperboloids+hyperboloids:3+planes:1,2+planes:2,4",
+        "toroids+toroids:1,3+toroids:2,4+spheres+planes:1,2",
     ];
     let seed = 5;
     let mut rng = Rng::new(seed, 0);
@@ -107,7 +108,12 @@ fn mis_weights_survive_underflowing_densities() {
             None,
         ),
     ];
-    let set = EstimatorSet::parse("3-planes+spheres+cones+disks+cylinders+hyperboloids", Combine::Mis, 0.1).unwrap();
+    let set = EstimatorSet::parse(
+        "3-planes+spheres+cones+disks+cylinders+hyperboloids+toroids",
+        Combine::Mis,
+        0.1,
+    )
+    .unwrap();
     let mut off_average = 0;
     for trial in 0..300 {
         let z = random_view(&mut rng, 4);
@@ -173,7 +179,7 @@ fn mis_weight_vanishes_where_a_surface_is_singular() {
     // random ray does. This checks that each proxy uses its own estimator's
     // Jacobian. The partner is a (t_1, t_2)-plane, except for disks: a disk
     // lies in the plane of ω_1 and ω_2, so it is singular on the same rays.
-    use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere};
+    use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere, toroid};
     let medium = Medium::new(Vec3::splat(0.4), Vec3::splat(0.1), Phase::Isotropic, None);
     let seed = 8;
     let mut rng = Rng::new(seed, 2);
@@ -200,6 +206,16 @@ fn mis_weight_vanishes_where_a_surface_is_singular() {
                 "planes:1,2",
                 hyperboloid::scaled_normal(w[3], z.pos(2), z.x0, w[1]),
             ),
+            (
+                "toroids",
+                "planes:1,2",
+                toroid::scaled_normal(w[3], z.pos(2), w[2], z.pos(1), z.x0),
+            ),
+            (
+                "toroids:1,3",
+                "planes:1,2",
+                toroid::scaled_normal(w[4], z.pos(3), w[2], z.pos(1), z.x0),
+            ),
         ];
         for (name, partner, n) in normals {
             let set = EstimatorSet::parse(&format!("{name}+{partner}"), Combine::Mis, 0.1).unwrap();
@@ -214,9 +230,9 @@ fn mis_weight_vanishes_where_a_surface_is_singular() {
         }
     }
     assert!(
-        carried > trials * 5 / 2,
+        carried > trials * 7 / 2,
         "the surfaces carried only {carried} of {} random rays",
-        trials * 5
+        trials * 7
     );
 }
 

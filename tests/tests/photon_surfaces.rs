@@ -1,5 +1,5 @@
 //! The spinning photon surfaces against the path tracer on the same path
-//! class: spheres, cones, disks, cylinders and hyperboloids alone, and the
+//! class: spheres, cones, disks, cylinders, hyperboloids and toroids alone, and the
 //! combinations of the paper's Table 1 (cones+spheres, cones+cylinders,
 //! 3-planes+cones+cylinders) with MIS and with averaging, rendered with
 //! `--paths medium --only` on fog-room and fog-point, isotropic and with a
@@ -57,7 +57,14 @@ fn surfaces_match_path_tracer_fog_point() {
     check(
         "fog-point",
         &setup,
-        &[SINGLE[0], SINGLE[1], SINGLE[3], SINGLE[4], TABLE1[2]],
+        &[
+            SINGLE[0],
+            SINGLE[1],
+            SINGLE[3],
+            SINGLE[4],
+            TABLE1[2],
+            ("toroids:1,3", Combine::Mis),
+        ],
         41,
     );
 }
@@ -76,7 +83,31 @@ fn surfaces_match_path_tracer_forward_scattering() {
     check(
         "fog-room g=0.8",
         &setup,
-        &[SINGLE[1], SINGLE[3], TABLE1[0], TABLE1[2]],
+        &[SINGLE[1], SINGLE[3], TABLE1[0], TABLE1[2], ("toroids", Combine::Mis)],
         43,
+    );
+}
+
+/// Toroids: the adjacent (2,1) zone of a sphere, and (3,1) and (3,2), alone
+/// and as an MIS partner of spheres and 3-planes.
+#[test]
+fn toroids_match_path_tracer_fog_room() {
+    let setup = Setup {
+        scene: small("fog-room", "[16, 16]"),
+        photons: 300,
+        spp: 2,
+        passes: 32,
+        reference_spp: 64,
+    };
+    check(
+        "fog-room",
+        &setup,
+        &[
+            ("toroids", Combine::Mis),
+            ("toroids:1,3", Combine::Mis),
+            ("toroids:2,3", Combine::Mis),
+            ("toroids+spheres+3-planes", Combine::Mis),
+        ],
+        47,
     );
 }

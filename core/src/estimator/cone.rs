@@ -137,6 +137,7 @@ pub fn scaled_normal(axis: Vec3, mu: f32, w1: Vec3, t1: f32) -> Vec3 {
 
 impl Surface for ConePrim {
     type Hit = f32;
+    type Hits = [Option<f32>; 2];
 
     fn bounds(&self) -> Aabb {
         self.bbox

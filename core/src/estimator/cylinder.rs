@@ -112,6 +112,7 @@ pub fn scaled_normal(axis: Vec3, mu: f32, w1: Vec3, len1: f32) -> Vec3 {
 
 impl Surface for CylinderPrim {
     type Hit = f32;
+    type Hits = [Option<f32>; 2];
 
     fn bounds(&self) -> Aabb {
         self.bbox

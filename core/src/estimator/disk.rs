@@ -70,6 +70,7 @@ pub fn scaled_normal(axis: Vec3, w1: Vec3, t1: f32) -> Vec3 {
 
 impl Surface for DiskPrim {
     type Hit = f32;
+    type Hits = [Option<f32>; 2];
 
     fn bounds(&self) -> Aabb {
         self.bbox

@@ -183,6 +183,7 @@ pub fn scaled_normal(axis: Vec3, pivot: Vec3, x0: Vec3, w1: Vec3) -> Vec3 {
 
 impl Surface for HyperboloidPrim {
     type Hit = HyperboloidHit;
+    type Hits = [Option<HyperboloidHit>; 2];
 
     fn bounds(&self) -> Aabb {
         self.bbox

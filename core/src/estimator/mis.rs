@@ -117,7 +117,7 @@ impl Kind {
         match *self {
             Kind::Plane { i, .. } => i as usize,
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
-            Kind::Hyperboloid { i } => i as usize + 1,
+            Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => i as usize + 1,
             Kind::Beam | Kind::Point => 0,
         }
     }
@@ -157,6 +157,11 @@ impl Kind {
                 let i = i as usize;
                 let n = super::hyperboloid::scaled_normal(w[i + 1], z.pos(i), z.x0, w[1]);
                 (on(n), [Azimuth, Distance(1)])
+            }
+            Kind::Toroid { i, j } => {
+                let (i, j) = (i as usize, j as usize);
+                let n = super::toroid::scaled_normal(w[i + 1], z.pos(i), w[j + 1], z.pos(j), z.x0);
+                (on(n), [Azimuth, Azimuth])
             }
             Kind::Beam | Kind::Point => (0.0, [Azimuth, Azimuth]),
         }

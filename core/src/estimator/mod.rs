@@ -22,6 +22,7 @@ pub mod mis;
 pub mod plane;
 pub mod point;
 pub mod sphere;
+pub mod toroid;
 
 use crate::geometry::{Aabb, Ray};
 use crate::math::safe_sqrt;
@@ -57,6 +58,13 @@ pub enum Kind {
         /// The spin vertex.
         i: u8,
     },
+    /// Photon toroids: integrate the azimuths at x_i and x_j (i > j ≥ 1).
+    Toroid {
+        /// Outer spin vertex.
+        i: u8,
+        /// Inner spin vertex.
+        j: u8,
+    },
     /// Photon beams with a 1D box kernel of the set's radius (biased).
     Beam,
     /// Photon points, beam radiance estimate with a 3D box kernel of the set's radius (biased).
@@ -74,6 +82,8 @@ impl Kind {
             Kind::Cylinder => "cylinders".into(),
             Kind::Hyperboloid { i: 2 } => "hyperboloids".into(),
             Kind::Hyperboloid { i } => format!("hyperboloids:{i}"),
+            Kind::Toroid { i: 2, j: 1 } => "toroids".into(),
+            Kind::Toroid { i, j } => format!("toroids:{j},{i}"),
             Kind::Beam => "beams".into(),
             Kind::Point => "points".into(),
         }
@@ -89,7 +99,7 @@ impl Kind {
         match self {
             Kind::Plane { i, .. } => *i as u32,
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
-            Kind::Hyperboloid { i } => *i as u32 + 1,
+            Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => *i as u32 + 1,
             Kind::Beam | Kind::Point => 1,
         }
     }
@@ -99,7 +109,7 @@ impl Kind {
         match self {
             Kind::Plane { i, .. } => *i as u32,
             Kind::Cylinder => 1,
-            Kind::Hyperboloid { i } => *i as u32 - 1,
+            Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => *i as u32 - 1,
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Beam | Kind::Point => 0,
         }
     }
@@ -132,7 +142,8 @@ impl EstimatorSet {
     /// Parses `a+b+c`. Members are `planes` (= `planes:1,2`), `planes:I,J`
     /// (any order, I ≠ J, both in 1..=8), `3-planes` (= `planes:1,2+planes:1,3+planes:2,3`),
     /// `spheres`, `cones`, `disks`, `cylinders`, `hyperboloids` (= `hyperboloids:2`),
-    /// `hyperboloids:I` (I in 2..=7), `beams`, `points`. Biased estimators cannot be combined with others.
+    /// `hyperboloids:I` (I in 2..=7), `toroids` (= `toroids:1,2`), `toroids:I,J`
+    /// (any order, I ≠ J, the larger in 2..=7), `beams`, `points`. Biased estimators cannot be combined with others.
     pub fn parse(spec: &str, combine: Combine, radius: f32) -> Result<Self, String> {
         let mut members = Vec::new();
         for tok in spec.split('+') {
@@ -149,6 +160,7 @@ impl EstimatorSet {
                 "disks" => alloc::vec![Kind::Disk],
                 "cylinders" => alloc::vec![Kind::Cylinder],
                 "hyperboloids" => alloc::vec![Kind::Hyperboloid { i: 2 }],
+                "toroids" => alloc::vec![Kind::Toroid { i: 2, j: 1 }],
                 "beams" => alloc::vec![Kind::Beam],
                 "points" => alloc::vec![Kind::Point],
                 _ => {
@@ -156,9 +168,11 @@ impl EstimatorSet {
                         alloc::vec![parse_hyperboloid(tok, rest)?]
                     } else if let Some(rest) = tok.strip_prefix("planes:") {
                         alloc::vec![parse_plane(tok, rest)?]
+                    } else if let Some(rest) = tok.strip_prefix("toroids:") {
+                        alloc::vec![parse_toroid(tok, rest)?]
                     } else {
                         return Err(format!(
-                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, beams, points, or a combination a+b"
+                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J, beams, points, or a combination a+b"
                         ));
                     }
                 }
@@ -265,15 +279,33 @@ fn parse_hyperboloid(tok: &str, rest: &str) -> Result<Kind, String> {
     }
 }
 
+/// `toroids:I,J` from the text after the colon.
+fn parse_toroid(tok: &str, rest: &str) -> Result<Kind, String> {
+    let nums: Option<Vec<u8>> = rest.split(',').map(|p| p.trim().parse::<u8>().ok()).collect();
+    match nums.as_deref() {
+        Some([a, b]) if a != b && *a.min(b) >= 1 && *a.max(b) < MAX_PLANE_INDEX => Ok(Kind::Toroid {
+            i: *a.max(b),
+            j: *a.min(b),
+        }),
+        _ => Err(format!(
+            "\"{tok}\": expected toroids:I,J with two different integers in 1..={}",
+            MAX_PLANE_INDEX - 1
+        )),
+    }
+}
+
 /// A photon surface primitive: its bounds, its crossings with a camera
 /// segment, and the contribution of each (shadow rays, MIS weight).
 pub trait Surface: Copy + Send + Sync {
     /// What a crossing carries from the intersection test to shading.
     type Hit: Copy;
+    /// The crossings of one segment: a fixed array of options (two for the
+    /// quadrics, four for the quartic toroids).
+    type Hits: IntoIterator<Item = Option<Self::Hit>>;
     /// Bounding box (within the medium).
     fn bounds(&self) -> Aabb;
-    /// The crossings of the segment's open interval (at most two).
-    fn hits(&self, seg: &Segment) -> [Option<Self::Hit>; 2];
+    /// The crossings of the segment's open interval.
+    fn hits(&self, seg: &Segment) -> Self::Hits;
     /// The radiance one crossing adds; `rays` counts shadow rays.
     fn shade<G: SceneGeometry + ?Sized>(
         &self,
@@ -358,6 +390,8 @@ pub struct Primitives {
     pub cylinders: Vec<cylinder::CylinderPrim>,
     /// Hyperboloids.
     pub hyperboloids: Vec<hyperboloid::HyperboloidPrim>,
+    /// Toroids.
+    pub toroids: Vec<toroid::ToroidPrim>,
 }
 
 impl Primitives {
@@ -371,6 +405,7 @@ impl Primitives {
             + self.disks.len()
             + self.cylinders.len()
             + self.hyperboloids.len()
+            + self.toroids.len()
     }
 
     /// Whether there are none.
@@ -403,6 +438,7 @@ pub fn build_primitives(set: &EstimatorSet, paths: &PhotonPaths, medium: &Medium
                 Kind::Disk => disk::build(&b, &mut prims.disks),
                 Kind::Cylinder => cylinder::build(&b, &mut prims.cylinders),
                 Kind::Hyperboloid { i } => hyperboloid::build(&b, i as usize, &mut prims.hyperboloids),
+                Kind::Toroid { i, j } => toroid::build(&b, i as usize, j as usize, &mut prims.toroids),
                 Kind::Beam => beam::build(&b, set.radius, &mut prims.beams),
                 Kind::Point => point::build(&b, set.radius, &mut prims.points),
             }
@@ -479,6 +515,7 @@ pub fn radiance_all<G: SceneGeometry + ?Sized>(
     l += eval_each(ctx, &prims.disks, seg, rays);
     l += eval_each(ctx, &prims.cylinders, seg, rays);
     l += eval_each(ctx, &prims.hyperboloids, seg, rays);
+    l += eval_each(ctx, &prims.toroids, seg, rays);
     l
 }
 

@@ -89,6 +89,7 @@ pub fn scaled_normal(radius: f32, w1: Vec3) -> Vec3 {
 
 impl Surface for SpherePrim {
     type Hit = f32;
+    type Hits = [Option<f32>; 2];
 
     fn bounds(&self) -> Aabb {
         self.bbox

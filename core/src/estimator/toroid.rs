@@ -1,0 +1,423 @@
+//! Photon toroids: integrate two azimuths, φ_i at x_i and φ_j at x_j
+//! (i > j ≥ 1), each about its phase sample's axis a_k = ω_{k+1}
+//! (estimators.md §3.7). The spin at x_j moves the merge vertex on a circle
+//! about the line (x_j, a_j); the spin at x_i then revolves that circle
+//! rigidly about the line (x_i, a_i), so the merge vertex sweeps a surface of
+//! revolution whose meridian is the circle's image. Per crossing,
+//!
+//! ```text
+//! C = W · ρ(ω_1* · -d) T_cam(s) / J,
+//! J = |((a_i × (y_0* - x_i)) × (a_j* × (y_0* - x_j*))) · d|,
+//! W = β_1⁺ [T/p](t̂_1) σ_s / (4π² N).
+//! ```
+//!
+//! Every length and every relative angle is unchanged by the spins, so β
+//! holds (the phase functions at x_i and x_j depend only on the angles to
+//! their axes); the frames of downstream vertices co-rotate because the
+//! rotations are applied to the stored directions themselves. Every spun
+//! segment x_i → x_{i-1}* → … → x_1* → y_0* is re-connected with a shadow ray.
+//!
+//! **Adjacent spins (i = j + 1), the default `toroids` = (2, 1).** The
+//! circle's axis line (x_j, ω_i) passes through x_i, so every point of the
+//! circle has the same distance from x_i, and so has every point of its
+//! revolution: the surface is a zone of the sphere about x_i of radius
+//! |x_0 - x_i|, between the heights the circle reaches along a_i. Each point
+//! of the zone is reached by two spin pairs (the circle crosses each height
+//! twice), and the estimator sums both. [`intersect`] handles this case, and
+//! the planar annulus (a_i ∥ a_j), as the rank-1 case of one formulation.
+
+use super::Build;
+use super::hyperboloid::Spin;
+use super::mis::{self, PathKey};
+use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
+use crate::geometry::Aabb;
+use crate::math::{PI, orthonormal_basis, poly_roots_in, safe_sqrt, sqrt64};
+use crate::photon::VertexKind;
+use crate::scene::SceneGeometry;
+use crate::{Rgb, Vec3};
+use alloc::vec::Vec;
+
+/// Hits with J at or below this times the product of the two spin radii
+/// |a_i × (y_0* - x_i)| |a_j* × (y_0* - x_j*)| are dropped: grazing hits,
+/// tangencies (where the two spin tangents are parallel, at the edges of a
+/// spherical zone) and merge vertices on a spin axis. The bias bound is that
+/// of [`super::plane::PLANE_MIN_SIN`].
+pub const TOROID_MIN_SIN: f32 = 1.0e-6;
+
+/// Where |det M| ≤ this × |M|_F² (see [`intersect`]) the meridian ellipse
+/// of non-adjacent spins is treated as the segment it degenerates to (rank
+/// 1: nearly parallel spin axes, or a circle axis passing within this
+/// relative distance of the pivot). The segment moves each crossing by at
+/// most ρ L / cos (ρ = |det M| / |M|_F², L the surface's distance from the
+/// pivot, cos the cosine to the normal), and rays within cos² ≲ ρ of
+/// tangency may lose the pair of crossings through the thin shell: a bias in
+/// configurations of measure ~ρ, of relative size ~ρ^½ in them. Adjacent
+/// spins are exact zones ([`Toroid::zone`]) and are not affected.
+pub const TOROID_RANK_TOL: f64 = 1.0e-5;
+
+/// A root is kept only if the circle point it gives, adj(M) (h - H0, R - R0) / det M,
+/// has unit length to within this. It has exactly that at a root; a
+/// stationary point of the quartic that only nearly touches zero, on a thin
+/// meridian ellipse, does not. The quartic's value near a root carries a
+/// relative error of about ε |M|_F² L⁴ / det² (tiny circles far from the
+/// pivot: 1e-4 for a circle 1e-3 of its distance), hence the loose bound.
+pub const TOROID_CIRCLE_TOL: f64 = 1.0e-2;
+
+/// A crossing is kept only if the revolved circle point lies within this
+/// times its distance from the pivot of the camera-ray point (a guard
+/// against roots that fail the geometry; rank-1 meridians shift points by at
+/// most [`TOROID_RANK_TOL`] of that).
+pub const TOROID_REACH_TOL: f32 = 1.0e-3;
+
+/// The geometry of a toroid: a circle (centre, unit normal a_j, radius,
+/// in-plane frame e1, e2 = a_j × e1) revolved about the line (pivot, a_i).
+#[derive(Clone, Copy, Debug)]
+pub struct Toroid {
+    /// x_i, on the revolution axis.
+    pub pivot: Vec3,
+    /// Unit revolution axis a_i.
+    pub axis: Vec3,
+    /// Centre of the circle.
+    pub center: Vec3,
+    /// First in-plane unit vector of the circle.
+    pub e1: Vec3,
+    /// Second in-plane unit vector of the circle.
+    pub e2: Vec3,
+    /// Radius of the circle.
+    pub radius: f32,
+    /// Whether the circle's axis passes through the pivot (adjacent spins):
+    /// the surface is then exactly a spherical zone, and is intersected as one
+    /// (rounding of the inputs would otherwise make it a meridian ellipse of
+    /// relative width ~ε).
+    pub zone: bool,
+}
+
+/// A crossing: the camera-ray distance and the point of the circle
+/// (cos β, sin β in the frame e1, e2) that the revolution carried there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ToroidHit {
+    /// Distance along the camera ray.
+    pub s: f32,
+    /// cos β.
+    pub cos: f32,
+    /// sin β.
+    pub sin: f32,
+}
+
+/// The crossings of `o + s d`, s ∈ (s_min, s_max), with the toroid, each
+/// with the circle point that reaches it (up to four).
+///
+/// A point p lies on the surface iff some circle point C(β) has the same
+/// height h = (· - x_i)·a and squared distance R = |· - x_i|² from the pivot.
+/// Both are affine in (cos β, sin β): (h - H0, R - R0) = M (cos β, sin β)
+/// with M = [[H1, H2], [R1, R2]], so the meridian is an ellipse in the (h, R)
+/// plane. Along the ray, taken from its point q nearest the pivot, h is
+/// linear and R = |q|² + s² quadratic in s; eliminating β gives the quartic
+/// F(s) = |adj(M) (h - H0, R - R0)|² - det(M)², whose leading coefficient is
+/// H1² + H2² (it drops when a_i ∥ a_j, and then the next one carries the
+/// roots). All of this is formed in f64 from the f32 inputs (the constant
+/// term is a difference of products of four lengths, which cancels in f32)
+/// and solved by [`poly_roots_in`]; the circle point is
+/// adj(M) (h - H0, R - R0) / det M.
+///
+/// Where M has rank 1 ([`TOROID_RANK_TOL`]; adjacent spins, planar annuli)
+/// the ellipse is a segment τ k, τ ∈ [-1, 1]: the surface is the quadric
+/// k_2 (h - H0) = k_1 (R - R0) (a sphere, or a plane), solved as a quadratic,
+/// and each crossing with |τ| ≤ 1 has two circle points, τ m ± (1 - τ²)^½ m⊥
+/// (m the unit right singular vector of M).
+///
+/// Error: the inputs are exact in f64, each root is found to f64 accuracy by
+/// safeguarded Newton steps, so the returned s is the f32 rounding of a root
+/// accurate to about 1e-12 L / cos, with L the distance of the surface from
+/// the pivot and cos = J over the product of the two spin radii. Tangent rays
+/// give a double root, reported once (and then dropped by [`TOROID_MIN_SIN`]).
+#[inline]
+pub fn intersect(t: &Toroid, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Option<ToroidHit>; 4] {
+    let mut out = [None; 4];
+    let v64 = |v: Vec3| [v.x as f64, v.y as f64, v.z as f64];
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let (pv, a, d64) = (v64(t.pivot), v64(t.axis), v64(d));
+    let o64 = v64(o);
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let op = sub(o64, pv);
+    let dd = dot(d64, d64);
+    let s_c = -dot(op, d64) / dd;
+    let q = [op[0] + s_c * d64[0], op[1] + s_c * d64[1], op[2] + s_c * d64[2]];
+    let cc = sub(v64(t.center), pv);
+    let (e1, e2, r) = (v64(t.e1), v64(t.e2), t.radius as f64);
+    let h0 = dot(cc, a);
+    let (h1, h2) = (r * dot(e1, a), r * dot(e2, a));
+    let r0 = dot(cc, cc) + r * r;
+    let (r1, r2) = (2.0 * r * dot(cc, e1), 2.0 * r * dot(cc, e2));
+    let r_max = r0 + sqrt64(r1 * r1 + r2 * r2);
+    if !(r_max > 0.0 && r_max.is_finite()) {
+        return out;
+    }
+    // Normalize lengths by L = the largest distance of the surface from the
+    // pivot, so that every root lies in [-1, 1] (R = |q|² + s² ≤ L²).
+    let l = sqrt64(r_max);
+    let (il, il2) = (1.0 / l, 1.0 / r_max);
+    let (h0, h1, h2) = (h0 * il, h1 * il, h2 * il);
+    let (r0, r1, r2) = (r0 * il2, r1 * il2, r2 * il2);
+    let dn = sqrt64(dd);
+    let da = dot(d64, a) / dn;
+    let u0 = dot(q, a) * il - h0;
+    let v0 = dot(q, q) * il2 - r0;
+    // Along the ray, with x = (s - s_c)|d|/L: h - H0 = u0 + da x, R - R0 = v0 + x².
+    let lo = ((s_min as f64 - s_c) * dn * il).max(-1.0 - 1e-9);
+    let hi = ((s_max as f64 - s_c) * dn * il).min(1.0 + 1e-9);
+    if !(lo < hi) {
+        return out;
+    }
+    let to_s = |x: f64| (s_c + x * l / dn) as f32;
+    let mut n = 0;
+    let mut emit = |x: f64, cb: f64, sb: f64, n: &mut usize| {
+        let s = to_s(x);
+        if s > s_min && s < s_max && *n < 4 {
+            out[*n] = Some(ToroidHit {
+                s,
+                cos: cb as f32,
+                sin: sb as f32,
+            });
+            *n += 1;
+        }
+    };
+    let det = h1 * r2 - h2 * r1;
+    let fro2 = h1 * h1 + h2 * h2 + r1 * r1 + r2 * r2;
+    if !t.zone && det.abs() > TOROID_RANK_TOL * fro2 {
+        // P1 = R2 U - H2 V, P2 = H1 V - R1 U; each p0 + p1 s + p2 s².
+        let p = [r2 * u0 - h2 * v0, r2 * da, -h2];
+        let w = [h1 * v0 - r1 * u0, -r1 * da, h1];
+        let c = [
+            p[0] * p[0] + w[0] * w[0] - det * det,
+            2.0 * (p[0] * p[1] + w[0] * w[1]),
+            p[1] * p[1] + 2.0 * p[0] * p[2] + w[1] * w[1] + 2.0 * w[0] * w[2],
+            2.0 * (p[1] * p[2] + w[1] * w[2]),
+            p[2] * p[2] + w[2] * w[2],
+        ];
+        let mut roots = [0.0f64; 4];
+        let count = poly_roots_in(&c, lo, hi, &mut roots);
+        for &x in &roots[..count] {
+            let cb = (p[0] + x * (p[1] + x * p[2])) / det;
+            let sb = (w[0] + x * (w[1] + x * w[2])) / det;
+            let norm = sqrt64(cb * cb + sb * sb);
+            if (norm - 1.0).abs() <= TOROID_CIRCLE_TOL {
+                emit(x, cb / norm, sb / norm, &mut n);
+            }
+        }
+    } else {
+        // Rank 1: M ≈ k m^T with m the top eigenvector of MᵀM.
+        let (ma, mb, mc) = (h1 * h1 + r1 * r1, h1 * h2 + r1 * r2, h2 * h2 + r2 * r2);
+        let lam = 0.5 * (ma + mc) + sqrt64(0.25 * (ma - mc) * (ma - mc) + mb * mb);
+        let (va, vb) = ([mb, lam - ma], [lam - mc, mb]);
+        let m = if va[0] * va[0] + va[1] * va[1] >= vb[0] * vb[0] + vb[1] * vb[1] {
+            va
+        } else {
+            vb
+        };
+        let mn = sqrt64(m[0] * m[0] + m[1] * m[1]);
+        if !(mn > 0.0 && lam > 0.0) {
+            return out;
+        }
+        let m = [m[0] / mn, m[1] / mn];
+        let k = [h1 * m[0] + h2 * m[1], r1 * m[0] + r2 * m[1]];
+        let k2 = k[0] * k[0] + k[1] * k[1];
+        // k_2 U - k_1 V = 0: qa s² + 2 qb s + qc = 0.
+        let (qa, qb, qc) = (-k[0], 0.5 * k[1] * da, k[1] * u0 - k[0] * v0);
+        let disc = qb * qb - qa * qc;
+        if !(disc >= 0.0) {
+            return out;
+        }
+        let qq = -(qb + sqrt64(disc).copysign(qb));
+        let mut xs = [qq / qa, qc / qq];
+        if xs[0] > xs[1] {
+            xs.swap(0, 1);
+        }
+        for (idx, &x) in xs.iter().enumerate() {
+            if !(x > lo && x < hi) || (idx == 1 && x == xs[0]) {
+                continue;
+            }
+            let (uu, vv) = (u0 + da * x, v0 + x * x);
+            let tau = (uu * k[0] + vv * k[1]) / k2;
+            if !(tau.abs() <= 1.0) {
+                continue;
+            }
+            let sq = sqrt64(1.0 - tau * tau);
+            for sign in [1.0, -1.0] {
+                emit(x, tau * m[0] - sign * sq * m[1], tau * m[1] + sign * sq * m[0], &mut n);
+            }
+        }
+    }
+    out
+}
+
+/// The scaled normal ∂x_0/∂φ_i × ∂x_0/∂φ_j = (a_i × (x_0 - x_i)) × (a_j × (x_0 - x_j))
+/// at the merge vertex `x0`, with the axis a_j and the vertex x_j as spun.
+#[inline]
+pub fn scaled_normal(axis_i: Vec3, xi: Vec3, axis_j: Vec3, xj: Vec3, x0: Vec3) -> Vec3 {
+    axis_i.cross(x0 - xi).cross(axis_j.cross(x0 - xj))
+}
+
+/// A photon toroid.
+#[derive(Clone, Copy, Debug)]
+pub struct ToroidPrim {
+    /// The surface.
+    pub shape: Toroid,
+    /// x_j, the inner spin vertex (on the circle's axis).
+    pub xj: Vec3,
+    /// The inner spin axis a_j (the circle's normal).
+    pub axis_j: Vec3,
+    /// cos β_0 of the traced merge vertex on the circle.
+    pub cos0: f32,
+    /// sin β_0.
+    pub sin0: f32,
+    /// Ray-independent weight W.
+    pub weight: Rgb,
+    /// Bounds (clipped to the medium box).
+    pub bbox: Aabb,
+    /// Outer spin vertex index i.
+    pub i: u8,
+    /// Inner spin vertex index j.
+    pub j: u8,
+    /// The photon path it was built from.
+    pub key: PathKey,
+}
+
+impl Surface for ToroidPrim {
+    type Hit = ToroidHit;
+    type Hits = [Option<ToroidHit>; 4];
+
+    fn bounds(&self) -> Aabb {
+        self.bbox
+    }
+
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<ToroidHit>; 4] {
+        intersect(&self.shape, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max)
+    }
+
+    fn shade<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        hit: ToroidHit,
+        rays: &mut u64,
+    ) -> Rgb {
+        let d = seg.ray.d;
+        let y0 = seg.ray.at(hit.s);
+        let t = &self.shape;
+        let on_circle = t.center + (t.e1 * hit.cos + t.e2 * hit.sin) * t.radius;
+        // Inner spin by β - β_0 about a_j, then the outer spin about a_i.
+        let inner = Spin {
+            axis: self.axis_j,
+            cos: hit.cos * self.cos0 + hit.sin * self.sin0,
+            sin: hit.sin * self.cos0 - hit.cos * self.sin0,
+        };
+        let Some(outer) = Spin::between(t.axis, on_circle - t.pivot, y0 - t.pivot) else {
+            return Rgb::ZERO;
+        };
+        // The spun circle point must be the hit point (it is, up to rounding,
+        // whenever heights and distances match).
+        let reach = (y0 - t.pivot).length();
+        if !((t.pivot + outer.apply(on_circle - t.pivot) - y0).length() <= TOROID_REACH_TOL * reach) {
+            return Rgb::ZERO;
+        }
+        let axis_j = outer.apply(self.axis_j);
+        let xj = t.pivot + outer.apply(self.xj - t.pivot);
+        let n = scaled_normal(t.axis, t.pivot, axis_j, xj, y0);
+        let jac = n.dot(d).abs();
+        let radii = t.axis.cross(y0 - t.pivot).length() * axis_j.cross(y0 - xj).length();
+        if !(jac > TOROID_MIN_SIN * radii) {
+            return Rgb::ZERO;
+        }
+        let verts = ctx.vertices;
+        let (m, i, j) = (self.key.vertex as usize, self.i as usize, self.j as usize);
+        let spun = |k: usize| {
+            let w = verts[m - k].dir;
+            if k <= j {
+                outer.apply(inner.apply(w))
+            } else {
+                outer.apply(w)
+            }
+            .normalize()
+        };
+        let w1 = spun(1);
+        let chain = (2..=i).rev().map(|k| (spun(k), verts[m - k].t_hat));
+        if !ctx.reconnect(t.pivot, chain, y0, w1, verts[m - 1].t_hat, rays) {
+            return Rgb::ZERO;
+        }
+        let c = self.weight * (ctx.medium.phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, hit.s);
+        mis::weighted(ctx, self.key, c, y0, d, |z| {
+            for k in 1..=i {
+                z.dirs[k] = spun(k);
+            }
+        })
+    }
+}
+
+/// Toroids spinning about every real medium vertex x_i = `path[k - i]` and
+/// the vertex x_j = `path[k - j]` of one photon path, for merge lengths k in
+/// `coverage`.
+pub(super) fn build(b: &Build<'_>, i: usize, j: usize, out: &mut Vec<ToroidPrim>) {
+    let (path, medium, coverage, inv_n) = (b.path, b.medium, b.coverage, b.inv_n);
+    for k in i + 1..=path.len() {
+        if !coverage.contains(k as u32) || path[k - i].kind != VertexKind::Medium {
+            continue;
+        }
+        let (xi, xj, x1) = (&path[k - i], &path[k - j], &path[k - 1]);
+        let (axis, axis_j) = (path[k - i - 1].dir, path[k - j - 1].dir);
+        let len = x1.t_hat;
+        let weight = x1.beta * x1.seg_weight * medium.sigma_s * (inv_n / (4.0 * PI * PI));
+        if !(positive(len) && usable(weight)) {
+            continue;
+        }
+        let x0 = x1.pos + x1.dir * len;
+        let rel = x0 - xj.pos;
+        let center = xj.pos + axis_j * rel.dot(axis_j);
+        let radial = x0 - center;
+        let radius = radial.length();
+        // e1 along a_i's part in the circle's plane, so that H2 = 0.
+        let a_in = axis - axis_j * axis.dot(axis_j);
+        let e1 = if a_in.length_squared() > 1e-12 {
+            a_in.normalize()
+        } else {
+            orthonormal_basis(axis_j).0
+        };
+        let e2 = axis_j.cross(e1);
+        if !(positive(radius) && e2.is_finite()) {
+            continue;
+        }
+        let (cos0, sin0) = (radial.dot(e1) / radius, radial.dot(e2) / radius);
+        // Bounds: the circle's heights along a_i span H0 ± r |a_in|, and its
+        // distance from the axis is at most that of its centre plus r.
+        let cc = center - xi.pos;
+        let h0 = cc.dot(axis);
+        let h_amp = radius * a_in.length();
+        let rho = safe_sqrt(cc.length_squared() - h0 * h0) + radius;
+        let b0 = circle_bounds(xi.pos + axis * (h0 - h_amp), axis, rho);
+        let b1 = circle_bounds(xi.pos + axis * (h0 + h_amp), axis, rho);
+        let Some(bbox) = clip_bounds(b0.union(&b1), medium) else {
+            continue;
+        };
+        out.push(ToroidPrim {
+            shape: Toroid {
+                pivot: xi.pos,
+                axis,
+                center,
+                e1,
+                e2,
+                radius,
+                zone: i == j + 1,
+            },
+            xj: xj.pos,
+            axis_j,
+            cos0,
+            sin0,
+            weight,
+            bbox,
+            i: i as u8,
+            j: j as u8,
+            key: b.key(k),
+        });
+    }
+}
