@@ -5,7 +5,7 @@ use psurf::output::{read_exr, write_exr, write_png};
 use psurf::render::{Method, Passes, RenderSettings, coverage, render_with_progress};
 use psurf::scene_file::{self, BUILTIN, DEFAULT_SCENE};
 use psurf_core::estimator::{Combine, EstimatorSet};
-use psurf_core::pt::{PathClass, PtConfig};
+use psurf_core::pt::{LengthSet, PathClass, PathFilter, PtConfig};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -21,7 +21,7 @@ struct Cli {
     command: Command,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Paths {
     /// light -> exactly one medium scattering vertex -> camera
     Single,
@@ -72,6 +72,10 @@ enum Command {
         /// Most scattering vertices (medium or surface) per path.
         #[arg(long, default_value_t = 16)]
         max_bounces: u32,
+        /// Fewest scattering vertices per path (with --paths medium: compare
+        /// estimators of different coverage on the lengths they share).
+        #[arg(long, default_value_t = 1)]
+        min_bounces: u32,
         /// Camera samples per pixel per pass (default: 16 for pt, 4 with photons;
         /// 1 for pt under --time).
         #[arg(long)]
@@ -153,6 +157,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             passes,
             paths,
             max_bounces,
+            min_bounces,
             spp,
             time,
             seed,
@@ -190,6 +195,21 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 return Err(Failure(
                     2,
                     format!("--max-bounces: expected at most 127, found {max_bounces}"),
+                ));
+            }
+            if min_bounces == 0 || min_bounces > max_bounces {
+                return Err(Failure(
+                    2,
+                    format!(
+                        "--min-bounces: expected an integer in 1..={max_bounces} (--max-bounces), found {min_bounces}"
+                    ),
+                ));
+            }
+            if min_bounces > 1 && paths != Paths::Medium {
+                return Err(Failure(
+                    2,
+                    "--min-bounces: only with --paths medium (paths with surface vertices are not counted by length)"
+                        .into(),
                 ));
             }
             let pass_budget = match (passes, time) {
@@ -231,7 +251,17 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let flag = stop.clone();
             let _ = ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::Relaxed));
             let settings = RenderSettings {
-                pt: PtConfig::new(class, max_bounces),
+                pt: PtConfig {
+                    filter: if min_bounces > 1 {
+                        PathFilter {
+                            all_medium: LengthSet::range(min_bounces, max_bounces),
+                            other: false,
+                        }
+                    } else {
+                        PathFilter::ALL
+                    },
+                    ..PtConfig::new(class, max_bounces)
+                },
                 method,
                 spp,
                 passes: pass_budget,
@@ -330,10 +360,17 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     }
                 }
             }
-            println!(
-                "paths:      {} (at most {max_bounces} scattering vertices)",
-                class.name()
-            );
+            if min_bounces > 1 {
+                println!(
+                    "paths:      {} ({min_bounces} to {max_bounces} scattering vertices)",
+                    class.name()
+                );
+            } else {
+                println!(
+                    "paths:      {} (at most {max_bounces} scattering vertices)",
+                    class.name()
+                );
+            }
             println!("resolution: {}x{}", cam.width, cam.height);
             println!(
                 "samples:    {} spp in {} pass{} ({} camera samples), seed {seed}",

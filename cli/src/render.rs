@@ -155,7 +155,9 @@ fn photon_rng(seed: u64, pass: u64, path: u64) -> Rng {
 pub fn coverage(settings: &RenderSettings) -> LengthSet {
     match &settings.method {
         Method::Pt => LengthSet::EMPTY,
-        Method::Photons { set, .. } => set.coverage(settings.pt.class, settings.pt.max_bounces),
+        Method::Photons { set, .. } => set
+            .coverage(settings.pt.class, settings.pt.max_bounces)
+            .intersect(settings.pt.filter.all_medium),
     }
 }
 
@@ -272,8 +274,8 @@ fn render_in_pool(
     let mut pt_cfg = settings.pt;
     if !stats.coverage.is_empty() {
         pt_cfg.filter = PathFilter {
-            all_medium: stats.coverage.complement(),
-            other: true,
+            all_medium: stats.coverage.complement().intersect(settings.pt.filter.all_medium),
+            other: settings.pt.filter.other,
         };
     }
     let run_pt = !(only && set.is_some());

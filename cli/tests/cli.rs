@@ -128,6 +128,19 @@ fn bad_arguments_exit_2() {
         &["render", "--only"],
         &["render", "--passes", "0"],
         &["render", "--max-bounces", "500"],
+        &["render", "--min-bounces", "0"],
+        &["render", "--min-bounces", "3", "--paths", "all"],
+        &[
+            "render",
+            "--paths",
+            "medium",
+            "--min-bounces",
+            "7",
+            "--max-bounces",
+            "6",
+        ],
+        &["render", "--estimator", "toroids:2,2"],
+        &["render", "--estimator", "toroids:1,8"],
     ] {
         let out = psurf(args, &dir);
         assert_eq!(
@@ -202,6 +215,79 @@ fn photon_estimators_render_and_report_the_split() {
         );
         assert!(img.mean() > 0.0, "{est}: black image");
     }
+}
+
+/// The image mean and its standard error from a `--report` CSV's last line.
+fn report_mean(dir: &Path, csv: &str) -> (f64, f64) {
+    let text = std::fs::read_to_string(dir.join(csv)).unwrap();
+    let last: Vec<f64> = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .skip(5)
+        .take(2)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    (last[0], last[1])
+}
+
+#[test]
+fn min_bounces_splits_the_medium_paths_by_length() {
+    // Paths of 1-2 and of 3-5 scattering vertices add up to those of 1-5,
+    // for the path tracer and for a photon estimator that computes lengths
+    // 3-5 only (--only), within 4 standard errors.
+    let dir = temp_dir("min-bounces");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    let run = |extra: &[&str], csv: &str| {
+        let mut args = vec![
+            "render",
+            "tiny.json",
+            "--paths",
+            "medium",
+            "--passes",
+            "24",
+            "--seed",
+            "3",
+        ];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--report", csv, "--out", "m.exr", "--no-png"]);
+        let out = psurf(&args, &dir);
+        assert!(
+            out.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        report_mean(&dir, csv)
+    };
+    let all = run(&["--max-bounces", "5", "--spp", "8"], "all.csv");
+    let low = run(&["--max-bounces", "2", "--spp", "8"], "low.csv");
+    let high = run(&["--min-bounces", "3", "--max-bounces", "5", "--spp", "8"], "high.csv");
+    let photons = run(
+        &[
+            "--min-bounces",
+            "3",
+            "--max-bounces",
+            "5",
+            "--estimator",
+            "planes",
+            "--only",
+            "--photons",
+            "400",
+            "--spp",
+            "2",
+        ],
+        "photons.csv",
+    );
+    for (what, (m, se)) in [("pt", high), ("planes --only", photons)] {
+        let (sum, sum_se) = (low.0 + m, (low.1 * low.1 + se * se).sqrt());
+        let z = (sum - all.0) / (sum_se * sum_se + all.1 * all.1).sqrt();
+        assert!(
+            z.abs() < 4.0,
+            "{what}: lengths 1-2 ({low:?}) + 3-5 ({m}, {se}) = {sum} vs 1-5 {all:?}: z = {z}"
+        );
+    }
+    assert!(high.0 > 10.0 * high.1, "lengths 3-5 carry no signal: {high:?}");
 }
 
 #[test]
