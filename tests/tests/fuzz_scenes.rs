@@ -1,0 +1,309 @@
+//! Fuzzing the scene loader and the OBJ path with structured mutations.
+//!
+//! Starting from the built-in scenes, a mesh scene and its OBJ file, each
+//! case applies a few random mutations (numbers replaced by extreme values,
+//! NaN, infinities and huge integers; spans deleted, duplicated or truncated;
+//! keys and values swapped for other ones; random bytes inserted) to the
+//! scene text or to the OBJ text, and loads it. The loader must never panic:
+//! it returns a scene or an error naming the file. Every tenth scene that
+//! loads is rendered at 4×4 pixels with the path tracer and with photon
+//! planes, and must give finite pixels.
+//!
+//! Runs for `PSURF_FUZZ_SECS` seconds (default 3; CI runs 60 in a separate
+//! step) and prints the number of executions; `PSURF_FUZZ_SEED` picks the
+//! seed (default 1). A failure prints the seed, the case number and the text.
+
+use psurf::render::{RenderSettings, render};
+use psurf::scene_file::{BUILTIN, load_str};
+use psurf_core::estimator::Combine;
+use psurf_core::pt::{PathClass, PtConfig};
+use psurf_core::rng::Rng;
+use psurf_tests::photon_settings;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+const MESH_SCENE: &str = r#"{
+  "camera": {"position": [0, 1, 3], "look_at": [0, 1, 0], "up": [0, 1, 0], "fov_deg": 50, "resolution": [8, 6]},
+  "medium": {"sigma_s": [0.3, 0.4, 0.5], "sigma_a": 0.05, "phase": {"type": "hg", "g": 0.4},
+             "bounds": {"min": [-2, -1, -2], "max": [2, 3, 2]}},
+  "lights": [{"type": "quad", "corner": [-0.3, 2, -0.3], "edge_u": [0.6, 0, 0], "edge_v": [0, 0, 0.6], "radiance": 4},
+             {"type": "mesh", "file": "m.obj", "radiance": [1, 2, 3]}],
+  "surfaces": [{"type": "mesh", "file": "m.obj", "albedo": 0.5},
+               {"type": "sphere", "center": [0.5, 0.5, 0], "radius": 0.3, "albedo": [0.2, 0.4, 0.8]}]
+}"#;
+
+const OBJ: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0.5\nvn 0 0 1\nf 1 2 3\nf 2 4 3\nf 1//1 2//1 4//1\n";
+
+const EXTREMES: &[&str] = &[
+    "0",
+    "-0",
+    "-1",
+    "1e38",
+    "-1e38",
+    "1e-45",
+    "1e400",
+    "-1e400",
+    "NaN",
+    "Infinity",
+    "-Infinity",
+    "4294967296",
+    "-4294967296",
+    "18446744073709551616",
+    "0.5",
+    "1e6",
+    "1e-6",
+    "\"x\"",
+    "[]",
+    "{}",
+    "null",
+    "true",
+    "[1]",
+    "[1, 2]",
+    "[0, 0, 0]",
+    "[1e30, 1e30, 1e30]",
+    "[1, 2, 3, 4]",
+];
+
+const KEYS: &[&str] = &[
+    "camera",
+    "medium",
+    "lights",
+    "surfaces",
+    "type",
+    "position",
+    "radius",
+    "file",
+    "resolution",
+    "g",
+    "phase",
+    "sigma_s",
+    "sigma_a",
+    "bounds",
+    "corner",
+    "edge_u",
+    "edge_v",
+    "radiance",
+    "albedo",
+    "intensity",
+    "angle_deg",
+    "direction",
+    "center",
+    "min",
+    "max",
+    "version",
+    "fov_deg",
+    "up",
+    "look_at",
+];
+
+const TYPES: &[&str] = &[
+    "quad",
+    "sphere",
+    "mesh",
+    "point",
+    "spot",
+    "hg",
+    "isotropic",
+    "triangle",
+    "box",
+    "",
+];
+
+/// Byte offsets of the number tokens of `s`.
+fn numbers(s: &str) -> Vec<(usize, usize)> {
+    let b = s.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        if b[i].is_ascii_digit() || (b[i] == b'-' && i + 1 < b.len() && b[i + 1].is_ascii_digit()) {
+            let start = i;
+            i += 1;
+            while i < b.len() && (b[i].is_ascii_digit() || matches!(b[i], b'.' | b'e' | b'E' | b'-' | b'+')) {
+                i += 1;
+            }
+            out.push((start, i));
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+fn pick<'a>(rng: &mut Rng, xs: &[&'a str]) -> &'a str {
+    xs[(rng.next_u32() as usize) % xs.len()]
+}
+
+/// A char boundary at or before `i`.
+fn floor_boundary(s: &str, mut i: usize) -> usize {
+    i = i.min(s.len());
+    while !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+fn mutate(rng: &mut Rng, text: &str, obj: bool) -> String {
+    let mut s = text.to_owned();
+    let steps = 1 + rng.next_u32() % 3;
+    for _ in 0..steps {
+        let len = s.len().max(1);
+        let at = floor_boundary(&s, (rng.next_u32() as usize) % len);
+        match rng.next_u32() % 8 {
+            0..=2 => {
+                let nums = numbers(&s);
+                if nums.is_empty() {
+                    continue;
+                }
+                let (a, b) = nums[(rng.next_u32() as usize) % nums.len()];
+                let v = if obj {
+                    // OBJ numbers: extremes and out-of-range indices.
+                    pick(
+                        rng,
+                        &["0", "-1", "-7", "99", "1e38", "nan", "inf", "4294967296", "1e-45", "x"],
+                    )
+                } else {
+                    pick(rng, EXTREMES)
+                };
+                s.replace_range(a..b, v);
+            }
+            3 => {
+                let end = floor_boundary(&s, at + (rng.next_u32() as usize) % 40);
+                s.replace_range(at..end, "");
+            }
+            4 => {
+                let end = floor_boundary(&s, at + (rng.next_u32() as usize) % 60);
+                let span = s[at..end].to_owned();
+                s.insert_str(at, &span);
+            }
+            5 => s.truncate(at),
+            6 if !obj => {
+                // Swap a quoted word for a key or a type name.
+                let words: Vec<(usize, usize)> = s
+                    .match_indices('"')
+                    .map(|(i, _)| i)
+                    .collect::<Vec<_>>()
+                    .chunks(2)
+                    .filter(|c| c.len() == 2)
+                    .map(|c| (c[0] + 1, c[1]))
+                    .collect();
+                if words.is_empty() {
+                    continue;
+                }
+                let (a, b) = words[(rng.next_u32() as usize) % words.len()];
+                let w = if rng.next_u32() % 2 == 0 {
+                    pick(rng, KEYS)
+                } else {
+                    pick(rng, TYPES)
+                };
+                s.replace_range(a..b, w);
+            }
+            6 => {
+                let line = pick(
+                    rng,
+                    &[
+                        "f 1 2",
+                        "f 1 2 3 4 5",
+                        "f 0 0 0",
+                        "v 1",
+                        "vn",
+                        "f -1 -2 -3",
+                        "o x",
+                        "mtllib nope.mtl",
+                    ],
+                );
+                s.insert_str(at, &format!("\n{line}\n"));
+            }
+            _ => {
+                let bytes: String = (0..1 + rng.next_u32() % 4)
+                    .map(|_| {
+                        pick(
+                            rng,
+                            &["{", "}", "[", "]", ",", ":", "\"", "\\", "\u{0}", "é", "\n", "/*", "//"],
+                        )
+                    })
+                    .collect();
+                s.insert_str(at, &bytes);
+            }
+        }
+    }
+    s
+}
+
+/// Renders a loaded scene at 4×4 with pt and with planes; every pixel must be finite.
+fn render_small(loaded: &mut psurf::scene_file::LoadedScene) -> Result<(), String> {
+    loaded.scene.camera.width = 4;
+    loaded.scene.camera.height = 4;
+    let pt = PtConfig::new(PathClass::All, 4);
+    for settings in [
+        RenderSettings::pt(pt, 1, 0),
+        photon_settings(PtConfig::new(PathClass::Medium, 4), "planes", Combine::Mis, 20, 1),
+    ] {
+        let (img, _) = render(loaded, &settings)?;
+        if let Some(p) = img.pixels.iter().flatten().find(|v| !v.is_finite()) {
+            return Err(format!("non-finite pixel {p}"));
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn scene_loader_and_obj_survive_mutations() {
+    let secs: f64 = std::env::var("PSURF_FUZZ_SECS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(3.0);
+    let seed: u64 = std::env::var("PSURF_FUZZ_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    let dir = std::env::temp_dir().join(format!("psurf-fuzz-{}-{seed}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut seeds: Vec<&str> = BUILTIN.iter().map(|b| b.2).collect();
+    seeds.push(MESH_SCENE);
+    let mut rng = Rng::new(seed, 0);
+    let start = Instant::now();
+    let budget = Duration::from_secs_f64(secs);
+    let (mut cases, mut loaded_ok, mut rendered) = (0u64, 0u64, 0u64);
+    while start.elapsed() < budget {
+        cases += 1;
+        let base = seeds[(rng.next_u32() as usize) % seeds.len()];
+        let mutate_obj = base == MESH_SCENE && rng.next_u32() % 2 == 0;
+        let (scene_text, obj_text) = if mutate_obj {
+            (base.to_owned(), mutate(&mut rng, OBJ, true))
+        } else {
+            (mutate(&mut rng, base, false), OBJ.to_owned())
+        };
+        std::fs::write(dir.join("m.obj"), &obj_text).unwrap();
+        let what = || format!("seed {seed}, case {cases}:\n--- scene\n{scene_text}\n--- obj\n{obj_text}");
+        let result = catch_unwind(AssertUnwindSafe(|| load_str("fuzz.json", &scene_text, &dir)));
+        let loaded = match result {
+            Err(_) => panic!("the loader panicked: {}", what()),
+            Ok(Err(e)) => {
+                let msg = e.to_string();
+                assert!(
+                    msg.contains("fuzz.json") || msg.contains("m.obj"),
+                    "error does not name the file: {msg}\n{}",
+                    what()
+                );
+                continue;
+            }
+            Ok(Ok(l)) => l,
+        };
+        loaded_ok += 1;
+        if loaded_ok % 10 == 1 {
+            let mut loaded = loaded;
+            match catch_unwind(AssertUnwindSafe(|| render_small(&mut loaded))) {
+                Err(_) => panic!("rendering panicked: {}", what()),
+                Ok(Err(e)) => panic!("rendering failed ({e}): {}", what()),
+                Ok(Ok(())) => rendered += 1,
+            }
+        }
+    }
+    eprintln!(
+        "fuzz: {cases} cases in {:.1} s ({loaded_ok} loaded, {rendered} rendered), seed {seed}",
+        start.elapsed().as_secs_f64()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(cases > 100);
+}
