@@ -20,7 +20,6 @@ use psurf_core::pt::{PathClass, PtConfig};
 use psurf_core::rng::Rng;
 use psurf_tests::photon_settings;
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::path::Path;
 use std::time::{Duration, Instant};
 
 const MESH_SCENE: &str = r#"{
@@ -191,7 +190,7 @@ fn mutate(rng: &mut Rng, text: &str, obj: bool) -> String {
                     continue;
                 }
                 let (a, b) = words[(rng.next_u32() as usize) % words.len()];
-                let w = if rng.next_u32() % 2 == 0 {
+                let w = if rng.next_u32().is_multiple_of(2) {
                     pick(rng, KEYS)
                 } else {
                     pick(rng, TYPES)
@@ -268,7 +267,7 @@ fn scene_loader_and_obj_survive_mutations() {
     while start.elapsed() < budget {
         cases += 1;
         let base = seeds[(rng.next_u32() as usize) % seeds.len()];
-        let mutate_obj = base == MESH_SCENE && rng.next_u32() % 2 == 0;
+        let mutate_obj = base == MESH_SCENE && rng.next_u32().is_multiple_of(2);
         let (scene_text, obj_text) = if mutate_obj {
             (base.to_owned(), mutate(&mut rng, OBJ, true))
         } else {
