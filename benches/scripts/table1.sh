@@ -8,16 +8,23 @@
 #
 #   benches/scripts/table1.sh [OUT_DIR]
 #
-# Environment: RES (default 64), THREADS (2), PHOTONS (10000), EQUAL_TIME
-# (seconds per set, 20), REF_TIME (seconds of the reference, 300), MIN (3), MAX (6).
+# The reference's own error is measured with a second, independent pt render
+# of half its time (relMSE(ref2, ref) = e_ref + 2 e_ref for errors ∝ 1/time),
+# and each relMSE is reported as measured and with e_ref subtracted.
+#
+# Environment: RES (default 64), THREADS (2), PHOTONS (photon paths for the
+# equal-count timing, 10000), PASS_PHOTONS (per pass in the equal-time runs,
+# 2000), EQUAL_TIME (seconds per set, 5), REF_TIME (seconds of the reference,
+# 240), MIN (3), MAX (6).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=${1:-target/table1}
 res=${RES:-64}
 threads=${THREADS:-2}
 photons=${PHOTONS:-10000}
-equal_time=${EQUAL_TIME:-20}
-ref_time=${REF_TIME:-300}
+pass_photons=${PASS_PHOTONS:-2000}
+equal_time=${EQUAL_TIME:-5}
+ref_time=${REF_TIME:-240}
 min=${MIN:-3}
 max=${MAX:-6}
 mkdir -p "$out"
@@ -33,20 +40,28 @@ if [ ! -f "$out/reference.exr" ]; then
     --out "$out/reference.exr" --report "$out/reference.csv" >"$out/reference.txt"
 fi
 
+if [ ! -f "$out/reference2.csv" ]; then
+  echo "reference error: a second pt render for $((ref_time / 2)) s" >&2
+  "$psurf" render "$out/scene.json" "${common[@]}" --time "$((ref_time / 2))" --spp 64 --seed 98 \
+    --reference "$out/reference.exr" --out "$out/reference2.exr" --report "$out/reference2.csv" >"$out/reference2.txt"
+fi
+ref_err=$(tail -n1 "$out/reference2.csv" | cut -d, -f8 | awk '{printf "%.3e", $1 / 3}')
+echo "reference relMSE (estimated): $ref_err" >&2
+
 field() { # the value after "KEY" in a render's printed summary
   grep -m1 "^$1" "$2" | sed "s/^$1 *//"
 }
 
-printf '| set | time at %s photons (s) | relMSE at %s s | passes at %s s |\n|---|---|---|---|\n' \
-  "$photons" "$equal_time" "$equal_time"
+printf '| set | time at %s photons (s) | relMSE at %s s | minus reference error %s | passes |\n|---|---|---|---|---|\n' \
+  "$photons" "$equal_time" "$ref_err"
 for est in pt "${sets[@]}"; do
   tag=$(echo "$est" | tr ':,+' '__p')
   if [ "$est" = pt ]; then
     t_eq="—"
     photon_args=()
   else
-    photon_args=(--estimator "$est" --only --photons "$photons")
-    "$psurf" render "$out/scene.json" "${common[@]}" "${photon_args[@]}" --passes 1 --spp 4 --seed 1 \
+    photon_args=(--estimator "$est" --only --photons "$pass_photons")
+    "$psurf" render "$out/scene.json" "${common[@]}" --estimator "$est" --only --photons "$photons" --passes 1 --spp 4 --seed 1 \
       --out "$out/$tag-eq.exr" >"$out/$tag-eq.txt"
     t_eq=$(field "time:" "$out/$tag-eq.txt" | awk '{print $1}')
   fi
@@ -55,5 +70,6 @@ for est in pt "${sets[@]}"; do
   last=$(tail -n1 "$out/$tag.csv")
   passes=$(echo "$last" | cut -d, -f1)
   relmse=$(echo "$last" | cut -d, -f8)
-  printf '| %s | %s | %s | %s |\n' "$est" "$t_eq" "$relmse" "$passes"
+  net=$(awk -v a="$relmse" -v b="$ref_err" 'BEGIN {printf "%.3e", a - b}')
+  printf '| %s | %s | %s | %s | %s |\n' "$est" "$t_eq" "$relmse" "$net" "$passes"
 done
