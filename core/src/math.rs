@@ -142,7 +142,7 @@ pub fn sqrt64(x: f64) -> f64 {
     libm::sqrt(x)
 }
 
-/// Σ c[k] xᵏ and its derivative (Horner).
+/// Σ c_k xᵏ and its derivative (Horner).
 #[inline]
 fn poly_eval(c: &[f64], x: f64) -> (f64, f64) {
     let mut f = 0.0;
@@ -154,20 +154,20 @@ fn poly_eval(c: &[f64], x: f64) -> (f64, f64) {
     (f, df)
 }
 
-/// Σ |c[k]| |x|ᵏ: the size of the terms, the scale of `poly_eval`'s rounding error.
+/// Σ |c_k| |x|ᵏ: the size of the terms, the scale of `poly_eval`'s rounding error.
 #[inline]
 fn poly_magnitude(c: &[f64], x: f64) -> f64 {
     c.iter().rev().fold(0.0, |m, &ck| m * x.abs() + ck.abs())
 }
 
-/// A polynomial value this small relative to [`poly_magnitude`] at a
+/// A polynomial value this small relative to Σ |c_k| |x|ᵏ at a
 /// stationary point counts as zero: the curve touches the axis there (a
 /// double root, e.g. a ray tangent to a surface): 64 times the unit
 /// roundoff, a few times the rounding error of Horner's scheme for degree 4.
 /// Callers must still check such a root against their geometry.
 pub const POLY_TOUCH_TOL: f64 = 64.0 * f64::EPSILON;
 
-/// The real roots of Σ c[k] xᵏ (degree at most 4) in the open interval
+/// The real roots of Σ c_k xᵏ (coefficients `c`, degree at most 4) in the open interval
 /// `(lo, hi)` (finite), in ascending order, written to `out`; returns how
 /// many.
 ///

@@ -116,7 +116,11 @@ pub fn render_passes_with(scene: &LoadedScene, settings: &RenderSettings, passes
                 passes: Passes::Count(1),
                 ..settings.clone()
             };
-            render(scene, &s).expect("render").0
+            let img = render(scene, &s).expect("render").0;
+            if let Some(p) = img.pixels.iter().flatten().find(|v| !v.is_finite()) {
+                panic!("seed {}: non-finite pixel value {p}", s.seed);
+            }
+            img
         })
         .collect();
     stats_of(&images)

@@ -60,15 +60,23 @@ fn surfaces_match_path_tracer_fog_point() {
         &[
             SINGLE[0],
             SINGLE[1],
+            SINGLE[2],
             SINGLE[3],
             SINGLE[4],
+            TABLE1[0],
+            TABLE1[1],
             TABLE1[2],
+            ("toroids", Combine::Mis),
             ("toroids:1,3", Combine::Mis),
         ],
         41,
     );
 }
 
+/// Disks and hyperboloids are left out at g = 0.8: at this budget their
+/// relMSE is dominated by rare large values (disks evaluate the phase
+/// function at x_1 instead of sampling it, estimators.md §3.4), so the
+/// convergence check fails on some seeds.
 #[test]
 fn surfaces_match_path_tracer_forward_scattering() {
     let setup = Setup {
