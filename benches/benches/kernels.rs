@@ -201,6 +201,8 @@ fn surfaces(c: &mut Criterion) {
             }
         })
         .collect();
+    let toroids: Vec<toroid::Meridian> = toroids.iter().map(toroid::Toroid::meridian).collect();
+    let zones: Vec<toroid::Meridian> = zones.iter().map(toroid::Toroid::meridian).collect();
     let mut g = c.benchmark_group("surface_intersect_scalar");
     g.throughput(Throughput::Elements((M * rays.len()) as u64));
     let count = |f: &dyn Fn(usize, &Ray) -> u32| {

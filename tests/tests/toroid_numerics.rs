@@ -384,7 +384,7 @@ fn toroid_intersections_match_f64_roots() {
                 let (o32, d32) = (o.as_vec3(), d.as_vec3());
                 let (o, d) = (o32.as_dvec3(), d32.as_dvec3());
                 let (s_min, s_max) = (0.0f32, (4.0 * scale) as f32);
-                let got: Vec<ToroidHit> = toroid::intersect(&t, o32, d32, s_min, s_max)
+                let got: Vec<ToroidHit> = toroid::intersect(&t.meridian(), o32, d32, s_min, s_max)
                     .into_iter()
                     .flatten()
                     .collect();

@@ -36,6 +36,7 @@ use crate::photon::VertexKind;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
+use glam::DVec3;
 
 /// Hits with J at or below this times the product of the two spin radii
 /// |a_i × (y_0* - x_i)| |a_j* × (y_0* - x_j*)| are dropped: grazing hits,
@@ -104,15 +105,103 @@ pub struct ToroidHit {
     pub sin: f32,
 }
 
-/// The crossings of `o + s d`, s ∈ (s_min, s_max), with the toroid, each
-/// with the circle point that reaches it (up to four).
+/// The ray-independent part of a toroid's intersection, in f64 (see
+/// [`intersect`]): the pivot and axis, the meridian ellipse's centre
+/// (H0, R0) and matrix M in units of L = the surface's largest distance from
+/// the pivot, and how the ellipse is solved.
+#[derive(Clone, Copy, Debug)]
+pub struct Meridian {
+    pivot: DVec3,
+    axis: DVec3,
+    /// L.
+    l: f64,
+    /// H0 / L.
+    h0: f64,
+    /// R0 / L².
+    r0: f64,
+    form: Form,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Form {
+    /// A proper ellipse: M = [[h1, h2], [r1, r2]] (in units of L and L²).
+    Ellipse {
+        h1: f64,
+        h2: f64,
+        r1: f64,
+        r2: f64,
+        det: f64,
+    },
+    /// A segment τ k, τ ∈ [-1, 1], reached from the circle point τ m ± (1 - τ²)^½ m⊥.
+    Segment { m: [f64; 2], k: [f64; 2] },
+    /// Nothing to hit (a degenerate or non-finite toroid).
+    Empty,
+}
+
+impl Toroid {
+    /// The meridian the intersection solves against (computed once per toroid).
+    pub fn meridian(&self) -> Meridian {
+        let (pivot, axis) = (self.pivot.as_dvec3(), self.axis.as_dvec3());
+        // Differences in f64, after the conversion: the inputs are exact there.
+        let cc = self.center.as_dvec3() - pivot;
+        let (e1, e2, r) = (self.e1.as_dvec3(), self.e2.as_dvec3(), self.radius as f64);
+        let (h1, h2) = (r * e1.dot(axis), r * e2.dot(axis));
+        let (r1, r2) = (2.0 * r * cc.dot(e1), 2.0 * r * cc.dot(e2));
+        let r0 = cc.length_squared() + r * r;
+        let r_max = r0 + sqrt64(r1 * r1 + r2 * r2);
+        let mut m = Meridian {
+            pivot,
+            axis,
+            l: sqrt64(r_max),
+            h0: 0.0,
+            r0: 1.0,
+            form: Form::Empty,
+        };
+        if !(r_max > 0.0 && r_max.is_finite()) {
+            return m;
+        }
+        let (il, il2) = (1.0 / m.l, 1.0 / r_max);
+        m.h0 = cc.dot(axis) * il;
+        m.r0 = r0 * il2;
+        let (h1, h2, r1, r2) = (h1 * il, h2 * il, r1 * il2, r2 * il2);
+        let det = h1 * r2 - h2 * r1;
+        let fro2 = h1 * h1 + h2 * h2 + r1 * r1 + r2 * r2;
+        m.form = if !self.zone && det.abs() > TOROID_RANK_TOL * fro2 {
+            Form::Ellipse { h1, h2, r1, r2, det }
+        } else {
+            // Rank 1: M ≈ k mᵀ with m the top eigenvector of MᵀM.
+            let (ma, mb, mc) = (h1 * h1 + r1 * r1, h1 * h2 + r1 * r2, h2 * h2 + r2 * r2);
+            let lam = 0.5 * (ma + mc) + sqrt64(0.25 * (ma - mc) * (ma - mc) + mb * mb);
+            let (va, vb) = ([mb, lam - ma], [lam - mc, mb]);
+            let v = if va[0] * va[0] + va[1] * va[1] >= vb[0] * vb[0] + vb[1] * vb[1] {
+                va
+            } else {
+                vb
+            };
+            let vn = sqrt64(v[0] * v[0] + v[1] * v[1]);
+            if !(vn > 0.0 && lam > 0.0) {
+                return m;
+            }
+            let mv = [v[0] / vn, v[1] / vn];
+            Form::Segment {
+                m: mv,
+                k: [h1 * mv[0] + h2 * mv[1], r1 * mv[0] + r2 * mv[1]],
+            }
+        };
+        m
+    }
+}
+
+/// The crossings of `o + s d`, s ∈ (s_min, s_max), with the toroid whose
+/// [`Meridian`] is `t`, each with the circle point that reaches it (up to four).
 ///
 /// A point p lies on the surface iff some circle point C(β) has the same
 /// height h = (· - x_i)·a and squared distance R = |· - x_i|² from the pivot.
 /// Both are affine in (cos β, sin β): (h - H0, R - R0) = M (cos β, sin β)
 /// with M = [[H1, H2], [R1, R2]], so the meridian is an ellipse in the (h, R)
 /// plane. Along the ray, taken from its point q nearest the pivot, h is
-/// linear and R = |q|² + s² quadratic in s; eliminating β gives the quartic
+/// linear and R = |q|² + s² quadratic in s (a ray with |q| > L misses at
+/// once); eliminating β gives the quartic
 /// F(s) = |adj(M) (h - H0, R - R0)|² - det(M)², whose leading coefficient is
 /// H1² + H2² (it drops when a_i ∥ a_j, and then the next one carries the
 /// roots). All of this is formed in f64 from the f32 inputs (the constant
@@ -132,121 +221,88 @@ pub struct ToroidHit {
 /// the pivot and cos = J over the product of the two spin radii. Tangent rays
 /// give a double root, reported once (and then dropped by [`TOROID_MIN_SIN`]).
 #[inline]
-pub fn intersect(t: &Toroid, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Option<ToroidHit>; 4] {
+pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Option<ToroidHit>; 4] {
     let mut out = [None; 4];
-    let v64 = |v: Vec3| [v.x as f64, v.y as f64, v.z as f64];
-    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    let (pv, a, d64) = (v64(t.pivot), v64(t.axis), v64(d));
-    let o64 = v64(o);
-    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    let op = sub(o64, pv);
-    let dd = dot(d64, d64);
-    let s_c = -dot(op, d64) / dd;
-    let q = [op[0] + s_c * d64[0], op[1] + s_c * d64[1], op[2] + s_c * d64[2]];
-    let cc = sub(v64(t.center), pv);
-    let (e1, e2, r) = (v64(t.e1), v64(t.e2), t.radius as f64);
-    let h0 = dot(cc, a);
-    let (h1, h2) = (r * dot(e1, a), r * dot(e2, a));
-    let r0 = dot(cc, cc) + r * r;
-    let (r1, r2) = (2.0 * r * dot(cc, e1), 2.0 * r * dot(cc, e2));
-    let r_max = r0 + sqrt64(r1 * r1 + r2 * r2);
-    if !(r_max > 0.0 && r_max.is_finite()) {
+    let d64 = d.as_dvec3();
+    let dn = d64.length();
+    let op = o.as_dvec3() - t.pivot;
+    let s_c = -op.dot(d64) / (dn * dn);
+    let q = (op + d64 * s_c) / t.l;
+    let v0 = q.length_squared() - t.r0;
+    if matches!(t.form, Form::Empty) || q.length_squared() > 1.0 {
         return out;
     }
-    // Normalize lengths by L = the largest distance of the surface from the
-    // pivot, so that every root lies in [-1, 1] (R = |q|² + s² ≤ L²).
-    let l = sqrt64(r_max);
-    let (il, il2) = (1.0 / l, 1.0 / r_max);
-    let (h0, h1, h2) = (h0 * il, h1 * il, h2 * il);
-    let (r0, r1, r2) = (r0 * il2, r1 * il2, r2 * il2);
-    let dn = sqrt64(dd);
-    let da = dot(d64, a) / dn;
-    let u0 = dot(q, a) * il - h0;
-    let v0 = dot(q, q) * il2 - r0;
+    let da = d64.dot(t.axis) / dn;
+    let u0 = q.dot(t.axis) - t.h0;
     // Along the ray, with x = (s - s_c)|d|/L: h - H0 = u0 + da x, R - R0 = v0 + x².
-    let lo = ((s_min as f64 - s_c) * dn * il).max(-1.0 - 1e-9);
-    let hi = ((s_max as f64 - s_c) * dn * il).min(1.0 + 1e-9);
+    let lo = ((s_min as f64 - s_c) * dn / t.l).max(-1.0 - 1e-9);
+    let hi = ((s_max as f64 - s_c) * dn / t.l).min(1.0 + 1e-9);
     if !(lo < hi) {
         return out;
     }
-    let to_s = |x: f64| (s_c + x * l / dn) as f32;
     let mut n = 0;
-    let mut emit = |x: f64, cb: f64, sb: f64, n: &mut usize| {
-        let s = to_s(x);
-        if s > s_min && s < s_max && *n < 4 {
-            out[*n] = Some(ToroidHit {
+    let mut emit = |x: f64, cb: f64, sb: f64| {
+        let s = (s_c + x * t.l / dn) as f32;
+        if s > s_min && s < s_max && n < 4 {
+            out[n] = Some(ToroidHit {
                 s,
                 cos: cb as f32,
                 sin: sb as f32,
             });
-            *n += 1;
+            n += 1;
         }
     };
-    let det = h1 * r2 - h2 * r1;
-    let fro2 = h1 * h1 + h2 * h2 + r1 * r1 + r2 * r2;
-    if !t.zone && det.abs() > TOROID_RANK_TOL * fro2 {
-        // P1 = R2 U - H2 V, P2 = H1 V - R1 U; each p0 + p1 s + p2 s².
-        let p = [r2 * u0 - h2 * v0, r2 * da, -h2];
-        let w = [h1 * v0 - r1 * u0, -r1 * da, h1];
-        let c = [
-            p[0] * p[0] + w[0] * w[0] - det * det,
-            2.0 * (p[0] * p[1] + w[0] * w[1]),
-            p[1] * p[1] + 2.0 * p[0] * p[2] + w[1] * w[1] + 2.0 * w[0] * w[2],
-            2.0 * (p[1] * p[2] + w[1] * w[2]),
-            p[2] * p[2] + w[2] * w[2],
-        ];
-        let mut roots = [0.0f64; 4];
-        let count = poly_roots_in(&c, lo, hi, &mut roots);
-        for &x in &roots[..count] {
-            let cb = (p[0] + x * (p[1] + x * p[2])) / det;
-            let sb = (w[0] + x * (w[1] + x * w[2])) / det;
-            let norm = sqrt64(cb * cb + sb * sb);
-            if (norm - 1.0).abs() <= TOROID_CIRCLE_TOL {
-                emit(x, cb / norm, sb / norm, &mut n);
+    match t.form {
+        Form::Ellipse { h1, h2, r1, r2, det } => {
+            // P1 = R2 U - H2 V, P2 = H1 V - R1 U; each p0 + p1 x + p2 x².
+            let p = [r2 * u0 - h2 * v0, r2 * da, -h2];
+            let w = [h1 * v0 - r1 * u0, -r1 * da, h1];
+            let c = [
+                p[0] * p[0] + w[0] * w[0] - det * det,
+                2.0 * (p[0] * p[1] + w[0] * w[1]),
+                p[1] * p[1] + 2.0 * p[0] * p[2] + w[1] * w[1] + 2.0 * w[0] * w[2],
+                2.0 * (p[1] * p[2] + w[1] * w[2]),
+                p[2] * p[2] + w[2] * w[2],
+            ];
+            let mut roots = [0.0f64; 4];
+            let count = poly_roots_in(&c, lo, hi, &mut roots);
+            for &x in &roots[..count] {
+                let cb = (p[0] + x * (p[1] + x * p[2])) / det;
+                let sb = (w[0] + x * (w[1] + x * w[2])) / det;
+                let norm = sqrt64(cb * cb + sb * sb);
+                if (norm - 1.0).abs() <= TOROID_CIRCLE_TOL {
+                    emit(x, cb / norm, sb / norm);
+                }
             }
         }
-    } else {
-        // Rank 1: M ≈ k m^T with m the top eigenvector of MᵀM.
-        let (ma, mb, mc) = (h1 * h1 + r1 * r1, h1 * h2 + r1 * r2, h2 * h2 + r2 * r2);
-        let lam = 0.5 * (ma + mc) + sqrt64(0.25 * (ma - mc) * (ma - mc) + mb * mb);
-        let (va, vb) = ([mb, lam - ma], [lam - mc, mb]);
-        let m = if va[0] * va[0] + va[1] * va[1] >= vb[0] * vb[0] + vb[1] * vb[1] {
-            va
-        } else {
-            vb
-        };
-        let mn = sqrt64(m[0] * m[0] + m[1] * m[1]);
-        if !(mn > 0.0 && lam > 0.0) {
-            return out;
-        }
-        let m = [m[0] / mn, m[1] / mn];
-        let k = [h1 * m[0] + h2 * m[1], r1 * m[0] + r2 * m[1]];
-        let k2 = k[0] * k[0] + k[1] * k[1];
-        // k_2 U - k_1 V = 0: qa s² + 2 qb s + qc = 0.
-        let (qa, qb, qc) = (-k[0], 0.5 * k[1] * da, k[1] * u0 - k[0] * v0);
-        let disc = qb * qb - qa * qc;
-        if !(disc >= 0.0) {
-            return out;
-        }
-        let qq = -(qb + sqrt64(disc).copysign(qb));
-        let mut xs = [qq / qa, qc / qq];
-        if xs[0] > xs[1] {
-            xs.swap(0, 1);
-        }
-        for (idx, &x) in xs.iter().enumerate() {
-            if !(x > lo && x < hi) || (idx == 1 && x == xs[0]) {
-                continue;
+        Form::Segment { m, k } => {
+            // k_2 U - k_1 V = 0: qa x² + 2 qb x + qc = 0.
+            let (qa, qb, qc) = (-k[0], 0.5 * k[1] * da, k[1] * u0 - k[0] * v0);
+            let disc = qb * qb - qa * qc;
+            if !(disc >= 0.0) {
+                return out;
             }
-            let (uu, vv) = (u0 + da * x, v0 + x * x);
-            let tau = (uu * k[0] + vv * k[1]) / k2;
-            if !(tau.abs() <= 1.0) {
-                continue;
+            let qq = -(qb + sqrt64(disc).copysign(qb));
+            let mut xs = [qq / qa, qc / qq];
+            if xs[0] > xs[1] {
+                xs.swap(0, 1);
             }
-            let sq = sqrt64(1.0 - tau * tau);
-            for sign in [1.0, -1.0] {
-                emit(x, tau * m[0] - sign * sq * m[1], tau * m[1] + sign * sq * m[0], &mut n);
+            let k2 = k[0] * k[0] + k[1] * k[1];
+            for (idx, &x) in xs.iter().enumerate() {
+                if !(x > lo && x < hi) || (idx == 1 && x == xs[0]) {
+                    continue;
+                }
+                let tau = ((u0 + da * x) * k[0] + (v0 + x * x) * k[1]) / k2;
+                if !(tau.abs() <= 1.0) {
+                    continue;
+                }
+                let sq = sqrt64(1.0 - tau * tau);
+                for sign in [1.0, -1.0] {
+                    emit(x, tau * m[0] - sign * sq * m[1], tau * m[1] + sign * sq * m[0]);
+                }
             }
         }
+        Form::Empty => {}
     }
     out
 }
@@ -263,6 +319,8 @@ pub fn scaled_normal(axis_i: Vec3, xi: Vec3, axis_j: Vec3, xj: Vec3, x0: Vec3) -
 pub struct ToroidPrim {
     /// The surface.
     pub shape: Toroid,
+    /// Its intersection data ([`Toroid::meridian`]).
+    pub meridian: Meridian,
     /// x_j, the inner spin vertex (on the circle's axis).
     pub xj: Vec3,
     /// The inner spin axis a_j (the circle's normal).
@@ -293,7 +351,7 @@ impl Surface for ToroidPrim {
 
     #[inline]
     fn hits(&self, seg: &Segment) -> [Option<ToroidHit>; 4] {
-        intersect(&self.shape, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max)
+        intersect(&self.meridian, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max)
     }
 
     fn shade<G: SceneGeometry + ?Sized>(
@@ -332,26 +390,24 @@ impl Surface for ToroidPrim {
         }
         let verts = ctx.vertices;
         let (m, i, j) = (self.key.vertex as usize, self.i as usize, self.j as usize);
-        let spun = |k: usize| {
-            let w = verts[m - k].dir;
-            if k <= j {
-                outer.apply(inner.apply(w))
+        // The spun directions ω_i* … ω_1*, once for the shadow rays and MIS.
+        let mut dirs = [Vec3::ZERO; mis::MAX_DEPTH + 1];
+        for (k, w) in dirs.iter_mut().enumerate().take(i + 1).skip(1) {
+            let v = verts[m - k].dir;
+            *w = if k <= j {
+                outer.apply(inner.apply(v))
             } else {
-                outer.apply(w)
+                outer.apply(v)
             }
-            .normalize()
-        };
-        let w1 = spun(1);
-        let chain = (2..=i).rev().map(|k| (spun(k), verts[m - k].t_hat));
+            .normalize();
+        }
+        let w1 = dirs[1];
+        let chain = (2..=i).rev().map(|k| (dirs[k], verts[m - k].t_hat));
         if !ctx.reconnect(t.pivot, chain, y0, w1, verts[m - 1].t_hat, rays) {
             return Rgb::ZERO;
         }
         let c = self.weight * (ctx.medium.phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, hit.s);
-        mis::weighted(ctx, self.key, c, y0, d, |z| {
-            for k in 1..=i {
-                z.dirs[k] = spun(k);
-            }
-        })
+        mis::weighted(ctx, self.key, c, y0, d, |z| z.dirs[1..=i].copy_from_slice(&dirs[1..=i]))
     }
 }
 
@@ -399,16 +455,18 @@ pub(super) fn build(b: &Build<'_>, i: usize, j: usize, out: &mut Vec<ToroidPrim>
         let Some(bbox) = clip_bounds(b0.union(&b1), medium) else {
             continue;
         };
+        let shape = Toroid {
+            pivot: xi.pos,
+            axis,
+            center,
+            e1,
+            e2,
+            radius,
+            zone: i == j + 1,
+        };
         out.push(ToroidPrim {
-            shape: Toroid {
-                pivot: xi.pos,
-                axis,
-                center,
-                e1,
-                e2,
-                radius,
-                zone: i == j + 1,
-            },
+            shape,
+            meridian: shape.meridian(),
             xj: xj.pos,
             axis_j,
             cos0,
