@@ -79,19 +79,24 @@ fn random_planes(n: usize, seed: u64) -> Vec<PlanePrim> {
     (0..n).map(|_| psurf_tests::random_plane(&mut rng, 1.0, 1.0)).collect()
 }
 
-fn planes(c: &mut Criterion) {
-    let mut g = c.benchmark_group("plane");
-    let prims = random_planes(N, 3);
-    let hot: Vec<_> = prims.iter().map(PlanePrim::hot).collect();
-    let mut rng = Rng::new(4, 0);
-    let rays: Vec<Ray> = (0..64)
+/// `n` rays from points of the unit cube about the origin, in uniform directions.
+fn unit_cube_rays(rng: &mut Rng, n: usize) -> Vec<Ray> {
+    (0..n)
         .map(|_| {
             Ray::new(
                 Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5,
                 uniform_sphere(rng.uniform2()),
             )
         })
-        .collect();
+        .collect()
+}
+
+fn planes(c: &mut Criterion) {
+    let mut g = c.benchmark_group("plane");
+    let prims = random_planes(N, 3);
+    let hot: Vec<_> = prims.iter().map(PlanePrim::hot).collect();
+    let mut rng = Rng::new(4, 0);
+    let rays = unit_cube_rays(&mut rng, 64);
     g.throughput(Throughput::Elements((N * rays.len()) as u64));
     g.bench_function("intersect_scalar", |b| {
         b.iter(|| {
@@ -143,14 +148,7 @@ fn surfaces(c: &mut Criterion) {
         .map(|_| [uniform_sphere(rng.uniform2()), uniform_sphere(rng.uniform2())])
         .collect();
     let mu: Vec<f32> = (0..M).map(|_| 2.0 * rng.uniform() - 1.0).collect();
-    let rays: Vec<Ray> = (0..64)
-        .map(|_| {
-            Ray::new(
-                Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5,
-                uniform_sphere(rng.uniform2()),
-            )
-        })
-        .collect();
+    let rays = unit_cube_rays(&mut rng, 64);
     let disks: Vec<disk::DiskPrim> = (0..M)
         .map(|i| {
             let [a, w] = dirs[i];

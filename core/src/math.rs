@@ -56,6 +56,43 @@ pub fn safe_sqrt(x: f32) -> f32 {
     sqrt(x.max(0.0))
 }
 
+/// Rotation about a unit axis by the angle with the given cosine and sine (Rodrigues).
+#[derive(Clone, Copy, Debug)]
+pub struct Spin {
+    /// Unit axis.
+    pub axis: Vec3,
+    /// cos Δ.
+    pub cos: f32,
+    /// sin Δ.
+    pub sin: f32,
+}
+
+impl Spin {
+    /// The spin about `axis` that takes the direction of `from`'s part
+    /// perpendicular to the axis to that of `to`'s; `None` if either is on the axis.
+    #[inline]
+    pub fn between(axis: Vec3, from: Vec3, to: Vec3) -> Option<Spin> {
+        let u = from - axis * from.dot(axis);
+        let w = to - axis * to.dot(axis);
+        let norm = u.length() * w.length();
+        if !(norm > 0.0 && norm.is_finite()) {
+            return None;
+        }
+        Some(Spin {
+            axis,
+            cos: u.dot(w) / norm,
+            sin: axis.dot(u.cross(w)) / norm,
+        })
+    }
+
+    /// The rotated vector.
+    #[inline]
+    pub fn apply(&self, v: Vec3) -> Vec3 {
+        let a = self.axis;
+        v * self.cos + a.cross(v) * self.sin + a * (a.dot(v) * (1.0 - self.cos))
+    }
+}
+
 /// `exp(-x)` per channel.
 #[inline]
 pub fn exp_neg(v: Vec3) -> Vec3 {
@@ -125,6 +162,18 @@ pub fn quadratic_roots(a: f32, b: f32, c: f32) -> [f32; 2] {
     }
     let root = sqrt(disc as f32);
     let q = -(b + root.copysign(b));
+    [q / a, c / q]
+}
+
+/// [`quadratic_roots`] in f64: the real roots of `a x² + 2 b x + c = 0` as
+/// `[q / a, c / q]`, q = -(b + sign(b) sqrt(b² - a c)), NaN where there are none.
+#[inline]
+pub fn quadratic_roots64(a: f64, b: f64, c: f64) -> [f64; 2] {
+    let disc = b * b - a * c;
+    if !(disc >= 0.0) {
+        return [f64::NAN; 2];
+    }
+    let q = -(b + sqrt64(disc).copysign(b));
     [q / a, c / q]
 }
 

@@ -79,7 +79,7 @@ fn quartic_roots_match_known_roots() {
         let n = poly_roots_in(&c, -1.5, 1.5, &mut out);
         let mut want = roots.clone();
         want.sort_by(f64::total_cmp);
-        want.dedup_by(|a, b| (*a - *b).abs() < 1e-300);
+        want.dedup();
         let double = trial % 7 == 2 && real >= 2;
         let clustered = trial % 7 == 1 && real >= 2;
         // A double root is reported once, or (rounded coefficients split it)

@@ -152,8 +152,7 @@ impl Surface for CylinderPrim {
             * ctx.camera_transmittance(seg, s)
             * medium.survival_weight(t2 - self.t2_min);
         mis::weighted(ctx, self.key, c, y0, d, |z| {
-            z.dirs[1] = w1;
-            z.lens[1] = self.len1;
+            z.set_last(w1, self.len1);
             z.lens[2] = t2 - self.t2_min;
         })
     }

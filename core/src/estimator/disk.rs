@@ -98,10 +98,7 @@ impl Surface for DiskPrim {
             * (medium.phase.eval(self.axis, w1) * medium.phase.eval(w1, -d) / jac)
             * ctx.camera_transmittance(seg, s)
             * medium.survival_weight(t1);
-        mis::weighted(ctx, self.key, c, y0, d, |z| {
-            z.dirs[1] = w1;
-            z.lens[1] = t1;
-        })
+        mis::weighted(ctx, self.key, c, y0, d, |z| z.set_last(w1, t1))
     }
 }
 

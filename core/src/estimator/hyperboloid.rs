@@ -21,7 +21,7 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::math::{PI, quadratic_roots, safe_sqrt};
+use crate::math::{PI, Spin, quadratic_roots, safe_sqrt};
 use crate::photon::VertexKind;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -137,43 +137,6 @@ pub fn intersect(
     out
 }
 
-/// Rotation about a unit axis by the angle with the given cosine and sine (Rodrigues).
-#[derive(Clone, Copy, Debug)]
-pub struct Spin {
-    /// Unit axis.
-    pub axis: Vec3,
-    /// cos Δ.
-    pub cos: f32,
-    /// sin Δ.
-    pub sin: f32,
-}
-
-impl Spin {
-    /// The spin about `axis` that takes the direction of `from`'s part
-    /// perpendicular to the axis to that of `to`'s; `None` if either is on the axis.
-    #[inline]
-    pub fn between(axis: Vec3, from: Vec3, to: Vec3) -> Option<Spin> {
-        let u = from - axis * from.dot(axis);
-        let w = to - axis * to.dot(axis);
-        let norm = u.length() * w.length();
-        if !(norm > 0.0 && norm.is_finite()) {
-            return None;
-        }
-        Some(Spin {
-            axis,
-            cos: u.dot(w) / norm,
-            sin: axis.dot(u.cross(w)) / norm,
-        })
-    }
-
-    /// The rotated vector.
-    #[inline]
-    pub fn apply(&self, v: Vec3) -> Vec3 {
-        let a = self.axis;
-        v * self.cos + a.cross(v) * self.sin + a * (a.dot(v) * (1.0 - self.cos))
-    }
-}
-
 /// The scaled normal ∂x_0/∂φ_i × ∂x_0/∂t_1 = (a × (x_0 - x_i)) × ω_1 at
 /// the merge vertex `x0` reached along the spun direction `w1`.
 #[inline]
@@ -233,8 +196,7 @@ impl Surface for HyperboloidPrim {
             for k in 2..=i {
                 z.dirs[k] = spin.apply(z.dirs[k]);
             }
-            z.dirs[1] = w1;
-            z.lens[1] = hit.t;
+            z.set_last(w1, hit.t);
         })
     }
 }

@@ -69,6 +69,13 @@ impl PathView {
         z
     }
 
+    /// Sets the last segment (into the merge vertex) to direction `w1` and length `t1`.
+    #[inline]
+    pub fn set_last(&mut self, w1: Vec3, t1: f32) {
+        self.dirs[1] = w1;
+        self.lens[1] = t1;
+    }
+
     /// The vertex x_k = x_0 - Σ_{k' ≤ k} t_k' ω_k', for k < n (a medium
     /// vertex, whose outgoing segment lies wholly in the medium).
     #[inline]

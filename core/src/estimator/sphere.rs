@@ -117,10 +117,7 @@ impl Surface for SpherePrim {
         }
         let phase = &ctx.medium.phase;
         let c = self.weight * (phase.eval(self.w2, w1) * phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, s);
-        mis::weighted(ctx, self.key, c, y0, d, |z| {
-            z.dirs[1] = w1;
-            z.lens[1] = self.radius;
-        })
+        mis::weighted(ctx, self.key, c, y0, d, |z| z.set_last(w1, self.radius))
     }
 }
 

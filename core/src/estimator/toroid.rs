@@ -27,11 +27,10 @@
 //! the planar annulus (a_i ∥ a_j), as the rank-1 case of one formulation.
 
 use super::Build;
-use super::hyperboloid::Spin;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::math::{PI, orthonormal_basis, poly_roots_in, safe_sqrt, sqrt64};
+use crate::math::{PI, Spin, orthonormal_basis, poly_roots_in, quadratic_roots64, safe_sqrt, sqrt64};
 use crate::photon::VertexKind;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -277,13 +276,7 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
         }
         Form::Segment { m, k } => {
             // k_2 U - k_1 V = 0: qa x² + 2 qb x + qc = 0.
-            let (qa, qb, qc) = (-k[0], 0.5 * k[1] * da, k[1] * u0 - k[0] * v0);
-            let disc = qb * qb - qa * qc;
-            if !(disc >= 0.0) {
-                return out;
-            }
-            let qq = -(qb + sqrt64(disc).copysign(qb));
-            let mut xs = [qq / qa, qc / qq];
+            let mut xs = quadratic_roots64(-k[0], 0.5 * k[1] * da, k[1] * u0 - k[0] * v0);
             if xs[0] > xs[1] {
                 xs.swap(0, 1);
             }
