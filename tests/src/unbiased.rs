@@ -35,17 +35,22 @@ pub fn rel_mse(mean: &[[f64; 3]], reference: &PassStats) -> f64 {
     acc / (3 * mean.len()) as f64
 }
 
-/// The per-pixel mean of the first `n` passes.
-pub fn prefix_mean(stats: &PassStats, n: usize) -> Vec<[f64; 3]> {
-    let mut out = vec![[0.0; 3]; stats.mean.len()];
-    for im in &stats.images[..n] {
-        for (o, p) in out.iter_mut().zip(&im.pixels) {
-            for c in 0..3 {
-                o[c] += p[c] as f64 / n as f64;
-            }
-        }
+/// The mean relMSE against `reference` of the 2-pass means of the disjoint
+/// pairs of passes (0, 1), (2, 3), …
+pub fn pair_rel_mse(stats: &PassStats, reference: &PassStats) -> f64 {
+    let pairs = stats.images.len() / 2;
+    assert!(pairs > 0, "pair_rel_mse needs at least two passes");
+    let mut acc = 0.0;
+    for k in 0..pairs {
+        let mean: Vec<[f64; 3]> = stats.images[2 * k]
+            .pixels
+            .iter()
+            .zip(&stats.images[2 * k + 1].pixels)
+            .map(|(a, b)| core::array::from_fn(|c| 0.5 * (a[c] as f64 + b[c] as f64)))
+            .collect();
+        acc += rel_mse(&mean, reference);
     }
-    out
+    acc / pairs as f64
 }
 
 /// The path tracer restricted to the paths `settings`' estimators compute.
@@ -102,11 +107,14 @@ pub fn check(label: &str, setup: &Setup, estimators: &[(&str, Combine)], seed: u
         );
         // Convergence: with 16x the passes, the error to the reference must
         // fall clearly (the reference's own noise sets a floor: about half of
-        // the 2-pass error for 3-planes on fog-point).
-        let e2 = rel_mse(&prefix_mean(&stats, 2), reference);
+        // the 2-pass error for 3-planes on fog-point). The 2-pass error is the
+        // mean over all disjoint pairs of passes, not the first pair alone: a
+        // rare large value (heavy-tailed estimators at g = 0.8) then weighs
+        // on both sides alike instead of deciding the check.
+        let e2 = pair_rel_mse(&stats, reference);
         let e_all = rel_mse(&stats.mean, reference);
         eprintln!(
-            "{label} {est}: relMSE after 2 passes {e2:.3e}, after {} passes {e_all:.3e}",
+            "{label} {est}: relMSE of 2 passes (mean over pairs) {e2:.3e}, of {} passes {e_all:.3e}",
             setup.passes
         );
         assert!(e_all < 0.75 * e2, "{label} {est}: relMSE did not fall: {e2} -> {e_all}");
