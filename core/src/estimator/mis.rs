@@ -147,30 +147,39 @@ impl Kind {
                 let (i, j) = (i as usize, j as usize);
                 (on(w[i].cross(w[j])), [Distance(i), Distance(j)])
             }
+            #[cfg(feature = "spheres")]
             Kind::Sphere => (on(super::sphere::scaled_normal(z.lens[1], w[1])), [Polar, Azimuth]),
+            #[cfg(feature = "cones")]
             Kind::Cone => (
                 on(super::cone::scaled_normal(w[2], w[2].dot(w[1]), w[1], z.lens[1])),
                 [Azimuth, Distance(1)],
             ),
+            #[cfg(feature = "disks")]
             Kind::Disk => (
                 on(super::disk::scaled_normal(w[2], w[1], z.lens[1])),
                 [Polar, Distance(1)],
             ),
+            #[cfg(feature = "cylinders")]
             Kind::Cylinder => (
                 on(super::cylinder::scaled_normal(w[2], w[2].dot(w[1]), w[1], z.lens[1])),
                 [Distance(2), Azimuth],
             ),
+            #[cfg(feature = "hyperboloids")]
             Kind::Hyperboloid { i } => {
                 let i = i as usize;
                 let n = super::hyperboloid::scaled_normal(w[i + 1], z.pos(i), z.x0, w[1]);
                 (on(n), [Azimuth, Distance(1)])
             }
+            #[cfg(feature = "toroids")]
             Kind::Toroid { i, j } => {
                 let (i, j) = (i as usize, j as usize);
                 let n = super::toroid::scaled_normal(w[i + 1], z.pos(i), w[j + 1], z.pos(j), z.x0);
                 (on(n), [Azimuth, Azimuth])
             }
-            Kind::Beam | Kind::Point => (0.0, [Azimuth, Azimuth]),
+            // Beams and points have no proxy (they are never combined);
+            // members of families compiled out never reach here.
+            #[allow(unreachable_patterns)]
+            _ => (0.0, [Azimuth, Azimuth]),
         }
     }
 

@@ -12,16 +12,33 @@
 //! computes all-medium paths of some lengths (numbers of scattering
 //! vertices); [`EstimatorSet::coverage`] says which, and the path tracer
 //! computes the rest of the path class ([`crate::pt::PathFilter`]).
+//!
+//! Each family (planes, spheres, cones, disks, cylinders, hyperboloids,
+//! toroids, beams, points) is a cargo feature of psurf-core, all on by
+//! default; an engine that needs only some compiles out the rest, and
+//! [`EstimatorSet::parse`] refuses members of a family compiled out.
 
+// In a build with only some families, helpers shared by the others are unused.
+#![cfg_attr(not(feature = "all-estimators"), allow(dead_code, unused_imports))]
+
+#[cfg(feature = "beams")]
 pub mod beam;
+#[cfg(feature = "cones")]
 pub mod cone;
+#[cfg(feature = "cylinders")]
 pub mod cylinder;
+#[cfg(feature = "disks")]
 pub mod disk;
+#[cfg(feature = "hyperboloids")]
 pub mod hyperboloid;
 pub mod mis;
+#[cfg(feature = "planes")]
 pub mod plane;
+#[cfg(feature = "points")]
 pub mod point;
+#[cfg(feature = "spheres")]
 pub mod sphere;
+#[cfg(feature = "toroids")]
 pub mod toroid;
 
 use crate::geometry::{Aabb, Ray};
@@ -72,6 +89,36 @@ pub enum Kind {
 }
 
 impl Kind {
+    /// The cargo feature of psurf-core that compiles this estimator's family.
+    pub fn feature(&self) -> &'static str {
+        match self {
+            Kind::Plane { .. } => "planes",
+            Kind::Sphere => "spheres",
+            Kind::Cone => "cones",
+            Kind::Disk => "disks",
+            Kind::Cylinder => "cylinders",
+            Kind::Hyperboloid { .. } => "hyperboloids",
+            Kind::Toroid { .. } => "toroids",
+            Kind::Beam => "beams",
+            Kind::Point => "points",
+        }
+    }
+
+    /// Whether this build has its family (see [`Kind::feature`]).
+    pub fn compiled(&self) -> bool {
+        match self {
+            Kind::Plane { .. } => cfg!(feature = "planes"),
+            Kind::Sphere => cfg!(feature = "spheres"),
+            Kind::Cone => cfg!(feature = "cones"),
+            Kind::Disk => cfg!(feature = "disks"),
+            Kind::Cylinder => cfg!(feature = "cylinders"),
+            Kind::Hyperboloid { .. } => cfg!(feature = "hyperboloids"),
+            Kind::Toroid { .. } => cfg!(feature = "toroids"),
+            Kind::Beam => cfg!(feature = "beams"),
+            Kind::Point => cfg!(feature = "points"),
+        }
+    }
+
     /// The name `--estimator` takes for it.
     pub fn name(&self) -> String {
         match self {
@@ -178,6 +225,12 @@ impl EstimatorSet {
                 }
             };
             for k in add {
+                if !k.compiled() {
+                    return Err(format!(
+                        "estimator \"{tok}\" is not compiled into this build (psurf-core feature `{}`)",
+                        k.feature()
+                    ));
+                }
                 if !members.contains(&k) {
                     members.push(k);
                 }
@@ -375,37 +428,75 @@ pub(crate) fn last_medium_vertices(path: &[PhotonVertex], coverage: LengthSet) -
 #[derive(Clone, Debug, Default)]
 pub struct Primitives {
     /// (t_i, t_j)-planes.
+    #[cfg(feature = "planes")]
     pub planes: Vec<plane::PlanePrim>,
     /// Beams.
+    #[cfg(feature = "beams")]
     pub beams: Vec<beam::BeamPrim>,
     /// Points.
+    #[cfg(feature = "points")]
     pub points: Vec<point::PointPrim>,
     /// Spheres.
+    #[cfg(feature = "spheres")]
     pub spheres: Vec<sphere::SpherePrim>,
     /// Cones.
+    #[cfg(feature = "cones")]
     pub cones: Vec<cone::ConePrim>,
     /// Disks.
+    #[cfg(feature = "disks")]
     pub disks: Vec<disk::DiskPrim>,
     /// Cylinders.
+    #[cfg(feature = "cylinders")]
     pub cylinders: Vec<cylinder::CylinderPrim>,
     /// Hyperboloids.
+    #[cfg(feature = "hyperboloids")]
     pub hyperboloids: Vec<hyperboloid::HyperboloidPrim>,
     /// Toroids.
+    #[cfg(feature = "toroids")]
     pub toroids: Vec<toroid::ToroidPrim>,
 }
 
 impl Primitives {
     /// Total count.
     pub fn len(&self) -> usize {
-        self.planes.len()
-            + self.beams.len()
-            + self.points.len()
-            + self.spheres.len()
-            + self.cones.len()
-            + self.disks.len()
-            + self.cylinders.len()
-            + self.hyperboloids.len()
-            + self.toroids.len()
+        let mut n = 0;
+        #[cfg(feature = "planes")]
+        {
+            n += self.planes.len();
+        }
+        #[cfg(feature = "beams")]
+        {
+            n += self.beams.len();
+        }
+        #[cfg(feature = "points")]
+        {
+            n += self.points.len();
+        }
+        #[cfg(feature = "spheres")]
+        {
+            n += self.spheres.len();
+        }
+        #[cfg(feature = "cones")]
+        {
+            n += self.cones.len();
+        }
+        #[cfg(feature = "disks")]
+        {
+            n += self.disks.len();
+        }
+        #[cfg(feature = "cylinders")]
+        {
+            n += self.cylinders.len();
+        }
+        #[cfg(feature = "hyperboloids")]
+        {
+            n += self.hyperboloids.len();
+        }
+        #[cfg(feature = "toroids")]
+        {
+            n += self.toroids.len();
+        }
+        n
     }
 
     /// Whether there are none.
@@ -432,15 +523,28 @@ pub fn build_primitives(set: &EstimatorSet, paths: &PhotonPaths, medium: &Medium
                 inv_n,
             };
             match *kind {
+                #[cfg(feature = "planes")]
                 Kind::Plane { i, j } => plane::build(&b, i as usize, j as usize, &mut prims.planes),
+                #[cfg(feature = "spheres")]
                 Kind::Sphere => sphere::build(&b, &mut prims.spheres),
+                #[cfg(feature = "cones")]
                 Kind::Cone => cone::build(&b, &mut prims.cones),
+                #[cfg(feature = "disks")]
                 Kind::Disk => disk::build(&b, &mut prims.disks),
+                #[cfg(feature = "cylinders")]
                 Kind::Cylinder => cylinder::build(&b, &mut prims.cylinders),
+                #[cfg(feature = "hyperboloids")]
                 Kind::Hyperboloid { i } => hyperboloid::build(&b, i as usize, &mut prims.hyperboloids),
+                #[cfg(feature = "toroids")]
                 Kind::Toroid { i, j } => toroid::build(&b, i as usize, j as usize, &mut prims.toroids),
+                #[cfg(feature = "beams")]
                 Kind::Beam => beam::build(&b, set.radius, &mut prims.beams),
+                #[cfg(feature = "points")]
                 Kind::Point => point::build(&b, set.radius, &mut prims.points),
+                // Members whose family is compiled out are refused by
+                // `EstimatorSet::parse`.
+                #[allow(unreachable_patterns)]
+                _ => {}
             }
         }
     }
@@ -499,23 +603,45 @@ pub fn radiance_all<G: SceneGeometry + ?Sized>(
     rays: &mut u64,
 ) -> Rgb {
     let mut l = Rgb::ZERO;
+    #[cfg(feature = "planes")]
     for p in &prims.planes {
         if let Some(hit) = plane::intersect(&p.hot(), &seg.ray, seg.s_min, seg.s_max) {
             l += plane::shade(ctx, p, hit, seg, rays);
         }
     }
+    #[cfg(feature = "beams")]
     for b in &prims.beams {
         l += b.eval(ctx.medium, seg);
     }
+    #[cfg(feature = "points")]
     for p in &prims.points {
         l += p.eval(ctx.medium, seg);
     }
-    l += eval_each(ctx, &prims.spheres, seg, rays);
-    l += eval_each(ctx, &prims.cones, seg, rays);
-    l += eval_each(ctx, &prims.disks, seg, rays);
-    l += eval_each(ctx, &prims.cylinders, seg, rays);
-    l += eval_each(ctx, &prims.hyperboloids, seg, rays);
-    l += eval_each(ctx, &prims.toroids, seg, rays);
+    #[cfg(feature = "spheres")]
+    {
+        l += eval_each(ctx, &prims.spheres, seg, rays);
+    }
+    #[cfg(feature = "cones")]
+    {
+        l += eval_each(ctx, &prims.cones, seg, rays);
+    }
+    #[cfg(feature = "disks")]
+    {
+        l += eval_each(ctx, &prims.disks, seg, rays);
+    }
+    #[cfg(feature = "cylinders")]
+    {
+        l += eval_each(ctx, &prims.cylinders, seg, rays);
+    }
+    #[cfg(feature = "hyperboloids")]
+    {
+        l += eval_each(ctx, &prims.hyperboloids, seg, rays);
+    }
+    #[cfg(feature = "toroids")]
+    {
+        l += eval_each(ctx, &prims.toroids, seg, rays);
+    }
+    let _ = (ctx, seg, &rays);
     l
 }
 
@@ -573,5 +699,56 @@ impl<G: SceneGeometry + ?Sized> EvalContext<'_, G> {
             x = next;
         }
         self.visible(y0, -w1, len1, rays)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A build parses exactly the families it compiles, and names the
+    /// feature of the others (run with `--no-default-features --features
+    /// std,planes` too: CI does).
+    #[test]
+    fn families_compiled_out_are_refused_by_name() {
+        let all = [
+            "planes",
+            "3-planes",
+            "spheres",
+            "cones",
+            "disks",
+            "cylinders",
+            "hyperboloids",
+            "toroids",
+            "beams",
+            "points",
+        ];
+        for name in all {
+            let kinds = match EstimatorSet::parse(name, Combine::Mis, 0.1) {
+                Ok(set) => set.members,
+                Err(e) => {
+                    assert!(e.contains("not compiled into this build"), "{name}: {e}");
+                    continue;
+                }
+            };
+            assert!(kinds.iter().all(Kind::compiled), "{name}: parsed but not compiled");
+        }
+        let refused = all
+            .iter()
+            .filter(|n| EstimatorSet::parse(n, Combine::Mis, 0.1).is_err())
+            .count();
+        let compiled = [
+            cfg!(feature = "planes"),
+            cfg!(feature = "planes"),
+            cfg!(feature = "spheres"),
+            cfg!(feature = "cones"),
+            cfg!(feature = "disks"),
+            cfg!(feature = "cylinders"),
+            cfg!(feature = "hyperboloids"),
+            cfg!(feature = "toroids"),
+            cfg!(feature = "beams"),
+            cfg!(feature = "points"),
+        ];
+        assert_eq!(refused, compiled.iter().filter(|c| !**c).count());
     }
 }
