@@ -2,9 +2,11 @@
 //! `main.rs` is a thin argument parser over this.
 #![warn(missing_docs)]
 
+pub mod compare;
 pub mod json;
 pub mod output;
 pub mod render;
 pub mod scene_file;
+pub mod select;
 
 pub use json::SceneError;

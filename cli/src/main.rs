@@ -1,13 +1,17 @@
 //! `psurf`: render scenes with homogeneous participating media.
 
-use clap::{Parser, Subcommand, ValueEnum};
-use psurf::output::{read_exr, write_exr, write_png};
-use psurf::render::{Method, Passes, RenderSettings, coverage, render_with_progress};
-use psurf::scene_file::{self, BUILTIN, DEFAULT_SCENE};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use psurf::compare::{self, CompareRun, Equal};
+use psurf::output::{RenderRecord, merge, read_exr, read_exr_with_record, write_exr, write_png};
+use psurf::render::{Method, Passes, RenderSettings, RenderStats, coverage, render_with_progress, settings_key};
+use psurf::scene_file::{self, BUILTIN, DEFAULT_SCENE, LoadedScene};
+use psurf::select::{auto_estimators, estimators_table};
 use psurf_core::estimator::{Combine, EstimatorSet};
 use psurf_core::pt::{LengthSet, PathClass, PathFilter, PtConfig};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 #[derive(Parser)]
@@ -31,12 +35,64 @@ enum Paths {
     All,
 }
 
+impl Paths {
+    fn class(self) -> PathClass {
+        match self {
+            Paths::Single => PathClass::Single,
+            Paths::Medium => PathClass::Medium,
+            Paths::All => PathClass::All,
+        }
+    }
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum CombineArg {
     /// Balance heuristic, estimator values as pdf proxies.
     Mis,
     /// Plain average.
     Avg,
+}
+
+/// What decides the light transport and its sampling (shared by `render`,
+/// `reference` and `compare`).
+#[derive(Args, Clone)]
+struct Transport {
+    /// Which light transport paths to compute.
+    #[arg(long, value_enum, default_value = "all")]
+    paths: Paths,
+    /// Most scattering vertices (medium or surface) per path.
+    #[arg(long, default_value_t = 16)]
+    max_bounces: u32,
+    /// Fewest scattering vertices per path (with --paths medium: compare
+    /// estimators of different coverage on the lengths they share).
+    #[arg(long, default_value_t = 1)]
+    min_bounces: u32,
+    /// Random seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (0 = one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+}
+
+/// How photon estimators are set up (shared by `render` and `compare`).
+#[derive(Args, Clone)]
+struct PhotonArgs {
+    /// How the members of a combination are combined.
+    #[arg(long, value_enum, default_value = "mis")]
+    combine: CombineArg,
+    /// Render only what the estimators compute (no path-traced complement).
+    #[arg(long)]
+    only: bool,
+    /// Photon paths per pass [default: 20000 for render, 1000 for compare].
+    #[arg(long)]
+    photons: Option<u32>,
+    /// Kernel radius of beams and points.
+    #[arg(long, default_value_t = 0.02)]
+    radius: f32,
+    /// Evaluate photon estimators one ray at a time instead of in 8-ray packets.
+    #[arg(long)]
+    no_simd: bool,
 }
 
 #[derive(Subcommand)]
@@ -46,71 +102,128 @@ enum Command {
         /// Scene file or builtin:NAME.
         #[arg(default_value = DEFAULT_SCENE)]
         scene: String,
-        /// Estimator: pt (reference path tracer), planes, planes:I,J, 3-planes,
-        /// spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids,
-        /// toroids:I,J, beams, points, or a combination a+b+c (e.g. cones+cylinders).
+        /// Estimator: auto (the applicable unbiased estimators of the scene,
+        /// MIS-combined; see `psurf estimators`), pt (reference path tracer),
+        /// planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders,
+        /// hyperboloids, hyperboloids:I, toroids, toroids:I,J, beams, points,
+        /// or a combination a+b+c (e.g. cones+cylinders).
         #[arg(long, default_value = "pt")]
         estimator: String,
-        /// How the members of a combination are combined.
-        #[arg(long, value_enum, default_value = "mis")]
-        combine: CombineArg,
-        /// Render only what the estimators compute (no path-traced complement).
-        #[arg(long)]
-        only: bool,
-        /// Photon paths per pass.
-        #[arg(long, default_value_t = 20_000)]
-        photons: u32,
-        /// Kernel radius of beams and points.
-        #[arg(long, default_value_t = 0.02)]
-        radius: f32,
+        #[command(flatten)]
+        photon: PhotonArgs,
+        #[command(flatten)]
+        transport: Transport,
         /// Number of passes (independent photon sets and camera samples).
         #[arg(long, conflicts_with = "time")]
         passes: Option<u32>,
-        /// Which light transport paths to compute.
-        #[arg(long, value_enum, default_value = "all")]
-        paths: Paths,
-        /// Most scattering vertices (medium or surface) per path.
-        #[arg(long, default_value_t = 16)]
-        max_bounces: u32,
-        /// Fewest scattering vertices per path (with --paths medium: compare
-        /// estimators of different coverage on the lengths they share).
-        #[arg(long, default_value_t = 1)]
-        min_bounces: u32,
+        /// Render passes until this many seconds have passed (at least one).
+        #[arg(long)]
+        time: Option<f64>,
+        /// Index of the first pass: renders of disjoint pass ranges with the
+        /// same seed merge (`psurf merge`) into the image of one long run.
+        #[arg(long, default_value_t = 0)]
+        first_pass: u64,
         /// Camera samples per pixel per pass (default: 16 for pt, 4 with photons;
         /// 1 for pt under --time).
         #[arg(long)]
         spp: Option<u32>,
-        /// Render passes until this many seconds have passed (at least one).
-        #[arg(long)]
-        time: Option<f64>,
-        /// Random seed.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Worker threads (0 = one per core).
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-        /// Output OpenEXR file (linear float32 RGB).
-        #[arg(long, default_value = "psurf.exr")]
-        out: PathBuf,
-        /// Tone-mapped sRGB PNG preview.
-        #[arg(long, default_value = "psurf.png")]
-        png: PathBuf,
-        /// Do not write the PNG preview.
-        #[arg(long)]
-        no_png: bool,
+        #[command(flatten)]
+        output: OutputArgs,
         /// Write a CSV line per pass: time, samples, mean and its standard
-        /// error, and with --reference relMSE, MSE and bias.
+        /// error, the image's own expected relMSE, and with --reference
+        /// relMSE, MSE and bias.
         #[arg(long, value_name = "REPORT.csv")]
         report: Option<PathBuf>,
-        /// Evaluate photon estimators one ray at a time instead of in 8-ray packets.
-        #[arg(long)]
-        no_simd: bool,
         /// A reference image (EXR of the same size): print the error against it.
         #[arg(long, value_name = "REF.exr")]
         reference: Option<PathBuf>,
-        /// Exposure of the PNG preview in stops.
+    },
+    /// Render a long path-traced reference (one sample per pixel per pass)
+    /// and print its own error estimate.
+    Reference {
+        /// Scene file or builtin:NAME.
+        #[arg(default_value = DEFAULT_SCENE)]
+        scene: String,
+        /// Render for this many seconds.
+        #[arg(long)]
+        time: f64,
+        #[command(flatten)]
+        transport: Transport,
+        /// Camera samples per pixel per pass.
+        #[arg(long, default_value_t = 1)]
+        spp: u32,
+        /// Output OpenEXR file.
+        #[arg(long, default_value = "reference.exr")]
+        out: PathBuf,
+        /// Tone-mapped sRGB PNG preview (not written unless given).
+        #[arg(long)]
+        png: Option<PathBuf>,
+    },
+    /// Run estimators one after the other for the same wall time (or the same
+    /// photon count) and write a table, a plot of relMSE against time and an
+    /// image strip with false-colour errors.
+    Compare {
+        /// Scene file or builtin:NAME.
+        #[arg(default_value = DEFAULT_SCENE)]
+        scene: String,
+        /// Comma-separated estimators (pt, auto, or any `render --estimator`).
+        #[arg(long, default_value = "pt,beams,3-planes")]
+        estimators: String,
+        /// Seconds per estimator (with --equal time).
+        #[arg(long, default_value_t = 10.0)]
+        time: f64,
+        /// Equal wall time per estimator, or an equal photon count (the same
+        /// --passes of --photons each; pt then runs the same passes).
+        #[arg(long, value_enum, default_value = "time")]
+        equal: EqualArg,
+        /// Passes per estimator with --equal photons.
+        #[arg(long, default_value_t = 4)]
+        passes: u32,
+        /// Camera samples per pixel per pass.
+        #[arg(long)]
+        spp: Option<u32>,
+        #[command(flatten)]
+        photon: PhotonArgs,
+        #[command(flatten)]
+        transport: Transport,
+        /// Reference image; default: a path-traced reference rendered first for
+        /// --reference-time seconds (its own error is reported and subtracted).
+        #[arg(long, value_name = "REF.exr")]
+        reference: Option<PathBuf>,
+        /// Seconds for the reference when none is given (default 4 x --time).
+        #[arg(long)]
+        reference_time: Option<f64>,
+        /// Folder for the table, the CSV, the plot, the strip and the images.
+        #[arg(long, default_value = "compare")]
+        out_dir: PathBuf,
+        /// Exposure of the image strip in stops.
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         exposure: f32,
+    },
+    /// Merge renders of the same scene and settings (e.g. pieces of one
+    /// render run as array jobs) into the image one run would give.
+    Merge {
+        /// Output OpenEXR file.
+        out: PathBuf,
+        /// Input EXR files written by psurf.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// Tone-mapped sRGB PNG preview of the result (not written unless given).
+        #[arg(long)]
+        png: Option<PathBuf>,
+    },
+    /// List every estimator, whether it applies to a scene and path class,
+    /// and why not; marks the set `--estimator auto` picks.
+    Estimators {
+        /// Scene file or builtin:NAME.
+        #[arg(default_value = DEFAULT_SCENE)]
+        scene: String,
+        /// Path class.
+        #[arg(long, value_enum, default_value = "all")]
+        paths: Paths,
+        /// Most scattering vertices per path.
+        #[arg(long, default_value_t = 16)]
+        max_bounces: u32,
     },
     /// List the built-in scenes, or print one as JSON.
     Scenes {
@@ -120,10 +233,214 @@ enum Command {
     },
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum EqualArg {
+    /// The same wall time per estimator.
+    Time,
+    /// The same photon count (passes x photons) per estimator.
+    Photons,
+}
+
+/// Where `render` writes its image.
+#[derive(Args, Clone)]
+struct OutputArgs {
+    /// Output OpenEXR file (linear float32 RGB; the render's settings, seed and
+    /// passes are recorded in its header).
+    #[arg(long, default_value = "psurf.exr")]
+    out: PathBuf,
+    /// Tone-mapped sRGB PNG preview.
+    #[arg(long, default_value = "psurf.png")]
+    png: PathBuf,
+    /// Do not write the PNG preview.
+    #[arg(long)]
+    no_png: bool,
+    /// Exposure of the PNG preview in stops.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    exposure: f32,
+}
+
 /// A failure and its exit code: 2 for bad input, 1 for anything else.
 struct Failure(u8, String);
 
+fn bad(msg: impl Into<String>) -> Failure {
+    Failure(2, msg.into())
+}
+
 const DEFAULT_SPP: u32 = 16;
+/// Photon paths per pass of `render`.
+const RENDER_PHOTONS: u32 = 20_000;
+/// Photon paths per pass of `compare`: short passes, so that the error
+/// curves have points within a few seconds (fog-room 3-planes: about 1 s).
+const COMPARE_PHOTONS: u32 = 1_000;
+/// Mixed into `--seed` for the reference `compare` renders, so that it is
+/// independent of the path tracer run being compared.
+const REFERENCE_SEED: u64 = 0x7265_6665_7265_6e63;
+
+fn load_scene(spec: &str) -> Result<LoadedScene, Failure> {
+    let loaded = scene_file::load(spec).map_err(|e| bad(e.to_string()))?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(loaded)
+}
+
+/// The path-tracer configuration of `t`, after checking its bounds.
+fn pt_config(t: &Transport) -> Result<PtConfig, Failure> {
+    if t.max_bounces > 127 {
+        return Err(bad(format!(
+            "--max-bounces: expected at most 127, found {}",
+            t.max_bounces
+        )));
+    }
+    if t.min_bounces == 0 || t.min_bounces > t.max_bounces {
+        return Err(bad(format!(
+            "--min-bounces: expected an integer in 1..={} (--max-bounces), found {}",
+            t.max_bounces, t.min_bounces
+        )));
+    }
+    if t.min_bounces > 1 && t.paths != Paths::Medium {
+        return Err(bad(
+            "--min-bounces: only with --paths medium (paths with surface vertices are not counted by length)",
+        ));
+    }
+    Ok(PtConfig {
+        filter: if t.min_bounces > 1 {
+            PathFilter {
+                all_medium: LengthSet::range(t.min_bounces, t.max_bounces),
+                other: false,
+            }
+        } else {
+            PathFilter::ALL
+        },
+        ..PtConfig::new(t.paths.class(), t.max_bounces)
+    })
+}
+
+/// The method for `--estimator SPEC` (`auto` resolved for the scene).
+fn method(
+    spec: &str,
+    p: &PhotonArgs,
+    default_photons: u32,
+    scene: &LoadedScene,
+    pt: &PtConfig,
+) -> Result<Method, Failure> {
+    let auto;
+    let spec = if spec == "auto" {
+        auto = auto_estimators(&scene.scene, pt.class, pt.max_bounces);
+        auto.as_deref().unwrap_or("pt")
+    } else {
+        spec
+    };
+    if spec == "pt" {
+        if p.only {
+            return Err(bad("--only: needs a photon estimator, not pt"));
+        }
+        return Ok(Method::Pt);
+    }
+    let combine = match p.combine {
+        CombineArg::Mis => Combine::Mis,
+        CombineArg::Avg => Combine::Avg,
+    };
+    let set = EstimatorSet::parse(spec, combine, p.radius).map_err(|e| bad(format!("--estimator: {e}")))?;
+    let photons = p.photons.unwrap_or(default_photons);
+    if photons == 0 {
+        return Err(bad("--photons: expected a positive integer, found 0"));
+    }
+    Ok(Method::Photons {
+        set,
+        photons,
+        only: p.only,
+    })
+}
+
+/// Ctrl-C: finish the pass in flight, write what there is, exit 130.
+fn stop_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    stop
+}
+
+fn pass_budget(passes: Option<u32>, time: Option<f64>) -> Result<Passes, Failure> {
+    match (passes, time) {
+        (Some(0), _) => Err(bad("--passes: expected a positive integer, found 0")),
+        (Some(n), _) => Ok(Passes::Count(n)),
+        (None, Some(t)) if t.is_finite() && t > 0.0 => Ok(Passes::Time(Duration::from_secs_f64(t))),
+        (None, Some(t)) => Err(bad(format!("--time: expected a positive number of seconds, found {t}"))),
+        (None, None) => Ok(Passes::Count(1)),
+    }
+}
+
+fn check_exposure(exposure: f32) -> Result<(), Failure> {
+    if exposure.is_finite() {
+        Ok(())
+    } else {
+        Err(bad(format!("--exposure: expected a finite number, found {exposure}")))
+    }
+}
+
+/// Reads a reference image for `loaded` and checks its size and values.
+fn read_reference(path: &std::path::Path, loaded: &LoadedScene) -> Result<psurf::render::Image, Failure> {
+    let r = read_exr(path).map_err(|e| bad(format!("--reference: {e}")))?;
+    let cam = &loaded.scene.camera;
+    if (r.width, r.height) != (cam.width, cam.height) {
+        return Err(bad(format!(
+            "--reference: {} is {}x{}, the scene renders {}x{}",
+            path.display(),
+            r.width,
+            r.height,
+            cam.width,
+            cam.height
+        )));
+    }
+    if r.pixels.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(bad(format!(
+            "--reference: {} has NaN or infinite pixels",
+            path.display()
+        )));
+    }
+    Ok(r)
+}
+
+/// The header record of a finished render.
+fn record(loaded: &LoadedScene, settings: &RenderSettings, stats: &RenderStats) -> RenderRecord {
+    RenderRecord {
+        settings: settings_key(loaded, settings),
+        passes: vec![psurf::output::PassRange {
+            seed: settings.seed,
+            first: settings.first_pass,
+            count: stats.passes,
+        }],
+        photon_paths: stats.photon_paths,
+        spp: stats.spp,
+    }
+}
+
+fn progress_bar(budget: Passes) -> Result<indicatif::ProgressBar, Failure> {
+    let bar = match budget {
+        Passes::Count(n) => indicatif::ProgressBar::new(n as u64),
+        Passes::Time(t) => indicatif::ProgressBar::new(t.as_millis() as u64),
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {msg} (eta {eta})")
+            .map_err(|e| Failure(1, e.to_string()))?
+            .progress_chars("=> "),
+    );
+    Ok(bar)
+}
+
+fn show_progress(bar: &indicatif::ProgressBar, budget: Passes, p: &psurf::render::PassReport) {
+    match budget {
+        Passes::Count(_) => bar.set_position(p.passes),
+        Passes::Time(_) => bar.set_position(p.elapsed.as_millis() as u64),
+    }
+    bar.set_message(format!(
+        "{} passes, {} spp, {:.2} M rays/s",
+        p.passes,
+        p.spp,
+        p.rays as f64 / p.elapsed.as_secs_f64().max(1e-9) / 1e6
+    ));
+}
 
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
@@ -136,165 +453,269 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Scenes { dump: Some(name) } => {
             let name = name.strip_prefix("builtin:").unwrap_or(&name);
             let text = scene_file::builtin_text(name).ok_or_else(|| {
-                Failure(
-                    2,
-                    format!(
-                        "no built-in scene named \"{name}\"; expected one of {}",
-                        BUILTIN.iter().map(|(n, _, _)| *n).collect::<Vec<_>>().join(", ")
-                    ),
-                )
+                bad(format!(
+                    "no built-in scene named \"{name}\"; expected one of {}",
+                    BUILTIN.iter().map(|(n, _, _)| *n).collect::<Vec<_>>().join(", ")
+                ))
             })?;
             print!("{text}");
+            Ok(())
+        }
+        Command::Estimators {
+            scene,
+            paths,
+            max_bounces,
+        } => {
+            if max_bounces > 127 {
+                return Err(bad(format!("--max-bounces: expected at most 127, found {max_bounces}")));
+            }
+            let loaded = load_scene(&scene)?;
+            print!("{}", estimators_table(&loaded.scene, paths.class(), max_bounces));
+            Ok(())
+        }
+        Command::Merge { out, inputs, png } => {
+            let mut read = Vec::new();
+            for p in &inputs {
+                let (img, rec) = read_exr_with_record(p).map_err(bad)?;
+                read.push((p.clone(), img, rec));
+            }
+            let (img, rec) = merge(&read).map_err(bad)?;
+            write_exr(&out, &img, Some(&rec)).map_err(|e| Failure(1, e))?;
+            println!(
+                "merged:     {} inputs, {} passes, {} spp, {} photon paths",
+                inputs.len(),
+                rec.pass_count(),
+                rec.spp,
+                rec.photon_paths
+            );
+            println!("wrote:      {}", out.display());
+            if let Some(png) = png {
+                write_png(&png, &img, 0.0).map_err(|e| Failure(1, e))?;
+                println!("wrote:      {}", png.display());
+            }
+            Ok(())
+        }
+        Command::Reference {
+            scene,
+            time,
+            transport,
+            spp,
+            out,
+            png,
+        } => {
+            let budget = pass_budget(None, Some(time))?;
+            if spp == 0 {
+                return Err(bad("--spp: expected a positive integer, found 0"));
+            }
+            let pt = pt_config(&transport)?;
+            let loaded = load_scene(&scene)?;
+            let stop = stop_flag();
+            let settings = RenderSettings {
+                pt,
+                method: Method::Pt,
+                spp,
+                passes: budget,
+                seed: transport.seed,
+                first_pass: 0,
+                threads: transport.threads,
+                simd: true,
+                stop: Some(stop),
+            };
+            let bar = progress_bar(budget)?;
+            let (img, stats) = render_with_progress(&loaded, &settings, |p| show_progress(&bar, budget, p))
+                .map_err(|e| Failure(1, e))?;
+            bar.finish_and_clear();
+            println!("scene:      {}", loaded.name);
+            println!(
+                "reference:  pt, {} spp in {} passes, {:.3} s",
+                stats.spp,
+                stats.passes,
+                stats.elapsed.as_secs_f64()
+            );
+            match stats.self_rel_mse {
+                Some(e) => println!("own error:  relMSE {e:.4e} expected from the variance between passes"),
+                None => println!("own error:  unknown (one pass)"),
+            }
+            write_exr(&out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
+            println!("wrote:      {}", out.display());
+            if let Some(png) = png {
+                write_png(&png, &img, 0.0).map_err(|e| Failure(1, e))?;
+                println!("wrote:      {}", png.display());
+            }
+            interrupted(&stats)
+        }
+        Command::Compare {
+            scene,
+            estimators,
+            time,
+            equal,
+            passes,
+            spp,
+            photon,
+            transport,
+            reference,
+            reference_time,
+            out_dir,
+            exposure,
+        } => {
+            check_exposure(exposure)?;
+            if !(time.is_finite() && time > 0.0) {
+                return Err(bad(format!(
+                    "--time: expected a positive number of seconds, found {time}"
+                )));
+            }
+            if passes == 0 {
+                return Err(bad("--passes: expected a positive integer, found 0"));
+            }
+            if spp == Some(0) {
+                return Err(bad("--spp: expected a positive integer, found 0"));
+            }
+            let reference_time = reference_time.unwrap_or(4.0 * time);
+            if !(reference_time.is_finite() && reference_time > 0.0) {
+                return Err(bad(format!(
+                    "--reference-time: expected a positive number of seconds, found {reference_time}"
+                )));
+            }
+            let pt = pt_config(&transport)?;
+            let loaded = load_scene(&scene)?;
+            let names: Vec<&str> = estimators.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
+            if names.is_empty() {
+                return Err(bad("--estimators: expected a comma-separated list, found none"));
+            }
+            let budget = match equal {
+                EqualArg::Time => Passes::Time(Duration::from_secs_f64(time)),
+                EqualArg::Photons => Passes::Count(passes),
+            };
+            let stop = stop_flag();
+            let mut runs = Vec::new();
+            for name in &names {
+                let m = method(name, &photon, COMPARE_PHOTONS, &loaded, &pt)
+                    .map_err(|Failure(c, e)| Failure(c, format!("{name}: {e}")))?;
+                let spp = spp.unwrap_or(1);
+                runs.push(CompareRun {
+                    label: name.to_string(),
+                    settings: RenderSettings {
+                        pt,
+                        method: m,
+                        spp,
+                        passes: budget,
+                        seed: transport.seed,
+                        first_pass: 0,
+                        threads: transport.threads,
+                        simd: !photon.no_simd,
+                        stop: Some(stop.clone()),
+                    },
+                });
+            }
+            let reference = match &reference {
+                Some(p) => compare::Reference {
+                    image: read_reference(p, &loaded)?,
+                    own_rel_mse: None,
+                    source: p.display().to_string(),
+                },
+                None => {
+                    eprintln!(
+                        "rendering a path-traced reference for {reference_time} s (give --reference to reuse one)"
+                    );
+                    let settings = RenderSettings {
+                        pt,
+                        method: Method::Pt,
+                        spp: 1,
+                        passes: Passes::Time(Duration::from_secs_f64(reference_time)),
+                        seed: transport.seed ^ REFERENCE_SEED,
+                        first_pass: 0,
+                        threads: transport.threads,
+                        simd: true,
+                        stop: Some(stop.clone()),
+                    };
+                    let (image, stats) = psurf::render::render(&loaded, &settings).map_err(|e| Failure(1, e))?;
+                    std::fs::create_dir_all(&out_dir)
+                        .map_err(|e| Failure(1, format!("cannot create {}: {e}", out_dir.display())))?;
+                    let path = out_dir.join("reference.exr");
+                    write_exr(&path, &image, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
+                    compare::Reference {
+                        image,
+                        own_rel_mse: stats.self_rel_mse,
+                        source: format!("pt, {} s, {} spp ({})", reference_time, stats.spp, path.display()),
+                    }
+                }
+            };
+            let equal = match equal {
+                EqualArg::Time => Equal::Time,
+                EqualArg::Photons => Equal::Photons,
+            };
+            let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
+            let summary = compare::run(&loaded, &runs, &reference, equal, &out_dir, exposure, |label, p| {
+                if terminal {
+                    eprint!("\r{label}: {} passes, {:.1} s   ", p.passes, p.elapsed.as_secs_f64());
+                }
+            })
+            .map_err(|e| Failure(1, e))?;
+            if terminal {
+                eprintln!();
+            }
+            print!("{}", summary.table);
+            for f in &summary.files {
+                println!("wrote:      {}", f.display());
+            }
+            if stop.load(Ordering::Relaxed) {
+                return Err(Failure(
+                    130,
+                    "interrupted; the table and images of the finished runs were written".into(),
+                ));
+            }
             Ok(())
         }
         Command::Render {
             scene,
             estimator,
-            combine,
-            only,
-            photons,
-            radius,
+            photon,
+            transport,
             passes,
-            paths,
-            max_bounces,
-            min_bounces,
-            spp,
             time,
-            seed,
-            threads,
-            out,
-            png,
-            no_png,
-            exposure,
-            reference,
-            no_simd,
+            first_pass,
+            spp,
+            output,
             report,
+            reference,
         } => {
-            let reference = match &reference {
-                Some(p) => Some(read_exr(p).map_err(|e| Failure(2, format!("--reference: {e}")))?),
-                None => None,
-            };
-            let method = if estimator == "pt" {
-                if only {
-                    return Err(Failure(2, "--only: needs a photon estimator, not pt".into()));
-                }
-                Method::Pt
-            } else {
-                let combine = match combine {
-                    CombineArg::Mis => Combine::Mis,
-                    CombineArg::Avg => Combine::Avg,
-                };
-                let set = EstimatorSet::parse(&estimator, combine, radius)
-                    .map_err(|e| Failure(2, format!("--estimator: {e}")))?;
-                if photons == 0 {
-                    return Err(Failure(2, "--photons: expected a positive integer, found 0".into()));
-                }
-                Method::Photons { set, photons, only }
-            };
-            if max_bounces > 127 {
-                return Err(Failure(
-                    2,
-                    format!("--max-bounces: expected at most 127, found {max_bounces}"),
-                ));
+            let budget = pass_budget(passes, time)?;
+            check_exposure(output.exposure)?;
+            let pt = pt_config(&transport)?;
+            if estimator == "pt" && photon.only {
+                return Err(bad("--only: needs a photon estimator, not pt"));
             }
-            if min_bounces == 0 || min_bounces > max_bounces {
-                return Err(Failure(
-                    2,
-                    format!(
-                        "--min-bounces: expected an integer in 1..={max_bounces} (--max-bounces), found {min_bounces}"
-                    ),
-                ));
+            // Estimator names are checked before the scene is read.
+            if estimator != "pt" && estimator != "auto" {
+                EstimatorSet::parse(&estimator, Combine::Mis, photon.radius)
+                    .map_err(|e| bad(format!("--estimator: {e}")))?;
             }
-            if min_bounces > 1 && paths != Paths::Medium {
-                return Err(Failure(
-                    2,
-                    "--min-bounces: only with --paths medium (paths with surface vertices are not counted by length)"
-                        .into(),
-                ));
-            }
-            let pass_budget = match (passes, time) {
-                (Some(0), _) => return Err(Failure(2, "--passes: expected a positive integer, found 0".into())),
-                (Some(n), _) => Passes::Count(n),
-                (None, Some(t)) if t.is_finite() && t > 0.0 => Passes::Time(Duration::from_secs_f64(t)),
-                (None, Some(t)) => {
-                    return Err(Failure(
-                        2,
-                        format!("--time: expected a positive number of seconds, found {t}"),
-                    ));
-                }
-                (None, None) => Passes::Count(1),
-            };
-            let spp = match (spp, &method, pass_budget) {
-                (Some(0), _, _) => return Err(Failure(2, "--spp: expected a positive integer, found 0".into())),
+            let loaded = load_scene(&scene)?;
+            let method = method(&estimator, &photon, RENDER_PHOTONS, &loaded, &pt)?;
+            let spp = match (spp, &method, budget) {
+                (Some(0), _, _) => return Err(bad("--spp: expected a positive integer, found 0")),
                 (Some(n), _, _) => n,
                 (None, Method::Pt, Passes::Time(_)) => 1,
                 (None, Method::Pt, _) => DEFAULT_SPP,
                 (None, Method::Photons { .. }, _) => 4,
             };
-            if !exposure.is_finite() {
-                return Err(Failure(
-                    2,
-                    format!("--exposure: expected a finite number, found {exposure}"),
-                ));
-            }
-            let loaded = scene_file::load(&scene).map_err(|e| Failure(2, e.to_string()))?;
-            for w in &loaded.warnings {
-                eprintln!("warning: {w}");
-            }
-            let class = match paths {
-                Paths::Single => PathClass::Single,
-                Paths::Medium => PathClass::Medium,
-                Paths::All => PathClass::All,
+            let reference = match &reference {
+                Some(p) => Some(read_reference(p, &loaded)?),
+                None => None,
             };
-            // Ctrl-C: finish the pass in flight, write what there is, exit 130.
-            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-            let flag = stop.clone();
-            let _ = ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::Relaxed));
             let settings = RenderSettings {
-                pt: PtConfig {
-                    filter: if min_bounces > 1 {
-                        PathFilter {
-                            all_medium: LengthSet::range(min_bounces, max_bounces),
-                            other: false,
-                        }
-                    } else {
-                        PathFilter::ALL
-                    },
-                    ..PtConfig::new(class, max_bounces)
-                },
+                pt,
                 method,
                 spp,
-                passes: pass_budget,
-                seed,
-                threads,
-                simd: !no_simd,
-                stop: Some(stop.clone()),
+                passes: budget,
+                seed: transport.seed,
+                first_pass,
+                threads: transport.threads,
+                simd: !photon.no_simd,
+                stop: Some(stop_flag()),
             };
             let planned = coverage(&settings);
-            let bar = match pass_budget {
-                Passes::Count(n) => indicatif::ProgressBar::new(n as u64),
-                Passes::Time(t) => indicatif::ProgressBar::new(t.as_millis() as u64),
-            };
-            bar.set_style(
-                indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {msg} (eta {eta})")
-                    .map_err(|e| Failure(1, e.to_string()))?
-                    .progress_chars("=> "),
-            );
-            if let Some(r) = &reference {
-                let cam = &loaded.scene.camera;
-                if (r.width, r.height) != (cam.width, cam.height) {
-                    return Err(Failure(
-                        2,
-                        format!(
-                            "--reference: the image is {}x{}, the scene renders {}x{}",
-                            r.width, r.height, cam.width, cam.height
-                        ),
-                    ));
-                }
-                if r.pixels.iter().flatten().any(|v| !v.is_finite()) {
-                    return Err(Failure(2, "--reference: the image has NaN or infinite pixels".into()));
-                }
-            }
+            let bar = progress_bar(budget)?;
             // The report is created now and gets one line per pass, appended
             // and flushed as each pass ends, so an interrupted render keeps it.
             let mut report_file = match &report {
@@ -303,11 +724,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             };
             let mut report_error = None;
             let (img, stats) = render_with_progress(&loaded, &settings, |p| {
-                match pass_budget {
-                    Passes::Count(_) => bar.set_position(p.passes),
-                    Passes::Time(_) => bar.set_position(p.elapsed.as_millis() as u64),
-                }
-                bar.set_message(format!("{} passes, {} spp", p.passes, p.spp));
+                show_progress(&bar, budget, p);
                 if let Some(Err(e)) = report_file
                     .as_mut()
                     .map(|f| f.append(&psurf::output::report_line(p, reference.as_ref())))
@@ -320,98 +737,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             if let Some(e) = report_error {
                 return Err(Failure(1, e));
             }
-            let cam = &loaded.scene.camera;
-            let secs = stats.elapsed.as_secs_f64();
-            println!("scene:      {}", loaded.name);
-            match &settings.method {
-                Method::Pt => println!("estimator:  pt (volumetric path tracing, NEE + MIS)"),
-                Method::Photons { set, photons, only } => {
-                    let combine = if set.members.len() > 1 {
-                        match set.combine {
-                            Combine::Mis => " (MIS, balance heuristic)",
-                            Combine::Avg => " (average)",
-                        }
-                    } else {
-                        ""
-                    };
-                    println!("estimator:  {}{combine}", set.name());
-                    if set.members.iter().any(|k| !k.unbiased()) {
-                        println!("radius:     {}", set.radius);
-                    }
-                    println!("photons:    {photons} paths per pass");
-                    let runs = |s: psurf_core::pt::LengthSet| {
-                        let r: Vec<String> = s
-                            .runs(max_bounces)
-                            .map(|(a, b)| if a == b { format!("{a}") } else { format!("{a}-{b}") })
-                            .collect();
-                        if r.is_empty() { "none".to_owned() } else { r.join(", ") }
-                    };
-                    println!(
-                        "split:      estimators compute all-medium paths with {} scattering vertices; {}",
-                        runs(stats.coverage),
-                        if *only {
-                            "the rest is left out (--only)".to_owned()
-                        } else {
-                            format!("pt computes the rest of `{}`", class.name())
-                        }
-                    );
-                    if stats.coverage.is_empty() && !planned.is_empty() {
-                        println!("            (no photon pass: the scene has no scattering medium)");
-                    }
-                }
-            }
-            if min_bounces > 1 {
-                println!(
-                    "paths:      {} ({min_bounces} to {max_bounces} scattering vertices)",
-                    class.name()
-                );
-            } else {
-                println!(
-                    "paths:      {} (at most {max_bounces} scattering vertices)",
-                    class.name()
-                );
-            }
-            println!("resolution: {}x{}", cam.width, cam.height);
-            println!(
-                "samples:    {} spp in {} pass{} ({} camera samples), seed {seed}",
-                stats.spp,
-                stats.passes,
-                if stats.passes == 1 { "" } else { "es" },
-                stats.spp * cam.width as u64 * cam.height as u64
-            );
-            println!(
-                "threads:    {}",
-                if threads == 0 {
-                    rayon::current_num_threads()
-                } else {
-                    threads
-                }
-            );
-            if stats.photon_paths > 0 {
-                println!(
-                    "photons:    {} paths traced, {} primitives, {:.3} s tracing, {:.3} s building; {} ray-primitive tests",
-                    stats.photon_paths,
-                    stats.primitives,
-                    stats.photon_time.as_secs_f64(),
-                    stats.build_time.as_secs_f64(),
-                    stats.prim_tests
-                );
-            }
-            println!(
-                "time:       {secs:.3} s (scene set-up {:.3} s)",
-                stats.setup.as_secs_f64()
-            );
-            println!(
-                "rays:       {} ({:.2} M rays/s)",
-                stats.rays,
-                stats.rays as f64 / secs.max(1e-9) / 1e6
-            );
-            if stats.non_finite > 0 {
-                eprintln!(
-                    "warning: {} camera samples were not finite and were dropped",
-                    stats.non_finite
-                );
-            }
+            print_summary(&loaded, &settings, &stats, planned, &transport, estimator == "auto");
             if let Some(r) = &reference {
                 let e = psurf::output::error_against(&img, r);
                 println!(
@@ -423,23 +749,136 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     100.0 * (e.mean / e.reference_mean - 1.0)
                 );
             }
-            write_exr(&out, &img).map_err(|e| Failure(1, e))?;
-            println!("wrote:      {}", out.display());
-            if !no_png {
-                write_png(&png, &img, exposure).map_err(|e| Failure(1, e))?;
-                println!("wrote:      {}", png.display());
+            write_exr(&output.out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
+            println!("wrote:      {}", output.out.display());
+            if !output.no_png {
+                write_png(&output.png, &img, output.exposure).map_err(|e| Failure(1, e))?;
+                println!("wrote:      {}", output.png.display());
             }
-            if stats.interrupted {
-                return Err(Failure(
-                    130,
-                    format!(
-                        "interrupted after {} passes; the image and report so far were written",
-                        stats.passes
-                    ),
-                ));
-            }
-            Ok(())
+            interrupted(&stats)
         }
+    }
+}
+
+fn interrupted(stats: &RenderStats) -> Result<(), Failure> {
+    if stats.interrupted {
+        return Err(Failure(
+            130,
+            format!(
+                "interrupted after {} passes; the image and report so far were written",
+                stats.passes
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn print_summary(
+    loaded: &LoadedScene,
+    settings: &RenderSettings,
+    stats: &RenderStats,
+    planned: LengthSet,
+    transport: &Transport,
+    auto: bool,
+) {
+    let (class, max_bounces, min_bounces) = (settings.pt.class, transport.max_bounces, transport.min_bounces);
+    let cam = &loaded.scene.camera;
+    let secs = stats.elapsed.as_secs_f64();
+    let picked = if auto { " (picked by --estimator auto)" } else { "" };
+    println!("scene:      {}", loaded.name);
+    match &settings.method {
+        Method::Pt => println!("estimator:  pt (volumetric path tracing, NEE + MIS){picked}"),
+        Method::Photons { set, photons, only } => {
+            let combine = if set.members.len() > 1 {
+                match set.combine {
+                    Combine::Mis => " (MIS, balance heuristic)",
+                    Combine::Avg => " (average)",
+                }
+            } else {
+                ""
+            };
+            println!("estimator:  {}{combine}{picked}", set.name());
+            if set.members.iter().any(|k| !k.unbiased()) {
+                println!("radius:     {}", set.radius);
+            }
+            println!("photons:    {photons} paths per pass");
+            let runs = |s: LengthSet| {
+                let r: Vec<String> = s
+                    .runs(max_bounces)
+                    .map(|(a, b)| if a == b { format!("{a}") } else { format!("{a}-{b}") })
+                    .collect();
+                if r.is_empty() { "none".to_owned() } else { r.join(", ") }
+            };
+            println!(
+                "split:      estimators compute all-medium paths with {} scattering vertices; {}",
+                runs(stats.coverage),
+                if *only {
+                    "the rest is left out (--only)".to_owned()
+                } else {
+                    format!("pt computes the rest of `{}`", class.name())
+                }
+            );
+            if stats.coverage.is_empty() && !planned.is_empty() {
+                println!("            (no photon pass: the scene has no scattering medium)");
+            }
+        }
+    }
+    if min_bounces > 1 {
+        println!(
+            "paths:      {} ({min_bounces} to {max_bounces} scattering vertices)",
+            class.name()
+        );
+    } else {
+        println!(
+            "paths:      {} (at most {max_bounces} scattering vertices)",
+            class.name()
+        );
+    }
+    println!("resolution: {}x{}", cam.width, cam.height);
+    println!(
+        "samples:    {} spp in {} pass{} ({} camera samples), seed {}, first pass {}",
+        stats.spp,
+        stats.passes,
+        if stats.passes == 1 { "" } else { "es" },
+        stats.spp * cam.width as u64 * cam.height as u64,
+        settings.seed,
+        settings.first_pass
+    );
+    println!(
+        "threads:    {}",
+        if transport.threads == 0 {
+            rayon::current_num_threads()
+        } else {
+            transport.threads
+        }
+    );
+    if stats.photon_paths > 0 {
+        println!(
+            "photons:    {} paths traced, {} primitives, {:.3} s tracing, {:.3} s building; {} ray-primitive tests",
+            stats.photon_paths,
+            stats.primitives,
+            stats.photon_time.as_secs_f64(),
+            stats.build_time.as_secs_f64(),
+            stats.prim_tests
+        );
+    }
+    println!(
+        "time:       {secs:.3} s (scene set-up {:.3} s)",
+        stats.setup.as_secs_f64()
+    );
+    println!(
+        "rays:       {} ({:.2} M rays/s)",
+        stats.rays,
+        stats.rays as f64 / secs.max(1e-9) / 1e6
+    );
+    if let Some(e) = stats.self_rel_mse {
+        println!("own error:  relMSE {e:.4e} expected from the variance between passes");
+    }
+    if stats.non_finite > 0 {
+        eprintln!(
+            "warning: {} camera samples were not finite and were dropped",
+            stats.non_finite
+        );
     }
 }
 

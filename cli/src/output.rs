@@ -53,20 +53,116 @@ impl ReportFile {
     }
 }
 
-/// Writes a linear float32 RGB OpenEXR file.
-pub fn write_exr(path: &Path, img: &Image) -> Result<(), String> {
+/// A run of passes `first..first + count` rendered with `seed`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct PassRange {
+    /// The seed.
+    pub seed: u64,
+    /// The first pass index.
+    pub first: u64,
+    /// How many passes.
+    pub count: u64,
+}
+
+/// What an EXR written by psurf records of the render that made it, in its
+/// header (`psurf.*` attributes): enough to merge renders split across
+/// machines.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderRecord {
+    /// [`crate::render::settings_key`]: renders merge only if these match.
+    pub settings: String,
+    /// The passes, as disjoint runs.
+    pub passes: Vec<PassRange>,
+    /// Photon paths traced in all passes.
+    pub photon_paths: u64,
+    /// Camera samples per pixel in all passes.
+    pub spp: u64,
+}
+
+impl RenderRecord {
+    /// The number of passes.
+    pub fn pass_count(&self) -> u64 {
+        self.passes.iter().map(|r| r.count).sum()
+    }
+}
+
+const KEY_SETTINGS: &str = "psurf.settings";
+const KEY_PASSES: &str = "psurf.passes";
+const KEY_PHOTONS: &str = "psurf.photon_paths";
+const KEY_SPP: &str = "psurf.spp";
+const KEY_PASS_COUNT: &str = "psurf.pass_count";
+const KEY_SEED: &str = "psurf.seed";
+
+/// `seed:first+count` runs, comma-separated.
+fn format_passes(ranges: &[PassRange]) -> String {
+    let r: Vec<String> = ranges
+        .iter()
+        .map(|r| format!("{}:{}+{}", r.seed, r.first, r.count))
+        .collect();
+    r.join(",")
+}
+
+fn parse_passes(text: &str) -> Option<Vec<PassRange>> {
+    text.split(',')
+        .map(|run| {
+            let (seed, rest) = run.split_once(':')?;
+            let (first, count) = rest.split_once('+')?;
+            Some(PassRange {
+                seed: seed.parse().ok()?,
+                first: first.parse().ok()?,
+                count: count.parse().ok()?,
+            })
+        })
+        .collect()
+}
+
+/// Latin-1 text for an EXR attribute (other characters become '?').
+fn exr_text(s: &str) -> exr::meta::attribute::Text {
+    let latin: String = s.chars().map(|c| if (c as u32) < 256 { c } else { '?' }).collect();
+    exr::meta::attribute::Text::new_or_panic(latin)
+}
+
+/// Writes a linear float32 RGB OpenEXR file, with `record` in its header.
+pub fn write_exr(path: &Path, img: &Image, record: Option<&RenderRecord>) -> Result<(), String> {
+    use exr::meta::attribute::AttributeValue;
+    use exr::prelude::*;
     atomically(path, |tmp| {
         let w = img.width as usize;
-        exr::prelude::write_rgb_file(tmp, w, img.height as usize, |x, y| {
-            let p = img.pixels[y * w + x];
-            (p[0], p[1], p[2])
-        })
-        .map_err(|e| e.to_string())
+        let layer = Layer::new(
+            (w, img.height as usize),
+            LayerAttributes::default(),
+            Encoding::FAST_LOSSLESS,
+            SpecificChannels::rgb(|pos: Vec2<usize>| {
+                let p = img.pixels[pos.y() * w + pos.x()];
+                (p[0], p[1], p[2])
+            }),
+        );
+        let mut image = exr::image::Image::from_layer(layer);
+        if let Some(r) = record {
+            let other = &mut image.attributes.other;
+            let mut put = |k: &str, v: String| other.insert(exr_text(k), AttributeValue::Text(exr_text(&v)));
+            put(KEY_SETTINGS, r.settings.clone());
+            put(KEY_PASSES, format_passes(&r.passes));
+            put(KEY_PHOTONS, r.photon_paths.to_string());
+            put(KEY_SPP, r.spp.to_string());
+            put(KEY_PASS_COUNT, r.pass_count().to_string());
+            if let [one] = r.passes[..] {
+                put(KEY_SEED, one.seed.to_string());
+            }
+        }
+        image.write().to_file(tmp).map_err(|e| e.to_string())
     })
 }
 
 /// Reads the first RGB(A) layer of an EXR file.
 pub fn read_exr(path: &Path) -> Result<Image, String> {
+    read_exr_with_record(path).map(|(img, _)| img)
+}
+
+/// Reads the first RGB(A) layer of an EXR file and, if psurf wrote it, the
+/// record of its render (an error if that record is malformed).
+pub fn read_exr_with_record(path: &Path) -> Result<(Image, Option<RenderRecord>), String> {
+    use exr::meta::attribute::AttributeValue;
     use exr::prelude::*;
     let img = read_first_rgba_layer_from_file(
         path,
@@ -74,12 +170,128 @@ pub fn read_exr(path: &Path) -> Result<Image, String> {
         |(w, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = [r, g, b],
     )
     .map_err(|e| format!("cannot read {} as an OpenEXR image: {e}", path.display()))?;
+    // A single-part file has one header: unknown attributes are read back
+    // into the layer's attributes, whichever side wrote them.
+    let get = |k: &str| {
+        let k = exr_text(k);
+        match img
+            .attributes
+            .other
+            .get(&k)
+            .or_else(|| img.layer_data.attributes.other.get(&k))
+        {
+            Some(AttributeValue::Text(t)) => Some(t.to_string()),
+            _ => None,
+        }
+    };
+    let record = match get(KEY_SETTINGS) {
+        None => None,
+        Some(settings) => {
+            let bad = |k: &str| format!("{}: header attribute {k} is missing or malformed", path.display());
+            let passes = get(KEY_PASSES)
+                .and_then(|t| parse_passes(&t))
+                .ok_or_else(|| bad(KEY_PASSES))?;
+            let num = |k: &str| get(k).and_then(|t| t.parse::<u64>().ok()).ok_or_else(|| bad(k));
+            Some(RenderRecord {
+                settings,
+                passes,
+                photon_paths: num(KEY_PHOTONS)?,
+                spp: num(KEY_SPP)?,
+            })
+        }
+    };
     let size = img.layer_data.size;
-    Ok(crate::render::Image {
+    let image = crate::render::Image {
         width: size.width() as u32,
         height: size.height() as u32,
         pixels: img.layer_data.channel_data.pixels.1,
-    })
+    };
+    Ok((image, record))
+}
+
+/// Merges renders of the same settings into the image one run over all
+/// their passes gives: the pass-weighted mean. Refuses (naming the file)
+/// inputs without a psurf record, of other settings or size, or whose
+/// passes overlap (the same samples twice).
+pub fn merge(inputs: &[(PathBuf, Image, Option<RenderRecord>)]) -> Result<(Image, RenderRecord), String> {
+    let Some((first_path, first, Some(first_rec))) = inputs.first() else {
+        return Err(match inputs.first() {
+            None => "no inputs to merge".to_owned(),
+            Some((p, _, _)) => format!(
+                "{}: not written by psurf (no {KEY_SETTINGS} header attribute)",
+                p.display()
+            ),
+        });
+    };
+    let mut ranges = Vec::new();
+    let (mut photons, mut spp) = (0, 0);
+    let mut sum = vec![[0.0f64; 3]; first.pixels.len()];
+    for (path, img, rec) in inputs {
+        let rec = rec.as_ref().ok_or_else(|| {
+            format!(
+                "{}: not written by psurf (no {KEY_SETTINGS} header attribute)",
+                path.display()
+            )
+        })?;
+        if rec.settings != first_rec.settings {
+            return Err(format!(
+                "{}: rendered with other settings than {}:\n  {}\n  {}",
+                path.display(),
+                first_path.display(),
+                rec.settings,
+                first_rec.settings
+            ));
+        }
+        if (img.width, img.height) != (first.width, first.height) {
+            return Err(format!(
+                "{}: the image is {}x{}, {} is {}x{}",
+                path.display(),
+                img.width,
+                img.height,
+                first_path.display(),
+                first.width,
+                first.height
+            ));
+        }
+        let n = rec.pass_count() as f64;
+        for (s, p) in sum.iter_mut().zip(&img.pixels) {
+            for c in 0..3 {
+                s[c] += n * p[c] as f64;
+            }
+        }
+        ranges.extend(rec.passes.iter().copied());
+        photons += rec.photon_paths;
+        spp += rec.spp;
+    }
+    ranges.sort();
+    let mut merged: Vec<PassRange> = Vec::new();
+    for r in ranges {
+        match merged.last_mut() {
+            Some(last) if last.seed == r.seed && r.first < last.first + last.count => {
+                return Err(format!(
+                    "the inputs overlap: passes {}..{} of seed {} are in more than one input",
+                    r.first,
+                    (last.first + last.count).min(r.first + r.count),
+                    r.seed
+                ));
+            }
+            Some(last) if last.seed == r.seed && r.first == last.first + last.count => last.count += r.count,
+            _ => merged.push(r),
+        }
+    }
+    let record = RenderRecord {
+        settings: first_rec.settings.clone(),
+        passes: merged,
+        photon_paths: photons,
+        spp,
+    };
+    let inv = 1.0 / record.pass_count().max(1) as f64;
+    let image = Image {
+        width: first.width,
+        height: first.height,
+        pixels: sum.iter().map(|s| s.map(|v| (v * inv) as f32)).collect(),
+    };
+    Ok((image, record))
 }
 
 /// Linear to sRGB-encoded 8-bit, with clamping to [0, 1].
@@ -97,16 +309,33 @@ pub fn srgb8(v: f32) -> u8 {
 pub fn write_png(path: &Path, img: &Image, exposure: f32) -> Result<(), String> {
     let scale = 2f32.powf(exposure);
     let data: Vec<u8> = img.pixels.iter().flat_map(|p| p.map(|c| srgb8(c * scale))).collect();
+    write_png_rgb8(path, img.width, img.height, &data)
+}
+
+/// Writes 8-bit sRGB pixels (row-major RGB triples) as a PNG.
+pub fn write_png_rgb8(path: &Path, width: u32, height: u32, data: &[u8]) -> Result<(), String> {
     atomically(path, |tmp| {
         let file = std::fs::File::create(tmp).map_err(|e| e.to_string())?;
-        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), img.width, img.height);
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), width, height);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
         let mut writer = enc.write_header().map_err(|e| e.to_string())?;
-        writer.write_image_data(&data).map_err(|e| e.to_string())?;
+        writer.write_image_data(data).map_err(|e| e.to_string())?;
         writer.finish().map_err(|e| e.to_string())
     })
+}
+
+/// The standard error of the mean of the passes' image means; `None` for
+/// fewer than two passes.
+pub fn pass_mean_se(pass_means: &[f64]) -> Option<f64> {
+    let n = pass_means.len();
+    if n < 2 {
+        return None;
+    }
+    let m = pass_means.iter().sum::<f64>() / n as f64;
+    let var = pass_means.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1) as f64;
+    Some((var / n as f64).sqrt())
 }
 
 /// Error of an image against a reference of the same size.
@@ -142,7 +371,8 @@ pub fn error_against(img: &Image, reference: &Image) -> ImageError {
 }
 
 /// The header of the per-pass error report (`--report`).
-pub const REPORT_HEADER: &str = "pass,elapsed_s,photon_paths,camera_samples,spp,mean,mean_se,rel_mse,mse,bias,bias_se";
+pub const REPORT_HEADER: &str =
+    "pass,elapsed_s,photon_paths,camera_samples,spp,mean,mean_se,rel_mse,mse,bias,bias_se,own_rel_mse";
 
 /// One line of the per-pass report: the running image's mean and the
 /// standard error of that mean from the passes' own means, and, with a
@@ -150,19 +380,14 @@ pub const REPORT_HEADER: &str = "pass,elapsed_s,photon_paths,camera_samples,spp,
 /// Unknown values are left empty.
 pub fn report_line(report: &crate::render::PassReport, reference: Option<&Image>) -> String {
     let img = report.image;
-    let n = report.pass_means.len();
     let mean = img.mean();
-    let se = if n > 1 {
-        let m = report.pass_means.iter().sum::<f64>() / n as f64;
-        let var = report.pass_means.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1) as f64;
-        format!("{:.6e}", (var / n as f64).sqrt())
-    } else {
-        String::new()
-    };
+    let se = pass_mean_se(report.pass_means)
+        .map(|v| format!("{v:.6e}"))
+        .unwrap_or_default();
     let err = reference.map(|r| error_against(img, r));
     let opt = |v: Option<f64>| v.map(|x| format!("{x:.6e}")).unwrap_or_default();
     format!(
-        "{},{:.4},{},{},{},{:.6e},{},{},{},{},{}",
+        "{},{:.4},{},{},{},{:.6e},{},{},{},{},{},{}",
         report.passes,
         report.elapsed.as_secs_f64(),
         report.photon_paths,
@@ -174,5 +399,6 @@ pub fn report_line(report: &crate::render::PassReport, reference: Option<&Image>
         opt(err.map(|e| e.mse)),
         opt(err.map(|e| e.mean - e.reference_mean)),
         if err.is_some() { se.clone() } else { String::new() },
+        opt(report.self_rel_mse),
     )
 }

@@ -64,6 +64,9 @@ pub struct RenderSettings {
     pub passes: Passes,
     /// Random seed.
     pub seed: u64,
+    /// Index of the first pass: passes `first_pass..` are rendered, so that
+    /// disjoint ranges rendered apart merge into the image of one long run.
+    pub first_pass: u64,
     /// Worker threads; 0 = one per core.
     pub threads: usize,
     /// Evaluate photon estimators on 8-ray packets (4x2 pixel tiles); off:
@@ -89,6 +92,7 @@ impl RenderSettings {
             spp,
             passes: Passes::Count(1),
             seed,
+            first_pass: 0,
             threads: 0,
             simd: true,
             stop: None,
@@ -144,6 +148,9 @@ pub struct RenderStats {
     pub coverage: LengthSet,
     /// Whether the render stopped early on request.
     pub interrupted: bool,
+    /// The relMSE the image's own noise is expected to give against the
+    /// exact image (see [`PassReport::self_rel_mse`]); `None` for one pass.
+    pub self_rel_mse: Option<f64>,
 }
 
 /// The random stream of photon path `path` of pass `pass`.
@@ -159,6 +166,31 @@ pub fn coverage(settings: &RenderSettings) -> LengthSet {
             .coverage(settings.pt.class, settings.pt.max_bounces)
             .intersect(settings.pt.filter.all_medium),
     }
+}
+
+/// FNV-1a, 64 bits.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// Everything that decides what a render converges to and how its passes
+/// are sampled, except the seed and the passes rendered: the psurf version,
+/// a hash of the whole scene, the path class and filter, the method and the
+/// samples per pass. Renders with equal keys may be merged (`psurf merge`).
+pub fn settings_key(scene: &LoadedScene, settings: &RenderSettings) -> String {
+    let cam = &scene.scene.camera;
+    format!(
+        "psurf {}; scene {:016x}; {}x{}; {:?}; {:?}; spp {}",
+        env!("CARGO_PKG_VERSION"),
+        fnv1a(format!("{:?}", scene.scene).as_bytes()),
+        cam.width,
+        cam.height,
+        settings.pt,
+        settings.method,
+        settings.spp
+    )
 }
 
 /// Renders an image.
@@ -180,6 +212,14 @@ pub struct PassReport<'a> {
     pub image: &'a Image,
     /// The image mean of each pass alone, in order.
     pub pass_means: &'a [f64],
+    /// Rays traced so far.
+    pub rays: u64,
+    /// The relMSE that the image's own noise is expected to give against the
+    /// exact image: the mean over pixels and channels of s²/(n (m² + 0.01)),
+    /// with m the pixel's mean and s² its sample variance over the n passes.
+    /// `None` after one pass. A reference's own error, to subtract from the
+    /// relMSE of images compared against it.
+    pub self_rel_mse: Option<f64>,
 }
 
 /// Renders an image, calling `on_pass` after every pass.
@@ -206,6 +246,25 @@ fn mean_image(sum: &[[f64; 3]], spp: u64, width: u32, height: u32) -> Image {
             .map(|p| [(p[0] * inv) as f32, (p[1] * inv) as f32, (p[2] * inv) as f32])
             .collect(),
     }
+}
+
+/// The expected relMSE of the mean of `n` passes from its own noise (see
+/// [`PassReport::self_rel_mse`]), from the sums of the pixels' samples and of
+/// their squared pass means.
+fn self_rel_mse(sum: &[[f64; 3]], sum_sq: &[[f64; 3]], n: u64, spp: u64) -> Option<f64> {
+    if n < 2 {
+        return None;
+    }
+    let nf = n as f64;
+    let mut acc = 0.0;
+    for (s, q) in sum.iter().zip(sum_sq) {
+        for c in 0..3 {
+            let m = s[c] / (nf * spp.max(1) as f64);
+            let var = ((q[c] - nf * m * m) / (nf - 1.0)).max(0.0);
+            acc += var / nf / (m * m + 0.01);
+        }
+    }
+    Some(acc / (3 * sum.len()).max(1) as f64)
 }
 
 /// Traces `n` photon paths of one pass in parallel (in path order).
@@ -288,19 +347,23 @@ fn render_in_pool(
     let cam = &scene.camera;
     let (w, h) = (cam.width as usize, cam.height as usize);
     let mut sum = vec![[0.0f64; 3]; w * h];
+    // Per pass: the pixels' sample sums, and over passes the sum of squared
+    // pass means (for the image's own error estimate).
+    let mut pass_sum = vec![[0.0f64; 3]; w * h];
+    let mut sum_sq = vec![[0.0f64; 3]; w * h];
     let rays = AtomicU64::new(0);
     let tests = AtomicU64::new(0);
     let non_finite = AtomicU64::new(0);
     let start = Instant::now();
     let spp = settings.spp as u64;
     let mut pass = 0u64;
-    let mut previous_total = 0.0f64;
     let mut pass_means = Vec::new();
     loop {
+        let index = settings.first_pass + pass;
         // Photon pass.
         let photon_bvh = if let (Some(set), Some(medium)) = (active_set, medium) {
             let t0 = Instant::now();
-            let paths = trace_photons(loaded, &bvh, &photon_cfg, settings.seed, pass, photons, &rays);
+            let paths = trace_photons(loaded, &bvh, &photon_cfg, settings.seed, index, photons, &rays);
             stats.photon_time += t0.elapsed();
             stats.photon_paths += paths.traced;
             let t1 = Instant::now();
@@ -314,87 +377,98 @@ fn render_in_pool(
         };
 
         // Camera pass: bands of TILE_H rows; with packets, tiles of 4x2 pixels.
-        let (s0, s1) = (pass * spp, (pass + 1) * spp);
-        sum.par_chunks_mut(TILE_H * w).enumerate().for_each(|(band, rows)| {
-            let mut counters = EvalCounters::default();
-            let mut local_rays = 0u64;
-            let mut local_bad = 0u64;
-            let ctx = match (&photon_bvh, active_set, medium) {
-                (Some((paths, _)), Some(set), Some(medium)) => Some(EvalContext {
-                    set,
-                    medium,
-                    vertices: &paths.vertices,
-                    geometry: &occluders,
-                }),
-                _ => None,
-            };
-            let y0 = band * TILE_H;
-            let band_h = rows.len() / w;
-            let estimate = ctx.as_ref().zip(photon_bvh.as_ref().map(|(_, pb)| pb));
-            let mut add = |acc: &mut [f64; 3], l: Rgb| {
-                if l.is_finite() {
-                    for c in 0..3 {
-                        acc[c] += l[c] as f64;
-                    }
-                } else {
-                    local_bad += 1;
-                }
-            };
-            for x0 in (0..w).step_by(TILE_W) {
-                // The tile's pixels, lane = ty * tile width + tx (partial tiles at the edges).
-                let tw = TILE_W.min(w - x0);
-                let n = tw * band_h;
-                let pixel = |k: usize| (x0 + k % tw, y0 + k / tw);
-                for s in s0..s1 {
-                    let mut rngs: [Rng; LANES] = core::array::from_fn(|k| {
-                        let (x, y) = pixel(k.min(n - 1));
-                        Rng::for_sample(settings.seed, (y * w + x) as u64, s)
-                    });
-                    let cam_rays: [Ray; LANES] = core::array::from_fn(|k| {
-                        let (x, y) = pixel(k.min(n - 1));
-                        let [jx, jy] = rngs[k].uniform2();
-                        cam.ray(x as f32 + jx, y as f32 + jy)
-                    });
-                    let mut l = [Rgb::ZERO; LANES];
-                    if let Some((ctx, pb)) = estimate {
-                        let mut segs = [None; LANES];
-                        for k in 0..n {
-                            local_rays += 1;
-                            let t_surf = bvh
-                                .intersect(&cam_rays[k], f32::INFINITY)
-                                .map_or(f32::INFINITY, |h| h.t);
-                            segs[k] = Segment::in_medium(ctx.medium, cam_rays[k], t_surf);
+        let (s0, s1) = (index * spp, (index + 1) * spp);
+        pass_sum.iter_mut().for_each(|p| *p = [0.0; 3]);
+        pass_sum
+            .par_chunks_mut(TILE_H * w)
+            .enumerate()
+            .for_each(|(band, rows)| {
+                let mut counters = EvalCounters::default();
+                let mut local_rays = 0u64;
+                let mut local_bad = 0u64;
+                let ctx = match (&photon_bvh, active_set, medium) {
+                    (Some((paths, _)), Some(set), Some(medium)) => Some(EvalContext {
+                        set,
+                        medium,
+                        vertices: &paths.vertices,
+                        geometry: &occluders,
+                    }),
+                    _ => None,
+                };
+                let y0 = band * TILE_H;
+                let band_h = rows.len() / w;
+                let estimate = ctx.as_ref().zip(photon_bvh.as_ref().map(|(_, pb)| pb));
+                let mut add = |acc: &mut [f64; 3], l: Rgb| {
+                    if l.is_finite() {
+                        for c in 0..3 {
+                            acc[c] += l[c] as f64;
                         }
-                        if settings.simd {
-                            l = pb.radiance8(ctx, &segs, &mut counters);
-                        } else {
-                            for (lk, seg) in l.iter_mut().zip(&segs) {
-                                if let Some(seg) = seg {
-                                    *lk = pb.radiance(ctx, seg, &mut counters);
+                    } else {
+                        local_bad += 1;
+                    }
+                };
+                for x0 in (0..w).step_by(TILE_W) {
+                    // The tile's pixels, lane = ty * tile width + tx (partial tiles at the edges).
+                    let tw = TILE_W.min(w - x0);
+                    let n = tw * band_h;
+                    let pixel = |k: usize| (x0 + k % tw, y0 + k / tw);
+                    for s in s0..s1 {
+                        let mut rngs: [Rng; LANES] = core::array::from_fn(|k| {
+                            let (x, y) = pixel(k.min(n - 1));
+                            Rng::for_sample(settings.seed, (y * w + x) as u64, s)
+                        });
+                        let cam_rays: [Ray; LANES] = core::array::from_fn(|k| {
+                            let (x, y) = pixel(k.min(n - 1));
+                            let [jx, jy] = rngs[k].uniform2();
+                            cam.ray(x as f32 + jx, y as f32 + jy)
+                        });
+                        let mut l = [Rgb::ZERO; LANES];
+                        if let Some((ctx, pb)) = estimate {
+                            let mut segs = [None; LANES];
+                            for k in 0..n {
+                                local_rays += 1;
+                                let t_surf = bvh
+                                    .intersect(&cam_rays[k], f32::INFINITY)
+                                    .map_or(f32::INFINITY, |h| h.t);
+                                segs[k] = Segment::in_medium(ctx.medium, cam_rays[k], t_surf);
+                            }
+                            if settings.simd {
+                                l = pb.radiance8(ctx, &segs, &mut counters);
+                            } else {
+                                for (lk, seg) in l.iter_mut().zip(&segs) {
+                                    if let Some(seg) = seg {
+                                        *lk = pb.radiance(ctx, seg, &mut counters);
+                                    }
                                 }
                             }
                         }
-                    }
-                    for k in 0..n {
-                        let (x, y) = pixel(k);
-                        let mut lk = l[k];
-                        if run_pt {
-                            lk += pt.radiance(cam_rays[k], &mut rngs[k], &mut local_rays);
+                        for k in 0..n {
+                            let (x, y) = pixel(k);
+                            let mut lk = l[k];
+                            if run_pt {
+                                lk += pt.radiance(cam_rays[k], &mut rngs[k], &mut local_rays);
+                            }
+                            add(&mut rows[(y - y0) * w + x], lk);
                         }
-                        add(&mut rows[(y - y0) * w + x], lk);
                     }
                 }
-            }
-            rays.fetch_add(local_rays + counters.rays, Ordering::Relaxed);
-            tests.fetch_add(counters.tests, Ordering::Relaxed);
-            non_finite.fetch_add(local_bad, Ordering::Relaxed);
-        });
+                rays.fetch_add(local_rays + counters.rays, Ordering::Relaxed);
+                tests.fetch_add(counters.tests, Ordering::Relaxed);
+                non_finite.fetch_add(local_bad, Ordering::Relaxed);
+            });
         pass += 1;
         {
-            let total: f64 = sum.iter().flatten().sum();
-            let pass_total = total - previous_total;
-            previous_total = total;
-            pass_means.push(pass_total / (3 * w * h) as f64 / spp.max(1) as f64);
+            let inv = 1.0 / spp.max(1) as f64;
+            let mut total = 0.0;
+            for ((acc, sq), p) in sum.iter_mut().zip(&mut sum_sq).zip(&pass_sum) {
+                for c in 0..3 {
+                    acc[c] += p[c];
+                    sq[c] += (p[c] * inv) * (p[c] * inv);
+                    total += p[c];
+                }
+            }
+            pass_means.push(total * inv / (3 * w * h) as f64);
+            stats.self_rel_mse = self_rel_mse(&sum, &sum_sq, pass, spp);
             let image = mean_image(&sum, pass * spp, cam.width, cam.height);
             on_pass(&PassReport {
                 passes: pass,
@@ -403,6 +477,8 @@ fn render_in_pool(
                 spp: pass * spp,
                 image: &image,
                 pass_means: &pass_means,
+                rays: rays.load(Ordering::Relaxed),
+                self_rel_mse: stats.self_rel_mse,
             });
         }
         if settings.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {

@@ -328,7 +328,7 @@ fn report_columns_match_errors_computed_from_the_images() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(
         lines[0],
-        "pass,elapsed_s,photon_paths,camera_samples,spp,mean,mean_se,rel_mse,mse,bias,bias_se"
+        "pass,elapsed_s,photon_paths,camera_samples,spp,mean,mean_se,rel_mse,mse,bias,bias_se,own_rel_mse"
     );
     assert_eq!(lines.len(), 4, "{csv}");
     let last: Vec<&str> = lines[3].split(',').collect();
@@ -461,4 +461,284 @@ fn sigint_keeps_the_image_and_the_report() {
         passes + 1,
         "one line per pass plus the header"
     );
+}
+
+/// The last line of a report, split into columns.
+fn last_report_row(dir: &Path, csv: &str) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join(csv)).unwrap();
+    text.lines().last().unwrap().split(',').map(str::to_owned).collect()
+}
+
+#[test]
+fn merge_of_pieces_equals_one_long_render() {
+    let dir = temp_dir("merge");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    let common = [
+        "render",
+        "tiny.json",
+        "--estimator",
+        "planes",
+        "--paths",
+        "medium",
+        "--photons",
+        "200",
+        "--spp",
+        "2",
+        "--seed",
+        "5",
+        "--no-png",
+    ];
+    let run = |extra: &[&str]| {
+        let out = psurf(&[&common[..], extra].concat(), &dir);
+        assert!(
+            out.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    run(&["--passes", "4", "--out", "full.exr", "--report", "full.csv"]);
+    for k in 0..4 {
+        let (first, out) = (k.to_string(), format!("p{k}.exr"));
+        run(&["--passes", "1", "--first-pass", &first, "--out", &out]);
+    }
+    let out = psurf(&["merge", "m.exr", "p2.exr", "p0.exr", "p3.exr", "p1.exr"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (full, full_rec) = psurf::output::read_exr_with_record(&dir.join("full.exr")).unwrap();
+    let (merged, rec) = psurf::output::read_exr_with_record(&dir.join("m.exr")).unwrap();
+    let (full_rec, rec) = (full_rec.unwrap(), rec.unwrap());
+    assert_eq!(rec, full_rec, "merged record");
+    assert!(full.mean() > 0.0);
+    for (k, (a, b)) in full.pixels.iter().zip(&merged.pixels).enumerate() {
+        for c in 0..3 {
+            assert!(
+                (a[c] - b[c]).abs() <= 1e-6 * a[c].abs() + 1e-9,
+                "pixel {k} channel {c}: one render {}, merged {}",
+                a[c],
+                b[c]
+            );
+        }
+    }
+    // The 4-pass render's own error estimate, recomputed from the pieces.
+    let pieces: Vec<_> = (0..4)
+        .map(|k| psurf::output::read_exr(&dir.join(format!("p{k}.exr"))).unwrap())
+        .collect();
+    let mut own = 0.0;
+    for i in 0..full.pixels.len() {
+        for c in 0..3 {
+            let xs: Vec<f64> = pieces.iter().map(|p| p.pixels[i][c] as f64).collect();
+            let m = xs.iter().sum::<f64>() / 4.0;
+            let var = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / 3.0;
+            own += var / 4.0 / (m * m + 0.01);
+        }
+    }
+    own /= (3 * full.pixels.len()) as f64;
+    let reported: f64 = last_report_row(&dir, "full.csv")[11].parse().unwrap();
+    assert!(
+        (reported - own).abs() <= 1e-4 * own,
+        "own_rel_mse {reported} vs {own} from the pieces"
+    );
+    // Refusals: other settings, overlapping passes, foreign or broken files.
+    run(&[
+        "--passes",
+        "1",
+        "--first-pass",
+        "4",
+        "--max-bounces",
+        "5",
+        "--out",
+        "other.exr",
+    ]);
+    psurf::output::write_exr(&dir.join("foreign.exr"), &full, None).unwrap();
+    std::fs::write(dir.join("junk.exr"), "not an image").unwrap();
+    for (inputs, says) in [
+        (&["p0.exr", "other.exr"][..], "other settings"),
+        (&["p0.exr", "p1.exr", "p0.exr"], "overlap"),
+        (&["m.exr", "p3.exr"], "overlap"),
+        (&["p0.exr", "foreign.exr"], "not written by psurf"),
+        (&["p0.exr", "junk.exr"], "junk.exr"),
+        (&["p0.exr", "missing.exr"], "missing.exr"),
+    ] {
+        let out = psurf(&[&["merge", "bad.exr"][..], inputs].concat(), &dir);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{inputs:?}: {err}");
+        assert!(err.contains(says), "{inputs:?}: {err}");
+        assert!(!dir.join("bad.exr").exists(), "{inputs:?} wrote an output");
+    }
+}
+
+/// Reads a PNG's size.
+fn png_size(path: &Path) -> (u32, u32) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let info = decoder.read_info().unwrap();
+    (info.info().width, info.info().height)
+}
+
+#[test]
+fn compare_writes_the_table_the_curves_the_plot_and_the_strip() {
+    let dir = temp_dir("compare");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    let base = [
+        "compare",
+        "tiny.json",
+        "--estimators",
+        "pt,planes,beams",
+        "--paths",
+        "medium",
+        "--photons",
+        "100",
+        "--reference-time",
+        "0.5",
+    ];
+    for (extra, passes) in [
+        (&["--time", "0.3", "--out-dir", "t"][..], None),
+        (&["--equal", "photons", "--passes", "3", "--out-dir", "p"], Some(3)),
+    ] {
+        let out = psurf(&[&base[..], extra].concat(), &dir);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let sub = dir.join(extra[extra.len() - 1]);
+        // One line per estimator in the plot's data, in order.
+        let curves = std::fs::read_to_string(sub.join("curves.csv")).unwrap();
+        assert_eq!(curves.lines().next(), Some(psurf::compare::CURVES_HEADER));
+        let mut labels: Vec<&str> = Vec::new();
+        for line in curves.lines().skip(1) {
+            let cols: Vec<&str> = line.split(',').collect();
+            if labels.last() != Some(&cols[0]) {
+                labels.push(cols[0]);
+            }
+            let rel: f64 = cols[3].parse().unwrap();
+            assert!(rel.is_finite() && rel > 0.0, "{line}");
+        }
+        assert_eq!(labels, ["pt", "planes", "beams"], "{curves}");
+        let table = std::fs::read_to_string(sub.join("table.csv")).unwrap();
+        let rows: Vec<Vec<&str>> = table.lines().skip(1).map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len(), 3, "{table}");
+        for row in &rows {
+            // The table's final error is the curve's last point.
+            let last = curves
+                .lines()
+                .rfind(|l| l.starts_with(&format!("{},", row[0])))
+                .unwrap();
+            assert_eq!(last.split(',').nth(3), Some(row[1]), "{row:?} vs {last}");
+            if let Some(n) = passes {
+                assert_eq!(row[6], n.to_string(), "{row:?}");
+            }
+        }
+        assert!(stdout.contains("| planes |"), "{stdout}");
+        assert_eq!(png_size(&sub.join("relmse.png")), (800, 560));
+        // Strip: 4 columns (reference + 3) of 20x12 images enlarged 8x.
+        let (w, h) = png_size(&sub.join("strip.png"));
+        assert_eq!((w, h), (4 * 160 + 5 * 4, 2 * (96 + 26) + 4));
+        for f in ["pt.exr", "planes.exr", "beams.exr", "reference.exr", "table.md"] {
+            assert!(sub.join(f).exists(), "{f}");
+        }
+    }
+    for bad in [
+        &["compare", "tiny.json", "--estimators", "pt,nope", "--time", "0.1"][..],
+        &["compare", "tiny.json", "--estimators", ",", "--time", "0.1"],
+        &["compare", "tiny.json", "--time", "0"],
+        &["compare", "tiny.json", "--equal", "photons", "--passes", "0"],
+        &["compare", "tiny.json", "--reference", "missing.exr"],
+    ] {
+        let out = psurf(bad, &dir);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{bad:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+#[test]
+fn auto_picks_the_documented_set() {
+    let dir = temp_dir("auto");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    let no_medium = TINY.replace(
+        r#""medium": {"sigma_s": [0.3, 0.4, 0.5], "sigma_a": 0.05, "phase": {"type": "hg", "g": 0.4}},"#,
+        "",
+    );
+    assert_ne!(no_medium, TINY);
+    std::fs::write(dir.join("clear.json"), &no_medium).unwrap();
+    // (scene, extra arguments, the set auto picks) as documented in the README.
+    let cases: [(&str, &[&str], &str); 7] = [
+        ("builtin:fog-room", &[], "3-planes"),
+        ("builtin:fog-point", &[], "3-planes"),
+        ("builtin:fog-spot", &[], "3-planes"),
+        ("tiny.json", &["--paths", "medium"], "3-planes"),
+        ("tiny.json", &["--max-bounces", "2"], "planes:1,2"),
+        ("tiny.json", &["--paths", "single"], "pt"),
+        ("clear.json", &[], "pt"),
+    ];
+    for (scene, extra, want) in cases {
+        let out = psurf(&[&["estimators", scene][..], extra].concat(), &dir);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{scene} {extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let auto = stdout.lines().find_map(|l| l.strip_prefix("auto = ")).unwrap();
+        assert!(
+            auto.starts_with(&format!("{want} ")),
+            "{scene} {extra:?}: auto = {auto}"
+        );
+        // Every catalogue entry is listed with a verdict.
+        for (name, _) in psurf::select::CATALOGUE {
+            assert!(
+                stdout
+                    .lines()
+                    .any(|l| l.starts_with(&format!("{name} ")) && (l.contains(" yes ") || l.contains(" no "))),
+                "{scene}: {name} missing:\n{stdout}"
+            );
+        }
+        if want == "pt" {
+            assert!(
+                stdout
+                    .lines()
+                    .any(|l| l.starts_with("planes:1,2 ") && l.contains(" no ")),
+                "{stdout}"
+            );
+        }
+        // render --estimator auto renders that set (no photon pass for pt).
+        if scene.starts_with("builtin:") {
+            continue;
+        }
+        let args = [
+            &[
+                "render",
+                scene,
+                "--estimator",
+                "auto",
+                "--photons",
+                "100",
+                "--spp",
+                "1",
+                "--no-png",
+            ][..],
+            extra,
+        ]
+        .concat();
+        let out = psurf(&args, &dir);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let est = stdout.lines().find_map(|l| l.strip_prefix("estimator:  ")).unwrap();
+        assert!(est.ends_with("(picked by --estimator auto)"), "{est}");
+        match want {
+            "pt" => {
+                assert!(est.starts_with("pt "), "{est}");
+                assert!(!stdout.contains("paths traced"), "{stdout}");
+            }
+            "3-planes" => assert!(est.starts_with("planes:1,2+planes:1,3+planes:2,3 (MIS"), "{est}"),
+            _ => assert!(est.starts_with(&format!("{want} ")), "{est}"),
+        }
+    }
 }

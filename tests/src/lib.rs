@@ -170,6 +170,7 @@ pub fn photon_settings(
         spp,
         passes: Passes::Count(1),
         seed: 0,
+        first_pass: 0,
         threads: 0,
         simd: true,
         stop: None,

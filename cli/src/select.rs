@@ -1,0 +1,111 @@
+//! Which estimators apply to a scene and path class, and the set that
+//! `--estimator auto` picks.
+//!
+//! Every photon estimator psurf has starts at a medium vertex, so all of them
+//! need a scattering medium and paths with enough all-medium vertices; the
+//! biased baselines (beams, points) apply but are never picked. `auto` is the
+//! MIS combination of the (t_i, t_j)-planes that compute some path of the
+//! class: on `fog-room` (the Table 1 analogue in the README) `3-planes` has
+//! the lowest relMSE at equal time of the unbiased sets, with `planes:1,2`
+//! alone as close as the reference allows, and it covers the planes' own
+//! singular configurations by MIS. Without a scattering medium, or when no
+//! plane applies, `auto` is the path tracer and no photon pass runs.
+
+use psurf_core::estimator::{Combine, EstimatorSet};
+use psurf_core::pt::PathClass;
+use psurf_core::scene::Scene;
+
+/// Every estimator `psurf estimators` lists, in order, with a description.
+pub const CATALOGUE: [(&str, &str); 14] = [
+    ("planes:1,2", "photon planes (integrate t_2, t_1)"),
+    ("planes:1,3", "(t_1, t_3)-planes"),
+    ("planes:2,3", "(t_2, t_3)-planes"),
+    ("3-planes", "the three planes, MIS"),
+    ("spheres", "photon spheres (integrate the direction at x_1)"),
+    ("cones", "photon cones (phi_1, t_1)"),
+    ("disks", "photon disks (cos theta_1, t_1)"),
+    ("cylinders", "photon cylinders (t_2, phi_1)"),
+    ("hyperboloids", "photon hyperboloids (phi_2, t_1)"),
+    ("toroids", "photon toroids, adjacent spins (phi_2, phi_1)"),
+    ("toroids:1,3", "photon toroids (phi_3, phi_1)"),
+    ("3-planes+cones+cylinders", "the paper's Table 1 set, MIS"),
+    ("beams", "photon beams (biased: kernel radius)"),
+    ("points", "photon points (biased: kernel radius)"),
+];
+
+/// The planes `auto` combines.
+const AUTO_MEMBERS: [&str; 3] = ["planes:1,2", "planes:1,3", "planes:2,3"];
+
+/// Why no photon estimator applies to the scene at all, if so.
+fn no_medium(scene: &Scene) -> Option<&'static str> {
+    match &scene.medium {
+        None => Some("the scene has no medium"),
+        Some(m) if m.sigma_s.max_element() <= 0.0 => Some("the medium does not scatter (sigma_s = 0)"),
+        Some(_) => None,
+    }
+}
+
+/// Whether estimator `spec` applies to `scene` for `class` and
+/// `max_bounces`: `Ok(())`, or why not.
+pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) -> Result<(), String> {
+    if let Some(why) = no_medium(scene) {
+        return Err(why.to_owned());
+    }
+    let set = EstimatorSet::parse(spec, Combine::Mis, 1.0)?;
+    if set.coverage(class, max_bounces).is_empty() {
+        let shortest = set.members.iter().map(|k| k.min_length()).min().unwrap_or(1);
+        return Err(match class {
+            PathClass::Single => {
+                format!("computes paths of at least {shortest} scattering vertices; single scattering has one")
+            }
+            _ => format!("computes paths of at least {shortest} scattering vertices; --max-bounces is {max_bounces}"),
+        });
+    }
+    Ok(())
+}
+
+/// The estimator set `--estimator auto` picks, as an `--estimator` string;
+/// `None`: the path tracer (no photon estimator applies).
+pub fn auto_estimators(scene: &Scene, class: PathClass, max_bounces: u32) -> Option<String> {
+    let members: Vec<&str> = AUTO_MEMBERS
+        .iter()
+        .copied()
+        .filter(|m| applies(scene, m, class, max_bounces).is_ok())
+        .collect();
+    match members.len() {
+        0 => None,
+        3 => Some("3-planes".to_owned()),
+        _ => Some(members.join("+")),
+    }
+}
+
+/// The table `psurf estimators` prints.
+pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> String {
+    let auto = auto_estimators(scene, class, max_bounces);
+    let mut out = format!(
+        "estimators for `{}` paths, at most {max_bounces} scattering vertices\n",
+        class.name()
+    );
+    out += &format!("{:<26} {:<8} {}\n", "estimator", "applies", "notes");
+    out += &format!(
+        "{:<26} {:<8} {}\n",
+        "pt", "yes", "volumetric path tracing, the reference; every path class"
+    );
+    for (spec, about) in CATALOGUE {
+        let in_auto = AUTO_MEMBERS.contains(&spec) && applies(scene, spec, class, max_bounces).is_ok();
+        let (yes, note) = match applies(scene, spec, class, max_bounces) {
+            Ok(()) if in_auto => ("yes", format!("{about}; in auto")),
+            Ok(()) => ("yes", about.to_owned()),
+            Err(why) => ("no", why),
+        };
+        out += &format!("{spec:<26} {yes:<8} {note}\n");
+    }
+    out += &format!(
+        "auto = {}\n",
+        match &auto {
+            Some(s) => format!("{s} (MIS)"),
+            None => "pt (no photon estimator applies; no photon pass)".to_owned(),
+        }
+    );
+    out
+}
