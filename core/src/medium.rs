@@ -26,6 +26,19 @@ pub struct Medium {
     pub bounds: Option<Aabb>,
 }
 
+/// A scattering event forced inside a ray's medium interval
+/// ([`Medium::sample_forced_scatter`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ForcedFlight {
+    /// Distance along the ray.
+    pub t: f32,
+    /// Throughput multiplier of the scattering branch: σ_s T(t) / pdf(t).
+    pub weight: Rgb,
+    /// Transmittance of the whole interval: the weight of the branch that
+    /// passes through.
+    pub pass: Rgb,
+}
+
 /// The outcome of a free-flight sample along a ray segment.
 #[derive(Clone, Copy, Debug)]
 pub enum FreeFlight {
@@ -110,6 +123,88 @@ impl Medium {
             let weight = if p > 0.0 { tr / p } else { Rgb::ZERO };
             FreeFlight::Pass { weight }
         }
+    }
+
+    /// A scattering distance forced into the medium part `[t0, t1)` of `ray`
+    /// before `tmax`, or `None` where the ray misses the medium. Distances
+    /// follow the mixture (channel `c` with probability ∝ `beta`) of each
+    /// channel's exponential truncated to the interval (uniform for a
+    /// channel with σ_t = 0 over a finite interval); `weight` = σ_s T(s) /
+    /// pdf(s), and `pass` = T(t1 - t0) is the transmittance of the whole
+    /// interval, the weight of the branch that does not scatter. A path
+    /// tracer that scores the pass branch deterministically wherever it ends
+    /// the path (path classes without surface vertices) wastes no sample on
+    /// flights that leave thin media: at σ_t L = 1e-6 free-flight sampling
+    /// scatters once in a million tries, this every time.
+    #[inline]
+    pub fn sample_forced_scatter(
+        &self,
+        ray: &Ray,
+        tmax: f32,
+        beta: Rgb,
+        u_channel: f32,
+        u_dist: f32,
+    ) -> Option<ForcedFlight> {
+        let (t0, t1) = self.interval(ray, tmax)?;
+        let len = t1 - t0;
+        let q = channel_probs(beta);
+        let c = if u_channel < q.x {
+            0
+        } else if u_channel < q.x + q.y {
+            1
+        } else {
+            2
+        };
+        // Probability of scattering inside the interval, per channel.
+        let p_in = |st: f32| {
+            if len.is_finite() {
+                -crate::math::exp_m1(-st * len)
+            } else if st > 0.0 {
+                1.0
+            } else {
+                0.0
+            }
+        };
+        let st = self.sigma_t[c];
+        let pc = p_in(st);
+        let s = if st > 0.0 && pc > 0.0 {
+            // Inverse of the truncated CDF (1 - e^{-σ s}) / P.
+            -ln_1p(-u_dist * pc) / st
+        } else if len.is_finite() {
+            u_dist * len
+        } else {
+            return None;
+        };
+        let s = s.min(len);
+        let tr = exp_neg(self.sigma_t * s);
+        let mut pdf = 0.0;
+        for k in 0..3 {
+            let sk = self.sigma_t[k];
+            let pk = p_in(sk);
+            pdf += q[k]
+                * if sk > 0.0 && pk > 0.0 {
+                    sk * tr[k] / pk
+                } else if len.is_finite() {
+                    1.0 / len
+                } else {
+                    0.0
+                };
+        }
+        let weight = if pdf > 0.0 && pdf.is_finite() {
+            self.sigma_s * tr / pdf
+        } else {
+            Rgb::ZERO
+        };
+        let pass = if len.is_finite() {
+            exp_neg(self.sigma_t * len)
+        } else {
+            Rgb::ZERO
+        };
+        Some(ForcedFlight {
+            t: t0 + s,
+            weight,
+            pass,
+        })
     }
 
     /// `exp(-σ_t len)` per channel (one exponential in a gray medium).
@@ -224,5 +319,63 @@ fn channel_probs(beta: Rgb) -> Rgb {
         b / s
     } else {
         Rgb::splat(1.0 / 3.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The forced scattering weight integrates, per channel, to the
+    /// probability of scattering within the interval times the albedo,
+    /// (σ_s/σ_t)(1 - e^{-σ_t L}), whichever channel the mixture favours; and
+    /// its pass weight is e^{-σ_t L}. Midpoint rule over both uniforms, in f64.
+    #[test]
+    fn forced_scatter_weight_integrates_to_the_scattering_probability() {
+        let ray = Ray::new(Vec3::ZERO, Vec3::X);
+        let cases = [
+            (Rgb::splat(0.8e-6), Rgb::splat(0.2e-6), 2.0, Rgb::ONE),
+            (Rgb::splat(0.8), Rgb::splat(0.2), 2.0, Rgb::ONE),
+            (
+                Rgb::new(0.004, 0.4, 4.0),
+                Rgb::new(0.001, 0.1, 1.0),
+                2.0,
+                Rgb::new(1.0, 0.2, 0.05),
+            ),
+            (Rgb::new(0.0, 0.5, 2.0), Rgb::new(0.0, 0.0, 1.0), 1.5, Rgb::ONE),
+            (Rgb::splat(800.0), Rgb::splat(200.0), 2.0, Rgb::ONE),
+        ];
+        for (sigma_s, sigma_a, len, beta) in cases {
+            let m = Medium::new(sigma_s, sigma_a, Phase::Isotropic, None);
+            let n = 400;
+            let mut acc = [0.0f64; 3];
+            for i in 0..n {
+                for j in 0..n {
+                    let (uc, ud) = ((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+                    let f = m.sample_forced_scatter(&ray, len, beta, uc, ud).unwrap();
+                    assert!(f.t >= 0.0 && f.t <= len && f.weight.is_finite(), "{f:?}");
+                    for c in 0..3 {
+                        acc[c] += f.weight[c] as f64 / (n * n) as f64;
+                    }
+                    let pass = m.sigma_t * -len;
+                    for c in 0..3 {
+                        assert!((f.pass[c] - pass[c].exp()).abs() <= 1e-6, "{f:?}");
+                    }
+                }
+            }
+            for c in 0..3 {
+                let (ss, st) = (sigma_s[c] as f64, m.sigma_t[c] as f64);
+                let want = if st > 0.0 {
+                    ss / st * -(-st * len as f64).exp_m1()
+                } else {
+                    0.0
+                };
+                assert!(
+                    (acc[c] - want).abs() <= 2e-3 * want + 1e-12,
+                    "σ_s {sigma_s:?}, σ_a {sigma_a:?}, channel {c}: {} vs {want}",
+                    acc[c]
+                );
+            }
+        }
     }
 }

@@ -5,6 +5,16 @@
 //! unbiased), next-event estimation to every light, and MIS (power heuristic)
 //! between light sampling and phase/BSDF sampling for area lights.
 //!
+//! In the path classes without surface vertices (`single`, `medium`), where
+//! a flight that leaves the medium ends the path, every flight is forced to
+//! scatter inside the medium ([`crate::medium::Medium::sample_forced_scatter`])
+//! and the branch that passes through is scored at once (the emission it
+//! reaches, weighted by the interval's transmittance). Nothing is wasted on
+//! flights that leave thin media: with σ_t L = 1e-6, free-flight sampling
+//! finds a two-vertex medium path in about one of 10^12 tries. `all` keeps
+//! plain free-flight sampling, since a flight that passes continues at a
+//! surface there.
+//!
 //! It computes exactly one [`PathClass`] and at most `max_bounces` scattering
 //! vertices (medium or surface), the same convention every estimator in psurf
 //! uses, so any estimator can be checked against it on the same path class.
@@ -15,7 +25,7 @@ use crate::math::{INV_PI, spawn_offset};
 use crate::medium::FreeFlight;
 use crate::rng::Rng;
 use crate::sampling::{cosine_hemisphere, power_heuristic};
-use crate::scene::{Material, Scene, SceneGeometry};
+use crate::scene::{Material, Scene, SceneGeometry, SurfaceHit};
 use crate::{Rgb, Vec3};
 
 /// Which light transport paths are computed.
@@ -229,18 +239,33 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
         let mut vertices = 0u32;
         let mut all_medium = true;
         let mut prev: Option<Prev> = None;
+        // Forced scattering where no path of the class has a surface vertex.
+        let forced = cfg.class != PathClass::All;
         loop {
             *rays += 1;
             let hit = self.geometry.intersect(&ray, f32::INFINITY);
             let tsurf = hit.map_or(f32::INFINITY, |h| h.t);
             let mut scatter = None;
             if let Some(m) = &scene.medium {
-                match m.sample_free_flight(&ray, tsurf, beta, rng.uniform(), rng.uniform()) {
-                    FreeFlight::Scatter { t, weight } => {
-                        beta *= weight;
-                        scatter = Some(t);
+                if forced {
+                    // Without surface vertices, the branch that passes
+                    // through ends the path where the ray leaves the medium:
+                    // it is scored here, and the path goes on scattering.
+                    if let Some(f) = m.sample_forced_scatter(&ray, tsurf, beta, rng.uniform(), rng.uniform()) {
+                        if let Some(h) = &hit {
+                            l += beta * f.pass * self.emitted(h, &ray, prev, vertices, all_medium);
+                        }
+                        beta *= f.weight;
+                        scatter = Some(f.t);
                     }
-                    FreeFlight::Pass { weight } => beta *= weight,
+                } else {
+                    match m.sample_free_flight(&ray, tsurf, beta, rng.uniform(), rng.uniform()) {
+                        FreeFlight::Scatter { t, weight } => {
+                            beta *= weight;
+                            scatter = Some(t);
+                        }
+                        FreeFlight::Pass { weight } => beta *= weight,
+                    }
                 }
             }
             if !beta.is_finite() || beta == Rgb::ZERO {
@@ -285,27 +310,8 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             let Some(h) = hit else { break };
             let x = ray.at(h.t);
             match h.material {
-                Material::Emitter { light, shape } => {
-                    let allowed = match cfg.class {
-                        PathClass::All => true,
-                        PathClass::Medium => vertices >= 1,
-                        PathClass::Single => vertices == 1,
-                    } && cfg.filter.includes(all_medium, vertices);
-                    let light_ref = &scene.lights[light as usize];
-                    let le = light_ref.emitted(h.n, -ray.d);
-                    if allowed && le != Rgb::ZERO {
-                        let w = match (prev, cfg.strategy) {
-                            (None, _) | (_, LightStrategy::DirectionOnly) => 1.0,
-                            (Some(_), LightStrategy::LightOnly) => 0.0,
-                            (Some(p), LightStrategy::Mis) => {
-                                let dist = (x - p.x).length();
-                                let p_light = scene.light_distribution.prob(light as usize)
-                                    * light_ref.pdf_li(p.x, shape as usize, x, h.n, dist);
-                                power_heuristic(p.pdf_dir, p_light)
-                            }
-                        };
-                        l += beta * le * w;
-                    }
+                Material::Emitter { .. } => {
+                    l += beta * self.emitted(&h, &ray, prev, vertices, all_medium);
                     break;
                 }
                 Material::Diffuse(albedo) => {
@@ -344,6 +350,39 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             }
         }
         l
+    }
+
+    /// The emission seen along `ray` at its surface hit `h`, if the path so
+    /// far (`vertices` scattering vertices, all in the medium or not) may end
+    /// there, MIS-weighted against next-event estimation from `prev`.
+    fn emitted(&self, h: &SurfaceHit, ray: &Ray, prev: Option<Prev>, vertices: u32, all_medium: bool) -> Rgb {
+        let cfg = self.config;
+        let scene = self.scene;
+        let Material::Emitter { light, shape } = h.material else {
+            return Rgb::ZERO;
+        };
+        let allowed = match cfg.class {
+            PathClass::All => true,
+            PathClass::Medium => vertices >= 1,
+            PathClass::Single => vertices == 1,
+        } && cfg.filter.includes(all_medium, vertices);
+        let light_ref = &scene.lights[light as usize];
+        let le = light_ref.emitted(h.n, -ray.d);
+        if !allowed || le == Rgb::ZERO {
+            return Rgb::ZERO;
+        }
+        let x = ray.at(h.t);
+        let w = match (prev, cfg.strategy) {
+            (None, _) | (_, LightStrategy::DirectionOnly) => 1.0,
+            (Some(_), LightStrategy::LightOnly) => 0.0,
+            (Some(p), LightStrategy::Mis) => {
+                let dist = (x - p.x).length();
+                let p_light =
+                    scene.light_distribution.prob(light as usize) * light_ref.pdf_li(p.x, shape as usize, x, h.n, dist);
+                power_heuristic(p.pdf_dir, p_light)
+            }
+        };
+        le * w
     }
 
     /// Next-event estimation from vertex `x` (shadow rays start at `origin`):
