@@ -20,7 +20,6 @@
 //! uses, so any estimator can be checked against it on the same path class.
 
 use crate::geometry::Ray;
-use crate::light::Light;
 use crate::math::{INV_PI, spawn_offset};
 use crate::medium::FreeFlight;
 use crate::rng::Rng;
@@ -196,9 +195,13 @@ impl Default for PtConfig {
     }
 }
 
-/// Shadow rays towards area lights stop this fraction short of the sampled
-/// point, so that the emitter's own surface (hit at the full distance up to
-/// rounding) does not occlude it.
+/// Shadow rays stop this fraction short of the sampled light point, so that
+/// the emitter's own surface, or a surface a point or spot light sits on
+/// (hit at the full distance up to rounding), does not occlude it. What it
+/// costs: an occluder within 1e-4 of the distance in front of the light is
+/// missed. Before it applied to point lights too, a point light on a floor
+/// was occluded for most shadow rays (the stiff-case matrix found it: the
+/// path tracer gave 2e-3 where the photon estimators gave 0.1).
 pub const SHADOW_END_EPS: f32 = 1.0e-4;
 
 /// The origin of the last scattering vertex and its direction-sampling pdf,
@@ -422,10 +425,10 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
         }
         let shadow = Ray::new(origin, ls.wi);
         let dist = (x + ls.wi * ls.dist - origin).length();
-        let tmax = match light {
-            Light::Area(_) => dist * (1.0 - SHADOW_END_EPS),
-            _ => dist,
-        };
+        // Every shadow ray stops short of the light: an area light's own
+        // surface, and a surface that a point or spot light sits on, are hit
+        // at the full distance up to rounding and must not occlude it.
+        let tmax = dist * (1.0 - SHADOW_END_EPS);
         *rays += 1;
         if self.geometry.occluded(&shadow, tmax) {
             return Rgb::ZERO;
