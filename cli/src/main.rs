@@ -3,7 +3,10 @@
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use psurf::compare::{self, CompareRun, Equal};
 use psurf::output::{RenderRecord, merge, read_exr, read_exr_with_record, write_exr, write_png};
-use psurf::render::{Method, Passes, RenderSettings, RenderStats, coverage, render_with_progress, settings_key};
+use psurf::render::{
+    Method, Passes, RenderSettings, RenderStats, coverage, default_memory_limit, estimate_memory, format_bytes,
+    render_with_progress, settings_key,
+};
 use psurf::scene_file::{self, BUILTIN, DEFAULT_SCENE, LoadedScene};
 use psurf::select::{auto_estimators, estimators_table};
 use psurf_core::estimator::{Combine, EstimatorSet};
@@ -73,6 +76,67 @@ struct Transport {
     /// Worker threads (0 = one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// Refuse a render whose estimated peak memory exceeds this (e.g. 4GiB,
+    /// 512MiB, 2GB, 1e9) [default: half the physical memory].
+    #[arg(long, value_name = "SIZE")]
+    max_memory: Option<String>,
+}
+
+/// Parses a size: a number with an optional unit K, M, G, T (powers of 1000,
+/// also KB, MB, ...) or KiB, MiB, GiB, TiB (powers of 1024).
+fn parse_size(text: &str) -> Option<u64> {
+    let t = text.trim();
+    let split = t.find(|c: char| c.is_ascii_alphabetic()).unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let v: f64 = num.trim().parse().ok()?;
+    let scale = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 1.0,
+        "k" | "kb" => 1e3,
+        "m" | "mb" => 1e6,
+        "g" | "gb" => 1e9,
+        "t" | "tb" => 1e12,
+        "kib" => 1024.0,
+        "mib" => 1024.0 * 1024.0,
+        "gib" => 1024.0 * 1024.0 * 1024.0,
+        "tib" => 1024.0 * 1024.0 * 1024.0 * 1024.0,
+        _ => return None,
+    };
+    let bytes = v * scale;
+    (bytes.is_finite() && bytes >= 1.0 && bytes < 1.8e19).then_some(bytes as u64)
+}
+
+/// The memory limit of `t`.
+fn memory_limit(t: &Transport) -> Result<u64, Failure> {
+    match &t.max_memory {
+        None => Ok(default_memory_limit()),
+        Some(s) => parse_size(s).ok_or_else(|| {
+            bad(format!(
+                "--max-memory: expected a size such as 4GiB, 512MiB, 2GB or 1e9 (bytes), found \"{s}\""
+            ))
+        }),
+    }
+}
+
+/// Refuses, before anything is rendered, a render whose estimated peak
+/// memory is above `limit`; returns the estimate.
+fn check_memory(loaded: &LoadedScene, settings: &RenderSettings, limit: u64) -> Result<u64, Failure> {
+    let need = estimate_memory(loaded, settings);
+    if need <= limit {
+        return Ok(need);
+    }
+    let hint = match &settings.method {
+        Method::Photons { photons, .. } => format!(
+            "; at most about {} photon paths per pass fit (--photons), or raise --max-memory",
+            (*photons as f64 * limit as f64 / need as f64) as u64
+        ),
+        Method::Pt => "; lower the resolution or raise --max-memory".to_owned(),
+    };
+    Err(bad(format!(
+        "--max-memory: this render needs about {} (the photon buffers, primitives and BVH of one pass, \
+         extrapolated from a pilot of photon paths), more than the limit of {}{hint}",
+        format_bytes(need),
+        format_bytes(limit)
+    )))
 }
 
 /// How photon estimators are set up (shared by `render` and `compare`).
@@ -117,7 +181,7 @@ enum Command {
         #[arg(long, conflicts_with = "time")]
         passes: Option<u32>,
         /// Render passes until this many seconds have passed (at least one).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         time: Option<f64>,
         /// Index of the first pass: renders of disjoint pass ranges with the
         /// same seed merge (`psurf merge`) into the image of one long run.
@@ -592,6 +656,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 let m = method(name, &photon, COMPARE_PHOTONS, &loaded, &pt)
                     .map_err(|Failure(c, e)| Failure(c, format!("{name}: {e}")))?;
                 let spp = spp.unwrap_or(1);
+                let limit = memory_limit(&transport)?;
                 runs.push(CompareRun {
                     label: name.to_string(),
                     settings: RenderSettings {
@@ -606,6 +671,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         stop: Some(stop.clone()),
                     },
                 });
+                check_memory(&loaded, &runs.last().expect("just pushed").settings, limit)
+                    .map_err(|Failure(c, e)| Failure(c, format!("{name}: {e}")))?;
             }
             let reference = match &reference {
                 Some(p) => compare::Reference {
@@ -714,6 +781,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 simd: !photon.no_simd,
                 stop: Some(stop_flag()),
             };
+            let memory = check_memory(&loaded, &settings, memory_limit(&transport)?)?;
             let planned = coverage(&settings);
             let bar = progress_bar(budget)?;
             // The report is created now and gets one line per pass, appended
@@ -738,6 +806,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 return Err(Failure(1, e));
             }
             print_summary(&loaded, &settings, &stats, planned, &transport, estimator == "auto");
+            println!("memory:     about {} estimated peak", format_bytes(memory));
             if let Some(r) = &reference {
                 let e = psurf::output::error_against(&img, r);
                 println!(

@@ -168,6 +168,83 @@ pub fn coverage(settings: &RenderSettings) -> LengthSet {
     }
 }
 
+/// Photon paths traced by the pilot of [`estimate_memory`].
+const PILOT_PATHS: u32 = 1024;
+
+/// Bytes per photon primitive for its BVH while it is built: obvhs's input
+/// boxes (32), about two nodes of 32 bytes, the index array (4), builder
+/// scratch of the same order, and the plane blocks' hot copy; a bound
+/// checked against measured peaks (README).
+const BVH_BYTES_PER_PRIM: u64 = 192;
+
+/// Safety factor on the extrapolated pilot.
+const MEMORY_MARGIN: f64 = 1.25;
+
+/// An estimate of the peak memory of a render, in bytes: the image buffers,
+/// and for photon estimators the photon vertices, primitives (twice: built
+/// and reordered into BVH order) and BVH of one pass, extrapolated from a
+/// pilot of [`PILOT_PATHS`] photon paths traced and built exactly as a pass
+/// does (so path lengths, albedo and the set's primitive counts are the
+/// scene's own), times [`MEMORY_MARGIN`].
+pub fn estimate_memory(loaded: &LoadedScene, settings: &RenderSettings) -> u64 {
+    let cam = &loaded.scene.camera;
+    let pixels = cam.width as u64 * cam.height as u64;
+    // Running sum, pass sum, sum of squares (f64 RGB) and the f32 image.
+    let images = pixels * (3 * 3 * 8 + 3 * 4);
+    let (set, photons) = match &settings.method {
+        Method::Pt => return images,
+        Method::Photons { set, photons, .. } => (set, *photons),
+    };
+    let scene = &loaded.scene;
+    let Some(medium) = scene.medium.as_ref().filter(|m| m.sigma_t.max_element() > 0.0) else {
+        return images;
+    };
+    let cov = coverage(settings);
+    if cov.is_empty() {
+        return images;
+    }
+    let prims = scene.primitives();
+    let bvh = SceneBvh::new(&prims);
+    let cfg = PhotonConfig {
+        max_vertices: settings.pt.max_bounces,
+        virtual_depth: set.virtual_depth(),
+    };
+    let n = photons.min(PILOT_PATHS);
+    let rays = AtomicU64::new(0);
+    let paths = trace_photons(loaded, &bvh, &cfg, settings.seed ^ 0x7069_6c6f_7400, 0, n, &rays);
+    let built = build_primitives(set, &paths, medium, cov);
+    let per_path = (paths.vertices.len() * core::mem::size_of::<psurf_core::photon::PhotonVertex>()
+        + paths.starts.len() * 4
+        + 2 * built.bytes()) as f64
+        + (built.len() as u64 * BVH_BYTES_PER_PRIM) as f64;
+    images + (per_path / n.max(1) as f64 * photons as f64 * MEMORY_MARGIN) as u64
+}
+
+/// The default `--max-memory`: half the physical memory (Linux
+/// `/proc/meminfo`), or 8 GiB where that cannot be read.
+pub fn default_memory_limit() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| {
+            let line = t.lines().find(|l| l.starts_with("MemTotal:"))?;
+            let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+            Some(kib * 1024 / 2)
+        })
+        .unwrap_or(8 << 30)
+}
+
+/// `bytes` as GiB, MiB or KiB.
+pub fn format_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b >= (1u64 << 30) as f64 {
+        format!("{:.2} GiB", b / (1u64 << 30) as f64)
+    } else if b >= (1u64 << 20) as f64 {
+        format!("{:.1} MiB", b / (1u64 << 20) as f64)
+    } else {
+        format!("{:.1} KiB", b / 1024.0)
+    }
+}
+
 /// FNV-1a, 64 bits.
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {

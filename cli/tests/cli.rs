@@ -141,6 +141,15 @@ fn bad_arguments_exit_2() {
         ],
         &["render", "--estimator", "toroids:2,2"],
         &["render", "--estimator", "toroids:1,8"],
+        &["render", "--max-memory", "abc"],
+        &["render", "--max-memory", "0"],
+        &["render", "--max-memory", "5 parsecs"],
+        &["render", "--exposure", "nan"],
+        &["render", "--first-pass", "-1"],
+        &["estimators", "--max-bounces", "500"],
+        &["estimators", "missing.json"],
+        &["reference", "--time", "0"],
+        &["merge", "out.exr"],
     ] {
         let out = psurf(args, &dir);
         assert_eq!(
@@ -151,6 +160,67 @@ fn bad_arguments_exit_2() {
         );
         assert!(!out.stderr.is_empty());
     }
+}
+
+#[test]
+fn memory_limit_refuses_up_front_with_the_estimate() {
+    let dir = temp_dir("memory");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    let start = std::time::Instant::now();
+    let out = psurf(
+        &[
+            "render",
+            "tiny.json",
+            "--estimator",
+            "3-planes",
+            "--photons",
+            "10000000",
+            "--max-memory",
+            "64MiB",
+            "--out",
+            "never.exr",
+        ],
+        &dir,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--max-memory") && err.contains("needs about") && err.contains("64.0 MiB"),
+        "{err}"
+    );
+    assert!(err.contains("photon paths per pass fit"), "{err}");
+    assert!(!dir.join("never.exr").exists());
+    // Refused from the pilot, without tracing ten million paths.
+    assert!(start.elapsed().as_secs_f64() < 20.0, "{:?}", start.elapsed());
+    // The suggested count fits.
+    let fit: String = err
+        .split("at most about ")
+        .nth(1)
+        .unwrap()
+        .chars()
+        .take_while(char::is_ascii_digit)
+        .collect();
+    let out = psurf(
+        &[
+            "render",
+            "tiny.json",
+            "--estimator",
+            "3-planes",
+            "--photons",
+            &(fit.parse::<u64>().unwrap() / 2).to_string(),
+            "--max-memory",
+            "64MiB",
+            "--spp",
+            "1",
+            "--no-png",
+            "--out",
+            "fits.exr",
+        ],
+        &dir,
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("memory:     about"), "{stdout}");
 }
 
 #[test]
@@ -387,12 +457,16 @@ fn report_columns_match_errors_computed_from_the_images() {
         !row[6].is_empty() && row[7].is_empty() && row[8].is_empty() && row[9].is_empty(),
         "{csv}"
     );
-    // Bad references: not an EXR, wrong size.
+    // Bad references: not an EXR, missing, wrong size, NaN pixels.
     std::fs::write(dir.join("bad.exr"), "not an image").unwrap();
+    let mut nan = r.clone();
+    nan.pixels[3][1] = f32::NAN;
+    psurf::output::write_exr(&dir.join("nan.exr"), &nan, None).unwrap();
     for (refname, scene) in [
         ("bad.exr", "tiny.json"),
         ("missing.exr", "tiny.json"),
         ("ref.exr", "builtin:fog-point"),
+        ("nan.exr", "tiny.json"),
     ] {
         let out = psurf(
             &[

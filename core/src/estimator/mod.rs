@@ -499,6 +499,48 @@ impl Primitives {
         n
     }
 
+    /// Bytes of the primitive vectors (their lengths, not capacities).
+    pub fn bytes(&self) -> usize {
+        let mut n = 0;
+        #[cfg(feature = "planes")]
+        {
+            n += self.planes.len() * core::mem::size_of::<plane::PlanePrim>();
+        }
+        #[cfg(feature = "beams")]
+        {
+            n += self.beams.len() * core::mem::size_of::<beam::BeamPrim>();
+        }
+        #[cfg(feature = "points")]
+        {
+            n += self.points.len() * core::mem::size_of::<point::PointPrim>();
+        }
+        #[cfg(feature = "spheres")]
+        {
+            n += self.spheres.len() * core::mem::size_of::<sphere::SpherePrim>();
+        }
+        #[cfg(feature = "cones")]
+        {
+            n += self.cones.len() * core::mem::size_of::<cone::ConePrim>();
+        }
+        #[cfg(feature = "disks")]
+        {
+            n += self.disks.len() * core::mem::size_of::<disk::DiskPrim>();
+        }
+        #[cfg(feature = "cylinders")]
+        {
+            n += self.cylinders.len() * core::mem::size_of::<cylinder::CylinderPrim>();
+        }
+        #[cfg(feature = "hyperboloids")]
+        {
+            n += self.hyperboloids.len() * core::mem::size_of::<hyperboloid::HyperboloidPrim>();
+        }
+        #[cfg(feature = "toroids")]
+        {
+            n += self.toroids.len() * core::mem::size_of::<toroid::ToroidPrim>();
+        }
+        n
+    }
+
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
