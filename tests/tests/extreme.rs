@@ -290,16 +290,18 @@ fn budget_factor() -> u32 {
 }
 
 /// Whether the passes resolve the image mean: no pass carries more than a
-/// quarter of the sum of the passes' image means. Where one does (a rare
-/// event: photon paths with two real vertices in a thin medium, a spot of
-/// 0.1° that camera rays seldom cross, HG g = ±0.99), the standard error
-/// from the passes is not a standard error and a z-score means nothing at
-/// this budget; such renders are reported, not judged. An image that is
-/// exactly 0 in every pass is resolved.
+/// quarter of the sum of the passes' image means, and some pass found
+/// something. Where one pass dominates (a rare event: a spot of 0.1° that
+/// camera rays seldom cross, HG g = ±0.99), the standard error from the
+/// passes is not a standard error and a z-score means nothing at this
+/// budget; where every pass is 0 but the other render is not (photon
+/// surfaces that need two real scattering vertices in a medium of σ_t L =
+/// 1e-6, where a photon path has them once in 10^11), the estimator found
+/// nothing to estimate. Such renders are reported, not judged.
 fn resolved(s: &PassStats) -> bool {
     let sum: f64 = s.image_means.iter().map(|m| m.abs()).sum();
     let max = s.image_means.iter().fold(0.0f64, |a, m| a.max(m.abs()));
-    sum == 0.0 || max <= 0.25 * sum
+    sum > 0.0 && max <= 0.25 * sum
 }
 
 /// The outcome of one estimator on one case.
@@ -352,9 +354,21 @@ fn run(case: &Case, est: &str, seed: u64) -> Outcome {
         REFERENCE_PASSES * case.budget * budget_factor(),
         seed + 50_000,
     );
+    let z = z_of(&stats, &reference, &format!("{} / {est}", case.name));
+    // Two renders that are exactly 0 in every pass agree (a medium that does
+    // not scatter, or extinguishes everything before the camera).
+    let both_zero = stats
+        .image_means
+        .iter()
+        .chain(&reference.image_means)
+        .all(|m| *m == 0.0);
     Outcome {
-        z: z_of(&stats, &reference, &format!("{} / {est}", case.name)),
-        resolved: (resolved(&stats), resolved(&reference)),
+        z,
+        resolved: if both_zero {
+            (true, true)
+        } else {
+            (resolved(&stats), resolved(&reference))
+        },
     }
 }
 
