@@ -183,9 +183,9 @@ const MEMORY_MARGIN: f64 = 1.25;
 /// An estimate of the peak memory of a render, in bytes: the image buffers,
 /// and for photon estimators the photon vertices, primitives (twice: built
 /// and reordered into BVH order) and BVH of one pass, extrapolated from a
-/// pilot of [`PILOT_PATHS`] photon paths traced and built exactly as a pass
+/// pilot of 1024 photon paths traced and built exactly as a pass
 /// does (so path lengths, albedo and the set's primitive counts are the
-/// scene's own), times [`MEMORY_MARGIN`].
+/// scene's own), times a margin of 1.25.
 pub fn estimate_memory(loaded: &LoadedScene, settings: &RenderSettings) -> u64 {
     let cam = &loaded.scene.camera;
     let pixels = cam.width as u64 * cam.height as u64;
