@@ -212,7 +212,7 @@ pub fn estimate_memory(loaded: &LoadedScene, settings: &RenderSettings) -> u64 {
     let n = photons.min(PILOT_PATHS);
     let rays = AtomicU64::new(0);
     let paths = trace_photons(loaded, &bvh, &cfg, settings.seed ^ 0x7069_6c6f_7400, 0, n, &rays);
-    let built = build_primitives(set, &paths, medium, cov);
+    let built = build_primitives(set, &paths, &scene.lights, medium, cov);
     let per_path = (paths.vertices.len() * core::mem::size_of::<psurf_core::photon::PhotonVertex>()
         + paths.starts.len() * 4
         + 2 * built.bytes()) as f64
@@ -444,7 +444,7 @@ fn render_in_pool(
             stats.photon_time += t0.elapsed();
             stats.photon_paths += paths.traced;
             let t1 = Instant::now();
-            let prims = build_primitives(set, &paths, medium, stats.coverage);
+            let prims = build_primitives(set, &paths, &scene.lights, medium, stats.coverage);
             stats.primitives += prims.len() as u64;
             let pb = PhotonBvh::new(prims);
             stats.build_time += t1.elapsed();

@@ -1,22 +1,30 @@
 //! Which estimators apply to a scene and path class, and the set that
 //! `--estimator auto` picks.
 //!
-//! Every photon estimator psurf has starts at a medium vertex, so all of them
-//! need a scattering medium and paths with enough all-medium vertices; the
-//! biased baselines (beams, points) apply but are never picked. `auto` is the
-//! MIS combination of the (t_i, t_j)-planes that compute some path of the
-//! class: on `fog-room` (the Table 1 analogue in the README) `3-planes` has
-//! the lowest relMSE at equal time of the unbiased sets, with `planes:1,2`
-//! alone as close as the reference allows, and it covers the planes' own
-//! singular configurations by MIS. Without a scattering medium, or when no
-//! plane applies, `auto` is the path tracer and no photon pass runs.
+//! Every photon estimator needs a scattering medium. The medium-vertex ones
+//! need paths with enough all-medium vertices; `light-spheres` computes
+//! single scattering from point and spot lights inside the medium. The
+//! biased baselines (beams, points) apply but are never picked. `auto` is
+//! the MIS combination of `light-spheres`, where a point or spot light is
+//! inside the medium and single scattering is in the class, and the
+//! (t_i, t_j)-planes that compute some path of the class: on `fog-room` (the
+//! Table 1 analogue in the README) `3-planes` has the lowest relMSE at equal
+//! time of the unbiased sets, with `planes:1,2` alone as close as the
+//! reference allows, and it covers the planes' own singular configurations by
+//! MIS. Without a scattering medium, or when nothing applies, `auto` is the
+//! path tracer and no photon pass runs.
 
-use psurf_core::estimator::{Combine, EstimatorSet};
+use psurf_core::estimator::{Combine, EstimatorSet, Kind};
+use psurf_core::light::Light;
 use psurf_core::pt::PathClass;
 use psurf_core::scene::Scene;
 
 /// Every estimator `psurf estimators` lists, in order, with a description.
-pub const CATALOGUE: [(&str, &str); 14] = [
+pub const CATALOGUE: [(&str, &str); 15] = [
+    (
+        "light-spheres",
+        "photon spheres at point and spot lights (single scattering)",
+    ),
     ("planes:1,2", "photon planes (integrate t_2, t_1)"),
     ("planes:1,3", "(t_1, t_3)-planes"),
     ("planes:2,3", "(t_2, t_3)-planes"),
@@ -52,6 +60,16 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
         return Err(why.to_owned());
     }
     let set = EstimatorSet::parse(spec, Combine::Mis, 1.0)?;
+    if set.members.contains(&Kind::LightSphere) {
+        let inside = |p: &psurf_core::Vec3| scene.medium.as_ref().is_some_and(|m| m.contains(*p));
+        let has = scene.lights.iter().any(|l| match l {
+            Light::Point { position, .. } | Light::Spot { position, .. } => inside(position),
+            Light::Area(_) => false,
+        });
+        if !has {
+            return Err("needs a point or spot light inside the medium".to_owned());
+        }
+    }
     if set.coverage(class, max_bounces).is_empty() {
         let shortest = set.members.iter().map(|k| k.min_length()).min().unwrap_or(1);
         return Err(match class {
@@ -67,15 +85,24 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
 /// The estimator set `--estimator auto` picks, as an `--estimator` string;
 /// `None`: the path tracer (no photon estimator applies).
 pub fn auto_estimators(scene: &Scene, class: PathClass, max_bounces: u32) -> Option<String> {
-    let members: Vec<&str> = AUTO_MEMBERS
+    let planes: Vec<&str> = AUTO_MEMBERS
         .iter()
         .copied()
         .filter(|m| applies(scene, m, class, max_bounces).is_ok())
         .collect();
-    match members.len() {
-        0 => None,
-        3 => Some("3-planes".to_owned()),
-        _ => Some(members.join("+")),
+    let mut members = Vec::new();
+    if applies(scene, "light-spheres", class, max_bounces).is_ok() {
+        members.push("light-spheres".to_owned());
+    }
+    match planes.len() {
+        0 => {}
+        3 => members.push("3-planes".to_owned()),
+        _ => members.push(planes.join("+")),
+    }
+    if members.is_empty() {
+        None
+    } else {
+        Some(members.join("+"))
     }
 }
 
@@ -92,7 +119,8 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
         "pt", "yes", "volumetric path tracing, the reference; every path class"
     );
     for (spec, about) in CATALOGUE {
-        let in_auto = AUTO_MEMBERS.contains(&spec) && applies(scene, spec, class, max_bounces).is_ok();
+        let in_auto = (AUTO_MEMBERS.contains(&spec) || spec == "light-spheres")
+            && applies(scene, spec, class, max_bounces).is_ok();
         let (yes, note) = match applies(scene, spec, class, max_bounces) {
             Ok(()) if in_auto => ("yes", format!("{about}; in auto")),
             Ok(()) => ("yes", about.to_owned()),

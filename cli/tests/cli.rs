@@ -739,10 +739,12 @@ fn auto_picks_the_documented_set() {
     assert_ne!(no_medium, TINY);
     std::fs::write(dir.join("clear.json"), &no_medium).unwrap();
     // (scene, extra arguments, the set auto picks) as documented in the README.
-    let cases: [(&str, &[&str], &str); 7] = [
+    let cases: [(&str, &[&str], &str); 9] = [
         ("builtin:fog-room", &[], "3-planes"),
-        ("builtin:fog-point", &[], "3-planes"),
-        ("builtin:fog-spot", &[], "3-planes"),
+        ("builtin:fog-room", &["--paths", "single"], "pt"),
+        ("builtin:fog-point", &[], "light-spheres+3-planes"),
+        ("builtin:fog-point", &["--paths", "single"], "light-spheres"),
+        ("builtin:fog-spot", &[], "light-spheres+3-planes"),
         ("tiny.json", &["--paths", "medium"], "3-planes"),
         ("tiny.json", &["--max-bounces", "2"], "planes:1,2"),
         ("tiny.json", &["--paths", "single"], "pt"),

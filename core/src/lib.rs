@@ -67,7 +67,7 @@
 //!
 //! // 3. Photon surfaces of the estimator set.
 //! let medium = scene.medium.as_ref().unwrap();
-//! let prims = build_primitives(&set, &paths, medium, coverage);
+//! let prims = build_primitives(&set, &paths, &scene.lights, medium, coverage);
 //!
 //! // 4. One camera ray: planes for the covered paths, the path tracer for the rest.
 //! let ctx = EvalContext { set: &set, medium, vertices: &paths.vertices, geometry };

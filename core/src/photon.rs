@@ -58,6 +58,11 @@ pub struct PhotonVertex {
     pub seg_weight: Rgb,
     /// Kind.
     pub kind: VertexKind,
+    /// Index of the light that emitted the path (in `Scene::lights`), on
+    /// every vertex of the path: the light-vertex estimators evaluate its
+    /// emission in new directions. Scenes have fewer than 65536 lights
+    /// (each mesh light is one light).
+    pub light: u16,
 }
 
 impl PhotonVertex {
@@ -214,6 +219,7 @@ pub fn trace_path<G: SceneGeometry + ?Sized>(
             beta,
             seg_weight,
             kind,
+            light: li as u16,
         });
         if last || !t_hat.is_finite() {
             break;

@@ -17,6 +17,7 @@ use psurf_core::estimator::cone::ConePrim;
 use psurf_core::estimator::cylinder::CylinderPrim;
 use psurf_core::estimator::disk::DiskPrim;
 use psurf_core::estimator::hyperboloid::HyperboloidPrim;
+use psurf_core::estimator::light_sphere::LightSpherePrim;
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim};
 use psurf_core::estimator::point::PointPrim;
 use psurf_core::estimator::sphere::SpherePrim;
@@ -316,6 +317,8 @@ pub struct PhotonBvh {
     pub hyperboloids: PrimBvh<HyperboloidPrim>,
     /// Toroids.
     pub toroids: PrimBvh<ToroidPrim>,
+    /// Spheres at point and spot lights.
+    pub light_spheres: PrimBvh<LightSpherePrim>,
 }
 
 impl<P: Surface> PrimBvh<P> {
@@ -368,6 +371,7 @@ impl PhotonBvh {
             cylinders: PrimBvh::surfaces(prims.cylinders),
             hyperboloids: PrimBvh::surfaces(prims.hyperboloids),
             toroids: PrimBvh::surfaces(prims.toroids),
+            light_spheres: PrimBvh::surfaces(prims.light_spheres),
         }
     }
 
@@ -384,6 +388,7 @@ impl PhotonBvh {
             + self.cylinders.len()
             + self.hyperboloids.len()
             + self.toroids.len()
+            + self.light_spheres.len()
     }
 
     /// Whether there are none.
@@ -446,6 +451,7 @@ impl PhotonBvh {
         l += self.cylinders.radiance(ctx, seg, counters);
         l += self.hyperboloids.radiance(ctx, seg, counters);
         l += self.toroids.radiance(ctx, seg, counters);
+        l += self.light_spheres.radiance(ctx, seg, counters);
         l
     }
 

@@ -193,7 +193,7 @@ pub fn render_pass(
         paths.push_path(&buf);
     }
     let medium = scene.medium.as_ref().expect("a medium");
-    let prims = build_primitives(&set, &paths, medium, coverage);
+    let prims = build_primitives(&set, &paths, &scene.lights, medium, coverage);
     let ctx = EvalContext {
         set: &set,
         medium,

@@ -23,9 +23,12 @@ use psurf_core::pt::{PathClass, PathFilter, PtConfig};
 use psurf_tests::{PassStats, photon_settings, render_passes_with};
 use std::path::Path;
 
-/// Every estimator of the matrix (`auto` is `3-planes` on these scenes,
-/// which the CLI test checks; it is listed as what it resolves to).
-const ESTIMATORS: [&str; 14] = [
+/// Every estimator of the matrix besides the `auto` set, which each case
+/// runs first as what it resolves to for the case's scene (`3-planes`, and
+/// `light-spheres+3-planes` where a point or spot light is in the medium).
+/// Estimators that do not apply to a case's scene are skipped.
+const ESTIMATORS: [&str; 15] = [
+    "light-spheres",
     "planes:1,2",
     "planes:1,3",
     "planes:2,3",
@@ -388,13 +391,20 @@ fn extreme_matrix() {
         if only_case.as_ref().is_some_and(|c| !case.name.contains(c.as_str())) {
             continue;
         }
+        let scene = room(case, case.scale);
+        let auto = psurf::select::auto_estimators(&scene.scene, PathClass::Medium, MAX_BOUNCES)
+            .unwrap_or_else(|| "3-planes".to_owned());
         let ests: Vec<&str> = if let Some(e) = &only_est {
             vec![e.as_str()]
         } else if extensive() {
-            std::iter::once("3-planes").chain(ESTIMATORS).collect()
+            std::iter::once(auto.as_str()).chain(ESTIMATORS).collect()
         } else {
-            vec!["3-planes", ESTIMATORS[ci % ESTIMATORS.len()]]
+            vec![auto.as_str(), ESTIMATORS[ci % ESTIMATORS.len()]]
         };
+        let ests: Vec<&str> = ests
+            .into_iter()
+            .filter(|e| psurf::select::applies(&scene.scene, e, PathClass::Medium, MAX_BOUNCES).is_ok())
+            .collect();
         table += &format!("{:<32}", case.name);
         for (ei, est) in ests.iter().enumerate() {
             let seed = 1000 * ci as u64 + 100 * ei as u64 + 7;
@@ -416,8 +426,8 @@ fn extreme_matrix() {
                 failures.push(format!("{} / {est} (seed {seed}): z = {:.2}", case.name, o.z));
             }
             // The auto set must resolve every case whose reference does.
-            if case.judge && *est == "3-planes" && o.resolved == (false, true) {
-                failures.push(format!("{} / 3-planes (seed {seed}): not resolved", case.name));
+            if case.judge && ei == 0 && only_est.is_none() && o.resolved == (false, true) {
+                failures.push(format!("{} / {est} (auto, seed {seed}): not resolved", case.name));
             }
             judged += 1;
         }

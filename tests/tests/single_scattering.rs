@@ -1,19 +1,25 @@
-//! Single scattering from a point light in unbounded fog: the path tracer's
-//! per-pixel means against a quadrature of the exact integral.
+//! Single scattering from a point light and a spot light in unbounded fog:
+//! the per-pixel means of the path tracer and of photon spheres at the light
+//! (`light-spheres`) against a quadrature of the exact integral.
 //!
 //! Along a camera ray o + s d, with the light at p (intensity I):
 //!   L = ∫₀^∞ σ_s ρ(cos) I e^{-σ_t (s + r)} / r² ds,   r = |p - o - s d|.
 //! With s = s₀ + h tan θ (h the distance from the light to the ray's line)
 //! ds / r² = dθ / h, which removes the 1/r² peak:
 //!   L = (σ_s I / h) ∫_{θ_a}^{π/2} ρ(cos) e^{-σ_t (s + r)} dθ.
-//! The pixel value is this averaged over the pixel's square (a 12×12 grid of
-//! Gauss–Legendre nodes per pixel; the integrand is smooth there because the
-//! light is outside the view).
+//! For a spot light the θ range is split where the ray crosses the cone
+//! (a quadratic in s), and only the parts inside it are integrated, so the
+//! integrand stays smooth on every piece. The pixel value is this averaged
+//! over the pixel's square (a 12×12 grid of Gauss–Legendre nodes per pixel;
+//! the per-ray radiance is smooth there because the light is outside the
+//! view and the crossings move smoothly with the ray).
 
 #![allow(clippy::needless_range_loop)] // channel loops index several arrays
 
+use psurf::render::RenderSettings;
+use psurf_core::estimator::Combine;
 use psurf_core::pt::{PathClass, PtConfig};
-use psurf_tests::{PinholeF64, gauss_legendre, render_passes, scene};
+use psurf_tests::{PinholeF64, gauss_legendre, photon_settings, render_passes_with, scene};
 
 const POS: [f64; 3] = [0.0, 0.0, 4.0];
 const LOOK: [f64; 3] = [2.0, 0.3, 0.0];
@@ -28,10 +34,23 @@ struct Case {
     sigma_s: [f64; 3],
     sigma_a: [f64; 3],
     g: f64,
+    /// A spot light's unit axis and cone half-angle in degrees; `None`: a point light.
+    spot: Option<([f64; 3], f64)>,
     seed: u64,
 }
 
+/// The spot light of the spot cases: along the view direction, 40°
+/// half-angle, so that every camera ray enters the cone (far along a ray the
+/// direction from the light tends to the ray's own) and crosses its edge.
+const SPOT: ([f64; 3], f64) = ([0.446_229_8, 0.066_934_5, -0.892_459_6], 40.0);
+
 fn scene_json(c: &Case) -> String {
+    let light = match c.spot {
+        None => format!(r#"{{"type": "point", "position": {LIGHT:?}, "intensity": {INTENSITY}}}"#),
+        Some((axis, cone)) => format!(
+            r#"{{"type": "spot", "position": {LIGHT:?}, "direction": {axis:?}, "intensity": {INTENSITY}, "cone_deg": {cone}}}"#
+        ),
+    };
     let phase = if c.g == 0.0 {
         r#"{"type": "isotropic"}"#.to_owned()
     } else {
@@ -41,7 +60,7 @@ fn scene_json(c: &Case) -> String {
         r#"{{
         "camera": {{"position": {POS:?}, "look_at": {LOOK:?}, "up": [0, 1, 0], "fov_deg": {FOV}, "resolution": [{W}, {H}]}},
         "medium": {{"sigma_s": {:?}, "sigma_a": {:?}, "phase": {phase}}},
-        "lights": [{{"type": "point", "position": {LIGHT:?}, "intensity": {INTENSITY}}}]
+        "lights": [{light}]
         }}"#,
         c.sigma_s, c.sigma_a
     )
@@ -69,7 +88,54 @@ fn ray_radiance(case: &Case, d: [f64; 3], c: usize) -> f64 {
         let e = (-st * (s + r)).exp();
         if e == 0.0 { 0.0 } else { hg(case.g, cos) * e }
     };
-    ss * INTENSITY / h * gauss_legendre(f, theta_a, std::f64::consts::FRAC_PI_2, 64)
+    let theta_of = |s: f64| ((s - s0) / h).atan();
+    let integral = match case.spot {
+        None => gauss_legendre(f, theta_a, std::f64::consts::FRAC_PI_2, 64),
+        Some((a, cone)) => {
+            // Crossings of the ray s ≥ 0 with the cone (x - p)·a = cos(cone) |x - p|.
+            let c2 = cone.to_radians().cos().powi(2);
+            let w = [POS[0] - LIGHT[0], POS[1] - LIGHT[1], POS[2] - LIGHT[2]];
+            let dot = |p: [f64; 3], q: [f64; 3]| p[0] * q[0] + p[1] * q[1] + p[2] * q[2];
+            let (wa, da, wd, ww) = (dot(w, a), dot(d, a), dot(w, d), dot(w, w));
+            let qa = da * da - c2;
+            let qb = 2.0 * (wa * da - c2 * wd);
+            let qc = wa * wa - c2 * ww;
+            let mut cuts = vec![0.0];
+            let disc = qb * qb - 4.0 * qa * qc;
+            if disc >= 0.0 && qa != 0.0 {
+                for r in [(-qb - disc.sqrt()) / (2.0 * qa), (-qb + disc.sqrt()) / (2.0 * qa)] {
+                    if r > 0.0 {
+                        cuts.push(r);
+                    }
+                }
+            }
+            cuts.sort_by(f64::total_cmp);
+            cuts.push(f64::INFINITY);
+            let inside = |s: f64| {
+                let x = [w[0] + s * d[0], w[1] + s * d[1], w[2] + s * d[2]];
+                let xa = dot(x, a);
+                xa > 0.0 && xa * xa >= c2 * dot(x, x)
+            };
+            let mut sum = 0.0;
+            for k in 0..cuts.len() - 1 {
+                let (lo, hi) = (cuts[k], cuts[k + 1]);
+                let mid = if hi.is_finite() { 0.5 * (lo + hi) } else { lo + 1.0 + lo };
+                if inside(mid) {
+                    let (t0, t1) = (
+                        theta_of(lo),
+                        if hi.is_finite() {
+                            theta_of(hi)
+                        } else {
+                            std::f64::consts::FRAC_PI_2
+                        },
+                    );
+                    sum += gauss_legendre(f, t0, t1, 64);
+                }
+            }
+            sum
+        }
+    };
+    ss * INTENSITY / h * integral
 }
 
 /// The exact pixel value: the radiance averaged over the pixel's square.
@@ -121,24 +187,58 @@ fn pixel_reference(case: &Case, px: u32, py: u32) -> [f64; 3] {
     out
 }
 
+/// What renders the checked image.
+#[derive(Clone, Copy, Debug)]
+enum Method {
+    /// The path tracer, 64 spp per pass (256 for the spot).
+    Pt,
+    /// `light-spheres --only`, 400 photon paths (1600 for the spot) and 4 spp per pass.
+    LightSpheres,
+}
+
 fn check(case: Case) {
-    let sc = scene(&scene_json(&case));
+    check_with(&case, Method::Pt);
+    check_with(&case, Method::LightSpheres);
+}
+
+fn check_with(case: &Case, method: Method) {
+    let sc = scene(&scene_json(case));
     let pt = PtConfig::new(PathClass::Single, 16);
-    let passes = 64;
-    let stats = render_passes(&sc, pt, 64, passes, case.seed);
+    let passes = std::env::var("PSURF_SS_PASSES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(64);
+    // The spot's images are dimmer (its cone is reached farther along the
+    // rays): 4x the samples, so that a 10% error stays visible.
+    let k = if case.spot.is_some() { 4 } else { 1 };
+    let settings = match method {
+        Method::Pt => RenderSettings::pt(pt, 64 * k, 0),
+        Method::LightSpheres => photon_settings(pt, "light-spheres", Combine::Mis, 400 * k, 4),
+    };
+    let seed = case.seed + matches!(method, Method::LightSpheres) as u64 * 1000;
+    let stats = render_passes_with(&sc, &settings, passes, seed);
+    let label = format!("{} / {method:?}", case.name);
     let mut worst: f64 = 0.0;
     let mut worst_scaled: f64 = 0.0;
     let mut ref_sum = 0.0;
+    let refs: Vec<[f64; 3]> = (0..W * H).map(|i| pixel_reference(case, i % W, i / W)).collect();
+    // Pixels below 1% of the brightest (a spot's cone reached only far
+    // along the ray, through thousands of times more extinction) carry too
+    // little to test one by one; they count in the image mean.
+    let bright = 0.01 * refs.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
     for py in 0..H {
         for px in 0..W {
             let i = (py * W + px) as usize;
-            let r = pixel_reference(&case, px, py);
+            let r = refs[i];
             for c in 0..3 {
                 let (m, se) = (stats.mean[i][c], stats.se[i][c]);
+                ref_sum += r[c];
+                if r[c] < bright {
+                    continue;
+                }
                 assert!(
                     se > 0.0 && se < 0.25 * m,
-                    "{}: pixel ({px},{py}) c{c}: s.e. {se} vs mean {m}",
-                    case.name
+                    "{label}: pixel ({px},{py}) c{c}: s.e. {se} vs mean {m}"
                 );
                 let z = (m - r[c]) / se;
                 worst = worst.max(z.abs());
@@ -146,12 +246,9 @@ fn check(case: Case) {
                 worst_scaled = worst_scaled.max(((m - 1.1 * r[c]) / se).abs());
                 assert!(
                     z.abs() < 4.0,
-                    "{} (seed {}): pixel ({px},{py}) channel {c}: mean {m:.6} ± {se:.6}, exact {:.6}, z = {z:.2}",
-                    case.name,
-                    case.seed,
+                    "{label} (seed {seed}): pixel ({px},{py}) channel {c}: mean {m:.6} ± {se:.6}, exact {:.6}, z = {z:.2}",
                     r[c]
                 );
-                ref_sum += r[c];
             }
         }
     }
@@ -160,16 +257,13 @@ fn check(case: Case) {
     let z = (m - ref_mean) / se;
     assert!(
         z.abs() < 4.0,
-        "{} (seed {}): image mean {m} ± {se}, exact {ref_mean}, z = {z:.2}",
-        case.name,
-        case.seed
+        "{label} (seed {seed}): image mean {m} ± {se}, exact {ref_mean}, z = {z:.2}"
     );
     assert!(
         worst_scaled > 4.0,
-        "{}: the test cannot see a 10% error (max z {worst_scaled})",
-        case.name
+        "{label}: the test cannot see a 10% error (max z {worst_scaled})"
     );
-    eprintln!("{}: max |z| = {worst:.2}, image mean z = {z:.2}", case.name);
+    eprintln!("{label}: max |z| = {worst:.2}, image mean z = {z:.2}");
 }
 
 #[test]
@@ -179,6 +273,7 @@ fn single_scattering_point_light_isotropic() {
         sigma_s: [0.3; 3],
         sigma_a: [0.05; 3],
         g: 0.0,
+        spot: None,
         seed: 100,
     });
 }
@@ -190,6 +285,7 @@ fn single_scattering_point_light_hg_forward() {
         sigma_s: [0.3; 3],
         sigma_a: [0.05; 3],
         g: 0.7,
+        spot: None,
         seed: 200,
     });
 }
@@ -201,6 +297,31 @@ fn single_scattering_point_light_chromatic() {
         sigma_s: [0.2, 0.4, 0.8],
         sigma_a: [0.05, 0.1, 0.02],
         g: 0.3,
+        spot: None,
         seed: 300,
+    });
+}
+
+#[test]
+fn single_scattering_spot_light_isotropic() {
+    check(Case {
+        name: "spot, isotropic",
+        sigma_s: [0.3; 3],
+        sigma_a: [0.05; 3],
+        g: 0.0,
+        spot: Some(SPOT),
+        seed: 400,
+    });
+}
+
+#[test]
+fn single_scattering_spot_light_hg_forward() {
+    check(Case {
+        name: "spot, hg g=0.7",
+        sigma_s: [0.3; 3],
+        sigma_a: [0.05; 3],
+        g: 0.7,
+        spot: Some(SPOT),
+        seed: 500,
     });
 }

@@ -126,13 +126,14 @@ impl Kind {
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => i as usize + 1,
             Kind::Beam | Kind::Point => 0,
+            Kind::LightSphere => 1,
         }
     }
 
     /// Whether it can produce a path with `n` scattering vertices.
     #[inline]
     pub fn applies(&self, n: usize) -> bool {
-        n >= self.min_length() as usize
+        n >= self.min_length() as usize && n <= self.max_length() as usize
     }
 
     /// The Jacobian J_s of the estimator on the path `z` (the same scaled
@@ -177,7 +178,9 @@ impl Kind {
                 (on(n), [Azimuth, Azimuth])
             }
             // Beams and points have no proxy (they are never combined);
-            // members of families compiled out never reach here.
+            // light spheres are the only estimator of single scattering, so
+            // the weight of a one-vertex path never asks for one; members of
+            // families compiled out never reach here.
             #[allow(unreachable_patterns)]
             _ => (0.0, [Azimuth, Azimuth]),
         }

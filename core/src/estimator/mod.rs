@@ -14,7 +14,7 @@
 //! computes the rest of the path class ([`crate::pt::PathFilter`]).
 //!
 //! Each family (planes, spheres, cones, disks, cylinders, hyperboloids,
-//! toroids, beams, points) is a cargo feature of psurf-core, all on by
+//! toroids, beams, points, light-spheres) is a cargo feature of psurf-core, all on by
 //! default; an engine that needs only some compiles out the rest, and
 //! [`EstimatorSet::parse`] refuses members of a family compiled out.
 
@@ -31,6 +31,8 @@ pub mod cylinder;
 pub mod disk;
 #[cfg(feature = "hyperboloids")]
 pub mod hyperboloid;
+#[cfg(feature = "light-spheres")]
+pub mod light_sphere;
 pub mod mis;
 #[cfg(feature = "planes")]
 pub mod plane;
@@ -64,6 +66,9 @@ pub enum Kind {
     },
     /// Photon spheres: integrate the direction leaving the last medium vertex.
     Sphere,
+    /// Photon spheres at a point or spot light: integrate the emitted
+    /// direction (single scattering).
+    LightSphere,
     /// Photon cones: integrate the azimuth and length of the last segment.
     Cone,
     /// Photon disks: integrate the polar cosine and length of the last segment.
@@ -101,6 +106,7 @@ impl Kind {
             Kind::Toroid { .. } => "toroids",
             Kind::Beam => "beams",
             Kind::Point => "points",
+            Kind::LightSphere => "light-spheres",
         }
     }
 
@@ -116,6 +122,7 @@ impl Kind {
             Kind::Toroid { .. } => cfg!(feature = "toroids"),
             Kind::Beam => cfg!(feature = "beams"),
             Kind::Point => cfg!(feature = "points"),
+            Kind::LightSphere => cfg!(feature = "light-spheres"),
         }
     }
 
@@ -133,6 +140,7 @@ impl Kind {
             Kind::Toroid { i, j } => format!("toroids:{j},{i}"),
             Kind::Beam => "beams".into(),
             Kind::Point => "points".into(),
+            Kind::LightSphere => "light-spheres".into(),
         }
     }
 
@@ -147,7 +155,15 @@ impl Kind {
             Kind::Plane { i, .. } => *i as u32,
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => *i as u32 + 1,
-            Kind::Beam | Kind::Point => 1,
+            Kind::Beam | Kind::Point | Kind::LightSphere => 1,
+        }
+    }
+
+    /// The longest path it computes (before `--max-bounces`).
+    pub fn max_length(&self) -> u32 {
+        match self {
+            Kind::LightSphere => 1,
+            _ => u32::MAX,
         }
     }
 
@@ -157,7 +173,7 @@ impl Kind {
             Kind::Plane { i, .. } => *i as u32,
             Kind::Cylinder => 1,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => *i as u32 - 1,
-            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Beam | Kind::Point => 0,
+            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Beam | Kind::Point | Kind::LightSphere => 0,
         }
     }
 }
@@ -210,6 +226,7 @@ impl EstimatorSet {
                 "toroids" => alloc::vec![Kind::Toroid { i: 2, j: 1 }],
                 "beams" => alloc::vec![Kind::Beam],
                 "points" => alloc::vec![Kind::Point],
+                "light-spheres" => alloc::vec![Kind::LightSphere],
                 _ => {
                     if let Some(rest) = tok.strip_prefix("hyperboloids:") {
                         alloc::vec![parse_hyperboloid(tok, rest)?]
@@ -219,7 +236,7 @@ impl EstimatorSet {
                         alloc::vec![parse_toroid(tok, rest)?]
                     } else {
                         return Err(format!(
-                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J, beams, points, or a combination a+b"
+                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J, light-spheres, beams, points, or a combination a+b"
                         ));
                     }
                 }
@@ -265,7 +282,7 @@ impl EstimatorSet {
         self.members
             .iter()
             .fold(LengthSet::EMPTY, |s, k| {
-                s.union(LengthSet::range(k.min_length(), max_bounces))
+                s.union(LengthSet::range(k.min_length(), k.max_length().min(max_bounces)))
             })
             .intersect(class_lengths)
     }
@@ -291,6 +308,9 @@ pub(crate) struct Build<'a> {
     pub coverage: LengthSet,
     /// 1 / the number of traced paths.
     pub inv_n: f32,
+    /// The scene's lights (the light-vertex estimators evaluate emission).
+    #[allow(dead_code)]
+    pub lights: &'a [crate::light::Light],
 }
 
 impl Build<'_> {
@@ -454,6 +474,9 @@ pub struct Primitives {
     /// Toroids.
     #[cfg(feature = "toroids")]
     pub toroids: Vec<toroid::ToroidPrim>,
+    /// Spheres at point and spot lights.
+    #[cfg(feature = "light-spheres")]
+    pub light_spheres: Vec<light_sphere::LightSpherePrim>,
 }
 
 impl Primitives {
@@ -495,6 +518,10 @@ impl Primitives {
         #[cfg(feature = "toroids")]
         {
             n += self.toroids.len();
+        }
+        #[cfg(feature = "light-spheres")]
+        {
+            n += self.light_spheres.len();
         }
         n
     }
@@ -538,6 +565,10 @@ impl Primitives {
         {
             n += self.toroids.len() * core::mem::size_of::<toroid::ToroidPrim>();
         }
+        #[cfg(feature = "light-spheres")]
+        {
+            n += self.light_spheres.len() * core::mem::size_of::<light_sphere::LightSpherePrim>();
+        }
         n
     }
 
@@ -549,7 +580,13 @@ impl Primitives {
 
 /// Builds every primitive of `set` from the photon paths, for merge lengths in `coverage`.
 /// Weights are divided by the number of traced paths.
-pub fn build_primitives(set: &EstimatorSet, paths: &PhotonPaths, medium: &Medium, coverage: LengthSet) -> Primitives {
+pub fn build_primitives(
+    set: &EstimatorSet,
+    paths: &PhotonPaths,
+    lights: &[crate::light::Light],
+    medium: &Medium,
+    coverage: LengthSet,
+) -> Primitives {
     let mut prims = Primitives::default();
     let inv_n = 1.0 / paths.traced.max(1) as f32;
     for p in 0..paths.len() {
@@ -563,6 +600,7 @@ pub fn build_primitives(set: &EstimatorSet, paths: &PhotonPaths, medium: &Medium
                 medium,
                 coverage,
                 inv_n,
+                lights,
             };
             match *kind {
                 #[cfg(feature = "planes")]
@@ -583,6 +621,8 @@ pub fn build_primitives(set: &EstimatorSet, paths: &PhotonPaths, medium: &Medium
                 Kind::Beam => beam::build(&b, set.radius, &mut prims.beams),
                 #[cfg(feature = "points")]
                 Kind::Point => point::build(&b, set.radius, &mut prims.points),
+                #[cfg(feature = "light-spheres")]
+                Kind::LightSphere => light_sphere::build(&b, &mut prims.light_spheres),
                 // Members whose family is compiled out are refused by
                 // `EstimatorSet::parse`.
                 #[allow(unreachable_patterns)]
@@ -683,6 +723,10 @@ pub fn radiance_all<G: SceneGeometry + ?Sized>(
     {
         l += eval_each(ctx, &prims.toroids, seg, rays);
     }
+    #[cfg(feature = "light-spheres")]
+    {
+        l += eval_each(ctx, &prims.light_spheres, seg, rays);
+    }
     let _ = (ctx, seg, &rays);
     l
 }
@@ -764,6 +808,7 @@ mod tests {
             "toroids",
             "beams",
             "points",
+            "light-spheres",
         ];
         for name in all {
             let kinds = match EstimatorSet::parse(name, Combine::Mis, 0.1) {
@@ -790,6 +835,7 @@ mod tests {
             cfg!(feature = "toroids"),
             cfg!(feature = "beams"),
             cfg!(feature = "points"),
+            cfg!(feature = "light-spheres"),
         ];
         assert_eq!(refused, compiled.iter().filter(|c| !**c).count());
     }
