@@ -2,11 +2,13 @@
 //! `--estimator auto` picks.
 //!
 //! Every photon estimator needs a scattering medium. The medium-vertex ones
-//! need paths with enough all-medium vertices; `light-spheres` computes
-//! single scattering from point and spot lights inside the medium. The
+//! need paths with enough all-medium vertices; `light-spheres` and
+//! `light-cones` compute single scattering from point and spot lights inside
+//! the medium. The
 //! biased baselines (beams, points) apply but are never picked. `auto` is
-//! the MIS combination of `light-spheres`, where a point or spot light is
-//! inside the medium and single scattering is in the class, and the
+//! the MIS combination of `light-spheres` and `light-cones` (each covers the
+//! other's singular configurations), where a point or spot light is inside
+//! the medium and single scattering is in the class, and the
 //! (t_i, t_j)-planes that compute some path of the class: on `fog-room` (the
 //! Table 1 analogue in the README) `3-planes` has the lowest relMSE at equal
 //! time of the unbiased sets, with `planes:1,2` alone as close as the
@@ -60,7 +62,11 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
         return Err(why.to_owned());
     }
     let set = EstimatorSet::parse(spec, Combine::Mis, 1.0)?;
-    if set.members.contains(&Kind::LightSphere) {
+    if set
+        .members
+        .iter()
+        .any(|k| matches!(k, Kind::LightSphere | Kind::LightCone))
+    {
         let inside = |p: &psurf_core::Vec3| scene.medium.as_ref().is_some_and(|m| m.contains(*p));
         let has = scene.lights.iter().any(|l| match l {
             Light::Point { position, .. } | Light::Spot { position, .. } => inside(position),
@@ -92,7 +98,7 @@ pub fn auto_estimators(scene: &Scene, class: PathClass, max_bounces: u32) -> Opt
         .collect();
     let mut members = Vec::new();
     if applies(scene, "light-spheres", class, max_bounces).is_ok() {
-        members.push("light-spheres".to_owned());
+        members.push("light-spheres+light-cones".to_owned());
     }
     match planes.len() {
         0 => {}
@@ -119,7 +125,7 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
         "pt", "yes", "volumetric path tracing, the reference; every path class"
     );
     for (spec, about) in CATALOGUE {
-        let in_auto = (AUTO_MEMBERS.contains(&spec) || spec == "light-spheres")
+        let in_auto = (AUTO_MEMBERS.contains(&spec) || spec == "light-spheres" || spec == "light-cones")
             && applies(scene, spec, class, max_bounces).is_ok();
         let (yes, note) = match applies(scene, spec, class, max_bounces) {
             Ok(()) if in_auto => ("yes", format!("{about}; in auto")),

@@ -742,9 +742,9 @@ fn auto_picks_the_documented_set() {
     let cases: [(&str, &[&str], &str); 9] = [
         ("builtin:fog-room", &[], "3-planes"),
         ("builtin:fog-room", &["--paths", "single"], "pt"),
-        ("builtin:fog-point", &[], "light-spheres+3-planes"),
-        ("builtin:fog-point", &["--paths", "single"], "light-spheres"),
-        ("builtin:fog-spot", &[], "light-spheres+3-planes"),
+        ("builtin:fog-point", &[], "light-spheres+light-cones+3-planes"),
+        ("builtin:fog-point", &["--paths", "single"], "light-spheres+light-cones"),
+        ("builtin:fog-spot", &[], "light-spheres+light-cones+3-planes"),
         ("tiny.json", &["--paths", "medium"], "3-planes"),
         ("tiny.json", &["--max-bounces", "2"], "planes:1,2"),
         ("tiny.json", &["--paths", "single"], "pt"),

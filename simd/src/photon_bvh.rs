@@ -17,6 +17,7 @@ use psurf_core::estimator::cone::ConePrim;
 use psurf_core::estimator::cylinder::CylinderPrim;
 use psurf_core::estimator::disk::DiskPrim;
 use psurf_core::estimator::hyperboloid::HyperboloidPrim;
+use psurf_core::estimator::light_cone::LightConePrim;
 use psurf_core::estimator::light_sphere::LightSpherePrim;
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim};
 use psurf_core::estimator::point::PointPrim;
@@ -319,6 +320,8 @@ pub struct PhotonBvh {
     pub toroids: PrimBvh<ToroidPrim>,
     /// Spheres at point and spot lights.
     pub light_spheres: PrimBvh<LightSpherePrim>,
+    /// Cones at point and spot lights.
+    pub light_cones: PrimBvh<LightConePrim>,
 }
 
 impl<P: Surface> PrimBvh<P> {
@@ -372,6 +375,7 @@ impl PhotonBvh {
             hyperboloids: PrimBvh::surfaces(prims.hyperboloids),
             toroids: PrimBvh::surfaces(prims.toroids),
             light_spheres: PrimBvh::surfaces(prims.light_spheres),
+            light_cones: PrimBvh::surfaces(prims.light_cones),
         }
     }
 
@@ -389,6 +393,7 @@ impl PhotonBvh {
             + self.hyperboloids.len()
             + self.toroids.len()
             + self.light_spheres.len()
+            + self.light_cones.len()
     }
 
     /// Whether there are none.
@@ -452,6 +457,7 @@ impl PhotonBvh {
         l += self.hyperboloids.radiance(ctx, seg, counters);
         l += self.toroids.radiance(ctx, seg, counters);
         l += self.light_spheres.radiance(ctx, seg, counters);
+        l += self.light_cones.radiance(ctx, seg, counters);
         l
     }
 

@@ -23,6 +23,13 @@ fn random_view(rng: &mut Rng, n: usize) -> PathView {
         lens: [0.0; mis::MAX_DEPTH + 1],
         x0: Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 4.0 - 2.0,
         d: uniform_sphere(rng.uniform2()),
+        // A point light (zero axis) or a spot light of a random axis.
+        emission_pdf: 1.0 / (4.0 * std::f32::consts::PI) * (1.0 + 10.0 * rng.uniform()),
+        light_axis: if rng.uniform() < 0.5 {
+            Vec3::ZERO
+        } else {
+            uniform_sphere(rng.uniform2())
+        },
     };
     for k in 1..=z.depth {
         z.dirs[k] = uniform_sphere(rng.uniform2());
@@ -53,6 +60,8 @@ fn mis_weights_sum_to_one() {
         "3-planes+cones+cylinders",
         "spheres+cones+disks+cylinders+hyperboloids+hyperboloids:3+planes:1,2+planes:2,4",
         "toroids+toroids:1,3+toroids:2,4+spheres+planes:1,2",
+        "light-spheres+light-cones",
+        "light-spheres+light-cones+3-planes+cones",
     ];
     let seed = 5;
     let mut rng = Rng::new(seed, 0);
@@ -88,6 +97,45 @@ fn mis_weights_sum_to_one() {
             }
         }
     }
+}
+
+/// At a point light, a photon emitted along the cone axis gives a needle
+/// cone (J = 0): MIS hands the path to the light sphere; and a camera ray
+/// tangent to the light sphere hands it to the cone.
+#[test]
+fn mis_weight_vanishes_where_a_light_cone_or_sphere_is_singular() {
+    let set = EstimatorSet::parse("light-spheres+light-cones", Combine::Mis, 0.1).unwrap();
+    let medium = Medium::new(Vec3::splat(0.4), Vec3::splat(0.1), Phase::Isotropic, None);
+    let mut z = PathView {
+        n: 1,
+        depth: 1,
+        dirs: [Vec3::ZERO; mis::MAX_DEPTH + 1],
+        lens: [0.0; mis::MAX_DEPTH + 1],
+        x0: Vec3::ZERO,
+        d: Vec3::new(0.3, 0.8, 0.5).normalize(),
+        emission_pdf: 1.0 / (4.0 * std::f32::consts::PI),
+        light_axis: Vec3::ZERO,
+    };
+    z.lens[1] = 1.5;
+    // Along the point light's cone axis: the cone degenerates.
+    z.dirs[1] = psurf_core::estimator::light_cone::POINT_AXIS;
+    let (ws, wc) = (mis::weight(&set, 0, &z, &medium), mis::weight(&set, 1, &z, &medium));
+    assert!(
+        wc == 0.0 && (ws - 1.0).abs() < 1e-6,
+        "needle cone: sphere {ws}, cone {wc}"
+    );
+    // A camera ray tangent to the sphere (perpendicular to ω): the sphere's J vanishes.
+    z.dirs[1] = Vec3::new(0.0, 0.6, -0.8);
+    z.d = Vec3::new(0.5, 0.8, 0.6).normalize();
+    let (ws, wc) = (mis::weight(&set, 0, &z, &medium), mis::weight(&set, 1, &z, &medium));
+    assert!(
+        ws == 0.0 && (wc - 1.0).abs() < 1e-6,
+        "tangent sphere: sphere {ws}, cone {wc}"
+    );
+    // Elsewhere both share it.
+    z.d = Vec3::new(0.3, 0.5, 0.812).normalize();
+    let (ws, wc) = (mis::weight(&set, 0, &z, &medium), mis::weight(&set, 1, &z, &medium));
+    assert!(ws > 0.01 && wc > 0.01 && (ws + wc - 1.0).abs() < 1e-5, "{ws} + {wc}");
 }
 
 #[test]
@@ -160,6 +208,8 @@ fn mis_weight_vanishes_where_a_plane_is_singular() {
         lens: [0.0; mis::MAX_DEPTH + 1],
         x0: Vec3::ZERO,
         d: Vec3::ZERO,
+        emission_pdf: 0.0,
+        light_axis: Vec3::ZERO,
     };
     z.dirs[1] = Vec3::X;
     z.dirs[2] = Vec3::Y;

@@ -27,8 +27,9 @@ use std::path::Path;
 /// runs first as what it resolves to for the case's scene (`3-planes`, and
 /// `light-spheres+3-planes` where a point or spot light is in the medium).
 /// Estimators that do not apply to a case's scene are skipped.
-const ESTIMATORS: [&str; 15] = [
+const ESTIMATORS: [&str; 16] = [
     "light-spheres",
+    "light-cones",
     "planes:1,2",
     "planes:1,3",
     "planes:2,3",

@@ -188,17 +188,23 @@ fn pixel_reference(case: &Case, px: u32, py: u32) -> [f64; 3] {
 }
 
 /// What renders the checked image.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Method {
     /// The path tracer, 64 spp per pass (256 for the spot).
     Pt,
     /// `light-spheres --only`, 400 photon paths (1600 for the spot) and 4 spp per pass.
     LightSpheres,
+    /// `light-cones --only`, the same budget.
+    LightCones,
+    /// `light-spheres+light-cones --only` with MIS, the same budget.
+    LightSpheresAndCones,
 }
 
 fn check(case: Case) {
     check_with(&case, Method::Pt);
     check_with(&case, Method::LightSpheres);
+    check_with(&case, Method::LightCones);
+    check_with(&case, Method::LightSpheresAndCones);
 }
 
 fn check_with(case: &Case, method: Method) {
@@ -214,8 +220,10 @@ fn check_with(case: &Case, method: Method) {
     let settings = match method {
         Method::Pt => RenderSettings::pt(pt, 64 * k, 0),
         Method::LightSpheres => photon_settings(pt, "light-spheres", Combine::Mis, 400 * k, 4),
+        Method::LightCones => photon_settings(pt, "light-cones", Combine::Mis, 400 * k, 4),
+        Method::LightSpheresAndCones => photon_settings(pt, "light-spheres+light-cones", Combine::Mis, 400 * k, 4),
     };
-    let seed = case.seed + matches!(method, Method::LightSpheres) as u64 * 1000;
+    let seed = case.seed + method as u64 * 1000;
     let stats = render_passes_with(&sc, &settings, passes, seed);
     let label = format!("{} / {method:?}", case.name);
     let mut worst: f64 = 0.0;

@@ -51,6 +51,10 @@ pub struct LightSpherePrim {
     pub weight: Rgb,
     /// The spot's cone; `None` for a point light.
     pub cone: Option<Cone>,
+    /// Solid-angle density of the emitted direction (for MIS with cones).
+    pub emission_pdf: f32,
+    /// The spot's direction, zero for a point light (for MIS with cones).
+    pub light_axis: Vec3,
     /// Bounds (clipped to the medium box).
     pub bbox: Aabb,
     /// The photon path it was built from.
@@ -94,7 +98,12 @@ impl Surface for LightSpherePrim {
             return Rgb::ZERO;
         }
         let c = self.weight * (ctx.medium.phase.eval(w, -d) / jac) * ctx.camera_transmittance(seg, s);
-        mis::weighted(ctx, self.key, c, y0, d, |z| z.set_last(w, self.radius))
+        let (pdf, light_axis) = (self.emission_pdf, self.light_axis);
+        mis::weighted(ctx, self.key, c, y0, d, |z| {
+            z.set_last(w, self.radius);
+            z.emission_pdf = pdf;
+            z.light_axis = light_axis;
+        })
     }
 }
 
@@ -139,6 +148,8 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
         radius: r,
         weight,
         cone,
+        emission_pdf: p_dir,
+        light_axis: cone.map_or(Vec3::ZERO, |c| c.axis),
         bbox,
         key: b.key(1),
     });

@@ -44,6 +44,13 @@ pub struct PathView {
     pub x0: Vec3,
     /// Camera ray direction.
     pub d: Vec3,
+    /// For single scattering from a point or spot light: the solid-angle
+    /// density of the emitted direction (set by the light-vertex
+    /// estimators, which know the light; 0 otherwise).
+    pub emission_pdf: f32,
+    /// For single scattering: the light's cone axis (the spot direction;
+    /// zero for a point light, whose cones use [`super::light_cone::POINT_AXIS`]).
+    pub light_axis: Vec3,
 }
 
 impl PathView {
@@ -60,6 +67,8 @@ impl PathView {
             lens: [0.0; MAX_DEPTH + 1],
             x0,
             d,
+            emission_pdf: 0.0,
+            light_axis: Vec3::ZERO,
         };
         for k in 1..=depth {
             let v = &verts[m - k];
@@ -95,8 +104,13 @@ enum Density {
     Distance(usize),
     /// p(μ_1) = 2π ρ(ω_2 · ω_1): the polar cosine of the phase sample at x_1.
     Polar,
-    /// p(φ) = 1/(2π): an azimuth about the phase sample's axis.
+    /// p(φ) = 1/(2π): an azimuth about the phase sample's (or emission's) axis.
     Azimuth,
+    /// The solid-angle density of the emitted direction at a point or spot
+    /// light (both dimensions of the direction).
+    Emission,
+    /// 1: a placeholder for a density already counted (with `Emission`).
+    Unit,
 }
 
 impl Density {
@@ -106,6 +120,8 @@ impl Density {
             Density::Distance(k) => medium.distance_pdf(z.lens[k]),
             Density::Polar => 2.0 * PI * medium.phase.eval(z.dirs[2], z.dirs[1]),
             Density::Azimuth => 1.0 / (2.0 * PI),
+            Density::Emission => z.emission_pdf,
+            Density::Unit => 1.0,
         }
     }
 
@@ -126,7 +142,7 @@ impl Kind {
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => i as usize + 1,
             Kind::Beam | Kind::Point => 0,
-            Kind::LightSphere => 1,
+            Kind::LightSphere | Kind::LightCone => 1,
         }
     }
 
@@ -140,7 +156,7 @@ impl Kind {
     /// normals the kernels divide by), and the densities of the two
     /// dimensions A_s it integrates.
     fn jacobian_and_dims(&self, z: &PathView) -> (f32, [Density; 2]) {
-        use Density::{Azimuth, Distance, Polar};
+        use Density::{Azimuth, Distance, Emission, Polar, Unit};
         let w = &z.dirs;
         let on = |n: Vec3| n.dot(z.d).abs();
         match *self {
@@ -177,10 +193,18 @@ impl Kind {
                 let n = super::toroid::scaled_normal(w[i + 1], z.pos(i), w[j + 1], z.pos(j), z.x0);
                 (on(n), [Azimuth, Azimuth])
             }
+            #[cfg(feature = "light-spheres")]
+            Kind::LightSphere => (on(super::sphere::scaled_normal(z.lens[1], w[1])), [Emission, Unit]),
+            #[cfg(feature = "light-cones")]
+            Kind::LightCone => {
+                let a = super::light_cone::axis(z.light_axis);
+                (
+                    on(super::cone::scaled_normal(a, a.dot(w[1]), w[1], z.lens[1])),
+                    [Azimuth, Distance(1)],
+                )
+            }
             // Beams and points have no proxy (they are never combined);
-            // light spheres are the only estimator of single scattering, so
-            // the weight of a one-vertex path never asks for one; members of
-            // families compiled out never reach here.
+            // members of families compiled out never reach here.
             #[allow(unreachable_patterns)]
             _ => (0.0, [Azimuth, Azimuth]),
         }

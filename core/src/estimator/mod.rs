@@ -14,7 +14,7 @@
 //! computes the rest of the path class ([`crate::pt::PathFilter`]).
 //!
 //! Each family (planes, spheres, cones, disks, cylinders, hyperboloids,
-//! toroids, beams, points, light-spheres) is a cargo feature of psurf-core, all on by
+//! toroids, beams, points, light-spheres, light-cones) is a cargo feature of psurf-core, all on by
 //! default; an engine that needs only some compiles out the rest, and
 //! [`EstimatorSet::parse`] refuses members of a family compiled out.
 
@@ -31,6 +31,8 @@ pub mod cylinder;
 pub mod disk;
 #[cfg(feature = "hyperboloids")]
 pub mod hyperboloid;
+#[cfg(feature = "light-cones")]
+pub mod light_cone;
 #[cfg(feature = "light-spheres")]
 pub mod light_sphere;
 pub mod mis;
@@ -69,6 +71,10 @@ pub enum Kind {
     /// Photon spheres at a point or spot light: integrate the emitted
     /// direction (single scattering).
     LightSphere,
+    /// Photon cones at a point or spot light: integrate the emitted
+    /// direction's azimuth about the light's axis and the first flight's
+    /// length (single scattering).
+    LightCone,
     /// Photon cones: integrate the azimuth and length of the last segment.
     Cone,
     /// Photon disks: integrate the polar cosine and length of the last segment.
@@ -107,6 +113,7 @@ impl Kind {
             Kind::Beam => "beams",
             Kind::Point => "points",
             Kind::LightSphere => "light-spheres",
+            Kind::LightCone => "light-cones",
         }
     }
 
@@ -123,6 +130,7 @@ impl Kind {
             Kind::Beam => cfg!(feature = "beams"),
             Kind::Point => cfg!(feature = "points"),
             Kind::LightSphere => cfg!(feature = "light-spheres"),
+            Kind::LightCone => cfg!(feature = "light-cones"),
         }
     }
 
@@ -141,6 +149,7 @@ impl Kind {
             Kind::Beam => "beams".into(),
             Kind::Point => "points".into(),
             Kind::LightSphere => "light-spheres".into(),
+            Kind::LightCone => "light-cones".into(),
         }
     }
 
@@ -155,14 +164,14 @@ impl Kind {
             Kind::Plane { i, .. } => *i as u32,
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => *i as u32 + 1,
-            Kind::Beam | Kind::Point | Kind::LightSphere => 1,
+            Kind::Beam | Kind::Point | Kind::LightSphere | Kind::LightCone => 1,
         }
     }
 
     /// The longest path it computes (before `--max-bounces`).
     pub fn max_length(&self) -> u32 {
         match self {
-            Kind::LightSphere => 1,
+            Kind::LightSphere | Kind::LightCone => 1,
             _ => u32::MAX,
         }
     }
@@ -173,7 +182,9 @@ impl Kind {
             Kind::Plane { i, .. } => *i as u32,
             Kind::Cylinder => 1,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => *i as u32 - 1,
-            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Beam | Kind::Point | Kind::LightSphere => 0,
+            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Beam | Kind::Point | Kind::LightSphere | Kind::LightCone => {
+                0
+            }
         }
     }
 }
@@ -227,6 +238,7 @@ impl EstimatorSet {
                 "beams" => alloc::vec![Kind::Beam],
                 "points" => alloc::vec![Kind::Point],
                 "light-spheres" => alloc::vec![Kind::LightSphere],
+                "light-cones" => alloc::vec![Kind::LightCone],
                 _ => {
                     if let Some(rest) = tok.strip_prefix("hyperboloids:") {
                         alloc::vec![parse_hyperboloid(tok, rest)?]
@@ -236,7 +248,7 @@ impl EstimatorSet {
                         alloc::vec![parse_toroid(tok, rest)?]
                     } else {
                         return Err(format!(
-                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J, light-spheres, beams, points, or a combination a+b"
+                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J, light-spheres, light-cones, beams, points, or a combination a+b"
                         ));
                     }
                 }
@@ -477,6 +489,9 @@ pub struct Primitives {
     /// Spheres at point and spot lights.
     #[cfg(feature = "light-spheres")]
     pub light_spheres: Vec<light_sphere::LightSpherePrim>,
+    /// Cones at point and spot lights.
+    #[cfg(feature = "light-cones")]
+    pub light_cones: Vec<light_cone::LightConePrim>,
 }
 
 impl Primitives {
@@ -523,6 +538,10 @@ impl Primitives {
         {
             n += self.light_spheres.len();
         }
+        #[cfg(feature = "light-cones")]
+        {
+            n += self.light_cones.len();
+        }
         n
     }
 
@@ -568,6 +587,10 @@ impl Primitives {
         #[cfg(feature = "light-spheres")]
         {
             n += self.light_spheres.len() * core::mem::size_of::<light_sphere::LightSpherePrim>();
+        }
+        #[cfg(feature = "light-cones")]
+        {
+            n += self.light_cones.len() * core::mem::size_of::<light_cone::LightConePrim>();
         }
         n
     }
@@ -623,6 +646,8 @@ pub fn build_primitives(
                 Kind::Point => point::build(&b, set.radius, &mut prims.points),
                 #[cfg(feature = "light-spheres")]
                 Kind::LightSphere => light_sphere::build(&b, &mut prims.light_spheres),
+                #[cfg(feature = "light-cones")]
+                Kind::LightCone => light_cone::build(&b, &mut prims.light_cones),
                 // Members whose family is compiled out are refused by
                 // `EstimatorSet::parse`.
                 #[allow(unreachable_patterns)]
@@ -727,6 +752,10 @@ pub fn radiance_all<G: SceneGeometry + ?Sized>(
     {
         l += eval_each(ctx, &prims.light_spheres, seg, rays);
     }
+    #[cfg(feature = "light-cones")]
+    {
+        l += eval_each(ctx, &prims.light_cones, seg, rays);
+    }
     let _ = (ctx, seg, &rays);
     l
 }
@@ -809,6 +838,7 @@ mod tests {
             "beams",
             "points",
             "light-spheres",
+            "light-cones",
         ];
         for name in all {
             let kinds = match EstimatorSet::parse(name, Combine::Mis, 0.1) {
@@ -836,6 +866,7 @@ mod tests {
             cfg!(feature = "beams"),
             cfg!(feature = "points"),
             cfg!(feature = "light-spheres"),
+            cfg!(feature = "light-cones"),
         ];
         assert_eq!(refused, compiled.iter().filter(|c| !**c).count());
     }
