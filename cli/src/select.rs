@@ -3,12 +3,12 @@
 //!
 //! Every photon estimator needs a scattering medium. The medium-vertex ones
 //! need paths with enough all-medium vertices; `light-spheres` and
-//! `light-cones` compute single scattering from point and spot lights inside
-//! the medium. The
+//! `light-cones` compute single scattering from point, spot, quad and sphere
+//! lights wholly inside the medium. The
 //! biased baselines (beams, points) apply but are never picked. `auto` is
 //! the MIS combination of `light-spheres` and `light-cones` (each covers the
-//! other's singular configurations), where a point or spot light is inside
-//! the medium and single scattering is in the class, and the
+//! other's singular configurations), where such a light is inside the
+//! medium and single scattering is in the class, and the
 //! (t_i, t_j)-planes that compute some path of the class: on `fog-room` (the
 //! Table 1 analogue in the README) `3-planes` has the lowest relMSE at equal
 //! time of the unbiased sets, with `planes:1,2` alone as close as the
@@ -16,17 +16,15 @@
 //! MIS. Without a scattering medium, or when nothing applies, `auto` is the
 //! path tracer and no photon pass runs.
 
+use psurf_core::estimator::light_vertex::{self, Emitter};
 use psurf_core::estimator::{Combine, EstimatorSet, Kind};
-use psurf_core::light::Light;
 use psurf_core::pt::PathClass;
 use psurf_core::scene::Scene;
 
 /// Every estimator `psurf estimators` lists, in order, with a description.
-pub const CATALOGUE: [(&str, &str); 15] = [
-    (
-        "light-spheres",
-        "photon spheres at point and spot lights (single scattering)",
-    ),
+pub const CATALOGUE: [(&str, &str); 16] = [
+    ("light-spheres", "photon spheres at lights (single scattering)"),
+    ("light-cones", "photon cones at lights (single scattering)"),
     ("planes:1,2", "photon planes (integrate t_2, t_1)"),
     ("planes:1,3", "(t_1, t_3)-planes"),
     ("planes:2,3", "(t_2, t_3)-planes"),
@@ -67,13 +65,14 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
         .iter()
         .any(|k| matches!(k, Kind::LightSphere | Kind::LightCone))
     {
-        let inside = |p: &psurf_core::Vec3| scene.medium.as_ref().is_some_and(|m| m.contains(*p));
-        let has = scene.lights.iter().any(|l| match l {
-            Light::Point { position, .. } | Light::Spot { position, .. } => inside(position),
-            Light::Area(_) => false,
+        let has = scene.medium.as_ref().is_some_and(|m| {
+            scene
+                .lights
+                .iter()
+                .any(|l| light_vertex::inside(l, m) && Emitter::at(l, psurf_core::Vec3::ZERO).is_some())
         });
         if !has {
-            return Err("needs a point or spot light inside the medium".to_owned());
+            return Err("needs a point, spot, quad or sphere light wholly inside the medium".to_owned());
         }
     }
     if set.coverage(class, max_bounces).is_empty() {

@@ -738,16 +738,38 @@ fn auto_picks_the_documented_set() {
     );
     assert_ne!(no_medium, TINY);
     std::fs::write(dir.join("clear.json"), &no_medium).unwrap();
+    // A mesh light: the light-vertex estimators do not know which triangle
+    // emitted, so single scattering falls to the path tracer.
+    std::fs::write(
+        dir.join("lamp.obj"),
+        "v -0.2 1.5 -0.2\nv 0.2 1.5 -0.2\nv 0 1.5 0.2\nf 1 3 2\n",
+    )
+    .unwrap();
+    let mesh = TINY.replace(
+        r#"{"type": "sphere", "center": [0, 1.5, 0], "radius": 0.2, "radiance": 5}"#,
+        r#"{"type": "mesh", "file": "lamp.obj", "radiance": 5}"#,
+    );
+    assert_ne!(mesh, TINY);
+    std::fs::write(dir.join("mesh.json"), &mesh).unwrap();
     // (scene, extra arguments, the set auto picks) as documented in the README.
-    let cases: [(&str, &[&str], &str); 9] = [
-        ("builtin:fog-room", &[], "3-planes"),
-        ("builtin:fog-room", &["--paths", "single"], "pt"),
+    let cases: [(&str, &[&str], &str); 10] = [
+        ("builtin:fog-room", &[], "light-spheres+light-cones+3-planes"),
+        ("builtin:fog-room", &["--paths", "single"], "light-spheres+light-cones"),
         ("builtin:fog-point", &[], "light-spheres+light-cones+3-planes"),
         ("builtin:fog-point", &["--paths", "single"], "light-spheres+light-cones"),
         ("builtin:fog-spot", &[], "light-spheres+light-cones+3-planes"),
-        ("tiny.json", &["--paths", "medium"], "3-planes"),
-        ("tiny.json", &["--max-bounces", "2"], "planes:1,2"),
-        ("tiny.json", &["--paths", "single"], "pt"),
+        (
+            "tiny.json",
+            &["--paths", "medium"],
+            "light-spheres+light-cones+3-planes",
+        ),
+        (
+            "tiny.json",
+            &["--max-bounces", "2"],
+            "light-spheres+light-cones+planes:1,2",
+        ),
+        ("tiny.json", &["--paths", "single"], "light-spheres+light-cones"),
+        ("mesh.json", &["--paths", "single"], "pt"),
         ("clear.json", &[], "pt"),
     ];
     for (scene, extra, want) in cases {
@@ -778,6 +800,20 @@ fn auto_picks_the_documented_set() {
                     .lines()
                     .any(|l| l.starts_with("planes:1,2 ") && l.contains(" no ")),
                 "{stdout}"
+            );
+        }
+        // The light-vertex estimators apply exactly where auto picks them (a
+        // point, spot, quad or sphere light in the medium, single scattering
+        // in the class).
+        for name in ["light-spheres ", "light-cones "] {
+            let line = stdout
+                .lines()
+                .find(|l| l.starts_with(name))
+                .unwrap_or_else(|| panic!("{name}:\n{stdout}"));
+            assert_eq!(
+                line.contains(" yes "),
+                want.starts_with("light-spheres"),
+                "{scene} {extra:?}: {line}"
             );
         }
         // render --estimator auto renders that set (no photon pass for pt).
@@ -813,8 +849,10 @@ fn auto_picks_the_documented_set() {
                 assert!(est.starts_with("pt "), "{est}");
                 assert!(!stdout.contains("paths traced"), "{stdout}");
             }
-            "3-planes" => assert!(est.starts_with("planes:1,2+planes:1,3+planes:2,3 (MIS"), "{est}"),
-            _ => assert!(est.starts_with(&format!("{want} ")), "{est}"),
+            _ => {
+                let members = want.replace("3-planes", "planes:1,2+planes:1,3+planes:2,3");
+                assert!(est.starts_with(&format!("{members} ")), "{want}: {est}");
+            }
         }
     }
 }

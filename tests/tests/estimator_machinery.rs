@@ -23,13 +23,9 @@ fn random_view(rng: &mut Rng, n: usize) -> PathView {
         lens: [0.0; mis::MAX_DEPTH + 1],
         x0: Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 4.0 - 2.0,
         d: uniform_sphere(rng.uniform2()),
-        // A point light (zero axis) or a spot light of a random axis.
+        // An emission density and a cone axis of some light.
         emission_pdf: 1.0 / (4.0 * std::f32::consts::PI) * (1.0 + 10.0 * rng.uniform()),
-        light_axis: if rng.uniform() < 0.5 {
-            Vec3::ZERO
-        } else {
-            uniform_sphere(rng.uniform2())
-        },
+        light_axis: uniform_sphere(rng.uniform2()),
     };
     for k in 1..=z.depth {
         z.dirs[k] = uniform_sphere(rng.uniform2());
@@ -114,11 +110,11 @@ fn mis_weight_vanishes_where_a_light_cone_or_sphere_is_singular() {
         x0: Vec3::ZERO,
         d: Vec3::new(0.3, 0.8, 0.5).normalize(),
         emission_pdf: 1.0 / (4.0 * std::f32::consts::PI),
-        light_axis: Vec3::ZERO,
+        light_axis: psurf_core::estimator::light_vertex::POINT_AXIS,
     };
     z.lens[1] = 1.5;
     // Along the point light's cone axis: the cone degenerates.
-    z.dirs[1] = psurf_core::estimator::light_cone::POINT_AXIS;
+    z.dirs[1] = psurf_core::estimator::light_vertex::POINT_AXIS;
     let (ws, wc) = (mis::weight(&set, 0, &z, &medium), mis::weight(&set, 1, &z, &medium));
     assert!(
         wc == 0.0 && (ws - 1.0).abs() < 1e-6,

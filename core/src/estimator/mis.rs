@@ -44,12 +44,12 @@ pub struct PathView {
     pub x0: Vec3,
     /// Camera ray direction.
     pub d: Vec3,
-    /// For single scattering from a point or spot light: the solid-angle
-    /// density of the emitted direction (set by the light-vertex
-    /// estimators, which know the light; 0 otherwise).
+    /// For single scattering: the density with which the light samples the
+    /// emitted direction (set by the light-vertex estimators, which know
+    /// the light; 0 otherwise).
     pub emission_pdf: f32,
-    /// For single scattering: the light's cone axis (the spot direction;
-    /// zero for a point light, whose cones use [`super::light_cone::POINT_AXIS`]).
+    /// For single scattering: the axis of the light's cones
+    /// ([`super::light_vertex::Emitter::axis`]).
     pub light_axis: Vec3,
 }
 
@@ -106,8 +106,8 @@ enum Density {
     Polar,
     /// p(φ) = 1/(2π): an azimuth about the phase sample's (or emission's) axis.
     Azimuth,
-    /// The solid-angle density of the emitted direction at a point or spot
-    /// light (both dimensions of the direction).
+    /// The solid-angle density of the emitted direction at the light (both
+    /// dimensions of the direction).
     Emission,
     /// 1: a placeholder for a density already counted (with `Emission`).
     Unit,
@@ -197,7 +197,7 @@ impl Kind {
             Kind::LightSphere => (on(super::sphere::scaled_normal(z.lens[1], w[1])), [Emission, Unit]),
             #[cfg(feature = "light-cones")]
             Kind::LightCone => {
-                let a = super::light_cone::axis(z.light_axis);
+                let a = z.light_axis;
                 (
                     on(super::cone::scaled_normal(a, a.dot(w[1]), w[1], z.lens[1])),
                     [Azimuth, Distance(1)],

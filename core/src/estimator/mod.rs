@@ -35,6 +35,8 @@ pub mod hyperboloid;
 pub mod light_cone;
 #[cfg(feature = "light-spheres")]
 pub mod light_sphere;
+#[cfg(any(feature = "light-spheres", feature = "light-cones"))]
+pub mod light_vertex;
 pub mod mis;
 #[cfg(feature = "planes")]
 pub mod plane;
@@ -68,12 +70,12 @@ pub enum Kind {
     },
     /// Photon spheres: integrate the direction leaving the last medium vertex.
     Sphere,
-    /// Photon spheres at a point or spot light: integrate the emitted
-    /// direction (single scattering).
+    /// Photon spheres at a light: integrate the emitted direction (single
+    /// scattering).
     LightSphere,
-    /// Photon cones at a point or spot light: integrate the emitted
-    /// direction's azimuth about the light's axis and the first flight's
-    /// length (single scattering).
+    /// Photon cones at a light: integrate the emitted direction's azimuth
+    /// about the light's axis and the first flight's length (single
+    /// scattering).
     LightCone,
     /// Photon cones: integrate the azimuth and length of the last segment.
     Cone,
@@ -486,10 +488,10 @@ pub struct Primitives {
     /// Toroids.
     #[cfg(feature = "toroids")]
     pub toroids: Vec<toroid::ToroidPrim>,
-    /// Spheres at point and spot lights.
+    /// Spheres at lights.
     #[cfg(feature = "light-spheres")]
     pub light_spheres: Vec<light_sphere::LightSpherePrim>,
-    /// Cones at point and spot lights.
+    /// Cones at lights.
     #[cfg(feature = "light-cones")]
     pub light_cones: Vec<light_cone::LightConePrim>,
 }

@@ -1,0 +1,72 @@
+//! The light-vertex estimators at area lights: `light-spheres`,
+//! `light-cones` and their MIS combination on `fog-room` (a quad light under
+//! the ceiling, inside the medium) and on a room lit by a sphere light,
+//! isotropic and with HG g = 0.8, against the path tracer restricted to single
+//! scattering (`--paths medium --only`: these estimators compute exactly the
+//! paths of one scattering vertex) within 4 standard errors on the image
+//! mean and each quadrant. Point and spot lights are checked against an
+//! exact quadrature in `single_scattering.rs`.
+
+use psurf_core::estimator::Combine;
+use psurf_tests::unbiased::{Setup, check, small, small_with};
+
+const SETS: [(&str, Combine); 4] = [
+    ("light-spheres", Combine::Mis),
+    ("light-cones", Combine::Mis),
+    ("light-spheres+light-cones", Combine::Mis),
+    ("light-spheres+light-cones", Combine::Avg),
+];
+
+#[test]
+fn light_vertex_estimators_at_a_quad_light() {
+    let setup = Setup {
+        scene: small("fog-room", "[16, 16]"),
+        photons: 300,
+        spp: 2,
+        passes: 32,
+        reference_spp: 64,
+    };
+    check("fog-room", &setup, &SETS, 61);
+}
+
+#[test]
+fn light_vertex_estimators_at_a_quad_light_forward_scattering() {
+    let setup = Setup {
+        scene: small_with("fog-room", "[16, 16]", |t| {
+            t.replace(r#""type": "isotropic""#, r#""type": "hg", "g": 0.8"#)
+        }),
+        photons: 300,
+        spp: 2,
+        passes: 128,
+        reference_spp: 64,
+    };
+    check("fog-room g=0.8", &setup, &SETS, 67);
+}
+
+#[test]
+fn light_vertex_estimators_at_a_sphere_light() {
+    // fog-room with its quad light replaced by a sphere light in the fog.
+    let setup = Setup {
+        scene: small_with("fog-room", "[16, 16]", |t| {
+            let start = t
+                .find(
+                    r#"{
+      "type": "quad",
+      "corner": [-0.25, 1.98, -0.25]"#,
+                )
+                .expect("the light");
+            let end = start + t[start..].find('}').unwrap() + 1;
+            format!(
+                "{}{}{}",
+                &t[..start],
+                r#"{"type": "sphere", "center": [0.3, 1.5, -0.2], "radius": 0.15, "radiance": 8}"#,
+                &t[end..]
+            )
+        }),
+        photons: 300,
+        spp: 2,
+        passes: 32,
+        reference_spp: 64,
+    };
+    check("sphere light", &setup, &SETS, 71);
+}
