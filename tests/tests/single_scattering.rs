@@ -1,4 +1,5 @@
-//! Single scattering from a point light and a spot light in unbounded fog:
+//! Single scattering from a point light, a spot light and a quad light in
+//! unbounded fog:
 //! the per-pixel means of the path tracer and of photon spheres at the light
 //! (`light-spheres`) against a quadrature of the exact integral.
 //!
@@ -36,8 +37,14 @@ struct Case {
     g: f64,
     /// A spot light's unit axis and cone half-angle in degrees; `None`: a point light.
     spot: Option<([f64; 3], f64)>,
+    /// The light is the quad light [`QUAD`] instead.
+    quad: bool,
     seed: u64,
 }
+
+/// The quad light of the quad cases: corner, edges (emitting along
+/// edge_u × edge_v = +x, towards the view, from outside it) and radiance.
+const QUAD: ([f64; 3], [f64; 3], [f64; 3], f64) = ([-1.5, -0.3, -0.3], [0.0, 0.6, 0.0], [0.0, 0.0, 0.6], 20.0);
 
 /// The spot light of the spot cases: along the view direction, 40°
 /// half-angle, so that every camera ray enters the cone (far along a ray the
@@ -46,6 +53,10 @@ const SPOT: ([f64; 3], f64) = ([0.446_229_8, 0.066_934_5, -0.892_459_6], 40.0);
 
 fn scene_json(c: &Case) -> String {
     let light = match c.spot {
+        _ if c.quad => format!(
+            r#"{{"type": "quad", "corner": {:?}, "edge_u": {:?}, "edge_v": {:?}, "radiance": {}}}"#,
+            QUAD.0, QUAD.1, QUAD.2, QUAD.3
+        ),
         None => format!(r#"{{"type": "point", "position": {LIGHT:?}, "intensity": {INTENSITY}}}"#),
         Some((axis, cone)) => format!(
             r#"{{"type": "spot", "position": {LIGHT:?}, "direction": {axis:?}, "intensity": {INTENSITY}, "cone_deg": {cone}}}"#
@@ -70,8 +81,61 @@ fn hg(g: f64, cos: f64) -> f64 {
     (1.0 - g * g) / (4.0 * std::f64::consts::PI * (1.0 + g * g - 2.0 * g * cos).powf(1.5))
 }
 
+/// Single-scattered radiance from the quad light along direction `d` from
+/// `POS`, channel `c`: Gauss–Legendre over the distance along the ray (to 40
+/// units, where e^{-σ_t s} < 1e-6 here; 192 nodes) and over the quad's two
+/// edges (16 × 16 nodes; the light is at least a unit from every camera
+/// ray, so the integrand is smooth):
+///   L = ∫ σ_s e^{-σ_t s} ∫_A L_e cos θ_l ρ(ω_l · -d) e^{-σ_t r} / r² dA ds.
+fn quad_ray_radiance(case: &Case, d: [f64; 3], c: usize) -> f64 {
+    let (ss, st) = (case.sigma_s[c], case.sigma_s[c] + case.sigma_a[c]);
+    let (corner, eu, ev, le) = QUAD;
+    let n = {
+        let x = [
+            eu[1] * ev[2] - eu[2] * ev[1],
+            eu[2] * ev[0] - eu[0] * ev[2],
+            eu[0] * ev[1] - eu[1] * ev[0],
+        ];
+        let l = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+        (l, [x[0] / l, x[1] / l, x[2] / l])
+    };
+    let (area, n) = n;
+    let at_s = |s: f64| {
+        let x = [POS[0] + s * d[0], POS[1] + s * d[1], POS[2] + s * d[2]];
+        let over_quad = |u: f64| {
+            gauss_legendre(
+                |v: f64| {
+                    let y = [
+                        corner[0] + u * eu[0] + v * ev[0],
+                        corner[1] + u * eu[1] + v * ev[1],
+                        corner[2] + u * eu[2] + v * ev[2],
+                    ];
+                    let w = [x[0] - y[0], x[1] - y[1], x[2] - y[2]];
+                    let r2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+                    let r = r2.sqrt();
+                    let wl = [w[0] / r, w[1] / r, w[2] / r];
+                    let cos_l = n[0] * wl[0] + n[1] * wl[1] + n[2] * wl[2];
+                    if cos_l <= 0.0 {
+                        return 0.0;
+                    }
+                    let cos = -(wl[0] * d[0] + wl[1] * d[1] + wl[2] * d[2]);
+                    cos_l * hg(case.g, cos) * (-st * r).exp() / r2
+                },
+                0.0,
+                1.0,
+                2,
+            )
+        };
+        area * gauss_legendre(over_quad, 0.0, 1.0, 2) * (-st * s).exp()
+    };
+    ss * le * gauss_legendre(at_s, 0.0, 40.0, 24)
+}
+
 /// Exact single-scattered radiance along direction `d` from `POS`, channel `c`.
 fn ray_radiance(case: &Case, d: [f64; 3], c: usize) -> f64 {
+    if case.quad {
+        return quad_ray_radiance(case, d, c);
+    }
     let (ss, st) = (case.sigma_s[c], case.sigma_s[c] + case.sigma_a[c]);
     let v = [LIGHT[0] - POS[0], LIGHT[1] - POS[1], LIGHT[2] - POS[2]];
     let s0 = v[0] * d[0] + v[1] * d[1] + v[2] * d[2];
@@ -140,6 +204,18 @@ fn ray_radiance(case: &Case, d: [f64; 3], c: usize) -> f64 {
 
 /// The exact pixel value: the radiance averaged over the pixel's square.
 fn pixel_reference(case: &Case, px: u32, py: u32) -> [f64; 3] {
+    if case.quad {
+        // 4 × 4 Gauss–Legendre rays per pixel: the quad's 5D integral is
+        // costlier, and its radiance varies slowly across a pixel.
+        let xs = [0.339_981_043_584_856_3, 0.861_136_311_594_052_6];
+        let ws = [0.652_145_154_862_546_1, 0.347_854_845_137_453_9];
+        let mut nodes = Vec::new();
+        for k in 0..2 {
+            nodes.push((0.5 - 0.5 * xs[k], 0.5 * ws[k]));
+            nodes.push((0.5 + 0.5 * xs[k], 0.5 * ws[k]));
+        }
+        return pixel_average(case, px, py, &nodes);
+    }
     const N: usize = 12;
     // Gauss–Legendre nodes on [0, 1] for the pixel footprint (6 per half).
     let nodes: Vec<(f64, f64)> = {
@@ -167,6 +243,12 @@ fn pixel_reference(case: &Case, px: u32, py: u32) -> [f64; 3] {
         v
     };
     assert_eq!(nodes.len(), N);
+    pixel_average(case, px, py, &nodes)
+}
+
+/// The radiance averaged over pixel (px, py) with the product rule of the
+/// 1D nodes `nodes` (position in [0, 1], weight).
+fn pixel_average(case: &Case, px: u32, py: u32, nodes: &[(f64, f64)]) -> [f64; 3] {
     let cam = PinholeF64 {
         pos: POS,
         look_at: LOOK,
@@ -175,12 +257,19 @@ fn pixel_reference(case: &Case, px: u32, py: u32) -> [f64; 3] {
         width: W,
         height: H,
     };
+    // A gray medium gives every channel the same radiance.
+    let gray = case.sigma_s.iter().all(|&v| v == case.sigma_s[0]) && case.sigma_a.iter().all(|&v| v == case.sigma_a[0]);
     let mut out = [0.0; 3];
-    for &(u, wu) in &nodes {
-        for &(v, wv) in &nodes {
+    for &(u, wu) in nodes {
+        for &(v, wv) in nodes {
             let d = cam.dir(px as f64 + u, py as f64 + v);
-            for (c, o) in out.iter_mut().enumerate() {
-                *o += wu * wv * ray_radiance(case, d, c);
+            if gray {
+                let l = ray_radiance(case, d, 0);
+                out.iter_mut().for_each(|o| *o += wu * wv * l);
+            } else {
+                for (c, o) in out.iter_mut().enumerate() {
+                    *o += wu * wv * ray_radiance(case, d, c);
+                }
             }
         }
     }
@@ -201,13 +290,15 @@ enum Method {
 }
 
 fn check(case: Case) {
-    check_with(&case, Method::Pt);
-    check_with(&case, Method::LightSpheres);
-    check_with(&case, Method::LightCones);
-    check_with(&case, Method::LightSpheresAndCones);
+    let refs: Vec<[f64; 3]> = (0..W * H).map(|i| pixel_reference(&case, i % W, i / W)).collect();
+    check_with(&case, &refs, Method::Pt);
+    check_with(&case, &refs, Method::LightSpheres);
+    check_with(&case, &refs, Method::LightCones);
+    check_with(&case, &refs, Method::LightSpheresAndCones);
 }
 
-fn check_with(case: &Case, method: Method) {
+/// Checks `method`'s render of `case` against the exact pixel values `refs`.
+fn check_with(case: &Case, refs: &[[f64; 3]], method: Method) {
     let sc = scene(&scene_json(case));
     let pt = PtConfig::new(PathClass::Single, 16);
     let passes = std::env::var("PSURF_SS_PASSES")
@@ -216,7 +307,7 @@ fn check_with(case: &Case, method: Method) {
         .unwrap_or(64);
     // The spot's images are dimmer (its cone is reached farther along the
     // rays): 4x the samples, so that a 10% error stays visible.
-    let k = if case.spot.is_some() { 4 } else { 1 };
+    let k = if case.spot.is_some() || case.quad { 4 } else { 1 };
     let settings = match method {
         Method::Pt => RenderSettings::pt(pt, 64 * k, 0),
         Method::LightSpheres => photon_settings(pt, "light-spheres", Combine::Mis, 400 * k, 4),
@@ -229,7 +320,6 @@ fn check_with(case: &Case, method: Method) {
     let mut worst: f64 = 0.0;
     let mut worst_scaled: f64 = 0.0;
     let mut ref_sum = 0.0;
-    let refs: Vec<[f64; 3]> = (0..W * H).map(|i| pixel_reference(case, i % W, i / W)).collect();
     // Pixels below 1% of the brightest (a spot's cone reached only far
     // along the ray, through thousands of times more extinction) carry too
     // little to test one by one; they count in the image mean.
@@ -282,6 +372,7 @@ fn single_scattering_point_light_isotropic() {
         sigma_a: [0.05; 3],
         g: 0.0,
         spot: None,
+        quad: false,
         seed: 100,
     });
 }
@@ -294,6 +385,7 @@ fn single_scattering_point_light_hg_forward() {
         sigma_a: [0.05; 3],
         g: 0.7,
         spot: None,
+        quad: false,
         seed: 200,
     });
 }
@@ -306,6 +398,7 @@ fn single_scattering_point_light_chromatic() {
         sigma_a: [0.05, 0.1, 0.02],
         g: 0.3,
         spot: None,
+        quad: false,
         seed: 300,
     });
 }
@@ -318,6 +411,7 @@ fn single_scattering_spot_light_isotropic() {
         sigma_a: [0.05; 3],
         g: 0.0,
         spot: Some(SPOT),
+        quad: false,
         seed: 400,
     });
 }
@@ -330,6 +424,20 @@ fn single_scattering_spot_light_hg_forward() {
         sigma_a: [0.05; 3],
         g: 0.7,
         spot: Some(SPOT),
+        quad: false,
         seed: 500,
+    });
+}
+
+#[test]
+fn single_scattering_quad_light_hg_forward() {
+    check(Case {
+        name: "quad, hg g=0.5",
+        sigma_s: [0.3; 3],
+        sigma_a: [0.05; 3],
+        g: 0.5,
+        spot: None,
+        quad: true,
+        seed: 600,
     });
 }
