@@ -16,7 +16,7 @@
 //! MIS. Without a scattering medium, or when nothing applies, `auto` is the
 //! path tracer and no photon pass runs.
 
-use psurf_core::estimator::light_vertex::{self, Emitter};
+use psurf_core::estimator::light_vertex;
 use psurf_core::estimator::{Combine, EstimatorSet, Kind};
 use psurf_core::pt::PathClass;
 use psurf_core::scene::Scene;
@@ -65,12 +65,11 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
         .iter()
         .any(|k| matches!(k, Kind::LightSphere | Kind::LightCone))
     {
-        let has = scene.medium.as_ref().is_some_and(|m| {
-            scene
-                .lights
-                .iter()
-                .any(|l| light_vertex::inside(l, m) && Emitter::at(l, psurf_core::Vec3::ZERO).is_some())
-        });
+        // `inside` is false for mesh lights, which these estimators skip.
+        let has = scene
+            .medium
+            .as_ref()
+            .is_some_and(|m| scene.lights.iter().any(|l| light_vertex::inside(l, m)));
         if !has {
             return Err("needs a point, spot, quad or sphere light wholly inside the medium".to_owned());
         }

@@ -65,6 +65,16 @@ fn medium(scale: f64) -> (Medium, f64) {
     )
 }
 
+/// A random sphere (centre, radius) and a ray (origin, unit direction)
+/// aimed inside 0.9 of its radius, at scale `k`.
+fn sphere_and_ray(rng: &mut Rng, k: f64) -> (DVec3, f64, DVec3, DVec3) {
+    let c = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
+    let r = (0.2 + rng.uniform() as f64) * k;
+    let o = c + unit(rng) * (1.5 + 2.0 * rng.uniform() as f64) * k;
+    let d = (c + unit(rng) * r * 0.9 - o).normalize();
+    (c, r, o, d)
+}
+
 fn eval32(p: &impl Surface, set: &str, m: &Medium, o: DVec3, d: DVec3, s_max: f64) -> f64 {
     let set = EstimatorSet::parse(set, Combine::Mis, 0.1).unwrap();
     let none: &[Primitive] = &[];
@@ -88,11 +98,8 @@ fn eval32(p: &impl Surface, set: &str, m: &Medium, o: DVec3, d: DVec3, s_max: f6
 fn sphere_case() -> Case {
     Box::new(|rng, k| {
         let (m, st) = medium(k);
-        let c = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
-        let r = (0.2 + rng.uniform() as f64) * k;
+        let (c, r, o, d) = sphere_and_ray(rng, k);
         let w2 = unit(rng);
-        let o = c + unit(rng) * (1.5 + 2.0 * rng.uniform() as f64) * k;
-        let d = (c + unit(rng) * r * 0.9 - o).normalize();
         let s_max = 10.0 * k;
         let prim = SpherePrim {
             center: c.as_vec3(),
@@ -129,8 +136,7 @@ fn sphere_case() -> Case {
 fn light_sphere_case(spot: bool) -> Case {
     Box::new(move |rng, k| {
         let (m, st) = medium(k);
-        let c = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
-        let r = (0.2 + rng.uniform() as f64) * k;
+        let (c, r, o, d) = sphere_and_ray(rng, k);
         let axis = unit(rng);
         let emitter = if spot {
             Emitter::Spot {
@@ -140,8 +146,6 @@ fn light_sphere_case(spot: bool) -> Case {
         } else {
             Emitter::Point
         };
-        let o = c + unit(rng) * (1.5 + 2.0 * rng.uniform() as f64) * k;
-        let d = (c + unit(rng) * r * 0.9 - o).normalize();
         let s_max = 10.0 * k;
         let prim = LightSpherePrim {
             center: c.as_vec3(),

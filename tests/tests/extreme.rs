@@ -14,7 +14,9 @@
 //!
 //! The README's test command runs every case with `auto` and one other
 //! estimator (rotating through the list); `PSURF_EXTENSIVE=1` runs every
-//! estimator on every case and prints a table of z-scores.
+//! estimator on every case and prints a table of z-scores. By hand,
+//! `PSURF_MATRIX_CASE` (a case's exact name) and `PSURF_MATRIX_ESTIMATOR`
+//! narrow it and `PSURF_MATRIX_PASSES` multiplies its passes.
 
 use psurf::render::coverage;
 use psurf::scene_file::{LoadedScene, load_str};
@@ -24,8 +26,9 @@ use psurf_tests::{PassStats, photon_settings, render_passes_with};
 use std::path::Path;
 
 /// Every estimator of the matrix besides the `auto` set, which each case
-/// runs first as what it resolves to for the case's scene (`3-planes`, and
-/// `light-spheres+3-planes` where a point or spot light is in the medium).
+/// runs first as what it resolves to for the case's scene
+/// (`light-spheres+light-cones+3-planes`: every case's light lies in the
+/// medium box).
 /// Estimators that do not apply to a case's scene are skipped.
 const ESTIMATORS: [&str; 16] = [
     "light-spheres",
@@ -389,7 +392,7 @@ fn extreme_matrix() {
     let only_case = std::env::var("PSURF_MATRIX_CASE").ok();
     let only_est = std::env::var("PSURF_MATRIX_ESTIMATOR").ok();
     for (ci, case) in cases.iter().enumerate() {
-        if only_case.as_ref().is_some_and(|c| !case.name.contains(c.as_str())) {
+        if only_case.as_ref().is_some_and(|c| case.name != c.as_str()) {
             continue;
         }
         let scene = room(case, case.scale);

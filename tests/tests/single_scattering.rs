@@ -15,6 +15,10 @@
 //! the per-ray radiance is smooth there because the light is outside the
 //! view and the crossings move smoothly with the ray).
 
+//!
+//! `PSURF_SS_PASSES` (default 64) sets the passes per check, to look at a
+//! borderline z-score with more samples by hand.
+
 #![allow(clippy::needless_range_loop)] // channel loops index several arrays
 
 use psurf::render::RenderSettings;

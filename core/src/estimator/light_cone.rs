@@ -27,7 +27,6 @@ use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::math::{PI, safe_sqrt};
-use crate::photon::VertexKind;
 use crate::pt::SHADOW_END_EPS;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -97,22 +96,10 @@ impl Surface for LightConePrim {
 /// The cone of one photon path at its light, if the light is inside the
 /// medium (and not a mesh) and single scattering is in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightConePrim>) {
-    let (path, medium, inv_n) = (b.path, b.medium, b.inv_n);
-    if !b.coverage.contains(1) {
-        return;
-    }
-    let Some(xl) = path.first().filter(|v| v.kind == VertexKind::Light) else {
+    let (medium, inv_n) = (b.medium, b.inv_n);
+    let Some((xl, emitter)) = super::light_vertex::light_vertex(b) else {
         return;
     };
-    let Some(light) = b.lights.get(xl.light as usize) else {
-        return;
-    };
-    let Some(emitter) = Emitter::at(light, xl.pos) else {
-        return;
-    };
-    if xl.t_enter != 0.0 || !super::light_vertex::inside(light, medium) {
-        return;
-    }
     let axis = emitter.axis();
     let mu = axis.dot(xl.dir).clamp(-1.0, 1.0);
     let len = xl.t_hat;

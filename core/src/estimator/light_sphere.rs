@@ -24,7 +24,6 @@ use super::mis::{self, PathKey};
 use super::sphere::{SPHERE_MIN_COS, intersect};
 use super::{EvalContext, Segment, Surface, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::photon::VertexKind;
 use crate::pt::SHADOW_END_EPS;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -93,22 +92,10 @@ impl Surface for LightSpherePrim {
 /// The sphere of one photon path about its light, if the light is inside
 /// the medium (and not a mesh) and single scattering is in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
-    let (path, medium, inv_n) = (b.path, b.medium, b.inv_n);
-    if !b.coverage.contains(1) {
-        return;
-    }
-    let Some(xl) = path.first().filter(|v| v.kind == VertexKind::Light) else {
+    let (medium, inv_n) = (b.medium, b.inv_n);
+    let Some((xl, emitter)) = super::light_vertex::light_vertex(b) else {
         return;
     };
-    let Some(light) = b.lights.get(xl.light as usize) else {
-        return;
-    };
-    let Some(emitter) = Emitter::at(light, xl.pos) else {
-        return;
-    };
-    if xl.t_enter != 0.0 || !super::light_vertex::inside(light, medium) {
-        return;
-    }
     let r = xl.t_hat;
     let weight = xl.beta * inv_n * xl.seg_weight * medium.sigma_s;
     if !(positive(r) && usable(weight)) {

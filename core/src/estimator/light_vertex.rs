@@ -15,6 +15,7 @@ use crate::light::Light;
 use crate::math::{INV_PI, PI};
 use crate::medium::Medium;
 use crate::phase::one_minus_plus_cos;
+use crate::photon::{PhotonVertex, VertexKind};
 
 /// The cone axis at point lights (their emission is uniform, so any axis
 /// gives the same density of the polar cosine): the scene's up direction.
@@ -115,4 +116,18 @@ pub fn inside(light: &Light, medium: &Medium) -> bool {
             _ => false,
         },
     }
+}
+
+/// The light vertex of the path being built and its emitter, if the path
+/// computes single scattering here: single scattering is in the coverage,
+/// the path starts at a light the estimators know ([`Emitter::at`]), and
+/// that light lies wholly in the medium ([`inside`]).
+pub(super) fn light_vertex<'a>(b: &super::Build<'a>) -> Option<(&'a PhotonVertex, Emitter)> {
+    if !b.coverage.contains(1) {
+        return None;
+    }
+    let xl = b.path.first().filter(|v| v.kind == VertexKind::Light)?;
+    let light = b.lights.get(xl.light as usize)?;
+    let emitter = Emitter::at(light, xl.pos)?;
+    (xl.t_enter == 0.0 && inside(light, b.medium)).then_some((xl, emitter))
 }

@@ -323,7 +323,6 @@ pub(crate) struct Build<'a> {
     /// 1 / the number of traced paths.
     pub inv_n: f32,
     /// The scene's lights (the light-vertex estimators evaluate emission).
-    #[allow(dead_code)]
     pub lights: &'a [crate::light::Light],
 }
 
