@@ -169,8 +169,10 @@ enum Command {
         /// Estimator: auto (the applicable unbiased estimators of the scene,
         /// MIS-combined; see `psurf estimators`), pt (reference path tracer),
         /// planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders,
-        /// hyperboloids, hyperboloids:I, toroids, toroids:I,J, beams, points,
-        /// or a combination a+b+c (e.g. cones+cylinders).
+        /// hyperboloids, hyperboloids:I, toroids, toroids:I,J, light-spheres,
+        /// light-cones, ut-planes, vt-planes, uv-planes, ua-planes,
+        /// ua-planes-cmis, ua-planes-smis, beams, points, or a combination
+        /// a+b+c (e.g. cones+cylinders, ua-planes-cmis+uv-planes).
         #[arg(long, default_value = "pt")]
         estimator: String,
         #[command(flatten)]

@@ -4,7 +4,9 @@
 //! Every photon estimator needs a scattering medium. The medium-vertex ones
 //! need paths with enough all-medium vertices; `light-spheres` and
 //! `light-cones` compute single scattering from point, spot, quad and sphere
-//! lights wholly inside the medium. The
+//! lights wholly inside the medium, and the light planes (`ut-planes`,
+//! `vt-planes`, `uv-planes`, the rotated `ua-planes*`) from quad lights
+//! wholly inside it. The
 //! biased baselines (beams, points) apply but are never picked. `auto` is
 //! the MIS combination of `light-spheres` and `light-cones` (each covers the
 //! other's singular configurations), where such a light is inside the
@@ -16,15 +18,29 @@
 //! MIS. Without a scattering medium, or when nothing applies, `auto` is the
 //! path tracer and no photon pass runs.
 
+use psurf_core::Vec3;
 use psurf_core::estimator::light_vertex;
 use psurf_core::estimator::{Combine, EstimatorSet, Kind};
 use psurf_core::pt::PathClass;
 use psurf_core::scene::Scene;
 
 /// Every estimator `psurf estimators` lists, in order, with a description.
-pub const CATALOGUE: [(&str, &str); 16] = [
+pub const CATALOGUE: [(&str, &str); 23] = [
     ("light-spheres", "photon spheres at lights (single scattering)"),
     ("light-cones", "photon cones at lights (single scattering)"),
+    ("ut-planes", "(u,t)-planes at quad lights (single scattering)"),
+    ("vt-planes", "(v,t)-planes at quad lights (single scattering)"),
+    ("uv-planes", "(u,v)-planes at quad lights (single scattering)"),
+    ("ua-planes", "randomly rotated (u_a,t)-planes at quad lights"),
+    (
+        "ua-planes-cmis",
+        "(u_a,t)-planes, continuous MIS over rotations (Deng et al.)",
+    ),
+    (
+        "ua-planes-smis",
+        "(u_a,t)-planes, balance heuristic over rotations with chord lengths",
+    ),
+    ("ut-planes+vt-planes+uv-planes", "the three quad-light planes, MIS"),
     ("planes:1,2", "photon planes (integrate t_2, t_1)"),
     ("planes:1,3", "(t_1, t_3)-planes"),
     ("planes:2,3", "(t_2, t_3)-planes"),
@@ -60,6 +76,17 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
         return Err(why.to_owned());
     }
     let set = EstimatorSet::parse(spec, Combine::Mis, 1.0)?;
+    if set.members.iter().any(|k| matches!(k, Kind::LightPlane(_))) {
+        let has = scene.medium.as_ref().is_some_and(|m| {
+            scene.lights.iter().any(|l| {
+                light_vertex::inside(l, m)
+                    && light_vertex::Emitter::at(l, Vec3::ZERO).is_some_and(|e| e.quad().is_some())
+            })
+        });
+        if !has {
+            return Err("needs a quad light wholly inside the medium".to_owned());
+        }
+    }
     if set
         .members
         .iter()

@@ -191,6 +191,45 @@ pub fn sqrt64(x: f64) -> f64 {
     libm::sqrt(x)
 }
 
+/// Natural logarithm in f64.
+#[inline]
+pub fn ln64(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        x.ln()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::log(x)
+    }
+}
+
+/// atan2(y, x) in f64.
+#[inline]
+pub fn atan2_64(y: f64, x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        y.atan2(x)
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::atan2(y, x)
+    }
+}
+
+/// (sin x, cos x) in f64.
+#[inline]
+pub fn sin_cos64(x: f64) -> (f64, f64) {
+    #[cfg(feature = "std")]
+    {
+        x.sin_cos()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::sincos(x)
+    }
+}
+
 /// Σ c_k xᵏ and its derivative (Horner).
 #[inline]
 fn poly_eval(c: &[f64], x: f64) -> (f64, f64) {

@@ -18,6 +18,7 @@ use psurf_core::estimator::cylinder::CylinderPrim;
 use psurf_core::estimator::disk::DiskPrim;
 use psurf_core::estimator::hyperboloid::HyperboloidPrim;
 use psurf_core::estimator::light_cone::LightConePrim;
+use psurf_core::estimator::light_plane::LightPlanePrim;
 use psurf_core::estimator::light_sphere::LightSpherePrim;
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim};
 use psurf_core::estimator::point::PointPrim;
@@ -322,6 +323,8 @@ pub struct PhotonBvh {
     pub light_spheres: PrimBvh<LightSpherePrim>,
     /// Cones at point and spot lights.
     pub light_cones: PrimBvh<LightConePrim>,
+    /// Planes at quad lights.
+    pub light_planes: PrimBvh<LightPlanePrim>,
 }
 
 impl<P: Surface> PrimBvh<P> {
@@ -376,6 +379,7 @@ impl PhotonBvh {
             toroids: PrimBvh::surfaces(prims.toroids),
             light_spheres: PrimBvh::surfaces(prims.light_spheres),
             light_cones: PrimBvh::surfaces(prims.light_cones),
+            light_planes: PrimBvh::surfaces(prims.light_planes),
         }
     }
 
@@ -394,6 +398,7 @@ impl PhotonBvh {
             + self.toroids.len()
             + self.light_spheres.len()
             + self.light_cones.len()
+            + self.light_planes.len()
     }
 
     /// Whether there are none.
@@ -458,6 +463,7 @@ impl PhotonBvh {
         l += self.toroids.radiance(ctx, seg, counters);
         l += self.light_spheres.radiance(ctx, seg, counters);
         l += self.light_cones.radiance(ctx, seg, counters);
+        l += self.light_planes.radiance(ctx, seg, counters);
         l
     }
 

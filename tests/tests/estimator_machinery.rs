@@ -4,6 +4,7 @@
 //! and a photon-primitive BVH that finds every crossing exactly once.
 
 use psurf_core::Vec3;
+use psurf_core::estimator::light_vertex::QuadLight;
 use psurf_core::estimator::mis::{self, PathView};
 use psurf_core::estimator::plane::{self, PlanePrim};
 use psurf_core::estimator::{Combine, EstimatorSet, Segment};
@@ -26,11 +27,24 @@ fn random_view(rng: &mut Rng, n: usize) -> PathView {
         // An emission density and a cone axis of some light.
         emission_pdf: 1.0 / (4.0 * std::f32::consts::PI) * (1.0 + 10.0 * rng.uniform()),
         light_axis: uniform_sphere(rng.uniform2()),
+        quad: None,
     };
     for k in 1..=z.depth {
         z.dirs[k] = uniform_sphere(rng.uniform2());
         z.lens[k] = -(1.0 - rng.uniform()).ln() * 2.0;
     }
+    // A quad light through the path's light point x_0 - t_1 ω_1, emitting
+    // towards ω_1 (the light planes' proxies move the point over it).
+    let xl = z.x0 - z.dirs[1] * z.lens[1];
+    let (eu, ev) = psurf_core::math::orthonormal_basis(z.dirs[1]);
+    let (a, b) = (0.1 + rng.uniform(), 0.1 + rng.uniform());
+    let (eu, ev) = (eu * a, ev * b);
+    let (fu, fv) = (rng.uniform(), rng.uniform());
+    let mut q = QuadLight::new(xl - eu * fu - ev * fv, eu, ev);
+    if q.normal.dot(z.dirs[1]) < 0.0 {
+        q = QuadLight::new(xl - eu * fu - ev * fv, ev, eu);
+    }
+    z.quad = Some(q);
     z
 }
 
@@ -58,6 +72,10 @@ fn mis_weights_sum_to_one() {
         "toroids+toroids:1,3+toroids:2,4+spheres+planes:1,2",
         "light-spheres+light-cones",
         "light-spheres+light-cones+3-planes+cones",
+        "ut-planes+vt-planes+uv-planes",
+        "ua-planes-cmis+uv-planes",
+        "ua-planes+ua-planes-smis+ua-planes-cmis",
+        "ut-planes+vt-planes+uv-planes+light-spheres+light-cones+3-planes",
     ];
     let seed = 5;
     let mut rng = Rng::new(seed, 0);
@@ -111,6 +129,7 @@ fn mis_weight_vanishes_where_a_light_cone_or_sphere_is_singular() {
         d: Vec3::new(0.3, 0.8, 0.5).normalize(),
         emission_pdf: 1.0 / (4.0 * std::f32::consts::PI),
         light_axis: psurf_core::estimator::light_vertex::POINT_AXIS,
+        quad: None,
     };
     z.lens[1] = 1.5;
     // Along the point light's cone axis: the cone degenerates.
@@ -206,6 +225,7 @@ fn mis_weight_vanishes_where_a_plane_is_singular() {
         d: Vec3::ZERO,
         emission_pdf: 0.0,
         light_axis: Vec3::ZERO,
+        quad: None,
     };
     z.dirs[1] = Vec3::X;
     z.dirs[2] = Vec3::Y;

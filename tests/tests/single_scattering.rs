@@ -283,26 +283,44 @@ fn pixel_average(case: &Case, px: u32, py: u32, nodes: &[(f64, f64)]) -> [f64; 3
 /// What renders the checked image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Method {
-    /// The path tracer, 64 spp per pass (256 for the spot).
+    /// The path tracer, 64 spp per pass (256 for the spot and the quad).
     Pt,
-    /// `light-spheres --only`, 400 photon paths (1600 for the spot) and 4 spp per pass.
-    LightSpheres,
-    /// `light-cones --only`, the same budget.
-    LightCones,
-    /// `light-spheres+light-cones --only` with MIS, the same budget.
-    LightSpheresAndCones,
+    /// A photon estimator set `--only` (MIS), 400 photon paths (1600 for
+    /// the spot and the quad) times the second field and 4 spp per pass.
+    Photons(&'static str, u32),
 }
+
+/// The light-vertex estimators at every light.
+const LIGHT_VERTEX: [&str; 3] = ["light-spheres", "light-cones", "light-spheres+light-cones"];
+
+/// The light planes at the quad light, alone and in the paper's sets, with
+/// a budget factor: the quad's edge_v runs almost along the camera rays, so
+/// `vt-planes` are near their singular configuration (ω ∥ the plane's
+/// edge × d), and `uv-planes` see the light nearly edge-on.
+const LIGHT_PLANES: [(&str, u32); 9] = [
+    ("ut-planes", 1),
+    ("vt-planes", 16),
+    ("uv-planes", 4),
+    ("ua-planes", 4),
+    ("ua-planes-cmis", 4),
+    ("ua-planes-smis", 4),
+    ("ut-planes+vt-planes+uv-planes", 1),
+    ("ua-planes-cmis+uv-planes", 4),
+    ("ut-planes+vt-planes+uv-planes+light-spheres+light-cones", 1),
+];
 
 fn check(case: Case) {
     let refs: Vec<[f64; 3]> = (0..W * H).map(|i| pixel_reference(&case, i % W, i / W)).collect();
-    check_with(&case, &refs, Method::Pt);
-    check_with(&case, &refs, Method::LightSpheres);
-    check_with(&case, &refs, Method::LightCones);
-    check_with(&case, &refs, Method::LightSpheresAndCones);
+    check_with(&case, &refs, Method::Pt, 0);
+    let planes: &[(&str, u32)] = if case.quad { &LIGHT_PLANES } else { &[] };
+    let sets = LIGHT_VERTEX.iter().map(|s| (*s, 1)).chain(planes.iter().copied());
+    for (k, (spec, budget)) in sets.enumerate() {
+        check_with(&case, &refs, Method::Photons(spec, budget), k as u64 + 1);
+    }
 }
 
 /// Checks `method`'s render of `case` against the exact pixel values `refs`.
-fn check_with(case: &Case, refs: &[[f64; 3]], method: Method) {
+fn check_with(case: &Case, refs: &[[f64; 3]], method: Method, index: u64) {
     let sc = scene(&scene_json(case));
     let pt = PtConfig::new(PathClass::Single, 16);
     let passes = std::env::var("PSURF_SS_PASSES")
@@ -314,11 +332,9 @@ fn check_with(case: &Case, refs: &[[f64; 3]], method: Method) {
     let k = if case.spot.is_some() || case.quad { 4 } else { 1 };
     let settings = match method {
         Method::Pt => RenderSettings::pt(pt, 64 * k, 0),
-        Method::LightSpheres => photon_settings(pt, "light-spheres", Combine::Mis, 400 * k, 4),
-        Method::LightCones => photon_settings(pt, "light-cones", Combine::Mis, 400 * k, 4),
-        Method::LightSpheresAndCones => photon_settings(pt, "light-spheres+light-cones", Combine::Mis, 400 * k, 4),
+        Method::Photons(spec, budget) => photon_settings(pt, spec, Combine::Mis, 400 * k * budget, 4),
     };
-    let seed = case.seed + method as u64 * 1000;
+    let seed = case.seed + index * 1000;
     let stats = render_passes_with(&sc, &settings, passes, seed);
     let label = format!("{} / {method:?}", case.name);
     let mut worst: f64 = 0.0;

@@ -84,11 +84,10 @@ impl Surface for LightConePrim {
             * (medium.phase.eval(w, -d) / jac)
             * ctx.camera_transmittance(seg, s)
             * medium.survival_weight(t);
-        let (pdf, axis) = (self.emitter.pdf(w), self.axis);
+        let emitter = self.emitter;
         mis::weighted(ctx, self.key, c, y0, d, |z| {
             z.set_last(w, t);
-            z.emission_pdf = pdf;
-            z.light_axis = axis;
+            z.set_emitter(&emitter, w);
         })
     }
 }

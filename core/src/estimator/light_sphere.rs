@@ -80,11 +80,10 @@ impl Surface for LightSpherePrim {
             return Rgb::ZERO;
         }
         let c = self.weight * (pdf * ctx.medium.phase.eval(w, -d) / jac) * ctx.camera_transmittance(seg, s);
-        let axis = self.emitter.axis();
+        let emitter = self.emitter;
         mis::weighted(ctx, self.key, c, y0, d, |z| {
             z.set_last(w, self.radius);
-            z.emission_pdf = pdf;
-            z.light_axis = axis;
+            z.set_emitter(&emitter, w);
         })
     }
 }

@@ -38,6 +38,159 @@ pub enum Emitter {
         /// Unit normal of the emitting side there.
         normal: Vec3,
     },
+    /// A point on a diffuse quad light (the light-plane estimators move it
+    /// over the quad).
+    Quad(QuadLight),
+}
+
+/// A quad light's parallelogram `corner + u edge_u + v edge_v`, u, v ∈ [0, 1],
+/// emitting on the side of `normal` = edge_u × edge_v (normalized).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QuadLight {
+    /// Corner.
+    pub corner: Vec3,
+    /// First edge.
+    pub edge_u: Vec3,
+    /// Second edge.
+    pub edge_v: Vec3,
+    /// Unit normal of the emitting side.
+    pub normal: Vec3,
+}
+
+impl QuadLight {
+    /// The quad with these edges.
+    pub fn new(corner: Vec3, edge_u: Vec3, edge_v: Vec3) -> Self {
+        QuadLight {
+            corner,
+            edge_u,
+            edge_v,
+            normal: edge_u.cross(edge_v).normalize(),
+        }
+    }
+
+    /// The parameters (u, v) of the point of the quad nearest `p` in the
+    /// quad's plane, clamped to [0, 1].
+    pub fn params(&self, p: Vec3) -> (f32, f32) {
+        let n = self.normal;
+        let x = p - self.corner;
+        let du = self.edge_v.cross(n);
+        let dv = n.cross(self.edge_u);
+        let u = x.dot(du) / self.edge_u.dot(du);
+        let v = x.dot(dv) / self.edge_v.dot(dv);
+        (u.clamp(0.0, 1.0), v.clamp(0.0, 1.0))
+    }
+
+    /// An orthonormal basis (û, ŵ) of the quad's plane with û along
+    /// `edge_u` and ŵ = n × û, and the quad's corners in it, counter-clockwise
+    /// seen from the emitting side.
+    fn frame(&self) -> (Vec3, Vec3, [[f32; 2]; 4]) {
+        let uh = self.edge_u.normalize();
+        let wh = self.normal.cross(uh);
+        let lu = self.edge_u.length();
+        let (a, b) = (self.edge_v.dot(uh), self.edge_v.dot(wh));
+        (uh, wh, [[0.0, 0.0], [lu, 0.0], [lu + a, b], [a, b]])
+    }
+
+    /// The chord of the quad through its point `p` in the in-plane
+    /// direction of angle `alpha` from `edge_u` (towards `edge_v`): its
+    /// start and its vector (length L_α(p)).
+    pub fn chord(&self, p: Vec3, alpha: f32) -> (Vec3, Vec3) {
+        let (uh, wh, q) = self.frame();
+        let (s, c) = crate::math::sin_cos(alpha);
+        let x = p - self.corner;
+        let (px, py) = (x.dot(uh), x.dot(wh));
+        let (mut fwd, mut bwd) = (f32::INFINITY, f32::INFINITY);
+        for i in 0..4 {
+            let (a, b) = (q[i], q[(i + 1) % 4]);
+            // Outward normal of edge a → b (counter-clockwise polygon).
+            let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+            let len = crate::math::sqrt(ex * ex + ey * ey);
+            let (nx, ny) = (ey / len, -ex / len);
+            let h = ((a[0] - px) * nx + (a[1] - py) * ny).max(0.0);
+            let ne = nx * c + ny * s;
+            if ne > 0.0 {
+                fwd = fwd.min(h / ne);
+            } else if ne < 0.0 {
+                bwd = bwd.min(h / -ne);
+            }
+        }
+        let e = uh * c + wh * s;
+        (p - e * bwd, e * (fwd + bwd))
+    }
+
+    /// (1/π) ∫_0^π L_α(x) |(e_α × ω) · d| dα: the mean over rotations of
+    /// the chord length through the quad's point `x` times the Jacobian of
+    /// the (u_α, t)-plane in direction e_α, for the emitted direction `w`
+    /// and the camera direction `d` (estimators.md §4.4, the exact
+    /// balance heuristic over rotations with chord lengths). Closed form in
+    /// f64: over the quad's edges as seen from x, the chord's far end lies
+    /// on the edge at distance h / cos γ (h the distance from x to the edge's
+    /// line, γ the angle from its normal), and J = R |sin(θ + φ₀)|, so each
+    /// piece between the zeros of J integrates to h R [sin c γ - cos c ln cos γ],
+    /// c = ψ + φ₀. Since J has period π, ∫_0^π L_α J = ∫_0^{2π} r(θ) J(θ).
+    pub fn mean_chord_jacobian(&self, x: Vec3, w: Vec3, d: Vec3) -> f32 {
+        use crate::math::{atan2_64, ln64, sqrt64};
+        use core::f64::consts::PI as PI64;
+        let (uh, wh, q) = self.frame();
+        let m = w.as_dvec3().cross(d.as_dvec3());
+        // J(θ) = |k_c cos θ + k_s sin θ| = R |sin(θ + φ₀)|, R sin φ₀ = k_c, R cos φ₀ = k_s.
+        let (kc, ks) = (uh.as_dvec3().dot(m), wh.as_dvec3().dot(m));
+        let r = sqrt64(kc * kc + ks * ks);
+        if !(r > 0.0 && r.is_finite()) {
+            return 0.0;
+        }
+        let xl = (x - self.corner).as_dvec3();
+        let (px, py) = (xl.dot(uh.as_dvec3()), xl.dot(wh.as_dvec3()));
+        let v = q.map(|c| (c[0] as f64 - px, c[1] as f64 - py));
+        let rad = v.map(|(a, b)| sqrt64(a * a + b * b));
+        let lnr = rad.map(ln64);
+        // The two directions where J vanishes: ±(k_s, -k_c) / R.
+        let zero = (ks / r, -kc / r);
+        let mut total = 0.0f64;
+        for i in 0..4 {
+            let ((ax, ay), (bx, by)) = (v[i], v[(i + 1) % 4]);
+            let (ex, ey) = (bx - ax, by - ay);
+            let len = sqrt64(ex * ex + ey * ey);
+            // Outward normal (the corners run counter-clockwise) and distance.
+            let (nx, ny) = (ey / len, -ex / len);
+            let h = ax * nx + ay * ny;
+            // x on (or, by rounding, outside) this edge's line: r(θ) = 0 on its sector.
+            if !(h > 1e-12 * len && rad[i] > 0.0 && rad[(i + 1) % 4] > 0.0) {
+                continue;
+            }
+            let lnh = ln64(h);
+            // h R sin c and h R cos c, c = ψ + φ₀ (ψ the normal's angle).
+            let (hs, hc) = (h * (ny * ks + nx * kc), h * (nx * ks - ny * kc));
+            // γ from the normal, in (-π/2, π/2), and ln cos γ, of a direction (a, b) from x.
+            let gamma = |a: f64, b: f64| atan2_64(nx * b - ny * a, nx * a + ny * b);
+            let g = |gamma: f64, lncos: f64| hs * gamma - hc * lncos;
+            let lo = (gamma(ax, ay), lnh - lnr[i]);
+            let hi = (gamma(bx, by), lnh - lnr[(i + 1) % 4]);
+            // A zero direction strictly inside the sector.
+            let inside = |zx: f64, zy: f64| (ax * zy - ay * zx) > 0.0 && (zx * by - zy * bx) > 0.0;
+            let cut = [zero, (-zero.0, -zero.1)].into_iter().find(|z| inside(z.0, z.1));
+            // J's sign on a sub-sector without zeros, at a direction strictly
+            // inside it (the sum of its two unit end directions).
+            let j_sign = |p: (f64, f64), q: (f64, f64)| {
+                if kc * (p.0 + q.0) + ks * (p.1 + q.1) >= 0.0 {
+                    1.0
+                } else {
+                    -1.0
+                }
+            };
+            let (ra, rb) = (rad[i], rad[(i + 1) % 4]);
+            let (ua, ub) = ((ax / ra, ay / ra), (bx / rb, by / rb));
+            match cut {
+                None => total += j_sign(ua, ub) * (g(hi.0, hi.1) - g(lo.0, lo.1)),
+                Some(z) => {
+                    let mid = (gamma(z.0, z.1), ln64(nx * z.0 + ny * z.1));
+                    total += j_sign(ua, z) * (g(mid.0, mid.1) - g(lo.0, lo.1));
+                    total += j_sign(z, ub) * (g(hi.0, hi.1) - g(mid.0, mid.1));
+                }
+            }
+        }
+        (total / PI64) as f32
+    }
 }
 
 impl Emitter {
@@ -55,9 +208,9 @@ impl Emitter {
                 one_minus_cos: *one_minus_cos_cone,
             }),
             Light::Area(a) => match a.shapes.as_slice() {
-                [Shape::Quad { edge_u, edge_v, .. }] => Some(Emitter::Area {
-                    normal: edge_u.cross(*edge_v).normalize(),
-                }),
+                [Shape::Quad { corner, edge_u, edge_v }] => {
+                    Some(Emitter::Quad(QuadLight::new(*corner, *edge_u, *edge_v)))
+                }
                 [Shape::Sphere { center, .. }] => Some(Emitter::Area {
                     normal: (pos - *center).normalize(),
                 }),
@@ -79,7 +232,16 @@ impl Emitter {
                     0.0
                 }
             }
-            Emitter::Area { normal } => normal.dot(w).max(0.0) * INV_PI,
+            Emitter::Area { normal } | Emitter::Quad(QuadLight { normal, .. }) => normal.dot(w).max(0.0) * INV_PI,
+        }
+    }
+
+    /// The quad, for quad lights.
+    #[inline]
+    pub fn quad(&self) -> Option<QuadLight> {
+        match self {
+            Emitter::Quad(q) => Some(*q),
+            _ => None,
         }
     }
 
@@ -90,7 +252,7 @@ impl Emitter {
         match *self {
             Emitter::Point => POINT_AXIS,
             Emitter::Spot { axis, .. } => axis,
-            Emitter::Area { normal } => normal,
+            Emitter::Area { normal } | Emitter::Quad(QuadLight { normal, .. }) => normal,
         }
     }
 }
@@ -130,4 +292,115 @@ pub(super) fn light_vertex<'a>(b: &super::Build<'a>) -> Option<(&'a PhotonVertex
     let light = b.lights.get(xl.light as usize)?;
     let emitter = Emitter::at(light, xl.pos)?;
     (xl.t_enter == 0.0 && inside(light, b.medium)).then_some((xl, emitter))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+    use glam::DVec2;
+
+    /// Distance from `p` along `e` to the boundary of the convex polygon
+    /// `poly` (counter-clockwise), in f64.
+    fn exit(poly: &[DVec2; 4], p: DVec2, e: DVec2) -> f64 {
+        (0..4)
+            .filter_map(|i| {
+                let (a, b) = (poly[i], poly[(i + 1) % 4]);
+                let n = DVec2::new(b.y - a.y, a.x - b.x);
+                let ne = n.dot(e);
+                (ne > 0.0).then(|| (a - p).dot(n) / ne)
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    fn random_quad(rng: &mut Rng) -> QuadLight {
+        let r = |rng: &mut Rng| Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0 - 1.0;
+        let eu = r(rng);
+        // A rectangle half of the time, a skewed parallelogram otherwise.
+        let mut ev = r(rng);
+        if rng.uniform() < 0.5 {
+            ev -= eu * (ev.dot(eu) / eu.length_squared());
+        }
+        QuadLight::new(r(rng), eu, ev)
+    }
+
+    /// The closed-form mean of L_α J_α over rotations against a midpoint
+    /// sum over 200 000 angles of chords computed independently in f64, on
+    /// random rectangles and parallelograms, at random points, points near
+    /// the corners and edges, and the centre.
+    #[test]
+    fn mean_chord_jacobian_matches_numerical_integration() {
+        let mut rng = Rng::new(17, 3);
+        let mut worst = 0.0f64;
+        for case in 0..60 {
+            let q = random_quad(&mut rng);
+            let (uh, wh, c) = q.frame();
+            let poly = c.map(|c| DVec2::new(c[0] as f64, c[1] as f64));
+            let (u, v) = match case % 4 {
+                0 => (rng.uniform(), rng.uniform()),
+                1 => (1e-4 * rng.uniform(), 1.0 - 1e-4 * rng.uniform()),
+                2 => (rng.uniform(), 1e-5),
+                _ => (0.5, 0.5),
+            };
+            let x = q.corner + q.edge_u * u + q.edge_v * v;
+            let w = crate::sampling::uniform_sphere(rng.uniform2());
+            let d = crate::sampling::uniform_sphere(rng.uniform2());
+            let got = q.mean_chord_jacobian(x, w, d) as f64;
+            let xl = (x - q.corner).as_dvec3();
+            let p = DVec2::new(xl.dot(uh.as_dvec3()), xl.dot(wh.as_dvec3()));
+            let m = w.as_dvec3().cross(d.as_dvec3());
+            let n = 200_000;
+            let mut sum = 0.0;
+            for k in 0..n {
+                let a = (k as f64 + 0.5) / n as f64 * core::f64::consts::PI;
+                let e = DVec2::new(a.cos(), a.sin());
+                let len = exit(&poly, p, e) + exit(&poly, p, -e);
+                let ew = uh.as_dvec3() * e.x + wh.as_dvec3() * e.y;
+                sum += len * ew.dot(m).abs();
+            }
+            let want = sum / n as f64;
+            let rel = (got - want).abs() / want.max(1e-30);
+            worst = worst.max(rel);
+            assert!(
+                rel < 2e-4,
+                "case {case}: closed form {got}, numerical {want} (u {u}, v {v})"
+            );
+        }
+        assert!(worst > 0.0);
+    }
+
+    /// Chords pass through their point, end on the quad's boundary, and
+    /// have the length of the f64 chord.
+    #[test]
+    fn chords_span_the_quad_through_the_point() {
+        let mut rng = Rng::new(19, 5);
+        for case in 0..200 {
+            let q = random_quad(&mut rng);
+            let (uh, wh, c) = q.frame();
+            let poly = c.map(|c| DVec2::new(c[0] as f64, c[1] as f64));
+            let [u, v] = rng.uniform2();
+            let x = q.corner + q.edge_u * u + q.edge_v * v;
+            let alpha = rng.uniform() * crate::math::PI;
+            let (p1, e) = q.chord(x, alpha);
+            let xl = (x - q.corner).as_dvec3();
+            let p = DVec2::new(xl.dot(uh.as_dvec3()), xl.dot(wh.as_dvec3()));
+            let dir = DVec2::new((alpha as f64).cos(), (alpha as f64).sin());
+            let want = exit(&poly, p, dir) + exit(&poly, p, -dir);
+            let scale = q.edge_u.length().max(q.edge_v.length()) as f64;
+            assert!(
+                (e.length() as f64 - want).abs() < 1e-5 * scale,
+                "case {case}: chord {} vs {want}",
+                e.length()
+            );
+            // The point lies on the chord, and both ends on the boundary.
+            let t = (x - p1).dot(e) / e.length_squared();
+            assert!((-1e-5..=1.0 + 1e-5).contains(&t), "case {case}: t = {t}");
+            assert!((p1 + e * t - x).length() < 1e-5 * scale as f32, "case {case}");
+            for end in [p1, p1 + e] {
+                let (eu, ev) = q.params(end);
+                let on_edge = [eu, 1.0 - eu, ev, 1.0 - ev].iter().any(|s| s.abs() < 1e-4);
+                assert!(on_edge, "case {case}: chord end at ({eu}, {ev})");
+            }
+        }
+    }
 }

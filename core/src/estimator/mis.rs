@@ -51,6 +51,10 @@ pub struct PathView {
     /// For single scattering: the axis of the light's cones
     /// ([`super::light_vertex::Emitter::axis`]).
     pub light_axis: Vec3,
+    /// For single scattering from a quad light: the quad (the light-plane
+    /// proxies move the light point over it).
+    #[cfg(any(feature = "light-spheres", feature = "light-cones", feature = "light-planes"))]
+    pub quad: Option<super::light_vertex::QuadLight>,
 }
 
 impl PathView {
@@ -69,6 +73,8 @@ impl PathView {
             d,
             emission_pdf: 0.0,
             light_axis: Vec3::ZERO,
+            #[cfg(any(feature = "light-spheres", feature = "light-cones", feature = "light-planes"))]
+            quad: None,
         };
         for k in 1..=depth {
             let v = &verts[m - k];
@@ -83,6 +89,16 @@ impl PathView {
     pub fn set_last(&mut self, w1: Vec3, t1: f32) {
         self.dirs[1] = w1;
         self.lens[1] = t1;
+    }
+
+    /// Records the light a light-vertex estimator moved the path from, for
+    /// the emitted direction `w`.
+    #[cfg(any(feature = "light-spheres", feature = "light-cones", feature = "light-planes"))]
+    #[inline]
+    pub fn set_emitter(&mut self, e: &super::light_vertex::Emitter, w: Vec3) {
+        self.emission_pdf = e.pdf(w);
+        self.light_axis = e.axis();
+        self.quad = e.quad();
     }
 
     /// The vertex x_k = x_0 - Σ_{k' ≤ k} t_k' ω_k', for k < n (a medium
@@ -142,7 +158,7 @@ impl Kind {
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => i as usize + 1,
             Kind::Beam | Kind::Point => 0,
-            Kind::LightSphere | Kind::LightCone => 1,
+            Kind::LightSphere | Kind::LightCone | Kind::LightPlane(_) => 1,
         }
     }
 
@@ -202,6 +218,20 @@ impl Kind {
                     on(super::cone::scaled_normal(a, a.dot(w[1]), w[1], z.lens[1])),
                     [Azimuth, Distance(1)],
                 )
+            }
+            // The light parameters u, v ∈ [0, 1] have density 1.
+            #[cfg(feature = "light-planes")]
+            Kind::LightPlane(p) => {
+                let jac = z.quad.map_or(0.0, |q| {
+                    let xl = z.x0 - w[1] * z.lens[1];
+                    super::light_plane::jacobian(p, &q, xl, w[1], z.d)
+                });
+                let dims = if p == super::LightPlane::Uv {
+                    [Unit, Unit]
+                } else {
+                    [Unit, Distance(1)]
+                };
+                (jac, dims)
             }
             // Beams and points have no proxy (they are never combined);
             // members of families compiled out never reach here.

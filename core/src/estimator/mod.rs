@@ -14,8 +14,8 @@
 //! computes the rest of the path class ([`crate::pt::PathFilter`]).
 //!
 //! Each family (planes, spheres, cones, disks, cylinders, hyperboloids,
-//! toroids, beams, points, light-spheres, light-cones) is a cargo feature of psurf-core, all on by
-//! default; an engine that needs only some compiles out the rest, and
+//! toroids, beams, points, light-spheres, light-cones, light-planes) is a
+//! cargo feature of psurf-core, all on by default; an engine that needs only some compiles out the rest, and
 //! [`EstimatorSet::parse`] refuses members of a family compiled out.
 
 // In a build with only some families, helpers shared by the others are unused.
@@ -33,9 +33,11 @@ pub mod disk;
 pub mod hyperboloid;
 #[cfg(feature = "light-cones")]
 pub mod light_cone;
+#[cfg(feature = "light-planes")]
+pub mod light_plane;
 #[cfg(feature = "light-spheres")]
 pub mod light_sphere;
-#[cfg(any(feature = "light-spheres", feature = "light-cones"))]
+#[cfg(any(feature = "light-spheres", feature = "light-cones", feature = "light-planes"))]
 pub mod light_vertex;
 pub mod mis;
 #[cfg(feature = "planes")]
@@ -77,6 +79,8 @@ pub enum Kind {
     /// about the light's axis and the first flight's length (single
     /// scattering).
     LightCone,
+    /// Photon planes at a quad light (single scattering).
+    LightPlane(LightPlane),
     /// Photon cones: integrate the azimuth and length of the last segment.
     Cone,
     /// Photon disks: integrate the polar cosine and length of the last segment.
@@ -116,6 +120,7 @@ impl Kind {
             Kind::Point => "points",
             Kind::LightSphere => "light-spheres",
             Kind::LightCone => "light-cones",
+            Kind::LightPlane(_) => "light-planes",
         }
     }
 
@@ -133,6 +138,7 @@ impl Kind {
             Kind::Point => cfg!(feature = "points"),
             Kind::LightSphere => cfg!(feature = "light-spheres"),
             Kind::LightCone => cfg!(feature = "light-cones"),
+            Kind::LightPlane(_) => cfg!(feature = "light-planes"),
         }
     }
 
@@ -152,6 +158,7 @@ impl Kind {
             Kind::Point => "points".into(),
             Kind::LightSphere => "light-spheres".into(),
             Kind::LightCone => "light-cones".into(),
+            Kind::LightPlane(p) => p.name().into(),
         }
     }
 
@@ -166,14 +173,14 @@ impl Kind {
             Kind::Plane { i, .. } => *i as u32,
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => *i as u32 + 1,
-            Kind::Beam | Kind::Point | Kind::LightSphere | Kind::LightCone => 1,
+            Kind::Beam | Kind::Point | Kind::LightSphere | Kind::LightCone | Kind::LightPlane(_) => 1,
         }
     }
 
     /// The longest path it computes (before `--max-bounces`).
     pub fn max_length(&self) -> u32 {
         match self {
-            Kind::LightSphere | Kind::LightCone => 1,
+            Kind::LightSphere | Kind::LightCone | Kind::LightPlane(_) => 1,
             _ => u32::MAX,
         }
     }
@@ -184,10 +191,62 @@ impl Kind {
             Kind::Plane { i, .. } => *i as u32,
             Kind::Cylinder => 1,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => *i as u32 - 1,
-            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Beam | Kind::Point | Kind::LightSphere | Kind::LightCone => {
-                0
-            }
+            Kind::Sphere
+            | Kind::Cone
+            | Kind::Disk
+            | Kind::Beam
+            | Kind::Point
+            | Kind::LightSphere
+            | Kind::LightCone
+            | Kind::LightPlane(_) => 0,
         }
+    }
+}
+
+/// Which light plane.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum LightPlane {
+    /// (u, t)-planes: integrate the position along `edge_u` and the flight.
+    Ut,
+    /// (v, t)-planes: integrate the position along `edge_v` and the flight.
+    Vt,
+    /// (u, v)-planes: integrate the position on the light.
+    Uv,
+    /// (u_α, t)-planes at a random rotation α.
+    Ua,
+    /// (u_α, t)-planes with Deng et al.'s continuous MIS over rotations.
+    UaCmis,
+    /// (u_α, t)-planes with the exact balance heuristic over rotations
+    /// (chord lengths included).
+    UaSmis,
+}
+
+impl LightPlane {
+    /// Every light plane.
+    pub const ALL: [LightPlane; 6] = [
+        LightPlane::Ut,
+        LightPlane::Vt,
+        LightPlane::Uv,
+        LightPlane::Ua,
+        LightPlane::UaCmis,
+        LightPlane::UaSmis,
+    ];
+
+    /// The name `--estimator` takes for it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            LightPlane::Ut => "ut-planes",
+            LightPlane::Vt => "vt-planes",
+            LightPlane::Uv => "uv-planes",
+            LightPlane::Ua => "ua-planes",
+            LightPlane::UaCmis => "ua-planes-cmis",
+            LightPlane::UaSmis => "ua-planes-smis",
+        }
+    }
+
+    /// Whether it is one of the rotated families.
+    pub fn rotated(&self) -> bool {
+        matches!(self, LightPlane::Ua | LightPlane::UaCmis | LightPlane::UaSmis)
     }
 }
 
@@ -242,7 +301,9 @@ impl EstimatorSet {
                 "light-spheres" => alloc::vec![Kind::LightSphere],
                 "light-cones" => alloc::vec![Kind::LightCone],
                 _ => {
-                    if let Some(rest) = tok.strip_prefix("hyperboloids:") {
+                    if let Some(p) = LightPlane::ALL.iter().find(|p| p.name() == tok) {
+                        alloc::vec![Kind::LightPlane(*p)]
+                    } else if let Some(rest) = tok.strip_prefix("hyperboloids:") {
                         alloc::vec![parse_hyperboloid(tok, rest)?]
                     } else if let Some(rest) = tok.strip_prefix("planes:") {
                         alloc::vec![parse_plane(tok, rest)?]
@@ -250,7 +311,7 @@ impl EstimatorSet {
                         alloc::vec![parse_toroid(tok, rest)?]
                     } else {
                         return Err(format!(
-                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J, light-spheres, light-cones, beams, points, or a combination a+b"
+                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J, light-spheres, light-cones, ut-planes, vt-planes, uv-planes, ua-planes, ua-planes-cmis, ua-planes-smis, beams, points, or a combination a+b"
                         ));
                     }
                 }
@@ -493,6 +554,9 @@ pub struct Primitives {
     /// Cones at lights.
     #[cfg(feature = "light-cones")]
     pub light_cones: Vec<light_cone::LightConePrim>,
+    /// Planes at quad lights.
+    #[cfg(feature = "light-planes")]
+    pub light_planes: Vec<light_plane::LightPlanePrim>,
 }
 
 impl Primitives {
@@ -543,6 +607,10 @@ impl Primitives {
         {
             n += self.light_cones.len();
         }
+        #[cfg(feature = "light-planes")]
+        {
+            n += self.light_planes.len();
+        }
         n
     }
 
@@ -592,6 +660,10 @@ impl Primitives {
         #[cfg(feature = "light-cones")]
         {
             n += self.light_cones.len() * core::mem::size_of::<light_cone::LightConePrim>();
+        }
+        #[cfg(feature = "light-planes")]
+        {
+            n += self.light_planes.len() * core::mem::size_of::<light_plane::LightPlanePrim>();
         }
         n
     }
@@ -649,6 +721,8 @@ pub fn build_primitives(
                 Kind::LightSphere => light_sphere::build(&b, &mut prims.light_spheres),
                 #[cfg(feature = "light-cones")]
                 Kind::LightCone => light_cone::build(&b, &mut prims.light_cones),
+                #[cfg(feature = "light-planes")]
+                Kind::LightPlane(p) => light_plane::build(&b, p, &mut prims.light_planes),
                 // Members whose family is compiled out are refused by
                 // `EstimatorSet::parse`.
                 #[allow(unreachable_patterns)]
@@ -757,6 +831,10 @@ pub fn radiance_all<G: SceneGeometry + ?Sized>(
     {
         l += eval_each(ctx, &prims.light_cones, seg, rays);
     }
+    #[cfg(feature = "light-planes")]
+    {
+        l += eval_each(ctx, &prims.light_planes, seg, rays);
+    }
     let _ = (ctx, seg, &rays);
     l
 }
@@ -840,6 +918,8 @@ mod tests {
             "points",
             "light-spheres",
             "light-cones",
+            "ut-planes",
+            "ua-planes-cmis",
         ];
         for name in all {
             let kinds = match EstimatorSet::parse(name, Combine::Mis, 0.1) {
@@ -868,6 +948,8 @@ mod tests {
             cfg!(feature = "points"),
             cfg!(feature = "light-spheres"),
             cfg!(feature = "light-cones"),
+            cfg!(feature = "light-planes"),
+            cfg!(feature = "light-planes"),
         ];
         assert_eq!(refused, compiled.iter().filter(|c| !**c).count());
     }

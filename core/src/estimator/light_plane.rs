@@ -1,0 +1,219 @@
+//! Photon planes at quad lights: single scattering from a quad light inside
+//! the medium (estimators.md §4.2–4.4). The light point x_l = c + u e_u + v e_v
+//! (uniform over the quad), the cosine-sampled direction ω and the first
+//! flight t̂ of a photon path span one parallelogram per estimator:
+//!
+//! | estimator | kept | integrated | parallelogram | per hit |
+//! |---|---|---|---|---|
+//! | `ut-planes` | v, ω | u, t | the chord along e_u through x_l, × t̂ ω | W S(t) ρ T_cam / \|(e_u × ω)·d\| |
+//! | `vt-planes` | u, ω | v, t | the chord along e_v, × t̂ ω | W S(t) ρ T_cam / \|(e_v × ω)·d\| |
+//! | `ua-planes` | offset, ω | along e_α, t | the chord of random angle α, × t̂ ω | W S(t) ρ T_cam / (L_α \|(e_α × ω)·d\|) |
+//! | `ua-planes-cmis` | as `ua-planes` | | | W S(t) ρ T_cam / (L_α (2/π) R) |
+//! | `ua-planes-smis` | as `ua-planes` | | | W S(t) ρ T_cam / ⟨L_α' \|(e_α' × ω)·d\|⟩_α' |
+//! | `uv-planes` | ω, t̂ | u, v | the quad moved by t̂ ω | W [T/p](t̂) ρ T_cam / \|(e_u × e_v)·d\| |
+//!
+//! with W = β_l⁺ σ_s / N (β_l⁺ = π A L_e / P_L for every photon of the light),
+//! S the chromatic survival correction of the integrated flight, and
+//! R = |(ω × d) projected on the light's plane| = sqrt(k₁² + k₂²).
+//!
+//! **Rotations.** The chord construction (§4.3, item 1): the perpendicular
+//! offset of a uniform point has density L_α/A, so each rotated plane alone
+//! is unbiased. `ua-planes-cmis` is Deng et al.'s continuous MIS: the
+//! Jacobian replaced by its mean over rotations (2/π) R; its weights
+//! J_α / ⟨J⟩ average to one over α for every path, so it is unbiased,
+//! though, with chord lengths that vary with α, not the balance heuristic.
+//! `ua-planes-smis` is the exact balance heuristic over rotations (West et
+//! al. 2020): the proxy of rotation α is L_α(x_l*) J_α, and its mean over α
+//! has a closed form ([`QuadLight::mean_chord_jacobian`]). That mean is
+//! also the proxy of every rotated family in MIS with other estimators, so
+//! in a `--combine mis` set `ua-planes` are weighted among their rotations
+//! as `ua-planes-smis` (`ua-planes-cmis` keep their own weights within the
+//! family; the family's share among the members is the balance heuristic
+//! on that mean).
+//!
+//! The rotation angle of a photon path is a hash of its light vertex
+//! (position, direction, length: themselves uniform random numbers), so it is
+//! uniform on [0, π) and independent of the path in distribution, and the
+//! build stays deterministic.
+//!
+//! One shadow ray y_0* → x_l* per hit. Only single quad lights wholly inside
+//! the medium (as for [`super::light_sphere`]): there every flight starts
+//! in the medium and its density does not depend on the light point.
+//! `uv-planes` are singular where camera rays run parallel to the light
+//! (J = A |n · d| → 0) and the chord planes where ω ∥ d; MIS with each other
+//! (or with `light-spheres`) covers both.
+
+use super::Build;
+use super::light_vertex::{Emitter, QuadLight};
+use super::mis::{self, PathKey};
+use super::plane::{self, PLANE_MIN_SIN, PlaneHit, PlaneHot};
+use super::{Combine, EvalContext, LightPlane, Segment, Surface, clip_bounds, positive, usable};
+use crate::geometry::Aabb;
+use crate::math::{INV_PI, PI, safe_sqrt};
+use crate::pt::SHADOW_END_EPS;
+use crate::rng::mix64;
+use crate::scene::SceneGeometry;
+use crate::{Rgb, Vec3};
+use alloc::vec::Vec;
+
+/// Deng et al.'s continuous-MIS Jacobian of the rotated planes: the mean
+/// over α ∈ [0, π) of |(e_α × ω)·d| for unit in-plane directions e_α, that is
+/// (2/π) R with R the norm of the in-plane part of ω × d (estimators.md §4.4).
+pub fn cmis_jacobian(q: &QuadLight, w: Vec3, d: Vec3) -> f32 {
+    let m = w.cross(d);
+    let r = safe_sqrt((m - q.normal * q.normal.dot(m)).length_squared());
+    2.0 * INV_PI * r
+}
+
+/// The Jacobian of light plane `form` on a path with emitted direction `w`
+/// from the light point `xl`, camera direction `d`, in the measure of the
+/// MIS proxies (the light parameters u, v ∈ [0, 1] and lengths):
+/// |(e_u × ω)·d|, |(e_v × ω)·d|, |(e_u × e_v)·d|, or for the rotated
+/// families ⟨L_α J_α⟩.
+pub fn jacobian(form: LightPlane, q: &QuadLight, xl: Vec3, w: Vec3, d: Vec3) -> f32 {
+    match form {
+        LightPlane::Ut => q.edge_u.cross(w).dot(d).abs(),
+        LightPlane::Vt => q.edge_v.cross(w).dot(d).abs(),
+        LightPlane::Uv => q.edge_u.cross(q.edge_v).dot(d).abs(),
+        LightPlane::Ua | LightPlane::UaCmis | LightPlane::UaSmis => q.mean_chord_jacobian(xl, w, d),
+    }
+}
+
+/// A photon plane at a quad light.
+#[derive(Clone, Copy, Debug)]
+pub struct LightPlanePrim {
+    /// The parallelogram: a chord of the light and the flight (u along the
+    /// chord, v along t̂ ω), or the moved light (`uv-planes`).
+    pub hot: PlaneHot,
+    /// The emitted direction ω.
+    pub dir: Vec3,
+    /// The sampled first flight t̂.
+    pub t_hat: f32,
+    /// The chord length L_α (the rotated families).
+    pub chord: f32,
+    /// Ray-independent weight: W, or W [T/p](t̂) for `uv-planes`.
+    pub weight: Rgb,
+    /// The light.
+    pub light: QuadLight,
+    /// Which plane.
+    pub form: LightPlane,
+    /// Bounds (clipped to the medium box).
+    pub bbox: Aabb,
+    /// The photon path it was built from.
+    pub key: PathKey,
+}
+
+impl Surface for LightPlanePrim {
+    type Hit = PlaneHit;
+    type Hits = [Option<PlaneHit>; 1];
+
+    fn bounds(&self) -> Aabb {
+        self.bbox
+    }
+
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<PlaneHit>; 1] {
+        [plane::intersect(&self.hot, &seg.ray, seg.s_min, seg.s_max)]
+    }
+
+    fn shade<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        hit: PlaneHit,
+        rays: &mut u64,
+    ) -> Rgb {
+        let d = seg.ray.d;
+        let y0 = seg.ray.at(hit.s);
+        let w = self.dir;
+        let t = if self.form == LightPlane::Uv {
+            self.t_hat
+        } else {
+            hit.v * self.t_hat
+        };
+        let xl = y0 - w * t;
+        // |det| = t̂ |(e × ω)·d| for a chord e, |(e_u × e_v)·d| for the moved quad.
+        let denom = match self.form {
+            LightPlane::Uv => hit.det.abs(),
+            LightPlane::Ut | LightPlane::Vt => hit.det.abs() / self.t_hat,
+            LightPlane::Ua if !(ctx.set.combine == Combine::Mis && ctx.set.members.len() > 1) => {
+                hit.det.abs() / self.t_hat
+            }
+            LightPlane::UaCmis => self.chord * cmis_jacobian(&self.light, w, d),
+            LightPlane::Ua | LightPlane::UaSmis => self.light.mean_chord_jacobian(xl, w, d),
+        };
+        if !(t > 0.0 && denom > 0.0 && ctx.visible(y0, -w, t * (1.0 - SHADOW_END_EPS), rays)) {
+            return Rgb::ZERO;
+        }
+        let medium = ctx.medium;
+        let flight = if self.form == LightPlane::Uv {
+            Rgb::ONE
+        } else {
+            medium.survival_weight(t)
+        };
+        let c = self.weight * (medium.phase.eval(w, -d) / denom) * flight * ctx.camera_transmittance(seg, hit.s);
+        let light = self.light;
+        mis::weighted(ctx, self.key, c, y0, d, |z| {
+            z.set_last(w, t);
+            z.set_emitter(&Emitter::Quad(light), w);
+        })
+    }
+}
+
+/// The rotation angle in [0, π) of the photon path whose light vertex is
+/// at `pos`, emits along `dir` and flies `t`, for member `member`.
+fn rotation(pos: Vec3, dir: Vec3, t: f32, member: u8) -> f32 {
+    let bits = |v: Vec3| ((v.x.to_bits() as u64) << 32 | v.y.to_bits() as u64) ^ mix64(v.z.to_bits() as u64);
+    let h = mix64(bits(pos) ^ mix64(bits(dir) ^ mix64(((t.to_bits() as u64) << 8) | member as u64)));
+    (h >> 40) as f32 * (1.0 / 16_777_216.0) * PI
+}
+
+/// The plane `form` of one photon path at its quad light, if the light is a
+/// single quad inside the medium and single scattering is in `coverage`.
+pub(super) fn build(b: &Build<'_>, form: LightPlane, out: &mut Vec<LightPlanePrim>) {
+    let (medium, inv_n) = (b.medium, b.inv_n);
+    let Some((xl, Emitter::Quad(q))) = super::light_vertex::light_vertex(b) else {
+        return;
+    };
+    let (w, t_hat) = (xl.dir, xl.t_hat);
+    let weight = xl.beta * medium.sigma_s * inv_n;
+    if !(positive(t_hat) && usable(weight) && q.normal.dot(w) > 0.0) {
+        return;
+    }
+    let (u, v) = q.params(xl.pos);
+    let (o, e_a, e_b, chord, weight) = match form {
+        LightPlane::Ut => (q.corner + q.edge_v * v, q.edge_u, w * t_hat, 0.0, weight),
+        LightPlane::Vt => (q.corner + q.edge_u * u, q.edge_v, w * t_hat, 0.0, weight),
+        LightPlane::Uv => (q.corner + w * t_hat, q.edge_u, q.edge_v, 0.0, weight * xl.seg_weight),
+        LightPlane::Ua | LightPlane::UaCmis | LightPlane::UaSmis => {
+            let alpha = rotation(xl.pos, w, t_hat, b.member);
+            let (p1, e) = q.chord(xl.pos, alpha);
+            (p1, e, w * t_hat, e.length(), weight)
+        }
+    };
+    let (la, lb) = (e_a.length(), e_b.length());
+    if !(positive(la) && positive(lb) && usable(weight)) {
+        return;
+    }
+    let corners = [o + e_a, o + e_b, o + e_a + e_b];
+    let bbox = corners.iter().fold(Aabb::new(o, o), |bb, p| bb.with_point(*p));
+    let Some(bbox) = clip_bounds(bbox, medium) else {
+        return;
+    };
+    out.push(LightPlanePrim {
+        hot: PlaneHot {
+            o,
+            e_a,
+            e_b,
+            min_det: PLANE_MIN_SIN * la * lb,
+        },
+        dir: w,
+        t_hat,
+        chord,
+        weight,
+        light: q,
+        form,
+        bbox,
+        key: b.key(1),
+    });
+}
