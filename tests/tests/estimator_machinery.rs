@@ -76,6 +76,8 @@ fn mis_weights_sum_to_one() {
         "ua-planes-cmis+uv-planes",
         "ua-planes+ua-planes-smis+ua-planes-cmis",
         "ut-planes+vt-planes+uv-planes+light-spheres+light-cones+3-planes",
+        "ua-planes-cmis@0.3+uv-planes@0.7",
+        "3-planes@0.25+cones@0.5+cylinders",
     ];
     let seed = 5;
     let mut rng = Rng::new(seed, 0);

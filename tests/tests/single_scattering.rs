@@ -297,7 +297,7 @@ const LIGHT_VERTEX: [&str; 3] = ["light-spheres", "light-cones", "light-spheres+
 /// a budget factor: the quad's edge_v runs almost along the camera rays, so
 /// `vt-planes` are near their singular configuration (ω ∥ the plane's
 /// edge × d), and `uv-planes` see the light nearly edge-on.
-const LIGHT_PLANES: [(&str, u32); 9] = [
+const LIGHT_PLANES: [(&str, u32); 11] = [
     ("ut-planes", 1),
     ("vt-planes", 16),
     ("uv-planes", 4),
@@ -306,6 +306,10 @@ const LIGHT_PLANES: [(&str, u32); 9] = [
     ("ua-planes-smis", 4),
     ("ut-planes+vt-planes+uv-planes", 1),
     ("ua-planes-cmis+uv-planes", 4),
+    // The paper's ratio of rotated to (u, v) primitives, and a member alone
+    // on half the photon paths.
+    ("ua-planes-cmis@0.3+uv-planes@0.7", 4),
+    ("ut-planes@0.5", 4),
     ("ut-planes+vt-planes+uv-planes+light-spheres+light-cones", 1),
 ];
 
@@ -381,7 +385,7 @@ fn check_with(case: &Case, refs: &[[f64; 3]], method: Method, index: u64) {
         worst_scaled > 4.0,
         "{label}: the test cannot see a 10% error (max z {worst_scaled})"
     );
-    eprintln!("{label}: max |z| = {worst:.2}, image mean z = {z:.2}");
+    eprintln!("{label}: max |z| = {worst:.2}, image mean z = {z:.2}, power {worst_scaled:.1}");
 }
 
 #[test]

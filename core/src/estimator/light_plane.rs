@@ -51,7 +51,6 @@ use super::{Combine, EvalContext, LightPlane, Segment, Surface, clip_bounds, pos
 use crate::geometry::Aabb;
 use crate::math::{INV_PI, PI, safe_sqrt};
 use crate::pt::SHADOW_END_EPS;
-use crate::rng::mix64;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -163,9 +162,7 @@ impl Surface for LightPlanePrim {
 /// The rotation angle in [0, π) of the photon path whose light vertex is
 /// at `pos`, emits along `dir` and flies `t`, for member `member`.
 fn rotation(pos: Vec3, dir: Vec3, t: f32, member: u8) -> f32 {
-    let bits = |v: Vec3| ((v.x.to_bits() as u64) << 32 | v.y.to_bits() as u64) ^ mix64(v.z.to_bits() as u64);
-    let h = mix64(bits(pos) ^ mix64(bits(dir) ^ mix64(((t.to_bits() as u64) << 8) | member as u64)));
-    (h >> 40) as f32 * (1.0 / 16_777_216.0) * PI
+    super::hash_uniform(pos, dir, t, member as u64) * PI
 }
 
 /// The plane `form` of one photon path at its quad light, if the light is a

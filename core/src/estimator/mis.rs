@@ -303,7 +303,8 @@ impl EstimatorSet {
 
 /// The MIS weight of member `own` for the path `z` it found, among the
 /// members of `set` that can produce a path of that length: the balance
-/// heuristic on the proxies (module docs), or the plain average. Falls back
+/// heuristic on the proxies (module docs) times the members' fractions of
+/// photon paths ([`EstimatorSet::fractions`]), or the plain average. Falls back
 /// to the average if the proxies are not comparable (all zero or NaN).
 pub fn weight(set: &EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> f32 {
     let count = set.members.iter().filter(|k| k.applies(z.n)).count();
@@ -319,7 +320,7 @@ pub fn weight(set: &EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> 
     let mut sum = 0.0f32;
     for (m, k) in set.members.iter().enumerate() {
         if k.applies(z.n) {
-            let p = k.proxy(z, medium);
+            let p = set.fractions[m] * k.proxy(z, medium);
             sum += p;
             if m == own {
                 own_p = p;
@@ -329,7 +330,8 @@ pub fn weight(set: &EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> 
     if own_p > 0.0 && own_p.is_finite() && sum.is_finite() {
         return own_p / sum;
     }
-    let own_lp = set.members[own].ln_proxy(z, medium);
+    let ln_proxy = |m: usize| ln(set.fractions[m]) + set.members[m].ln_proxy(z, medium);
+    let own_lp = ln_proxy(own);
     sum = 0.0;
     for (m, k) in set.members.iter().enumerate() {
         if !k.applies(z.n) {
@@ -338,7 +340,7 @@ pub fn weight(set: &EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> 
         sum += if m == own {
             1.0
         } else {
-            crate::math::exp(k.ln_proxy(z, medium) - own_lp)
+            crate::math::exp(ln_proxy(m) - own_lp)
         };
     }
     let w = 1.0 / sum;

@@ -264,6 +264,13 @@ pub enum Combine {
 pub struct EstimatorSet {
     /// Members, without duplicates.
     pub members: Vec<Kind>,
+    /// Per member, the fraction f ∈ (0, 1] of photon paths that build its
+    /// primitives (`name@f`; 1 by default): each path builds them with
+    /// probability f, independently per member, and weighs them by 1/f; MIS
+    /// counts member j's primitives as f_j per path (the balance heuristic
+    /// with n_j ∝ f_j). This sets the ratio of primitives between members at
+    /// a given total.
+    pub fractions: Vec<f32>,
     /// Combination rule.
     pub combine: Combine,
     /// Kernel radius of beams and points.
@@ -278,11 +285,27 @@ impl EstimatorSet {
     /// (any order, I ≠ J, both in 1..=8), `3-planes` (= `planes:1,2+planes:1,3+planes:2,3`),
     /// `spheres`, `cones`, `disks`, `cylinders`, `hyperboloids` (= `hyperboloids:2`),
     /// `hyperboloids:I` (I in 2..=7), `toroids` (= `toroids:1,2`), `toroids:I,J`
-    /// (any order, I ≠ J, the larger in 2..=7), `beams`, `points`. Biased estimators cannot be combined with others.
+    /// (any order, I ≠ J, the larger in 2..=7), `light-spheres`, `light-cones`,
+    /// `ut-planes`, `vt-planes`, `uv-planes`, `ua-planes`, `ua-planes-cmis`,
+    /// `ua-planes-smis`, `beams`, `points`, each optionally followed by
+    /// `@f`, the fraction of photon paths that build it (see
+    /// [`EstimatorSet::fractions`]). Biased estimators cannot be combined with others.
     pub fn parse(spec: &str, combine: Combine, radius: f32) -> Result<Self, String> {
         let mut members = Vec::new();
+        let mut fractions = Vec::new();
         for tok in spec.split('+') {
-            let tok = tok.trim();
+            let (tok, fraction) = match tok.trim().split_once('@') {
+                None => (tok.trim(), 1.0),
+                Some((name, f)) => match f.trim().parse::<f32>() {
+                    Ok(f) if f > 0.0 && f <= 1.0 => (name.trim(), f),
+                    _ => {
+                        return Err(format!(
+                            "\"{}\": expected NAME@F with a fraction F of photon paths in (0, 1], found \"{f}\"",
+                            tok.trim()
+                        ));
+                    }
+                },
+            };
             let add: Vec<Kind> = match tok {
                 "planes" => alloc::vec![Kind::Plane { i: 2, j: 1 }],
                 "3-planes" => alloc::vec![
@@ -323,8 +346,15 @@ impl EstimatorSet {
                         k.feature()
                     ));
                 }
-                if !members.contains(&k) {
-                    members.push(k);
+                match members.iter().position(|m| *m == k) {
+                    None => {
+                        members.push(k);
+                        fractions.push(fraction);
+                    }
+                    Some(i) if fractions[i] != fraction => {
+                        return Err(format!("\"{spec}\": {} appears with two fractions", k.name()));
+                    }
+                    Some(_) => {}
                 }
             }
         }
@@ -338,14 +368,35 @@ impl EstimatorSet {
         }
         Ok(EstimatorSet {
             members,
+            fractions,
             combine,
             radius,
         })
     }
 
-    /// The display name, e.g. `planes:1,2+planes:1,3`.
+    /// The display name, e.g. `planes:1,2+planes:1,3` or `ua-planes-cmis@0.3+uv-planes@0.7`.
     pub fn name(&self) -> String {
-        self.members.iter().map(Kind::name).collect::<Vec<_>>().join("+")
+        self.members
+            .iter()
+            .zip(&self.fractions)
+            .map(|(k, f)| {
+                if *f == 1.0 {
+                    k.name()
+                } else {
+                    format!("{}@{f}", k.name())
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("+")
+    }
+
+    /// Whether photon path `path` (its first vertex) builds member `member`'s
+    /// primitives: always at fraction 1, otherwise with probability f from a
+    /// hash of the vertex (uniform and independent of the path in
+    /// distribution, and deterministic).
+    pub fn builds(&self, member: usize, path: &PhotonVertex) -> bool {
+        let f = self.fractions[member];
+        f >= 1.0 || hash_uniform(path.pos, path.dir, path.t_hat, 0x9e37 + member as u64) < f
     }
 
     /// The all-medium path lengths the set computes within `class` and `max_bounces`.
@@ -397,6 +448,14 @@ impl Build<'_> {
             length: m as u8,
         }
     }
+}
+
+/// A uniform number in [0, 1) from the bits of a photon vertex and a salt.
+pub(crate) fn hash_uniform(pos: Vec3, dir: Vec3, t: f32, salt: u64) -> f32 {
+    use crate::rng::mix64;
+    let bits = |v: Vec3| ((v.x.to_bits() as u64) << 32 | v.y.to_bits() as u64) ^ mix64(v.z.to_bits() as u64);
+    let h = mix64(bits(pos) ^ mix64(bits(dir) ^ mix64(((t.to_bits() as u64) << 16) ^ salt)));
+    (h >> 40) as f32 * (1.0 / 16_777_216.0)
 }
 
 /// `planes:I,J` from the text after the colon.
@@ -689,13 +748,16 @@ pub fn build_primitives(
         let base = paths.starts[p] as usize;
         let path = paths.path(p);
         for (member, kind) in set.members.iter().enumerate() {
+            if path.is_empty() || !set.builds(member, &path[0]) {
+                continue;
+            }
             let b = Build {
                 path,
                 base,
                 member: member as u8,
                 medium,
                 coverage,
-                inv_n,
+                inv_n: inv_n / set.fractions[member],
                 lights,
             };
             match *kind {
@@ -899,6 +961,33 @@ impl<G: SceneGeometry + ?Sized> EvalContext<'_, G> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `NAME@F` sets a member's fraction of photon paths; bad fractions and
+    /// a member with two fractions are refused; names round-trip.
+    #[cfg(feature = "planes")]
+    #[test]
+    fn fractions_parse_and_round_trip() {
+        let set = EstimatorSet::parse("planes@0.3+planes:1,3", Combine::Mis, 0.1).unwrap();
+        assert_eq!(set.fractions, [0.3, 1.0]);
+        assert_eq!(set.name(), "planes:1,2@0.3+planes:1,3");
+        let again = EstimatorSet::parse(&set.name(), Combine::Mis, 0.1).unwrap();
+        assert_eq!(again, set);
+        let set = EstimatorSet::parse("3-planes@0.5", Combine::Mis, 0.1).unwrap();
+        assert_eq!(set.fractions, [0.5; 3]);
+        for bad in [
+            "planes@0",
+            "planes@1.5",
+            "planes@x",
+            "planes@",
+            "planes@-0.2",
+            "planes@NaN",
+        ] {
+            let e = EstimatorSet::parse(bad, Combine::Mis, 0.1).unwrap_err();
+            assert!(e.contains("fraction F of photon paths in (0, 1]"), "{bad}: {e}");
+        }
+        let e = EstimatorSet::parse("planes@0.5+planes:1,2@0.4", Combine::Mis, 0.1).unwrap_err();
+        assert!(e.contains("two fractions"), "{e}");
+    }
 
     /// A build parses exactly the families it compiles, and names the
     /// feature of the others (run with `--no-default-features --features
