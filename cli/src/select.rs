@@ -6,7 +6,7 @@
 //! `light-cones` compute single scattering from point, spot, quad and sphere
 //! lights wholly inside the medium, and the light planes (`ut-planes`,
 //! `vt-planes`, `uv-planes`, the rotated `ua-planes*`) from quad lights
-//! wholly inside it. The
+//! wholly inside it, and `uv-surfaces` from sphere lights wholly inside it. The
 //! biased baselines (beams, points) apply but are never picked. `auto` is
 //! the MIS combination of `light-spheres` and `light-cones` (each covers the
 //! other's singular configurations), where such a light is inside the
@@ -25,7 +25,7 @@ use psurf_core::pt::PathClass;
 use psurf_core::scene::Scene;
 
 /// Every estimator `psurf estimators` lists, in order, with a description.
-pub const CATALOGUE: [(&str, &str); 23] = [
+pub const CATALOGUE: [(&str, &str); 24] = [
     ("light-spheres", "photon spheres at lights (single scattering)"),
     ("light-cones", "photon cones at lights (single scattering)"),
     ("ut-planes", "(u,t)-planes at quad lights (single scattering)"),
@@ -41,6 +41,10 @@ pub const CATALOGUE: [(&str, &str); 23] = [
         "(u_a,t)-planes, balance heuristic over rotations with chord lengths",
     ),
     ("ut-planes+vt-planes+uv-planes", "the three quad-light planes, MIS"),
+    (
+        "uv-surfaces",
+        "sphere lights moved by the first flight (single scattering)",
+    ),
     ("planes:1,2", "photon planes (integrate t_2, t_1)"),
     ("planes:1,3", "(t_1, t_3)-planes"),
     ("planes:2,3", "(t_2, t_3)-planes"),
@@ -76,16 +80,19 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
         return Err(why.to_owned());
     }
     let set = EstimatorSet::parse(spec, Combine::Mis, 1.0)?;
-    if set.members.iter().any(|k| matches!(k, Kind::LightPlane(_))) {
-        let has = scene.medium.as_ref().is_some_and(|m| {
+    // Whether some light wholly inside the medium has an emitter that `want` accepts.
+    let has = |want: fn(&light_vertex::Emitter) -> bool| {
+        scene.medium.as_ref().is_some_and(|m| {
             scene.lights.iter().any(|l| {
-                light_vertex::inside(l, m)
-                    && light_vertex::Emitter::at(l, Vec3::ZERO).is_some_and(|e| e.quad().is_some())
+                light_vertex::inside(l, m) && light_vertex::Emitter::at(l, Vec3::ZERO).is_some_and(|e| want(&e))
             })
-        });
-        if !has {
-            return Err("needs a quad light wholly inside the medium".to_owned());
-        }
+        })
+    };
+    if set.members.iter().any(|k| matches!(k, Kind::LightPlane(_))) && !has(|e| e.quad().is_some()) {
+        return Err("needs a quad light wholly inside the medium".to_owned());
+    }
+    if set.members.contains(&Kind::UvSurface) && !has(|e| matches!(e, light_vertex::Emitter::Sphere { .. })) {
+        return Err("needs a sphere light wholly inside the medium".to_owned());
     }
     if set
         .members

@@ -24,6 +24,7 @@ use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim};
 use psurf_core::estimator::point::PointPrim;
 use psurf_core::estimator::sphere::SpherePrim;
 use psurf_core::estimator::toroid::ToroidPrim;
+use psurf_core::estimator::uv_surface::UvSurfacePrim;
 use psurf_core::estimator::{EvalContext, Primitives, Segment, Surface};
 use psurf_core::geometry::Aabb;
 use psurf_core::math::max_abs;
@@ -325,6 +326,8 @@ pub struct PhotonBvh {
     pub light_cones: PrimBvh<LightConePrim>,
     /// Planes at quad lights.
     pub light_planes: PrimBvh<LightPlanePrim>,
+    /// Moved sphere lights.
+    pub uv_surfaces: PrimBvh<UvSurfacePrim>,
 }
 
 impl<P: Surface> PrimBvh<P> {
@@ -380,6 +383,7 @@ impl PhotonBvh {
             light_spheres: PrimBvh::surfaces(prims.light_spheres),
             light_cones: PrimBvh::surfaces(prims.light_cones),
             light_planes: PrimBvh::surfaces(prims.light_planes),
+            uv_surfaces: PrimBvh::surfaces(prims.uv_surfaces),
         }
     }
 
@@ -399,6 +403,7 @@ impl PhotonBvh {
             + self.light_spheres.len()
             + self.light_cones.len()
             + self.light_planes.len()
+            + self.uv_surfaces.len()
     }
 
     /// Whether there are none.
@@ -464,6 +469,7 @@ impl PhotonBvh {
         l += self.light_spheres.radiance(ctx, seg, counters);
         l += self.light_cones.radiance(ctx, seg, counters);
         l += self.light_planes.radiance(ctx, seg, counters);
+        l += self.uv_surfaces.radiance(ctx, seg, counters);
         l
     }
 

@@ -27,7 +27,7 @@ fn random_view(rng: &mut Rng, n: usize) -> PathView {
         // An emission density and a cone axis of some light.
         emission_pdf: 1.0 / (4.0 * std::f32::consts::PI) * (1.0 + 10.0 * rng.uniform()),
         light_axis: uniform_sphere(rng.uniform2()),
-        quad: None,
+        emitter: None,
     };
     for k in 1..=z.depth {
         z.dirs[k] = uniform_sphere(rng.uniform2());
@@ -44,7 +44,7 @@ fn random_view(rng: &mut Rng, n: usize) -> PathView {
     if q.normal.dot(z.dirs[1]) < 0.0 {
         q = QuadLight::new(xl - eu * fu - ev * fv, ev, eu);
     }
-    z.quad = Some(q);
+    z.emitter = Some(psurf_core::estimator::light_vertex::Emitter::Quad(q));
     z
 }
 
@@ -131,7 +131,7 @@ fn mis_weight_vanishes_where_a_light_cone_or_sphere_is_singular() {
         d: Vec3::new(0.3, 0.8, 0.5).normalize(),
         emission_pdf: 1.0 / (4.0 * std::f32::consts::PI),
         light_axis: psurf_core::estimator::light_vertex::POINT_AXIS,
-        quad: None,
+        emitter: None,
     };
     z.lens[1] = 1.5;
     // Along the point light's cone axis: the cone degenerates.
@@ -227,7 +227,7 @@ fn mis_weight_vanishes_where_a_plane_is_singular() {
         d: Vec3::ZERO,
         emission_pdf: 0.0,
         light_axis: Vec3::ZERO,
-        quad: None,
+        emitter: None,
     };
     z.dirs[1] = Vec3::X;
     z.dirs[2] = Vec3::Y;

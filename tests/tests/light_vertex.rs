@@ -1,5 +1,6 @@
 //! The light-vertex estimators at area lights: `light-spheres`,
-//! `light-cones` and their MIS combination on `fog-room` (a quad light under
+//! `light-cones` and their MIS combination (and at the sphere light
+//! `uv-surfaces`, alone and with both) on `fog-room` (a quad light under
 //! the ceiling, inside the medium) and on a room lit by a sphere light,
 //! isotropic and with HG g = 0.8, against the path tracer restricted to single
 //! scattering (`--paths medium --only`: these estimators compute exactly the
@@ -68,5 +69,14 @@ fn light_vertex_estimators_at_a_sphere_light() {
         passes: 32,
         reference_spp: 64,
     };
-    check("sphere light", &setup, &SETS, 71);
+    let sets = [
+        SETS[0],
+        SETS[1],
+        SETS[2],
+        SETS[3],
+        ("uv-surfaces", Combine::Mis),
+        ("uv-surfaces+light-spheres+light-cones", Combine::Mis),
+        ("uv-surfaces+light-spheres+light-cones", Combine::Avg),
+    ];
+    check("sphere light", &setup, &sets, 71);
 }

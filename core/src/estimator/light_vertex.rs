@@ -33,9 +33,13 @@ pub enum Emitter {
         /// 1 - cos of the half-angle.
         one_minus_cos: f32,
     },
-    /// A point on a diffuse area light.
-    Area {
-        /// Unit normal of the emitting side there.
+    /// A point on a diffuse sphere light.
+    Sphere {
+        /// The sphere's centre.
+        center: Vec3,
+        /// Its radius.
+        radius: f32,
+        /// Unit normal of the emitting side at the point.
         normal: Vec3,
     },
     /// A point on a diffuse quad light (the light-plane estimators move it
@@ -211,7 +215,9 @@ impl Emitter {
                 [Shape::Quad { corner, edge_u, edge_v }] => {
                     Some(Emitter::Quad(QuadLight::new(*corner, *edge_u, *edge_v)))
                 }
-                [Shape::Sphere { center, .. }] => Some(Emitter::Area {
+                [Shape::Sphere { center, radius }] => Some(Emitter::Sphere {
+                    center: *center,
+                    radius: *radius,
                     normal: (pos - *center).normalize(),
                 }),
                 _ => None,
@@ -232,7 +238,7 @@ impl Emitter {
                     0.0
                 }
             }
-            Emitter::Area { normal } | Emitter::Quad(QuadLight { normal, .. }) => normal.dot(w).max(0.0) * INV_PI,
+            Emitter::Sphere { normal, .. } | Emitter::Quad(QuadLight { normal, .. }) => normal.dot(w).max(0.0) * INV_PI,
         }
     }
 
@@ -252,7 +258,7 @@ impl Emitter {
         match *self {
             Emitter::Point => POINT_AXIS,
             Emitter::Spot { axis, .. } => axis,
-            Emitter::Area { normal } | Emitter::Quad(QuadLight { normal, .. }) => normal,
+            Emitter::Sphere { normal, .. } | Emitter::Quad(QuadLight { normal, .. }) => normal,
         }
     }
 }

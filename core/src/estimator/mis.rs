@@ -51,10 +51,15 @@ pub struct PathView {
     /// For single scattering: the axis of the light's cones
     /// ([`super::light_vertex::Emitter::axis`]).
     pub light_axis: Vec3,
-    /// For single scattering from a quad light: the quad (the light-plane
-    /// proxies move the light point over it).
-    #[cfg(any(feature = "light-spheres", feature = "light-cones", feature = "light-planes"))]
-    pub quad: Option<super::light_vertex::QuadLight>,
+    /// For single scattering: the light at the path's light point (the
+    /// light-plane and uv-surface proxies move the point over it).
+    #[cfg(any(
+        feature = "light-spheres",
+        feature = "light-cones",
+        feature = "light-planes",
+        feature = "uv-surfaces"
+    ))]
+    pub emitter: Option<super::light_vertex::Emitter>,
 }
 
 impl PathView {
@@ -73,8 +78,13 @@ impl PathView {
             d,
             emission_pdf: 0.0,
             light_axis: Vec3::ZERO,
-            #[cfg(any(feature = "light-spheres", feature = "light-cones", feature = "light-planes"))]
-            quad: None,
+            #[cfg(any(
+                feature = "light-spheres",
+                feature = "light-cones",
+                feature = "light-planes",
+                feature = "uv-surfaces"
+            ))]
+            emitter: None,
         };
         for k in 1..=depth {
             let v = &verts[m - k];
@@ -93,12 +103,17 @@ impl PathView {
 
     /// Records the light a light-vertex estimator moved the path from, for
     /// the emitted direction `w`.
-    #[cfg(any(feature = "light-spheres", feature = "light-cones", feature = "light-planes"))]
+    #[cfg(any(
+        feature = "light-spheres",
+        feature = "light-cones",
+        feature = "light-planes",
+        feature = "uv-surfaces"
+    ))]
     #[inline]
     pub fn set_emitter(&mut self, e: &super::light_vertex::Emitter, w: Vec3) {
         self.emission_pdf = e.pdf(w);
         self.light_axis = e.axis();
-        self.quad = e.quad();
+        self.emitter = Some(*e);
     }
 
     /// The vertex x_k = x_0 - Σ_{k' ≤ k} t_k' ω_k', for k < n (a medium
@@ -158,7 +173,7 @@ impl Kind {
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => i as usize + 1,
             Kind::Beam | Kind::Point => 0,
-            Kind::LightSphere | Kind::LightCone | Kind::LightPlane(_) => 1,
+            Kind::LightSphere | Kind::LightCone | Kind::LightPlane(_) | Kind::UvSurface => 1,
         }
     }
 
@@ -222,7 +237,7 @@ impl Kind {
             // The light parameters u, v ∈ [0, 1] have density 1.
             #[cfg(feature = "light-planes")]
             Kind::LightPlane(p) => {
-                let jac = z.quad.map_or(0.0, |q| {
+                let jac = z.emitter.and_then(|e| e.quad()).map_or(0.0, |q| {
                     let xl = z.x0 - w[1] * z.lens[1];
                     super::light_plane::jacobian(p, &q, xl, w[1], z.d)
                 });
@@ -233,6 +248,15 @@ impl Kind {
                 };
                 (jac, dims)
             }
+            // The kept direction has the marginal density 1/(4π) over the
+            // sphere, (π R² / cos θ) × the light's cos θ/π: r = R² |n·d| / p_e.
+            #[cfg(feature = "uv-surfaces")]
+            Kind::UvSurface => match z.emitter {
+                Some(super::light_vertex::Emitter::Sphere { radius, normal, .. }) => {
+                    (radius * radius * normal.dot(z.d).abs(), [Emission, Unit])
+                }
+                _ => (0.0, [Emission, Unit]),
+            },
             // Beams and points have no proxy (they are never combined);
             // members of families compiled out never reach here.
             #[allow(unreachable_patterns)]

@@ -14,7 +14,8 @@
 //! computes the rest of the path class ([`crate::pt::PathFilter`]).
 //!
 //! Each family (planes, spheres, cones, disks, cylinders, hyperboloids,
-//! toroids, beams, points, light-spheres, light-cones, light-planes) is a
+//! toroids, beams, points, light-spheres, light-cones, light-planes,
+//! uv-surfaces) is a
 //! cargo feature of psurf-core, all on by default; an engine that needs only some compiles out the rest, and
 //! [`EstimatorSet::parse`] refuses members of a family compiled out.
 
@@ -37,7 +38,12 @@ pub mod light_cone;
 pub mod light_plane;
 #[cfg(feature = "light-spheres")]
 pub mod light_sphere;
-#[cfg(any(feature = "light-spheres", feature = "light-cones", feature = "light-planes"))]
+#[cfg(any(
+    feature = "light-spheres",
+    feature = "light-cones",
+    feature = "light-planes",
+    feature = "uv-surfaces"
+))]
 pub mod light_vertex;
 pub mod mis;
 #[cfg(feature = "planes")]
@@ -48,6 +54,8 @@ pub mod point;
 pub mod sphere;
 #[cfg(feature = "toroids")]
 pub mod toroid;
+#[cfg(feature = "uv-surfaces")]
+pub mod uv_surface;
 
 use crate::geometry::{Aabb, Ray};
 use crate::math::safe_sqrt;
@@ -81,6 +89,8 @@ pub enum Kind {
     LightCone,
     /// Photon planes at a quad light (single scattering).
     LightPlane(LightPlane),
+    /// A sphere light moved by the photon's first flight (single scattering).
+    UvSurface,
     /// Photon cones: integrate the azimuth and length of the last segment.
     Cone,
     /// Photon disks: integrate the polar cosine and length of the last segment.
@@ -121,6 +131,7 @@ impl Kind {
             Kind::LightSphere => "light-spheres",
             Kind::LightCone => "light-cones",
             Kind::LightPlane(_) => "light-planes",
+            Kind::UvSurface => "uv-surfaces",
         }
     }
 
@@ -139,6 +150,7 @@ impl Kind {
             Kind::LightSphere => cfg!(feature = "light-spheres"),
             Kind::LightCone => cfg!(feature = "light-cones"),
             Kind::LightPlane(_) => cfg!(feature = "light-planes"),
+            Kind::UvSurface => cfg!(feature = "uv-surfaces"),
         }
     }
 
@@ -159,6 +171,7 @@ impl Kind {
             Kind::LightSphere => "light-spheres".into(),
             Kind::LightCone => "light-cones".into(),
             Kind::LightPlane(p) => p.name().into(),
+            Kind::UvSurface => "uv-surfaces".into(),
         }
     }
 
@@ -173,14 +186,14 @@ impl Kind {
             Kind::Plane { i, .. } => *i as u32,
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => *i as u32 + 1,
-            Kind::Beam | Kind::Point | Kind::LightSphere | Kind::LightCone | Kind::LightPlane(_) => 1,
+            Kind::Beam | Kind::Point | Kind::LightSphere | Kind::LightCone | Kind::LightPlane(_) | Kind::UvSurface => 1,
         }
     }
 
     /// The longest path it computes (before `--max-bounces`).
     pub fn max_length(&self) -> u32 {
         match self {
-            Kind::LightSphere | Kind::LightCone | Kind::LightPlane(_) => 1,
+            Kind::LightSphere | Kind::LightCone | Kind::LightPlane(_) | Kind::UvSurface => 1,
             _ => u32::MAX,
         }
     }
@@ -198,7 +211,8 @@ impl Kind {
             | Kind::Point
             | Kind::LightSphere
             | Kind::LightCone
-            | Kind::LightPlane(_) => 0,
+            | Kind::LightPlane(_)
+            | Kind::UvSurface => 0,
         }
     }
 }
@@ -287,7 +301,7 @@ impl EstimatorSet {
     /// `hyperboloids:I` (I in 2..=7), `toroids` (= `toroids:1,2`), `toroids:I,J`
     /// (any order, I ≠ J, the larger in 2..=7), `light-spheres`, `light-cones`,
     /// `ut-planes`, `vt-planes`, `uv-planes`, `ua-planes`, `ua-planes-cmis`,
-    /// `ua-planes-smis`, `beams`, `points`, each optionally followed by
+    /// `ua-planes-smis`, `uv-surfaces`, `beams`, `points`, each optionally followed by
     /// `@f`, the fraction of photon paths that build it (see
     /// [`EstimatorSet::fractions`]). Biased estimators cannot be combined with others.
     pub fn parse(spec: &str, combine: Combine, radius: f32) -> Result<Self, String> {
@@ -323,6 +337,7 @@ impl EstimatorSet {
                 "points" => alloc::vec![Kind::Point],
                 "light-spheres" => alloc::vec![Kind::LightSphere],
                 "light-cones" => alloc::vec![Kind::LightCone],
+                "uv-surfaces" => alloc::vec![Kind::UvSurface],
                 _ => {
                     if let Some(p) = LightPlane::ALL.iter().find(|p| p.name() == tok) {
                         alloc::vec![Kind::LightPlane(*p)]
@@ -334,7 +349,7 @@ impl EstimatorSet {
                         alloc::vec![parse_toroid(tok, rest)?]
                     } else {
                         return Err(format!(
-                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J, light-spheres, light-cones, ut-planes, vt-planes, uv-planes, ua-planes, ua-planes-cmis, ua-planes-smis, beams, points, or a combination a+b"
+                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J, light-spheres, light-cones, ut-planes, vt-planes, uv-planes, ua-planes, ua-planes-cmis, ua-planes-smis, uv-surfaces, beams, points, or a combination a+b"
                         ));
                     }
                 }
@@ -616,6 +631,9 @@ pub struct Primitives {
     /// Planes at quad lights.
     #[cfg(feature = "light-planes")]
     pub light_planes: Vec<light_plane::LightPlanePrim>,
+    /// Moved sphere lights.
+    #[cfg(feature = "uv-surfaces")]
+    pub uv_surfaces: Vec<uv_surface::UvSurfacePrim>,
 }
 
 impl Primitives {
@@ -670,6 +688,10 @@ impl Primitives {
         {
             n += self.light_planes.len();
         }
+        #[cfg(feature = "uv-surfaces")]
+        {
+            n += self.uv_surfaces.len();
+        }
         n
     }
 
@@ -723,6 +745,10 @@ impl Primitives {
         #[cfg(feature = "light-planes")]
         {
             n += self.light_planes.len() * core::mem::size_of::<light_plane::LightPlanePrim>();
+        }
+        #[cfg(feature = "uv-surfaces")]
+        {
+            n += self.uv_surfaces.len() * core::mem::size_of::<uv_surface::UvSurfacePrim>();
         }
         n
     }
@@ -785,6 +811,8 @@ pub fn build_primitives(
                 Kind::LightCone => light_cone::build(&b, &mut prims.light_cones),
                 #[cfg(feature = "light-planes")]
                 Kind::LightPlane(p) => light_plane::build(&b, p, &mut prims.light_planes),
+                #[cfg(feature = "uv-surfaces")]
+                Kind::UvSurface => uv_surface::build(&b, &mut prims.uv_surfaces),
                 // Members whose family is compiled out are refused by
                 // `EstimatorSet::parse`.
                 #[allow(unreachable_patterns)]
@@ -896,6 +924,10 @@ pub fn radiance_all<G: SceneGeometry + ?Sized>(
     #[cfg(feature = "light-planes")]
     {
         l += eval_each(ctx, &prims.light_planes, seg, rays);
+    }
+    #[cfg(feature = "uv-surfaces")]
+    {
+        l += eval_each(ctx, &prims.uv_surfaces, seg, rays);
     }
     let _ = (ctx, seg, &rays);
     l
@@ -1009,6 +1041,7 @@ mod tests {
             "light-cones",
             "ut-planes",
             "ua-planes-cmis",
+            "uv-surfaces",
         ];
         for name in all {
             let kinds = match EstimatorSet::parse(name, Combine::Mis, 0.1) {
@@ -1039,6 +1072,7 @@ mod tests {
             cfg!(feature = "light-cones"),
             cfg!(feature = "light-planes"),
             cfg!(feature = "light-planes"),
+            cfg!(feature = "uv-surfaces"),
         ];
         assert_eq!(refused, compiled.iter().filter(|c| !**c).count());
     }

@@ -1,0 +1,133 @@
+//! uv-surfaces at sphere lights: single scattering from a sphere light inside
+//! the medium (estimators.md §4.5). The light point is integrated over the
+//! whole light: with the emitted direction ω and the first flight t̂ kept, the
+//! merge vertex sweeps the light's sphere translated by t̂ ω, and the camera
+//! ray's crossing y_0* gives x_l* = y_0* - t̂ ω with unit normal n* = (y_0* -
+//! c - t̂ ω) / R; only crossings where n* · ω > 0 (x_l* emits into ω) count.
+//!
+//! **The direction's density.** The photon's direction is cosine-sampled
+//! about the normal at its own light point, so the density of the kept ω is
+//! the marginal over the integrated point: (1/A) ∫ max(0, n · ω)/π dA. For a
+//! sphere that is (1/A) π R² / π = 1/(4π) for every ω: independent of the
+//! point, so the estimator is exact with it. Per crossing
+//!
+//! ```text
+//! C = W · (n* · ω) ρ(ω · -d) T_cam(s) / |n* · d|,   W = β_l⁺ [T/p](t̂) σ_s / (π R² N),
+//! ```
+//!
+//! from L_e cos θ* / (P_L p(ω) p(t̂) |n*·d|) with p(ω) = 1/(4π) and
+//! β_l⁺ = π A L_e / P_L. One shadow ray y_0* → x_l*. Silhouettes of the
+//! moved sphere (|n* · d| → 0) are singular; `light-spheres` and
+//! `light-cones` cover them by MIS. Quad lights have `uv-planes` (the same
+//! estimator with the cosine density of a planar light); mesh lights would
+//! need the emitting triangle recorded with the photon (a mixture density
+//! over the mesh otherwise) and are left to the other estimators.
+
+use super::Build;
+use super::light_vertex::Emitter;
+use super::mis::{self, PathKey};
+use super::sphere::{SPHERE_MIN_COS, intersect};
+use super::{EvalContext, Segment, Surface, clip_bounds, positive, roots, usable};
+use crate::geometry::Aabb;
+use crate::math::PI;
+use crate::pt::SHADOW_END_EPS;
+use crate::scene::SceneGeometry;
+use crate::{Rgb, Vec3};
+use alloc::vec::Vec;
+
+/// A sphere light moved by a photon's first flight.
+#[derive(Clone, Copy, Debug)]
+pub struct UvSurfacePrim {
+    /// The light's centre.
+    pub light_center: Vec3,
+    /// The light's radius R.
+    pub radius: f32,
+    /// The emitted direction ω.
+    pub dir: Vec3,
+    /// The sampled first flight t̂.
+    pub t_hat: f32,
+    /// Ray-independent weight W.
+    pub weight: Rgb,
+    /// Bounds (clipped to the medium box).
+    pub bbox: Aabb,
+    /// The photon path it was built from.
+    pub key: PathKey,
+}
+
+impl UvSurfacePrim {
+    /// The centre of the moved sphere.
+    #[inline]
+    pub fn center(&self) -> Vec3 {
+        self.light_center + self.dir * self.t_hat
+    }
+}
+
+impl Surface for UvSurfacePrim {
+    type Hit = f32;
+    type Hits = [Option<f32>; 2];
+
+    fn bounds(&self) -> Aabb {
+        self.bbox
+    }
+
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
+        roots(intersect(
+            self.center(),
+            self.radius,
+            seg.ray.o,
+            seg.ray.d,
+            seg.s_min,
+            seg.s_max,
+        ))
+    }
+
+    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
+        let d = seg.ray.d;
+        let y0 = seg.ray.at(s);
+        let w = self.dir;
+        let n = (y0 - self.center()).normalize();
+        let (cos, jac) = (n.dot(w), n.dot(d).abs());
+        if !(cos > 0.0 && jac > SPHERE_MIN_COS && ctx.visible(y0, -w, self.t_hat * (1.0 - SHADOW_END_EPS), rays)) {
+            return Rgb::ZERO;
+        }
+        let c = self.weight * (cos * ctx.medium.phase.eval(w, -d) / jac) * ctx.camera_transmittance(seg, s);
+        let emitter = Emitter::Sphere {
+            center: self.light_center,
+            radius: self.radius,
+            normal: n,
+        };
+        let t = self.t_hat;
+        mis::weighted(ctx, self.key, c, y0, d, |z| {
+            z.set_last(w, t);
+            z.set_emitter(&emitter, w);
+        })
+    }
+}
+
+/// The moved light of one photon path, if it starts on a sphere light
+/// inside the medium and single scattering is in `coverage`.
+pub(super) fn build(b: &Build<'_>, out: &mut Vec<UvSurfacePrim>) {
+    let (medium, inv_n) = (b.medium, b.inv_n);
+    let Some((xl, Emitter::Sphere { center, radius, .. })) = super::light_vertex::light_vertex(b) else {
+        return;
+    };
+    let (w, t_hat) = (xl.dir, xl.t_hat);
+    let weight = xl.beta * xl.seg_weight * medium.sigma_s * (inv_n / (PI * radius * radius));
+    if !(positive(t_hat) && positive(radius) && usable(weight)) {
+        return;
+    }
+    let c = center + w * t_hat;
+    let Some(bbox) = clip_bounds(Aabb::new(c - radius, c + radius), medium) else {
+        return;
+    };
+    out.push(UvSurfacePrim {
+        light_center: center,
+        radius,
+        dir: w,
+        t_hat,
+        weight,
+        bbox,
+        key: b.key(1),
+    });
+}
