@@ -23,14 +23,14 @@ for k in 5 1 0.2; do
       cli/scenes/fog-room.json > "$dir/scene.json"
   "$psurf" reference "$dir/scene.json" --paths single --time $((secs * 8)) --threads "$threads" \
       --out "$dir/reference.exr" --png "$dir/reference.png" > "$dir/reference.log" 2>&1
-  "$psurf" compare "$dir/scene.json" --paths single --only --estimators "$ests" --time "$secs" \
+  "$psurf" compare "$dir/scene.json" --paths single --estimators "$ests" --time "$secs" \
       --threads "$threads" --reference "$dir/reference.exr" --out-dir "$dir/time" > "$dir/time.log" 2>&1
   for combine in mis avg; do
-    "$psurf" compare "$dir/scene.json" --paths single --only --equal photons --passes 32 --photons 2000 \
+    "$psurf" compare "$dir/scene.json" --paths single --equal photons --passes 32 --photons 2000 \
         --estimators ut-planes+vt-planes+uv-planes,ua-planes-cmis+uv-planes --combine "$combine" \
         --threads "$threads" --reference "$dir/reference.exr" --out-dir "$dir/photons-$combine" > "$dir/photons-$combine.log" 2>&1
   done
-  "$psurf" compare "$dir/scene.json" --paths single --only --equal photons --passes 32 --photons 2000 \
+  "$psurf" compare "$dir/scene.json" --paths single --equal photons --passes 32 --photons 2000 \
       --estimators ua-planes,ua-planes-cmis,ua-planes-smis \
       --threads "$threads" --reference "$dir/reference.exr" --out-dir "$dir/photons-rot" > "$dir/photons-rot.log" 2>&1
 done

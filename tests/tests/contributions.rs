@@ -1,19 +1,27 @@
 //! Whole contributions of the sphere and cone kernels, at medium vertices and
-//! at lights, in f32 (the kernels' `Surface::eval`) against the same
+//! at lights, of the quad-light planes and of uv-surfaces, in f32 (the kernels' `Surface::eval`) against the same
 //! formulas evaluated in f64 from the primitive's fields with textbook
 //! quadratics: C = W · [factors] ρ(ω* · -d) T_cam(s*) / J summed over the
 //! roots. Random configurations at unit size and scaled by 2^-14 and 2^17
 //! (coefficients scaled inversely); rays whose roots have |cos| < 1e-2
 //! against the surface normal are skipped (a root's f32 error grows as
-//! 1/cos, and the kernels drop |cos| < 1e-6). Bound: 2e-4 relative per
+//! 1/cos, and the kernels drop |cos| < 1e-6), and so are planes crossed at
+//! |det| < 1e-2 of their edge lengths or within 1e-4 of an edge, and
+//! uv-surface crossings whose emission cosine is below 1e-2 (the value is ∝
+//! that cosine, whose f32 error is that of the normal). Bound: 2e-4 relative per
 //! configuration, a few hundred ε of the f32 root and phase evaluations.
 
 use glam::DVec3;
+use psurf_core::estimator::LightPlane;
 use psurf_core::estimator::cone::ConePrim;
+use psurf_core::estimator::light_cone::LightConePrim;
+use psurf_core::estimator::light_plane::LightPlanePrim;
 use psurf_core::estimator::light_sphere::LightSpherePrim;
-use psurf_core::estimator::light_vertex::Emitter;
+use psurf_core::estimator::light_vertex::{Emitter, QuadLight};
 use psurf_core::estimator::mis::PathKey;
+use psurf_core::estimator::plane::{PLANE_MIN_SIN, PlaneHot};
 use psurf_core::estimator::sphere::SpherePrim;
+use psurf_core::estimator::uv_surface::UvSurfacePrim;
 use psurf_core::estimator::{Combine, EstimatorSet, EvalContext, Segment, Surface};
 use psurf_core::geometry::{Aabb, Ray};
 use psurf_core::medium::Medium;
@@ -236,6 +244,229 @@ fn cone_case() -> Case {
     })
 }
 
+/// A light cone at a point light: the cone kernel with the survival form
+/// and weight of the light cones (W = 1 here).
+fn light_cone_case() -> Case {
+    Box::new(|rng, k| {
+        let (m, st) = medium(k);
+        let apex = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
+        let axis = unit(rng);
+        let mu = 2.0 * rng.uniform() as f64 - 1.0;
+        let len = (0.5 + 2.0 * rng.uniform() as f64) * k;
+        let o = apex + unit(rng) * (1.0 + 2.0 * rng.uniform() as f64) * k;
+        let d = (apex + unit(rng) * len * 0.5 - o).normalize();
+        let s_max = 10.0 * k;
+        let prim = LightConePrim {
+            apex: apex.as_vec3(),
+            axis: axis.as_vec3(),
+            mu: mu as f32,
+            len: len as f32,
+            weight: Rgb::ONE,
+            emitter: Emitter::Point,
+            bbox: Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)),
+            key: KEY,
+        };
+        let (apex, axis, mu, len) = (
+            prim.apex.as_dvec3(),
+            prim.axis.as_dvec3().normalize(),
+            prim.mu as f64,
+            prim.len as f64,
+        );
+        let (o, d) = (o.as_vec3().as_dvec3(), d.as_vec3().as_dvec3().normalize());
+        let v = o - apex;
+        let (da, va) = (d.dot(axis), v.dot(axis));
+        let mut want = 0.0;
+        for s in roots(
+            da * da - mu * mu,
+            2.0 * (va * da - mu * mu * v.dot(d)),
+            va * va - mu * mu * v.dot(v),
+        ) {
+            let x = v + d * s;
+            let t = x.length();
+            if !(s > 0.0 && s < s_max && x.dot(axis) * mu >= 0.0 && t <= len) {
+                continue;
+            }
+            let w = x / t;
+            let n = axis - w * mu;
+            let cos = n.dot(d).abs() / n.length().max(1e-300);
+            if cos < 1e-2 || n.length() < 1e-2 || (t - len).abs() < 1e-3 * len {
+                return None;
+            }
+            want += hg(-w.dot(d)) / (t * n.dot(d).abs()) * (-st * s).exp();
+        }
+        Some((eval32(&prim, "light-cones", &m, o, d, s_max), want))
+    })
+}
+
+/// (1/π) ∫_0^π L_α(x) |(e_α × ω)·d| dα by a 20 000-angle midpoint sum of
+/// f64 chords of the quad (corner, edges) through x.
+fn mean_chord_jacobian64(c: DVec3, eu: DVec3, ev: DVec3, x: DVec3, w: DVec3, d: DVec3) -> f64 {
+    let n = eu.cross(ev).normalize();
+    let uh = eu.normalize();
+    let wh = n.cross(uh);
+    let corners = [c, c + eu, c + eu + ev, c + ev];
+    let m = w.cross(d);
+    let steps = 20_000;
+    let mut sum = 0.0;
+    for k in 0..steps {
+        let a = (k as f64 + 0.5) / steps as f64 * std::f64::consts::PI;
+        let e = uh * a.cos() + wh * a.sin();
+        // Distance from x along ±e to the boundary: the nearest edge line in
+        // front, over the edges' outward in-plane normals.
+        let exit = |e: DVec3| {
+            (0..4)
+                .filter_map(|i| {
+                    let (p, q) = (corners[i], corners[(i + 1) % 4]);
+                    let out = (q - p).cross(n).normalize();
+                    let ne = out.dot(e);
+                    (ne > 0.0).then(|| (p - x).dot(out) / ne)
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        sum += (exit(e) + exit(-e)) * e.dot(m).abs();
+    }
+    sum / steps as f64
+}
+
+/// A quad-light plane of form `form` built as `light_plane::build` does, and
+/// a ray aimed at it; f64: the ray–parallelogram crossing by Cramer's rule
+/// and the estimator's denominator from the quad (for `ua-planes-smis` the
+/// mean over rotations by numerical integration).
+fn light_plane_case(form: LightPlane) -> Case {
+    Box::new(move |rng, k| {
+        let (m, st) = medium(k);
+        let corner = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
+        let eu = unit(rng) * (0.3 + rng.uniform() as f64) * k;
+        let ev = {
+            let v = unit(rng);
+            (v - eu * (v.dot(eu) / eu.length_squared())).normalize() * (0.3 + rng.uniform() as f64) * k
+        };
+        let q = QuadLight::new(corner.as_vec3(), eu.as_vec3(), ev.as_vec3());
+        let mut w = unit(rng);
+        if w.dot(q.normal.as_dvec3()) < 0.0 {
+            w = -w;
+        }
+        let w32 = w.as_vec3();
+        let t_hat = (0.5 + 2.0 * rng.uniform() as f64) * k;
+        let [u, v] = rng.uniform2();
+        let xl = q.corner + q.edge_u * u + q.edge_v * v;
+        let (o, e_a, e_b, chord) = match form {
+            LightPlane::Ut => (q.corner + q.edge_v * v, q.edge_u, w32 * t_hat as f32, 0.0),
+            LightPlane::Uv => (q.corner + w32 * t_hat as f32, q.edge_u, q.edge_v, 0.0),
+            _ => {
+                let (p1, e) = q.chord(xl, rng.uniform() * std::f32::consts::PI);
+                (p1, e, w32 * t_hat as f32, e.length())
+            }
+        };
+        let prim = LightPlanePrim {
+            hot: PlaneHot {
+                o,
+                e_a,
+                e_b,
+                min_det: PLANE_MIN_SIN * e_a.length() * e_b.length(),
+            },
+            dir: w32,
+            t_hat: t_hat as f32,
+            chord,
+            weight: Rgb::ONE,
+            light: q,
+            form,
+            bbox: Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)),
+            key: KEY,
+        };
+        // A ray from outside through a random point of the parallelogram.
+        let (o64, ea, eb) = (o.as_dvec3(), e_a.as_dvec3(), e_b.as_dvec3());
+        let target = o64 + ea * rng.uniform() as f64 + eb * rng.uniform() as f64;
+        let org = target + unit(rng) * (1.0 + 2.0 * rng.uniform() as f64) * k;
+        let (org, d) = (
+            org.as_vec3().as_dvec3(),
+            (target - org).normalize().as_vec3().as_dvec3().normalize(),
+        );
+        let s_max = 10.0 * k;
+        // o + a e_a + b e_b = org + s d.
+        let det = ea.dot(d.cross(eb));
+        if det.abs() < 1e-2 * ea.length() * eb.length() {
+            return None;
+        }
+        let tv = org - o64;
+        let a = tv.dot(d.cross(eb)) / det;
+        let qv = tv.cross(ea);
+        let b = d.dot(qv) / det;
+        let s = eb.dot(qv) / det;
+        if [a, 1.0 - a, b, 1.0 - b].iter().any(|x| x.abs() < 1e-4) {
+            return None;
+        }
+        let mut want = 0.0;
+        if (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b) && s > 0.0 && s < s_max {
+            let (c, eu, ev, w) = (
+                q.corner.as_dvec3(),
+                q.edge_u.as_dvec3(),
+                q.edge_v.as_dvec3(),
+                w32.as_dvec3(),
+            );
+            let y = org + d * s;
+            let t = if form == LightPlane::Uv {
+                t_hat as f32 as f64
+            } else {
+                b * t_hat as f32 as f64
+            };
+            let x = y - w * t;
+            let denom = match form {
+                LightPlane::Ut => eu.cross(w).dot(d).abs(),
+                LightPlane::Uv => eu.cross(ev).dot(d).abs(),
+                LightPlane::Ua => ea.cross(w).dot(d).abs(),
+                LightPlane::UaCmis => {
+                    let mm = w.cross(d);
+                    let n = eu.cross(ev).normalize();
+                    chord as f64 * 2.0 / std::f64::consts::PI * (mm - n * n.dot(mm)).length()
+                }
+                _ => mean_chord_jacobian64(c, eu, ev, x, w, d),
+            };
+            want = hg(-w.dot(d)) / denom * (-st * s).exp();
+        }
+        Some((eval32(&prim, form.name(), &m, org, d, s_max), want))
+    })
+}
+
+/// A uv-surface: the sphere light moved by t̂ ω; only crossings where the
+/// moved point emits into ω count.
+fn uv_surface_case() -> Case {
+    Box::new(|rng, k| {
+        let (m, st) = medium(k);
+        let (c, r, o, d) = sphere_and_ray(rng, k);
+        let w = unit(rng);
+        let t_hat = (0.5 + rng.uniform() as f64) * k;
+        let s_max = 10.0 * k;
+        let prim = UvSurfacePrim {
+            light_center: (c - w * t_hat).as_vec3(),
+            radius: r as f32,
+            dir: w.as_vec3(),
+            t_hat: t_hat as f32,
+            weight: Rgb::ONE,
+            bbox: Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)),
+            key: KEY,
+        };
+        let (c, r, w) = (prim.center().as_dvec3(), prim.radius as f64, prim.dir.as_dvec3());
+        let (o, d) = (o.as_vec3().as_dvec3(), d.as_vec3().as_dvec3().normalize());
+        let v = o - c;
+        let mut want = 0.0;
+        for s in roots(1.0, 2.0 * d.dot(v), v.dot(v) - r * r) {
+            if !(s > 0.0 && s < s_max) {
+                continue;
+            }
+            let n = (o + d * s - c).normalize();
+            let (cos, jac) = (n.dot(w), n.dot(d).abs());
+            if jac < 1e-2 || cos.abs() < 1e-2 {
+                return None;
+            }
+            if cos > 0.0 {
+                want += cos * hg(-w.dot(d)) / jac * (-st * s).exp();
+            }
+        }
+        Some((eval32(&prim, "uv-surfaces", &m, o, d, s_max), want))
+    })
+}
+
 #[test]
 fn sphere_and_cone_contributions_match_f64() {
     let cases: [(&str, Case); 4] = [
@@ -244,6 +475,24 @@ fn sphere_and_cone_contributions_match_f64() {
         ("light sphere (spot)", light_sphere_case(true)),
         ("cone", cone_case()),
     ];
+    check_cases(cases);
+}
+
+#[test]
+fn light_plane_and_uv_surface_contributions_match_f64() {
+    let cases: [(&str, Case); 7] = [
+        ("light cone", light_cone_case()),
+        ("ut-planes", light_plane_case(LightPlane::Ut)),
+        ("uv-planes", light_plane_case(LightPlane::Uv)),
+        ("ua-planes", light_plane_case(LightPlane::Ua)),
+        ("ua-planes-cmis", light_plane_case(LightPlane::UaCmis)),
+        ("ua-planes-smis", light_plane_case(LightPlane::UaSmis)),
+        ("uv-surfaces", uv_surface_case()),
+    ];
+    check_cases(cases);
+}
+
+fn check_cases<const N: usize>(cases: [(&str, Case); N]) {
     let seed = 11;
     for (name, case) in cases {
         let mut rng = Rng::new(seed, 0);
