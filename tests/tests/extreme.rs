@@ -30,9 +30,15 @@ use std::path::Path;
 /// (`light-spheres+light-cones+3-planes`: every case's light lies in the
 /// medium box).
 /// Estimators that do not apply to a case's scene are skipped.
-const ESTIMATORS: [&str; 16] = [
+const ESTIMATORS: [&str; 22] = [
     "light-spheres",
     "light-cones",
+    "ut-planes",
+    "uv-planes",
+    "ua-planes-cmis",
+    "ua-planes-smis",
+    "ut-planes+vt-planes+uv-planes",
+    "uv-surfaces+light-spheres",
     "planes:1,2",
     "planes:1,3",
     "planes:2,3",
