@@ -14,11 +14,14 @@
 use glam::DVec3;
 use psurf_core::estimator::LightPlane;
 use psurf_core::estimator::cone::ConePrim;
+use psurf_core::estimator::cylinder::CylinderPrim;
+use psurf_core::estimator::disk::DiskPrim;
 use psurf_core::estimator::light_cone::LightConePrim;
 use psurf_core::estimator::light_plane::LightPlanePrim;
 use psurf_core::estimator::light_sphere::LightSpherePrim;
 use psurf_core::estimator::light_vertex::{Emitter, QuadLight};
 use psurf_core::estimator::mis::PathKey;
+use psurf_core::estimator::plane::{self, PlanePrim};
 use psurf_core::estimator::plane::{PLANE_MIN_SIN, PlaneHot};
 use psurf_core::estimator::sphere::SpherePrim;
 use psurf_core::estimator::uv_surface::UvSurfacePrim;
@@ -465,6 +468,200 @@ fn uv_surface_case() -> Case {
         }
         Some((eval32(&prim, "uv-surfaces", &m, o, d, s_max), want))
     })
+}
+
+/// A half-disk of centre x_1, axis ω_2 and radius t̂_1 (W = 1):
+/// C = ρ(ω_2 · ω_1) ρ(ω_1 · -d) T_cam / (t_1 |(ω_2 × ω_1)·d| / sin² θ_1).
+fn disk_case() -> Case {
+    Box::new(|rng, k| {
+        let (m, st) = medium(k);
+        let (c, r, o, _) = sphere_and_ray(rng, k);
+        let axis = unit(rng);
+        let w1 = unit(rng);
+        let normal = axis.cross(w1).normalize();
+        let e_phi = normal.cross(axis).normalize();
+        let prim = DiskPrim {
+            center: c.as_vec3(),
+            axis: axis.as_vec3(),
+            e_phi: e_phi.as_vec3(),
+            normal: normal.as_vec3(),
+            radius: r as f32,
+            weight: Rgb::ONE,
+            bbox: Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)),
+            key: KEY,
+        };
+        // Aim at a point of the half-disk.
+        let (c, axis, e_phi, normal, r) = (
+            prim.center.as_dvec3(),
+            prim.axis.as_dvec3(),
+            prim.e_phi.as_dvec3(),
+            prim.normal.as_dvec3(),
+            prim.radius as f64,
+        );
+        let (ra, rb) = (rng.uniform() as f64, 2.0 * rng.uniform() as f64 - 1.0);
+        let target = c + (e_phi * ra + axis * rb).normalize() * r * rng.uniform() as f64;
+        let d = (target - o).normalize();
+        let (o, d) = (o.as_vec3().as_dvec3(), d.as_vec3().as_dvec3().normalize());
+        let s_max = 10.0 * k;
+        // The hit's f32 error along the plane is ε |o - c| / |n·d|, and the
+        // direction x / t_1 divides it by t_1 and the Jacobian's sin² θ
+        // multiplies it: configurations with |n·d| < 0.1, t_1 < 0.1 r or
+        // sin θ < 0.1 are skipped.
+        if normal.dot(d).abs() < 0.1 {
+            return None;
+        }
+        let s = (c - o).dot(normal) / d.dot(normal);
+        let x = o + d * s - c;
+        let t1 = x.length();
+        let mut want = 0.0;
+        if s > 0.0 && s < s_max && x.dot(e_phi) >= 0.0 && t1 <= r {
+            if (t1 - r).abs() < 1e-4 * r || x.dot(e_phi).abs() < 1e-4 * r || t1 < 0.1 * r {
+                return None;
+            }
+            let w = x / t1;
+            let cr = axis.cross(w);
+            if cr.length() < 0.1 {
+                return None;
+            }
+            let jac = t1 * cr.dot(d).abs() / cr.length_squared();
+            want = hg(axis.dot(w)) * hg(-w.dot(d)) / jac * (-st * s).exp();
+        }
+        Some((eval32(&prim, "disks", &m, o, d, s_max), want))
+    })
+}
+
+/// A cylinder about the segment x_2 + t_2 ω_2, t_2 ∈ [0, t_max], at polar
+/// cosine μ and slant t̂_1 (W = 1): C = ρ(ω_1 · -d) T_cam / (t̂_1 |(ω_1 - μ ω_2)·d|).
+fn cylinder_case() -> Case {
+    Box::new(|rng, k| {
+        let (m, st) = medium(k);
+        let base = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
+        let axis = unit(rng);
+        let mu = 2.0 * rng.uniform() as f64 - 1.0;
+        let len1 = (0.3 + rng.uniform() as f64) * k;
+        let t2_max = (0.5 + 2.0 * rng.uniform() as f64) * k;
+        let prim = CylinderPrim {
+            base: base.as_vec3(),
+            axis: axis.as_vec3(),
+            mu: mu as f32,
+            len1: len1 as f32,
+            radius: (len1 * (1.0 - mu * mu).sqrt()) as f32,
+            t2_min: 0.0,
+            t2_max: t2_max as f32,
+            weight: Rgb::ONE,
+            bbox: Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)),
+            key: KEY,
+        };
+        let (p, a, mu, len1, r, t2_max) = (
+            prim.base.as_dvec3(),
+            prim.axis.as_dvec3().normalize(),
+            prim.mu as f64,
+            prim.len1 as f64,
+            prim.radius as f64,
+            prim.t2_max as f64,
+        );
+        let target = p + a * (t2_max * rng.uniform() as f64 + len1 * mu) + unit(rng) * r * 0.5;
+        let o = target + unit(rng) * (1.0 + 2.0 * rng.uniform() as f64) * k;
+        let d = (target - o).normalize();
+        let (o, d) = (o.as_vec3().as_dvec3(), d.as_vec3().as_dvec3().normalize());
+        let s_max = 10.0 * k;
+        let v = o - p;
+        let (vp, dp) = (v - a * v.dot(a), d - a * d.dot(a));
+        let mut want = 0.0;
+        for s in roots(dp.dot(dp), 2.0 * vp.dot(dp), vp.dot(vp) - r * r) {
+            let x = v + d * s;
+            let h = x.dot(a);
+            let t2 = h - len1 * mu;
+            if !(s > 0.0 && s < s_max && t2 >= 0.0 && t2 <= t2_max) {
+                continue;
+            }
+            if t2.abs() < 1e-4 * k || (t2 - t2_max).abs() < 1e-4 * k {
+                return None;
+            }
+            let w1 = (x - a * t2) / len1;
+            let n = w1 - a * mu;
+            if n.length() < 1e-2 || n.dot(d).abs() < 1e-2 * n.length() {
+                return None;
+            }
+            want += hg(-w1.dot(d)) / (len1 * n.dot(d).abs()) * (-st * s).exp();
+        }
+        Some((eval32(&prim, "cylinders", &m, o, d, s_max), want))
+    })
+}
+
+/// A (t_1, t_2)-plane: the corner x_2 and edges t̂_2 ω_2, t̂_1 ω_1 (W = 1):
+/// C = ρ(ω_1 · -d) T_cam / |(ω_2 × ω_1)·d| (the plane shade needs no photon
+/// vertex for i = 2, j = 1).
+fn plane_case() -> Case {
+    Box::new(|rng, k| {
+        let (m, st) = medium(k);
+        let o0 = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
+        let (w2, w1) = (unit(rng), unit(rng));
+        let (la, lb) = ((0.3 + rng.uniform() as f64) * k, (0.3 + rng.uniform() as f64) * k);
+        let prim = PlanePrim {
+            o: o0.as_vec3(),
+            e_a: (w2 * la).as_vec3(),
+            e_b: (w1 * lb).as_vec3(),
+            a0: 0.0,
+            len_a: la as f32,
+            len_b: lb as f32,
+            weight: Rgb::ONE,
+            key: KEY,
+        };
+        let (o64, ea, eb) = (prim.o.as_dvec3(), prim.e_a.as_dvec3(), prim.e_b.as_dvec3());
+        let target = o64 + ea * rng.uniform() as f64 + eb * rng.uniform() as f64;
+        let org = target + unit(rng) * (1.0 + 2.0 * rng.uniform() as f64) * k;
+        let (org, d) = (
+            org.as_vec3().as_dvec3(),
+            (target - org).normalize().as_vec3().as_dvec3().normalize(),
+        );
+        let s_max = 10.0 * k;
+        let det = ea.dot(d.cross(eb));
+        if det.abs() < 1e-2 * ea.length() * eb.length() {
+            return None;
+        }
+        let tv = org - o64;
+        let a = tv.dot(d.cross(eb)) / det;
+        let qv = tv.cross(ea);
+        let b = d.dot(qv) / det;
+        let s = eb.dot(qv) / det;
+        if [a, 1.0 - a, b, 1.0 - b].iter().any(|x| x.abs() < 1e-4) {
+            return None;
+        }
+        let mut want = 0.0;
+        if (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b) && s > 0.0 && s < s_max {
+            let (e2, e1) = (ea.normalize(), eb.normalize());
+            want = hg(-e1.dot(d)) / e2.cross(e1).dot(d).abs() * (-st * s).exp();
+        }
+        let set = EstimatorSet::parse("planes", Combine::Mis, 0.1).unwrap();
+        let none: &[Primitive] = &[];
+        let ctx = EvalContext {
+            set: &set,
+            medium: &m,
+            vertices: &[],
+            geometry: none,
+        };
+        let seg = Segment {
+            ray: Ray::new(org.as_vec3(), d.as_vec3()),
+            s_min: 0.0,
+            s_max: s_max as f32,
+            s_enter: 0.0,
+        };
+        let mut rays = 0;
+        let got = plane::intersect(&prim.hot(), &seg.ray, seg.s_min, seg.s_max)
+            .map_or(0.0, |hit| plane::shade(&ctx, &prim, hit, &seg, &mut rays).x as f64);
+        Some((got, want))
+    })
+}
+
+#[test]
+fn disk_cylinder_and_plane_contributions_match_f64() {
+    let cases: [(&str, Case); 3] = [
+        ("disk", disk_case()),
+        ("cylinder", cylinder_case()),
+        ("plane (t_1, t_2)", plane_case()),
+    ];
+    check_cases(cases);
 }
 
 #[test]

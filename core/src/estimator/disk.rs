@@ -50,6 +50,12 @@ pub struct DiskPrim {
 /// The camera-ray distance where `o + s d` crosses the half-disk, if it does
 /// within (s_min, s_max) (NaN otherwise): a ray–plane test, then the
 /// half-plane side and the radius.
+///
+/// Error bound: the crossing's f32 error along the plane is about
+/// ε |o - x_1| / |n · d|; the contribution's relative error is that over
+/// t_1 sin² θ_1 (the direction x / t_1 and the Jacobian's 1/sin² θ). Tested
+/// against f64 within 2e-4 for |n · d|, t_1 / t̂_1 and sin θ_1 of at least 0.1
+/// (`tests/tests/contributions.rs`).
 #[inline]
 pub fn intersect(p: &DiskPrim, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> f32 {
     let dn = d.dot(p.normal);
