@@ -41,9 +41,11 @@ fn offset(xl: impl Fn(f64) -> DVec3, w: DVec3, d: DVec3) -> impl Fn(DVec3) -> DV
 /// Each light plane's Jacobian (in the light's parameters u, v ∈ [0, 1] and
 /// lengths, as the MIS proxies use it) equals |det| of the finite-difference
 /// Jacobian of the map from its integrated dimensions to the merge vertex:
-/// (u, t, s), (v, t, s), (u, v, s), and for the rotated families the mean
-/// over 4096 rotations of the chord map (position along the chord in
-/// [0, 1], t, s).
+/// (u, t, s), (v, t, s), (u, v, s), and for `ua-planes-smis` the mean over
+/// 4096 rotations of the chord map (position along the chord in [0, 1], t,
+/// s); for `ua-planes` and `ua-planes-cmis`, whose family proxy uses
+/// Cauchy's mean chord π A / P, that times the mean over rotations of the
+/// unit-chord map's.
 #[test]
 fn light_plane_jacobians_match_finite_differences() {
     let mut rng = Rng::new(23, 1);
@@ -66,21 +68,26 @@ fn light_plane_jacobians_match_finite_differences() {
         // (u, v, s) with the flight fixed.
         let want_uv = fd_det(move |p: DVec3| c + eu * p.x + ev * p.y + w64 * 0.7 - d64 * p.z, p);
         let n = 4096;
-        let mut sum = 0.0;
+        let (mut sum, mut sum_unit) = (0.0, 0.0);
         for k in 0..n {
             let alpha = (k as f32 + 0.5) / n as f32 * std::f32::consts::PI;
             let (p1, e) = q.chord(xl, alpha);
             let (p1, e) = (p1.as_dvec3(), e.as_dvec3());
             sum += fd_det(offset(move |a| p1 + e * a, w64, d64), p);
+            let e = e.normalize();
+            sum_unit += fd_det(offset(move |a| p1 + e * a, w64, d64), p);
         }
-        let want_ua = sum / n as f64;
+        let want_smis = sum / n as f64;
+        // Cauchy's mean chord π A / P times the mean unit-chord Jacobian.
+        let mean_chord = std::f64::consts::PI * eu.cross(ev).length() / (2.0 * (eu.length() + ev.length()));
+        let want_ua = mean_chord * sum_unit / n as f64;
         for (form, want) in [
             (LightPlane::Ut, want_ut),
             (LightPlane::Vt, want_vt),
             (LightPlane::Uv, want_uv),
             (LightPlane::Ua, want_ua),
             (LightPlane::UaCmis, want_ua),
-            (LightPlane::UaSmis, want_ua),
+            (LightPlane::UaSmis, want_smis),
         ] {
             let got = jacobian(form, &q, xl, w, d) as f64;
             let scale = eu.length() * ev.length().max(1.0);

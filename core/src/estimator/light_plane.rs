@@ -24,12 +24,20 @@
 //! though, with chord lengths that vary with α, not the balance heuristic.
 //! `ua-planes-smis` is the exact balance heuristic over rotations (West et
 //! al. 2020): the proxy of rotation α is L_α(x_l*) J_α, and its mean over α
-//! has a closed form ([`QuadLight::mean_chord_jacobian`]). That mean is
-//! also the proxy of every rotated family in MIS with other estimators, so
-//! in a `--combine mis` set `ua-planes` are weighted among their rotations
-//! as `ua-planes-smis` (`ua-planes-cmis` keep their own weights within the
-//! family; the family's share among the members is the balance heuristic
-//! on that mean).
+//! has a closed form ([`QuadLight::mean_chord_jacobian`]).
+//!
+//! **Rotated families in MIS with other estimators.** A rotated plane's
+//! contribution is C_α w_α M, with w_α its weight within the family (1,
+//! Deng's or the balance heuristic: each averages to one over α) and M =
+//! q / (q + Σ_others r) its family's share, where q may be any deterministic
+//! function of the path: the sum of the expected contributions is then F
+//! for every path. `ua-planes-smis` uses the exact mean ⟨L_α J_α⟩ (the
+//! balance heuristic throughout, at the cost of the closed form, in f64, for
+//! every hit of every member); `ua-planes` and `ua-planes-cmis` use
+//! L̄ (2/π) R with L̄ = π A / P (Cauchy's mean chord of the quad, P its
+//! perimeter), which costs a few multiplications and is within a small
+//! factor of the exact mean away from the light's corners
+//! ([`family_jacobian`]).
 //!
 //! The rotation angle of a photon path is a hash of its light vertex
 //! (position, direction, length: themselves uniform random numbers), so it is
@@ -47,7 +55,7 @@ use super::Build;
 use super::light_vertex::{Emitter, QuadLight};
 use super::mis::{self, PathKey};
 use super::plane::{self, PLANE_MIN_SIN, PlaneHit, PlaneHot};
-use super::{Combine, EvalContext, LightPlane, Segment, Surface, clip_bounds, positive, usable};
+use super::{EvalContext, LightPlane, Segment, Surface, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::math::{INV_PI, PI, safe_sqrt};
 use crate::pt::SHADOW_END_EPS;
@@ -64,17 +72,29 @@ pub fn cmis_jacobian(q: &QuadLight, w: Vec3, d: Vec3) -> f32 {
     2.0 * INV_PI * r
 }
 
+/// The Jacobian in the MIS proxy of the rotated family `form` (see the
+/// module docs): the exact ⟨L_α J_α⟩ for `ua-planes-smis`, else
+/// L̄ (2/π) R with Cauchy's mean chord L̄ = π A / P.
+pub fn family_jacobian(form: LightPlane, q: &QuadLight, xl: Vec3, w: Vec3, d: Vec3) -> f32 {
+    if form == LightPlane::UaSmis {
+        return q.mean_chord_jacobian(xl, w, d);
+    }
+    let area = q.edge_u.cross(q.edge_v).length();
+    let perimeter = 2.0 * (q.edge_u.length() + q.edge_v.length());
+    PI * area / perimeter * cmis_jacobian(q, w, d)
+}
+
 /// The Jacobian of light plane `form` on a path with emitted direction `w`
 /// from the light point `xl`, camera direction `d`, in the measure of the
 /// MIS proxies (the light parameters u, v ∈ [0, 1] and lengths):
 /// |(e_u × ω)·d|, |(e_v × ω)·d|, |(e_u × e_v)·d|, or for the rotated
-/// families ⟨L_α J_α⟩.
+/// families [`family_jacobian`].
 pub fn jacobian(form: LightPlane, q: &QuadLight, xl: Vec3, w: Vec3, d: Vec3) -> f32 {
     match form {
         LightPlane::Ut => q.edge_u.cross(w).dot(d).abs(),
         LightPlane::Vt => q.edge_v.cross(w).dot(d).abs(),
         LightPlane::Uv => q.edge_u.cross(q.edge_v).dot(d).abs(),
-        LightPlane::Ua | LightPlane::UaCmis | LightPlane::UaSmis => q.mean_chord_jacobian(xl, w, d),
+        LightPlane::Ua | LightPlane::UaCmis | LightPlane::UaSmis => family_jacobian(form, q, xl, w, d),
     }
 }
 
@@ -134,12 +154,9 @@ impl Surface for LightPlanePrim {
         // |det| = t̂ |(e × ω)·d| for a chord e, |(e_u × e_v)·d| for the moved quad.
         let denom = match self.form {
             LightPlane::Uv => hit.det.abs(),
-            LightPlane::Ut | LightPlane::Vt => hit.det.abs() / self.t_hat,
-            LightPlane::Ua if !(ctx.set.combine == Combine::Mis && ctx.set.members.len() > 1) => {
-                hit.det.abs() / self.t_hat
-            }
+            LightPlane::Ut | LightPlane::Vt | LightPlane::Ua => hit.det.abs() / self.t_hat,
             LightPlane::UaCmis => self.chord * cmis_jacobian(&self.light, w, d),
-            LightPlane::Ua | LightPlane::UaSmis => self.light.mean_chord_jacobian(xl, w, d),
+            LightPlane::UaSmis => self.light.mean_chord_jacobian(xl, w, d),
         };
         if !(t > 0.0 && denom > 0.0 && ctx.visible(y0, -w, t * (1.0 - SHADOW_END_EPS), rays)) {
             return Rgb::ZERO;
