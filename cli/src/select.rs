@@ -21,6 +21,7 @@
 use psurf_core::Vec3;
 use psurf_core::estimator::light_vertex;
 use psurf_core::estimator::{Combine, EstimatorSet, Kind};
+use psurf_core::light::Light;
 use psurf_core::pt::PathClass;
 use psurf_core::scene::Scene;
 
@@ -84,28 +85,39 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
     let has = |want: fn(&light_vertex::Emitter) -> bool| {
         scene.medium.as_ref().is_some_and(|m| {
             scene.lights.iter().any(|l| {
-                light_vertex::inside(l, m) && light_vertex::Emitter::at(l, Vec3::ZERO).is_some_and(|e| want(&e))
+                let shapes = match l {
+                    Light::Area(a) => a.shapes.len() as u32,
+                    _ => 1,
+                };
+                light_vertex::inside(l, m)
+                    && (0..shapes).any(|i| light_vertex::Emitter::at(l, Vec3::ZERO, i).is_some_and(|e| want(&e)))
             })
         })
     };
     if set.members.iter().any(|k| matches!(k, Kind::LightPlane(_))) && !has(|e| e.quad().is_some()) {
         return Err("needs a quad light wholly inside the medium".to_owned());
     }
-    if set.members.contains(&Kind::UvSurface) && !has(|e| matches!(e, light_vertex::Emitter::Sphere { .. })) {
-        return Err("needs a sphere light wholly inside the medium".to_owned());
+    if set.members.contains(&Kind::UvSurface)
+        && !has(|e| {
+            matches!(
+                e,
+                light_vertex::Emitter::Sphere { .. } | light_vertex::Emitter::Triangle { .. }
+            )
+        })
+    {
+        return Err("needs a sphere or mesh light wholly inside the medium".to_owned());
     }
     if set
         .members
         .iter()
         .any(|k| matches!(k, Kind::LightSphere | Kind::LightCone))
     {
-        // `inside` is false for mesh lights, which these estimators skip.
         let has = scene
             .medium
             .as_ref()
             .is_some_and(|m| scene.lights.iter().any(|l| light_vertex::inside(l, m)));
         if !has {
-            return Err("needs a point, spot, quad or sphere light wholly inside the medium".to_owned());
+            return Err("needs a light wholly inside the medium".to_owned());
         }
     }
     if set.coverage(class, max_bounces).is_empty() {

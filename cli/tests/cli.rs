@@ -738,8 +738,8 @@ fn auto_picks_the_documented_set() {
     );
     assert_ne!(no_medium, TINY);
     std::fs::write(dir.join("clear.json"), &no_medium).unwrap();
-    // A mesh light: the light-vertex estimators do not know which triangle
-    // emitted, so single scattering falls to the path tracer.
+    // A mesh light: the photon vertices record the emitting triangle, so the
+    // light-vertex estimators apply to it as to any area light.
     std::fs::write(
         dir.join("lamp.obj"),
         "v -0.2 1.5 -0.2\nv 0.2 1.5 -0.2\nv 0 1.5 0.2\nf 1 3 2\n",
@@ -769,7 +769,7 @@ fn auto_picks_the_documented_set() {
             "light-spheres+light-cones+planes:1,2",
         ),
         ("tiny.json", &["--paths", "single"], "light-spheres+light-cones"),
-        ("mesh.json", &["--paths", "single"], "pt"),
+        ("mesh.json", &["--paths", "single"], "light-spheres+light-cones"),
         ("clear.json", &[], "pt"),
     ];
     for (scene, extra, want) in cases {
@@ -803,7 +803,7 @@ fn auto_picks_the_documented_set() {
             );
         }
         // The light-vertex estimators apply exactly where auto picks them (a
-        // point, spot, quad or sphere light in the medium, single scattering
+        // light wholly in the medium, single scattering
         // in the class).
         for name in ["light-spheres ", "light-cones "] {
             let line = stdout

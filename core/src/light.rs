@@ -79,6 +79,9 @@ pub struct Emission {
     pub weight: Rgb,
     /// Whether the origin lies on an emitting surface.
     pub on_surface: bool,
+    /// Index of the emitting shape in the area light's `shapes` (0 for
+    /// point and spot lights).
+    pub shape: u32,
 }
 
 /// A light sample for next-event estimation from a point `x`.
@@ -137,6 +140,7 @@ impl Light {
                 normal: Vec3::ZERO,
                 weight: *intensity * (4.0 * PI),
                 on_surface: false,
+                shape: 0,
             }),
             Light::Spot {
                 position,
@@ -150,6 +154,7 @@ impl Light {
                 normal: Vec3::ZERO,
                 weight: *intensity * (2.0 * PI * one_minus_cos_cone),
                 on_surface: false,
+                shape: 0,
             }),
             Light::Area(a) => {
                 let (i, _) = a.distribution.sample(u_pick)?;
@@ -176,6 +181,7 @@ impl Light {
                     normal,
                     weight: a.radiance * (PI * a.area),
                     on_surface: true,
+                    shape: i as u32,
                 })
             }
         }

@@ -63,6 +63,9 @@ pub struct PhotonVertex {
     /// emission in new directions. Scenes have fewer than 65536 lights
     /// (each mesh light is one light).
     pub light: u16,
+    /// Index of the emitting shape within that light (a mesh light's
+    /// triangle), on every vertex of the path.
+    pub shape: u32,
 }
 
 impl PhotonVertex {
@@ -220,6 +223,7 @@ pub fn trace_path<G: SceneGeometry + ?Sized>(
             seg_weight,
             kind,
             light: li as u16,
+            shape: em.shape,
         });
         if last || !t_hat.is_finite() {
             break;

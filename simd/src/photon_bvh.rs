@@ -24,7 +24,7 @@ use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim};
 use psurf_core::estimator::point::PointPrim;
 use psurf_core::estimator::sphere::SpherePrim;
 use psurf_core::estimator::toroid::ToroidPrim;
-use psurf_core::estimator::uv_surface::UvSurfacePrim;
+use psurf_core::estimator::uv_surface::{UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{EvalContext, Primitives, Segment, Surface};
 use psurf_core::geometry::Aabb;
 use psurf_core::math::max_abs;
@@ -328,6 +328,8 @@ pub struct PhotonBvh {
     pub light_planes: PrimBvh<LightPlanePrim>,
     /// Moved sphere lights.
     pub uv_surfaces: PrimBvh<UvSurfacePrim>,
+    /// Moved triangles of mesh lights.
+    pub uv_triangles: PrimBvh<UvTrianglePrim>,
 }
 
 impl<P: Surface> PrimBvh<P> {
@@ -384,6 +386,7 @@ impl PhotonBvh {
             light_cones: PrimBvh::surfaces(prims.light_cones),
             light_planes: PrimBvh::surfaces(prims.light_planes),
             uv_surfaces: PrimBvh::surfaces(prims.uv_surfaces),
+            uv_triangles: PrimBvh::surfaces(prims.uv_triangles),
         }
     }
 
@@ -404,6 +407,7 @@ impl PhotonBvh {
             + self.light_cones.len()
             + self.light_planes.len()
             + self.uv_surfaces.len()
+            + self.uv_triangles.len()
     }
 
     /// Whether there are none.
@@ -470,6 +474,7 @@ impl PhotonBvh {
         l += self.light_cones.radiance(ctx, seg, counters);
         l += self.light_planes.radiance(ctx, seg, counters);
         l += self.uv_surfaces.radiance(ctx, seg, counters);
+        l += self.uv_triangles.radiance(ctx, seg, counters);
         l
     }
 

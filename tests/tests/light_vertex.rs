@@ -80,3 +80,57 @@ fn light_vertex_estimators_at_a_sphere_light() {
     ];
     check("sphere light", &setup, &sets, 71);
 }
+
+/// fog-room lit by a mesh light in the fog: the lower half of an
+/// octahedron (four triangles facing out and down), so the photons' recorded
+/// triangles have four normals. The light-vertex estimators, `uv-surfaces`
+/// (per triangle) and their combinations against the restricted path tracer.
+#[test]
+fn light_vertex_estimators_at_a_mesh_light() {
+    let dir = std::env::temp_dir().join(format!("psurf-mesh-light-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let obj = dir.join("lamp.obj");
+    let (cx, cy, cz, r) = (0.2, 1.5, -0.2, 0.2);
+    std::fs::write(
+        &obj,
+        format!(
+            "v {cx} {} {cz}\nv {} {cy} {cz}\nv {cx} {cy} {}\nv {} {cy} {cz}\nv {cx} {cy} {}\nf 1 2 3\nf 1 3 4\nf 1 4 5\nf 1 5 2\n",
+            cy - r,
+            cx + r,
+            cz + r,
+            cx - r,
+            cz - r
+        ),
+    )
+    .unwrap();
+    let setup = Setup {
+        scene: small_with("fog-room", "[16, 16]", |t| {
+            let start = t
+                .find(
+                    r#"{
+      "type": "quad",
+      "corner": [-0.25, 1.98, -0.25]"#,
+                )
+                .expect("the light");
+            let end = start + t[start..].find('}').unwrap() + 1;
+            format!(
+                r#"{}{{"type": "mesh", "file": {:?}, "radiance": 8}}{}"#,
+                &t[..start],
+                obj.to_str().unwrap(),
+                &t[end..]
+            )
+        }),
+        photons: 300,
+        spp: 2,
+        passes: 32,
+        reference_spp: 64,
+    };
+    let sets = [
+        ("light-spheres", Combine::Mis),
+        ("light-cones", Combine::Mis),
+        ("uv-surfaces", Combine::Mis),
+        ("uv-surfaces+light-spheres+light-cones", Combine::Mis),
+    ];
+    check("mesh light", &setup, &sets, 73);
+    let _ = std::fs::remove_dir_all(&dir);
+}

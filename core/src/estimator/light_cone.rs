@@ -93,7 +93,7 @@ impl Surface for LightConePrim {
 }
 
 /// The cone of one photon path at its light, if the light is inside the
-/// medium (and not a mesh) and single scattering is in `coverage`.
+/// medium and single scattering is in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightConePrim>) {
     let (medium, inv_n) = (b.medium, b.inv_n);
     let Some((xl, emitter)) = super::light_vertex::light_vertex(b) else {

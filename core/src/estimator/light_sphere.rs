@@ -16,7 +16,7 @@
 //! not depend on the integrated direction, so only lights inside the medium
 //! (or in unbounded media) get spheres: there the flight starts at the light
 //! in every direction and its density is the free-flight pdf. Lights outside
-//! a medium box, and mesh lights, are left to the other estimators.
+//! a medium box are left to the other estimators.
 
 use super::Build;
 use super::light_vertex::Emitter;
@@ -89,7 +89,7 @@ impl Surface for LightSpherePrim {
 }
 
 /// The sphere of one photon path about its light, if the light is inside
-/// the medium (and not a mesh) and single scattering is in `coverage`.
+/// the medium and single scattering is in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
     let (medium, inv_n) = (b.medium, b.inv_n);
     let Some((xl, emitter)) = super::light_vertex::light_vertex(b) else {

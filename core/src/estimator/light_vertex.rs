@@ -1,6 +1,10 @@
-//! What the light-vertex estimators (`light-spheres`, `light-cones`) need of
-//! the light a photon path starts at: the density with which it samples an
-//! emitted direction, and the axis its cones turn about.
+//! What the light-vertex estimators (`light-spheres`, `light-cones`, the
+//! quad-light planes, `uv-surfaces`) need of the light a photon path starts
+//! at: the density with which it samples an emitted direction, the axis its
+//! cones turn about, and the shape it was emitted from (photon vertices
+//! record the emitting shape of an area light, so every area light works,
+//! meshes included: a mesh light picks a triangle in proportion to its area,
+//! then a uniform point on it and a cosine direction about its normal).
 //!
 //! Every light samples its emission in proportion to what it emits (uniform
 //! for point lights, uniform in the cone for spots, cosine-weighted for area
@@ -45,6 +49,13 @@ pub enum Emitter {
     /// A point on a diffuse quad light (the light-plane estimators move it
     /// over the quad).
     Quad(QuadLight),
+    /// A point on a diffuse triangle (of a mesh light).
+    Triangle {
+        /// The triangle's corners.
+        p: [Vec3; 3],
+        /// Unit normal of the emitting side.
+        normal: Vec3,
+    },
 }
 
 /// A quad light's parallelogram `corner + u edge_u + v edge_v`, u, v ∈ [0, 1],
@@ -198,9 +209,10 @@ impl QuadLight {
 }
 
 impl Emitter {
-    /// The emitter of `light` at the photon's origin `pos`; `None` for mesh
-    /// lights (which triangle emitted is not recorded).
-    pub fn at(light: &Light, pos: Vec3) -> Option<Emitter> {
+    /// The emitter of `light` at the photon's origin `pos` on its shape
+    /// `shape` (the photon vertex records both); `None` for a shape index out
+    /// of range.
+    pub fn at(light: &Light, pos: Vec3, shape: u32) -> Option<Emitter> {
         match light {
             Light::Point { .. } => Some(Emitter::Point),
             Light::Spot {
@@ -211,16 +223,17 @@ impl Emitter {
                 axis: *direction,
                 one_minus_cos: *one_minus_cos_cone,
             }),
-            Light::Area(a) => match a.shapes.as_slice() {
-                [Shape::Quad { corner, edge_u, edge_v }] => {
-                    Some(Emitter::Quad(QuadLight::new(*corner, *edge_u, *edge_v)))
-                }
-                [Shape::Sphere { center, radius }] => Some(Emitter::Sphere {
-                    center: *center,
-                    radius: *radius,
-                    normal: (pos - *center).normalize(),
+            Light::Area(a) => match *a.shapes.get(shape as usize)? {
+                Shape::Quad { corner, edge_u, edge_v } => Some(Emitter::Quad(QuadLight::new(corner, edge_u, edge_v))),
+                Shape::Sphere { center, radius } => Some(Emitter::Sphere {
+                    center,
+                    radius,
+                    normal: (pos - center).normalize(),
                 }),
-                _ => None,
+                Shape::Triangle { p } => Some(Emitter::Triangle {
+                    p,
+                    normal: (p[1] - p[0]).cross(p[2] - p[0]).normalize(),
+                }),
             },
         }
     }
@@ -238,7 +251,9 @@ impl Emitter {
                     0.0
                 }
             }
-            Emitter::Sphere { normal, .. } | Emitter::Quad(QuadLight { normal, .. }) => normal.dot(w).max(0.0) * INV_PI,
+            Emitter::Sphere { normal, .. }
+            | Emitter::Quad(QuadLight { normal, .. })
+            | Emitter::Triangle { normal, .. } => normal.dot(w).max(0.0) * INV_PI,
         }
     }
 
@@ -258,7 +273,9 @@ impl Emitter {
         match *self {
             Emitter::Point => POINT_AXIS,
             Emitter::Spot { axis, .. } => axis,
-            Emitter::Sphere { normal, .. } | Emitter::Quad(QuadLight { normal, .. }) => normal,
+            Emitter::Sphere { normal, .. }
+            | Emitter::Quad(QuadLight { normal, .. })
+            | Emitter::Triangle { normal, .. } => normal,
         }
     }
 }
@@ -269,20 +286,19 @@ impl Emitter {
 pub fn inside(light: &Light, medium: &Medium) -> bool {
     match light {
         Light::Point { position, .. } | Light::Spot { position, .. } => medium.contains(*position),
-        Light::Area(a) => match a.shapes.as_slice() {
-            [Shape::Quad { corner, edge_u, edge_v }] => [
-                *corner,
-                *corner + *edge_u,
-                *corner + *edge_v,
-                *corner + *edge_u + *edge_v,
-            ]
-            .iter()
-            .all(|p| medium.contains(*p)),
-            [Shape::Sphere { center, radius }] => [Vec3::X, Vec3::Y, Vec3::Z]
+        // The medium is a box (or everything): convex, so a shape lies in it
+        // when its corners (a sphere's extreme points) do.
+        Light::Area(a) => a.shapes.iter().all(|shape| match *shape {
+            Shape::Quad { corner, edge_u, edge_v } => {
+                [corner, corner + edge_u, corner + edge_v, corner + edge_u + edge_v]
+                    .iter()
+                    .all(|p| medium.contains(*p))
+            }
+            Shape::Triangle { p } => p.iter().all(|p| medium.contains(*p)),
+            Shape::Sphere { center, radius } => [Vec3::X, Vec3::Y, Vec3::Z]
                 .iter()
-                .all(|a| medium.contains(*center + *a * *radius) && medium.contains(*center - *a * *radius)),
-            _ => false,
-        },
+                .all(|a| medium.contains(center + *a * radius) && medium.contains(center - *a * radius)),
+        }),
     }
 }
 
@@ -296,7 +312,7 @@ pub(super) fn light_vertex<'a>(b: &super::Build<'a>) -> Option<(&'a PhotonVertex
     }
     let xl = b.path.first().filter(|v| v.kind == VertexKind::Light)?;
     let light = b.lights.get(xl.light as usize)?;
-    let emitter = Emitter::at(light, xl.pos)?;
+    let emitter = Emitter::at(light, xl.pos, xl.shape)?;
     (xl.t_enter == 0.0 && inside(light, b.medium)).then_some((xl, emitter))
 }
 

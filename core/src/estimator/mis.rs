@@ -255,6 +255,12 @@ impl Kind {
                 Some(super::light_vertex::Emitter::Sphere { radius, normal, .. }) => {
                     (radius * radius * normal.dot(z.d).abs(), [Emission, Unit])
                 }
+                // A mesh light's triangle: the point integrated over it (density
+                // 1/A_i given the triangle), the direction's density the tracer's.
+                Some(super::light_vertex::Emitter::Triangle { p, normal }) => {
+                    let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
+                    (area * normal.dot(z.d).abs(), [Unit, Unit])
+                }
                 _ => (0.0, [Emission, Unit]),
             },
             // Beams and points have no proxy (they are never combined);

@@ -634,6 +634,9 @@ pub struct Primitives {
     /// Moved sphere lights.
     #[cfg(feature = "uv-surfaces")]
     pub uv_surfaces: Vec<uv_surface::UvSurfacePrim>,
+    /// Moved triangles of mesh lights.
+    #[cfg(feature = "uv-surfaces")]
+    pub uv_triangles: Vec<uv_surface::UvTrianglePrim>,
 }
 
 impl Primitives {
@@ -690,7 +693,7 @@ impl Primitives {
         }
         #[cfg(feature = "uv-surfaces")]
         {
-            n += self.uv_surfaces.len();
+            n += self.uv_surfaces.len() + self.uv_triangles.len();
         }
         n
     }
@@ -749,6 +752,7 @@ impl Primitives {
         #[cfg(feature = "uv-surfaces")]
         {
             n += self.uv_surfaces.len() * core::mem::size_of::<uv_surface::UvSurfacePrim>();
+            n += self.uv_triangles.len() * core::mem::size_of::<uv_surface::UvTrianglePrim>();
         }
         n
     }
@@ -812,7 +816,7 @@ pub fn build_primitives(
                 #[cfg(feature = "light-planes")]
                 Kind::LightPlane(p) => light_plane::build(&b, p, &mut prims.light_planes),
                 #[cfg(feature = "uv-surfaces")]
-                Kind::UvSurface => uv_surface::build(&b, &mut prims.uv_surfaces),
+                Kind::UvSurface => uv_surface::build(&b, &mut prims.uv_surfaces, &mut prims.uv_triangles),
                 // Members whose family is compiled out are refused by
                 // `EstimatorSet::parse`.
                 #[allow(unreachable_patterns)]
@@ -928,6 +932,7 @@ pub fn radiance_all<G: SceneGeometry + ?Sized>(
     #[cfg(feature = "uv-surfaces")]
     {
         l += eval_each(ctx, &prims.uv_surfaces, seg, rays);
+        l += eval_each(ctx, &prims.uv_triangles, seg, rays);
     }
     let _ = (ctx, seg, &rays);
     l

@@ -16,19 +16,32 @@
 //! ```
 //!
 //! from L_e cos θ* / (P_L p(ω) p(t̂) |n*·d|) with p(ω) = 1/(4π) and
-//! β_l⁺ = π A L_e / P_L. One shadow ray y_0* → x_l*. Silhouettes of the
-//! moved sphere (|n* · d| → 0) are singular; `light-spheres` and
-//! `light-cones` cover them by MIS. Quad lights have `uv-planes` (the same
-//! estimator with the cosine density of a planar light); mesh lights would
-//! need the emitting triangle recorded with the photon (a mixture density
-//! over the mesh otherwise) and are left to the other estimators.
+//! β_l⁺ = π A L_e / P_L (A the light's whole area; a light of several
+//! spheres picks one with probability A_i / A, which the 1/A_i of W
+//! accounts for: R is the photon's sphere's). One shadow ray y_0* → x_l*.
+//! Silhouettes of the moved sphere (|n* · d| → 0) are singular;
+//! `light-spheres` and `light-cones` cover them by MIS.
+//!
+//! **Mesh lights: per-triangle integration.** Over a mesh the marginal
+//! density of ω is a mixture of the triangles' cosine lobes, which depends on
+//! the whole mesh. Instead the photon's own triangle is kept (photon vertices
+//! record it; chosen with probability A_i / A) and the point is integrated
+//! over that triangle only: there ω's density is the triangle's own cos/π,
+//! whatever the point, and
+//!
+//! ```text
+//! C = W ρ(ω · -d) T_cam(s) / |n_i · d|,   W = β_l⁺ [T/p](t̂) σ_s / (A_i N),
+//! ```
+//!
+//! the (u, v)-plane of that triangle (`UvTrianglePrim`). Quad lights have
+//! `uv-planes`, the same estimator.
 
 use super::Build;
 use super::light_vertex::Emitter;
 use super::mis::{self, PathKey};
 use super::sphere::{SPHERE_MIN_COS, intersect};
 use super::{EvalContext, Segment, Surface, clip_bounds, positive, roots, usable};
-use crate::geometry::Aabb;
+use crate::geometry::{Aabb, Shape};
 use crate::math::PI;
 use crate::pt::SHADOW_END_EPS;
 use crate::scene::SceneGeometry;
@@ -105,12 +118,102 @@ impl Surface for UvSurfacePrim {
     }
 }
 
-/// The moved light of one photon path, if it starts on a sphere light
-/// inside the medium and single scattering is in `coverage`.
-pub(super) fn build(b: &Build<'_>, out: &mut Vec<UvSurfacePrim>) {
+/// A triangle of a mesh light moved by a photon's first flight.
+#[derive(Clone, Copy, Debug)]
+pub struct UvTrianglePrim {
+    /// The moved triangle's corners.
+    pub p: [Vec3; 3],
+    /// Its unit normal (the emitting side).
+    pub normal: Vec3,
+    /// The emitted direction ω.
+    pub dir: Vec3,
+    /// The sampled first flight t̂.
+    pub t_hat: f32,
+    /// Ray-independent weight W.
+    pub weight: Rgb,
+    /// Bounds (clipped to the medium box).
+    pub bbox: Aabb,
+    /// The photon path it was built from.
+    pub key: PathKey,
+}
+
+impl Surface for UvTrianglePrim {
+    type Hit = f32;
+    type Hits = [Option<f32>; 1];
+
+    fn bounds(&self) -> Aabb {
+        self.bbox
+    }
+
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<f32>; 1] {
+        [Shape::Triangle { p: self.p }
+            .intersect(&seg.ray, seg.s_min, seg.s_max)
+            .map(|h| h.t)]
+    }
+
+    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
+        let d = seg.ray.d;
+        let y0 = seg.ray.at(s);
+        let w = self.dir;
+        let jac = self.normal.dot(d).abs();
+        if !(jac > SPHERE_MIN_COS && ctx.visible(y0, -w, self.t_hat * (1.0 - SHADOW_END_EPS), rays)) {
+            return Rgb::ZERO;
+        }
+        let c = self.weight * (ctx.medium.phase.eval(w, -d) / jac) * ctx.camera_transmittance(seg, s);
+        let off = w * self.t_hat;
+        let emitter = Emitter::Triangle {
+            p: self.p.map(|p| p - off),
+            normal: self.normal,
+        };
+        let t = self.t_hat;
+        mis::weighted(ctx, self.key, c, y0, d, |z| {
+            z.set_last(w, t);
+            z.set_emitter(&emitter, w);
+        })
+    }
+}
+
+/// The moved triangle of one photon path emitted from a mesh light's
+/// triangle `p` with normal `normal`.
+fn build_triangle(
+    b: &Build<'_>,
+    xl: &crate::photon::PhotonVertex,
+    p: [Vec3; 3],
+    normal: Vec3,
+    out: &mut Vec<UvTrianglePrim>,
+) {
     let (medium, inv_n) = (b.medium, b.inv_n);
-    let Some((xl, Emitter::Sphere { center, radius, .. })) = super::light_vertex::light_vertex(b) else {
+    let (w, t_hat) = (xl.dir, xl.t_hat);
+    let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
+    let weight = xl.beta * xl.seg_weight * medium.sigma_s * (inv_n / area);
+    if !(positive(t_hat) && positive(area) && usable(weight) && normal.dot(w) > 0.0) {
         return;
+    }
+    let p = p.map(|p| p + w * t_hat);
+    let bbox = Aabb::new(p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2]));
+    let Some(bbox) = clip_bounds(bbox, medium) else {
+        return;
+    };
+    out.push(UvTrianglePrim {
+        p,
+        normal,
+        dir: w,
+        t_hat,
+        weight,
+        bbox,
+        key: b.key(1),
+    });
+}
+
+/// The moved light of one photon path, if it starts on a sphere light or a
+/// mesh light inside the medium and single scattering is in `coverage`.
+pub(super) fn build(b: &Build<'_>, out: &mut Vec<UvSurfacePrim>, triangles: &mut Vec<UvTrianglePrim>) {
+    let (medium, inv_n) = (b.medium, b.inv_n);
+    let (xl, center, radius) = match super::light_vertex::light_vertex(b) {
+        Some((xl, Emitter::Sphere { center, radius, .. })) => (xl, center, radius),
+        Some((xl, Emitter::Triangle { p, normal })) => return build_triangle(b, xl, p, normal, triangles),
+        _ => return,
     };
     let (w, t_hat) = (xl.dir, xl.t_hat);
     let weight = xl.beta * xl.seg_weight * medium.sigma_s * (inv_n / (PI * radius * radius));
