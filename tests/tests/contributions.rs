@@ -1,5 +1,6 @@
-//! Whole contributions of the sphere and cone kernels, at medium vertices and
-//! at lights, of the quad-light planes and of uv-surfaces, in f32 (the kernels' `Surface::eval`) against the same
+//! Whole contributions of the sphere, cone, disk and cylinder kernels, the
+//! (t_1, t_2)-plane, the light spheres and cones, the quad-light planes,
+//! uv-surfaces, and the biased beams and points, in f32 (the kernels' `Surface::eval`) against the same
 //! formulas evaluated in f64 from the primitive's fields with textbook
 //! quadratics: C = W · [factors] ρ(ω* · -d) T_cam(s*) / J summed over the
 //! roots. Random configurations at unit size and scaled by 2^-14 and 2^17
@@ -13,6 +14,7 @@
 
 use glam::DVec3;
 use psurf_core::estimator::LightPlane;
+use psurf_core::estimator::beam::BeamPrim;
 use psurf_core::estimator::cone::ConePrim;
 use psurf_core::estimator::cylinder::CylinderPrim;
 use psurf_core::estimator::disk::DiskPrim;
@@ -23,6 +25,7 @@ use psurf_core::estimator::light_vertex::{Emitter, QuadLight};
 use psurf_core::estimator::mis::PathKey;
 use psurf_core::estimator::plane::{self, PlanePrim};
 use psurf_core::estimator::plane::{PLANE_MIN_SIN, PlaneHot};
+use psurf_core::estimator::point::PointPrim;
 use psurf_core::estimator::sphere::SpherePrim;
 use psurf_core::estimator::uv_surface::UvSurfacePrim;
 use psurf_core::estimator::{Combine, EstimatorSet, EvalContext, Segment, Surface};
@@ -654,12 +657,119 @@ fn plane_case() -> Case {
     })
 }
 
+/// A beam p0 + v ω, v ∈ [0, len], with a 1D kernel of radius r (W = 1):
+/// C = ρ(ω · -d) T_cam(s) / sin θ where the lines pass within r, at the
+/// closest approach; configurations within 1e-3 of the kernel's or the
+/// beam's ends, or with sin θ < 1e-2, are skipped.
+fn beam_case() -> Case {
+    Box::new(|rng, k| {
+        let (m, st) = medium(k);
+        let p0 = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
+        let w = unit(rng);
+        let len = (0.5 + rng.uniform() as f64) * k;
+        let radius = 0.1 * k;
+        let prim = BeamPrim {
+            p0: p0.as_vec3(),
+            dir: w.as_vec3(),
+            len: len as f32,
+            radius: radius as f32,
+            weight: Rgb::ONE,
+        };
+        let (p0, w, len, r) = (
+            prim.p0.as_dvec3(),
+            prim.dir.as_dvec3().normalize(),
+            prim.len as f64,
+            prim.radius as f64,
+        );
+        let target = p0 + w * len * rng.uniform() as f64 + unit(rng) * r * 1.2 * rng.uniform() as f64;
+        let o = target + unit(rng) * (1.0 + 2.0 * rng.uniform() as f64) * k;
+        let (o, d) = (
+            o.as_vec3().as_dvec3(),
+            (target - o).normalize().as_vec3().as_dvec3().normalize(),
+        );
+        let s_max = 10.0 * k;
+        let (cos, sin2) = (d.dot(w), d.cross(w).length_squared());
+        if sin2 < 1e-4 {
+            return None;
+        }
+        let w0 = o - p0;
+        let s = (cos * w.dot(w0) - d.dot(w0)) / sin2;
+        let v = (w.dot(w0) - cos * d.dot(w0)) / sin2;
+        let sep = (w0 + d * s - w * v).length();
+        if (sep - r).abs() < 1e-3 * r || v.abs() < 1e-3 * len || (v - len).abs() < 1e-3 * len {
+            return None;
+        }
+        let want = if v >= 0.0 && v <= len && s > 0.0 && s < s_max && sep <= r {
+            hg(-w.dot(d)) / sin2.sqrt() * (-st * s).exp()
+        } else {
+            0.0
+        };
+        let seg = Segment {
+            ray: Ray::new(o.as_vec3(), d.as_vec3()),
+            s_min: 0.0,
+            s_max: s_max as f32,
+            s_enter: 0.0,
+        };
+        Some((prim.eval(&m, &seg).x as f64, want))
+    })
+}
+
+/// A point with a 3D box kernel of radius r (W = 1): C = ρ(ω_in · -d)
+/// ∫ T_cam over the chord of the ball; rays within 1e-3 r of the ball's
+/// silhouette are skipped.
+fn point_case() -> Case {
+    Box::new(|rng, k| {
+        let (m, st) = medium(k);
+        let (c, _, o, _) = sphere_and_ray(rng, k);
+        let w = unit(rng);
+        let radius = 0.2 * k;
+        let prim = PointPrim {
+            pos: c.as_vec3(),
+            dir_in: w.as_vec3(),
+            radius: radius as f32,
+            weight: Rgb::ONE,
+        };
+        let (c, w, r) = (
+            prim.pos.as_dvec3(),
+            prim.dir_in.as_dvec3().normalize(),
+            prim.radius as f64,
+        );
+        let target = c + unit(rng) * r * 1.1 * rng.uniform() as f64;
+        let (o, d) = (
+            o.as_vec3().as_dvec3(),
+            (target - o).normalize().as_vec3().as_dvec3().normalize(),
+        );
+        let v = c - o;
+        let sm = v.dot(d);
+        let h = (v - d * sm).length();
+        if (h - r).abs() < 1e-3 * r {
+            return None;
+        }
+        let want = if h < r {
+            let half = (r * r - h * h).sqrt();
+            let (sa, sb) = ((sm - half).max(0.0), sm + half);
+            hg(-w.dot(d)) * ((-st * sa).exp() - (-st * sb).exp()) / st
+        } else {
+            0.0
+        };
+        let seg = Segment {
+            ray: Ray::new(o.as_vec3(), d.as_vec3()),
+            s_min: 0.0,
+            s_max: (100.0 * k) as f32,
+            s_enter: 0.0,
+        };
+        Some((prim.eval(&m, &seg).x as f64, want))
+    })
+}
+
 #[test]
-fn disk_cylinder_and_plane_contributions_match_f64() {
-    let cases: [(&str, Case); 3] = [
+fn disk_cylinder_plane_beam_and_point_contributions_match_f64() {
+    let cases: [(&str, Case); 5] = [
         ("disk", disk_case()),
         ("cylinder", cylinder_case()),
         ("plane (t_1, t_2)", plane_case()),
+        ("beam", beam_case()),
+        ("point", point_case()),
     ];
     check_cases(cases);
 }
