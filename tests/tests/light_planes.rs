@@ -231,3 +231,42 @@ fn light_plane_combinations_beat_their_members() {
         );
     }
 }
+
+/// uv-surfaces' Jacobian |n* · d| (in the area measure of the light): the
+/// finite-difference Jacobian of (θ, φ, s) ↦ x_l(θ, φ) + t̂ ω - (o + s d)
+/// on a sphere light, divided by the area element R² sin θ, and of
+/// (a, b, s) on a triangle, divided by twice its area.
+#[test]
+fn uv_surface_jacobian_matches_finite_differences() {
+    let mut rng = Rng::new(31, 4);
+    for case in 0..40 {
+        let c = (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0 - 1.0).as_dvec3();
+        let r = 0.2 + rng.uniform() as f64;
+        let (w, d) = (
+            uniform_sphere(rng.uniform2()).as_dvec3(),
+            uniform_sphere(rng.uniform2()).as_dvec3(),
+        );
+        let t = 0.7;
+        let (th, ph) = (0.2 + 2.7 * rng.uniform() as f64, 6.28 * rng.uniform() as f64);
+        let x = move |p: DVec3| {
+            let n = DVec3::new(p.x.sin() * p.y.cos(), p.x.sin() * p.y.sin(), p.x.cos());
+            c + n * r + w * t - d * p.z
+        };
+        let n = DVec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos());
+        let want = fd_det(x, DVec3::new(th, ph, 0.5)) / (r * r * th.sin());
+        let got = n.dot(d).abs();
+        assert!(
+            (got - want).abs() < 1e-5 * (1.0 + want),
+            "case {case} (sphere): |n·d| {got}, finite differences {want}"
+        );
+        let p = [0, 1, 2].map(|_| (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0 - 1.0).as_dvec3());
+        let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+        let tri = move |q: DVec3| p[0] + e1 * q.x + e2 * q.y + w * t - d * q.z;
+        let want = fd_det(tri, DVec3::new(0.2, 0.3, 0.5)) / e1.cross(e2).length();
+        let got = e1.cross(e2).normalize().dot(d).abs();
+        assert!(
+            (got - want).abs() < 1e-5 * (1.0 + want),
+            "case {case} (triangle): |n·d| {got}, finite differences {want}"
+        );
+    }
+}
