@@ -247,7 +247,10 @@ fn uv_surface_jacobian_matches_finite_differences() {
             uniform_sphere(rng.uniform2()).as_dvec3(),
         );
         let t = 0.7;
-        let (th, ph) = (0.2 + 2.7 * rng.uniform() as f64, 6.28 * rng.uniform() as f64);
+        let (th, ph) = (
+            0.2 + 2.7 * rng.uniform() as f64,
+            std::f64::consts::TAU * rng.uniform() as f64,
+        );
         let x = move |p: DVec3| {
             let n = DVec3::new(p.x.sin() * p.y.cos(), p.x.sin() * p.y.sin(), p.x.cos());
             c + n * r + w * t - d * p.z
