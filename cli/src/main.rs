@@ -373,6 +373,7 @@ fn pt_config(t: &Transport) -> Result<PtConfig, Failure> {
         filter: if t.min_bounces > 1 {
             PathFilter {
                 all_medium: LengthSet::range(t.min_bounces, t.max_bounces),
+                surface_first: LengthSet::EMPTY,
                 other: false,
             }
         } else {
@@ -784,7 +785,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 stop: Some(stop_flag()),
             };
             let memory = check_memory(&loaded, &settings, memory_limit(&transport)?)?;
-            let planned = coverage(&settings);
+            let planned = coverage(&settings).union(psurf::render::surface_coverage(&settings));
             let bar = progress_bar(budget)?;
             // The report is created now and gets one line per pass, appended
             // and flushed as each pass ends, so an interrupted render keeps it.
@@ -880,8 +881,16 @@ fn print_summary(
                     .collect();
                 if r.is_empty() { "none".to_owned() } else { r.join(", ") }
             };
+            let surface = if stats.surface_coverage.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " and paths through a surface bounce (before their last medium vertex) with {}",
+                    runs(stats.surface_coverage)
+                )
+            };
             println!(
-                "split:      estimators compute all-medium paths with {} scattering vertices; {}",
+                "split:      estimators compute all-medium paths with {} scattering vertices{surface}; {}",
                 runs(stats.coverage),
                 if *only {
                     "the rest is left out (--only)".to_owned()
@@ -889,7 +898,7 @@ fn print_summary(
                     format!("pt computes the rest of `{}`", class.name())
                 }
             );
-            if stats.coverage.is_empty() && !planned.is_empty() {
+            if stats.coverage.is_empty() && stats.surface_coverage.is_empty() && !planned.is_empty() {
                 println!("            (no photon pass: the scene has no scattering medium)");
             }
         }

@@ -14,7 +14,7 @@ use crate::scene_file::LoadedScene;
 use psurf_core::Rgb;
 use psurf_core::estimator::{EstimatorSet, EvalContext, Segment, build_primitives};
 use psurf_core::geometry::Ray;
-use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path};
+use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path_with};
 use psurf_core::pt::{LengthSet, PathFilter, PathTracer, PtConfig};
 use psurf_core::rng::{Rng, mix64};
 use psurf_core::scene::SceneGeometry;
@@ -146,6 +146,8 @@ pub struct RenderStats {
     pub setup: Duration,
     /// The all-medium path lengths the estimators computed.
     pub coverage: LengthSet,
+    /// The lengths of the paths through a surface vertex they compute.
+    pub surface_coverage: LengthSet,
     /// Whether the render stopped early on request.
     pub interrupted: bool,
     /// The relMSE the image's own noise is expected to give against the
@@ -165,6 +167,17 @@ pub fn coverage(settings: &RenderSettings) -> LengthSet {
         Method::Photons { set, .. } => set
             .coverage(settings.pt.class, settings.pt.max_bounces)
             .intersect(settings.pt.filter.all_medium),
+    }
+}
+
+/// The lengths of the paths through a surface vertex (see
+/// [`psurf_core::pt::PathFilter::surface_first`]) the method computes.
+pub fn surface_coverage(settings: &RenderSettings) -> LengthSet {
+    match &settings.method {
+        Method::Pt => LengthSet::EMPTY,
+        Method::Photons { set, .. } => set
+            .surface_coverage(settings.pt.class, settings.pt.max_bounces)
+            .intersect(settings.pt.filter.surface_first),
     }
 }
 
@@ -200,7 +213,8 @@ pub fn estimate_memory(loaded: &LoadedScene, settings: &RenderSettings) -> u64 {
         return images;
     };
     let cov = coverage(settings);
-    if cov.is_empty() {
+    let surface = surface_coverage(settings);
+    if cov.is_empty() && surface.is_empty() {
         return images;
     }
     let prims = scene.primitives();
@@ -208,6 +222,7 @@ pub fn estimate_memory(loaded: &LoadedScene, settings: &RenderSettings) -> u64 {
     let cfg = PhotonConfig {
         max_vertices: settings.pt.max_bounces,
         virtual_depth: set.virtual_depth(),
+        surface_bounces: !surface.is_empty(),
     };
     let n = photons.min(PILOT_PATHS);
     let rays = AtomicU64::new(0);
@@ -215,6 +230,7 @@ pub fn estimate_memory(loaded: &LoadedScene, settings: &RenderSettings) -> u64 {
     let built = build_primitives(set, &paths, &scene.lights, medium, cov);
     let per_path = (paths.vertices.len() * core::mem::size_of::<psurf_core::photon::PhotonVertex>()
         + paths.starts.len() * 4
+        + paths.bounces.len() * core::mem::size_of::<psurf_core::photon::Bounce>()
         + 2 * built.bytes()) as f64
         + (built.len() as u64 * BVH_BYTES_PER_PRIM) as f64;
     images + (per_path / n.max(1) as f64 * photons as f64 * MEMORY_MARGIN) as u64
@@ -360,11 +376,12 @@ fn trace_photons(
         .map(|c| {
             let mut out = PhotonPaths::new();
             let mut buf = Vec::new();
+            let mut bounce = None;
             let mut local_rays = 0;
             for p in c * CHUNK..((c + 1) * CHUNK).min(n) {
                 let mut rng = photon_rng(seed, pass, p as u64);
-                trace_path(&scene.scene, bvh, cfg, &mut rng, &mut buf, &mut local_rays);
-                out.push_path(&buf);
+                trace_path_with(&scene.scene, bvh, cfg, &mut rng, &mut buf, &mut bounce, &mut local_rays);
+                out.push_path_with(&buf, bounce);
             }
             rays.fetch_add(local_rays, Ordering::Relaxed);
             out
@@ -395,6 +412,7 @@ fn render_in_pool(
     let mut stats = RenderStats {
         setup: t_setup.elapsed(),
         coverage: coverage(settings),
+        surface_coverage: surface_coverage(settings),
         ..RenderStats::default()
     };
     let (set, photons, only) = match &settings.method {
@@ -403,14 +421,20 @@ fn render_in_pool(
     };
     // The photon pass is needed only if the set computes some path of the class in this medium.
     let medium = scene.medium.as_ref().filter(|m| m.sigma_t.max_element() > 0.0);
-    let active_set = set.filter(|_| !stats.coverage.is_empty() && medium.is_some() && photons > 0);
+    let covers = !stats.coverage.is_empty() || !stats.surface_coverage.is_empty();
+    let active_set = set.filter(|_| covers && medium.is_some() && photons > 0);
     if active_set.is_none() {
         stats.coverage = LengthSet::EMPTY;
+        stats.surface_coverage = LengthSet::EMPTY;
     }
     let mut pt_cfg = settings.pt;
-    if !stats.coverage.is_empty() {
+    if active_set.is_some() {
         pt_cfg.filter = PathFilter {
             all_medium: stats.coverage.complement().intersect(settings.pt.filter.all_medium),
+            surface_first: stats
+                .surface_coverage
+                .complement()
+                .intersect(settings.pt.filter.surface_first),
             other: settings.pt.filter.other,
         };
     }
@@ -419,6 +443,7 @@ fn render_in_pool(
     let photon_cfg = PhotonConfig {
         max_vertices: settings.pt.max_bounces,
         virtual_depth: active_set.map_or(0, EstimatorSet::virtual_depth),
+        surface_bounces: !stats.surface_coverage.is_empty(),
     };
 
     let cam = &scene.camera;

@@ -6,7 +6,9 @@
 //! `light-cones` compute single scattering from point, spot, quad and sphere
 //! lights wholly inside the medium, and the light planes (`ut-planes`,
 //! `vt-planes`, `uv-planes`, the rotated `ua-planes*`) from quad lights
-//! wholly inside it, and `uv-surfaces` from sphere lights wholly inside it. The
+//! wholly inside it, `uv-surfaces` from sphere and mesh lights wholly inside
+//! it, and `surface-spheres` and `surface-cones` the paths through a photon's
+//! first diffuse bounce, in the `all` class. The
 //! biased baselines (beams, points) apply but are never picked. `auto` is
 //! the MIS combination of `light-spheres` and `light-cones` (each covers the
 //! other's singular configurations), where such a light is inside the
@@ -26,7 +28,7 @@ use psurf_core::pt::PathClass;
 use psurf_core::scene::Scene;
 
 /// Every estimator `psurf estimators` lists, in order, with a description.
-pub const CATALOGUE: [(&str, &str); 24] = [
+pub const CATALOGUE: [(&str, &str); 27] = [
     ("light-spheres", "photon spheres at lights (single scattering)"),
     ("light-cones", "photon cones at lights (single scattering)"),
     ("ut-planes", "(u,t)-planes at quad lights (single scattering)"),
@@ -44,8 +46,17 @@ pub const CATALOGUE: [(&str, &str); 24] = [
     ("ut-planes+vt-planes+uv-planes", "the three quad-light planes, MIS"),
     (
         "uv-surfaces",
-        "sphere lights moved by the first flight (single scattering)",
+        "sphere and mesh lights moved by the first flight (single scattering)",
     ),
+    (
+        "surface-spheres",
+        "photon spheres at the first diffuse bounce off a surface (--paths all)",
+    ),
+    (
+        "surface-cones",
+        "photon cones at the first diffuse bounce off a surface (--paths all)",
+    ),
+    ("surface-spheres+surface-cones", "both, MIS"),
     ("planes:1,2", "photon planes (integrate t_2, t_1)"),
     ("planes:1,3", "(t_1, t_3)-planes"),
     ("planes:2,3", "(t_2, t_3)-planes"),
@@ -120,6 +131,18 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
             return Err("needs a light wholly inside the medium".to_owned());
         }
     }
+    if set.members.iter().all(Kind::surface_vertex) {
+        return if set.surface_coverage(class, max_bounces).is_empty() {
+            Err(match class {
+                PathClass::All => {
+                    "computes paths through a surface and a medium vertex; --max-bounces is below 2".to_owned()
+                }
+                _ => "computes paths through a surface vertex: only in the `all` class".to_owned(),
+            })
+        } else {
+            Ok(())
+        };
+    }
     if set.coverage(class, max_bounces).is_empty() {
         let shortest = set.members.iter().map(|k| k.min_length()).min().unwrap_or(1);
         return Err(match class {
@@ -163,9 +186,9 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
         "estimators for `{}` paths, at most {max_bounces} scattering vertices\n",
         class.name()
     );
-    out += &format!("{:<26} {:<8} {}\n", "estimator", "applies", "notes");
+    out += &format!("{:<30} {:<8} {}\n", "estimator", "applies", "notes");
     out += &format!(
-        "{:<26} {:<8} {}\n",
+        "{:<30} {:<8} {}\n",
         "pt", "yes", "volumetric path tracing, the reference; every path class"
     );
     for (spec, about) in CATALOGUE {
@@ -176,7 +199,7 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
             Ok(()) => ("yes", about.to_owned()),
             Err(why) => ("no", why),
         };
-        out += &format!("{spec:<26} {yes:<8} {note}\n");
+        out += &format!("{spec:<30} {yes:<8} {note}\n");
     }
     out += &format!(
         "auto = {}\n",

@@ -37,7 +37,7 @@
 //! use psurf_core::medium::Medium;
 //! use psurf_core::phase::Phase;
 //! use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path};
-//! use psurf_core::pt::{PathClass, PathFilter, PathTracer, PtConfig};
+//! use psurf_core::pt::{LengthSet, PathClass, PathFilter, PathTracer, PtConfig};
 //! use psurf_core::rng::Rng;
 //! use psurf_core::scene::{Material, Primitive, Scene, SceneGeometry};
 //! use psurf_core::{Rgb, Vec3};
@@ -58,7 +58,7 @@
 //! let set = EstimatorSet::parse("3-planes", Combine::Mis, 0.02).unwrap();
 //! let max_bounces = 8;
 //! let coverage = set.coverage(PathClass::Medium, max_bounces);
-//! let cfg = PhotonConfig { max_vertices: max_bounces, virtual_depth: set.virtual_depth() };
+//! let cfg = PhotonConfig { max_vertices: max_bounces, virtual_depth: set.virtual_depth(), surface_bounces: false };
 //! let (mut paths, mut buf, mut rays) = (PhotonPaths::new(), Vec::new(), 0);
 //! for i in 0..200 {
 //!     trace_path(&scene, geometry, &cfg, &mut Rng::new(7, i), &mut buf, &mut rays);
@@ -75,7 +75,7 @@
 //! let t_surf = geometry.intersect(&ray, f32::INFINITY).map_or(f32::INFINITY, |h| h.t);
 //! let mut l = Segment::in_medium(medium, ray, t_surf)
 //!     .map_or(Rgb::ZERO, |seg| radiance_all(&ctx, &prims, &seg, &mut rays));
-//! let filter = PathFilter { all_medium: coverage.complement(), other: true };
+//! let filter = PathFilter { all_medium: coverage.complement(), surface_first: LengthSet::ALL, other: true };
 //! let pt = PathTracer::new(&scene, geometry, PtConfig { filter, ..PtConfig::new(PathClass::Medium, max_bounces) });
 //! l += pt.radiance(ray, &mut Rng::new(7, 1 << 40), &mut rays);
 //! assert!(l.is_finite() && l.max_element() > 0.0);

@@ -22,7 +22,7 @@
 use crate::geometry::Ray;
 use crate::math::spawn_offset;
 use crate::rng::Rng;
-use crate::scene::{Scene, SceneGeometry};
+use crate::scene::{Material, Scene, SceneGeometry};
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -90,6 +90,36 @@ pub struct PhotonConfig {
     /// How many virtual vertices to keep past the end of the real path: the
     /// deepest segment index any enabled estimator integrates (2 for (t1,t2)-planes).
     pub virtual_depth: u32,
+    /// Record each path's first diffuse bounce off a surface inside the
+    /// medium ([`Bounce`]; the surface-vertex estimators use it). Off, the
+    /// tracer draws no random numbers for it.
+    pub surface_bounces: bool,
+}
+
+/// A photon's first bounce off a diffuse surface inside the medium: the
+/// real chain up to vertex `after` (the light or a medium vertex) reaches the
+/// surface before its sampled flight ends, and a new, cosine-sampled
+/// direction and flight leave it. The chain itself goes on past the surface
+/// as virtual vertices, unchanged.
+#[derive(Clone, Copy, Debug)]
+pub struct Bounce {
+    /// Index of the stored path.
+    pub path: u32,
+    /// Index within the path of the vertex whose segment hits the surface.
+    pub after: u32,
+    /// The surface point x_s.
+    pub pos: Vec3,
+    /// Unit surface normal on the side the photon arrives from.
+    pub normal: Vec3,
+    /// Unit direction leaving the surface (cosine-distributed about `normal`).
+    pub dir: Vec3,
+    /// Sampled flight length from x_s.
+    pub t_hat: f32,
+    /// β⁺ after the bounce: β_after⁺ [T/S](t_s) ρ_s (the survival weight of the
+    /// flight to the surface times the albedo).
+    pub beta: Rgb,
+    /// T/p of the sampled flight.
+    pub seg_weight: Rgb,
 }
 
 /// A batch of photon paths, stored flat.
@@ -102,6 +132,9 @@ pub struct PhotonPaths {
     /// Number of paths traced (the Monte Carlo normalization), including
     /// those that left nothing.
     pub traced: u64,
+    /// The stored paths' first surface bounces (with
+    /// [`PhotonConfig::surface_bounces`]), in path order.
+    pub bounces: Vec<Bounce>,
 }
 
 impl PhotonPaths {
@@ -111,6 +144,7 @@ impl PhotonPaths {
             vertices: Vec::new(),
             starts: alloc::vec![0],
             traced: 0,
+            bounces: Vec::new(),
         }
     }
 
@@ -131,8 +165,18 @@ impl PhotonPaths {
 
     /// Appends one traced path (possibly empty).
     pub fn push_path(&mut self, vertices: &[PhotonVertex]) {
+        self.push_path_with(vertices, None);
+    }
+
+    /// Appends one traced path and its first surface bounce, if any (its
+    /// `path` field is set here).
+    pub fn push_path_with(&mut self, vertices: &[PhotonVertex], bounce: Option<Bounce>) {
         self.traced += 1;
         if !vertices.is_empty() {
+            if let Some(mut b) = bounce {
+                b.path = self.len() as u32;
+                self.bounces.push(b);
+            }
             self.vertices.extend_from_slice(vertices);
             self.starts.push(self.vertices.len() as u32);
         }
@@ -141,10 +185,65 @@ impl PhotonPaths {
     /// Appends another batch.
     pub fn append(&mut self, other: &PhotonPaths) {
         let base = self.vertices.len() as u32;
+        let paths = self.len() as u32;
         self.vertices.extend_from_slice(&other.vertices);
         self.starts.extend(other.starts[1..].iter().map(|s| s + base));
         self.traced += other.traced;
+        self.bounces.extend(other.bounces.iter().map(|b| Bounce {
+            path: b.path + paths,
+            ..*b
+        }));
     }
+}
+
+/// Relative slack with which a surface hit counts as inside the medium box
+/// when it lies where the segment leaves the box (walls on the box's faces):
+/// the two distances are computed differently and differ by rounding. A
+/// surface just outside the box by less than this (relative) is treated as
+/// on it; nothing else changes.
+pub const BOUNCE_EXIT_TOL: f32 = 1.0e-5;
+
+/// The bounce off the surface hit `h` of the segment from `origin` along
+/// `dir` (which starts in the medium at `t_enter`), with albedo `albedo`, of
+/// a photon of weight `beta` at chain vertex `m`, from the uniforms `u`; `None`
+/// if the new flight does not start in the medium.
+#[allow(clippy::too_many_arguments)]
+fn surface_bounce(
+    medium: &crate::medium::Medium,
+    origin: Vec3,
+    dir: Vec3,
+    h: &crate::scene::SurfaceHit,
+    albedo: Rgb,
+    beta: Rgb,
+    t_enter: f32,
+    m: u32,
+    u: [f32; 4],
+) -> Option<Bounce> {
+    let x = origin + dir * h.t;
+    let normal = if h.n.dot(dir) < 0.0 { h.n } else { -h.n };
+    let beta = beta * medium.survival_weight(h.t - t_enter) * albedo;
+    let w = crate::sampling::cosine_hemisphere(normal, [u[0], u[1]]);
+    let start = x + normal * spawn_offset(x);
+    // The flight must start in the medium (a wall on the medium box's face
+    // faces into it).
+    let (enter, _) = medium.line_interval(&Ray::new(start, w))?;
+    if enter > 0.0 {
+        return None;
+    }
+    let s = medium.sample_distance(u[2], u[3]);
+    if !(s.is_finite() && beta.is_finite() && beta.max_element() > 0.0) {
+        return None;
+    }
+    Some(Bounce {
+        path: 0,
+        after: m,
+        pos: x,
+        normal,
+        dir: w,
+        t_hat: s,
+        beta,
+        seg_weight: medium.distance_weight(s),
+    })
 }
 
 /// Traces one photon path into `out` (cleared first). Leaves `out` empty if
@@ -158,7 +257,23 @@ pub fn trace_path<G: SceneGeometry + ?Sized>(
     out: &mut Vec<PhotonVertex>,
     rays: &mut u64,
 ) {
+    let mut bounce = None;
+    trace_path_with(scene, geometry, cfg, rng, out, &mut bounce, rays);
+}
+
+/// [`trace_path`], also recording the path's first surface bounce into
+/// `bounce` (with [`PhotonConfig::surface_bounces`]; `None` otherwise).
+pub fn trace_path_with<G: SceneGeometry + ?Sized>(
+    scene: &Scene,
+    geometry: &G,
+    cfg: &PhotonConfig,
+    rng: &mut Rng,
+    out: &mut Vec<PhotonVertex>,
+    bounce: &mut Option<Bounce>,
+    rays: &mut u64,
+) {
     out.clear();
+    *bounce = None;
     let Some(medium) = scene.medium.as_ref() else { return };
     if medium.sigma_t.max_element() <= 0.0 {
         return;
@@ -203,9 +318,22 @@ pub fn trace_path<G: SceneGeometry + ?Sized>(
         } else {
             *rays += 1;
             let origin = pos + offset_normal * spawn_offset(pos);
-            let t_hit = geometry
-                .intersect(&Ray::new(origin, dir), f32::INFINITY)
-                .map_or(f32::INFINITY, |h| h.t);
+            let hit = geometry.intersect(&Ray::new(origin, dir), f32::INFINITY);
+            let t_hit = hit.map_or(f32::INFINITY, |h| h.t);
+            if cfg.surface_bounces {
+                let u = [rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform()];
+                // The first surface the real chain reaches inside the medium,
+                // with room for the bounce and one medium vertex. Walls on
+                // the medium box's faces are hit where the segment leaves
+                // the box, up to rounding: BOUNCE_EXIT_TOL.
+                let inside = |t: f32| t <= t_exit + BOUNCE_EXIT_TOL * t_exit.max(1.0);
+                if let Some(h) = hit.filter(|h| bounce.is_none() && h.t < t_hat && inside(h.t) && h.t > t_enter)
+                    && let Material::Diffuse(albedo) = h.material
+                    && m + 2 <= cfg.max_vertices
+                {
+                    *bounce = surface_bounce(medium, origin, dir, &h, albedo, beta, t_enter, m, u);
+                }
+            }
             t_hit.min(t_exit)
         };
         let seg_weight = if s.is_finite() {

@@ -142,6 +142,11 @@ impl LengthSet {
 pub struct PathFilter {
     /// Paths whose scattering vertices are all medium vertices, by length.
     pub all_medium: LengthSet,
+    /// Paths through one surface vertex just before the last medium vertex
+    /// (seen from the camera: a medium vertex, then a diffuse surface, then
+    /// only medium vertices to the light), by length: what the
+    /// surface-vertex estimators compute.
+    pub surface_first: LengthSet,
     /// Every other path (with a surface vertex, or an emitter seen directly).
     pub other: bool,
 }
@@ -150,16 +155,42 @@ impl PathFilter {
     /// Every path.
     pub const ALL: PathFilter = PathFilter {
         all_medium: LengthSet::ALL,
+        surface_first: LengthSet::ALL,
         other: true,
     };
 
-    /// Whether a path of `n` scattering vertices is included.
+    /// Whether a path of `n` scattering vertices and shape `shape` is included.
     #[inline]
-    pub fn includes(&self, all_medium: bool, n: u32) -> bool {
-        if all_medium && n >= 1 {
-            self.all_medium.contains(n)
-        } else {
-            self.other
+    pub fn includes(&self, shape: PathShape, n: u32) -> bool {
+        match shape {
+            PathShape::AllMedium if n >= 1 => self.all_medium.contains(n),
+            PathShape::SurfaceFirst => self.surface_first.contains(n),
+            _ => self.other,
+        }
+    }
+}
+
+/// The kind of a path's vertex sequence, seen from the camera, that
+/// [`PathFilter`] tells apart.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PathShape {
+    /// Only medium vertices so far.
+    AllMedium,
+    /// A medium vertex, a surface vertex, then only medium vertices.
+    SurfaceFirst,
+    /// Anything else.
+    Other,
+}
+
+impl PathShape {
+    /// The shape after the path's `n`-th vertex (counted from the camera),
+    /// a surface vertex or not.
+    #[inline]
+    pub fn then(self, surface: bool, n: u32) -> PathShape {
+        match (self, surface) {
+            (PathShape::AllMedium, false) | (PathShape::SurfaceFirst, false) => self,
+            (PathShape::AllMedium, true) if n == 2 => PathShape::SurfaceFirst,
+            _ => PathShape::Other,
         }
     }
 }
@@ -240,7 +271,7 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
         let mut l = Rgb::ZERO;
         let mut beta = Rgb::ONE;
         let mut vertices = 0u32;
-        let mut all_medium = true;
+        let mut shape = PathShape::AllMedium;
         let mut prev: Option<Prev> = None;
         // Forced scattering where no path of the class has a surface vertex.
         let forced = cfg.class != PathClass::All;
@@ -256,7 +287,7 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
                     // it is scored here, and the path goes on scattering.
                     if let Some(f) = m.sample_forced_scatter(&ray, tsurf, beta, rng.uniform(), rng.uniform()) {
                         if let Some(h) = &hit {
-                            l += beta * f.pass * self.emitted(h, &ray, prev, vertices, all_medium);
+                            l += beta * f.pass * self.emitted(h, &ray, prev, vertices, shape);
                         }
                         beta *= f.weight;
                         scatter = Some(f.t);
@@ -287,7 +318,8 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
                     .unwrap_or(crate::phase::Phase::Isotropic);
                 let x = ray.at(t);
                 let wi = ray.d;
-                if cfg.filter.includes(all_medium, vertices) {
+                shape = shape.then(false, vertices);
+                if cfg.filter.includes(shape, vertices) {
                     l += beta
                         * self.next_event(
                             x,
@@ -314,7 +346,7 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             let x = ray.at(h.t);
             match h.material {
                 Material::Emitter { .. } => {
-                    l += beta * self.emitted(&h, &ray, prev, vertices, all_medium);
+                    l += beta * self.emitted(&h, &ray, prev, vertices, shape);
                     break;
                 }
                 Material::Diffuse(albedo) => {
@@ -322,14 +354,14 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
                         break;
                     }
                     vertices += 1;
-                    all_medium = false;
+                    shape = shape.then(true, vertices);
                     if vertices > cfg.max_bounces {
                         break;
                     }
                     let n = if h.n.dot(ray.d) < 0.0 { h.n } else { -h.n };
                     let origin = x + n * spawn_offset(x);
                     let f = albedo * INV_PI;
-                    if cfg.filter.other {
+                    if cfg.filter.includes(shape, vertices) {
                         l += beta
                             * self.next_event(
                                 x,
@@ -356,9 +388,9 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
     }
 
     /// The emission seen along `ray` at its surface hit `h`, if the path so
-    /// far (`vertices` scattering vertices, all in the medium or not) may end
+    /// far (`vertices` scattering vertices, of shape `path`) may end
     /// there, MIS-weighted against next-event estimation from `prev`.
-    fn emitted(&self, h: &SurfaceHit, ray: &Ray, prev: Option<Prev>, vertices: u32, all_medium: bool) -> Rgb {
+    fn emitted(&self, h: &SurfaceHit, ray: &Ray, prev: Option<Prev>, vertices: u32, path: PathShape) -> Rgb {
         let cfg = self.config;
         let scene = self.scene;
         let Material::Emitter { light, shape } = h.material else {
@@ -368,7 +400,7 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             PathClass::All => true,
             PathClass::Medium => vertices >= 1,
             PathClass::Single => vertices == 1,
-        } && cfg.filter.includes(all_medium, vertices);
+        } && cfg.filter.includes(path, vertices);
         let light_ref = &scene.lights[light as usize];
         let le = light_ref.emitted(h.n, -ray.d);
         if !allowed || le == Rgb::ZERO {

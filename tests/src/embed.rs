@@ -182,6 +182,7 @@ pub fn render_pass(
     let cfg = PhotonConfig {
         max_vertices: max_bounces,
         virtual_depth: set.virtual_depth(),
+        surface_bounces: false,
     };
     // Photon pass (single-threaded here; a host may split it any way).
     let mut paths = PhotonPaths::new();
@@ -206,6 +207,7 @@ pub fn render_pass(
         PtConfig {
             filter: PathFilter {
                 all_medium: coverage.complement(),
+                surface_first: psurf_core::pt::LengthSet::ALL,
                 other: true,
             },
             ..PtConfig::new(class, max_bounces)

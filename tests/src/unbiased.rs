@@ -2,7 +2,7 @@
 //! restricted to the same path lengths, shared by the estimator tests.
 
 use crate::{PassStats, assert_regions_agree, photon_settings, render_passes_with};
-use psurf::render::{RenderSettings, coverage};
+use psurf::render::{RenderSettings, coverage, surface_coverage};
 use psurf::scene_file::{LoadedScene, builtin_text, load_str};
 use psurf_core::estimator::Combine;
 use psurf_core::pt::{PathClass, PathFilter, PtConfig};
@@ -58,6 +58,7 @@ pub fn restricted_pt(scene: &LoadedScene, settings: &RenderSettings, spp: u32, p
     let mut pt = settings.pt;
     pt.filter = PathFilter {
         all_medium: coverage(settings),
+        surface_first: surface_coverage(settings),
         other: false,
     };
     render_passes_with(scene, &RenderSettings::pt(pt, spp, 0), passes, seed)

@@ -44,6 +44,7 @@ fn check(estimator: &str, radii: [f32; 2], seed: u64) {
     let mut pt_ref = pt;
     pt_ref.filter = PathFilter {
         all_medium: coverage(&settings(radii[0])),
+        surface_first: psurf_core::pt::LengthSet::EMPTY,
         other: false,
     };
     let reference = render_passes_with(&scene, &RenderSettings::pt(pt_ref, 256, 0), 128, seed + 1000);

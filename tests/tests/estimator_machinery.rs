@@ -78,6 +78,8 @@ fn mis_weights_sum_to_one() {
         "ut-planes+vt-planes+uv-planes+light-spheres+light-cones+3-planes",
         "ua-planes-cmis@0.3+uv-planes@0.7",
         "3-planes@0.25+cones@0.5+cylinders",
+        "surface-spheres+surface-cones",
+        "surface-spheres+surface-cones@0.5+light-spheres+spheres+3-planes",
     ];
     let seed = 5;
     let mut rng = Rng::new(seed, 0);
@@ -87,12 +89,18 @@ fn mis_weights_sum_to_one() {
             for medium in &media {
                 for trial in 0..500 {
                     let n = 1 + (rng.next_u32() % 9) as usize;
-                    let z = random_view(&mut rng, n);
+                    let mut z = random_view(&mut rng, n);
+                    // A third of the paths go through a surface bounce.
+                    if trial % 3 == 0 {
+                        z.emitter = Some(psurf_core::estimator::light_vertex::Emitter::Surface {
+                            normal: uniform_sphere(rng.uniform2()),
+                        });
+                    }
                     let applicable: Vec<usize> = set
                         .members
                         .iter()
                         .enumerate()
-                        .filter(|(_, k)| k.applies(n))
+                        .filter(|(_, k)| k.applies_to(&z))
                         .map(|(m, _)| m)
                         .collect();
                     if applicable.is_empty() {

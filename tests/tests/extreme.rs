@@ -359,6 +359,7 @@ fn run(case: &Case, est: &str, seed: u64) -> Outcome {
     let mut pt = settings.pt;
     pt.filter = PathFilter {
         all_medium: coverage(&settings),
+        surface_first: psurf::render::surface_coverage(&settings),
         other: false,
     };
     let reference = render_passes_with(

@@ -134,3 +134,67 @@ fn light_vertex_estimators_at_a_mesh_light() {
     check("mesh light", &setup, &sets, 73);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Photon spheres and cones at the photons' first diffuse bounce off a
+/// surface (`surface-spheres`, `surface-cones`, their MIS and average) on
+/// fog-room `--paths all` (walls, floor and ceiling inside the medium box),
+/// against the path tracer restricted to the same paths: a medium vertex
+/// seen from the camera, then a surface, then only medium vertices to the
+/// light (and with light spheres, single scattering too). Within 4
+/// standard errors on the image mean and each quadrant.
+#[test]
+fn surface_vertex_estimators_match_the_path_tracer() {
+    use psurf_core::pt::{PathClass, PtConfig};
+    use psurf_tests::unbiased::restricted_pt;
+    use psurf_tests::{assert_regions_agree, photon_settings, render_passes_with};
+    let scene = small("fog-room", "[16, 16]");
+    let pt = PtConfig::new(PathClass::All, 4);
+    let reference = {
+        let s = photon_settings(pt, "surface-spheres", Combine::Mis, 300, 2);
+        assert!(psurf::render::coverage(&s).is_empty());
+        assert!(!psurf::render::surface_coverage(&s).is_empty());
+        restricted_pt(&scene, &s, 64, 256, 79)
+    };
+    for (k, (spec, combine)) in [
+        ("surface-spheres", Combine::Mis),
+        ("surface-cones", Combine::Mis),
+        ("surface-spheres+surface-cones", Combine::Mis),
+        ("surface-spheres+surface-cones", Combine::Avg),
+        ("surface-spheres+surface-cones+light-spheres", Combine::Mis),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let seed = 800 + 100 * k as u64;
+        let settings = photon_settings(pt, spec, *combine, 300, 2);
+        let stats = render_passes_with(&scene, &settings, 32, seed);
+        // With light spheres the set also computes single scattering (paths
+        // of another shape, so MIS leaves the two classes apart): its
+        // reference is restricted to both.
+        let with_single;
+        let reference = if spec.contains("light-spheres") {
+            with_single = restricted_pt(&scene, &settings, 64, 256, 83);
+            &with_single
+        } else {
+            &reference
+        };
+        assert_regions_agree(
+            &stats,
+            reference,
+            &format!("{spec} {combine:?} (seed {seed}) vs restricted pt"),
+        );
+    }
+    // The estimators plus the path tracer's complement are the whole `all`
+    // class: the path tracer leaves out exactly the paths through a surface
+    // bounce that the estimators compute.
+    // (64 passes of 8 spp: the path tracer's part holds the directly lit
+    // surfaces, heavy-tailed at a few samples, so that 32 passes of 2 spp
+    // underestimate its standard error.)
+    let mut settings = photon_settings(pt, "surface-spheres+surface-cones", Combine::Mis, 300, 8);
+    if let psurf::render::Method::Photons { only, .. } = &mut settings.method {
+        *only = false;
+    }
+    let both = render_passes_with(&scene, &settings, 64, 1300);
+    let full = psurf_tests::render_passes(&scene, pt, 64, 128, 1400);
+    assert_regions_agree(&both, &full, "surface-spheres+surface-cones + pt complement vs pt");
+}

@@ -122,3 +122,37 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightConePrim>) {
         key: b.key(1),
     });
 }
+
+/// The cone at a photon's first surface bounce (`surface-cones`): apex x_s,
+/// axis the normal on the photon's side (about which the Lambertian BSDF
+/// samples a uniform azimuth), the bounce's polar angle and flight.
+pub(super) fn build_surface(b: &Build<'_>, bounce: &crate::photon::Bounce, out: &mut Vec<LightConePrim>) {
+    let (medium, inv_n) = (b.medium, b.inv_n);
+    let axis = bounce.normal;
+    let mu = axis.dot(bounce.dir).clamp(-1.0, 1.0);
+    let len = bounce.t_hat;
+    let weight = bounce.beta * medium.sigma_s * (inv_n / (2.0 * PI));
+    if !(positive(len) && usable(weight)) {
+        return;
+    }
+    let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
+    let bbox = circle_bounds(bounce.pos + axis * (len * mu), axis, len * sin).with_point(bounce.pos);
+    let Some(bbox) = clip_bounds(bbox, medium) else {
+        return;
+    };
+    let after = bounce.after as usize;
+    out.push(LightConePrim {
+        apex: bounce.pos,
+        axis,
+        mu,
+        len,
+        weight,
+        emitter: Emitter::Surface { normal: axis },
+        bbox,
+        key: PathKey {
+            vertex: (b.base + after + 1) as u32,
+            member: b.member,
+            length: (after + 2) as u8,
+        },
+    });
+}

@@ -112,3 +112,33 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
         key: b.key(1),
     });
 }
+
+/// The sphere about a photon's first surface bounce (`surface-spheres`):
+/// centre x_s, radius the flight leaving it, the Lambertian BSDF's cosine
+/// density about the normal in place of the emission density (the bounce's
+/// β⁺ holds the albedo, so f_s cos / p = β⁺ p_cos(ω*) as for a diffuse
+/// emitter); one shadow ray y_0* → x_s, stopping short of the surface.
+pub(super) fn build_surface(b: &Build<'_>, bounce: &crate::photon::Bounce, out: &mut Vec<LightSpherePrim>) {
+    let (medium, inv_n) = (b.medium, b.inv_n);
+    let r = bounce.t_hat;
+    let weight = bounce.beta * inv_n * bounce.seg_weight * medium.sigma_s;
+    if !(positive(r) && usable(weight)) {
+        return;
+    }
+    let Some(bbox) = super::clip_bounds(Aabb::new(bounce.pos - r, bounce.pos + r), medium) else {
+        return;
+    };
+    let after = bounce.after as usize;
+    out.push(LightSpherePrim {
+        center: bounce.pos,
+        radius: r,
+        weight,
+        emitter: Emitter::Surface { normal: bounce.normal },
+        bbox,
+        key: PathKey {
+            vertex: (b.base + after + 1) as u32,
+            member: b.member,
+            length: (after + 2) as u8,
+        },
+    });
+}

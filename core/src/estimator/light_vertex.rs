@@ -49,6 +49,12 @@ pub enum Emitter {
     /// A point on a diffuse quad light (the light-plane estimators move it
     /// over the quad).
     Quad(QuadLight),
+    /// A photon's diffuse bounce off a surface (the Lambertian BSDF samples
+    /// the cosine about the normal, as a diffuse emitter does).
+    Surface {
+        /// Unit normal on the side the photon arrives from.
+        normal: Vec3,
+    },
     /// A point on a diffuse triangle (of a mesh light).
     Triangle {
         /// The triangle's corners.
@@ -253,7 +259,8 @@ impl Emitter {
             }
             Emitter::Sphere { normal, .. }
             | Emitter::Quad(QuadLight { normal, .. })
-            | Emitter::Triangle { normal, .. } => normal.dot(w).max(0.0) * INV_PI,
+            | Emitter::Triangle { normal, .. }
+            | Emitter::Surface { normal } => normal.dot(w).max(0.0) * INV_PI,
         }
     }
 
@@ -275,7 +282,8 @@ impl Emitter {
             Emitter::Spot { axis, .. } => axis,
             Emitter::Sphere { normal, .. }
             | Emitter::Quad(QuadLight { normal, .. })
-            | Emitter::Triangle { normal, .. } => normal,
+            | Emitter::Triangle { normal, .. }
+            | Emitter::Surface { normal } => normal,
         }
     }
 }

@@ -94,6 +94,29 @@ impl PathView {
         z
     }
 
+    /// Whether the path's vertex before the merge vertex is a surface bounce.
+    #[inline]
+    pub fn through_surface(&self) -> bool {
+        #[cfg(any(
+            feature = "light-spheres",
+            feature = "light-cones",
+            feature = "light-planes",
+            feature = "uv-surfaces"
+        ))]
+        {
+            matches!(self.emitter, Some(super::light_vertex::Emitter::Surface { .. }))
+        }
+        #[cfg(not(any(
+            feature = "light-spheres",
+            feature = "light-cones",
+            feature = "light-planes",
+            feature = "uv-surfaces"
+        )))]
+        {
+            false
+        }
+    }
+
     /// Sets the last segment (into the merge vertex) to direction `w1` and length `t1`.
     #[inline]
     pub fn set_last(&mut self, w1: Vec3, t1: f32) {
@@ -173,7 +196,12 @@ impl Kind {
             Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => i as usize + 1,
             Kind::Beam | Kind::Point => 0,
-            Kind::LightSphere | Kind::LightCone | Kind::LightPlane(_) | Kind::UvSurface => 1,
+            Kind::LightSphere
+            | Kind::LightCone
+            | Kind::LightPlane(_)
+            | Kind::UvSurface
+            | Kind::SurfaceSphere
+            | Kind::SurfaceCone => 1,
         }
     }
 
@@ -181,6 +209,13 @@ impl Kind {
     #[inline]
     pub fn applies(&self, n: usize) -> bool {
         n >= self.min_length() as usize && n <= self.max_length() as usize
+    }
+
+    /// Whether it can produce the path `z`: its length, and whether its
+    /// vertex before the merge vertex is a surface.
+    #[inline]
+    pub fn applies_to(&self, z: &PathView) -> bool {
+        self.applies(z.n) && self.surface_vertex() == z.through_surface()
     }
 
     /// The Jacobian J_s of the estimator on the path `z` (the same scaled
@@ -225,9 +260,11 @@ impl Kind {
                 (on(n), [Azimuth, Azimuth])
             }
             #[cfg(feature = "light-spheres")]
-            Kind::LightSphere => (on(super::sphere::scaled_normal(z.lens[1], w[1])), [Emission, Unit]),
+            Kind::LightSphere | Kind::SurfaceSphere => {
+                (on(super::sphere::scaled_normal(z.lens[1], w[1])), [Emission, Unit])
+            }
             #[cfg(feature = "light-cones")]
-            Kind::LightCone => {
+            Kind::LightCone | Kind::SurfaceCone => {
                 let a = z.light_axis;
                 (
                     on(super::cone::scaled_normal(a, a.dot(w[1]), w[1], z.lens[1])),
@@ -313,7 +350,14 @@ pub fn weighted<G: SceneGeometry + ?Sized>(
         return c;
     }
     let n = key.length as usize;
-    let mut z = PathView::new(ctx.vertices, key.vertex as usize, n, ctx.set.mis_depth(n), x0, d);
+    // Paths through a surface vertex are read one segment deep (only the
+    // surface-vertex members apply to them).
+    let depth = if ctx.set.members[key.member as usize].surface_vertex() {
+        1
+    } else {
+        ctx.set.mis_depth(n)
+    };
+    let mut z = PathView::new(ctx.vertices, key.vertex as usize, n, depth, x0, d);
     moved(&mut z);
     c * weight(ctx.set, key.member as usize, &z, ctx.medium)
 }
@@ -337,7 +381,7 @@ impl EstimatorSet {
 /// photon paths ([`EstimatorSet::fractions`]), or the plain average. Falls back
 /// to the average if the proxies are not comparable (all zero or NaN).
 pub fn weight(set: &EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> f32 {
-    let count = set.members.iter().filter(|k| k.applies(z.n)).count();
+    let count = set.members.iter().filter(|k| k.applies_to(z)).count();
     if count <= 1 {
         return 1.0;
     }
@@ -349,7 +393,7 @@ pub fn weight(set: &EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> 
     let mut own_p = 0.0f32;
     let mut sum = 0.0f32;
     for (m, k) in set.members.iter().enumerate() {
-        if k.applies(z.n) {
+        if k.applies_to(z) {
             let p = set.fractions[m] * k.proxy(z, medium);
             sum += p;
             if m == own {
@@ -364,7 +408,7 @@ pub fn weight(set: &EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> 
     let own_lp = ln_proxy(own);
     sum = 0.0;
     for (m, k) in set.members.iter().enumerate() {
-        if !k.applies(z.n) {
+        if !k.applies_to(z) {
             continue;
         }
         sum += if m == own {

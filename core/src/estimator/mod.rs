@@ -91,6 +91,13 @@ pub enum Kind {
     LightPlane(LightPlane),
     /// A sphere light moved by the photon's first flight (single scattering).
     UvSurface,
+    /// Photon spheres at a photon's first diffuse bounce off a surface: the
+    /// direction leaving the surface is integrated (paths whose vertex
+    /// before the merge vertex is that surface, `--paths all`).
+    SurfaceSphere,
+    /// Photon cones at a photon's first diffuse bounce: the azimuth about the
+    /// surface normal and the flight are integrated.
+    SurfaceCone,
     /// Photon cones: integrate the azimuth and length of the last segment.
     Cone,
     /// Photon disks: integrate the polar cosine and length of the last segment.
@@ -132,6 +139,8 @@ impl Kind {
             Kind::LightCone => "light-cones",
             Kind::LightPlane(_) => "light-planes",
             Kind::UvSurface => "uv-surfaces",
+            Kind::SurfaceSphere => "light-spheres",
+            Kind::SurfaceCone => "light-cones",
         }
     }
 
@@ -151,6 +160,8 @@ impl Kind {
             Kind::LightCone => cfg!(feature = "light-cones"),
             Kind::LightPlane(_) => cfg!(feature = "light-planes"),
             Kind::UvSurface => cfg!(feature = "uv-surfaces"),
+            Kind::SurfaceSphere => cfg!(feature = "light-spheres"),
+            Kind::SurfaceCone => cfg!(feature = "light-cones"),
         }
     }
 
@@ -172,7 +183,15 @@ impl Kind {
             Kind::LightCone => "light-cones".into(),
             Kind::LightPlane(p) => p.name().into(),
             Kind::UvSurface => "uv-surfaces".into(),
+            Kind::SurfaceSphere => "surface-spheres".into(),
+            Kind::SurfaceCone => "surface-cones".into(),
         }
+    }
+
+    /// Whether it computes paths through a surface vertex (the vertex
+    /// before the merge vertex) rather than all-medium paths.
+    pub fn surface_vertex(&self) -> bool {
+        matches!(self, Kind::SurfaceSphere | Kind::SurfaceCone)
     }
 
     /// Whether the estimator is unbiased.
@@ -184,7 +203,7 @@ impl Kind {
     pub fn min_length(&self) -> u32 {
         match self {
             Kind::Plane { i, .. } => *i as u32,
-            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
+            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder | Kind::SurfaceSphere | Kind::SurfaceCone => 2,
             Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => *i as u32 + 1,
             Kind::Beam | Kind::Point | Kind::LightSphere | Kind::LightCone | Kind::LightPlane(_) | Kind::UvSurface => 1,
         }
@@ -212,7 +231,9 @@ impl Kind {
             | Kind::LightSphere
             | Kind::LightCone
             | Kind::LightPlane(_)
-            | Kind::UvSurface => 0,
+            | Kind::UvSurface
+            | Kind::SurfaceSphere
+            | Kind::SurfaceCone => 0,
         }
     }
 }
@@ -301,7 +322,7 @@ impl EstimatorSet {
     /// `hyperboloids:I` (I in 2..=7), `toroids` (= `toroids:1,2`), `toroids:I,J`
     /// (any order, I ≠ J, the larger in 2..=7), `light-spheres`, `light-cones`,
     /// `ut-planes`, `vt-planes`, `uv-planes`, `ua-planes`, `ua-planes-cmis`,
-    /// `ua-planes-smis`, `uv-surfaces`, `beams`, `points`, each optionally followed by
+    /// `ua-planes-smis`, `uv-surfaces`, `surface-spheres`, `surface-cones`, `beams`, `points`, each optionally followed by
     /// `@f`, the fraction of photon paths that build it (see
     /// [`EstimatorSet::fractions`]). Biased estimators cannot be combined with others.
     pub fn parse(spec: &str, combine: Combine, radius: f32) -> Result<Self, String> {
@@ -338,6 +359,8 @@ impl EstimatorSet {
                 "light-spheres" => alloc::vec![Kind::LightSphere],
                 "light-cones" => alloc::vec![Kind::LightCone],
                 "uv-surfaces" => alloc::vec![Kind::UvSurface],
+                "surface-spheres" => alloc::vec![Kind::SurfaceSphere],
+                "surface-cones" => alloc::vec![Kind::SurfaceCone],
                 _ => {
                     if let Some(p) = LightPlane::ALL.iter().find(|p| p.name() == tok) {
                         alloc::vec![Kind::LightPlane(*p)]
@@ -349,7 +372,7 @@ impl EstimatorSet {
                         alloc::vec![parse_toroid(tok, rest)?]
                     } else {
                         return Err(format!(
-                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J, light-spheres, light-cones, ut-planes, vt-planes, uv-planes, ua-planes, ua-planes-cmis, ua-planes-smis, uv-surfaces, beams, points, or a combination a+b"
+                            "unknown estimator \"{tok}\"; expected pt, planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J, light-spheres, light-cones, ut-planes, vt-planes, uv-planes, ua-planes, ua-planes-cmis, ua-planes-smis, uv-surfaces, surface-spheres, surface-cones, beams, points, or a combination a+b"
                         ));
                     }
                 }
@@ -422,10 +445,23 @@ impl EstimatorSet {
         };
         self.members
             .iter()
+            .filter(|k| !k.surface_vertex())
             .fold(LengthSet::EMPTY, |s, k| {
                 s.union(LengthSet::range(k.min_length(), k.max_length().min(max_bounces)))
             })
             .intersect(class_lengths)
+    }
+
+    /// The lengths of the paths through a surface vertex (light → medium
+    /// vertices → surface → merge vertex) the set computes: with a
+    /// surface-vertex member, every length from 2 to `max_bounces` in the
+    /// `all` class.
+    pub fn surface_coverage(&self, class: PathClass, max_bounces: u32) -> LengthSet {
+        if class == PathClass::All && self.members.iter().any(Kind::surface_vertex) {
+            LengthSet::range(2, max_bounces)
+        } else {
+            LengthSet::EMPTY
+        }
     }
 
     /// Virtual vertices the photon tracer must keep.
@@ -774,6 +810,33 @@ pub fn build_primitives(
 ) -> Primitives {
     let mut prims = Primitives::default();
     let inv_n = 1.0 / paths.traced.max(1) as f32;
+    #[cfg(any(feature = "light-spheres", feature = "light-cones"))]
+    for bounce in &paths.bounces {
+        let p = bounce.path as usize;
+        let path = paths.path(p);
+        for (member, kind) in set.members.iter().enumerate() {
+            if !kind.surface_vertex() || !set.builds(member, &path[0]) {
+                continue;
+            }
+            let b = Build {
+                path,
+                base: paths.starts[p] as usize,
+                member: member as u8,
+                medium,
+                coverage,
+                inv_n: inv_n / set.fractions[member],
+                lights,
+            };
+            match *kind {
+                #[cfg(feature = "light-spheres")]
+                Kind::SurfaceSphere => light_sphere::build_surface(&b, bounce, &mut prims.light_spheres),
+                #[cfg(feature = "light-cones")]
+                Kind::SurfaceCone => light_cone::build_surface(&b, bounce, &mut prims.light_cones),
+                #[allow(unreachable_patterns)]
+                _ => {}
+            }
+        }
+    }
     for p in 0..paths.len() {
         let base = paths.starts[p] as usize;
         let path = paths.path(p);
