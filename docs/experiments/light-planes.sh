@@ -4,13 +4,16 @@
 #     across), 128x128: psurf compare at equal time of the path tracer, beams
 #     and every quad-light estimator.
 #  2. An open fog (sigma_t = 1, albedo 0.8) lit by a downward quad light of
-#     width 5, 1 and 0.2 (mean free paths), equal power, seen from 4 mfp
-#     away, 64x64: the same comparison, and at equal photon count the
+#     width 5, 1 and 0.2 (mean free paths), equal power (400 pi), seen from
+#     4 mfp away, 64x64: the same comparison, and at equal photon count the
 #     MIS/average ratios the paper reports (three planes; rotations).
+# Each reference is a path-traced render of 30x the time per estimator; its
+# own expected relMSE is in reference.log (subtract it from the tables'
+# relMSE for the estimators' own error).
 # Usage: docs/experiments/light-planes.sh OUT_DIR [SECONDS] [THREADS]
 set -euo pipefail
 out=${1:?output directory}
-secs=${2:-8}
+secs=${2:-6}
 threads=${3:-1}
 psurf=${PSURF:-target/release/psurf}
 mkdir -p "$out"
@@ -18,7 +21,7 @@ ests=pt,beams,ut-planes,vt-planes,uv-planes,ut-planes+vt-planes+uv-planes,ua-pla
 
 run() { # dir scene
   local dir=$1 scene=$2
-  "$psurf" reference "$scene" --paths single --time $((secs * 8)) --threads "$threads" \
+  "$psurf" reference "$scene" --paths single --time $((secs * 30)) --threads "$threads" \
       --out "$dir/reference.exr" --png "$dir/reference.png" > "$dir/reference.log" 2>&1
   "$psurf" compare "$scene" --paths single --estimators "$ests" --time "$secs" \
       --threads "$threads" --reference "$dir/reference.exr" --out-dir "$dir/time" > "$dir/time.log" 2>&1
@@ -32,15 +35,11 @@ run() { # dir scene
       --threads "$threads" --reference "$dir/reference.exr" --out-dir "$dir/photons-rot" > "$dir/photons-rot.log" 2>&1
 }
 
-mkdir -p "$out/fog-room"
-sed -e 's/"resolution": \[256, 256\]/"resolution": [128, 128]/' cli/scenes/fog-room.json > "$out/fog-room/scene.json"
-run "$out/fog-room" "$out/fog-room/scene.json"
-
 for w in 5 1 0.2; do
   dir="$out/width-$w"
   mkdir -p "$dir"
   h=$(python3 -c "print($w / 2)")
-  le=$(python3 -c "print(1 / ($w * $w))")
+  le=$(python3 -c "print(400 / ($w * $w))")
   cat > "$dir/scene.json" <<JSON
 {
   "version": 1,
@@ -51,3 +50,7 @@ for w in 5 1 0.2; do
 JSON
   run "$dir" "$dir/scene.json"
 done
+
+mkdir -p "$out/fog-room"
+sed -e 's/"resolution": \[256, 256\]/"resolution": [128, 128]/' cli/scenes/fog-room.json > "$out/fog-room/scene.json"
+run "$out/fog-room" "$out/fog-room/scene.json"

@@ -1,4 +1,4 @@
-//! Whole contributions of the sphere, cone, disk and cylinder kernels, the
+//! Whole contributions of the sphere, cone, disk, cylinder and hyperboloid kernels, the
 //! (t_1, t_2)-plane, the light spheres and cones, the quad-light planes,
 //! uv-surfaces, and the biased beams and points, in f32 (the kernels' `Surface::eval`) against the same
 //! formulas evaluated in f64 from the primitive's fields with textbook
@@ -18,6 +18,7 @@ use psurf_core::estimator::beam::BeamPrim;
 use psurf_core::estimator::cone::ConePrim;
 use psurf_core::estimator::cylinder::CylinderPrim;
 use psurf_core::estimator::disk::DiskPrim;
+use psurf_core::estimator::hyperboloid::HyperboloidPrim;
 use psurf_core::estimator::light_cone::LightConePrim;
 use psurf_core::estimator::light_plane::LightPlanePrim;
 use psurf_core::estimator::light_sphere::LightSpherePrim;
@@ -32,6 +33,7 @@ use psurf_core::estimator::{Combine, EstimatorSet, EvalContext, Segment, Surface
 use psurf_core::geometry::{Aabb, Ray};
 use psurf_core::medium::Medium;
 use psurf_core::phase::Phase;
+use psurf_core::photon::{PhotonVertex, VertexKind};
 use psurf_core::rng::Rng;
 use psurf_core::sampling::uniform_sphere;
 use psurf_core::scene::Primitive;
@@ -762,6 +764,144 @@ fn point_case() -> Case {
     })
 }
 
+/// A hyperboloid spinning the segment x_1 + t ω_1, t ∈ (0, t̂_1], about the
+/// axis line (x_2, a) (W = 1; the chain x_2 → x_1 is one stored vertex):
+/// in f64 the ray's crossings with the surface of revolution (matching the
+/// axial height gives t, matching the radius a quadratic in s), the spun ω_1
+/// and J = |((a × (y_0 - x_2)) × ω_1*)·d|, C = ρ(ω_1* · -d) T_cam / J.
+fn hyperboloid_case() -> Case {
+    Box::new(|rng, k| {
+        let (m, st) = medium(k);
+        let pivot = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
+        let axis = unit(rng);
+        let x1 = pivot + unit(rng) * (0.3 + rng.uniform() as f64) * k;
+        let w1 = unit(rng);
+        let len = (0.5 + rng.uniform() as f64) * k;
+        let prim = HyperboloidPrim {
+            pivot: pivot.as_vec3(),
+            axis: axis.as_vec3(),
+            x1: x1.as_vec3(),
+            w1: w1.as_vec3(),
+            len: len as f32,
+            weight: Rgb::ONE,
+            bbox: Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)),
+            i: 2,
+            key: PathKey {
+                vertex: 2,
+                member: 0,
+                length: 3,
+            },
+        };
+        let (p, a, x1, w1, len) = (
+            prim.pivot.as_dvec3(),
+            prim.axis.as_dvec3().normalize(),
+            prim.x1.as_dvec3(),
+            prim.w1.as_dvec3().normalize(),
+            prim.len as f64,
+        );
+        // Aim at a spun point of the segment.
+        let t0 = len * (0.1 + 0.8 * rng.uniform() as f64);
+        let q0 = x1 + w1 * t0 - p;
+        let ang = std::f64::consts::TAU * rng.uniform() as f64;
+        let spin = |v: DVec3| {
+            // Rodrigues' rotation about a by ang.
+            v * ang.cos() + a.cross(v) * ang.sin() + a * a.dot(v) * (1.0 - ang.cos())
+        };
+        let target = p + spin(q0);
+        let o = target + unit(rng) * (1.0 + 2.0 * rng.uniform() as f64) * k;
+        let (o, d) = (
+            o.as_vec3().as_dvec3(),
+            (target - o).normalize().as_vec3().as_dvec3().normalize(),
+        );
+        let s_max = 10.0 * k;
+        let wa = w1.dot(a);
+        if wa.abs() < 0.1 {
+            return None;
+        }
+        // Height along the axis: h(s) = (o + s d - p)·a = h0 + s da; on the
+        // surface, t = (h - (x1 - p)·a) / (ω_1·a) and the squared radius of the
+        // ray point equals that of x_1 + t ω_1.
+        let (v, q1) = (o - p, x1 - p);
+        let (h0, da) = (v.dot(a), d.dot(a));
+        let (c0, c1) = ((h0 - q1.dot(a)) / wa, da / wa); // t = c0 + c1 s
+        let rad2 = |x: DVec3| x.length_squared() - x.dot(a).powi(2);
+        // ρ²_ray(s) - ρ²_seg(t(s)) as a quadratic: sample at three points.
+        let f = |s: f64| rad2(v + d * s) - rad2(q1 + w1 * (c0 + c1 * s));
+        let (f0, f1, f2) = (f(0.0), f(k), f(2.0 * k));
+        let qa = (f2 - 2.0 * f1 + f0) / (2.0 * k * k);
+        let qb = (f1 - f0) / k - qa * k;
+        let mut want = 0.0;
+        for s in roots(qa, qb, f0) {
+            let t = c0 + c1 * s;
+            if !(s > 0.0 && s < s_max && t > 0.0 && t <= len) {
+                continue;
+            }
+            if t < 1e-3 * len || (t - len).abs() < 1e-3 * len {
+                return None;
+            }
+            let y = o + d * s;
+            // The spin taking the segment point to y, applied to ω_1.
+            let (from, to) = (q1 + w1 * t, y - p);
+            let (fp, tp) = (from - a * from.dot(a), to - a * to.dot(a));
+            if fp.length() < 0.1 * k {
+                return None;
+            }
+            let (cos, sin) = (
+                fp.dot(tp) / (fp.length() * tp.length()),
+                a.dot(fp.cross(tp)) / (fp.length() * tp.length()),
+            );
+            let w = w1 * cos + a.cross(w1) * sin + a * a.dot(w1) * (1.0 - cos);
+            let n = a.cross(y - p).cross(w);
+            // The root's f32 error grows as 1/|n̂·d| and the spun direction's
+            // as 1/(spin radius): both kept above 0.1 (of the scale).
+            if n.dot(d).abs() < 0.1 * n.length() || n.length() < 1e-2 * k {
+                return None;
+            }
+            want += hg(-w.dot(d)) / n.dot(d).abs() * (-st * s).exp();
+        }
+        // The stored chain: x_2 = pivot with its segment to x_1.
+        let seg2 = x1 - p;
+        let v2 = PhotonVertex {
+            pos: prim.pivot,
+            dir: seg2.normalize().as_vec3(),
+            t_hat: seg2.length() as f32,
+            t_vis: seg2.length() as f32,
+            t_enter: 0.0,
+            beta: Rgb::ONE,
+            seg_weight: Rgb::ONE,
+            kind: VertexKind::Medium,
+            light: 0,
+            shape: 0,
+        };
+        let verts = [v2, v2, v2];
+        let set = EstimatorSet::parse("hyperboloids", Combine::Mis, 0.1).unwrap();
+        let none: &[Primitive] = &[];
+        let ctx = EvalContext {
+            set: &set,
+            medium: &m,
+            vertices: &verts,
+            geometry: none,
+        };
+        let seg = Segment {
+            ray: Ray::new(o.as_vec3(), d.as_vec3()),
+            s_min: 0.0,
+            s_max: s_max as f32,
+            s_enter: 0.0,
+        };
+        let mut rays = 0;
+        Some((prim.eval(&ctx, &seg, &mut rays).x as f64, want))
+    })
+}
+
+/// The hyperboloid's bound is 1e-3: its f32 quadratic is formed from
+/// differences of squared radii about the axis, whose rounding grows with
+/// the square of the configuration's extent over the spin radius (the
+/// kernel's own root tolerance, `HYPERBOLOID_ROOT_TOL`, is 64 ε of the size).
+#[test]
+fn hyperboloid_contributions_match_f64() {
+    check_cases_within([("hyperboloid", hyperboloid_case())], 1e-3);
+}
+
 #[test]
 fn disk_cylinder_plane_beam_and_point_contributions_match_f64() {
     let cases: [(&str, Case); 5] = [
@@ -800,6 +940,10 @@ fn light_plane_and_uv_surface_contributions_match_f64() {
 }
 
 fn check_cases<const N: usize>(cases: [(&str, Case); N]) {
+    check_cases_within(cases, 2e-4);
+}
+
+fn check_cases_within<const N: usize>(cases: [(&str, Case); N], bound: f64) {
     let seed = 11;
     for (name, case) in cases {
         let mut rng = Rng::new(seed, 0);
@@ -818,7 +962,7 @@ fn check_cases<const N: usize>(cases: [(&str, Case); N]) {
             let rel = (got - want).abs() / want.abs();
             worst = worst.max(rel);
             assert!(
-                rel < 2e-4,
+                rel < bound,
                 "{name} (seed {seed}, trial {trial}, scale {k:e}): f32 {got:e}, f64 {want:e}, relative error {rel:e}"
             );
         }

@@ -34,6 +34,10 @@ pub const HYPERBOLOID_MIN_SIN: f32 = 1.0e-6;
 
 /// Roots whose ray point lies farther than this times the configuration's
 /// size from the surface are rejected (see [`intersect`]).
+///
+/// Whole contributions agree with f64 within 2.5e-4 relative (bound 1e-3)
+/// where |n̂ · d| and the spin radius over the size are at least 0.1
+/// (`tests/tests/contributions.rs`); the error grows as the inverse of both.
 pub const HYPERBOLOID_ROOT_TOL: f32 = 64.0 * f32::EPSILON;
 
 /// A photon hyperboloid.
