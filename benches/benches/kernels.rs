@@ -287,6 +287,93 @@ fn surfaces(c: &mut Criterion) {
         })
     });
     g.finish();
+
+    // The same kernels over 8-ray packets (psurf-core's formulas in F8
+    // lanes): one primitive against 8 rays per call.
+    use psurf_core::lanes::{Lane, splat3};
+    use psurf_simd::lanes8::{F8, v8};
+    use psurf_simd::packet::RayPacket8;
+    let packets: Vec<RayPacket8> = rays
+        .chunks(8)
+        .map(|c| {
+            let mut segs = [None; 8];
+            for (l, r) in c.iter().enumerate() {
+                segs[l] = Some(psurf_core::estimator::Segment {
+                    ray: *r,
+                    s_min: 0.0,
+                    s_max: 4.0,
+                    s_enter: 0.0,
+                });
+            }
+            RayPacket8::new(&segs)
+        })
+        .collect();
+    let mut g = c.benchmark_group("surface_intersect_packet");
+    g.throughput(Throughput::Elements((M * rays.len()) as u64));
+    let count8 = |f: &dyn Fn(usize, &RayPacket8) -> u32| {
+        let mut hits = 0u32;
+        for p in &packets {
+            for i in 0..M {
+                hits += f(i, p);
+            }
+        }
+        hits
+    };
+    let n8 = |r: [F8; 2]| {
+        r.iter()
+            .map(|x| 8 - x.0.is_nan().to_bitmask().count_ones())
+            .sum::<u32>()
+    };
+    g.bench_function("sphere", |b| {
+        b.iter(|| {
+            count8(&|i, p| {
+                n8(sphere::intersect_lanes(
+                    splat3::<F8>(pts[i][0]),
+                    F8::splat(0.5),
+                    v8(p.o),
+                    v8(black_box(p.d)),
+                    F8(p.t_min),
+                    F8(p.t_max),
+                ))
+            })
+        })
+    });
+    g.bench_function("disk", |b| {
+        b.iter(|| {
+            count8(&|i, p| {
+                let d = &disks[i];
+                let s = disk::intersect_lanes(
+                    splat3::<F8>(d.center),
+                    splat3(d.normal),
+                    splat3(d.e_phi),
+                    F8::splat(d.radius),
+                    v8(p.o),
+                    v8(black_box(p.d)),
+                    F8(p.t_min),
+                    F8(p.t_max),
+                );
+                n8([s, F8::splat(f32::NAN)])
+            })
+        })
+    });
+    g.bench_function("cylinder", |b| {
+        b.iter(|| {
+            count8(&|i, p| {
+                n8(cylinder::intersect_lanes(
+                    splat3::<F8>(pts[i][0]),
+                    splat3(dirs[i][0]),
+                    F8::splat(0.3),
+                    F8::splat(0.0),
+                    F8::splat(0.8),
+                    v8(p.o),
+                    v8(black_box(p.d)),
+                    F8(p.t_min),
+                    F8(p.t_max),
+                ))
+            })
+        })
+    });
+    g.finish();
 }
 
 criterion_group!(benches, phase, path_tracer, planes, surfaces);

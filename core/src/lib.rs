@@ -96,6 +96,7 @@ extern crate alloc;
 pub mod camera;
 pub mod estimator;
 pub mod geometry;
+pub mod lanes;
 pub mod light;
 pub mod math;
 pub mod medium;

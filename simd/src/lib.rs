@@ -5,8 +5,10 @@
 //! packets and the BVH over photon-surface bounds live here as well.
 #![warn(missing_docs)]
 
+pub mod lanes8;
 pub mod occluders;
 pub mod packet;
 pub mod photon_bvh;
 pub mod plane8;
 pub mod scene_bvh;
+pub mod surface8;

@@ -5,6 +5,7 @@
 use crate::packet::RayPacket8;
 use crate::plane8::{PlaneBlock, intersect_packet, intersect8};
 use crate::scene_bvh::inv_dir;
+use crate::surface8::{PacketSurface, for_lanes};
 use glam::Vec3A;
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb as OAabb;
@@ -358,6 +359,45 @@ impl<P: Surface> PrimBvh<P> {
     }
 }
 
+impl<P: PacketSurface> PrimBvh<P> {
+    /// The radiance the surfaces add along each live segment of a packet,
+    /// lane by lane equal to [`PrimBvh::radiance`] of that segment alone:
+    /// the packet walks the BVH once, the crossings come from
+    /// [`PacketSurface::hits8`], and each lane sums its crossings in the
+    /// single-ray order (leaves, primitives, roots).
+    #[inline]
+    pub fn radiance8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        pkt: &RayPacket8,
+        segs: &[Option<Segment>; 8],
+        counters: &mut EvalCounters,
+    ) -> [Rgb; 8] {
+        let mut l = [Rgb::ZERO; 8];
+        if self.prims.is_empty() {
+            return l;
+        }
+        let (mut tests, mut rays) = (0u64, 0u64);
+        self.for_each_leaf8(pkt, |first, count, lanes| {
+            for p in &self.prims[first as usize..(first + count) as usize] {
+                tests += lanes.count_ones() as u64;
+                let mut hits = p.hits8(pkt, segs, lanes);
+                for_lanes(lanes, |lane| {
+                    let Some(seg) = &segs[lane] else { return };
+                    let mut local = Rgb::ZERO;
+                    for h in core::mem::take(&mut hits[lane]).into_iter().flatten() {
+                        local += p.shade(ctx, seg, h, &mut rays);
+                    }
+                    l[lane] += local;
+                });
+            }
+        });
+        counters.tests += tests;
+        counters.rays += rays;
+        l
+    }
+}
+
 /// Counters of one segment evaluation.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct EvalCounters {
@@ -417,8 +457,11 @@ impl PhotonBvh {
 
     /// The radiance arriving along each live segment of a packet, lane by
     /// lane equal to [`PhotonBvh::radiance`] of that segment alone (same hits,
-    /// same order). Planes are traversed and tested 8 rays at a time; beams,
-    /// points and the spinning surfaces per lane.
+    /// same order). Every primitive type is traversed by the packet; planes,
+    /// spheres (at medium vertices, lights and surfaces), uv-surfaces, disks,
+    /// cylinders and the quad-light planes are tested 8 rays at a time
+    /// ([`crate::surface8`]); cones, hyperboloids, toroids and moved
+    /// triangles lane by lane; beams and points per lane.
     pub fn radiance8<G: SceneGeometry + ?Sized>(
         &self,
         ctx: &EvalContext<'_, G>,
@@ -437,9 +480,41 @@ impl PhotonBvh {
         counters.tests += tests;
         counters.rays += rays;
         if self.len() > self.plane_count {
+            // Per lane, the same sums in the same order as
+            // `radiance_others` of the lane's segment alone.
+            let mut others = [Rgb::ZERO; 8];
+            let mut tests = 0u64;
             for (lane, seg) in segs.iter().enumerate() {
-                if let Some(seg) = seg {
-                    l[lane] += self.radiance_others(ctx, seg, counters);
+                let Some(seg) = seg else { continue };
+                self.beams.for_each_candidate(seg, |i| {
+                    tests += 1;
+                    others[lane] += self.beams.prims[i].eval(ctx.medium, seg);
+                });
+                self.points.for_each_candidate(seg, |i| {
+                    tests += 1;
+                    others[lane] += self.points.prims[i].eval(ctx.medium, seg);
+                });
+            }
+            counters.tests += tests;
+            let add = |others: &mut [Rgb; 8], part: [Rgb; 8]| {
+                for (o, p) in others.iter_mut().zip(part) {
+                    *o += p;
+                }
+            };
+            add(&mut others, self.spheres.radiance8(ctx, &pkt, segs, counters));
+            add(&mut others, self.cones.radiance8(ctx, &pkt, segs, counters));
+            add(&mut others, self.disks.radiance8(ctx, &pkt, segs, counters));
+            add(&mut others, self.cylinders.radiance8(ctx, &pkt, segs, counters));
+            add(&mut others, self.hyperboloids.radiance8(ctx, &pkt, segs, counters));
+            add(&mut others, self.toroids.radiance8(ctx, &pkt, segs, counters));
+            add(&mut others, self.light_spheres.radiance8(ctx, &pkt, segs, counters));
+            add(&mut others, self.light_cones.radiance8(ctx, &pkt, segs, counters));
+            add(&mut others, self.light_planes.radiance8(ctx, &pkt, segs, counters));
+            add(&mut others, self.uv_surfaces.radiance8(ctx, &pkt, segs, counters));
+            add(&mut others, self.uv_triangles.radiance8(ctx, &pkt, segs, counters));
+            for (lane, o) in others.iter().enumerate() {
+                if segs[lane].is_some() {
+                    l[lane] += *o;
                 }
             }
         }

@@ -37,16 +37,29 @@ fn packets_and_single_rays_give_the_same_image() {
     // 18x10: tiles of 4x2 with partial tiles at the right edge.
     let text = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
     let scene = load_str("fog-room", &text, Path::new(".")).unwrap();
-    for est in ["planes", "3-planes", "beams", "points"] {
+    let cases: [(&str, PathClass); 11] = [
+        ("planes", PathClass::Medium),
+        ("3-planes", PathClass::Medium),
+        ("beams", PathClass::Medium),
+        ("points", PathClass::Medium),
+        ("spheres+disks+cylinders", PathClass::Medium),
+        ("cones+hyperboloids", PathClass::Medium),
+        ("toroids", PathClass::Medium),
+        ("light-spheres+light-cones", PathClass::Single),
+        ("ut-planes+uv-planes+ua-planes-cmis", PathClass::Single),
+        ("ua-planes-smis+vt-planes", PathClass::Single),
+        ("surface-spheres+surface-cones+light-spheres", PathClass::All),
+    ];
+    for (est, class) in cases {
         let img = |simd| {
             let s = RenderSettings {
                 method: Method::Photons {
                     set: EstimatorSet::parse(est, Combine::Mis, 0.05).unwrap(),
-                    photons: 500,
+                    photons: 300,
                     only: false,
                 },
                 simd,
-                ..RenderSettings::pt(PtConfig::new(PathClass::Medium, 8), 2, 4)
+                ..RenderSettings::pt(PtConfig::new(class, 6), 2, 4)
             };
             render(&scene, &s).unwrap().0
         };

@@ -17,6 +17,7 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
+use crate::lanes::{Lane, V3, add, cross, dot, scale, splat3, sub};
 use crate::math::{PI, safe_sqrt};
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -75,32 +76,54 @@ pub fn intersect(
     s_min: f32,
     s_max: f32,
 ) -> [f32; 2] {
-    let dp = d - a * d.dot(a);
-    let qa = dp.length_squared();
+    intersect_lanes(
+        splat3(p),
+        splat3(a),
+        r,
+        h_min,
+        h_max,
+        splat3(o),
+        splat3(d),
+        s_min,
+        s_max,
+    )
+}
+
+/// [`intersect`] in lanes of `L` (the packet kernels' form; one formula).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn intersect_lanes<L: Lane>(
+    p: V3<L>,
+    a: V3<L>,
+    r: L,
+    h_min: L,
+    h_max: L,
+    o: V3<L>,
+    d: V3<L>,
+    s_min: L,
+    s_max: L,
+) -> [L; 2] {
+    let dp = sub(d, scale(a, dot(d, a)));
+    let qa = dot(dp, dp);
     // Work from the ray's point nearest the axis line, where the linear
     // coefficient vanishes and the roots are ±sqrt(disc)/|d⊥|².
-    let v0 = o - p;
-    let s_c = -(v0 - a * v0.dot(a)).dot(dp) / qa;
-    let v = v0 + d * s_c;
-    let vp = v - a * v.dot(a);
-    let b = vp.dot(dp);
-    let m = v.cross(d).dot(a);
+    let v0 = sub(o, p);
+    let s_c = -dot(sub(v0, scale(a, dot(v0, a))), dp) / qa;
+    let v = add(v0, scale(d, s_c));
+    let vp = sub(v, scale(a, dot(v, a)));
+    let b = dot(vp, dp);
+    let m = dot(cross(v, d), a);
     let disc = qa * r * r - m * m;
-    let mut out = [f32::NAN; 2];
-    if !(disc >= 0.0 && qa > 0.0) {
-        return out;
-    }
-    let q = -(b + safe_sqrt(disc).copysign(b));
-    let vl = vp.length();
+    let ok = disc.ge(L::splat(0.0)) & qa.gt(L::splat(0.0));
+    let q = -(b + disc.safe_sqrt().copysign(b));
+    let vl = dot(vp, vp).sqrt();
     let c = (vl - r) * (vl + r);
-    let candidates = [q / qa, c / q];
-    for (o_, s) in out.iter_mut().zip(candidates) {
-        let h = (v + d * s).dot(a);
-        if s + s_c > s_min && s + s_c < s_max && h >= h_min && h <= h_max {
-            *o_ = s + s_c;
-        }
-    }
-    out
+    [q / qa, c / q].map(|s| {
+        let h = dot(add(v, scale(d, s)), a);
+        let t = s + s_c;
+        let keep = ok & t.gt(s_min) & t.lt(s_max) & h.ge(h_min) & h.le(h_max);
+        L::select(keep, t, L::splat(f32::NAN))
+    })
 }
 
 /// The scaled normal ∂x_0/∂t_2 × ∂x_0/∂φ_1 = t̂_1 (ω_1 - μ_1 ω_2) (up to

@@ -17,6 +17,7 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
+use crate::lanes::{Lane, V3, add, dot, scale, splat3, sub};
 use crate::math::PI;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -58,11 +59,36 @@ pub struct DiskPrim {
 /// (`tests/tests/contributions.rs`).
 #[inline]
 pub fn intersect(p: &DiskPrim, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> f32 {
-    let dn = d.dot(p.normal);
-    let s = (p.center - o).dot(p.normal) / dn;
-    let x = o + d * s - p.center;
-    let ok = s > s_min && s < s_max && x.dot(p.e_phi) >= 0.0 && x.length_squared() <= p.radius * p.radius;
-    if ok { s } else { f32::NAN }
+    intersect_lanes(
+        splat3(p.center),
+        splat3(p.normal),
+        splat3(p.e_phi),
+        p.radius,
+        splat3(o),
+        splat3(d),
+        s_min,
+        s_max,
+    )
+}
+
+/// [`intersect`] in lanes of `L` (the packet kernels' form; one formula).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn intersect_lanes<L: Lane>(
+    center: V3<L>,
+    normal: V3<L>,
+    e_phi: V3<L>,
+    radius: L,
+    o: V3<L>,
+    d: V3<L>,
+    s_min: L,
+    s_max: L,
+) -> L {
+    let dn = dot(d, normal);
+    let s = dot(sub(center, o), normal) / dn;
+    let x = sub(add(o, scale(d, s)), center);
+    let ok = s.gt(s_min) & s.lt(s_max) & dot(x, e_phi).ge(L::splat(0.0)) & dot(x, x).le(radius * radius);
+    L::select(ok, s, L::splat(f32::NAN))
 }
 
 /// The scaled normal ∂x_0/∂μ_1 × ∂x_0/∂t_1 = t_1 (ω_2 × ω_1) / sin² θ_1

@@ -68,7 +68,7 @@ pub struct PlaneHot {
 }
 
 /// Where a camera ray crosses a plane: `o + u e_a + v e_b = ray.o + s d`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlaneHit {
     /// Parameter along `e_a`, in [0, 1].
     pub u: f32,

@@ -15,7 +15,7 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::math::safe_sqrt;
+use crate::lanes::{Lane, V3, dot, scale, splat3, sub};
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -57,27 +57,24 @@ pub struct SpherePrim {
 /// for a perturbation δ of the surface along the ray).
 #[inline]
 pub fn intersect(center: Vec3, radius: f32, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [f32; 2] {
-    let v = o - center;
-    let b = d.dot(v);
-    let f = v - d * b;
-    let fl = f.length();
+    intersect_lanes(splat3(center), radius, splat3(o), splat3(d), s_min, s_max)
+}
+
+/// [`intersect`] in lanes of `L` (the packet kernels' form; one formula).
+#[inline(always)]
+pub fn intersect_lanes<L: Lane>(center: V3<L>, radius: L, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> [L; 2] {
+    let v = sub(o, center);
+    let b = dot(d, v);
+    let f = sub(v, scale(d, b));
+    let fl = dot(f, f).sqrt();
     let disc = (radius - fl) * (radius + fl);
-    let mut out = [f32::NAN; 2];
-    if !(disc >= 0.0) {
-        return out;
-    }
-    let root = safe_sqrt(disc);
+    let ok = disc.ge(L::splat(0.0));
+    let root = disc.safe_sqrt();
     // c0 = |v|² - R² = |f|² - R² + b² = b² - disc; the far root is -b ± root,
     // the near one c0 / q.
     let q = -(b + root.copysign(b));
     let c0 = (fl - radius) * (fl + radius) + b * b;
-    let r = [q, c0 / q];
-    for (o, s) in out.iter_mut().zip(r) {
-        if s > s_min && s < s_max {
-            *o = s;
-        }
-    }
-    out
+    [q, c0 / q].map(|s| L::select(ok & s.gt(s_min) & s.lt(s_max), s, L::splat(f32::NAN)))
 }
 
 /// The scaled normal ∂x_0/∂μ_1 × ∂x_0/∂φ_1 = t̂_1² ω_1 (up to sign) of the

@@ -1,0 +1,114 @@
+//! The 8-wide [`Lane`]: `wide::f32x8` behind a newtype, so that the
+//! intersection kernels of psurf-core, written once over [`Lane`], run on 8
+//! rays at a time with the scalar kernels' operations in the same order
+//! (lanes equal the scalar results bit for bit; tested).
+
+use core::ops::{Add, BitAnd, Div, Mul, Neg, Sub};
+use psurf_core::lanes::{Lane, V3};
+use wide::f32x8;
+
+/// Eight f32 lanes.
+#[derive(Clone, Copy, Debug)]
+#[repr(transparent)]
+pub struct F8(pub f32x8);
+
+/// Eight lane masks (all-ones or all-zeros per lane).
+#[derive(Clone, Copy, Debug)]
+#[repr(transparent)]
+pub struct M8(pub f32x8);
+
+impl BitAnd for M8 {
+    type Output = M8;
+    #[inline(always)]
+    fn bitand(self, o: M8) -> M8 {
+        M8(self.0 & o.0)
+    }
+}
+
+impl M8 {
+    /// Bit `l` set where lane `l` is true.
+    #[inline(always)]
+    pub fn bits(self) -> u32 {
+        self.0.to_bitmask()
+    }
+}
+
+macro_rules! binop {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl $tr for F8 {
+            type Output = F8;
+            #[inline(always)]
+            fn $f(self, o: F8) -> F8 {
+                F8(self.0 $op o.0)
+            }
+        }
+    };
+}
+binop!(Add, add, +);
+binop!(Sub, sub, -);
+binop!(Mul, mul, *);
+binop!(Div, div, /);
+
+impl Neg for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn neg(self) -> F8 {
+        F8(-self.0)
+    }
+}
+
+impl Lane for F8 {
+    type Mask = M8;
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        F8(f32x8::splat(x))
+    }
+    #[inline(always)]
+    fn safe_sqrt(self) -> Self {
+        // max(x, 0) as f32::max: 0 for NaN (the scalar safe_sqrt's result).
+        let z = f32x8::ZERO;
+        let m = self.0.simd_gt(z);
+        F8(m.bitselect(self.0, z).sqrt())
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        F8(self.0.sqrt())
+    }
+    #[inline(always)]
+    fn copysign(self, s: Self) -> Self {
+        let sign = f32x8::splat(-0.0);
+        F8(self.0.abs() | (s.0 & sign))
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> M8 {
+        M8(self.0.simd_gt(o.0))
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> M8 {
+        M8(self.0.simd_lt(o.0))
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> M8 {
+        M8(self.0.simd_ge(o.0))
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> M8 {
+        M8(self.0.simd_le(o.0))
+    }
+    #[inline(always)]
+    fn select(m: M8, a: Self, b: Self) -> Self {
+        F8(m.0.bitselect(a.0, b.0))
+    }
+}
+
+/// A packet's 3-vector field as lanes.
+#[inline(always)]
+pub fn v8(v: [f32x8; 3]) -> V3<F8> {
+    [F8(v[0]), F8(v[1]), F8(v[2])]
+}
+
+/// The lanes of `x` as an array.
+#[inline(always)]
+pub fn lanes(x: F8) -> [f32; 8] {
+    x.0.to_array()
+}

@@ -1,0 +1,198 @@
+//! Every photon surface's 8-ray crossing test (`PacketSurface::hits8`)
+//! against its scalar `Surface::hits`, lane by lane and bit for bit (the
+//! packet kernels run psurf-core's own formulas over 8 lanes): random rays,
+//! rays aimed at the surface, axis-parallel and grazing rays, NaN and
+//! infinite components, empty and zero-length intervals; dead lanes and
+//! lanes outside the mask report nothing.
+
+use psurf_core::estimator::cylinder::CylinderPrim;
+use psurf_core::estimator::disk::DiskPrim;
+use psurf_core::estimator::light_plane::LightPlanePrim;
+use psurf_core::estimator::light_sphere::LightSpherePrim;
+use psurf_core::estimator::light_vertex::{Emitter, QuadLight};
+use psurf_core::estimator::mis::PathKey;
+use psurf_core::estimator::plane::{PLANE_MIN_SIN, PlaneHot};
+use psurf_core::estimator::sphere::SpherePrim;
+use psurf_core::estimator::uv_surface::UvSurfacePrim;
+use psurf_core::estimator::{LightPlane, Segment};
+use psurf_core::geometry::{Aabb, Ray};
+use psurf_core::rng::Rng;
+use psurf_core::sampling::uniform_sphere;
+use psurf_core::{Rgb, Vec3};
+use psurf_simd::packet::RayPacket8;
+use psurf_simd::surface8::PacketSurface;
+
+const KEY: PathKey = PathKey {
+    vertex: 0,
+    member: 0,
+    length: 2,
+};
+
+fn bbox() -> Aabb {
+    Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30))
+}
+
+fn point(rng: &mut Rng, k: f32) -> Vec3 {
+    (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0 - 1.0) * k
+}
+
+/// Segments: random, aimed at `target`, axis-parallel, grazing along
+/// `along` through `target`, and degenerate ones.
+fn segments(rng: &mut Rng, target: Vec3, along: Vec3) -> Vec<Segment> {
+    let seg = |o: Vec3, d: Vec3, s0: f32, s1: f32| Segment {
+        ray: Ray::new(o, d),
+        s_min: s0,
+        s_max: s1,
+        s_enter: 0.0,
+    };
+    let mut v = Vec::new();
+    for i in 0..24 {
+        let o = point(rng, 6.0);
+        v.push(seg(o, uniform_sphere(rng.uniform2()), 0.0, 20.0));
+        v.push(seg(o, (target + point(rng, 0.3) - o).normalize(), 0.0, 20.0));
+        v.push(seg(o, [Vec3::X, Vec3::NEG_Y, Vec3::Z][i % 3], 0.0, 20.0));
+        v.push(seg(target - along * 2.0, along, 0.0, 5.0));
+    }
+    v.push(seg(Vec3::new(f32::NAN, 0.0, 0.0), Vec3::X, 0.0, 10.0));
+    v.push(seg(Vec3::ZERO, Vec3::new(f32::INFINITY, 0.0, 0.0), 0.0, 10.0));
+    v.push(seg(Vec3::ZERO, Vec3::X, 3.0, 3.0));
+    v.push(seg(Vec3::ZERO, Vec3::X, 5.0, 1.0));
+    v
+}
+
+/// Checks `prim`'s packet crossings against the scalar ones on `segs`, in
+/// packets with every third lane dead and a mask that leaves out lane 7;
+/// returns the number of crossings seen.
+fn check<P: PacketSurface>(name: &str, prim: &P, segs: &[Segment]) -> usize
+where
+    P::Hits: IntoIterator<Item = Option<P::Hit>> + Clone,
+    P::Hit: PartialEq + core::fmt::Debug,
+{
+    let mut crossings = 0;
+    for (ci, chunk) in segs.chunks(8).enumerate() {
+        let mut lanes = [None; 8];
+        for (l, s) in chunk.iter().enumerate() {
+            if (l + ci) % 3 != 0 {
+                lanes[l] = Some(*s);
+            }
+        }
+        let pkt = RayPacket8::new(&lanes);
+        let mask = pkt.live & 0x7f;
+        let got = prim.hits8(&pkt, &lanes, mask);
+        for l in 0..8 {
+            let got: Vec<Option<P::Hit>> = got[l].clone().into_iter().collect();
+            let want: Vec<Option<P::Hit>> = match &lanes[l] {
+                Some(s) if mask >> l & 1 == 1 => prim.hits(s).into_iter().collect(),
+                _ => got.iter().map(|_| None).collect(),
+            };
+            assert_eq!(got, want, "{name}: chunk {ci}, lane {l}");
+            crossings += want.iter().flatten().count();
+        }
+    }
+    crossings
+}
+
+#[test]
+fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
+    let seed = 37;
+    let mut rng = Rng::new(seed, 9);
+    let mut seen = [0usize; 6];
+    for _ in 0..60 {
+        let c = point(&mut rng, 2.0);
+        let r = 0.2 + 1.5 * rng.uniform();
+        let w = uniform_sphere(rng.uniform2());
+        let along = w.any_orthonormal_vector();
+        let segs = segments(&mut rng, c + w * r, along);
+        let sphere = SpherePrim {
+            center: c,
+            radius: r,
+            w2: w,
+            weight: Rgb::ONE,
+            bbox: bbox(),
+            key: KEY,
+        };
+        seen[0] += check("sphere", &sphere, &segs);
+        let light_sphere = LightSpherePrim {
+            center: c,
+            radius: r,
+            weight: Rgb::ONE,
+            emitter: Emitter::Point,
+            bbox: bbox(),
+            key: KEY,
+        };
+        seen[1] += check("light sphere", &light_sphere, &segs);
+        let uv = UvSurfacePrim {
+            light_center: c - w * 0.4,
+            radius: r,
+            dir: w,
+            t_hat: 0.4,
+            weight: Rgb::ONE,
+            bbox: bbox(),
+            key: KEY,
+        };
+        seen[2] += check("uv-surface", &uv, &segs);
+        let e_phi = along;
+        let disk = DiskPrim {
+            center: c,
+            axis: w.cross(e_phi).normalize(),
+            e_phi,
+            normal: w,
+            radius: r,
+            weight: Rgb::ONE,
+            bbox: bbox(),
+            key: KEY,
+        };
+        let segs_d = segments(&mut rng, c + e_phi * (0.5 * r), along);
+        seen[3] += check("disk", &disk, &segs_d);
+        let mu = 2.0 * rng.uniform() - 1.0;
+        let len1 = 0.3 + rng.uniform();
+        let cyl = CylinderPrim {
+            base: c,
+            axis: w,
+            mu,
+            len1,
+            radius: len1 * (1.0 - mu * mu).sqrt(),
+            t2_min: 0.0,
+            t2_max: 1.0 + rng.uniform(),
+            weight: Rgb::ONE,
+            bbox: bbox(),
+            key: KEY,
+        };
+        let segs_c = segments(&mut rng, c + w * (0.5 + len1 * mu) + along * cyl.radius, w);
+        seen[4] += check("cylinder", &cyl, &segs_c);
+        let q = QuadLight::new(c, along * r, w.cross(along) * r);
+        let (p1, e) = q.chord(c + q.edge_u * 0.5 + q.edge_v * 0.5, rng.uniform() * 3.0);
+        let t_hat = 0.5 + rng.uniform();
+        let lp = LightPlanePrim {
+            hot: PlaneHot {
+                o: p1,
+                e_a: e,
+                e_b: q.normal * t_hat,
+                min_det: PLANE_MIN_SIN * e.length() * t_hat,
+            },
+            dir: q.normal,
+            t_hat,
+            chord: e.length(),
+            weight: Rgb::ONE,
+            light: q,
+            form: LightPlane::UaCmis,
+            bbox: bbox(),
+            key: KEY,
+        };
+        let segs_p = segments(&mut rng, p1 + e * 0.5 + q.normal * (0.5 * t_hat), e.normalize());
+        seen[5] += check("light plane", &lp, &segs_p);
+    }
+    for (name, n) in [
+        "sphere",
+        "light sphere",
+        "uv-surface",
+        "disk",
+        "cylinder",
+        "light plane",
+    ]
+    .iter()
+    .zip(seen)
+    {
+        assert!(n > 200, "seed {seed}: {name}: too few crossings ({n})");
+    }
+}
