@@ -203,18 +203,24 @@ fn surfaces(c: &mut Criterion) {
     let zones: Vec<toroid::Meridian> = zones.iter().map(toroid::Toroid::meridian).collect();
     let mut g = c.benchmark_group("surface_intersect_scalar");
     g.throughput(Throughput::Elements((M * rays.len()) as u64));
-    let count = |f: &dyn Fn(usize, &Ray) -> u32| {
+    // Monomorphized per kernel (no indirect call per test).
+    fn count_all(rays: &[Ray], m: usize, f: impl Fn(usize, &Ray) -> u32) -> u32 {
         let mut hits = 0u32;
-        for r in &rays {
-            for i in 0..M {
+        for r in rays {
+            for i in 0..m {
                 hits += f(i, r);
             }
         }
         hits
-    };
+    }
+    let count = |f: &dyn Fn(usize, &Ray) -> u32| count_all(&rays, M, f);
     let n = |r: [f32; 2]| r.iter().filter(|s| !s.is_nan()).count() as u32;
     g.bench_function("sphere", |b| {
-        b.iter(|| count(&|i, r| n(sphere::intersect(pts[i][0], 0.5, r.o, black_box(r.d), 0.0, 4.0))))
+        b.iter(|| {
+            count_all(&rays, M, |i, r| {
+                n(sphere::intersect(pts[i][0], 0.5, r.o, black_box(r.d), 0.0, 4.0))
+            })
+        })
     });
     g.bench_function("cone", |b| {
         b.iter(|| {
@@ -233,11 +239,15 @@ fn surfaces(c: &mut Criterion) {
         })
     });
     g.bench_function("disk", |b| {
-        b.iter(|| count(&|i, r| (!disk::intersect(&disks[i], r.o, black_box(r.d), 0.0, 4.0).is_nan()) as u32))
+        b.iter(|| {
+            count_all(&rays, M, |i, r| {
+                (!disk::intersect(&disks[i], r.o, black_box(r.d), 0.0, 4.0).is_nan()) as u32
+            })
+        })
     });
     g.bench_function("cylinder", |b| {
         b.iter(|| {
-            count(&|i, r| {
+            count_all(&rays, M, |i, r| {
                 n(cylinder::intersect(
                     pts[i][0],
                     dirs[i][0],
@@ -310,15 +320,15 @@ fn surfaces(c: &mut Criterion) {
         .collect();
     let mut g = c.benchmark_group("surface_intersect_packet");
     g.throughput(Throughput::Elements((M * rays.len()) as u64));
-    let count8 = |f: &dyn Fn(usize, &RayPacket8) -> u32| {
+    fn count_all8(packets: &[RayPacket8], m: usize, f: impl Fn(usize, &RayPacket8) -> u32) -> u32 {
         let mut hits = 0u32;
-        for p in &packets {
-            for i in 0..M {
+        for p in packets {
+            for i in 0..m {
                 hits += f(i, p);
             }
         }
         hits
-    };
+    }
     let n8 = |r: [F8; 2]| {
         r.iter()
             .map(|x| 8 - x.0.is_nan().to_bitmask().count_ones())
@@ -326,7 +336,7 @@ fn surfaces(c: &mut Criterion) {
     };
     g.bench_function("sphere", |b| {
         b.iter(|| {
-            count8(&|i, p| {
+            count_all8(&packets, M, |i, p| {
                 n8(sphere::intersect_lanes(
                     splat3::<F8>(pts[i][0]),
                     F8::splat(0.5),
@@ -340,7 +350,7 @@ fn surfaces(c: &mut Criterion) {
     });
     g.bench_function("disk", |b| {
         b.iter(|| {
-            count8(&|i, p| {
+            count_all8(&packets, M, |i, p| {
                 let d = &disks[i];
                 let s = disk::intersect_lanes(
                     splat3::<F8>(d.center),
@@ -358,7 +368,7 @@ fn surfaces(c: &mut Criterion) {
     });
     g.bench_function("cylinder", |b| {
         b.iter(|| {
-            count8(&|i, p| {
+            count_all8(&packets, M, |i, p| {
                 n8(cylinder::intersect_lanes(
                     splat3::<F8>(pts[i][0]),
                     splat3(dirs[i][0]),
