@@ -115,7 +115,7 @@ pub struct Bounce {
     pub dir: Vec3,
     /// Sampled flight length from x_s.
     pub t_hat: f32,
-    /// β⁺ after the bounce: β_after⁺ [T/S](t_s) ρ_s (the survival weight of the
+    /// β⁺ after the bounce: β_after⁺ · (T/S)(t_s) · ρ_s (the survival weight of the
     /// flight to the surface times the albedo).
     pub beta: Rgb,
     /// T/p of the sampled flight.

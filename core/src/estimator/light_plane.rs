@@ -10,7 +10,7 @@
 //! | `ua-planes` | offset, ω | along e_α, t | the chord of random angle α, × t̂ ω | W S(t) ρ T_cam / (L_α \|(e_α × ω)·d\|) |
 //! | `ua-planes-cmis` | as `ua-planes` | | | W S(t) ρ T_cam / (L_α (2/π) R) |
 //! | `ua-planes-smis` | as `ua-planes` | | | W S(t) ρ T_cam / ⟨L_α' \|(e_α' × ω)·d\|⟩_α' |
-//! | `uv-planes` | ω, t̂ | u, v | the quad moved by t̂ ω | W [T/p](t̂) ρ T_cam / \|(e_u × e_v)·d\| |
+//! | `uv-planes` | ω, t̂ | u, v | the quad moved by t̂ ω | W (T/p)(t̂) ρ T_cam / \|(e_u × e_v)·d\| |
 //!
 //! with W = β_l⁺ σ_s / N (β_l⁺ = π A L_e / P_L for every photon of the light),
 //! S the chromatic survival correction of the integrated flight, and
@@ -110,7 +110,7 @@ pub struct LightPlanePrim {
     pub t_hat: f32,
     /// The chord length L_α (the rotated families).
     pub chord: f32,
-    /// Ray-independent weight: W, or W [T/p](t̂) for `uv-planes`.
+    /// Ray-independent weight: W, or W (T/p)(t̂) for `uv-planes`.
     pub weight: Rgb,
     /// The light.
     pub light: QuadLight,
