@@ -306,6 +306,23 @@ fn light_cone_case() -> Case {
     })
 }
 
+/// Where the line `org + s d` crosses the plane `o + a e_a + b e_b`, in f64
+/// by Cramer's rule: (a, b, s); `None` where the test skips the
+/// configuration (|det| below 1e-2 of the edge lengths, or a or b within
+/// 1e-4 of an edge).
+fn parallelogram_crossing(o: DVec3, ea: DVec3, eb: DVec3, org: DVec3, d: DVec3) -> Option<(f64, f64, f64)> {
+    let det = ea.dot(d.cross(eb));
+    if det.abs() < 1e-2 * ea.length() * eb.length() {
+        return None;
+    }
+    let tv = org - o;
+    let a = tv.dot(d.cross(eb)) / det;
+    let qv = tv.cross(ea);
+    let b = d.dot(qv) / det;
+    let s = eb.dot(qv) / det;
+    (![a, 1.0 - a, b, 1.0 - b].iter().any(|x| x.abs() < 1e-4)).then_some((a, b, s))
+}
+
 /// (1/π) ∫_0^π L_α(x) |(e_α × ω)·d| dα by a 20 000-angle midpoint sum of
 /// f64 chords of the quad (corner, edges) through x.
 fn mean_chord_jacobian64(c: DVec3, eu: DVec3, ev: DVec3, x: DVec3, w: DVec3, d: DVec3) -> f64 {
@@ -392,18 +409,7 @@ fn light_plane_case(form: LightPlane) -> Case {
         );
         let s_max = 10.0 * k;
         // o + a e_a + b e_b = org + s d.
-        let det = ea.dot(d.cross(eb));
-        if det.abs() < 1e-2 * ea.length() * eb.length() {
-            return None;
-        }
-        let tv = org - o64;
-        let a = tv.dot(d.cross(eb)) / det;
-        let qv = tv.cross(ea);
-        let b = d.dot(qv) / det;
-        let s = eb.dot(qv) / det;
-        if [a, 1.0 - a, b, 1.0 - b].iter().any(|x| x.abs() < 1e-4) {
-            return None;
-        }
+        let (a, b, s) = parallelogram_crossing(o64, ea, eb, org, d)?;
         let mut want = 0.0;
         if (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b) && s > 0.0 && s < s_max {
             let (c, eu, ev, w) = (
@@ -621,18 +627,7 @@ fn plane_case() -> Case {
             (target - org).normalize().as_vec3().as_dvec3().normalize(),
         );
         let s_max = 10.0 * k;
-        let det = ea.dot(d.cross(eb));
-        if det.abs() < 1e-2 * ea.length() * eb.length() {
-            return None;
-        }
-        let tv = org - o64;
-        let a = tv.dot(d.cross(eb)) / det;
-        let qv = tv.cross(ea);
-        let b = d.dot(qv) / det;
-        let s = eb.dot(qv) / det;
-        if [a, 1.0 - a, b, 1.0 - b].iter().any(|x| x.abs() < 1e-4) {
-            return None;
-        }
+        let (a, b, s) = parallelogram_crossing(o64, ea, eb, org, d)?;
         let mut want = 0.0;
         if (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b) && s > 0.0 && s < s_max {
             let (e2, e1) = (ea.normalize(), eb.normalize());

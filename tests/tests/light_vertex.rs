@@ -11,6 +11,19 @@
 use psurf_core::estimator::Combine;
 use psurf_tests::unbiased::{Setup, check, small, small_with};
 
+/// fog-room's JSON `t` with its quad light replaced by the light `json`.
+fn with_light(t: &str, json: &str) -> String {
+    let start = t
+        .find(
+            r#"{
+      "type": "quad",
+      "corner": [-0.25, 1.98, -0.25]"#,
+        )
+        .expect("the light");
+    let end = start + t[start..].find('}').unwrap() + 1;
+    format!("{}{json}{}", &t[..start], &t[end..])
+}
+
 const SETS: [(&str, Combine); 4] = [
     ("light-spheres", Combine::Mis),
     ("light-cones", Combine::Mis),
@@ -49,19 +62,9 @@ fn light_vertex_estimators_at_a_sphere_light() {
     // fog-room with its quad light replaced by a sphere light in the fog.
     let setup = Setup {
         scene: small_with("fog-room", "[16, 16]", |t| {
-            let start = t
-                .find(
-                    r#"{
-      "type": "quad",
-      "corner": [-0.25, 1.98, -0.25]"#,
-                )
-                .expect("the light");
-            let end = start + t[start..].find('}').unwrap() + 1;
-            format!(
-                "{}{}{}",
-                &t[..start],
+            with_light(
+                &t,
                 r#"{"type": "sphere", "center": [0.3, 1.5, -0.2], "radius": 0.15, "radiance": 8}"#,
-                &t[end..]
             )
         }),
         photons: 300,
@@ -105,19 +108,12 @@ fn light_vertex_estimators_at_a_mesh_light() {
     .unwrap();
     let setup = Setup {
         scene: small_with("fog-room", "[16, 16]", |t| {
-            let start = t
-                .find(
-                    r#"{
-      "type": "quad",
-      "corner": [-0.25, 1.98, -0.25]"#,
-                )
-                .expect("the light");
-            let end = start + t[start..].find('}').unwrap() + 1;
-            format!(
-                r#"{}{{"type": "mesh", "file": {:?}, "radiance": 8}}{}"#,
-                &t[..start],
-                obj.to_str().unwrap(),
-                &t[end..]
+            with_light(
+                &t,
+                &format!(
+                    r#"{{"type": "mesh", "file": {:?}, "radiance": 8}}"#,
+                    obj.to_str().unwrap()
+                ),
             )
         }),
         photons: 300,

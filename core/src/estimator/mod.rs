@@ -810,22 +810,24 @@ pub fn build_primitives(
 ) -> Primitives {
     let mut prims = Primitives::default();
     let inv_n = 1.0 / paths.traced.max(1) as f32;
+    // What member `member` builds from stored path `p`, if the path builds it.
+    let build = |p: usize, member: usize| {
+        let path = paths.path(p);
+        (!path.is_empty() && set.builds(member, &path[0])).then(|| Build {
+            path,
+            base: paths.starts[p] as usize,
+            member: member as u8,
+            medium,
+            coverage,
+            inv_n: inv_n / set.fractions[member],
+            lights,
+        })
+    };
     #[cfg(any(feature = "light-spheres", feature = "light-cones"))]
     for bounce in &paths.bounces {
-        let p = bounce.path as usize;
-        let path = paths.path(p);
         for (member, kind) in set.members.iter().enumerate() {
-            if !kind.surface_vertex() || !set.builds(member, &path[0]) {
+            let Some(b) = build(bounce.path as usize, member).filter(|_| kind.surface_vertex()) else {
                 continue;
-            }
-            let b = Build {
-                path,
-                base: paths.starts[p] as usize,
-                member: member as u8,
-                medium,
-                coverage,
-                inv_n: inv_n / set.fractions[member],
-                lights,
             };
             match *kind {
                 #[cfg(feature = "light-spheres")]
@@ -838,20 +840,9 @@ pub fn build_primitives(
         }
     }
     for p in 0..paths.len() {
-        let base = paths.starts[p] as usize;
-        let path = paths.path(p);
         for (member, kind) in set.members.iter().enumerate() {
-            if path.is_empty() || !set.builds(member, &path[0]) {
+            let Some(b) = build(p, member) else {
                 continue;
-            }
-            let b = Build {
-                path,
-                base,
-                member: member as u8,
-                medium,
-                coverage,
-                inv_n: inv_n / set.fractions[member],
-                lights,
             };
             match *kind {
                 #[cfg(feature = "planes")]
