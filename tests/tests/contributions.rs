@@ -199,16 +199,52 @@ fn light_sphere_case(spot: bool) -> Case {
     })
 }
 
+/// A random cone (apex, axis, cosine, slant length) and a ray aimed at it,
+/// at scale `k`.
+fn cone_and_ray(rng: &mut Rng, k: f64) -> (DVec3, DVec3, f64, f64, DVec3, DVec3) {
+    let apex = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
+    let axis = unit(rng);
+    let mu = 2.0 * rng.uniform() as f64 - 1.0;
+    let len = (0.5 + 2.0 * rng.uniform() as f64) * k;
+    let o = apex + unit(rng) * (1.0 + 2.0 * rng.uniform() as f64) * k;
+    let d = (apex + unit(rng) * len * 0.5 - o).normalize();
+    (apex, axis, mu, len, o, d)
+}
+
+/// The cone's f64 value: Σ over crossings of ρ(ω · -d) T_cam / (t |(a - μ ω)·d|)
+/// from the prim's (rounded) fields; `None` near tangency, the rim or a needle.
+#[allow(clippy::too_many_arguments)]
+fn cone_reference(apex: Vec3, axis: Vec3, mu: f32, len: f32, o: DVec3, d: DVec3, s_max: f64, st: f64) -> Option<f64> {
+    let (apex, axis, mu, len) = (apex.as_dvec3(), axis.as_dvec3().normalize(), mu as f64, len as f64);
+    let v = o - apex;
+    // ((v + s d)·a)² = μ² |v + s d|², on the nappe (x·a) μ ≥ 0, t ≤ len.
+    let (da, va) = (d.dot(axis), v.dot(axis));
+    let mut want = 0.0;
+    for s in roots(
+        da * da - mu * mu,
+        2.0 * (va * da - mu * mu * v.dot(d)),
+        va * va - mu * mu * v.dot(v),
+    ) {
+        let x = v + d * s;
+        let t = x.length();
+        if !(s > 0.0 && s < s_max && x.dot(axis) * mu >= 0.0 && t <= len) {
+            continue;
+        }
+        let w1 = x / t;
+        let n = axis - w1 * mu;
+        let cos = n.dot(d).abs() / n.length().max(1e-300);
+        if cos < 1e-2 || n.length() < 1e-2 || (t - len).abs() < 1e-3 * len {
+            return None;
+        }
+        want += hg(-w1.dot(d)) / (t * n.dot(d).abs()) * (-st * s).exp();
+    }
+    Some(want)
+}
+
 fn cone_case() -> Case {
     Box::new(|rng, k| {
         let (m, st) = medium(k);
-        let apex = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
-        let axis = unit(rng);
-        let mu = 2.0 * rng.uniform() as f64 - 1.0;
-        let len = (0.5 + 2.0 * rng.uniform() as f64) * k;
-        let o = apex + unit(rng) * (1.0 + 2.0 * rng.uniform() as f64) * k;
-        let target = apex + unit(rng) * len * 0.5;
-        let d = (target - o).normalize();
+        let (apex, axis, mu, len, o, d) = cone_and_ray(rng, k);
         let s_max = 10.0 * k;
         let prim = ConePrim {
             apex: apex.as_vec3(),
@@ -219,35 +255,8 @@ fn cone_case() -> Case {
             bbox: Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)),
             key: KEY,
         };
-        let (apex, axis, mu, len) = (
-            prim.apex.as_dvec3(),
-            prim.axis.as_dvec3().normalize(),
-            prim.mu as f64,
-            prim.len as f64,
-        );
         let (o, d) = (o.as_vec3().as_dvec3(), d.as_vec3().as_dvec3().normalize());
-        let v = o - apex;
-        // ((v + s d)·a)² = μ² |v + s d|², on the nappe (x·a) μ ≥ 0, t ≤ len.
-        let (da, va) = (d.dot(axis), v.dot(axis));
-        let mut want = 0.0;
-        for s in roots(
-            da * da - mu * mu,
-            2.0 * (va * da - mu * mu * v.dot(d)),
-            va * va - mu * mu * v.dot(v),
-        ) {
-            let x = v + d * s;
-            let t = x.length();
-            if !(s > 0.0 && s < s_max && x.dot(axis) * mu >= 0.0 && t <= len) {
-                continue;
-            }
-            let w1 = x / t;
-            let n = axis - w1 * mu;
-            let cos = n.dot(d).abs() / n.length().max(1e-300);
-            if cos < 1e-2 || n.length() < 1e-2 || (t - len).abs() < 1e-3 * len {
-                return None;
-            }
-            want += hg(-w1.dot(d)) / (t * n.dot(d).abs()) * (-st * s).exp();
-        }
+        let want = cone_reference(prim.apex, prim.axis, prim.mu, prim.len, o, d, s_max, st)?;
         Some((eval32(&prim, "cones", &m, o, d, s_max), want))
     })
 }
@@ -257,12 +266,7 @@ fn cone_case() -> Case {
 fn light_cone_case() -> Case {
     Box::new(|rng, k| {
         let (m, st) = medium(k);
-        let apex = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
-        let axis = unit(rng);
-        let mu = 2.0 * rng.uniform() as f64 - 1.0;
-        let len = (0.5 + 2.0 * rng.uniform() as f64) * k;
-        let o = apex + unit(rng) * (1.0 + 2.0 * rng.uniform() as f64) * k;
-        let d = (apex + unit(rng) * len * 0.5 - o).normalize();
+        let (apex, axis, mu, len, o, d) = cone_and_ray(rng, k);
         let s_max = 10.0 * k;
         let prim = LightConePrim {
             apex: apex.as_vec3(),
@@ -274,34 +278,8 @@ fn light_cone_case() -> Case {
             bbox: Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)),
             key: KEY,
         };
-        let (apex, axis, mu, len) = (
-            prim.apex.as_dvec3(),
-            prim.axis.as_dvec3().normalize(),
-            prim.mu as f64,
-            prim.len as f64,
-        );
         let (o, d) = (o.as_vec3().as_dvec3(), d.as_vec3().as_dvec3().normalize());
-        let v = o - apex;
-        let (da, va) = (d.dot(axis), v.dot(axis));
-        let mut want = 0.0;
-        for s in roots(
-            da * da - mu * mu,
-            2.0 * (va * da - mu * mu * v.dot(d)),
-            va * va - mu * mu * v.dot(v),
-        ) {
-            let x = v + d * s;
-            let t = x.length();
-            if !(s > 0.0 && s < s_max && x.dot(axis) * mu >= 0.0 && t <= len) {
-                continue;
-            }
-            let w = x / t;
-            let n = axis - w * mu;
-            let cos = n.dot(d).abs() / n.length().max(1e-300);
-            if cos < 1e-2 || n.length() < 1e-2 || (t - len).abs() < 1e-3 * len {
-                return None;
-            }
-            want += hg(-w.dot(d)) / (t * n.dot(d).abs()) * (-st * s).exp();
-        }
+        let want = cone_reference(prim.apex, prim.axis, prim.mu, prim.len, o, d, s_max, st)?;
         Some((eval32(&prim, "light-cones", &m, o, d, s_max), want))
     })
 }
