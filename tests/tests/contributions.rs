@@ -1,4 +1,4 @@
-//! Whole contributions of the sphere, cone, disk, cylinder and hyperboloid kernels, the
+//! Whole contributions of the sphere, cone, disk, cylinder, hyperboloid and toroid kernels, the
 //! (t_1, t_2)-plane, the light spheres and cones, the quad-light planes,
 //! uv-surfaces, and the biased beams and points, in f32 (the kernels' `Surface::eval`) against the same
 //! formulas evaluated in f64 from the primitive's fields with textbook
@@ -870,6 +870,162 @@ fn hyperboloid_case() -> Case {
 /// differences of squared radii about the axis, whose rounding grows with
 /// the square of the configuration's extent over the spin radius (the
 /// kernel's own root tolerance, `HYPERBOLOID_ROOT_TOL`, is 64 ε of the size).
+/// Rodrigues' rotation of `v` about the unit `a` by the angle of (cos, sin).
+fn rotate(a: DVec3, cos: f64, sin: f64, v: DVec3) -> DVec3 {
+    v * cos + a.cross(v) * sin + a * a.dot(v) * (1.0 - cos)
+}
+
+/// A (t_1, t_3)-toroid (spins at x_3 about ω_4 and at x_1 about ω_2: the
+/// general quartic), built by `build_primitives` from a hand-made photon
+/// path, against f64: the crossings by a scan over the circle angle β (the
+/// ray point at the height of the circle point C(β) about the pivot must
+/// have its distance from the pivot), the inner spin by β - β_0 and the outer
+/// spin taking C(β) to the hit, J = |((a × (y - x_3)) × (a_j* × (y - x_1*)))·d|
+/// and C = W ρ(ω_1* · -d) T_cam / J.
+fn toroid_case() -> Case {
+    use psurf_core::estimator::build_primitives;
+    use psurf_core::photon::PhotonPaths;
+    use psurf_core::pt::LengthSet;
+    Box::new(|rng, k| {
+        let (m, st) = medium(k);
+        let p3 = (DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0) * k;
+        let w = [unit(rng), unit(rng), unit(rng), unit(rng)]; // ω_4, ω_3, ω_2, ω_1
+        let t = [
+            0.0,
+            (0.3 + rng.uniform() as f64) * k,
+            (0.3 + rng.uniform() as f64) * k,
+            (0.3 + rng.uniform() as f64) * k,
+        ];
+        let light = p3 - w[0] * k;
+        let vertex = |pos: DVec3, dir: DVec3, len: f64, kind| PhotonVertex {
+            pos: pos.as_vec3(),
+            dir: dir.as_vec3(),
+            t_hat: len as f32,
+            t_vis: len as f32,
+            t_enter: 0.0,
+            beta: Rgb::ONE,
+            seg_weight: Rgb::ONE,
+            kind,
+            light: 0,
+            shape: 0,
+        };
+        let x2 = p3 + w[1] * t[1];
+        let x1 = x2 + w[2] * t[2];
+        let mut paths = PhotonPaths::new();
+        paths.push_path(&[
+            vertex(light, w[0], k, VertexKind::Light),
+            vertex(p3, w[1], t[1], VertexKind::Medium),
+            vertex(x2, w[2], t[2], VertexKind::Medium),
+            vertex(x1, w[3], t[3], VertexKind::Medium),
+        ]);
+        let set = EstimatorSet::parse("toroids:1,3", Combine::Mis, 0.1).unwrap();
+        let prims = build_primitives(&set, &paths, &[], &m, LengthSet::range(1, 8));
+        let prim = *prims.toroids.first()?;
+        let sh = &prim.shape;
+        let (pv, a) = (sh.pivot.as_dvec3(), sh.axis.as_dvec3().normalize());
+        let (c, e1, e2, r) = (
+            sh.center.as_dvec3(),
+            sh.e1.as_dvec3(),
+            sh.e2.as_dvec3(),
+            sh.radius as f64,
+        );
+        let (aj, xj) = (prim.axis_j.as_dvec3().normalize(), prim.xj.as_dvec3());
+        let circle = |b: f64| c + (e1 * b.cos() + e2 * b.sin()) * r;
+        // Aim at a random point of the surface.
+        let (alpha, beta) = (
+            std::f64::consts::TAU * rng.uniform() as f64,
+            std::f64::consts::TAU * rng.uniform() as f64,
+        );
+        let target = pv + rotate(a, alpha.cos(), alpha.sin(), circle(beta) - pv);
+        let o = target + unit(rng) * (1.0 + 2.0 * rng.uniform() as f64) * k;
+        let (o, d) = (
+            o.as_vec3().as_dvec3(),
+            (target - o).normalize().as_vec3().as_dvec3().normalize(),
+        );
+        let s_max = 10.0 * k;
+        let (q, da) = (o - pv, d.dot(a));
+        if da.abs() < 0.1 {
+            return None;
+        }
+        let g = |b: f64| {
+            let pb = circle(b) - pv;
+            let s = (pb.dot(a) - q.dot(a)) / da;
+            ((q + d * s).length_squared() - pb.length_squared(), s)
+        };
+        let n = 20_000;
+        let mut crossings = Vec::new();
+        let mut prev = g(0.0);
+        for step in 1..=n {
+            let b1 = step as f64 / n as f64 * std::f64::consts::TAU;
+            let cur = g(b1);
+            if (prev.0 < 0.0) != (cur.0 < 0.0) {
+                let (mut lo, mut hi) = (b1 - std::f64::consts::TAU / n as f64, b1);
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if (g(mid).0 < 0.0) == (prev.0 < 0.0) {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                crossings.push(0.5 * (lo + hi));
+            }
+            prev = cur;
+        }
+        let w1 = paths.vertices[3].dir.as_dvec3().normalize();
+        let b0 = (prim.sin0 as f64).atan2(prim.cos0 as f64);
+        let mut want = 0.0;
+        for b in crossings {
+            let s = g(b).1;
+            if !(s > 0.0 && s < s_max) {
+                continue;
+            }
+            let y = o + d * s;
+            let (from, to) = (circle(b) - pv, y - pv);
+            let (fp, tp) = (from - a * from.dot(a), to - a * to.dot(a));
+            if fp.length() < 0.1 * k {
+                return None;
+            }
+            let (cos, sin) = (
+                fp.dot(tp) / (fp.length() * tp.length()),
+                a.dot(fp.cross(tp)) / (fp.length() * tp.length()),
+            );
+            let inner = rotate(aj, (b - b0).cos(), (b - b0).sin(), w1);
+            let w1s = rotate(a, cos, sin, inner);
+            let (ajs, xjs) = (rotate(a, cos, sin, aj), pv + rotate(a, cos, sin, xj - pv));
+            let (ti, tj) = (a.cross(y - pv), ajs.cross(y - xjs));
+            let nrm = ti.cross(tj);
+            if ti.length() < 0.1 * k || tj.length() < 0.1 * k || nrm.dot(d).abs() < 0.1 * nrm.length() {
+                return None;
+            }
+            want += prim.weight.x as f64 * hg(-w1s.dot(d)) / nrm.dot(d).abs() * (-st * s).exp();
+        }
+        let none: &[Primitive] = &[];
+        let ctx = EvalContext {
+            set: &set,
+            medium: &m,
+            vertices: &paths.vertices,
+            geometry: none,
+        };
+        let seg = Segment {
+            ray: Ray::new(o.as_vec3(), d.as_vec3()),
+            s_min: 0.0,
+            s_max: s_max as f32,
+            s_enter: 0.0,
+        };
+        let mut rays = 0;
+        Some((prim.eval(&ctx, &seg, &mut rays).x as f64, want))
+    })
+}
+
+/// The toroid's bound is 1e-3, as the hyperboloid's: its quartic is formed
+/// in f64 from f32 inputs, and the spun directions carry the f32 rounding of
+/// the hit over the spin radii (both kept above 0.1 of the size here).
+#[test]
+fn toroid_contributions_match_f64() {
+    check_cases_within([("toroid (t_1, t_3)", toroid_case())], 1e-3);
+}
+
 #[test]
 fn hyperboloid_contributions_match_f64() {
     check_cases_within([("hyperboloid", hyperboloid_case())], 1e-3);

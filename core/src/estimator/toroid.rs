@@ -308,6 +308,10 @@ pub fn scaled_normal(axis_i: Vec3, xi: Vec3, axis_j: Vec3, xj: Vec3, x0: Vec3) -
 }
 
 /// A photon toroid.
+///
+/// Whole contributions agree with f64 within 8e-4 relative (bound 1e-3;
+/// `tests/tests/contributions.rs`, (t_1, t_3)-toroids) where |n̂ · d| and
+/// both spin radii over the size are at least 0.1.
 #[derive(Clone, Copy, Debug)]
 pub struct ToroidPrim {
     /// The surface.
