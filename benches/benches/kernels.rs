@@ -125,11 +125,72 @@ fn planes(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("photon_bvh");
     g.sample_size(10);
-    for n in [100_000usize, 1_000_000] {
+    for n in [100_000usize, 1_000_000, 10_000_000] {
         let prims = random_planes(n, 5);
         g.throughput(Throughput::Elements(n as u64));
         g.bench_function(format!("build_planes_{n}"), |b| {
             b.iter(|| PrimBvh::new(black_box(prims.clone()), PlanePrim::bounds, PHOTON_BUILD).len())
+        });
+    }
+    g.finish();
+}
+
+/// BVH traversal of 100k planes: 8 rays one at a time (`for_each_leaf`)
+/// against the 8 as a packet (`for_each_leaf8`), for coherent packets (the
+/// rays of a 4×2 pixel tile from one eye) and random ones (rays from the unit
+/// cube in uniform directions). Counts leaf visits per lane.
+fn traversal(c: &mut Criterion) {
+    use psurf_core::estimator::Segment;
+    use psurf_simd::packet::RayPacket8;
+    let bvh = PrimBvh::new(random_planes(100_000, 9), PlanePrim::bounds, PHOTON_BUILD);
+    let seg = |r: Ray| Segment {
+        ray: r,
+        s_min: 0.0,
+        s_max: 8.0,
+        s_enter: 0.0,
+    };
+    let mut rng = Rng::new(10, 0);
+    let coherent: Vec<[Option<Segment>; 8]> = (0..256)
+        .map(|_| {
+            let eye = Vec3::new(rng.uniform(), rng.uniform(), 4.0) - Vec3::new(0.5, 0.5, 0.0);
+            let dir = (Vec3::new(rng.uniform(), rng.uniform(), 0.0) - 0.5 - eye).normalize();
+            core::array::from_fn(|l| {
+                let off = Vec3::new((l % 4) as f32, (l / 4) as f32, 0.0) * 2e-3;
+                Some(seg(Ray::new(eye, (dir + off).normalize())))
+            })
+        })
+        .collect();
+    let random: Vec<[Option<Segment>; 8]> = (0..256)
+        .map(|_| {
+            let rays = unit_cube_rays(&mut rng, 8);
+            core::array::from_fn(|l| Some(seg(rays[l])))
+        })
+        .collect();
+    let mut g = c.benchmark_group("traversal");
+    for (name, packets) in [("coherent", &coherent), ("random", &random)] {
+        g.throughput(Throughput::Elements((packets.len() * 8) as u64));
+        g.bench_function(format!("{name}_single"), |b| {
+            b.iter(|| {
+                let mut visits = 0u64;
+                for p in packets.iter() {
+                    for s in p.iter().flatten() {
+                        bvh.for_each_leaf(black_box(s), |_, n| visits += n as u64);
+                    }
+                }
+                visits
+            })
+        });
+        let pkts: Vec<RayPacket8> = packets.iter().map(RayPacket8::new).collect();
+        g.bench_function(format!("{name}_packet"), |b| {
+            b.iter(|| {
+                let mut visits = 0u64;
+                for p in &pkts {
+                    bvh.for_each_leaf8(black_box(p), |_, n, lanes| {
+                        visits += n as u64 * lanes.count_ones() as u64
+                    });
+                }
+                visits
+            })
         });
     }
     g.finish();
@@ -386,5 +447,5 @@ fn surfaces(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, phase, path_tracer, planes, surfaces);
+criterion_group!(benches, phase, path_tracer, planes, traversal, surfaces);
 criterion_main!(benches);
