@@ -95,64 +95,53 @@ impl Surface for LightConePrim {
 /// The cone of one photon path at its light, if the light is inside the
 /// medium and single scattering is in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightConePrim>) {
-    let (medium, inv_n) = (b.medium, b.inv_n);
     let Some((xl, emitter)) = super::light_vertex::light_vertex(b) else {
         return;
     };
-    let axis = emitter.axis();
-    let mu = axis.dot(xl.dir).clamp(-1.0, 1.0);
-    let len = xl.t_hat;
-    let weight = xl.beta * medium.sigma_s * (inv_n / (2.0 * PI));
-    if !(positive(len) && usable(weight)) {
-        return;
-    }
-    let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
-    let bbox = circle_bounds(xl.pos + axis * (len * mu), axis, len * sin).with_point(xl.pos);
-    let Some(bbox) = clip_bounds(bbox, medium) else {
-        return;
-    };
-    out.push(LightConePrim {
-        apex: xl.pos,
-        axis,
-        mu,
-        len,
-        weight,
-        emitter,
-        bbox,
-        key: b.key(1),
-    });
+    push(b, xl.pos, xl.dir, xl.t_hat, xl.beta, emitter, b.key(1), out);
 }
 
 /// The cone at a photon's first surface bounce (`surface-cones`): apex x_s,
 /// axis the normal on the photon's side (about which the Lambertian BSDF
 /// samples a uniform azimuth), the bounce's polar angle and flight.
 pub(super) fn build_surface(b: &Build<'_>, bounce: &crate::photon::Bounce, out: &mut Vec<LightConePrim>) {
-    let (medium, inv_n) = (b.medium, b.inv_n);
-    let axis = bounce.normal;
-    let mu = axis.dot(bounce.dir).clamp(-1.0, 1.0);
-    let len = bounce.t_hat;
-    let weight = bounce.beta * medium.sigma_s * (inv_n / (2.0 * PI));
+    let emitter = Emitter::Surface { normal: bounce.normal };
+    let key = b.bounce_key(bounce.after as usize);
+    push(b, bounce.pos, bounce.dir, bounce.t_hat, bounce.beta, emitter, key, out);
+}
+
+/// The cone of apex `apex` about `emitter`'s axis through the direction
+/// `dir` up to `len`, for a vertex of weight β⁺ = `beta`, if it can contribute.
+#[allow(clippy::too_many_arguments)]
+fn push(
+    b: &Build<'_>,
+    apex: Vec3,
+    dir: Vec3,
+    len: f32,
+    beta: Rgb,
+    emitter: Emitter,
+    key: PathKey,
+    out: &mut Vec<LightConePrim>,
+) {
+    let axis = emitter.axis();
+    let mu = axis.dot(dir).clamp(-1.0, 1.0);
+    let weight = beta * b.medium.sigma_s * (b.inv_n / (2.0 * PI));
     if !(positive(len) && usable(weight)) {
         return;
     }
     let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
-    let bbox = circle_bounds(bounce.pos + axis * (len * mu), axis, len * sin).with_point(bounce.pos);
-    let Some(bbox) = clip_bounds(bbox, medium) else {
+    let bbox = circle_bounds(apex + axis * (len * mu), axis, len * sin).with_point(apex);
+    let Some(bbox) = clip_bounds(bbox, b.medium) else {
         return;
     };
-    let after = bounce.after as usize;
     out.push(LightConePrim {
-        apex: bounce.pos,
+        apex,
         axis,
         mu,
         len,
         weight,
-        emitter: Emitter::Surface { normal: axis },
+        emitter,
         bbox,
-        key: PathKey {
-            vertex: (b.base + after + 1) as u32,
-            member: b.member,
-            length: (after + 2) as u8,
-        },
+        key,
     });
 }

@@ -91,26 +91,10 @@ impl Surface for LightSpherePrim {
 /// The sphere of one photon path about its light, if the light is inside
 /// the medium and single scattering is in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
-    let (medium, inv_n) = (b.medium, b.inv_n);
     let Some((xl, emitter)) = super::light_vertex::light_vertex(b) else {
         return;
     };
-    let r = xl.t_hat;
-    let weight = xl.beta * inv_n * xl.seg_weight * medium.sigma_s;
-    if !(positive(r) && usable(weight)) {
-        return;
-    }
-    let Some(bbox) = super::clip_bounds(Aabb::new(xl.pos - r, xl.pos + r), medium) else {
-        return;
-    };
-    out.push(LightSpherePrim {
-        center: xl.pos,
-        radius: r,
-        weight,
-        emitter,
-        bbox,
-        key: b.key(1),
-    });
+    push(b, xl.pos, xl.t_hat, xl.beta * xl.seg_weight, emitter, b.key(1), out);
 }
 
 /// The sphere about a photon's first surface bounce (`surface-spheres`):
@@ -119,26 +103,43 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
 /// β⁺ holds the albedo, so f_s cos / p = β⁺ p_cos(ω*) as for a diffuse
 /// emitter); one shadow ray y_0* → x_s, stopping short of the surface.
 pub(super) fn build_surface(b: &Build<'_>, bounce: &crate::photon::Bounce, out: &mut Vec<LightSpherePrim>) {
-    let (medium, inv_n) = (b.medium, b.inv_n);
-    let r = bounce.t_hat;
-    let weight = bounce.beta * inv_n * bounce.seg_weight * medium.sigma_s;
+    let emitter = Emitter::Surface { normal: bounce.normal };
+    let key = b.bounce_key(bounce.after as usize);
+    push(
+        b,
+        bounce.pos,
+        bounce.t_hat,
+        bounce.beta * bounce.seg_weight,
+        emitter,
+        key,
+        out,
+    );
+}
+
+/// The sphere of centre `center` and radius `r` for a vertex of weight
+/// β⁺ [T/p](r) = `beta`, if it can contribute.
+fn push(
+    b: &Build<'_>,
+    center: Vec3,
+    r: f32,
+    beta: Rgb,
+    emitter: Emitter,
+    key: PathKey,
+    out: &mut Vec<LightSpherePrim>,
+) {
+    let weight = beta * (b.inv_n * b.medium.sigma_s);
     if !(positive(r) && usable(weight)) {
         return;
     }
-    let Some(bbox) = super::clip_bounds(Aabb::new(bounce.pos - r, bounce.pos + r), medium) else {
+    let Some(bbox) = super::clip_bounds(Aabb::new(center - r, center + r), b.medium) else {
         return;
     };
-    let after = bounce.after as usize;
     out.push(LightSpherePrim {
-        center: bounce.pos,
+        center,
         radius: r,
         weight,
-        emitter: Emitter::Surface { normal: bounce.normal },
+        emitter,
         bbox,
-        key: PathKey {
-            vertex: (b.base + after + 1) as u32,
-            member: b.member,
-            length: (after + 2) as u8,
-        },
+        key,
     });
 }

@@ -499,6 +499,18 @@ impl Build<'_> {
             length: m as u8,
         }
     }
+
+    /// The key of a primitive at the path's surface bounce after vertex
+    /// `after` ([`crate::photon::Bounce`]): a path of length `after + 2`, read
+    /// one segment deep from `path[after]`.
+    #[inline]
+    pub fn bounce_key(&self, after: usize) -> mis::PathKey {
+        mis::PathKey {
+            vertex: (self.base + after + 1) as u32,
+            member: self.member,
+            length: (after + 2) as u8,
+        }
+    }
 }
 
 /// A uniform number in [0, 1) from the bits of a photon vertex and a salt.
