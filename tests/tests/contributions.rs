@@ -92,12 +92,42 @@ fn sphere_and_ray(rng: &mut Rng, k: f64) -> (DVec3, f64, DVec3, DVec3) {
 }
 
 fn eval32(p: &impl Surface, set: &str, m: &Medium, o: DVec3, d: DVec3, s_max: f64) -> f64 {
+    eval32_with(p, set, m, &[], o, d, s_max)
+}
+
+/// `p`'s f32 value (first channel) on the segment (0, s_max) of `o + s d`,
+/// in a one-member set with the photon vertices `vertices` and no occluders.
+fn eval32_with(
+    p: &impl Surface,
+    set: &str,
+    m: &Medium,
+    vertices: &[PhotonVertex],
+    o: DVec3,
+    d: DVec3,
+    s_max: f64,
+) -> f64 {
+    in_context(set, m, vertices, o, d, s_max, |ctx, seg, rays| {
+        p.eval(ctx, seg, rays).x as f64
+    })
+}
+
+/// Runs `f` with an evaluation context (the one-member set `set`, `m`,
+/// `vertices`, no occluders) and the segment (0, s_max) of `o + s d`.
+fn in_context<R>(
+    set: &str,
+    m: &Medium,
+    vertices: &[PhotonVertex],
+    o: DVec3,
+    d: DVec3,
+    s_max: f64,
+    f: impl FnOnce(&EvalContext<'_, [Primitive]>, &Segment, &mut u64) -> R,
+) -> R {
     let set = EstimatorSet::parse(set, Combine::Mis, 0.1).unwrap();
     let none: &[Primitive] = &[];
     let ctx = EvalContext {
         set: &set,
         medium: m,
-        vertices: &[],
+        vertices,
         geometry: none,
     };
     let seg = Segment {
@@ -107,8 +137,7 @@ fn eval32(p: &impl Surface, set: &str, m: &Medium, o: DVec3, d: DVec3, s_max: f6
         s_enter: 0.0,
     };
     let mut rays = 0;
-    let l: Rgb = p.eval(&ctx, &seg, &mut rays);
-    l.x as f64
+    f(&ctx, &seg, &mut rays)
 }
 
 fn sphere_case() -> Case {
@@ -611,23 +640,10 @@ fn plane_case() -> Case {
             let (e2, e1) = (ea.normalize(), eb.normalize());
             want = hg(-e1.dot(d)) / e2.cross(e1).dot(d).abs() * (-st * s).exp();
         }
-        let set = EstimatorSet::parse("planes", Combine::Mis, 0.1).unwrap();
-        let none: &[Primitive] = &[];
-        let ctx = EvalContext {
-            set: &set,
-            medium: &m,
-            vertices: &[],
-            geometry: none,
-        };
-        let seg = Segment {
-            ray: Ray::new(org.as_vec3(), d.as_vec3()),
-            s_min: 0.0,
-            s_max: s_max as f32,
-            s_enter: 0.0,
-        };
-        let mut rays = 0;
-        let got = plane::intersect(&prim.hot(), &seg.ray, seg.s_min, seg.s_max)
-            .map_or(0.0, |hit| plane::shade(&ctx, &prim, hit, &seg, &mut rays).x as f64);
+        let got = in_context("planes", &m, &[], org, d, s_max, |ctx, seg, rays| {
+            plane::intersect(&prim.hot(), &seg.ray, seg.s_min, seg.s_max)
+                .map_or(0.0, |hit| plane::shade(ctx, &prim, hit, seg, rays).x as f64)
+        });
         Some((got, want))
     })
 }
@@ -847,22 +863,7 @@ fn hyperboloid_case() -> Case {
             shape: 0,
         };
         let verts = [v2, v2, v2];
-        let set = EstimatorSet::parse("hyperboloids", Combine::Mis, 0.1).unwrap();
-        let none: &[Primitive] = &[];
-        let ctx = EvalContext {
-            set: &set,
-            medium: &m,
-            vertices: &verts,
-            geometry: none,
-        };
-        let seg = Segment {
-            ray: Ray::new(o.as_vec3(), d.as_vec3()),
-            s_min: 0.0,
-            s_max: s_max as f32,
-            s_enter: 0.0,
-        };
-        let mut rays = 0;
-        Some((prim.eval(&ctx, &seg, &mut rays).x as f64, want))
+        Some((eval32_with(&prim, "hyperboloids", &m, &verts, o, d, s_max), want))
     })
 }
 
@@ -1000,21 +1001,10 @@ fn toroid_case() -> Case {
             }
             want += prim.weight.x as f64 * hg(-w1s.dot(d)) / nrm.dot(d).abs() * (-st * s).exp();
         }
-        let none: &[Primitive] = &[];
-        let ctx = EvalContext {
-            set: &set,
-            medium: &m,
-            vertices: &paths.vertices,
-            geometry: none,
-        };
-        let seg = Segment {
-            ray: Ray::new(o.as_vec3(), d.as_vec3()),
-            s_min: 0.0,
-            s_max: s_max as f32,
-            s_enter: 0.0,
-        };
-        let mut rays = 0;
-        Some((prim.eval(&ctx, &seg, &mut rays).x as f64, want))
+        Some((
+            eval32_with(&prim, "toroids:1,3", &m, &paths.vertices, o, d, s_max),
+            want,
+        ))
     })
 }
 
