@@ -4,14 +4,14 @@
 //! give bit-identical lanes). [`Lane`] is implemented here for `f32`;
 //! `psurf-simd` implements it for its 8-wide type.
 
-use core::ops::{Add, BitAnd, Div, Mul, Neg, Sub};
+use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 /// A number type the kernels compute in: one value, or one per lane.
 pub trait Lane:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
 {
     /// Per-lane booleans.
-    type Mask: Copy + BitAnd<Output = Self::Mask>;
+    type Mask: Copy + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
     /// Every lane `x`.
     fn splat(x: f32) -> Self;
     /// √max(x, 0) ([`crate::math::safe_sqrt`]).
@@ -20,6 +20,14 @@ pub trait Lane:
     fn sqrt(self) -> Self;
     /// `self` with the sign of `s`.
     fn copysign(self, s: Self) -> Self;
+    /// |self|.
+    fn abs(self) -> Self;
+    /// `a b - c d`, formed in f64 from the f32 operands (both products
+    /// exact, one rounding in the difference) and rounded to f32: the
+    /// cancellation-free discriminant of [`crate::math::quadratic_roots`].
+    fn diff_of_products(a: Self, b: Self, c: Self, d: Self) -> Self;
+    /// `self == o`, false for NaN.
+    fn eq(self, o: Self) -> Self::Mask;
     /// `self > o`, false for NaN.
     fn gt(self, o: Self) -> Self::Mask;
     /// `self < o`, false for NaN.
@@ -30,6 +38,8 @@ pub trait Lane:
     fn le(self, o: Self) -> Self::Mask;
     /// Per lane, `a` where `m`, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// Whether any lane of `m` is true (kernels skip work no lane needs).
+    fn any(m: Self::Mask) -> bool;
 }
 
 impl Lane for f32 {
@@ -51,6 +61,18 @@ impl Lane for f32 {
         f32::copysign(self, s)
     }
     #[inline(always)]
+    fn abs(self) -> Self {
+        f32::abs(self)
+    }
+    #[inline(always)]
+    fn diff_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
+        ((a as f64) * (b as f64) - (c as f64) * (d as f64)) as f32
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> bool {
+        self == o
+    }
+    #[inline(always)]
     fn gt(self, o: Self) -> bool {
         self > o
     }
@@ -69,6 +91,10 @@ impl Lane for f32 {
     #[inline(always)]
     fn select(m: bool, a: Self, b: Self) -> Self {
         if m { a } else { b }
+    }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
     }
 }
 
@@ -113,4 +139,42 @@ pub fn cross<L: Lane>(a: V3<L>, b: V3<L>) -> V3<L> {
 #[inline(always)]
 pub fn splat3<L: Lane>(v: crate::Vec3) -> V3<L> {
     [L::splat(v.x), L::splat(v.y), L::splat(v.z)]
+}
+
+/// |a|² as `dot(a, a)`.
+#[inline(always)]
+pub fn length_squared<L: Lane>(a: V3<L>) -> L {
+    dot(a, a)
+}
+
+/// |a| (glam's `Vec3::length`: the square root of `dot(a, a)`).
+#[inline(always)]
+pub fn length<L: Lane>(a: V3<L>) -> L {
+    dot(a, a).sqrt()
+}
+
+/// Whether `x` is finite (neither infinite nor NaN).
+#[inline(always)]
+pub fn is_finite<L: Lane>(x: L) -> L::Mask {
+    // |x| < ∞ is false for NaN and both infinities.
+    x.abs().lt(L::splat(f32::INFINITY))
+}
+
+/// `select(a > b, a, b)`: the larger of `a` and `b`; `b` where `a` is NaN
+/// (a NaN `b` is kept, unlike `f32::max`).
+#[inline(always)]
+pub fn max<L: Lane>(a: L, b: L) -> L {
+    L::select(a.gt(b), a, b)
+}
+
+/// The smaller of `a` and `b`: `select(a < b, a, b)` (NaN handling as [`max`]).
+#[inline(always)]
+pub fn min<L: Lane>(a: L, b: L) -> L {
+    L::select(a.lt(b), a, b)
+}
+
+/// NaN in every lane: the kernels' "no root".
+#[inline(always)]
+pub fn nan<L: Lane>() -> L {
+    L::splat(f32::NAN)
 }

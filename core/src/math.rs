@@ -42,6 +42,7 @@ shim! {
 }
 
 use crate::Vec3;
+use crate::lanes::Lane;
 
 /// π as f32.
 pub const PI: f32 = core::f32::consts::PI;
@@ -156,13 +157,19 @@ pub fn spawn_offset(p: Vec3) -> f32 {
 /// `c / q` is still the accurate finite root; callers range-check both.
 #[inline]
 pub fn quadratic_roots(a: f32, b: f32, c: f32) -> [f32; 2] {
-    let disc = (b as f64) * (b as f64) - (a as f64) * (c as f64);
-    if !(disc >= 0.0) {
-        return [f32::NAN; 2];
-    }
-    let root = sqrt(disc as f32);
+    quadratic_roots_lanes(a, b, c)
+}
+
+/// [`quadratic_roots`] in lanes of `L` (one formula for the scalar and the
+/// packet kernels). The f64 discriminant is rounded to f32 before its sign
+/// test, which keeps the sign (a positive value below f32's range becomes 0).
+#[inline(always)]
+pub fn quadratic_roots_lanes<L: Lane>(a: L, b: L, c: L) -> [L; 2] {
+    let disc = L::diff_of_products(b, b, a, c);
+    let ok = disc.ge(L::splat(0.0));
+    let root = disc.safe_sqrt();
     let q = -(b + root.copysign(b));
-    [q / a, c / q]
+    [q / a, c / q].map(|r| L::select(ok, r, L::splat(f32::NAN)))
 }
 
 /// [`quadratic_roots`] in f64: the real roots of `a x² + 2 b x + c = 0` as

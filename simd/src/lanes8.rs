@@ -3,7 +3,7 @@
 //! rays at a time with the scalar kernels' operations in the same order
 //! (lanes equal the scalar results bit for bit; tested).
 
-use core::ops::{Add, BitAnd, Div, Mul, Neg, Sub};
+use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 use psurf_core::lanes::{Lane, V3};
 use wide::f32x8;
 
@@ -22,6 +22,22 @@ impl BitAnd for M8 {
     #[inline(always)]
     fn bitand(self, o: M8) -> M8 {
         M8(self.0 & o.0)
+    }
+}
+
+impl BitOr for M8 {
+    type Output = M8;
+    #[inline(always)]
+    fn bitor(self, o: M8) -> M8 {
+        M8(self.0 | o.0)
+    }
+}
+
+impl Not for M8 {
+    type Output = M8;
+    #[inline(always)]
+    fn not(self) -> M8 {
+        M8(!self.0)
     }
 }
 
@@ -80,6 +96,25 @@ impl Lane for F8 {
         F8(self.0.abs() | (s.0 & sign))
     }
     #[inline(always)]
+    fn abs(self) -> Self {
+        F8(self.0.abs())
+    }
+    #[inline(always)]
+    fn diff_of_products(a: F8, b: F8, c: F8, d: F8) -> F8 {
+        // Per lane as the scalar form (the loop is vectorized: cvtps2pd, two
+        // f64x4 halves).
+        let (a, b, c, d) = (a.0.to_array(), b.0.to_array(), c.0.to_array(), d.0.to_array());
+        let mut out = [0.0f32; 8];
+        for l in 0..8 {
+            out[l] = ((a[l] as f64) * (b[l] as f64) - (c[l] as f64) * (d[l] as f64)) as f32;
+        }
+        F8(f32x8::from(out))
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> M8 {
+        M8(self.0.simd_eq(o.0))
+    }
+    #[inline(always)]
     fn gt(self, o: Self) -> M8 {
         M8(self.0.simd_gt(o.0))
     }
@@ -98,6 +133,10 @@ impl Lane for F8 {
     #[inline(always)]
     fn select(m: M8, a: Self, b: Self) -> Self {
         F8(m.0.bitselect(a.0, b.0))
+    }
+    #[inline(always)]
+    fn any(m: M8) -> bool {
+        m.0.any()
     }
 }
 

@@ -414,8 +414,8 @@ impl PhotonBvh {
         PhotonBvh {
             planes: PlaneBvh::new(prims.planes),
             plane_count,
-            beams: PrimBvh::new(prims.beams, BeamPrim::bounds, PHOTON_BUILD),
-            points: PrimBvh::new(prims.points, PointPrim::bounds, PHOTON_BUILD),
+            beams: PrimBvh::surfaces(prims.beams),
+            points: PrimBvh::surfaces(prims.points),
             spheres: PrimBvh::surfaces(prims.spheres),
             cones: PrimBvh::surfaces(prims.cones),
             disks: PrimBvh::surfaces(prims.disks),
@@ -457,11 +457,9 @@ impl PhotonBvh {
 
     /// The radiance arriving along each live segment of a packet, lane by
     /// lane equal to [`PhotonBvh::radiance`] of that segment alone (same hits,
-    /// same order). Every primitive type is traversed by the packet; planes,
-    /// spheres (at medium vertices, lights and surfaces), uv-surfaces, disks,
-    /// cylinders and the quad-light planes are tested 8 rays at a time
-    /// ([`crate::surface8`]); cones, hyperboloids, toroids and moved
-    /// triangles lane by lane; beams and points per lane.
+    /// same order). Every primitive type is traversed by the packet and
+    /// tested 8 rays at a time ([`crate::surface8`]; toroids cull 8 lanes at
+    /// a time and solve per remaining lane).
     pub fn radiance8<G: SceneGeometry + ?Sized>(
         &self,
         ctx: &EvalContext<'_, G>,
@@ -483,24 +481,13 @@ impl PhotonBvh {
             // Per lane, the same sums in the same order as
             // `radiance_others` of the lane's segment alone.
             let mut others = [Rgb::ZERO; 8];
-            let mut tests = 0u64;
-            for (lane, seg) in segs.iter().enumerate() {
-                let Some(seg) = seg else { continue };
-                self.beams.for_each_candidate(seg, |i| {
-                    tests += 1;
-                    others[lane] += self.beams.prims[i].eval(ctx.medium, seg);
-                });
-                self.points.for_each_candidate(seg, |i| {
-                    tests += 1;
-                    others[lane] += self.points.prims[i].eval(ctx.medium, seg);
-                });
-            }
-            counters.tests += tests;
             let add = |others: &mut [Rgb; 8], part: [Rgb; 8]| {
                 for (o, p) in others.iter_mut().zip(part) {
                     *o += p;
                 }
             };
+            add(&mut others, self.beams.radiance8(ctx, &pkt, segs, counters));
+            add(&mut others, self.points.radiance8(ctx, &pkt, segs, counters));
             add(&mut others, self.spheres.radiance8(ctx, &pkt, segs, counters));
             add(&mut others, self.cones.radiance8(ctx, &pkt, segs, counters));
             add(&mut others, self.disks.radiance8(ctx, &pkt, segs, counters));
@@ -528,17 +515,8 @@ impl PhotonBvh {
         seg: &Segment,
         counters: &mut EvalCounters,
     ) -> Rgb {
-        let mut l = Rgb::ZERO;
-        let mut tests = 0u64;
-        self.beams.for_each_candidate(seg, |i| {
-            tests += 1;
-            l += self.beams.prims[i].eval(ctx.medium, seg);
-        });
-        self.points.for_each_candidate(seg, |i| {
-            tests += 1;
-            l += self.points.prims[i].eval(ctx.medium, seg);
-        });
-        counters.tests += tests;
+        let mut l = self.beams.radiance(ctx, seg, counters);
+        l += self.points.radiance(ctx, seg, counters);
         l += self.spheres.radiance(ctx, seg, counters);
         l += self.cones.radiance(ctx, seg, counters);
         l += self.disks.radiance(ctx, seg, counters);

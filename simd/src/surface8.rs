@@ -1,27 +1,31 @@
-//! Photon surfaces against 8 rays at once: [`PacketSurface::hits8`] gives,
-//! lane by lane, the crossings [`Surface::hits`] gives for that lane's
-//! segment. Spheres (at medium vertices, lights and surfaces), uv-surfaces,
-//! disks and cylinders run psurf-core's own kernels over [`F8`] lanes (one
-//! formula, two widths); the quad-light planes run the plane packet kernel;
-//! cones, hyperboloids, toroids and moved triangles test lane by lane with
-//! the scalar kernel (their root polishing and f64 quartic branch per root).
+//! Photon primitives against 8 rays at once: [`PacketSurface::hits8`]
+//! gives, lane by lane, the crossings [`Surface::hits`] gives for that
+//! lane's segment. Spheres (at medium vertices, lights and surfaces),
+//! uv-surfaces and moved triangles, cones (at medium vertices and lights),
+//! disks, cylinders, hyperboloids, beams and points run psurf-core's own
+//! kernels over [`F8`] lanes (one formula, two widths); the quad-light planes
+//! run the plane packet kernel; toroids share an 8-lane culling test and
+//! solve their f64 quartic per remaining lane.
 
 use crate::lanes8::{F8, lanes, v8};
 use crate::packet::RayPacket8;
 use crate::plane8::intersect_packet;
-use psurf_core::estimator::cone::ConePrim;
+use psurf_core::Vec3;
+use psurf_core::estimator::beam::{self, BeamHit, BeamPrim};
+use psurf_core::estimator::cone::{self, ConePrim};
 use psurf_core::estimator::cylinder::{self, CylinderPrim};
 use psurf_core::estimator::disk::{self, DiskPrim};
-use psurf_core::estimator::hyperboloid::HyperboloidPrim;
+use psurf_core::estimator::hyperboloid::{self, HyperboloidHit, HyperboloidPrim};
 use psurf_core::estimator::light_cone::LightConePrim;
 use psurf_core::estimator::light_plane::LightPlanePrim;
 use psurf_core::estimator::light_sphere::LightSpherePrim;
 use psurf_core::estimator::plane::PlaneHit;
+use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SpherePrim};
-use psurf_core::estimator::toroid::ToroidPrim;
-use psurf_core::estimator::uv_surface::{UvSurfacePrim, UvTrianglePrim};
+use psurf_core::estimator::toroid::{ToroidHit, ToroidPrim};
+use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{Segment, Surface};
-use psurf_core::lanes::{Lane, splat3};
+use psurf_core::lanes::{self as lv, Lane, splat3};
 
 /// A photon surface with an 8-ray crossing test.
 pub trait PacketSurface: Surface<Hits: Default> {
@@ -142,8 +146,149 @@ impl PacketSurface for LightPlanePrim {
     }
 }
 
-impl PacketSurface for ConePrim {}
-impl PacketSurface for LightConePrim {}
-impl PacketSurface for HyperboloidPrim {}
-impl PacketSurface for ToroidPrim {}
-impl PacketSurface for UvTrianglePrim {}
+/// The cone kernel of psurf-core over 8 lanes.
+#[inline(always)]
+fn cone8(apex: Vec3, axis: Vec3, mu: f32, len: f32, pkt: &RayPacket8, lanes_mask: u32) -> [[Option<f32>; 2]; 8] {
+    let r = cone::intersect_lanes(
+        splat3::<F8>(apex),
+        splat3(axis),
+        F8::splat(mu),
+        F8::splat(len),
+        v8(pkt.o),
+        v8(pkt.d),
+        F8(pkt.t_min),
+        F8(pkt.t_max),
+    );
+    roots8(r, lanes_mask)
+}
+
+impl PacketSurface for ConePrim {
+    #[inline]
+    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
+        cone8(self.apex, self.axis, self.mu, self.len, pkt, lanes)
+    }
+}
+
+impl PacketSurface for LightConePrim {
+    #[inline]
+    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
+        cone8(self.apex, self.axis, self.mu, self.len, pkt, lanes)
+    }
+}
+impl PacketSurface for HyperboloidPrim {
+    #[inline]
+    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<HyperboloidHit>; 2]; 8] {
+        let r = hyperboloid::intersect_lanes(
+            splat3::<F8>(self.pivot),
+            splat3(self.axis),
+            splat3(self.x1),
+            splat3(self.w1),
+            F8::splat(self.len),
+            v8(pkt.o),
+            v8(pkt.d),
+            F8(pkt.t_min),
+            F8(pkt.t_max),
+        );
+        let r = r.map(|[s, t]| [lanes(s), lanes(t)]);
+        let mut out = [[None; 2]; 8];
+        for_lanes(lanes_mask, |l| {
+            out[l] = [0, 1].map(|k| {
+                let (s, t) = (r[k][0][l], r[k][1][l]);
+                (!s.is_nan()).then_some(HyperboloidHit { s, t })
+            });
+        });
+        out
+    }
+}
+
+impl PacketSurface for UvTrianglePrim {
+    #[inline]
+    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<f32>; 1]; 8] {
+        let s = uv_surface::triangle_lanes(
+            splat3::<F8>(self.p[0]),
+            splat3(self.p[1] - self.p[0]),
+            splat3(self.p[2] - self.p[0]),
+            v8(pkt.o),
+            v8(pkt.d),
+            F8(pkt.t_min),
+            F8(pkt.t_max),
+        );
+        roots8([s, F8::splat(f32::NAN)], lanes_mask).map(|[r, _]| [r])
+    }
+}
+
+impl PacketSurface for BeamPrim {
+    #[inline]
+    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<BeamHit>; 1]; 8] {
+        let r = beam::closest_lanes(
+            splat3::<F8>(self.p0),
+            splat3(self.dir),
+            F8::splat(self.len),
+            F8::splat(self.radius),
+            v8(pkt.o),
+            v8(pkt.d),
+            F8(pkt.t_min),
+            F8(pkt.t_max),
+        );
+        let [s, v, sin2] = r.map(lanes);
+        let mut out = [[None]; 8];
+        for_lanes(lanes_mask, |l| {
+            out[l] = [(!s[l].is_nan()).then_some(BeamHit {
+                s: s[l],
+                v: v[l],
+                sin2: sin2[l],
+            })];
+        });
+        out
+    }
+}
+
+impl PacketSurface for PointPrim {
+    #[inline]
+    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<PointHit>; 1]; 8] {
+        let r = point::chord_lanes(
+            splat3::<F8>(self.pos),
+            F8::splat(self.radius),
+            v8(pkt.o),
+            v8(pkt.d),
+            F8(pkt.t_min),
+            F8(pkt.t_max),
+        );
+        let [sa, sb] = r.map(lanes);
+        let mut out = [[None]; 8];
+        for_lanes(lanes_mask, |l| {
+            out[l] = [(!sa[l].is_nan()).then_some(PointHit { sa: sa[l], sb: sb[l] })];
+        });
+        out
+    }
+}
+
+/// Relative margin of the toroids' 8-lane ball test: f32 rounding of the
+/// ray's closest point is a few ε (|o - pivot| + L), far below it, so a lane
+/// it culls is one the f64 kernel rejects too.
+const TOROID_CULL_MARGIN: f32 = 1.0e-4;
+
+impl PacketSurface for ToroidPrim {
+    /// The quartic is solved in f64 with safeguarded Newton steps per root
+    /// (no common control flow across lanes); the 8 lanes share the test
+    /// that rejects most of them: the ray misses the ball of radius L about
+    /// the pivot, or its interval ends before or starts after the ball.
+    /// Lanes that pass it run the scalar kernel.
+    #[inline]
+    fn hits8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<ToroidHit>; 4]; 8] {
+        let (pivot, l) = self.meridian.ball();
+        let (o, d) = (v8(pkt.o), v8(pkt.d));
+        let op = lv::sub(o, splat3::<F8>(pivot));
+        let s_c = -lv::dot(op, d);
+        let q = lv::add(op, lv::scale(d, s_c));
+        let reach = F8::splat(l) + F8::splat(TOROID_CULL_MARGIN) * (s_c.abs() + lv::length(op) + F8::splat(l));
+        let near = lv::dot(q, q).le(reach * reach) & (F8(pkt.t_min) - s_c).lt(reach) & (F8(pkt.t_max) - s_c).gt(-reach);
+        let mut out = [[None; 4]; 8];
+        for_lanes(lanes_mask & near.bits(), |l| {
+            if let Some(seg) = &segs[l] {
+                out[l] = self.hits(seg);
+            }
+        });
+        out
+    }
+}

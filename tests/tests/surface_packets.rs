@@ -1,19 +1,26 @@
 //! Every photon surface's 8-ray crossing test (`PacketSurface::hits8`)
 //! against its scalar `Surface::hits`, lane by lane and bit for bit (the
-//! packet kernels run psurf-core's own formulas over 8 lanes): random rays,
+//! packet kernels run psurf-core's own formulas over 8 lanes; the toroids'
+//! packet test culls lanes before the scalar f64 quartic): random rays,
 //! rays aimed at the surface, axis-parallel and grazing rays, NaN and
 //! infinite components, empty and zero-length intervals; dead lanes and
 //! lanes outside the mask report nothing.
 
+use psurf_core::estimator::beam::BeamPrim;
+use psurf_core::estimator::cone::ConePrim;
 use psurf_core::estimator::cylinder::CylinderPrim;
 use psurf_core::estimator::disk::DiskPrim;
+use psurf_core::estimator::hyperboloid::HyperboloidPrim;
+use psurf_core::estimator::light_cone::LightConePrim;
 use psurf_core::estimator::light_plane::LightPlanePrim;
 use psurf_core::estimator::light_sphere::LightSpherePrim;
 use psurf_core::estimator::light_vertex::{Emitter, QuadLight};
 use psurf_core::estimator::mis::PathKey;
 use psurf_core::estimator::plane::{PLANE_MIN_SIN, PlaneHot};
+use psurf_core::estimator::point::PointPrim;
 use psurf_core::estimator::sphere::SpherePrim;
-use psurf_core::estimator::uv_surface::UvSurfacePrim;
+use psurf_core::estimator::toroid::{Toroid, ToroidPrim};
+use psurf_core::estimator::uv_surface::{UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{LightPlane, Segment};
 use psurf_core::geometry::{Aabb, Ray};
 use psurf_core::rng::Rng;
@@ -96,7 +103,7 @@ where
 fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
     let seed = 37;
     let mut rng = Rng::new(seed, 9);
-    let mut seen = [0usize; 6];
+    let mut seen = [0usize; 13];
     for _ in 0..60 {
         let c = point(&mut rng, 2.0);
         let r = 0.2 + 1.5 * rng.uniform();
@@ -181,6 +188,133 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
         };
         let segs_p = segments(&mut rng, p1 + e * 0.5 + q.normal * (0.5 * t_hat), e.normalize());
         seen[5] += check("light plane", &lp, &segs_p);
+        // Cones: wide, narrow and needle ones (μ near ±1), with rays grazing
+        // along a generator and rays down the axis through the apex.
+        let mu = match rng.uniform() {
+            u if u < 0.2 => 1.0 - 1e-4 * rng.uniform(),
+            u if u < 0.3 => -1.0 + 1e-4 * rng.uniform(),
+            _ => 2.0 * rng.uniform() - 1.0,
+        };
+        let len = 0.5 + 2.0 * rng.uniform();
+        let generator = (w * mu + along * (1.0 - mu * mu).max(0.0).sqrt()).normalize();
+        let mut segs_k = segments(&mut rng, c + generator * (0.5 * len), generator);
+        segs_k.push(Segment {
+            ray: Ray::new(c - w * 2.0, w),
+            s_min: 0.0,
+            s_max: 10.0,
+            s_enter: 0.0,
+        });
+        let cone = ConePrim {
+            apex: c,
+            axis: w,
+            mu,
+            len,
+            weight: Rgb::ONE,
+            bbox: bbox(),
+            key: KEY,
+        };
+        seen[6] += check("cone", &cone, &segs_k);
+        let light_cone = LightConePrim {
+            apex: c,
+            axis: w,
+            mu,
+            len,
+            weight: Rgb::ONE,
+            emitter: Emitter::Point,
+            bbox: bbox(),
+            key: KEY,
+        };
+        seen[7] += check("light cone", &light_cone, &segs_k);
+        // Hyperboloids: a generator at a random angle to the axis, some
+        // perpendicular to it (a planar annulus), rays aimed at the
+        // generator, along it, and parallel to the axis.
+        let w1 = if rng.uniform() < 0.2 {
+            along
+        } else {
+            uniform_sphere(rng.uniform2())
+        };
+        let x1 = c + point(&mut rng, 1.0);
+        let len = 0.5 + 2.0 * rng.uniform();
+        let hyp = HyperboloidPrim {
+            pivot: c,
+            axis: w,
+            x1,
+            w1,
+            len,
+            weight: Rgb::ONE,
+            bbox: bbox(),
+            i: 2,
+            key: KEY,
+        };
+        let mut segs_h = segments(&mut rng, x1 + w1 * (0.5 * len), w1);
+        segs_h.extend(segments(&mut rng, x1 + w1 * (0.3 * len), w).into_iter().step_by(3));
+        seen[8] += check("hyperboloid", &hyp, &segs_h);
+        // Moved triangles of mesh lights.
+        let (e1, e2) = (point(&mut rng, 1.0), point(&mut rng, 1.0));
+        let tri = UvTrianglePrim {
+            p: [c, c + e1, c + e2],
+            normal: e1.cross(e2).normalize(),
+            dir: w,
+            t_hat: 0.5,
+            weight: Rgb::ONE,
+            bbox: bbox(),
+            key: KEY,
+        };
+        let segs_t = segments(&mut rng, c + (e1 + e2) * 0.3, e1.normalize());
+        seen[9] += check("uv-triangle", &tri, &segs_t);
+        // Toroids: a circle (normal a_j) revolved about (c, w); the packet
+        // culls with an f32 ball test before the scalar f64 quartic.
+        let aj = uniform_sphere(rng.uniform2());
+        let e1 = aj.any_orthonormal_vector();
+        let center = c + point(&mut rng, 1.0);
+        let shape = Toroid {
+            pivot: c,
+            axis: w,
+            center,
+            e1,
+            e2: aj.cross(e1),
+            radius: 0.1 + rng.uniform(),
+            zone: false,
+        };
+        let toroid = ToroidPrim {
+            shape,
+            meridian: shape.meridian(),
+            xj: center,
+            axis_j: aj,
+            cos0: 1.0,
+            sin0: 0.0,
+            weight: Rgb::ONE,
+            bbox: bbox(),
+            i: 3,
+            j: 2,
+            key: KEY,
+        };
+        let segs_r = segments(&mut rng, center + e1 * shape.radius, aj.cross(e1));
+        seen[10] += check("toroid", &toroid, &segs_r);
+        // Beams and points (kernel radius r / 4): the rays aimed within it.
+        let beam = BeamPrim {
+            p0: c,
+            dir: w,
+            len: 2.0 * r,
+            radius: 0.25 * r,
+            weight: Rgb::ONE,
+        };
+        let segs_b = segments(&mut rng, c + w * r, along);
+        seen[11] += check("beam", &beam, &segs_b);
+        let pt = PointPrim {
+            pos: c,
+            dir_in: w,
+            radius: 0.25 * r,
+            weight: Rgb::ONE,
+        };
+        let segs_q: Vec<Segment> = segments(&mut rng, c, along)
+            .into_iter()
+            .map(|mut sg| {
+                sg.ray.d = (c + point(&mut rng, 0.1 * r) - sg.ray.o).normalize();
+                sg
+            })
+            .collect();
+        seen[12] += check("point", &pt, &segs_q);
     }
     for (name, n) in [
         "sphere",
@@ -189,6 +323,13 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
         "disk",
         "cylinder",
         "light plane",
+        "cone",
+        "light cone",
+        "hyperboloid",
+        "uv-triangle",
+        "toroid",
+        "beam",
+        "point",
     ]
     .iter()
     .zip(seen)

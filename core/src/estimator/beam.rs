@@ -10,10 +10,12 @@
 //! ```
 
 use super::Build;
-use super::{Segment, usable};
+use super::{EvalContext, Segment, Surface, usable};
 use crate::geometry::Aabb;
+use crate::lanes::{Lane, V3, add, cross, dot, length_squared, nan, scale, splat3, sub};
 use crate::math::safe_sqrt;
 use crate::medium::Medium;
+use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -48,26 +50,104 @@ impl BeamPrim {
     /// Contribution to the radiance along the camera segment.
     #[inline]
     pub fn eval(&self, medium: &Medium, seg: &Segment) -> Rgb {
+        match self.crossing(seg) {
+            Some(h) => self.shade_in(medium, seg, h),
+            None => Rgb::ZERO,
+        }
+    }
+
+    /// Where the camera segment passes the beam within the kernel radius.
+    #[inline]
+    pub fn crossing(&self, seg: &Segment) -> Option<BeamHit> {
+        let [s, v, sin2] = closest_lanes(
+            splat3(self.p0),
+            splat3(self.dir),
+            self.len,
+            self.radius,
+            splat3(seg.ray.o),
+            splat3(seg.ray.d),
+            seg.s_min,
+            seg.s_max,
+        );
+        (!s.is_nan()).then_some(BeamHit { s, v, sin2 })
+    }
+
+    /// The contribution of a crossing.
+    #[inline]
+    pub fn shade_in(&self, medium: &Medium, seg: &Segment, h: BeamHit) -> Rgb {
         let d = seg.ray.d;
-        let cos = d.dot(self.dir);
-        let sin2 = d.cross(self.dir).length_squared();
-        if !(sin2 > BEAM_MIN_SIN2) {
-            return Rgb::ZERO;
-        }
-        // Closest points of y + s d and p0 + v ω.
-        let w0 = seg.ray.o - self.p0;
-        let (dd, e) = (d.dot(w0), self.dir.dot(w0));
-        let s = (cos * e - dd) / sin2;
-        let v = (e - cos * dd) / sin2;
-        if !(v >= 0.0 && v <= self.len && s > seg.s_min && s < seg.s_max) {
-            return Rgb::ZERO;
-        }
-        let sep = w0 + d * s - self.dir * v;
-        if sep.length_squared() > self.radius * self.radius {
-            return Rgb::ZERO;
-        }
-        let t_cam = medium.transmittance_along((s - seg.s_enter).max(0.0));
-        self.weight * t_cam * (medium.phase.eval(self.dir, -d) / safe_sqrt(sin2)) * medium.survival_weight(v)
+        let t_cam = medium.transmittance_along((h.s - seg.s_enter).max(0.0));
+        self.weight * t_cam * (medium.phase.eval(self.dir, -d) / safe_sqrt(h.sin2)) * medium.survival_weight(h.v)
+    }
+}
+
+/// Where a camera ray passes a beam: the lines' closest approach.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BeamHit {
+    /// Camera-ray parameter.
+    pub s: f32,
+    /// Beam parameter.
+    pub v: f32,
+    /// sin² of the angle between the ray and the beam.
+    pub sin2: f32,
+}
+
+/// The closest approach of the ray `o + s d` to the beam `p0 + v dir`,
+/// v ∈ [0, len], as `[s, v, sin²θ]`, with s NaN unless the lines pass within
+/// `radius` there, s ∈ (s_min, s_max) and sin²θ > [`BEAM_MIN_SIN2`]; in lanes
+/// of `L` (one formula for the scalar and the packet kernels).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn closest_lanes<L: Lane>(
+    p0: V3<L>,
+    dir: V3<L>,
+    len: L,
+    radius: L,
+    o: V3<L>,
+    d: V3<L>,
+    s_min: L,
+    s_max: L,
+) -> [L; 3] {
+    let zero = L::splat(0.0);
+    let cos = dot(d, dir);
+    let sin2 = length_squared(cross(d, dir));
+    // Closest points of y + s d and p0 + v ω.
+    let w0 = sub(o, p0);
+    let (dd, e) = (dot(d, w0), dot(dir, w0));
+    let s = (cos * e - dd) / sin2;
+    let v = (e - cos * dd) / sin2;
+    let sep = sub(add(w0, scale(d, s)), scale(dir, v));
+    let ok = sin2.gt(L::splat(BEAM_MIN_SIN2))
+        & v.ge(zero)
+        & v.le(len)
+        & s.gt(s_min)
+        & s.lt(s_max)
+        & length_squared(sep).le(radius * radius);
+    [L::select(ok, s, nan()), v, sin2]
+}
+
+impl Surface for BeamPrim {
+    type Hit = BeamHit;
+    type Hits = [Option<BeamHit>; 1];
+
+    fn bounds(&self) -> Aabb {
+        BeamPrim::bounds(self)
+    }
+
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<BeamHit>; 1] {
+        [self.crossing(seg)]
+    }
+
+    #[inline]
+    fn shade<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        h: BeamHit,
+        _: &mut u64,
+    ) -> Rgb {
+        self.shade_in(ctx.medium, seg, h)
     }
 }
 

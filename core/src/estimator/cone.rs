@@ -15,7 +15,8 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::math::{PI, quadratic_roots, safe_sqrt};
+use crate::lanes::{Lane, V3, add, dot, length, nan, scale, splat3, sub};
+use crate::math::{PI, quadratic_roots_lanes, safe_sqrt};
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -67,63 +68,87 @@ pub struct ConePrim {
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn intersect(apex: Vec3, axis: Vec3, mu: f32, len: f32, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [f32; 2] {
+    intersect_lanes(splat3(apex), splat3(axis), mu, len, splat3(o), splat3(d), s_min, s_max)
+}
+
+/// [`intersect`] in lanes of `L` (the packet kernels' form; one formula).
+/// Lanes whose roots all fail the range and nappe tests skip the polishing.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn intersect_lanes<L: Lane>(
+    apex: V3<L>,
+    axis: V3<L>,
+    mu: L,
+    len: L,
+    o: V3<L>,
+    d: V3<L>,
+    s_min: L,
+    s_max: L,
+) -> [L; 2] {
+    let zero = L::splat(0.0);
     // Solve from the ray's point nearest the apex: the coefficients then
     // involve only the (small) offset of the line from the apex, so a ray
     // passing close to the apex from afar loses no digits to cancellation.
-    let s_c = -(o - apex).dot(d);
-    let v = (o - apex) + d * s_c;
-    let (da, va) = (d.dot(axis), v.dot(axis));
-    let vl = v.length();
+    let oa = sub(o, apex);
+    let s_c = -dot(oa, d);
+    let v = add(oa, scale(d, s_c));
+    let (da, va) = (dot(d, axis), dot(v, axis));
+    let vl = length(v);
     let a = (da - mu) * (da + mu);
-    let b = va * da - mu * mu * v.dot(d);
+    let b = va * da - mu * mu * dot(v, d);
     let c = (va - mu * vl) * (va + mu * vl);
     // Roots are distances from the nearest point.
-    let mut out = quadratic_roots(a, b, c);
+    let roots = quadratic_roots_lanes(a, b, c);
     let (s_min, s_max) = (s_min - s_c, s_max - s_c);
-    for s in out.iter_mut() {
-        // The squared equation's roots on the mirrored nappe are dropped
-        // before polishing, which could otherwise pull them onto this one.
-        if !(*s > s_min && *s < s_max && (v + d * *s).dot(axis) * mu >= 0.0) {
-            *s = f32::NAN;
-            continue;
-        }
-        let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
-        // Polish on the signed distance to the nappe in the meridian plane,
-        // r(s) = μ ρ - sin θ h (ρ: distance to the axis, h: height), and keep
-        // the root only if it really lies on the nappe: near a double root
-        // (a ray through the apex along a needle cone's axis) the squared
-        // equation's roots can be far off, and the mirrored nappe has r ≠ 0.
-        // Returns (r, dr/ds, ρ, h) at s.
-        let resid = |s: f32| {
-            let x = v + d * s;
-            let h = x.dot(axis);
-            let radial = x - axis * h;
-            let rho = radial.length();
-            (mu * rho - sin * h, mu * radial.dot(d) / rho - sin * da, rho, h)
-        };
-        let mut at = resid(*s);
+    // The squared equation's roots on the mirrored nappe are dropped
+    // before polishing, which could otherwise pull them onto this one.
+    let valid = roots.map(|s| s.gt(s_min) & s.lt(s_max) & (dot(add(v, scale(d, s)), axis) * mu).ge(zero));
+    if !L::any(valid[0] | valid[1]) {
+        return [nan(); 2];
+    }
+    let sin = ((L::splat(1.0) - mu) * (L::splat(1.0) + mu)).safe_sqrt();
+    // Polish on the signed distance to the nappe in the meridian plane,
+    // r(s) = μ ρ - sin θ h (ρ: distance to the axis, h: height), and keep
+    // the root only if it really lies on the nappe: near a double root
+    // (a ray through the apex along a needle cone's axis) the squared
+    // equation's roots can be far off, and the mirrored nappe has r ≠ 0.
+    // Returns (r, dr/ds, ρ, h) at s.
+    let resid = |s: L| {
+        let x = add(v, scale(d, s));
+        let h = dot(x, axis);
+        let radial = sub(x, scale(axis, h));
+        let rho = length(radial);
+        [mu * rho - sin * h, mu * dot(radial, d) / rho - sin * da, rho, h]
+    };
+    let mut out = [0, 1].map(|k| {
+        let mut s = roots[k];
+        let mut at = resid(s);
+        let mut active = valid[k];
         for _ in 0..2 {
             // A step is taken only where it reduces the distance (near the
-            // apex ρ → 0 and the derivative is noise).
-            let next = *s - at.0 / at.1;
+            // apex ρ → 0 and the derivative is noise); a lane that refuses
+            // one step takes no further steps.
+            let next = s - at[0] / at[1];
             let at_next = resid(next);
-            if !(at_next.0.abs() < at.0.abs()) {
-                break;
-            }
-            (*s, at) = (next, at_next);
+            active = active & at_next[0].abs().lt(at[0].abs());
+            s = L::select(active, next, s);
+            at = [0, 1, 2, 3].map(|i| L::select(active, at_next[i], at[i]));
         }
         // The distance to the nappe is |r| where the point projects onto the
         // generator half-line, and its distance to the apex elsewhere.
-        let (r, _, rho, h) = at;
-        let t = safe_sqrt(rho * rho + h * h);
-        let dist = if rho * sin + h * mu >= 0.0 { r.abs() } else { t };
-        let ok = *s > s_min && *s < s_max && dist <= CONE_ROOT_TOL * (vl + s.abs() + t) && t > 0.0 && t <= len;
-        *s = if ok { *s + s_c } else { f32::NAN };
-    }
+        let [r, _, rho, h] = at;
+        let t = (rho * rho + h * h).safe_sqrt();
+        let dist = L::select((rho * sin + h * mu).ge(zero), r.abs(), t);
+        let ok = valid[k]
+            & s.gt(s_min)
+            & s.lt(s_max)
+            & dist.le(L::splat(CONE_ROOT_TOL) * (vl + s.abs() + t))
+            & t.gt(zero)
+            & t.le(len);
+        L::select(ok, s + s_c, nan())
+    });
     // Two roots polished onto one crossing count once.
-    if out[0] == out[1] {
-        out[1] = f32::NAN;
-    }
+    out[1] = L::select(out[0].eq(out[1]), nan(), out[1]);
     out
 }
 

@@ -21,7 +21,8 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::math::{PI, Spin, quadratic_roots, safe_sqrt};
+use crate::lanes::{Lane, V3, add, dot, is_finite, length, nan, scale, splat3, sub};
+use crate::math::{PI, Spin, quadratic_roots_lanes, safe_sqrt};
 use crate::photon::VertexKind;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -64,7 +65,7 @@ pub struct HyperboloidPrim {
 }
 
 /// Camera-ray distance and segment parameter of a crossing.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HyperboloidHit {
     /// Distance along the camera ray.
     pub s: f32,
@@ -100,45 +101,72 @@ pub fn intersect(
     s_min: f32,
     s_max: f32,
 ) -> [Option<HyperboloidHit>; 2] {
+    let r = intersect_lanes(
+        splat3(pivot),
+        splat3(a),
+        splat3(x1),
+        splat3(w1),
+        len,
+        splat3(o),
+        splat3(d),
+        s_min,
+        s_max,
+    );
+    r.map(|[s, t]| (!s.is_nan()).then_some(HyperboloidHit { s, t }))
+}
+
+/// [`intersect`] in lanes of `L` (the packet kernels' form; one formula):
+/// per root `[s, t]`, with s NaN where there is none.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn intersect_lanes<L: Lane>(
+    pivot: V3<L>,
+    a: V3<L>,
+    x1: V3<L>,
+    w1: V3<L>,
+    len: L,
+    o: V3<L>,
+    d: V3<L>,
+    s_min: L,
+    s_max: L,
+) -> [[L; 2]; 2] {
+    let zero = L::splat(0.0);
     // Work from the ray's point nearest the pivot (no cancellation for rays from afar).
-    let s_c = -(o - pivot).dot(d);
-    let p = x1 - pivot;
-    let q = (o - pivot) + d * s_c;
-    let (alpha, beta) = (d.dot(a), w1.dot(a));
-    let gamma = (p - q).dot(a);
+    let op = sub(o, pivot);
+    let s_c = -dot(op, d);
+    let p = sub(x1, pivot);
+    let q = add(op, scale(d, s_c));
+    let (alpha, beta) = (dot(d, a), dot(w1, a));
+    let gamma = dot(sub(p, q), a);
     let n2 = alpha * alpha + beta * beta;
-    if !(n2 > 0.0) {
-        return [None; 2];
-    }
     let s0 = gamma * alpha / n2;
     let t0 = -gamma * beta / n2;
-    let u = q + d * s0;
-    let v = p + w1 * t0;
+    let u = add(q, scale(d, s0));
+    let v = add(p, scale(w1, t0));
     let qa = (beta - alpha) * (beta + alpha);
-    let qb = beta * u.dot(d) - alpha * v.dot(w1);
-    let qc = (u - v).dot(u + v);
-    let mut out = [None; 2];
-    for (o_, lambda) in out.iter_mut().zip(quadratic_roots(qa, qb, qc)) {
+    let qb = beta * dot(u, d) - alpha * dot(v, w1);
+    let qc = dot(sub(u, v), add(u, v));
+    quadratic_roots_lanes(qa, qb, qc).map(|lambda| {
         let s = s0 + lambda * beta;
         let t = t0 + lambda * alpha;
-        if !(s + s_c > s_min && s + s_c < s_max && t > 0.0 && t <= len) {
-            continue;
+        let range = n2.gt(zero) & (s + s_c).gt(s_min) & (s + s_c).lt(s_max) & t.gt(zero) & t.le(len);
+        if !L::any(range) {
+            return [nan(); 2];
         }
         // Keep the root only if the ray point lies on the surface: at equal
         // heights, the radius mismatch times the cosine of the meridian slope
         // (near-double roots of the squared equation can be far off).
-        let (y, l) = (q + d * s, p + w1 * t);
-        let (yr, lr) = (y - a * y.dot(a), l - a * l.dot(a));
-        let big_r = lr.length();
-        let run = lr.dot(w1 - a * beta);
-        let cos_slope = (beta * big_r).abs() / safe_sqrt(beta * beta * big_r * big_r + run * run);
-        let dist = (yr.length() - big_r).abs() * if cos_slope.is_finite() { cos_slope } else { 1.0 };
-        let size = q.length() + p.length() + s.abs() + t;
-        if dist <= HYPERBOLOID_ROOT_TOL * size {
-            *o_ = Some(HyperboloidHit { s: s + s_c, t });
-        }
-    }
-    out
+        let (y, l) = (add(q, scale(d, s)), add(p, scale(w1, t)));
+        let (yr, lr) = (sub(y, scale(a, dot(y, a))), sub(l, scale(a, dot(l, a))));
+        let big_r = length(lr);
+        let run = dot(lr, sub(w1, scale(a, beta)));
+        let cos_slope = (beta * big_r).abs() / (beta * beta * big_r * big_r + run * run).safe_sqrt();
+        let cos_slope = L::select(is_finite(cos_slope), cos_slope, L::splat(1.0));
+        let dist = (length(yr) - big_r).abs() * cos_slope;
+        let size = length(q) + length(p) + s.abs() + t;
+        let ok = range & dist.le(L::splat(HYPERBOLOID_ROOT_TOL) * size);
+        [L::select(ok, s + s_c, nan()), t]
+    })
 }
 
 /// The scaled normal ∂x_0/∂φ_i × ∂x_0/∂t_1 = (a × (x_0 - x_i)) × ω_1 at

@@ -9,11 +9,13 @@
 //! ```
 
 use super::Build;
-use super::{Segment, usable};
+use super::{EvalContext, Segment, Surface, usable};
 use crate::geometry::Aabb;
-use crate::math::{PI, exp, exp_m1, safe_sqrt};
+use crate::lanes::{Lane, V3, dot, length_squared, max, min, nan, scale, splat3, sub};
+use crate::math::{PI, exp, exp_m1};
 use crate::medium::Medium;
 use crate::photon::VertexKind;
+use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -40,20 +42,30 @@ impl PointPrim {
     /// Contribution to the radiance along the camera segment.
     #[inline]
     pub fn eval(&self, medium: &Medium, seg: &Segment) -> Rgb {
-        let d = seg.ray.d;
-        let w0 = self.pos - seg.ray.o;
-        let sm = w0.dot(d);
-        let h2 = (w0 - d * sm).length_squared();
-        let r2 = self.radius * self.radius;
-        if !(h2 < r2) {
-            return Rgb::ZERO;
+        match self.crossing(seg) {
+            Some(h) => self.shade_in(medium, seg, h),
+            None => Rgb::ZERO,
         }
-        let half = safe_sqrt(r2 - h2);
-        let sa = (sm - half).max(seg.s_min);
-        let sb = (sm + half).min(seg.s_max);
-        if !(sb > sa) {
-            return Rgb::ZERO;
-        }
+    }
+
+    /// The chord the camera segment cuts through the kernel ball.
+    #[inline]
+    pub fn crossing(&self, seg: &Segment) -> Option<PointHit> {
+        let [sa, sb] = chord_lanes(
+            splat3(self.pos),
+            self.radius,
+            splat3(seg.ray.o),
+            splat3(seg.ray.d),
+            seg.s_min,
+            seg.s_max,
+        );
+        (!sa.is_nan()).then_some(PointHit { sa, sb })
+    }
+
+    /// The contribution of a chord.
+    #[inline]
+    pub fn shade_in(&self, medium: &Medium, seg: &Segment, h: PointHit) -> Rgb {
+        let PointHit { sa, sb } = h;
         // ∫_sa^sb e^{-σ (s - s_enter)} ds = e^{-σ (sa - s_enter)} (1 - e^{-σ (sb - sa)}) / σ.
         let chord = |st: f32| {
             if st > 0.0 {
@@ -64,7 +76,57 @@ impl PointPrim {
         };
         let st = medium.sigma_t;
         let integral = Rgb::new(chord(st.x), chord(st.y), chord(st.z));
-        self.weight * integral * medium.phase.eval(self.dir_in, -d)
+        self.weight * integral * medium.phase.eval(self.dir_in, -seg.ray.d)
+    }
+}
+
+/// The chord of a camera ray through a point's kernel ball.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointHit {
+    /// Start of the chord (within the segment).
+    pub sa: f32,
+    /// End of the chord.
+    pub sb: f32,
+}
+
+/// The chord `[sa, sb]` of the ray `o + s d` through the ball of centre
+/// `pos` and radius `radius`, cut to `[s_min, s_max]`, with sa NaN where it
+/// is empty; in lanes of `L` (one formula for the scalar and the packet kernels).
+#[inline(always)]
+pub fn chord_lanes<L: Lane>(pos: V3<L>, radius: L, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> [L; 2] {
+    let w0 = sub(pos, o);
+    let sm = dot(w0, d);
+    let h2 = length_squared(sub(w0, scale(d, sm)));
+    let r2 = radius * radius;
+    let half = (r2 - h2).safe_sqrt();
+    let sa = max(sm - half, s_min);
+    let sb = min(sm + half, s_max);
+    let ok = h2.lt(r2) & sb.gt(sa);
+    [L::select(ok, sa, nan()), sb]
+}
+
+impl Surface for PointPrim {
+    type Hit = PointHit;
+    type Hits = [Option<PointHit>; 1];
+
+    fn bounds(&self) -> Aabb {
+        PointPrim::bounds(self)
+    }
+
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<PointHit>; 1] {
+        [self.crossing(seg)]
+    }
+
+    #[inline]
+    fn shade<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        h: PointHit,
+        _: &mut u64,
+    ) -> Rgb {
+        self.shade_in(ctx.medium, seg, h)
     }
 }
 

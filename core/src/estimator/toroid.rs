@@ -137,6 +137,14 @@ enum Form {
     Empty,
 }
 
+impl Meridian {
+    /// The ball around the pivot that holds the surface (radius L), in f32
+    /// (for conservative culling; [`intersect`] tests it exactly).
+    pub fn ball(&self) -> (Vec3, f32) {
+        (self.pivot.as_vec3(), self.l as f32)
+    }
+}
+
 impl Toroid {
     /// The meridian the intersection solves against (computed once per toroid).
     pub fn meridian(&self) -> Meridian {

@@ -41,7 +41,8 @@ use super::light_vertex::Emitter;
 use super::mis::{self, PathKey};
 use super::sphere::{SPHERE_MIN_COS, intersect};
 use super::{EvalContext, Segment, Surface, clip_bounds, positive, roots, usable};
-use crate::geometry::{Aabb, Shape};
+use crate::geometry::Aabb;
+use crate::lanes::{Lane, V3, cross, dot, is_finite, nan, splat3, sub};
 use crate::math::PI;
 use crate::pt::SHADOW_END_EPS;
 use crate::scene::SceneGeometry;
@@ -137,6 +138,31 @@ pub struct UvTrianglePrim {
     pub key: PathKey,
 }
 
+/// The camera-ray distance of the crossing of the triangle `p0 + a e1 + b e2`
+/// (a, b ≥ 0, a + b ≤ 1) within `(s_min, s_max)`, NaN where there is none:
+/// Möller–Trumbore in the operation order of [`Shape::intersect`], in lanes
+/// of `L` (one formula for the scalar and the packet kernels).
+#[inline(always)]
+pub fn triangle_lanes<L: Lane>(p0: V3<L>, e1: V3<L>, e2: V3<L>, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> L {
+    let zero = L::splat(0.0);
+    let pvec = cross(d, e2);
+    let det = dot(e1, pvec);
+    let inv = L::splat(1.0) / det;
+    let tvec = sub(o, p0);
+    let a = dot(tvec, pvec) * inv;
+    let qvec = cross(tvec, e1);
+    let b = dot(d, qvec) * inv;
+    let t = dot(e2, qvec) * inv;
+    let ok = !det.eq(zero)
+        & is_finite(det)
+        & a.ge(zero)
+        & b.ge(zero)
+        & (a + b).le(L::splat(1.0))
+        & t.gt(s_min)
+        & t.lt(s_max);
+    L::select(ok, t, nan())
+}
+
 impl Surface for UvTrianglePrim {
     type Hit = f32;
     type Hits = [Option<f32>; 1];
@@ -147,9 +173,16 @@ impl Surface for UvTrianglePrim {
 
     #[inline]
     fn hits(&self, seg: &Segment) -> [Option<f32>; 1] {
-        [Shape::Triangle { p: self.p }
-            .intersect(&seg.ray, seg.s_min, seg.s_max)
-            .map(|h| h.t)]
+        let s = triangle_lanes(
+            splat3(self.p[0]),
+            splat3(self.p[1] - self.p[0]),
+            splat3(self.p[2] - self.p[0]),
+            splat3(seg.ray.o),
+            splat3(seg.ray.d),
+            seg.s_min,
+            seg.s_max,
+        );
+        [(!s.is_nan()).then_some(s)]
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
