@@ -199,7 +199,11 @@ fn traversal(c: &mut Criterion) {
 /// Scalar ray–surface tests of the spinning photon surfaces: random
 /// configurations of unit size, rays from inside the unit cube.
 fn surfaces(c: &mut Criterion) {
-    use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere, toroid};
+    use psurf_core::estimator::{beam, cone, cylinder, disk, hyperboloid, point, sphere, toroid, uv_surface};
+    use psurf_core::lanes::{Lane, splat3};
+    use psurf_simd::lanes8::{F8, v8};
+    use psurf_simd::packet::RayPacket8;
+    use psurf_simd::surface8::PacketSurface;
     const M: usize = 1 << 11;
     let mut rng = Rng::new(6, 0);
     let mut p3 = || Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5;
@@ -260,7 +264,45 @@ fn surfaces(c: &mut Criterion) {
             }
         })
         .collect();
+    let toroid_prims: Vec<toroid::ToroidPrim> = toroids
+        .iter()
+        .map(|t| toroid::ToroidPrim {
+            shape: *t,
+            meridian: t.meridian(),
+            xj: t.center,
+            axis_j: t.e1.cross(t.e2),
+            cos0: 1.0,
+            sin0: 0.0,
+            weight: Vec3::ONE,
+            bbox: psurf_core::geometry::Aabb::new(Vec3::ZERO, Vec3::ZERO),
+            i: 3,
+            j: 2,
+            key: psurf_core::estimator::mis::PathKey {
+                vertex: 0,
+                member: 0,
+                length: 3,
+            },
+        })
+        .collect();
     let toroids: Vec<toroid::Meridian> = toroids.iter().map(toroid::Toroid::meridian).collect();
+    // Beams (kernel radius 0.05) and points (0.1).
+    let beams: Vec<beam::BeamPrim> = (0..M)
+        .map(|i| beam::BeamPrim {
+            p0: pts[i][0],
+            dir: dirs[i][0],
+            len: 0.7,
+            radius: 0.05,
+            weight: Vec3::ONE,
+        })
+        .collect();
+    let points: Vec<point::PointPrim> = (0..M)
+        .map(|i| point::PointPrim {
+            pos: pts[i][0],
+            dir_in: dirs[i][0],
+            radius: 0.1,
+            weight: Vec3::ONE,
+        })
+        .collect();
     let zones: Vec<toroid::Meridian> = zones.iter().map(toroid::Toroid::meridian).collect();
     let mut g = c.benchmark_group("surface_intersect_scalar");
     g.throughput(Throughput::Elements((M * rays.len()) as u64));
@@ -357,28 +399,58 @@ fn surfaces(c: &mut Criterion) {
             })
         })
     });
+    let seg = |r: &Ray| psurf_core::estimator::Segment {
+        ray: *r,
+        s_min: 0.0,
+        s_max: 4.0,
+        s_enter: 0.0,
+    };
+    g.bench_function("beam", |b| {
+        b.iter(|| {
+            count_all(&rays, M, |i, r| {
+                beams[i].crossing(&seg(&black_box(*r))).is_some() as u32
+            })
+        })
+    });
+    g.bench_function("point", |b| {
+        b.iter(|| {
+            count_all(&rays, M, |i, r| {
+                points[i].crossing(&seg(&black_box(*r))).is_some() as u32
+            })
+        })
+    });
+    g.bench_function("uv_triangle", |b| {
+        b.iter(|| {
+            count_all(&rays, M, |i, r| {
+                let [p0, p1, p2] = pts[i];
+                let s = uv_surface::triangle_lanes(
+                    splat3(p0),
+                    splat3(p1 - p0),
+                    splat3(p2 - p0),
+                    splat3(r.o),
+                    splat3(black_box(r.d)),
+                    0.0f32,
+                    4.0,
+                );
+                (!s.is_nan()) as u32
+            })
+        })
+    });
     g.finish();
 
     // The same kernels over 8-ray packets (psurf-core's formulas in F8
     // lanes): one primitive against 8 rays per call.
-    use psurf_core::lanes::{Lane, splat3};
-    use psurf_simd::lanes8::{F8, v8};
-    use psurf_simd::packet::RayPacket8;
-    let packets: Vec<RayPacket8> = rays
+    let seg_packets: Vec<[Option<psurf_core::estimator::Segment>; 8]> = rays
         .chunks(8)
         .map(|c| {
             let mut segs = [None; 8];
             for (l, r) in c.iter().enumerate() {
-                segs[l] = Some(psurf_core::estimator::Segment {
-                    ray: *r,
-                    s_min: 0.0,
-                    s_max: 4.0,
-                    s_enter: 0.0,
-                });
+                segs[l] = Some(seg(r));
             }
-            RayPacket8::new(&segs)
+            segs
         })
         .collect();
+    let packets: Vec<RayPacket8> = seg_packets.iter().map(RayPacket8::new).collect();
     let mut g = c.benchmark_group("surface_intersect_packet");
     g.throughput(Throughput::Elements((M * rays.len()) as u64));
     fn count_all8(packets: &[RayPacket8], m: usize, f: impl Fn(usize, &RayPacket8) -> u32) -> u32 {
@@ -441,6 +513,102 @@ fn surfaces(c: &mut Criterion) {
                     F8(p.t_min),
                     F8(p.t_max),
                 ))
+            })
+        })
+    });
+    g.bench_function("cone", |b| {
+        b.iter(|| {
+            count_all8(&packets, M, |i, p| {
+                n8(cone::intersect_lanes(
+                    splat3::<F8>(pts[i][0]),
+                    splat3(dirs[i][0]),
+                    F8::splat(mu[i]),
+                    F8::splat(0.7),
+                    v8(p.o),
+                    v8(black_box(p.d)),
+                    F8(p.t_min),
+                    F8(p.t_max),
+                ))
+            })
+        })
+    });
+    g.bench_function("hyperboloid", |b| {
+        b.iter(|| {
+            count_all8(&packets, M, |i, p| {
+                let r = hyperboloid::intersect_lanes(
+                    splat3::<F8>(pts[i][0]),
+                    splat3(dirs[i][0]),
+                    splat3(pts[i][1]),
+                    splat3(dirs[i][1]),
+                    F8::splat(0.7),
+                    v8(p.o),
+                    v8(black_box(p.d)),
+                    F8(p.t_min),
+                    F8(p.t_max),
+                );
+                n8([r[0][0], r[1][0]])
+            })
+        })
+    });
+    // Toroids: the 8-lane ball test, then the f64 quartic per remaining lane.
+    g.bench_function("toroid", |b| {
+        b.iter(|| {
+            let mut hits = 0u32;
+            for (p, segs) in packets.iter().zip(&seg_packets) {
+                for t in &toroid_prims {
+                    let h = t.hits8(black_box(p), segs, p.live);
+                    hits += h.iter().map(|l| l.iter().flatten().count() as u32).sum::<u32>();
+                }
+            }
+            hits
+        })
+    });
+    g.bench_function("beam", |b| {
+        b.iter(|| {
+            count_all8(&packets, M, |i, p| {
+                let r = beam::closest_lanes(
+                    splat3::<F8>(beams[i].p0),
+                    splat3(beams[i].dir),
+                    F8::splat(beams[i].len),
+                    F8::splat(beams[i].radius),
+                    v8(p.o),
+                    v8(black_box(p.d)),
+                    F8(p.t_min),
+                    F8(p.t_max),
+                );
+                n8([r[0], F8::splat(f32::NAN)])
+            })
+        })
+    });
+    g.bench_function("point", |b| {
+        b.iter(|| {
+            count_all8(&packets, M, |i, p| {
+                let r = point::chord_lanes(
+                    splat3::<F8>(points[i].pos),
+                    F8::splat(points[i].radius),
+                    v8(p.o),
+                    v8(black_box(p.d)),
+                    F8(p.t_min),
+                    F8(p.t_max),
+                );
+                n8([r[0], F8::splat(f32::NAN)])
+            })
+        })
+    });
+    g.bench_function("uv_triangle", |b| {
+        b.iter(|| {
+            count_all8(&packets, M, |i, p| {
+                let [p0, p1, p2] = pts[i];
+                let s = uv_surface::triangle_lanes(
+                    splat3::<F8>(p0),
+                    splat3(p1 - p0),
+                    splat3(p2 - p0),
+                    v8(p.o),
+                    v8(black_box(p.d)),
+                    F8(p.t_min),
+                    F8(p.t_max),
+                );
+                n8([s, F8::splat(f32::NAN)])
             })
         })
     });

@@ -121,6 +121,9 @@ pub fn intersect_lanes<L: Lane>(
         [mu * rho - sin * h, mu * dot(radial, d) / rho - sin * da, rho, h]
     };
     let mut out = [0, 1].map(|k| {
+        if !L::any(valid[k]) {
+            return nan();
+        }
         let mut s = roots[k];
         let mut at = resid(s);
         let mut active = valid[k];
