@@ -539,7 +539,7 @@ fn render_in_pool(
                             } else {
                                 for (lk, seg) in l.iter_mut().zip(&segs) {
                                     if let Some(seg) = seg {
-                                        *lk = pb.radiance(ctx, seg, &mut counters);
+                                        *lk = pb.radiance_scalar(ctx, seg, &mut counters);
                                     }
                                 }
                             }

@@ -52,6 +52,22 @@ pub trait SceneGeometry: Sync {
     fn occluded(&self, ray: &Ray, tmax: f32) -> bool {
         self.intersect(ray, tmax).is_some()
     }
+    /// Up to 8 shadow rays with one direction: for each lane `l` set in
+    /// `lanes`, whether the segment from `o[l]` along the unit `d` of length
+    /// `tmax[l]` is occluded (lane `l`'s bit of the result). Must agree with
+    /// [`SceneGeometry::occluded`] lane by lane; the default calls it.
+    fn occluded_shared(&self, o: &[Vec3; 8], d: Vec3, tmax: &[f32; 8], lanes: u32) -> u32 {
+        let mut occ = 0;
+        let mut mask = lanes;
+        while mask != 0 {
+            let l = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if self.occluded(&Ray::new(o[l], d), tmax[l]) {
+                occ |= 1 << l;
+            }
+        }
+        occ
+    }
 }
 
 /// A brute-force [`SceneGeometry`] over a primitive list: the reference the

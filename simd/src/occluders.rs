@@ -35,6 +35,8 @@ enum Repr {
     /// Few surfaces: 8-wide brute force over the flat ones, spheres one by one.
     Few {
         blocks: Vec<FlatBlock>,
+        /// The same flat shapes one by one (for packets of shadow rays).
+        flats: Vec<Flat>,
         spheres: Vec<(Vec3, f32)>,
         prims: Vec<Primitive>,
     },
@@ -98,6 +100,7 @@ impl Occluders {
             .collect();
         Occluders(Repr::Few {
             blocks,
+            flats: flat,
             spheres,
             prims: prims.to_vec(),
         })
@@ -153,5 +156,63 @@ impl SceneGeometry for Occluders {
         spheres
             .iter()
             .any(|&(center, radius)| Shape::Sphere { center, radius }.intersect(ray, 0.0, tmax).is_some())
+    }
+
+    /// One flat shape against up to 8 rays of one direction at a time (the
+    /// direction's products with the shape's edges are shared), the
+    /// operations of [`Occluders::occluded`] per ray–shape pair.
+    #[inline]
+    fn occluded_shared(&self, o: &[Vec3; 8], d: Vec3, tmax: &[f32; 8], lanes: u32) -> u32 {
+        let (flats, spheres) = match &self.0 {
+            Repr::Few { flats, spheres, .. } => (flats, spheres),
+            Repr::Many(bvh) => return bvh.occluded_shared(o, d, tmax, lanes),
+        };
+        if lanes == 0 {
+            return 0;
+        }
+        let ox = [0, 1, 2].map(|c| f32x8::from(o.map(|p| p[c])));
+        let tmax8 = f32x8::from(*tmax);
+        let (zero, one) = (f32x8::ZERO, f32x8::ONE);
+        let mut open = lanes;
+        for &(p0, e1, e2, tri) in flats {
+            let pvec = d.cross(e2);
+            let det = e1.dot(pvec);
+            if det == 0.0 {
+                continue;
+            }
+            let inv = f32x8::splat(1.0 / det);
+            let sp = |v: Vec3| [f32x8::splat(v.x), f32x8::splat(v.y), f32x8::splat(v.z)];
+            let (p0, e1, e2, pvec, d8) = (sp(p0), sp(e1), sp(e2), sp(pvec), sp(d));
+            let tvec = [ox[0] - p0[0], ox[1] - p0[1], ox[2] - p0[2]];
+            let u = dot(tvec, pvec) * inv;
+            let qvec = cross(tvec, e1);
+            let v = dot(d8, qvec) * inv;
+            let t = dot(e2, qvec) * inv;
+            let inside = u.simd_ge(zero)
+                & v.simd_ge(zero)
+                & if tri > 0.0 {
+                    (u + v).simd_le(one)
+                } else {
+                    u.simd_le(one) & v.simd_le(one)
+                };
+            let hit = inside & t.simd_gt(zero) & t.simd_lt(tmax8);
+            open &= !hit.to_bitmask();
+            if open == 0 {
+                return lanes;
+            }
+        }
+        let mut mask = open;
+        while mask != 0 {
+            let l = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            let ray = Ray::new(o[l], d);
+            if spheres
+                .iter()
+                .any(|&(center, radius)| Shape::Sphere { center, radius }.intersect(&ray, 0.0, tmax[l]).is_some())
+            {
+                open &= !(1 << l);
+            }
+        }
+        lanes & !open
     }
 }

@@ -3,7 +3,7 @@
 //! primitive sits in exactly one leaf, so a crossing is reported once.
 
 use crate::packet::RayPacket8;
-use crate::plane8::{PlaneBlock, intersect_packet, intersect8};
+use crate::plane8::{PacketHits, PlaneBlock, intersect_packet, intersect8, shade_packet};
 use crate::scene_bvh::inv_dir;
 use crate::surface8::{PacketSurface, for_lanes};
 use glam::Vec3A;
@@ -275,11 +275,40 @@ impl PlaneBvh {
 }
 
 impl PlaneBvh {
+    /// [`PlaneBvh::for_each_hit`] with psurf-core's scalar test, one plane at
+    /// a time (the reference the 8-wide paths are measured against; same
+    /// hits in the same order).
+    #[inline]
+    pub fn for_each_hit_scalar(&self, seg: &Segment, tests: &mut u64, mut f: impl FnMut(&PlanePrim, PlaneHit)) {
+        self.tree.for_each_leaf(seg, |first, count| {
+            for i in 8 * first as usize..8 * (first + count) as usize {
+                let h = &self.hot[i];
+                if h.min_det == f32::INFINITY {
+                    continue;
+                }
+                *tests += 1;
+                if let Some(hit) = plane::intersect(h, &seg.ray, seg.s_min, seg.s_max) {
+                    f(&self.tree.prims[i], hit);
+                }
+            }
+        });
+    }
+
     /// Calls `f(lane, plane, hit)` for every plane each live lane of the
     /// packet crosses, in the order [`PlaneBvh::for_each_hit`] finds them for
     /// that lane alone.
     #[inline]
     pub fn for_each_hit8(&self, pkt: &RayPacket8, tests: &mut u64, mut f: impl FnMut(usize, &PlanePrim, PlaneHit)) {
+        self.for_each_plane8(pkt, tests, |p, hits, mask| {
+            for_lanes(mask, |l| f(l, p, hits.lane(l)));
+        });
+    }
+
+    /// Calls `f(plane, hits, lanes)` for every plane some live lane of the
+    /// packet crosses (`lanes`: those that do), in the order
+    /// [`PlaneBvh::for_each_hit`] finds them for each lane alone.
+    #[inline]
+    pub fn for_each_plane8(&self, pkt: &RayPacket8, tests: &mut u64, mut f: impl FnMut(&PlanePrim, &PacketHits, u32)) {
         self.tree.for_each_leaf8(pkt, |first, count, lanes| {
             for i in 8 * first as usize..8 * (first + count) as usize {
                 let h = &self.hot[i];
@@ -288,11 +317,9 @@ impl PlaneBvh {
                 }
                 *tests += lanes.count_ones() as u64;
                 let hits = intersect_packet(h, pkt);
-                let mut mask = hits.mask & lanes;
-                while mask != 0 {
-                    let l = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    f(l, &self.tree.prims[i], hits.lane(l));
+                let mask = hits.mask & lanes;
+                if mask != 0 {
+                    f(&self.tree.prims[i], &hits, mask);
                 }
             }
         });
@@ -470,10 +497,8 @@ impl PhotonBvh {
         let mut l = [Rgb::ZERO; 8];
         let mut tests = 0u64;
         let mut rays = 0u64;
-        self.planes.for_each_hit8(&pkt, &mut tests, |lane, p, hit| {
-            if let Some(seg) = &segs[lane] {
-                l[lane] += plane::shade(ctx, p, hit, seg, &mut rays);
-            }
+        self.planes.for_each_plane8(&pkt, &mut tests, |p, hits, mask| {
+            shade_packet(ctx, p, hits, mask, segs, &mut l, &mut rays);
         });
         counters.tests += tests;
         counters.rays += rays;
@@ -531,7 +556,28 @@ impl PhotonBvh {
         l
     }
 
-    /// The radiance arriving along a camera segment from every primitive.
+    /// [`PhotonBvh::radiance`] with scalar kernels only (planes one at a
+    /// time instead of 8 per test): what `--no-simd` renders with.
+    pub fn radiance_scalar<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        counters: &mut EvalCounters,
+    ) -> Rgb {
+        let mut l = Rgb::ZERO;
+        let mut tests = 0u64;
+        let mut rays = 0u64;
+        self.planes.for_each_hit_scalar(seg, &mut tests, |p, hit| {
+            l += plane::shade(ctx, p, hit, seg, &mut rays);
+        });
+        counters.tests += tests;
+        counters.rays += rays;
+        l + self.radiance_others(ctx, seg, counters)
+    }
+
+    /// The radiance arriving along a camera segment from every primitive,
+    /// one ray at a time (planes tested 8 per instruction,
+    /// [`crate::plane8::intersect8`]: the single-ray path for incoherent rays).
     pub fn radiance<G: SceneGeometry + ?Sized>(
         &self,
         ctx: &EvalContext<'_, G>,

@@ -3,9 +3,12 @@
 //! [`psurf_core::estimator::plane::intersect`] with the same operations in
 //! the same order. Padding lanes have an infinite `min_det`, so they never hit.
 
-use psurf_core::Vec3;
-use psurf_core::estimator::plane::{PlaneHit, PlaneHot};
+use crate::surface8::for_lanes;
+use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim, PlaneShading};
+use psurf_core::estimator::{EvalContext, Segment};
 use psurf_core::geometry::Ray;
+use psurf_core::scene::SceneGeometry;
+use psurf_core::{Rgb, Vec3};
 use wide::f32x8;
 
 /// Eight planes' intersection data.
@@ -128,4 +131,76 @@ pub fn intersect_packet(h: &PlaneHot, pkt: &crate::packet::RayPacket8) -> Packet
         s: s.to_array(),
         det: det.to_array(),
     }
+}
+
+/// The contributions of one plane to the lanes in `lanes` that hit it
+/// (`hits` from [`intersect_packet`]), added to `out`: lane by lane the
+/// value [`plane::shade`] gives, with the moved chain re-connected by packet
+/// shadow rays (every moved segment has one direction across the lanes:
+/// the plane's edges or the stored photon directions).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn shade_packet<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    p: &PlanePrim,
+    hits: &PacketHits,
+    lanes: u32,
+    segs: &[Option<Segment>; 8],
+    out: &mut [Rgb; 8],
+    rays: &mut u64,
+) {
+    let Some((i, j)) = plane::indices(ctx, p) else {
+        return;
+    };
+    let mut sh: [Option<PlaneShading>; 8] = [None; 8];
+    let mut alive = 0u32;
+    let mut x = [Vec3::ZERO; 8];
+    for_lanes(lanes, |l| {
+        if let Some(seg) = &segs[l] {
+            let s = plane::prepare(ctx, p, (i, j), hits.lane(l), seg);
+            if ctx.medium.contains(s.start) {
+                alive |= 1 << l;
+                x[l] = s.start;
+            }
+            sh[l] = Some(s);
+        }
+    });
+    let b = |l: usize| sh[l].map_or(0.0, |s| s.b);
+    // Segments i-1 … 2 ([`plane::moved_segments`]), then the last one,
+    // traced back from y_0 ([`EvalContext::reconnect`]).
+    let m = p.key.vertex as usize;
+    for k in (2..i).rev() {
+        let v = &ctx.vertices[m - k];
+        let mut len = [0.0f32; 8];
+        let mut next = [Vec3::ZERO; 8];
+        for_lanes(alive, |l| {
+            len[l] = if k == j { b(l) } else { v.t_hat };
+            next[l] = x[l] + v.dir * len[l];
+            if !ctx.medium.contains(next[l]) {
+                alive &= !(1 << l);
+            }
+        });
+        *rays += alive.count_ones() as u64;
+        alive &= !ctx.geometry.occluded_shared(&x, v.dir, &len, alive);
+        x = next;
+    }
+    if alive == 0 {
+        return;
+    }
+    let mut len = [0.0f32; 8];
+    let mut y0 = [Vec3::ZERO; 8];
+    let mut w1 = Vec3::ZERO;
+    for_lanes(alive, |l| {
+        let s = sh[l].as_ref().expect("alive lanes are prepared");
+        len[l] = plane::last_length(ctx.vertices, p, j, s.b);
+        y0[l] = s.y0;
+        w1 = s.w1;
+    });
+    *rays += alive.count_ones() as u64;
+    alive &= !ctx.geometry.occluded_shared(&y0, -w1, &len, alive);
+    for_lanes(alive, |l| {
+        if let (Some(s), Some(seg)) = (&sh[l], &segs[l]) {
+            out[l] += plane::finish(ctx, p, (i, j), s, seg.ray.d);
+        }
+    });
 }

@@ -179,6 +179,22 @@ impl Density {
         }
     }
 
+    /// [`Density::eval`], with the free-flight densities of the segments
+    /// kept in `cache` (NaN: not yet computed): members of a set share
+    /// segments, and each density is an exponential.
+    #[inline]
+    fn eval_cached(self, z: &PathView, medium: &Medium, cache: &mut [f32; MAX_DEPTH + 1]) -> f32 {
+        match self {
+            Density::Distance(k) => {
+                if cache[k].is_nan() {
+                    cache[k] = medium.distance_pdf(z.lens[k]);
+                }
+                cache[k]
+            }
+            _ => self.eval(z, medium),
+        }
+    }
+
     #[inline]
     fn ln_eval(self, z: &PathView, medium: &Medium) -> f32 {
         match self {
@@ -314,6 +330,14 @@ impl Kind {
         jac / (a.eval(z, medium) * b.eval(z, medium))
     }
 
+    /// [`Kind::proxy`] with the free-flight densities cached across members
+    /// ([`Density::eval_cached`]).
+    #[inline]
+    fn proxy_cached(&self, z: &PathView, medium: &Medium, cache: &mut [f32; MAX_DEPTH + 1]) -> f32 {
+        let (jac, [a, b]) = self.jacobian_and_dims(z);
+        jac / (a.eval_cached(z, medium, cache) * b.eval_cached(z, medium, cache))
+    }
+
     /// ln r_s(z), finite where [`Kind::proxy`] underflows or overflows;
     /// `-inf` where J_s vanishes.
     pub fn ln_proxy(&self, z: &PathView, medium: &Medium) -> f32 {
@@ -381,20 +405,39 @@ impl EstimatorSet {
 /// photon paths ([`EstimatorSet::fractions`]), or the plain average. Falls back
 /// to the average if the proxies are not comparable (all zero or NaN).
 pub fn weight(set: &EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> f32 {
-    let count = set.members.iter().filter(|k| k.applies_to(z)).count();
+    // Which members apply (a bit each for the first 64, which is all that
+    // `EstimatorSet::parse` accepts).
+    let mut bits = 0u64;
+    let mut count = 0;
+    for (m, k) in set.members.iter().enumerate() {
+        if k.applies_to(z) {
+            count += 1;
+            if m < 64 {
+                bits |= 1 << m;
+            }
+        }
+    }
     if count <= 1 {
         return 1.0;
     }
     if set.combine == Combine::Avg {
         return 1.0 / count as f32;
     }
+    let applies = |m: usize| {
+        if m < 64 {
+            bits >> m & 1 == 1
+        } else {
+            set.members[m].applies_to(z)
+        }
+    };
     // Linear proxies first (the common case, no logarithms); log space only
     // where they underflow or overflow.
+    let mut cache = [f32::NAN; MAX_DEPTH + 1];
     let mut own_p = 0.0f32;
     let mut sum = 0.0f32;
     for (m, k) in set.members.iter().enumerate() {
-        if k.applies_to(z) {
-            let p = set.fractions[m] * k.proxy(z, medium);
+        if applies(m) {
+            let p = set.fractions[m] * k.proxy_cached(z, medium, &mut cache);
             sum += p;
             if m == own {
                 own_p = p;
@@ -407,8 +450,8 @@ pub fn weight(set: &EstimatorSet, own: usize, z: &PathView, medium: &Medium) -> 
     let ln_proxy = |m: usize| ln(set.fractions[m]) + set.members[m].ln_proxy(z, medium);
     let own_lp = ln_proxy(own);
     sum = 0.0;
-    for (m, k) in set.members.iter().enumerate() {
-        if !k.applies_to(z) {
+    for m in 0..set.members.len() {
+        if !applies(m) {
             continue;
         }
         sum += if m == own {

@@ -312,6 +312,9 @@ pub struct EstimatorSet {
     pub radius: f32,
 }
 
+/// The most members a set holds (MIS keeps which apply to a path in a `u64`).
+pub const MAX_MEMBERS: usize = 64;
+
 /// The deepest plane index a set may use (paths store a few more vertices per level).
 pub const MAX_PLANE_INDEX: u8 = 8;
 
@@ -395,6 +398,12 @@ impl EstimatorSet {
                     Some(_) => {}
                 }
             }
+        }
+        if members.len() > MAX_MEMBERS {
+            return Err(format!(
+                "\"{spec}\": {} distinct members; a set holds at most {MAX_MEMBERS}",
+                members.len()
+            ));
         }
         if members.len() > 1 && members.iter().any(|k| !k.unbiased()) {
             return Err(format!(
@@ -1090,6 +1099,42 @@ mod tests {
         }
         let e = EstimatorSet::parse("planes@0.5+planes:1,2@0.4", Combine::Mis, 0.1).unwrap_err();
         assert!(e.contains("two fractions"), "{e}");
+    }
+
+    /// A set of more than [`MAX_MEMBERS`] distinct members is refused.
+    #[cfg(feature = "all-estimators")]
+    #[test]
+    fn sets_of_more_than_64_members_are_refused() {
+        let mut names = alloc::vec::Vec::new();
+        for i in 1..=8 {
+            for j in 1..i {
+                names.push(alloc::format!("planes:{i},{j}"));
+            }
+        }
+        for i in 2..=7 {
+            names.push(alloc::format!("hyperboloids:{i}"));
+            for j in 1..i {
+                names.push(alloc::format!("toroids:{j},{i}"));
+            }
+        }
+        for n in [
+            "spheres",
+            "cones",
+            "disks",
+            "cylinders",
+            "light-spheres",
+            "light-cones",
+            "ut-planes",
+            "vt-planes",
+            "uv-planes",
+        ] {
+            names.push(n.into());
+        }
+        assert_eq!(names.len(), 64);
+        let spec = names.join("+");
+        assert_eq!(EstimatorSet::parse(&spec, Combine::Mis, 0.1).unwrap().members.len(), 64);
+        let e = EstimatorSet::parse(&alloc::format!("{spec}+ua-planes"), Combine::Mis, 0.1).unwrap_err();
+        assert!(e.contains("65 distinct members; a set holds at most 64"), "{e}");
     }
 
     /// A build parses exactly the families it compiles, and names the

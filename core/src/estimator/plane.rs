@@ -167,6 +167,121 @@ pub(super) fn build(b: &Build<'_>, i: usize, j: usize, out: &mut Vec<PlanePrim>)
     }
 }
 
+/// A plane hit prepared for shading: the moved photon chain to re-connect
+/// and the contribution before visibility and MIS. Shading is split in three
+/// ([`prepare`], the re-connection, [`finish`]) so that the 8-ray packet path
+/// re-connects the lanes that hit one plane with packet shadow rays, whose
+/// directions the lanes share (the plane's edges and the stored photon
+/// directions).
+#[derive(Clone, Copy, Debug)]
+pub struct PlaneShading {
+    /// The merge vertex y_0.
+    pub y0: Vec3,
+    /// The first moved vertex: x'_{i-1} (i > 2) or x'_1 = y_0 - b ω_1 (i = 2).
+    pub start: Vec3,
+    /// ω_1, the direction arriving at the merge vertex.
+    pub w1: Vec3,
+    /// The lengths along ω_i and ω_j.
+    pub a: f32,
+    /// See `a`.
+    pub b: f32,
+    /// The contribution before visibility and the MIS weight.
+    pub c: Rgb,
+}
+
+/// The moved segments between `start` and the last one, as (unit
+/// direction, length) from x'_{i-1} on: segments i-1 … 2 of the stored path,
+/// segment j with length `b`.
+#[inline]
+pub fn moved_segments<'a>(
+    verts: &'a [crate::photon::PhotonVertex],
+    p: &PlanePrim,
+    i: usize,
+    j: usize,
+    b: f32,
+) -> impl Iterator<Item = (Vec3, f32)> + 'a {
+    let m = p.key.vertex as usize;
+    (2..i).rev().map(move |k| {
+        let v = &verts[m - k];
+        (v.dir, if k == j { b } else { v.t_hat })
+    })
+}
+
+/// The plane's (i, j), or `None` if its member is not a plane.
+#[inline]
+pub fn indices<G: SceneGeometry + ?Sized>(ctx: &EvalContext<'_, G>, p: &PlanePrim) -> Option<(usize, usize)> {
+    match ctx.set.members[p.key.member as usize] {
+        Kind::Plane { i, j } => Some((i as usize, j as usize)),
+        _ => None,
+    }
+}
+
+/// The first step of [`shade`]: where the hit moves the photon chain, and
+/// the contribution before visibility and MIS.
+#[inline]
+pub fn prepare<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    p: &PlanePrim,
+    (i, j): (usize, usize),
+    hit: PlaneHit,
+    seg: &Segment,
+) -> PlaneShading {
+    let ray = &seg.ray;
+    let d = ray.d;
+    let PlaneHit { u, v, s, det } = hit;
+    let jac = det.abs() / (p.len_a * p.len_b);
+    let m = p.key.vertex as usize;
+    let verts = ctx.vertices;
+    let a = p.a0 + u * p.len_a;
+    let b = v * p.len_b;
+    let y0 = ray.at(s);
+
+    // ω_1, the direction arriving at the merge vertex: for j = 1 it is the
+    // plane's own edge, so (t_1, t_i)-planes need no photon-vertex lookup.
+    let w1 = if j == 1 { p.e_b / p.len_b } else { verts[m - 1].dir };
+    // The moved chain x'_{i-1} … x'_1 → y0 starts at x'_{i-1}. For i = 2 the
+    // chain is the last segment alone, and x'_1 = y0 - b ω_1 needs no vertex lookup.
+    let start = if i == 2 {
+        y0 - w1 * b
+    } else {
+        let xi = &verts[m - i];
+        xi.pos + xi.dir * a
+    };
+    let medium = ctx.medium;
+    let c = p.weight
+        * (medium.phase.eval(w1, -d) / jac)
+        * ctx.camera_transmittance(seg, s)
+        * medium.survival_weight(a - p.a0)
+        * medium.survival_weight(b);
+    PlaneShading { y0, start, w1, a, b, c }
+}
+
+/// The length of the last moved segment (into y_0).
+#[inline]
+pub fn last_length(verts: &[crate::photon::PhotonVertex], p: &PlanePrim, j: usize, b: f32) -> f32 {
+    if j == 1 {
+        b
+    } else {
+        verts[p.key.vertex as usize - 1].t_hat
+    }
+}
+
+/// The last step of [`shade`], for a re-connected chain: the MIS weight.
+#[inline]
+pub fn finish<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    p: &PlanePrim,
+    (i, j): (usize, usize),
+    sh: &PlaneShading,
+    d: Vec3,
+) -> Rgb {
+    let (a, b) = (sh.a - p.a0, sh.b);
+    super::mis::weighted(ctx, p.key, sh.c, sh.y0, d, |z| {
+        z.lens[i] = a;
+        z.lens[j] = b;
+    })
+}
+
 /// The contribution of a plane hit (from [`intersect`]) to the radiance
 /// arriving along the camera segment: re-connects the moved photon chain,
 /// and applies the MIS weight when the set has several members.
@@ -177,45 +292,14 @@ pub fn shade<G: SceneGeometry + ?Sized>(
     seg: &Segment,
     rays: &mut u64,
 ) -> Rgb {
-    let ray = &seg.ray;
-    let d = ray.d;
-    let PlaneHit { u, v, s, det } = hit;
-    let jac = det.abs() / (p.len_a * p.len_b);
-    let Kind::Plane { i, j } = ctx.set.members[p.key.member as usize] else {
+    let Some(ij) = indices(ctx, p) else {
         return Rgb::ZERO;
     };
-    let (i, j) = (i as usize, j as usize);
-    let m = p.key.vertex as usize;
-    let verts = ctx.vertices;
-    let a = p.a0 + u * p.len_a;
-    let b = v * p.len_b;
-    let y0 = ray.at(s);
-
-    // ω_1, the direction arriving at the merge vertex: for j = 1 it is the
-    // plane's own edge, so (t_1, t_i)-planes need no photon-vertex lookup.
-    let w1 = if j == 1 { p.e_b / p.len_b } else { verts[m - 1].dir };
-    // Re-connect the moved chain x'_{i-1} … x'_1 → y0. For i = 2 the chain is
-    // the last segment alone, and x'_1 = y0 - b ω_1 needs no vertex lookup.
-    let start = if i == 2 {
-        y0 - w1 * b
-    } else {
-        let xi = &verts[m - i];
-        xi.pos + xi.dir * a
-    };
-    let len = |k: usize| if k == j { b } else { verts[m - k].t_hat };
-    let moved = (2..i).rev().map(|k| (verts[m - k].dir, len(k)));
-    if !ctx.reconnect(start, moved, y0, w1, len(1), rays) {
+    let sh = prepare(ctx, p, ij, hit, seg);
+    let moved = moved_segments(ctx.vertices, p, ij.0, ij.1, sh.b);
+    let len1 = last_length(ctx.vertices, p, ij.1, sh.b);
+    if !ctx.reconnect(sh.start, moved, sh.y0, sh.w1, len1, rays) {
         return Rgb::ZERO;
     }
-
-    let medium = ctx.medium;
-    let c = p.weight
-        * (medium.phase.eval(w1, -d) / jac)
-        * ctx.camera_transmittance(seg, s)
-        * medium.survival_weight(a - p.a0)
-        * medium.survival_weight(b);
-    super::mis::weighted(ctx, p.key, c, y0, d, |z| {
-        z.lens[i] = a - p.a0;
-        z.lens[j] = b;
-    })
+    finish(ctx, p, ij, &sh, seg.ray.d)
 }
