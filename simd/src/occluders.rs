@@ -5,7 +5,7 @@
 //! `wide::f32x8` Möller–Trumbore each; spheres are tested one by one. Larger
 //! sets go through the BVH ([`Occluders::new`] decides).
 
-use crate::scene_bvh::SceneBvh;
+use crate::scene_bvh::{SceneBvh, inv_dir};
 use psurf_core::Vec3;
 use psurf_core::geometry::{Ray, Shape};
 use psurf_core::scene::{Primitive, SceneGeometry, SurfaceHit};
@@ -28,12 +28,77 @@ struct FlatBlock {
     live: f32x8,
 }
 
+/// A group's padded bounds and its flat shapes.
+#[derive(Clone, Copy, Debug)]
+struct Group {
+    min: Vec3,
+    max: Vec3,
+    first: usize,
+    count: usize,
+}
+
+/// Relative padding of the groups' bounds (of their extent plus the
+/// distance from the origin): far above the rounding of a hit point, so
+/// culling by the bounds never drops a shape's hit.
+const GROUP_PAD: f32 = 1.0e-4;
+
+/// Orders `flats` into groups of at most 8 that are close in space (median
+/// splits of the centroids along their longest axis) and returns the groups.
+fn group(flats: &mut [Flat]) -> Vec<Group> {
+    fn split(flats: &mut [Flat], first: usize, out: &mut Vec<Group>) {
+        let centroid = |f: &Flat| f.0 + (f.1 + f.2) * 0.5;
+        if flats.len() > 8 {
+            let (lo, hi) = flats.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), f| {
+                (lo.min(centroid(f)), hi.max(centroid(f)))
+            });
+            let axis = (hi - lo).max_position();
+            flats.sort_by(|a, b| centroid(a)[axis].total_cmp(&centroid(b)[axis]));
+            let half = flats.len().div_ceil(16) * 8;
+            let (a, b) = flats.split_at_mut(half);
+            split(a, first, out);
+            split(b, first + half, out);
+            return;
+        }
+        let mut min = Vec3::INFINITY;
+        let mut max = Vec3::NEG_INFINITY;
+        for &(p0, e1, e2, tri) in flats.iter() {
+            let far = if tri > 0.0 { p0 } else { p0 + e1 + e2 };
+            for p in [p0, p0 + e1, p0 + e2, far] {
+                (min, max) = (min.min(p), max.max(p));
+            }
+        }
+        let pad = GROUP_PAD * ((max - min).max_element() + min.abs().max(max.abs()).max_element()) + f32::MIN_POSITIVE;
+        out.push(Group {
+            min: min - pad,
+            max: max + pad,
+            first,
+            count: flats.len(),
+        });
+    }
+    let mut out = Vec::new();
+    split(flats, 0, &mut out);
+    out
+}
+
+/// Whether the open segment `(0, tmax)` of `ray` meets the box.
+#[inline]
+fn segment_meets(ray: &Ray, inv: Vec3, tmax: f32, g: &Group) -> bool {
+    let ta = (g.min - ray.o) * inv;
+    let tb = (g.max - ray.o) * inv;
+    let near = ta.min(tb).max_element().max(0.0);
+    let far = ta.max(tb).min_element().min(tmax);
+    near <= far
+}
+
 /// Surfaces that may block moved photon segments.
 pub struct Occluders(Repr);
 
 enum Repr {
     /// Few surfaces: 8-wide brute force over the flat ones, spheres one by one.
     Few {
+        /// Spatially coherent groups of up to 8 flat shapes; group `g` is
+        /// `blocks[g]` and `flats[first..first + count]`.
+        groups: Vec<Group>,
         blocks: Vec<FlatBlock>,
         /// The same flat shapes one by one (for packets of shadow rays).
         flats: Vec<Flat>,
@@ -49,7 +114,7 @@ use crate::packet::{cross, dot};
 impl Occluders {
     /// Chooses the representation for `prims`.
     pub fn new(prims: &[Primitive]) -> Self {
-        let flat: Vec<Flat> = prims
+        let mut flat: Vec<Flat> = prims
             .iter()
             .filter_map(|p| match p.shape {
                 Shape::Quad { corner, edge_u, edge_v } => Some((corner, edge_u, edge_v, 0.0)),
@@ -67,8 +132,10 @@ impl Occluders {
                 _ => None,
             })
             .collect();
-        let blocks = flat
-            .chunks(8)
+        let groups = group(&mut flat);
+        let blocks = groups
+            .iter()
+            .map(|g| &flat[g.first..g.first + g.count])
             .map(|c| {
                 let lane = |f: &dyn Fn(&Flat) -> f32, pad: f32| {
                     let mut v = [pad; 8];
@@ -99,6 +166,7 @@ impl Occluders {
             })
             .collect();
         Occluders(Repr::Few {
+            groups,
             blocks,
             flats: flat,
             spheres,
@@ -125,14 +193,23 @@ impl SceneGeometry for Occluders {
 
     #[inline]
     fn occluded(&self, ray: &Ray, tmax: f32) -> bool {
-        let (blocks, spheres) = match &self.0 {
-            Repr::Few { blocks, spheres, .. } => (blocks, spheres),
+        let (groups, blocks, spheres) = match &self.0 {
+            Repr::Few {
+                groups,
+                blocks,
+                spheres,
+                ..
+            } => (groups, blocks, spheres),
             Repr::Many(bvh) => return bvh.occluded(ray, tmax),
         };
+        let inv = inv_dir(ray.d);
         let d = [f32x8::splat(ray.d.x), f32x8::splat(ray.d.y), f32x8::splat(ray.d.z)];
         let o = [f32x8::splat(ray.o.x), f32x8::splat(ray.o.y), f32x8::splat(ray.o.z)];
         let (zero, tmax8) = (f32x8::ZERO, f32x8::splat(tmax));
-        for b in blocks {
+        for (g, b) in groups.iter().zip(blocks) {
+            if !segment_meets(ray, inv, tmax, g) {
+                continue;
+            }
             // Möller–Trumbore, as `Shape::intersect` does it one at a time.
             let pvec = cross(d, b.e2);
             let det = dot(b.e1, pvec);
@@ -163,8 +240,10 @@ impl SceneGeometry for Occluders {
     /// operations of [`Occluders::occluded`] per ray–shape pair.
     #[inline]
     fn occluded_shared(&self, o: &[Vec3; 8], d: Vec3, tmax: &[f32; 8], lanes: u32) -> u32 {
-        let (flats, spheres) = match &self.0 {
-            Repr::Few { flats, spheres, .. } => (flats, spheres),
+        let (groups, flats, spheres) = match &self.0 {
+            Repr::Few {
+                groups, flats, spheres, ..
+            } => (groups, flats, spheres),
             Repr::Many(bvh) => return bvh.occluded_shared(o, d, tmax, lanes),
         };
         if lanes == 0 {
@@ -173,32 +252,48 @@ impl SceneGeometry for Occluders {
         let ox = [0, 1, 2].map(|c| f32x8::from(o.map(|p| p[c])));
         let tmax8 = f32x8::from(*tmax);
         let (zero, one) = (f32x8::ZERO, f32x8::ONE);
+        let inv = inv_dir(d);
         let mut open = lanes;
-        for &(p0, e1, e2, tri) in flats {
-            let pvec = d.cross(e2);
-            let det = e1.dot(pvec);
-            if det == 0.0 {
+        for g in groups {
+            // The lanes whose segments meet the group's bounds.
+            let mut near = zero;
+            let mut far = tmax8;
+            for c in 0..3 {
+                let ta = (f32x8::splat(g.min[c]) - ox[c]) * f32x8::splat(inv[c]);
+                let tb = (f32x8::splat(g.max[c]) - ox[c]) * f32x8::splat(inv[c]);
+                near = near.max(ta.min(tb));
+                far = far.min(ta.max(tb));
+            }
+            let meets = near.simd_le(far).to_bitmask() & open;
+            if meets == 0 {
                 continue;
             }
-            let inv = f32x8::splat(1.0 / det);
-            let sp = |v: Vec3| [f32x8::splat(v.x), f32x8::splat(v.y), f32x8::splat(v.z)];
-            let (p0, e1, e2, pvec, d8) = (sp(p0), sp(e1), sp(e2), sp(pvec), sp(d));
-            let tvec = [ox[0] - p0[0], ox[1] - p0[1], ox[2] - p0[2]];
-            let u = dot(tvec, pvec) * inv;
-            let qvec = cross(tvec, e1);
-            let v = dot(d8, qvec) * inv;
-            let t = dot(e2, qvec) * inv;
-            let inside = u.simd_ge(zero)
-                & v.simd_ge(zero)
-                & if tri > 0.0 {
-                    (u + v).simd_le(one)
-                } else {
-                    u.simd_le(one) & v.simd_le(one)
-                };
-            let hit = inside & t.simd_gt(zero) & t.simd_lt(tmax8);
-            open &= !hit.to_bitmask();
-            if open == 0 {
-                return lanes;
+            for &(p0, e1, e2, tri) in &flats[g.first..g.first + g.count] {
+                let pvec = d.cross(e2);
+                let det = e1.dot(pvec);
+                if det == 0.0 {
+                    continue;
+                }
+                let inv = f32x8::splat(1.0 / det);
+                let sp = |v: Vec3| [f32x8::splat(v.x), f32x8::splat(v.y), f32x8::splat(v.z)];
+                let (p0, e1, e2, pvec, d8) = (sp(p0), sp(e1), sp(e2), sp(pvec), sp(d));
+                let tvec = [ox[0] - p0[0], ox[1] - p0[1], ox[2] - p0[2]];
+                let u = dot(tvec, pvec) * inv;
+                let qvec = cross(tvec, e1);
+                let v = dot(d8, qvec) * inv;
+                let t = dot(e2, qvec) * inv;
+                let inside = u.simd_ge(zero)
+                    & v.simd_ge(zero)
+                    & if tri > 0.0 {
+                        (u + v).simd_le(one)
+                    } else {
+                        u.simd_le(one) & v.simd_le(one)
+                    };
+                let hit = inside & t.simd_gt(zero) & t.simd_lt(tmax8);
+                open &= !(hit.to_bitmask() & meets);
+                if open == 0 {
+                    return lanes;
+                }
             }
         }
         let mut mask = open;

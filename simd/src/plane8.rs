@@ -4,8 +4,9 @@
 //! the same order. Padding lanes have an infinite `min_det`, so they never hit.
 
 use crate::surface8::for_lanes;
+use psurf_core::estimator::mis::MAX_DEPTH;
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim, PlaneShading};
-use psurf_core::estimator::{EvalContext, Segment};
+use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
 use psurf_core::geometry::Ray;
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
@@ -98,8 +99,30 @@ pub fn intersect8(blk: &PlaneBlock, ray: &Ray, s_min: f32, s_max: f32) -> Hits8 
     }
 }
 
-/// Per-lane results of [`intersect_packet`]: one plane against 8 rays.
-pub type PacketHits = Hits8;
+/// Per-lane results of [`intersect_packet`]: one plane against 8 rays
+/// (kept in registers; most tests hit no lane).
+#[derive(Clone, Copy, Debug)]
+pub struct PacketHits {
+    /// Bit `l` set: lane `l` hits.
+    pub mask: u32,
+    u: f32x8,
+    v: f32x8,
+    s: f32x8,
+    det: f32x8,
+}
+
+impl PacketHits {
+    /// The hit of lane `l` (meaningful where `mask` has bit `l`).
+    #[inline]
+    pub fn lane(&self, l: usize) -> PlaneHit {
+        PlaneHit {
+            u: self.u.to_array()[l],
+            v: self.v.to_array()[l],
+            s: self.s.to_array()[l],
+            det: self.det.to_array()[l],
+        }
+    }
+}
 
 /// Intersects one plane with the 8 rays of a packet (lane = ray), the same
 /// operations in the same order as the scalar test.
@@ -124,12 +147,12 @@ pub fn intersect_packet(h: &PlaneHot, pkt: &crate::packet::RayPacket8) -> Packet
         & v.simd_le(one)
         & s.simd_gt(pkt.t_min)
         & s.simd_lt(pkt.t_max);
-    Hits8 {
+    PacketHits {
         mask: ok.to_bitmask() & pkt.live,
-        u: u.to_array(),
-        v: v.to_array(),
-        s: s.to_array(),
-        det: det.to_array(),
+        u,
+        v,
+        s,
+        det,
     }
 }
 
@@ -198,9 +221,122 @@ pub fn shade_packet<G: SceneGeometry + ?Sized>(
     });
     *rays += alive.count_ones() as u64;
     alive &= !ctx.geometry.occluded_shared(&y0, -w1, &len, alive);
+    if ctx.set.members.len() > 1 && plane_mis(ctx, p, (i, j), &sh, alive, segs, out) {
+        return;
+    }
     for_lanes(alive, |l| {
         if let (Some(s), Some(seg)) = (&sh[l], &segs[l]) {
             out[l] += plane::finish(ctx, p, (i, j), s, seg.ray.d);
         }
     });
+}
+
+/// The most plane members [`plane_mis`] weighs with its shared terms.
+const PLANE_MIS_MAX: usize = 16;
+
+/// The MIS-weighted contributions of the lanes in `lanes`, added to `out`,
+/// where every member of the set that can make a path of the plane's length
+/// is a plane (false, and nothing added, otherwise). The lanes' paths share
+/// every direction and all lengths but t_i and t_j, so each member's scaled
+/// normal ω_a × ω_b and the free-flight densities of the other segments are
+/// formed once for the 8 lanes. Lane by lane the value equals
+/// [`plane::finish`]'s: the same operations on the same numbers
+/// (`psurf_core::estimator::mis::weight`), and its log-space branch where a
+/// lane's proxies underflow.
+#[inline]
+fn plane_mis<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    p: &PlanePrim,
+    (i, j): (usize, usize),
+    sh: &[Option<PlaneShading>; 8],
+    lanes: u32,
+    segs: &[Option<Segment>; 8],
+    out: &mut [Rgb; 8],
+) -> bool {
+    let set = ctx.set;
+    if set.combine != Combine::Mis {
+        return false;
+    }
+    let n = p.key.length as usize;
+    let depth = set.mis_depth(n);
+    // (member, a, b) of the members that apply, all planes (sets of more
+    // than PLANE_MIS_MAX of them take the general path).
+    let mut planes = [(0usize, 0usize, 0usize); PLANE_MIS_MAX];
+    let mut count = 0;
+    for (m, k) in set.members.iter().enumerate() {
+        if !k.applies(n) {
+            continue;
+        }
+        let Kind::Plane { i: a, j: b } = *k else {
+            return false;
+        };
+        if count == PLANE_MIS_MAX {
+            return false;
+        }
+        planes[count] = (m, a as usize, b as usize);
+        count += 1;
+    }
+    let own = p.key.member as usize;
+    if count <= 1 {
+        for_lanes(lanes, |l| {
+            if let Some(s) = &sh[l] {
+                out[l] += s.c;
+            }
+        });
+        return true;
+    }
+    let planes = &planes[..count];
+    // The stored path, as `PathView::new` reads it.
+    let m = p.key.vertex as usize;
+    let mut dirs = [Vec3::ZERO; MAX_DEPTH + 1];
+    let mut lens = [0.0f32; MAX_DEPTH + 1];
+    for k in 1..=depth {
+        let v = &ctx.vertices[m - k];
+        dirs[k] = v.dir;
+        lens[k] = v.t_hat - v.t_enter;
+    }
+    let medium = ctx.medium;
+    let mut shared_pdf = [f32::NAN; MAX_DEPTH + 1];
+    for k in 1..=depth {
+        if k != i && k != j {
+            shared_pdf[k] = medium.distance_pdf(lens[k]);
+        }
+    }
+    let normals: [Vec3; PLANE_MIS_MAX] = core::array::from_fn(|q| match planes.get(q) {
+        Some(&(_, a, b)) => dirs[a].cross(dirs[b]),
+        None => Vec3::ZERO,
+    });
+    for_lanes(lanes, |l| {
+        let (Some(s), Some(seg)) = (&sh[l], &segs[l]) else {
+            return;
+        };
+        let d = seg.ray.d;
+        let (ti, tj) = (s.a - p.a0, s.b);
+        let (pi, pj) = (medium.distance_pdf(ti), medium.distance_pdf(tj));
+        let pdf = |k: usize| {
+            if k == i {
+                pi
+            } else if k == j {
+                pj
+            } else {
+                shared_pdf[k]
+            }
+        };
+        let mut own_p = 0.0f32;
+        let mut sum = 0.0f32;
+        for (q, &(member, a, b)) in planes.iter().enumerate() {
+            let jac = normals[q].dot(d).abs();
+            let r = set.fractions[member] * (jac / (pdf(a) * pdf(b)));
+            sum += r;
+            if member == own {
+                own_p = r;
+            }
+        }
+        out[l] += if own_p > 0.0 && own_p.is_finite() && sum.is_finite() {
+            s.c * (own_p / sum)
+        } else {
+            plane::finish(ctx, p, (i, j), s, d)
+        };
+    });
+    true
 }

@@ -536,6 +536,35 @@ fn occluders_match_scalar_occlusion() {
         if count >= 5 {
             assert!(blocked > 20, "{count} occluders: too few blocked rays ({blocked})");
         }
+        // Packets of shadow rays with one direction (random and axis-parallel),
+        // lane 5 left out of the mask: lane by lane the brute-force answer.
+        let mut blocked = 0;
+        for r in 0..300 {
+            let d = match r % 4 {
+                0 => Vec3::X,
+                1 => Vec3::NEG_Z,
+                _ => (v() + Vec3::new(0.0, 1e-3, 0.0)).normalize(),
+            };
+            let o: [Vec3; 8] = core::array::from_fn(|_| v());
+            let len: [f32; 8] = core::array::from_fn(|l| 0.1 + 3.0 * ((r + l) % 7) as f32 / 7.0);
+            let mask = 0xff & !(1 << 5);
+            let got = occ.occluded_shared(&o, d, &len, mask);
+            for l in 0..8 {
+                let want = mask >> l & 1 == 1 && prims[..].occluded(&Ray::new(o[l], d), len[l]);
+                assert_eq!(
+                    got >> l & 1 == 1,
+                    want,
+                    "seed {seed}, {count} occluders, packet {r}, lane {l}"
+                );
+                blocked += want as u32;
+            }
+        }
+        if count >= 5 {
+            assert!(
+                blocked > 20,
+                "{count} occluders: too few blocked packet lanes ({blocked})"
+            );
+        }
     }
 }
 
