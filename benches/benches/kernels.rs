@@ -1,5 +1,6 @@
-//! Kernel benchmarks: phase sampling, free-flight sampling, and whole path
-//! tracer samples on the built-in scenes.
+//! Kernel benchmarks: phase sampling, free-flight sampling, whole path
+//! tracer samples on the built-in scenes, every photon primitive's scalar
+//! kernel beside its 8-ray packet kernel, BVH traversal and build.
 //!
 //! `cargo bench -p psurf-benches --bench kernels`
 
@@ -116,6 +117,31 @@ fn planes(c: &mut Criterion) {
             for r in &rays {
                 for blk in &blocks {
                     hits += intersect8(black_box(blk), r, 0.0, 4.0).mask.count_ones();
+                }
+            }
+            hits
+        })
+    });
+    // One plane against an 8-ray packet (the render's packet path).
+    let packets: Vec<psurf_simd::packet::RayPacket8> = rays
+        .chunks(8)
+        .map(|c| {
+            psurf_simd::packet::RayPacket8::new(&core::array::from_fn(|l| {
+                Some(psurf_core::estimator::Segment {
+                    ray: c[l],
+                    s_min: 0.0,
+                    s_max: 4.0,
+                    s_enter: 0.0,
+                })
+            }))
+        })
+        .collect();
+    g.bench_function("intersect_packet", |b| {
+        b.iter(|| {
+            let mut hits = 0u32;
+            for p in &packets {
+                for h in &hot {
+                    hits += psurf_simd::plane8::intersect_packet(black_box(h), p).mask.count_ones();
                 }
             }
             hits
@@ -307,44 +333,40 @@ fn surfaces(c: &mut Criterion) {
     let mut g = c.benchmark_group("surface_intersect_scalar");
     g.throughput(Throughput::Elements((M * rays.len()) as u64));
     // Monomorphized per kernel (no indirect call per test).
+    // One test at a time: the primitive index passes through `black_box`,
+    // so the compiler cannot turn the loop over primitives into vector code
+    // (which it does for the simpler kernels, making the "scalar" figure a
+    // one-ray-against-8-primitives one), while what depends on the ray alone
+    // may stay in registers, as in the render's leaf loops.
     fn count_all(rays: &[Ray], m: usize, f: impl Fn(usize, &Ray) -> u32) -> u32 {
+        let rays = black_box(rays);
         let mut hits = 0u32;
         for r in rays {
             for i in 0..m {
-                hits += f(i, r);
+                hits += f(black_box(i), r);
             }
         }
         hits
     }
-    let count = |f: &dyn Fn(usize, &Ray) -> u32| count_all(&rays, M, f);
     let n = |r: [f32; 2]| r.iter().filter(|s| !s.is_nan()).count() as u32;
     g.bench_function("sphere", |b| {
         b.iter(|| {
             count_all(&rays, M, |i, r| {
-                n(sphere::intersect(pts[i][0], 0.5, r.o, black_box(r.d), 0.0, 4.0))
+                n(sphere::intersect(pts[i][0], 0.5, r.o, r.d, 0.0, 4.0))
             })
         })
     });
     g.bench_function("cone", |b| {
         b.iter(|| {
-            count(&|i, r| {
-                n(cone::intersect(
-                    pts[i][0],
-                    dirs[i][0],
-                    mu[i],
-                    0.7,
-                    r.o,
-                    black_box(r.d),
-                    0.0,
-                    4.0,
-                ))
+            count_all(&rays, M, |i, r| {
+                n(cone::intersect(pts[i][0], dirs[i][0], mu[i], 0.7, r.o, r.d, 0.0, 4.0))
             })
         })
     });
     g.bench_function("disk", |b| {
         b.iter(|| {
             count_all(&rays, M, |i, r| {
-                (!disk::intersect(&disks[i], r.o, black_box(r.d), 0.0, 4.0).is_nan()) as u32
+                (!disk::intersect(&disks[i], r.o, r.d, 0.0, 4.0).is_nan()) as u32
             })
         })
     });
@@ -352,49 +374,31 @@ fn surfaces(c: &mut Criterion) {
         b.iter(|| {
             count_all(&rays, M, |i, r| {
                 n(cylinder::intersect(
-                    pts[i][0],
-                    dirs[i][0],
-                    0.3,
-                    0.0,
-                    0.8,
-                    r.o,
-                    black_box(r.d),
-                    0.0,
-                    4.0,
+                    pts[i][0], dirs[i][0], 0.3, 0.0, 0.8, r.o, r.d, 0.0, 4.0,
                 ))
             })
         })
     });
     g.bench_function("hyperboloid", |b| {
         b.iter(|| {
-            count(&|i, r| {
-                let h = hyperboloid::intersect(
-                    pts[i][0],
-                    dirs[i][0],
-                    pts[i][1],
-                    dirs[i][1],
-                    0.7,
-                    r.o,
-                    black_box(r.d),
-                    0.0,
-                    4.0,
-                );
+            count_all(&rays, M, |i, r| {
+                let h = hyperboloid::intersect(pts[i][0], dirs[i][0], pts[i][1], dirs[i][1], 0.7, r.o, r.d, 0.0, 4.0);
                 h.iter().flatten().count() as u32
             })
         })
     });
     g.bench_function("toroid", |b| {
         b.iter(|| {
-            count(&|i, r| {
-                let h = toroid::intersect(&toroids[i], r.o, black_box(r.d), 0.0, 4.0);
+            count_all(&rays, M, |i, r| {
+                let h = toroid::intersect(&toroids[i], r.o, r.d, 0.0, 4.0);
                 h.iter().flatten().count() as u32
             })
         })
     });
     g.bench_function("toroid_zone", |b| {
         b.iter(|| {
-            count(&|i, r| {
-                let h = toroid::intersect(&zones[i], r.o, black_box(r.d), 0.0, 4.0);
+            count_all(&rays, M, |i, r| {
+                let h = toroid::intersect(&zones[i], r.o, r.d, 0.0, 4.0);
                 h.iter().flatten().count() as u32
             })
         })
@@ -406,18 +410,10 @@ fn surfaces(c: &mut Criterion) {
         s_enter: 0.0,
     };
     g.bench_function("beam", |b| {
-        b.iter(|| {
-            count_all(&rays, M, |i, r| {
-                beams[i].crossing(&seg(&black_box(*r))).is_some() as u32
-            })
-        })
+        b.iter(|| count_all(&rays, M, |i, r| beams[i].crossing(&seg(r)).is_some() as u32))
     });
     g.bench_function("point", |b| {
-        b.iter(|| {
-            count_all(&rays, M, |i, r| {
-                points[i].crossing(&seg(&black_box(*r))).is_some() as u32
-            })
-        })
+        b.iter(|| count_all(&rays, M, |i, r| points[i].crossing(&seg(r)).is_some() as u32))
     });
     g.bench_function("uv_triangle", |b| {
         b.iter(|| {
@@ -428,7 +424,7 @@ fn surfaces(c: &mut Criterion) {
                     splat3(p1 - p0),
                     splat3(p2 - p0),
                     splat3(r.o),
-                    splat3(black_box(r.d)),
+                    splat3(r.d),
                     0.0f32,
                     4.0,
                 );
@@ -454,10 +450,11 @@ fn surfaces(c: &mut Criterion) {
     let mut g = c.benchmark_group("surface_intersect_packet");
     g.throughput(Throughput::Elements((M * rays.len()) as u64));
     fn count_all8(packets: &[RayPacket8], m: usize, f: impl Fn(usize, &RayPacket8) -> u32) -> u32 {
+        let packets = black_box(packets);
         let mut hits = 0u32;
         for p in packets {
             for i in 0..m {
-                hits += f(i, p);
+                hits += f(black_box(i), p);
             }
         }
         hits
@@ -474,7 +471,7 @@ fn surfaces(c: &mut Criterion) {
                     splat3::<F8>(pts[i][0]),
                     F8::splat(0.5),
                     v8(p.o),
-                    v8(black_box(p.d)),
+                    v8(p.d),
                     F8(p.t_min),
                     F8(p.t_max),
                 ))
@@ -491,7 +488,7 @@ fn surfaces(c: &mut Criterion) {
                     splat3(d.e_phi),
                     F8::splat(d.radius),
                     v8(p.o),
-                    v8(black_box(p.d)),
+                    v8(p.d),
                     F8(p.t_min),
                     F8(p.t_max),
                 );
@@ -509,7 +506,7 @@ fn surfaces(c: &mut Criterion) {
                     F8::splat(0.0),
                     F8::splat(0.8),
                     v8(p.o),
-                    v8(black_box(p.d)),
+                    v8(p.d),
                     F8(p.t_min),
                     F8(p.t_max),
                 ))
@@ -525,7 +522,7 @@ fn surfaces(c: &mut Criterion) {
                     F8::splat(mu[i]),
                     F8::splat(0.7),
                     v8(p.o),
-                    v8(black_box(p.d)),
+                    v8(p.d),
                     F8(p.t_min),
                     F8(p.t_max),
                 ))
@@ -542,7 +539,7 @@ fn surfaces(c: &mut Criterion) {
                     splat3(dirs[i][1]),
                     F8::splat(0.7),
                     v8(p.o),
-                    v8(black_box(p.d)),
+                    v8(p.d),
                     F8(p.t_min),
                     F8(p.t_max),
                 );
@@ -554,9 +551,9 @@ fn surfaces(c: &mut Criterion) {
     g.bench_function("toroid", |b| {
         b.iter(|| {
             let mut hits = 0u32;
-            for (p, segs) in packets.iter().zip(&seg_packets) {
+            for (p, segs) in black_box(&packets).iter().zip(&seg_packets) {
                 for t in &toroid_prims {
-                    let h = t.hits8(black_box(p), segs, p.live);
+                    let h = t.hits8(p, segs, p.live);
                     hits += h.iter().map(|l| l.iter().flatten().count() as u32).sum::<u32>();
                 }
             }
@@ -572,7 +569,7 @@ fn surfaces(c: &mut Criterion) {
                     F8::splat(beams[i].len),
                     F8::splat(beams[i].radius),
                     v8(p.o),
-                    v8(black_box(p.d)),
+                    v8(p.d),
                     F8(p.t_min),
                     F8(p.t_max),
                 );
@@ -587,7 +584,7 @@ fn surfaces(c: &mut Criterion) {
                     splat3::<F8>(points[i].pos),
                     F8::splat(points[i].radius),
                     v8(p.o),
-                    v8(black_box(p.d)),
+                    v8(p.d),
                     F8(p.t_min),
                     F8(p.t_max),
                 );
@@ -604,7 +601,7 @@ fn surfaces(c: &mut Criterion) {
                     splat3(p1 - p0),
                     splat3(p2 - p0),
                     v8(p.o),
-                    v8(black_box(p.d)),
+                    v8(p.d),
                     F8(p.t_min),
                     F8(p.t_max),
                 );
