@@ -78,8 +78,14 @@ pub struct RenderSettings {
 
 /// Packet tile width in pixels.
 const TILE_W: usize = 4;
-/// Packet tile height in pixels (and the height of a band of rows per task).
+/// Packet tile height in pixels (and the height of a band of rows).
 const TILE_H: usize = 2;
+/// Width in pixels of a task: a band is cut into parts this wide, so that
+/// the most expensive part (photon estimators concentrate their cost on a
+/// few rows) is short next to the pass. Measured on fog-room, 256×256, 5k
+/// photon paths, `3-planes`, 2 threads: with whole bands as tasks one thread
+/// worked alone for the last ~1 s of a 4.8 s pass.
+const TASK_W: usize = 32;
 /// Rays per packet.
 const LANES: usize = TILE_W * TILE_H;
 
@@ -480,83 +486,105 @@ fn render_in_pool(
 
         // Camera pass: bands of TILE_H rows; with packets, tiles of 4x2 pixels.
         let (s0, s1) = (index * spp, (index + 1) * spp);
+        // One task: the rows y0 .. y0 + TILE_H (cut at the image's edge) and
+        // columns xa .. xb of the camera pass, into `part` (row-major).
+        let render_part = |y0: usize, xa: usize, xb: usize, part: &mut [[f64; 3]]| {
+            let mut counters = EvalCounters::default();
+            let mut local_rays = 0u64;
+            let mut local_bad = 0u64;
+            let ctx = match (&photon_bvh, active_set, medium) {
+                (Some((paths, _)), Some(set), Some(medium)) => Some(EvalContext {
+                    set,
+                    medium,
+                    vertices: &paths.vertices,
+                    geometry: &occluders,
+                }),
+                _ => None,
+            };
+            let pw = xb - xa;
+            let band_h = part.len() / pw;
+            let estimate = ctx.as_ref().zip(photon_bvh.as_ref().map(|(_, pb)| pb));
+            let mut add = |acc: &mut [f64; 3], l: Rgb| {
+                if l.is_finite() {
+                    for c in 0..3 {
+                        acc[c] += l[c] as f64;
+                    }
+                } else {
+                    local_bad += 1;
+                }
+            };
+            for x0 in (xa..xb).step_by(TILE_W) {
+                // The tile's pixels, lane = ty * tile width + tx (partial tiles at the edges).
+                let tw = TILE_W.min(xb - x0);
+                let n = tw * band_h;
+                let pixel = |k: usize| (x0 + k % tw, y0 + k / tw);
+                for s in s0..s1 {
+                    let mut rngs: [Rng; LANES] = core::array::from_fn(|k| {
+                        let (x, y) = pixel(k.min(n - 1));
+                        Rng::for_sample(settings.seed, (y * w + x) as u64, s)
+                    });
+                    let cam_rays: [Ray; LANES] = core::array::from_fn(|k| {
+                        let (x, y) = pixel(k.min(n - 1));
+                        let [jx, jy] = rngs[k].uniform2();
+                        cam.ray(x as f32 + jx, y as f32 + jy)
+                    });
+                    let mut l = [Rgb::ZERO; LANES];
+                    if let Some((ctx, pb)) = estimate {
+                        let mut segs = [None; LANES];
+                        for k in 0..n {
+                            local_rays += 1;
+                            let t_surf = bvh
+                                .intersect(&cam_rays[k], f32::INFINITY)
+                                .map_or(f32::INFINITY, |h| h.t);
+                            segs[k] = Segment::in_medium(ctx.medium, cam_rays[k], t_surf);
+                        }
+                        if settings.simd {
+                            l = pb.radiance8(ctx, &segs, &mut counters);
+                        } else {
+                            for (lk, seg) in l.iter_mut().zip(&segs) {
+                                if let Some(seg) = seg {
+                                    *lk = pb.radiance_scalar(ctx, seg, &mut counters);
+                                }
+                            }
+                        }
+                    }
+                    for k in 0..n {
+                        let (x, y) = pixel(k);
+                        let mut lk = l[k];
+                        if run_pt {
+                            lk += pt.radiance(cam_rays[k], &mut rngs[k], &mut local_rays);
+                        }
+                        add(&mut part[(y - y0) * pw + x - xa], lk);
+                    }
+                }
+            }
+            rays.fetch_add(local_rays + counters.rays, Ordering::Relaxed);
+            tests.fetch_add(counters.tests, Ordering::Relaxed);
+            non_finite.fetch_add(local_bad, Ordering::Relaxed);
+        };
         pass_sum.iter_mut().for_each(|p| *p = [0.0; 3]);
         pass_sum
             .par_chunks_mut(TILE_H * w)
             .enumerate()
             .for_each(|(band, rows)| {
-                let mut counters = EvalCounters::default();
-                let mut local_rays = 0u64;
-                let mut local_bad = 0u64;
-                let ctx = match (&photon_bvh, active_set, medium) {
-                    (Some((paths, _)), Some(set), Some(medium)) => Some(EvalContext {
-                        set,
-                        medium,
-                        vertices: &paths.vertices,
-                        geometry: &occluders,
-                    }),
-                    _ => None,
-                };
-                let y0 = band * TILE_H;
                 let band_h = rows.len() / w;
-                let estimate = ctx.as_ref().zip(photon_bvh.as_ref().map(|(_, pb)| pb));
-                let mut add = |acc: &mut [f64; 3], l: Rgb| {
-                    if l.is_finite() {
-                        for c in 0..3 {
-                            acc[c] += l[c] as f64;
-                        }
-                    } else {
-                        local_bad += 1;
-                    }
-                };
-                for x0 in (0..w).step_by(TILE_W) {
-                    // The tile's pixels, lane = ty * tile width + tx (partial tiles at the edges).
-                    let tw = TILE_W.min(w - x0);
-                    let n = tw * band_h;
-                    let pixel = |k: usize| (x0 + k % tw, y0 + k / tw);
-                    for s in s0..s1 {
-                        let mut rngs: [Rng; LANES] = core::array::from_fn(|k| {
-                            let (x, y) = pixel(k.min(n - 1));
-                            Rng::for_sample(settings.seed, (y * w + x) as u64, s)
-                        });
-                        let cam_rays: [Ray; LANES] = core::array::from_fn(|k| {
-                            let (x, y) = pixel(k.min(n - 1));
-                            let [jx, jy] = rngs[k].uniform2();
-                            cam.ray(x as f32 + jx, y as f32 + jy)
-                        });
-                        let mut l = [Rgb::ZERO; LANES];
-                        if let Some((ctx, pb)) = estimate {
-                            let mut segs = [None; LANES];
-                            for k in 0..n {
-                                local_rays += 1;
-                                let t_surf = bvh
-                                    .intersect(&cam_rays[k], f32::INFINITY)
-                                    .map_or(f32::INFINITY, |h| h.t);
-                                segs[k] = Segment::in_medium(ctx.medium, cam_rays[k], t_surf);
-                            }
-                            if settings.simd {
-                                l = pb.radiance8(ctx, &segs, &mut counters);
-                            } else {
-                                for (lk, seg) in l.iter_mut().zip(&segs) {
-                                    if let Some(seg) = seg {
-                                        *lk = pb.radiance_scalar(ctx, seg, &mut counters);
-                                    }
-                                }
-                            }
-                        }
-                        for k in 0..n {
-                            let (x, y) = pixel(k);
-                            let mut lk = l[k];
-                            if run_pt {
-                                lk += pt.radiance(cam_rays[k], &mut rngs[k], &mut local_rays);
-                            }
-                            add(&mut rows[(y - y0) * w + x], lk);
-                        }
+                let parts: Vec<(usize, Vec<[f64; 3]>)> = (0..w)
+                    .step_by(TASK_W)
+                    .collect::<Vec<_>>()
+                    .into_par_iter()
+                    .map(|xa| {
+                        let xb = (xa + TASK_W).min(w);
+                        let mut part = vec![[0.0f64; 3]; band_h * (xb - xa)];
+                        render_part(band * TILE_H, xa, xb, &mut part);
+                        (xa, part)
+                    })
+                    .collect();
+                for (xa, part) in parts {
+                    let pw = part.len() / band_h;
+                    for (y, src) in part.chunks(pw).enumerate() {
+                        rows[y * w + xa..y * w + xa + pw].copy_from_slice(src);
                     }
                 }
-                rays.fetch_add(local_rays + counters.rays, Ordering::Relaxed);
-                tests.fetch_add(counters.tests, Ordering::Relaxed);
-                non_finite.fetch_add(local_bad, Ordering::Relaxed);
             });
         pass += 1;
         {
