@@ -131,6 +131,9 @@ pub fn intersect_lanes<L: Lane>(
             // A step is taken only where it reduces the distance (near the
             // apex ρ → 0 and the derivative is noise); a lane that refuses
             // one step takes no further steps.
+            if !L::any(active) {
+                break;
+            }
             let next = s - at[0] / at[1];
             let at_next = resid(next);
             active = active & at_next[0].abs().lt(at[0].abs());
