@@ -84,7 +84,7 @@ pub struct HyperboloidHit {
 /// β (the revolution of a line perpendicular to the axis is a planar annulus)
 /// nor by α; (2) is then A λ² + 2B λ + C = 0 with A = (β - α)(β + α),
 /// B = β (U·d) - α (V·ω_1), C = (U - V)·(U + V), U = Q + s0 d, V = P + t0 ω_1,
-/// solved by [`quadratic_roots`] (A → 0 when the ray makes the generator's
+/// solved by [`crate::math::quadratic_roots`] (A → 0 when the ray makes the generator's
 /// angle with the axis: the degree drops and one root goes to infinity).
 /// The ray is taken from its point nearest the pivot, and each root is kept
 /// only if its point lies within [`HYPERBOLOID_ROOT_TOL`] of the surface.

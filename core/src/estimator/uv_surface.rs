@@ -140,7 +140,7 @@ pub struct UvTrianglePrim {
 
 /// The camera-ray distance of the crossing of the triangle `p0 + a e1 + b e2`
 /// (a, b ≥ 0, a + b ≤ 1) within `(s_min, s_max)`, NaN where there is none:
-/// Möller–Trumbore in the operation order of [`Shape::intersect`], in lanes
+/// Möller–Trumbore in the operation order of [`crate::geometry::Shape::intersect`], in lanes
 /// of `L` (one formula for the scalar and the packet kernels).
 #[inline(always)]
 pub fn triangle_lanes<L: Lane>(p0: V3<L>, e1: V3<L>, e2: V3<L>, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> L {
