@@ -564,15 +564,7 @@ impl PhotonBvh {
         seg: &Segment,
         counters: &mut EvalCounters,
     ) -> Rgb {
-        let mut l = Rgb::ZERO;
-        let mut tests = 0u64;
-        let mut rays = 0u64;
-        self.planes.for_each_hit_scalar(seg, &mut tests, |p, hit| {
-            l += plane::shade(ctx, p, hit, seg, &mut rays);
-        });
-        counters.tests += tests;
-        counters.rays += rays;
-        l + self.radiance_others(ctx, seg, counters)
+        self.radiance_with(ctx, seg, counters, true)
     }
 
     /// The radiance arriving along a camera segment from every primitive,
@@ -584,12 +576,27 @@ impl PhotonBvh {
         seg: &Segment,
         counters: &mut EvalCounters,
     ) -> Rgb {
+        self.radiance_with(ctx, seg, counters, false)
+    }
+
+    /// One segment: planes with the scalar test or 8 at a time, then the rest.
+    #[inline]
+    fn radiance_with<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        counters: &mut EvalCounters,
+        scalar: bool,
+    ) -> Rgb {
         let mut l = Rgb::ZERO;
         let mut tests = 0u64;
         let mut rays = 0u64;
-        self.planes.for_each_hit(seg, &mut tests, |p, hit| {
-            l += plane::shade(ctx, p, hit, seg, &mut rays);
-        });
+        let mut add = |p: &PlanePrim, hit| l += plane::shade(ctx, p, hit, seg, &mut rays);
+        if scalar {
+            self.planes.for_each_hit_scalar(seg, &mut tests, &mut add);
+        } else {
+            self.planes.for_each_hit(seg, &mut tests, &mut add);
+        }
         counters.tests += tests;
         counters.rays += rays;
         l + self.radiance_others(ctx, seg, counters)

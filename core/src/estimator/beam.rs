@@ -10,12 +10,11 @@
 //! ```
 
 use super::Build;
-use super::{EvalContext, Segment, Surface, usable};
+use super::{Segment, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, cross, dot, length_squared, nan, scale, splat3, sub};
 use crate::math::safe_sqrt;
 use crate::medium::Medium;
-use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -126,30 +125,7 @@ pub fn closest_lanes<L: Lane>(
     [L::select(ok, s, nan()), v, sin2]
 }
 
-impl Surface for BeamPrim {
-    type Hit = BeamHit;
-    type Hits = [Option<BeamHit>; 1];
-
-    fn bounds(&self) -> Aabb {
-        BeamPrim::bounds(self)
-    }
-
-    #[inline]
-    fn hits(&self, seg: &Segment) -> [Option<BeamHit>; 1] {
-        [self.crossing(seg)]
-    }
-
-    #[inline]
-    fn shade<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        h: BeamHit,
-        _: &mut u64,
-    ) -> Rgb {
-        self.shade_in(ctx.medium, seg, h)
-    }
-}
+super::kernel_surface!(BeamPrim, BeamHit);
 
 /// Beams from the real vertices of one path: the beam from x_k ends on the
 /// merge vertex of a path of length k + 1.

@@ -603,6 +603,41 @@ pub trait Surface: Copy + Send + Sync {
     }
 }
 
+/// `Surface` for the kernel-radius baselines (beams, points): one crossing
+/// (`crossing`), shaded by `shade_in` with the medium alone, bounded by the
+/// inherent `bounds`.
+#[cfg(any(feature = "beams", feature = "points"))]
+macro_rules! kernel_surface {
+    ($prim:ty, $hit:ty) => {
+        impl $crate::estimator::Surface for $prim {
+            type Hit = $hit;
+            type Hits = [Option<$hit>; 1];
+
+            fn bounds(&self) -> $crate::geometry::Aabb {
+                <$prim>::bounds(self)
+            }
+
+            #[inline]
+            fn hits(&self, seg: &$crate::estimator::Segment) -> [Option<$hit>; 1] {
+                [self.crossing(seg)]
+            }
+
+            #[inline]
+            fn shade<G: $crate::scene::SceneGeometry + ?Sized>(
+                &self,
+                ctx: &$crate::estimator::EvalContext<'_, G>,
+                seg: &$crate::estimator::Segment,
+                h: $hit,
+                _: &mut u64,
+            ) -> $crate::Rgb {
+                self.shade_in(ctx.medium, seg, h)
+            }
+        }
+    };
+}
+#[cfg(any(feature = "beams", feature = "points"))]
+pub(crate) use kernel_surface;
+
 /// NaN-coded roots (as the intersection kernels return them) as options.
 #[inline]
 pub(crate) fn roots(r: [f32; 2]) -> [Option<f32>; 2] {

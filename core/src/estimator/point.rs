@@ -9,13 +9,12 @@
 //! ```
 
 use super::Build;
-use super::{EvalContext, Segment, Surface, usable};
+use super::{Segment, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, dot, length_squared, max, min, nan, scale, splat3, sub};
 use crate::math::{PI, exp, exp_m1};
 use crate::medium::Medium;
 use crate::photon::VertexKind;
-use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -105,30 +104,7 @@ pub fn chord_lanes<L: Lane>(pos: V3<L>, radius: L, o: V3<L>, d: V3<L>, s_min: L,
     [L::select(ok, sa, nan()), sb]
 }
 
-impl Surface for PointPrim {
-    type Hit = PointHit;
-    type Hits = [Option<PointHit>; 1];
-
-    fn bounds(&self) -> Aabb {
-        PointPrim::bounds(self)
-    }
-
-    #[inline]
-    fn hits(&self, seg: &Segment) -> [Option<PointHit>; 1] {
-        [self.crossing(seg)]
-    }
-
-    #[inline]
-    fn shade<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        h: PointHit,
-        _: &mut u64,
-    ) -> Rgb {
-        self.shade_in(ctx.medium, seg, h)
-    }
-}
+super::kernel_surface!(PointPrim, PointHit);
 
 /// Points at the real medium vertices of one path (vertex m merges a path of length m).
 pub(super) fn build(b: &Build<'_>, radius: f32, out: &mut Vec<PointPrim>) {
