@@ -108,7 +108,10 @@ pub fn intersect_lanes<L: Lane>(
     // Work from the ray's point nearest the axis line, where the linear
     // coefficient vanishes and the roots are ±sqrt(disc)/|d⊥|².
     let v0 = sub(o, p);
-    let s_c = -dot(sub(v0, scale(a, dot(v0, a))), dp) / qa;
+    // One division by |d⊥|² for both of its uses (the lanes' divider is the
+    // kernel's bottleneck).
+    let inv_qa = L::splat(1.0) / qa;
+    let s_c = -dot(sub(v0, scale(a, dot(v0, a))), dp) * inv_qa;
     let v = add(v0, scale(d, s_c));
     let vp = sub(v, scale(a, dot(v, a)));
     let b = dot(vp, dp);
@@ -118,7 +121,7 @@ pub fn intersect_lanes<L: Lane>(
     let q = -(b + disc.safe_sqrt().copysign(b));
     let vl = dot(vp, vp).sqrt();
     let c = (vl - r) * (vl + r);
-    [q / qa, c / q].map(|s| {
+    [q * inv_qa, c / q].map(|s| {
         let h = dot(add(v, scale(d, s)), a);
         let t = s + s_c;
         let keep = ok & t.gt(s_min) & t.lt(s_max) & h.ge(h_min) & h.le(h_max);
