@@ -112,13 +112,14 @@ pub fn intersect_lanes<L: Lane>(
     // the root only if it really lies on the nappe: near a double root
     // (a ray through the apex along a needle cone's axis) the squared
     // equation's roots can be far off, and the mirrored nappe has r ≠ 0.
-    // Returns (r, dr/ds, ρ, h) at s.
+    // Returns (r, ρ dr/ds, ρ, h) at s.
     let resid = |s: L| {
         let x = add(v, scale(d, s));
         let h = dot(x, axis);
         let radial = sub(x, scale(axis, h));
         let rho = length(radial);
-        [mu * rho - sin * h, mu * dot(radial, d) / rho - sin * da, rho, h]
+        // dr/ds = μ (radial·d)/ρ - sin θ (d·a), kept as ρ dr/ds (no division).
+        [mu * rho - sin * h, mu * dot(radial, d) - sin * da * rho, rho, h]
     };
     let mut out = [0, 1].map(|k| {
         if !L::any(valid[k]) {
@@ -134,7 +135,7 @@ pub fn intersect_lanes<L: Lane>(
             if !L::any(active) {
                 break;
             }
-            let next = s - at[0] / at[1];
+            let next = s - at[0] * at[2] / at[1];
             let at_next = resid(next);
             active = active & at_next[0].abs().lt(at[0].abs());
             s = L::select(active, next, s);
