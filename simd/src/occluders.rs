@@ -6,6 +6,7 @@
 //! sets go through the BVH ([`Occluders::new`] decides).
 
 use crate::scene_bvh::{SceneBvh, inv_dir};
+use crate::surface8::for_lanes;
 use psurf_core::Vec3;
 use psurf_core::geometry::{Ray, Shape};
 use psurf_core::scene::{Primitive, SceneGeometry, SurfaceHit};
@@ -88,6 +89,50 @@ fn segment_meets(ray: &Ray, inv: Vec3, tmax: f32, g: &Group) -> bool {
     let near = ta.min(tb).max_element().max(0.0);
     let far = ta.max(tb).min_element().min(tmax);
     near <= far
+}
+
+/// The second half of Möller–Trumbore on 8 ray–shape pairs, given
+/// `pvec = d × e2` and `inv = 1 / det` (formed by the caller, per lane or once
+/// where the lanes share them): the bits of the pairs that hit with
+/// 0 < t < `tmax` (parallelograms: u, v ≤ 1; triangles, where `tri` is set:
+/// u + v ≤ 1), in the operation order of `Shape::intersect`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn mt_hits(
+    p0: [f32x8; 3],
+    e1: [f32x8; 3],
+    e2: [f32x8; 3],
+    tri: f32x8,
+    o: [f32x8; 3],
+    d: [f32x8; 3],
+    pvec: [f32x8; 3],
+    inv: f32x8,
+    tmax: f32x8,
+) -> u32 {
+    let (zero, one) = (f32x8::ZERO, f32x8::ONE);
+    let tvec = [o[0] - p0[0], o[1] - p0[1], o[2] - p0[2]];
+    let u = dot(tvec, pvec) * inv;
+    let qvec = cross(tvec, e1);
+    let v = dot(d, qvec) * inv;
+    let t = dot(e2, qvec) * inv;
+    let tri = tri.simd_gt(zero);
+    let inside =
+        u.simd_ge(zero) & v.simd_ge(zero) & ((tri & (u + v).simd_le(one)) | (!tri & u.simd_le(one) & v.simd_le(one)));
+    (inside & t.simd_gt(zero) & t.simd_lt(tmax)).to_bitmask()
+}
+
+/// Every lane the same vector.
+#[inline(always)]
+fn splat8(v: Vec3) -> [f32x8; 3] {
+    [f32x8::splat(v.x), f32x8::splat(v.y), f32x8::splat(v.z)]
+}
+
+/// Whether a sphere occluder blocks `(0, tmax)` of the ray.
+#[inline]
+fn spheres_block(spheres: &[(Vec3, f32)], ray: &Ray, tmax: f32) -> bool {
+    spheres
+        .iter()
+        .any(|&(center, radius)| Shape::Sphere { center, radius }.intersect(ray, 0.0, tmax).is_some())
 }
 
 /// Surfaces that may block moved photon segments.
@@ -203,36 +248,21 @@ impl SceneGeometry for Occluders {
             Repr::Many(bvh) => return bvh.occluded(ray, tmax),
         };
         let inv = inv_dir(ray.d);
-        let d = [f32x8::splat(ray.d.x), f32x8::splat(ray.d.y), f32x8::splat(ray.d.z)];
-        let o = [f32x8::splat(ray.o.x), f32x8::splat(ray.o.y), f32x8::splat(ray.o.z)];
+        let (d, o) = (splat8(ray.d), splat8(ray.o));
         let (zero, tmax8) = (f32x8::ZERO, f32x8::splat(tmax));
         for (g, b) in groups.iter().zip(blocks) {
             if !segment_meets(ray, inv, tmax, g) {
                 continue;
             }
-            // Möller–Trumbore, as `Shape::intersect` does it one at a time.
+            // Möller–Trumbore against the group's 8 shapes at once.
             let pvec = cross(d, b.e2);
             let det = dot(b.e1, pvec);
-            let inv = f32x8::ONE / det;
-            let tvec = [o[0] - b.p0[0], o[1] - b.p0[1], o[2] - b.p0[2]];
-            let u = dot(tvec, pvec) * inv;
-            let qvec = cross(tvec, b.e1);
-            let v = dot(d, qvec) * inv;
-            let t = dot(b.e2, qvec) * inv;
-            let one = f32x8::ONE;
-            // Parallelograms: u, v ≤ 1; triangles: u + v ≤ 1.
-            let tri = b.tri.simd_gt(zero);
-            let inside = u.simd_ge(zero)
-                & v.simd_ge(zero)
-                & ((tri & (u + v).simd_le(one)) | (!tri & u.simd_le(one) & v.simd_le(one)));
-            let hit = inside & t.simd_gt(zero) & t.simd_lt(tmax8) & b.live.simd_gt(zero) & det.simd_ne(zero);
-            if hit.to_bitmask() != 0 {
+            let real = (b.live.simd_gt(zero) & det.simd_ne(zero)).to_bitmask();
+            if mt_hits(b.p0, b.e1, b.e2, b.tri, o, d, pvec, f32x8::ONE / det, tmax8) & real != 0 {
                 return true;
             }
         }
-        spheres
-            .iter()
-            .any(|&(center, radius)| Shape::Sphere { center, radius }.intersect(ray, 0.0, tmax).is_some())
+        spheres_block(spheres, ray, tmax)
     }
 
     /// One flat shape against up to 8 rays of one direction at a time (the
@@ -250,8 +280,7 @@ impl SceneGeometry for Occluders {
             return 0;
         }
         let ox = [0, 1, 2].map(|c| f32x8::from(o.map(|p| p[c])));
-        let tmax8 = f32x8::from(*tmax);
-        let (zero, one) = (f32x8::ZERO, f32x8::ONE);
+        let (d8, tmax8, zero) = (splat8(d), f32x8::from(*tmax), f32x8::ZERO);
         let inv = inv_dir(d);
         let mut open = lanes;
         for g in groups {
@@ -269,45 +298,26 @@ impl SceneGeometry for Occluders {
                 continue;
             }
             for &(p0, e1, e2, tri) in &flats[g.first..g.first + g.count] {
+                // The direction's products with the shape's edges, once for the lanes.
                 let pvec = d.cross(e2);
                 let det = e1.dot(pvec);
                 if det == 0.0 {
                     continue;
                 }
+                let (p0, e1, e2) = (splat8(p0), splat8(e1), splat8(e2));
                 let inv = f32x8::splat(1.0 / det);
-                let sp = |v: Vec3| [f32x8::splat(v.x), f32x8::splat(v.y), f32x8::splat(v.z)];
-                let (p0, e1, e2, pvec, d8) = (sp(p0), sp(e1), sp(e2), sp(pvec), sp(d));
-                let tvec = [ox[0] - p0[0], ox[1] - p0[1], ox[2] - p0[2]];
-                let u = dot(tvec, pvec) * inv;
-                let qvec = cross(tvec, e1);
-                let v = dot(d8, qvec) * inv;
-                let t = dot(e2, qvec) * inv;
-                let inside = u.simd_ge(zero)
-                    & v.simd_ge(zero)
-                    & if tri > 0.0 {
-                        (u + v).simd_le(one)
-                    } else {
-                        u.simd_le(one) & v.simd_le(one)
-                    };
-                let hit = inside & t.simd_gt(zero) & t.simd_lt(tmax8);
-                open &= !(hit.to_bitmask() & meets);
+                open &= !(mt_hits(p0, e1, e2, f32x8::splat(tri), ox, d8, splat8(pvec), inv, tmax8) & meets);
                 if open == 0 {
                     return lanes;
                 }
             }
         }
-        let mut mask = open;
-        while mask != 0 {
-            let l = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            let ray = Ray::new(o[l], d);
-            if spheres
-                .iter()
-                .any(|&(center, radius)| Shape::Sphere { center, radius }.intersect(&ray, 0.0, tmax[l]).is_some())
-            {
+        let still = open;
+        for_lanes(still, |l| {
+            if spheres_block(spheres, &Ray::new(o[l], d), tmax[l]) {
                 open &= !(1 << l);
             }
-        }
+        });
         lanes & !open
     }
 }
