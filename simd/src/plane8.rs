@@ -4,7 +4,7 @@
 //! the same order. Padding lanes have an infinite `min_det`, so they never hit.
 
 use crate::surface8::for_lanes;
-use psurf_core::estimator::mis::MAX_DEPTH;
+use psurf_core::estimator::mis::{MAX_DEPTH, PathView};
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim, PlaneShading};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
 use psurf_core::geometry::Ray;
@@ -189,22 +189,22 @@ pub fn shade_packet<G: SceneGeometry + ?Sized>(
         }
     });
     let b = |l: usize| sh[l].map_or(0.0, |s| s.b);
-    // Segments i-1 … 2 ([`plane::moved_segments`]), then the last one,
-    // traced back from y_0 ([`EvalContext::reconnect`]).
-    let m = p.key.vertex as usize;
+    // Segments i-1 … 2 ([`plane::moved_segment`]), then the last one,
+    // traced back from y_0 ([`EvalContext::reconnect`]); a segment's
+    // direction is the same in every lane.
     for k in (2..i).rev() {
-        let v = &ctx.vertices[m - k];
+        let dir = ctx.vertices[p.key.vertex as usize - k].dir;
         let mut len = [0.0f32; 8];
         let mut next = [Vec3::ZERO; 8];
         for_lanes(alive, |l| {
-            len[l] = if k == j { b(l) } else { v.t_hat };
-            next[l] = x[l] + v.dir * len[l];
+            len[l] = plane::moved_segment(ctx.vertices, p, k, j, b(l)).1;
+            next[l] = x[l] + dir * len[l];
             if !ctx.medium.contains(next[l]) {
                 alive &= !(1 << l);
             }
         });
         *rays += alive.count_ones() as u64;
-        alive &= !ctx.geometry.occluded_shared(&x, v.dir, &len, alive);
+        alive &= !ctx.geometry.occluded_shared(&x, dir, &len, alive);
         x = next;
     }
     if alive == 0 {
@@ -215,7 +215,7 @@ pub fn shade_packet<G: SceneGeometry + ?Sized>(
     let mut w1 = Vec3::ZERO;
     for_lanes(alive, |l| {
         let s = sh[l].as_ref().expect("alive lanes are prepared");
-        len[l] = plane::last_length(ctx.vertices, p, j, s.b);
+        len[l] = plane::moved_segment(ctx.vertices, p, 1, j, s.b).1;
         y0[l] = s.y0;
         w1 = s.w1;
     });
@@ -286,15 +286,9 @@ fn plane_mis<G: SceneGeometry + ?Sized>(
         return true;
     }
     let planes = &planes[..count];
-    // The stored path, as `PathView::new` reads it.
-    let m = p.key.vertex as usize;
-    let mut dirs = [Vec3::ZERO; MAX_DEPTH + 1];
-    let mut lens = [0.0f32; MAX_DEPTH + 1];
-    for k in 1..=depth {
-        let v = &ctx.vertices[m - k];
-        dirs[k] = v.dir;
-        lens[k] = v.t_hat - v.t_enter;
-    }
+    // The stored path, as `mis::weighted` reads it.
+    let base = PathView::new(ctx.vertices, p.key.vertex as usize, n, depth, Vec3::ZERO, Vec3::ZERO);
+    let (dirs, lens) = (&base.dirs, &base.lens);
     let medium = ctx.medium;
     let mut shared_pdf = [f32::NAN; MAX_DEPTH + 1];
     for k in 1..=depth {
@@ -302,10 +296,10 @@ fn plane_mis<G: SceneGeometry + ?Sized>(
             shared_pdf[k] = medium.distance_pdf(lens[k]);
         }
     }
-    let normals: [Vec3; PLANE_MIS_MAX] = core::array::from_fn(|q| match planes.get(q) {
-        Some(&(_, a, b)) => dirs[a].cross(dirs[b]),
-        None => Vec3::ZERO,
-    });
+    let mut normals = [Vec3::ZERO; PLANE_MIS_MAX];
+    for (n, &(_, a, b)) in normals.iter_mut().zip(planes) {
+        *n = dirs[a].cross(dirs[b]);
+    }
     for_lanes(lanes, |l| {
         let (Some(s), Some(seg)) = (&sh[l], &segs[l]) else {
             return;

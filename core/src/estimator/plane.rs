@@ -189,22 +189,14 @@ pub struct PlaneShading {
     pub c: Rgb,
 }
 
-/// The moved segments between `start` and the last one, as (unit
-/// direction, length) from x'_{i-1} on: segments i-1 … 2 of the stored path,
-/// segment j with length `b`.
+/// Segment `k` of the moved chain, as (unit direction, length): the stored
+/// segment, with length `b` for k = j. Segments i-1 … 2 run from x'_{i-1}
+/// towards the merge vertex; segment 1 is the last one, into y_0 (whose
+/// direction ω_1 is [`PlaneShading::w1`]).
 #[inline]
-pub fn moved_segments<'a>(
-    verts: &'a [crate::photon::PhotonVertex],
-    p: &PlanePrim,
-    i: usize,
-    j: usize,
-    b: f32,
-) -> impl Iterator<Item = (Vec3, f32)> + 'a {
-    let m = p.key.vertex as usize;
-    (2..i).rev().map(move |k| {
-        let v = &verts[m - k];
-        (v.dir, if k == j { b } else { v.t_hat })
-    })
+pub fn moved_segment(verts: &[crate::photon::PhotonVertex], p: &PlanePrim, k: usize, j: usize, b: f32) -> (Vec3, f32) {
+    let v = &verts[p.key.vertex as usize - k];
+    (v.dir, if k == j { b } else { v.t_hat })
 }
 
 /// The plane's (i, j), or `None` if its member is not a plane.
@@ -256,16 +248,6 @@ pub fn prepare<G: SceneGeometry + ?Sized>(
     PlaneShading { y0, start, w1, a, b, c }
 }
 
-/// The length of the last moved segment (into y_0).
-#[inline]
-pub fn last_length(verts: &[crate::photon::PhotonVertex], p: &PlanePrim, j: usize, b: f32) -> f32 {
-    if j == 1 {
-        b
-    } else {
-        verts[p.key.vertex as usize - 1].t_hat
-    }
-}
-
 /// The last step of [`shade`], for a re-connected chain: the MIS weight.
 #[inline]
 pub fn finish<G: SceneGeometry + ?Sized>(
@@ -296,8 +278,8 @@ pub fn shade<G: SceneGeometry + ?Sized>(
         return Rgb::ZERO;
     };
     let sh = prepare(ctx, p, ij, hit, seg);
-    let moved = moved_segments(ctx.vertices, p, ij.0, ij.1, sh.b);
-    let len1 = last_length(ctx.vertices, p, ij.1, sh.b);
+    let moved = (2..ij.0).rev().map(|k| moved_segment(ctx.vertices, p, k, ij.1, sh.b));
+    let len1 = moved_segment(ctx.vertices, p, 1, ij.1, sh.b).1;
     if !ctx.reconnect(sh.start, moved, sh.y0, sh.w1, len1, rays) {
         return Rgb::ZERO;
     }
