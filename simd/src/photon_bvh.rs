@@ -294,16 +294,6 @@ impl PlaneBvh {
         });
     }
 
-    /// Calls `f(lane, plane, hit)` for every plane each live lane of the
-    /// packet crosses, in the order [`PlaneBvh::for_each_hit`] finds them for
-    /// that lane alone.
-    #[inline]
-    pub fn for_each_hit8(&self, pkt: &RayPacket8, tests: &mut u64, mut f: impl FnMut(usize, &PlanePrim, PlaneHit)) {
-        self.for_each_plane8(pkt, tests, |p, hits, mask| {
-            for_lanes(mask, |l| f(l, p, hits.lane(l)));
-        });
-    }
-
     /// Calls `f(plane, hits, lanes)` for every plane some live lane of the
     /// packet crosses (`lanes`: those that do), in the order
     /// [`PlaneBvh::for_each_hit`] finds them for each lane alone.
@@ -459,22 +449,43 @@ impl PhotonBvh {
 
     /// Total number of primitives.
     pub fn len(&self) -> usize {
-        self.plane_count + self.beams.len() + self.points.len() + self.surface_count()
+        self.plane_count + self.others_len()
     }
 
     /// Number of spinning-surface primitives.
     pub fn surface_count(&self) -> usize {
-        self.spheres.len()
-            + self.cones.len()
-            + self.disks.len()
-            + self.cylinders.len()
-            + self.hyperboloids.len()
-            + self.toroids.len()
-            + self.light_spheres.len()
-            + self.light_cones.len()
-            + self.light_planes.len()
-            + self.uv_surfaces.len()
-            + self.uv_triangles.len()
+        self.others_len() - self.beams.len() - self.points.len()
+    }
+
+    /// Number of primitives other than planes.
+    fn others_len(&self) -> usize {
+        struct Count(usize);
+        impl Visit for Count {
+            fn visit<P: PacketSurface>(&mut self, bvh: &PrimBvh<P>) {
+                self.0 += bvh.len();
+            }
+        }
+        let mut c = Count(0);
+        self.for_each_other(&mut c);
+        c.0
+    }
+
+    /// Calls `v` with the BVH of every type but planes, in the order the
+    /// radiance sums them (the one list of the types).
+    fn for_each_other(&self, v: &mut impl Visit) {
+        v.visit(&self.beams);
+        v.visit(&self.points);
+        v.visit(&self.spheres);
+        v.visit(&self.cones);
+        v.visit(&self.disks);
+        v.visit(&self.cylinders);
+        v.visit(&self.hyperboloids);
+        v.visit(&self.toroids);
+        v.visit(&self.light_spheres);
+        v.visit(&self.light_cones);
+        v.visit(&self.light_planes);
+        v.visit(&self.uv_surfaces);
+        v.visit(&self.uv_triangles);
     }
 
     /// Whether there are none.
@@ -505,29 +516,31 @@ impl PhotonBvh {
         if self.len() > self.plane_count {
             // Per lane, the same sums in the same order as
             // `radiance_others` of the lane's segment alone.
-            let mut others = [Rgb::ZERO; 8];
-            let add = |others: &mut [Rgb; 8], part: [Rgb; 8]| {
-                for (o, p) in others.iter_mut().zip(part) {
-                    *o += p;
+            struct Packet<'a, 'c, G: SceneGeometry + ?Sized> {
+                ctx: &'a EvalContext<'c, G>,
+                pkt: &'a RayPacket8,
+                segs: &'a [Option<Segment>; 8],
+                counters: &'a mut EvalCounters,
+                sum: [Rgb; 8],
+            }
+            impl<G: SceneGeometry + ?Sized> Visit for Packet<'_, '_, G> {
+                fn visit<P: PacketSurface>(&mut self, bvh: &PrimBvh<P>) {
+                    let part = bvh.radiance8(self.ctx, self.pkt, self.segs, self.counters);
+                    for (o, p) in self.sum.iter_mut().zip(part) {
+                        *o += p;
+                    }
                 }
+            }
+            let mut others = Packet {
+                ctx,
+                pkt: &pkt,
+                segs,
+                counters,
+                sum: [Rgb::ZERO; 8],
             };
-            add(&mut others, self.beams.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.points.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.spheres.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.cones.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.disks.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.cylinders.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.hyperboloids.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.toroids.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.light_spheres.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.light_cones.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.light_planes.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.uv_surfaces.radiance8(ctx, &pkt, segs, counters));
-            add(&mut others, self.uv_triangles.radiance8(ctx, &pkt, segs, counters));
-            for (lane, o) in others.iter().enumerate() {
-                if segs[lane].is_some() {
-                    l[lane] += *o;
-                }
+            self.for_each_other(&mut others);
+            for (lane, o) in l.iter_mut().zip(others.sum) {
+                *lane += o;
             }
         }
         l
@@ -540,20 +553,25 @@ impl PhotonBvh {
         seg: &Segment,
         counters: &mut EvalCounters,
     ) -> Rgb {
-        let mut l = self.beams.radiance(ctx, seg, counters);
-        l += self.points.radiance(ctx, seg, counters);
-        l += self.spheres.radiance(ctx, seg, counters);
-        l += self.cones.radiance(ctx, seg, counters);
-        l += self.disks.radiance(ctx, seg, counters);
-        l += self.cylinders.radiance(ctx, seg, counters);
-        l += self.hyperboloids.radiance(ctx, seg, counters);
-        l += self.toroids.radiance(ctx, seg, counters);
-        l += self.light_spheres.radiance(ctx, seg, counters);
-        l += self.light_cones.radiance(ctx, seg, counters);
-        l += self.light_planes.radiance(ctx, seg, counters);
-        l += self.uv_surfaces.radiance(ctx, seg, counters);
-        l += self.uv_triangles.radiance(ctx, seg, counters);
-        l
+        struct Single<'a, 'c, G: SceneGeometry + ?Sized> {
+            ctx: &'a EvalContext<'c, G>,
+            seg: &'a Segment,
+            counters: &'a mut EvalCounters,
+            sum: Rgb,
+        }
+        impl<G: SceneGeometry + ?Sized> Visit for Single<'_, '_, G> {
+            fn visit<P: PacketSurface>(&mut self, bvh: &PrimBvh<P>) {
+                self.sum += bvh.radiance(self.ctx, self.seg, self.counters);
+            }
+        }
+        let mut others = Single {
+            ctx,
+            seg,
+            counters,
+            sum: Rgb::ZERO,
+        };
+        self.for_each_other(&mut others);
+        others.sum
     }
 
     /// [`PhotonBvh::radiance`] with scalar kernels only (planes one at a
@@ -601,6 +619,11 @@ impl PhotonBvh {
         counters.rays += rays;
         l + self.radiance_others(ctx, seg, counters)
     }
+}
+
+/// Something done with each per-type BVH ([`PhotonBvh::for_each_other`]).
+trait Visit {
+    fn visit<P: PacketSurface>(&mut self, bvh: &PrimBvh<P>);
 }
 
 trait Stack {

@@ -65,6 +65,6 @@ fn packets_and_single_rays_give_the_same_image() {
         };
         let (a, b) = (img(true), img(false));
         assert!(a.mean() > 0.0);
-        assert_eq!(a, b, "{est}: packet and single-ray images differ");
+        assert_eq!(a, b, "{est}: packet and scalar images differ");
     }
 }
