@@ -568,11 +568,10 @@ fn render_in_pool(
             .enumerate()
             .for_each(|(band, rows)| {
                 let band_h = rows.len() / w;
-                let parts: Vec<(usize, Vec<[f64; 3]>)> = (0..w)
-                    .step_by(TASK_W)
-                    .collect::<Vec<_>>()
+                let parts: Vec<(usize, Vec<[f64; 3]>)> = (0..w.div_ceil(TASK_W))
                     .into_par_iter()
-                    .map(|xa| {
+                    .map(|t| {
+                        let xa = t * TASK_W;
                         let xb = (xa + TASK_W).min(w);
                         let mut part = vec![[0.0f64; 3]; band_h * (xb - xa)];
                         render_part(band * TILE_H, xa, xb, &mut part);

@@ -43,15 +43,18 @@ fn point(rng: &mut Rng, k: f32) -> Vec3 {
     (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0 - 1.0) * k
 }
 
-/// Segments: random, aimed at `target`, axis-parallel, grazing along
-/// `along` through `target`, and degenerate ones.
-fn segments(rng: &mut Rng, target: Vec3, along: Vec3) -> Vec<Segment> {
-    let seg = |o: Vec3, d: Vec3, s0: f32, s1: f32| Segment {
+fn seg(o: Vec3, d: Vec3, s0: f32, s1: f32) -> Segment {
+    Segment {
         ray: Ray::new(o, d),
         s_min: s0,
         s_max: s1,
         s_enter: 0.0,
-    };
+    }
+}
+
+/// Segments: random, aimed at `target`, axis-parallel, grazing along
+/// `along` through `target`, and degenerate ones.
+fn segments(rng: &mut Rng, target: Vec3, along: Vec3) -> Vec<Segment> {
     let mut v = Vec::new();
     for i in 0..24 {
         let o = point(rng, 6.0);
@@ -198,12 +201,7 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
         let len = 0.5 + 2.0 * rng.uniform();
         let generator = (w * mu + along * (1.0 - mu * mu).max(0.0).sqrt()).normalize();
         let mut segs_k = segments(&mut rng, c + generator * (0.5 * len), generator);
-        segs_k.push(Segment {
-            ray: Ray::new(c - w * 2.0, w),
-            s_min: 0.0,
-            s_max: 10.0,
-            s_enter: 0.0,
-        });
+        segs_k.push(seg(c - w * 2.0, w, 0.0, 10.0));
         let cone = ConePrim {
             apex: c,
             axis: w,
