@@ -189,7 +189,7 @@ pub fn shade_packet<G: SceneGeometry + ?Sized>(
         }
     });
     let b = |l: usize| sh[l].map_or(0.0, |s| s.b);
-    // Segments i-1 … 2 ([`plane::moved_segment`]), then the last one,
+    // Segments i-1 … 2 ([`plane::moved_length`]), then the last one,
     // traced back from y_0 ([`EvalContext::reconnect`]); a segment's
     // direction is the same in every lane.
     for k in (2..i).rev() {
@@ -197,7 +197,7 @@ pub fn shade_packet<G: SceneGeometry + ?Sized>(
         let mut len = [0.0f32; 8];
         let mut next = [Vec3::ZERO; 8];
         for_lanes(alive, |l| {
-            len[l] = plane::moved_segment(ctx.vertices, p, k, j, b(l)).1;
+            len[l] = plane::moved_length(ctx.vertices, p, k, j, b(l));
             next[l] = x[l] + dir * len[l];
             if !ctx.medium.contains(next[l]) {
                 alive &= !(1 << l);
@@ -215,7 +215,7 @@ pub fn shade_packet<G: SceneGeometry + ?Sized>(
     let mut w1 = Vec3::ZERO;
     for_lanes(alive, |l| {
         let s = sh[l].as_ref().expect("alive lanes are prepared");
-        len[l] = plane::moved_segment(ctx.vertices, p, 1, j, s.b).1;
+        len[l] = plane::moved_length(ctx.vertices, p, 1, j, s.b);
         y0[l] = s.y0;
         w1 = s.w1;
     });

@@ -189,14 +189,18 @@ pub struct PlaneShading {
     pub c: Rgb,
 }
 
-/// Segment `k` of the moved chain, as (unit direction, length): the stored
-/// segment, with length `b` for k = j. Segments i-1 … 2 run from x'_{i-1}
-/// towards the merge vertex; segment 1 is the last one, into y_0 (whose
-/// direction ω_1 is [`PlaneShading::w1`]).
+/// The length of segment `k` of the moved chain: `b` for k = j (read
+/// without a vertex lookup, so (t_1, t_i)-planes need none), the stored
+/// length otherwise. Segments i-1 … 2 run from x'_{i-1} towards the merge
+/// vertex along their stored directions; segment 1 is the last one, into
+/// y_0 along [`PlaneShading::w1`].
 #[inline]
-pub fn moved_segment(verts: &[crate::photon::PhotonVertex], p: &PlanePrim, k: usize, j: usize, b: f32) -> (Vec3, f32) {
-    let v = &verts[p.key.vertex as usize - k];
-    (v.dir, if k == j { b } else { v.t_hat })
+pub fn moved_length(verts: &[crate::photon::PhotonVertex], p: &PlanePrim, k: usize, j: usize, b: f32) -> f32 {
+    if k == j {
+        b
+    } else {
+        verts[p.key.vertex as usize - k].t_hat
+    }
 }
 
 /// The plane's (i, j), or `None` if its member is not a plane.
@@ -278,8 +282,12 @@ pub fn shade<G: SceneGeometry + ?Sized>(
         return Rgb::ZERO;
     };
     let sh = prepare(ctx, p, ij, hit, seg);
-    let moved = (2..ij.0).rev().map(|k| moved_segment(ctx.vertices, p, k, ij.1, sh.b));
-    let len1 = moved_segment(ctx.vertices, p, 1, ij.1, sh.b).1;
+    let verts = ctx.vertices;
+    let moved = (2..ij.0).rev().map(|k| {
+        let dir = verts[p.key.vertex as usize - k].dir;
+        (dir, moved_length(verts, p, k, ij.1, sh.b))
+    });
+    let len1 = moved_length(verts, p, 1, ij.1, sh.b);
     if !ctx.reconnect(sh.start, moved, sh.y0, sh.w1, len1, rays) {
         return Rgb::ZERO;
     }
