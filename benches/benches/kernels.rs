@@ -222,9 +222,37 @@ fn traversal(c: &mut Criterion) {
     g.finish();
 }
 
-/// Scalar ray–surface tests of the spinning photon surfaces: random
-/// configurations of unit size, rays from inside the unit cube.
+/// `n` rays (a multiple of 8) in coherent groups of 8, as a 4×2 pixel tile
+/// of camera rays: one origin in the unit cube about the origin and a
+/// uniform central direction per group, the lanes 0.004 rad apart (a pixel
+/// of a 60° camera 256 pixels wide).
+fn coherent_rays(rng: &mut Rng, n: usize) -> Vec<Ray> {
+    let mut out = Vec::with_capacity(n);
+    for _ in 0..n / 8 {
+        let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5;
+        let w = uniform_sphere(rng.uniform2());
+        let (u, v) = w.any_orthonormal_pair();
+        for l in 0..8 {
+            let (x, y) = ((l % 4) as f32 - 1.5, (l / 4) as f32 - 0.5);
+            out.push(Ray::new(o, (w + (u * x + v * y) * 0.004).normalize()));
+        }
+    }
+    out
+}
+
+/// Ray–surface tests of every photon-surface kind, scalar and in packets:
+/// random configurations of unit size, rays from inside the unit cube, as
+/// independent random rays and as coherent tiles ([`coherent_rays`]).
 fn surfaces(c: &mut Criterion) {
+    surfaces_with(c, false);
+    surfaces_with(c, true);
+}
+
+/// [`surfaces`] for one kind of ray set; the groups are named
+/// `surface_intersect_{scalar,packet}` (random rays) and
+/// `surface_intersect_{scalar,packet}_coherent`.
+fn surfaces_with(c: &mut Criterion, coherent: bool) {
+    let suffix = if coherent { "_coherent" } else { "" };
     use psurf_core::estimator::{beam, cone, cylinder, disk, hyperboloid, point, sphere, toroid, uv_surface};
     use psurf_core::lanes::{Lane, splat3};
     use psurf_simd::lanes8::{F8, v8};
@@ -240,6 +268,11 @@ fn surfaces(c: &mut Criterion) {
         .collect();
     let mu: Vec<f32> = (0..M).map(|_| 2.0 * rng.uniform() - 1.0).collect();
     let rays = unit_cube_rays(&mut rng, 64);
+    let rays = if coherent {
+        coherent_rays(&mut Rng::new(8, 0), 64)
+    } else {
+        rays
+    };
     let disks: Vec<disk::DiskPrim> = (0..M)
         .map(|i| {
             let [a, w] = dirs[i];
@@ -330,7 +363,7 @@ fn surfaces(c: &mut Criterion) {
         })
         .collect();
     let zones: Vec<toroid::Meridian> = zones.iter().map(toroid::Toroid::meridian).collect();
-    let mut g = c.benchmark_group("surface_intersect_scalar");
+    let mut g = c.benchmark_group(format!("surface_intersect_scalar{suffix}"));
     g.throughput(Throughput::Elements((M * rays.len()) as u64));
     // Monomorphized per kernel (no indirect call per test).
     // One test at a time: the primitive index passes through `black_box`,
@@ -447,7 +480,7 @@ fn surfaces(c: &mut Criterion) {
         })
         .collect();
     let packets: Vec<RayPacket8> = seg_packets.iter().map(RayPacket8::new).collect();
-    let mut g = c.benchmark_group("surface_intersect_packet");
+    let mut g = c.benchmark_group(format!("surface_intersect_packet{suffix}"));
     g.throughput(Throughput::Elements((M * rays.len()) as u64));
     fn count_all8(packets: &[RayPacket8], m: usize, f: impl Fn(usize, &RayPacket8) -> u32) -> u32 {
         let packets = black_box(packets);

@@ -32,6 +32,20 @@ pub const CONE_MIN_SIN: f32 = 1.0e-6;
 /// above the rounding of the distance itself.
 pub const CONE_ROOT_TOL: f32 = 64.0 * f32::EPSILON;
 
+/// Polishing stops where the distance to the nappe is at most this times
+/// the size of the point (the ray's distance from the apex + the distance
+/// along it): 4 ε, the rounding of the distance itself, where a Newton step
+/// can no longer move the root by more than its own rounding.
+pub const CONE_CONVERGED: f32 = 4.0 * f32::EPSILON;
+
+/// Before polishing, a root is dropped if its point lies farther from the
+/// apex than the slant length plus this times the configuration's size (the
+/// ray's distance from the apex + the slant length, and the distance along
+/// the ray): 1e-2, some thirty times the largest error of an unpolished f32
+/// root (√ε relative, at a double root), so no root the polishing would
+/// bring within the length is lost; the exact length test follows it.
+pub const CONE_LEN_SLACK: f32 = 1.0e-2;
+
 /// A photon cone.
 #[derive(Clone, Copy, Debug)]
 pub struct ConePrim {
@@ -101,8 +115,15 @@ pub fn intersect_lanes<L: Lane>(
     let roots = quadratic_roots_lanes(a, b, c);
     let (s_min, s_max) = (s_min - s_c, s_max - s_c);
     // The squared equation's roots on the mirrored nappe are dropped
-    // before polishing, which could otherwise pull them onto this one.
-    let valid = roots.map(|s| s.gt(s_min) & s.lt(s_max) & (dot(add(v, scale(d, s)), axis) * mu).ge(zero));
+    // before polishing, which could otherwise pull them onto this one, and
+    // so are roots beyond the slant length by more than the polishing can
+    // move them (CONE_LEN_SLACK; the final test is exact).
+    let valid = roots.map(|s| {
+        let x = add(v, scale(d, s));
+        let reach = len + L::splat(CONE_LEN_SLACK) * (vl + len + s.abs());
+        let near = dot(x, x).le(reach * reach);
+        s.gt(s_min) & s.lt(s_max) & (dot(x, axis) * mu).ge(zero) & near
+    });
     if !L::any(valid[0] | valid[1]) {
         return [nan(); 2];
     }
@@ -121,17 +142,20 @@ pub fn intersect_lanes<L: Lane>(
         // dr/ds = μ (radial·d)/ρ - sin θ (d·a), kept as ρ dr/ds (no division).
         [mu * rho - sin * h, mu * dot(radial, d) - sin * da * rho, rho, h]
     };
-    let mut out = [0, 1].map(|k| {
-        if !L::any(valid[k]) {
-            return nan();
-        }
-        let mut s = roots[k];
+    // Polishes the roots `s` of the lanes in `valid`: the camera-ray
+    // distance where it lands on the nappe, NaN elsewhere. The operations
+    // on a lane do not depend on the other lanes, so one pass can polish
+    // the first root of some lanes and the second of others.
+    let polish = |mut s: L, valid: L::Mask| {
         let mut at = resid(s);
-        let mut active = valid[k];
+        // A lane whose distance is at the rounding of the point itself
+        // (CONE_CONVERGED) takes no step.
+        let unsettled = |at: &[L; 4], s: L| at[0].abs().gt(L::splat(CONE_CONVERGED) * (vl + s.abs()));
+        let mut active = valid & unsettled(&at, s);
         for _ in 0..2 {
             // A step is taken only where it reduces the distance (near the
             // apex ρ → 0 and the derivative is noise); a lane that refuses
-            // one step takes no further steps.
+            // one step, or has settled, takes no further steps.
             if !L::any(active) {
                 break;
             }
@@ -140,20 +164,31 @@ pub fn intersect_lanes<L: Lane>(
             active = active & at_next[0].abs().lt(at[0].abs());
             s = L::select(active, next, s);
             at = [0, 1, 2, 3].map(|i| L::select(active, at_next[i], at[i]));
+            active = active & unsettled(&at, s);
         }
         // The distance to the nappe is |r| where the point projects onto the
         // generator half-line, and its distance to the apex elsewhere.
         let [r, _, rho, h] = at;
         let t = (rho * rho + h * h).safe_sqrt();
         let dist = L::select((rho * sin + h * mu).ge(zero), r.abs(), t);
-        let ok = valid[k]
+        let ok = valid
             & s.gt(s_min)
             & s.lt(s_max)
             & dist.le(L::splat(CONE_ROOT_TOL) * (vl + s.abs() + t))
             & t.gt(zero)
             & t.le(len);
         L::select(ok, s + s_c, nan())
-    });
+    };
+    // Most lanes have at most one candidate: polish the first candidate of
+    // every lane in one pass, and the second roots of lanes with two in
+    // another, only if there are any.
+    let both = valid[0] & valid[1];
+    let first = polish(L::select(valid[0], roots[0], roots[1]), valid[0] | valid[1]);
+    let second = if L::any(both) { polish(roots[1], both) } else { nan() };
+    let mut out = [
+        L::select(valid[0], first, nan()),
+        L::select(both, second, L::select(valid[0], nan(), first)),
+    ];
     // Two roots polished onto one crossing count once.
     out[1] = L::select(out[0].eq(out[1]), nan(), out[1]);
     out
