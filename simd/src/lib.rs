@@ -11,4 +11,5 @@ pub mod packet;
 pub mod photon_bvh;
 pub mod plane8;
 pub mod scene_bvh;
+pub mod spin8;
 pub mod surface8;

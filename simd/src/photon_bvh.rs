@@ -5,7 +5,7 @@
 use crate::packet::RayPacket8;
 use crate::plane8::{PacketHits, PlaneBlock, intersect_packet, intersect8, shade_packet};
 use crate::scene_bvh::inv_dir;
-use crate::surface8::{PacketSurface, for_lanes};
+use crate::surface8::PacketSurface;
 use glam::Vec3A;
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb as OAabb;
@@ -398,15 +398,8 @@ impl<P: PacketSurface> PrimBvh<P> {
         self.for_each_leaf8(pkt, |first, count, lanes| {
             for p in &self.prims[first as usize..(first + count) as usize] {
                 tests += lanes.count_ones() as u64;
-                let mut hits = p.hits8(pkt, segs, lanes);
-                for_lanes(lanes, |lane| {
-                    let Some(seg) = &segs[lane] else { return };
-                    let mut local = Rgb::ZERO;
-                    for h in core::mem::take(&mut hits[lane]).into_iter().flatten() {
-                        local += p.shade(ctx, seg, h, &mut rays);
-                    }
-                    l[lane] += local;
-                });
+                let hits = p.hits8(pkt, segs, lanes);
+                p.shade8(ctx, segs, hits, lanes, &mut l, &mut rays);
             }
         });
         counters.tests += tests;

@@ -10,6 +10,7 @@
 use crate::lanes8::{F8, lanes, v8};
 use crate::packet::RayPacket8;
 use crate::plane8::intersect_packet;
+use psurf_core::Rgb;
 use psurf_core::Vec3;
 use psurf_core::estimator::beam::{self, BeamHit, BeamPrim};
 use psurf_core::estimator::cone::{self, ConePrim};
@@ -24,8 +25,9 @@ use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SpherePrim};
 use psurf_core::estimator::toroid::{ToroidHit, ToroidPrim};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
-use psurf_core::estimator::{Segment, Surface};
+use psurf_core::estimator::{EvalContext, Segment, Surface};
 use psurf_core::lanes::{self as lv, Lane, splat3};
+use psurf_core::scene::SceneGeometry;
 
 /// A photon surface with an 8-ray crossing test.
 pub trait PacketSurface: Surface<Hits: Default> {
@@ -40,6 +42,30 @@ pub trait PacketSurface: Surface<Hits: Default> {
             }
         });
         out
+    }
+
+    /// Adds to `out[l]`, for every lane `l` in `lanes` with a segment, the
+    /// radiance of its crossings `hits[l]`: the sum [`Surface::eval`] forms
+    /// for that lane, in the same order (`rays` counts shadow rays).
+    #[inline]
+    fn shade8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        segs: &[Option<Segment>; 8],
+        hits: [Self::Hits; 8],
+        lanes: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        let mut hits = hits;
+        for_lanes(lanes, |lane| {
+            let Some(seg) = &segs[lane] else { return };
+            let mut local = Rgb::ZERO;
+            for h in core::mem::take(&mut hits[lane]).into_iter().flatten() {
+                local += self.shade(ctx, seg, h, rays);
+            }
+            out[lane] += local;
+        });
     }
 }
 
@@ -134,6 +160,21 @@ impl PacketSurface for CylinderPrim {
         );
         roots8(r, lanes_mask)
     }
+
+    #[inline]
+    fn shade8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        segs: &[Option<Segment>; 8],
+        hits: [[Option<f32>; 2]; 8],
+        lanes: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        crate::spin8::shade_spin(ctx, self.key, segs, &hits, lanes, out, rays, |seg, s, rays| {
+            self.prepare(ctx, seg, s, rays)
+        });
+    }
 }
 
 impl PacketSurface for LightPlanePrim {
@@ -166,6 +207,21 @@ impl PacketSurface for ConePrim {
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
         cone8(self.apex, self.axis, self.mu, self.len, pkt, lanes)
+    }
+
+    #[inline]
+    fn shade8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        segs: &[Option<Segment>; 8],
+        hits: [[Option<f32>; 2]; 8],
+        lanes: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        crate::spin8::shade_spin(ctx, self.key, segs, &hits, lanes, out, rays, |seg, s, rays| {
+            self.prepare(ctx, seg, s, rays)
+        });
     }
 }
 

@@ -163,6 +163,26 @@ impl Surface for CylinderPrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
+        match self.prepare(ctx, seg, s, rays) {
+            Some(m) => mis::weighted(ctx, self.key, m.c, m.y0, seg.ray.d, |z| m.apply(z)),
+            None => Rgb::ZERO,
+        }
+    }
+}
+
+impl CylinderPrim {
+    /// The crossing at camera-ray distance `s` before its MIS weight: the
+    /// moved segments (ω_1*, t̂_1) and t_2*, and the contribution, or `None`
+    /// where it adds nothing (grazing, or the re-connection is occluded).
+    /// [`Surface::shade`] is this and `mis::weighted`.
+    #[inline]
+    pub fn prepare<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        s: f32,
+        rays: &mut u64,
+    ) -> Option<mis::Moved> {
         let d = seg.ray.d;
         let y0 = seg.ray.at(s);
         let t2 = ((y0 - self.base).dot(self.axis) - self.len1 * self.mu).clamp(self.t2_min, self.t2_max);
@@ -170,16 +190,20 @@ impl Surface for CylinderPrim {
         let w1 = (y0 - x1).normalize();
         let jac = scaled_normal(self.axis, self.mu, w1, self.len1).dot(d).abs();
         if !(jac > CYLINDER_MIN_SIN * self.len1 && ctx.visible(y0, -w1, self.len1, rays)) {
-            return Rgb::ZERO;
+            return None;
         }
         let medium = ctx.medium;
+        let t2 = t2 - self.t2_min;
         let c = self.weight
             * (medium.phase.eval(w1, -d) / jac)
             * ctx.camera_transmittance(seg, s)
-            * medium.survival_weight(t2 - self.t2_min);
-        mis::weighted(ctx, self.key, c, y0, d, |z| {
-            z.set_last(w1, self.len1);
-            z.lens[2] = t2 - self.t2_min;
+            * medium.survival_weight(t2);
+        Some(mis::Moved {
+            c,
+            y0,
+            w1,
+            t1: self.len1,
+            t2: Some(t2),
         })
     }
 }

@@ -358,6 +358,34 @@ pub struct PathKey {
     pub length: u8,
 }
 
+/// What a spinning estimator whose proxies read two segments moved in the
+/// stored path (cones, cylinders), with the contribution before MIS: the
+/// packet shading of `psurf-simd` weighs 8 of them at a time.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Moved {
+    /// Contribution before the MIS weight.
+    pub c: Rgb,
+    /// The merge vertex x_0.
+    pub y0: Vec3,
+    /// The moved ω_1.
+    pub w1: Vec3,
+    /// The moved t_1.
+    pub t1: f32,
+    /// The moved t_2, if it moved.
+    pub t2: Option<f32>,
+}
+
+impl Moved {
+    /// Writes what moved into the path view.
+    #[inline]
+    pub fn apply(&self, z: &mut PathView) {
+        z.set_last(self.w1, self.t1);
+        if let Some(t2) = self.t2 {
+            z.lens[2] = t2;
+        }
+    }
+}
+
 /// `c` times the MIS weight of the primitive `key` for the path it found,
 /// with merge vertex `x0` and camera direction `d`; `moved` writes into the
 /// path view what the estimator moved. Nothing is computed for a one-member set.
