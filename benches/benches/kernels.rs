@@ -244,15 +244,15 @@ fn coherent_rays(rng: &mut Rng, n: usize) -> Vec<Ray> {
 /// random configurations of unit size, rays from inside the unit cube, as
 /// independent random rays and as coherent tiles ([`coherent_rays`]).
 fn surfaces(c: &mut Criterion) {
-    surfaces_with(c, false);
-    surfaces_with(c, true);
+    surfaces_with::<false>(c);
+    surfaces_with::<true>(c);
 }
 
 /// [`surfaces`] for one kind of ray set; the groups are named
 /// `surface_intersect_{scalar,packet}` (random rays) and
 /// `surface_intersect_{scalar,packet}_coherent`.
-fn surfaces_with(c: &mut Criterion, coherent: bool) {
-    let suffix = if coherent { "_coherent" } else { "" };
+fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
+    let suffix = if COHERENT { "_coherent" } else { "" };
     use psurf_core::estimator::{beam, cone, cylinder, disk, hyperboloid, point, sphere, toroid, uv_surface};
     use psurf_core::lanes::{Lane, splat3};
     use psurf_simd::lanes8::{F8, v8};
@@ -268,7 +268,7 @@ fn surfaces_with(c: &mut Criterion, coherent: bool) {
         .collect();
     let mu: Vec<f32> = (0..M).map(|_| 2.0 * rng.uniform() - 1.0).collect();
     let rays = unit_cube_rays(&mut rng, 64);
-    let rays = if coherent {
+    let rays = if COHERENT {
         coherent_rays(&mut Rng::new(8, 0), 64)
     } else {
         rays
