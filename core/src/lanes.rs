@@ -173,6 +173,14 @@ pub fn min<L: Lane>(a: L, b: L) -> L {
     L::select(a.lt(b), a, b)
 }
 
+/// `[f(a[0]), f(a[1])]`, always inlined: the kernels' per-root steps
+/// (`array::map` is not always inlined into the packet kernels, and an
+/// out-of-line closure call per root costs the 8-lane form most).
+#[inline(always)]
+pub fn map2<T: Copy, U>(a: [T; 2], mut f: impl FnMut(T) -> U) -> [U; 2] {
+    [f(a[0]), f(a[1])]
+}
+
 /// NaN in every lane: the kernels' "no root".
 #[inline(always)]
 pub fn nan<L: Lane>() -> L {

@@ -15,7 +15,7 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, dot, length, nan, scale, splat3, sub};
+use crate::lanes::{Lane, V3, add, dot, length, map2, nan, scale, splat3, sub};
 use crate::math::{PI, quadratic_roots_lanes, safe_sqrt};
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -118,7 +118,7 @@ pub fn intersect_lanes<L: Lane>(
     // before polishing, which could otherwise pull them onto this one, and
     // so are roots beyond the slant length by more than the polishing can
     // move them (CONE_LEN_SLACK; the final test is exact).
-    let valid = roots.map(|s| {
+    let valid = map2(roots, |s| {
         let x = add(v, scale(d, s));
         let reach = len + L::splat(CONE_LEN_SLACK) * (vl + len + s.abs());
         let near = dot(x, x).le(reach * reach);
@@ -163,7 +163,12 @@ pub fn intersect_lanes<L: Lane>(
             let at_next = resid(next);
             active = active & at_next[0].abs().lt(at[0].abs());
             s = L::select(active, next, s);
-            at = [0, 1, 2, 3].map(|i| L::select(active, at_next[i], at[i]));
+            at = [
+                L::select(active, at_next[0], at[0]),
+                L::select(active, at_next[1], at[1]),
+                L::select(active, at_next[2], at[2]),
+                L::select(active, at_next[3], at[3]),
+            ];
             active = active & unsettled(&at, s);
         }
         // The distance to the nappe is |r| where the point projects onto the

@@ -17,7 +17,7 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, scale, splat3, sub};
+use crate::lanes::{Lane, V3, add, cross, dot, map2, scale, splat3, sub};
 use crate::math::{PI, safe_sqrt};
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -121,7 +121,7 @@ pub fn intersect_lanes<L: Lane>(
     let q = -(b + disc.safe_sqrt().copysign(b));
     let vl = dot(vp, vp).sqrt();
     let c = (vl - r) * (vl + r);
-    [q * inv_qa, c / q].map(|s| {
+    map2([q * inv_qa, c / q], |s| {
         let h = dot(add(v, scale(d, s)), a);
         let t = s + s_c;
         let keep = ok & t.gt(s_min) & t.lt(s_max) & h.ge(h_min) & h.le(h_max);

@@ -21,7 +21,7 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, dot, is_finite, length, nan, scale, splat3, sub};
+use crate::lanes::{Lane, V3, add, dot, is_finite, length, map2, nan, scale, splat3, sub};
 use crate::math::{PI, Spin, quadratic_roots_lanes, safe_sqrt};
 use crate::photon::VertexKind;
 use crate::scene::SceneGeometry;
@@ -146,7 +146,7 @@ pub fn intersect_lanes<L: Lane>(
     let qa = (beta - alpha) * (beta + alpha);
     let qb = beta * dot(u, d) - alpha * dot(v, w1);
     let qc = dot(sub(u, v), add(u, v));
-    quadratic_roots_lanes(qa, qb, qc).map(|lambda| {
+    map2(quadratic_roots_lanes(qa, qb, qc), |lambda| {
         let s = s0 + lambda * beta;
         let t = t0 + lambda * alpha;
         let range = n2.gt(zero) & (s + s_c).gt(s_min) & (s + s_c).lt(s_max) & t.gt(zero) & t.le(len);

@@ -15,7 +15,7 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, dot, scale, splat3, sub};
+use crate::lanes::{Lane, V3, dot, map2, scale, splat3, sub};
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -74,7 +74,9 @@ pub fn intersect_lanes<L: Lane>(center: V3<L>, radius: L, o: V3<L>, d: V3<L>, s_
     // the near one c0 / q.
     let q = -(b + root.copysign(b));
     let c0 = (fl - radius) * (fl + radius) + b * b;
-    [q, c0 / q].map(|s| L::select(ok & s.gt(s_min) & s.lt(s_max), s, L::splat(f32::NAN)))
+    map2([q, c0 / q], |s| {
+        L::select(ok & s.gt(s_min) & s.lt(s_max), s, L::splat(f32::NAN))
+    })
 }
 
 /// The scaled normal ∂x_0/∂μ_1 × ∂x_0/∂φ_1 = t̂_1² ω_1 (up to sign) of the
