@@ -10,6 +10,7 @@
 //! g = 0.99 is about 0.01 rad wide, where `1 - dot` would lose three digits).
 
 use crate::Vec3;
+use crate::lanes::{Lane, V3, add, length_squared, max, min, splat3, sub};
 use crate::math::{INV_4PI, PI, safe_sqrt, spherical_about};
 
 /// A phase function.
@@ -66,11 +67,27 @@ impl Phase {
     /// The phase function value for propagation directions `wi` → `wo` (unit vectors).
     #[inline]
     pub fn eval(&self, wi: Vec3, wo: Vec3) -> f32 {
+        self.eval_lanes::<f32>(splat3(wi), splat3(wo))
+    }
+
+    /// [`Phase::eval`] in lanes of `L` (the packet MIS weights' form; one
+    /// formula): `1 ∓ cos θ` as half the squared distances, clamped to
+    /// [0, 2] (a NaN gives 0), then [`hg_eval`]'s operations.
+    #[inline(always)]
+    pub fn eval_lanes<L: Lane>(&self, wi: V3<L>, wo: V3<L>) -> L {
         match *self {
-            Phase::Isotropic => INV_4PI,
+            Phase::Isotropic => L::splat(INV_4PI),
             Phase::HenyeyGreenstein { g } => {
-                let (omc, opc) = one_minus_plus_cos(wi, wo);
-                hg_eval(g, omc, opc)
+                let (zero, two, half) = (L::splat(0.0), L::splat(2.0), L::splat(0.5));
+                let clamp = |x: L| min(max(x, zero), two);
+                let omc = clamp(half * length_squared(sub(wi, wo)));
+                let opc = clamp(half * length_squared(add(wi, wo)));
+                let denom = if g >= 0.0 {
+                    L::splat((1.0 - g) * (1.0 - g)) + L::splat(2.0 * g) * omc
+                } else {
+                    L::splat((1.0 + g) * (1.0 + g)) - L::splat(2.0 * g) * opc
+                };
+                L::splat(INV_4PI * (1.0 - g * g)) / (denom * denom.safe_sqrt())
             }
         }
     }

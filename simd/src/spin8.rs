@@ -1,4 +1,4 @@
-//! Packet shading of cones and cylinders: the lanes of a packet that cross
+//! Packet shading of spheres, cones, disks and cylinders: the lanes of a packet that cross
 //! one primitive share its photon path, so their MIS weights differ only in
 //! the moved last segments. [`shade_spin`] prepares each crossing lane by
 //! lane (psurf-core's `prepare`, with its shadow ray) and weighs the lanes
@@ -7,7 +7,7 @@
 //!
 //! Lane by lane the result equals `Surface::shade`: the weight is the same
 //! f32 operations on the same numbers as `psurf_core::estimator::mis::weight`
-//! (the proxies of [`Kind::Cone`], [`Kind::Cylinder`] and planes over
+//! (the proxies of spheres, cones, disks, cylinders and planes over
 //! segments 1 and 2), and the scalar weight where a lane's proxies
 //! underflow, or where the set has a member these proxies do not cover.
 
@@ -24,7 +24,7 @@ use psurf_core::{Rgb, Vec3};
 const SPIN_MIS_MAX: usize = 16;
 
 /// The radiance the crossings `hits` (per lane in `lanes`, up to two) of one
-/// cone or cylinder add to the lanes of `out`: per lane the sum
+/// sphere, cone, disk or cylinder add to the lanes of `out`: per lane the sum
 /// `Surface::eval` forms, in the same order. `prepare` is the primitive's
 /// contribution before MIS.
 #[inline]
@@ -101,7 +101,7 @@ fn weights<G: SceneGeometry + ?Sized>(
             continue;
         }
         let covered = match *k {
-            Kind::Cone | Kind::Cylinder => true,
+            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => true,
             Kind::Plane { i, j } => i <= 2 && j <= 2,
             _ => false,
         };
@@ -136,7 +136,7 @@ fn weights<G: SceneGeometry + ?Sized>(
     // every lane has the same length (the unmoved segment), else per lane.
     let uses = |k: u8| {
         members.iter().any(|(_, m)| match *m {
-            Kind::Cone => k == 1,
+            Kind::Cone | Kind::Disk => k == 1,
             Kind::Cylinder => k == 2,
             Kind::Plane { i, j } => i == k || j == k,
             _ => false,
@@ -164,14 +164,25 @@ fn weights<G: SceneGeometry + ?Sized>(
     let w2 = splat3::<F8>(base.dirs[2]);
     let azimuth = F8::splat(1.0 / (2.0 * PI));
     let dirs = [w1, w2];
+    // p(μ_1) = 2π ρ(ω_2 · ω_1), for spheres and disks.
+    let polar = if members.iter().any(|(_, k)| matches!(k, Kind::Sphere | Kind::Disk)) {
+        F8::splat(2.0 * PI) * medium.phase.eval_lanes(w2, w1)
+    } else {
+        F8::splat(0.0)
+    };
     let mut own_p = F8::splat(0.0);
     let mut sum = F8::splat(0.0);
     for &(m, k) in members {
         // `Kind::jacobian_and_dims` of these kinds, in lanes.
         let (jac, pa, pb) = match k {
+            Kind::Sphere => (dot(scale(w1, t1 * t1), d).abs(), polar, azimuth),
             Kind::Cone => {
                 let normal = scale(sub(w2, scale(w1, dot(w2, w1))), t1);
                 (dot(normal, d).abs(), azimuth, pdf[0])
+            }
+            Kind::Disk => {
+                let c = cross(w2, w1);
+                (dot(scale(c, t1 / dot(c, c)), d).abs(), polar, pdf[0])
             }
             Kind::Cylinder => {
                 let normal = scale(sub(w1, scale(w2, dot(w2, w1))), t1);

@@ -109,6 +109,21 @@ impl PacketSurface for SpherePrim {
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
         sphere8(self.center, self.radius, pkt, lanes)
     }
+
+    #[inline]
+    fn shade8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        segs: &[Option<Segment>; 8],
+        hits: [[Option<f32>; 2]; 8],
+        lanes: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        crate::spin8::shade_spin(ctx, self.key, segs, &hits, lanes, out, rays, |seg, s, rays| {
+            self.prepare(ctx, seg, s, rays)
+        });
+    }
 }
 
 impl PacketSurface for LightSpherePrim {
@@ -139,6 +154,21 @@ impl PacketSurface for DiskPrim {
             F8(pkt.t_max),
         );
         roots8([s, F8::splat(f32::NAN)], lanes_mask)
+    }
+
+    #[inline]
+    fn shade8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        segs: &[Option<Segment>; 8],
+        hits: [[Option<f32>; 2]; 8],
+        lanes: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        crate::spin8::shade_spin(ctx, self.key, segs, &hits, lanes, out, rays, |seg, s, rays| {
+            self.prepare(ctx, seg, s, rays)
+        });
     }
 }
 

@@ -37,11 +37,12 @@ fn packets_and_single_rays_give_the_same_image() {
     // 18x10: tiles of 4x2 with partial tiles at the right edge.
     let text = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
     let scene = load_str("fog-room", &text, Path::new(".")).unwrap();
-    let cases: [(&str, PathClass); 13] = [
+    let cases: [(&str, PathClass); 14] = [
         ("planes", PathClass::Medium),
         // Weighed in lanes (psurf_simd::spin8), with plane members and fractions.
         ("cones+cylinders+planes", PathClass::Medium),
         ("cones@0.5+cylinders", PathClass::Medium),
+        ("spheres+cones+planes", PathClass::Medium),
         ("3-planes", PathClass::Medium),
         ("beams", PathClass::Medium),
         ("points", PathClass::Medium),

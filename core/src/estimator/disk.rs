@@ -115,6 +115,26 @@ impl Surface for DiskPrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
+        match self.prepare(ctx, seg, s, rays) {
+            Some(m) => mis::weighted(ctx, self.key, m.c, m.y0, seg.ray.d, |z| m.apply(z)),
+            None => Rgb::ZERO,
+        }
+    }
+}
+
+impl DiskPrim {
+    /// The crossing at camera-ray distance `s` before its MIS weight: the
+    /// moved last segment (ω_1*, t_1*) and the contribution, or `None` where
+    /// it adds nothing (grazing, on the axis, or the re-connection is
+    /// occluded). [`Surface::shade`] is this and `mis::weighted`.
+    #[inline]
+    pub fn prepare<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        s: f32,
+        rays: &mut u64,
+    ) -> Option<mis::Moved> {
         let d = seg.ray.d;
         let y0 = seg.ray.at(s);
         let x = y0 - self.center;
@@ -123,14 +143,20 @@ impl Surface for DiskPrim {
         // Infinite (then NaN) on the axis, where the meridian has no polar cosine.
         let jac = scaled_normal(self.axis, w1, t1).dot(d).abs();
         if !(self.normal.dot(d).abs() > DISK_MIN_COS && jac.is_finite() && ctx.visible(y0, -w1, t1, rays)) {
-            return Rgb::ZERO;
+            return None;
         }
         let medium = ctx.medium;
         let c = self.weight
             * (medium.phase.eval(self.axis, w1) * medium.phase.eval(w1, -d) / jac)
             * ctx.camera_transmittance(seg, s)
             * medium.survival_weight(t1);
-        mis::weighted(ctx, self.key, c, y0, d, |z| z.set_last(w1, t1))
+        Some(mis::Moved {
+            c,
+            y0,
+            w1,
+            t1,
+            t2: None,
+        })
     }
 }
 

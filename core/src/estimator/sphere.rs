@@ -107,16 +107,42 @@ impl Surface for SpherePrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
+        match self.prepare(ctx, seg, s, rays) {
+            Some(m) => mis::weighted(ctx, self.key, m.c, m.y0, seg.ray.d, |z| m.apply(z)),
+            None => Rgb::ZERO,
+        }
+    }
+}
+
+impl SpherePrim {
+    /// The crossing at camera-ray distance `s` before its MIS weight: the
+    /// moved last segment (ω_1*, radius) and the contribution, or `None`
+    /// where it adds nothing (grazing, or the re-connection is occluded).
+    /// [`Surface::shade`] is this and `mis::weighted`.
+    #[inline]
+    pub fn prepare<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        s: f32,
+        rays: &mut u64,
+    ) -> Option<mis::Moved> {
         let d = seg.ray.d;
         let y0 = seg.ray.at(s);
         let w1 = (y0 - self.center).normalize();
         let jac = scaled_normal(self.radius, w1).dot(d).abs();
         if !(jac > SPHERE_MIN_COS * self.radius * self.radius && ctx.visible(y0, -w1, self.radius, rays)) {
-            return Rgb::ZERO;
+            return None;
         }
         let phase = &ctx.medium.phase;
         let c = self.weight * (phase.eval(self.w2, w1) * phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, s);
-        mis::weighted(ctx, self.key, c, y0, d, |z| z.set_last(w1, self.radius))
+        Some(mis::Moved {
+            c,
+            y0,
+            w1,
+            t1: self.radius,
+            t2: None,
+        })
     }
 }
 
