@@ -10,8 +10,8 @@
 //! g = 0.99 is about 0.01 rad wide, where `1 - dot` would lose three digits).
 
 use crate::Vec3;
-use crate::lanes::{Lane, V3, add, length_squared, max, min, splat3, sub};
-use crate::math::{INV_4PI, PI, safe_sqrt, spherical_about};
+use crate::lanes::{Lane, V3, add, length_squared, splat3, sub};
+use crate::math::{INV_4PI, PI, spherical_about};
 
 /// A phase function.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,22 +28,32 @@ pub enum Phase {
 /// `(1 - cos θ, 1 + cos θ)` of the angle between two unit vectors, without cancellation.
 #[inline]
 pub fn one_minus_plus_cos(a: Vec3, b: Vec3) -> (f32, f32) {
-    let omc = 0.5 * (a - b).length_squared();
-    let opc = 0.5 * (a + b).length_squared();
-    (omc.clamp(0.0, 2.0), opc.clamp(0.0, 2.0))
+    one_minus_plus_cos_lanes::<f32>(splat3(a), splat3(b))
 }
 
-/// The HG density for a given `1 - cos θ`, `1 + cos θ`.
-#[inline]
-pub fn hg_eval(g: f32, omc: f32, opc: f32) -> f32 {
+/// [`one_minus_plus_cos`] in lanes of `L` (one formula): half the squared
+/// distances, clamped to [0, 2] as `f32::clamp` does (a NaN stays NaN).
+#[inline(always)]
+pub fn one_minus_plus_cos_lanes<L: Lane>(a: V3<L>, b: V3<L>) -> (L, L) {
+    let (zero, two, half) = (L::splat(0.0), L::splat(2.0), L::splat(0.5));
+    let clamp = |x: L| L::select(x.lt(zero), zero, L::select(x.gt(two), two, x));
+    (
+        clamp(half * length_squared(sub(a, b))),
+        clamp(half * length_squared(add(a, b))),
+    )
+}
+
+/// The HG density for a given `1 - cos θ`, `1 + cos θ`, in lanes of `L`.
+#[inline(always)]
+pub fn hg_eval<L: Lane>(g: f32, omc: L, opc: L) -> L {
     // 1 + g² - 2g cos θ, written so that it never cancels:
     // (1-g)² + 2g(1-cos) for g ≥ 0, (1+g)² - 2g(1+cos) for g < 0.
     let denom = if g >= 0.0 {
-        (1.0 - g) * (1.0 - g) + 2.0 * g * omc
+        L::splat((1.0 - g) * (1.0 - g)) + L::splat(2.0 * g) * omc
     } else {
-        (1.0 + g) * (1.0 + g) - 2.0 * g * opc
+        L::splat((1.0 + g) * (1.0 + g)) - L::splat(2.0 * g) * opc
     };
-    INV_4PI * (1.0 - g * g) / (denom * safe_sqrt(denom))
+    L::splat(INV_4PI * (1.0 - g * g)) / (denom * denom.safe_sqrt())
 }
 
 /// `1 - cos θ` of an HG sample for the uniform number `u` (u = 0 gives cos θ = -1,
@@ -71,23 +81,14 @@ impl Phase {
     }
 
     /// [`Phase::eval`] in lanes of `L` (the packet MIS weights' form; one
-    /// formula): `1 ∓ cos θ` as half the squared distances, clamped to
-    /// [0, 2] (a NaN gives 0), then [`hg_eval`]'s operations.
+    /// formula: [`one_minus_plus_cos_lanes`], then [`hg_eval`]).
     #[inline(always)]
     pub fn eval_lanes<L: Lane>(&self, wi: V3<L>, wo: V3<L>) -> L {
         match *self {
             Phase::Isotropic => L::splat(INV_4PI),
             Phase::HenyeyGreenstein { g } => {
-                let (zero, two, half) = (L::splat(0.0), L::splat(2.0), L::splat(0.5));
-                let clamp = |x: L| min(max(x, zero), two);
-                let omc = clamp(half * length_squared(sub(wi, wo)));
-                let opc = clamp(half * length_squared(add(wi, wo)));
-                let denom = if g >= 0.0 {
-                    L::splat((1.0 - g) * (1.0 - g)) + L::splat(2.0 * g) * omc
-                } else {
-                    L::splat((1.0 + g) * (1.0 + g)) - L::splat(2.0 * g) * opc
-                };
-                L::splat(INV_4PI * (1.0 - g * g)) / (denom * denom.safe_sqrt())
+                let (omc, opc) = one_minus_plus_cos_lanes(wi, wo);
+                hg_eval(g, omc, opc)
             }
         }
     }

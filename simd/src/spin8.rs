@@ -15,7 +15,7 @@ use crate::lanes8::{F8, lanes};
 use crate::surface8::for_lanes;
 use psurf_core::estimator::mis::{self, Moved, PathKey, PathView};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
-use psurf_core::lanes::{Lane, V3, cross, dot, scale, splat3, sub};
+use psurf_core::lanes::{Lane, V3, cross, dot, map2, scale, splat3, sub};
 use psurf_core::math::PI;
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
@@ -41,33 +41,31 @@ pub fn shade_spin<G: SceneGeometry + ?Sized>(
 ) {
     let mut local = [Rgb::ZERO; 8];
     for k in [0, 1] {
+        // A crossing that adds nothing adds exactly +0, which leaves a sum
+        // that starts at +0 unchanged: only the lanes with a contribution
+        // are kept.
         let mut mv = [Moved::default(); 8];
         let mut live = 0u32;
         for_lanes(lanes_mask, |l| {
-            if let (Some(seg), Some(s)) = (&segs[l], hits[l][k]) {
-                match prepare(seg, s, rays) {
-                    Some(m) => {
-                        mv[l] = m;
-                        live |= 1 << l;
-                    }
-                    None => local[l] += Rgb::ZERO,
-                }
+            if let (Some(seg), Some(s)) = (&segs[l], hits[l][k])
+                && let Some(m) = prepare(seg, s, rays)
+            {
+                mv[l] = m;
+                live |= 1 << l;
             }
         });
         if live == 0 {
             continue;
         }
-        if ctx.set.members.len() == 1 {
-            for_lanes(live, |l| local[l] += mv[l].c);
-            continue;
-        }
-        match weights(ctx, key, &mv, segs, live) {
-            Some(w) => for_lanes(live, |l| local[l] += mv[l].c * w[l]),
-            None => for_lanes(live, |l| {
-                let (m, d) = (&mv[l], segs[l].as_ref().map_or(Vec3::ZERO, |s| s.ray.d));
-                local[l] += mis::weighted(ctx, key, m.c, m.y0, d, |z| m.apply(z));
-            }),
-        }
+        let w = weights(ctx, key, &mv, segs, live);
+        for_lanes(live, |l| {
+            local[l] += if w[l].is_nan() {
+                let seg = segs[l].as_ref().expect("live lanes have segments");
+                mis::weighted_moved(ctx, key, seg, Some(mv[l]))
+            } else {
+                mv[l].c * w[l]
+            };
+        });
     }
     for_lanes(lanes_mask, |l| {
         if segs[l].is_some() {
@@ -77,23 +75,30 @@ pub fn shade_spin<G: SceneGeometry + ?Sized>(
 }
 
 /// Per lane in `live`, the MIS weight `mis::weighted` gives the moved path
-/// `mv[l]`; `None` where the set is not one [`weights`] covers (the
-/// average, a member whose proxy reads deeper than segment 2 or through a
-/// surface vertex, more than [`SPIN_MIS_MAX`] members).
+/// `mv[l]`, or NaN where that lane takes `mis::weighted` itself: every lane
+/// where the set is not one [`weights`] covers (the average, a member that
+/// applies and is not a sphere, cone, disk, cylinder or plane over segments
+/// 1 and 2, more than [`SPIN_MIS_MAX`] members), and lanes whose proxies
+/// underflow (the log-space branch).
 fn weights<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     key: PathKey,
     mv: &[Moved; 8],
     segs: &[Option<Segment>; 8],
     live: u32,
-) -> Option<[f32; 8]> {
+) -> [f32; 8] {
     let set = ctx.set;
-    let (n, own) = (key.length as usize, key.member as usize);
-    if set.combine != Combine::Mis || set.members[own].surface_vertex() || set.mis_depth(n) != 2 {
-        return None;
+    if set.members.len() == 1 {
+        return [1.0; 8];
     }
+    let scalar = [f32::NAN; 8];
+    if set.combine != Combine::Mis {
+        return scalar;
+    }
+    let (n, own) = (key.length as usize, key.member as usize);
     // The members that apply to a path of length n through no surface
-    // vertex (`Kind::applies_to`), in order.
+    // vertex (`Kind::applies_to`), in order. All read at most segments 1
+    // and 2, as `mis::weighted`'s path view does (`EstimatorSet::mis_depth`).
     let mut members = [(0usize, Kind::Cone); SPIN_MIS_MAX];
     let mut count = 0;
     for (m, k) in set.members.iter().enumerate() {
@@ -106,13 +111,13 @@ fn weights<G: SceneGeometry + ?Sized>(
             _ => false,
         };
         if !covered || count == SPIN_MIS_MAX {
-            return None;
+            return scalar;
         }
         members[count] = (m, *k);
         count += 1;
     }
     if count <= 1 {
-        return Some([1.0; 8]);
+        return [1.0; 8];
     }
     let members = &members[..count];
     // The stored path as `mis::weighted` reads it; segment 2's direction
@@ -132,44 +137,28 @@ fn weights<G: SceneGeometry + ?Sized>(
         t[0][l] = m.t1;
         t[1][l] = m.t2.unwrap_or(base.lens[2]);
     });
-    // The free-flight density of each segment a member reads: once where
-    // every lane has the same length (the unmoved segment), else per lane.
-    let uses = |k: u8| {
-        members.iter().any(|(_, m)| match *m {
-            Kind::Cone | Kind::Disk => k == 1,
-            Kind::Cylinder => k == 2,
-            Kind::Plane { i, j } => i == k || j == k,
-            _ => false,
-        })
-    };
-    let mut pdf = [F8::splat(0.0); 2];
-    for k in 0..2 {
-        if !uses(k as u8 + 1) {
-            continue;
-        }
-        let first = t[k][live.trailing_zeros() as usize];
+    // The free-flight densities of segments 1 and 2: once where every lane
+    // has the same length (an unmoved segment), else per lane.
+    let pdf = map2(t, |tk| {
+        let first = tk[live.trailing_zeros() as usize];
         let mut same = true;
-        for_lanes(live, |l| same &= t[k][l].to_bits() == first.to_bits());
+        for_lanes(live, |l| same &= tk[l].to_bits() == first.to_bits());
         let mut p = [0.0f32; 8];
         if same {
             p = [medium.distance_pdf(first); 8];
         } else {
-            for_lanes(live, |l| p[l] = medium.distance_pdf(t[k][l]));
+            for_lanes(live, |l| p[l] = medium.distance_pdf(tk[l]));
         }
-        pdf[k] = F8(p.into());
-    }
+        F8(p.into())
+    });
     let v = |a: [[f32; 8]; 3]| -> V3<F8> { a.map(|c| F8(c.into())) };
     let (w1, d) = (v(w1), v(d));
     let t1 = F8(t[0].into());
     let w2 = splat3::<F8>(base.dirs[2]);
-    let azimuth = F8::splat(1.0 / (2.0 * PI));
     let dirs = [w1, w2];
+    let azimuth = F8::splat(1.0 / (2.0 * PI));
     // p(μ_1) = 2π ρ(ω_2 · ω_1), for spheres and disks.
-    let polar = if members.iter().any(|(_, k)| matches!(k, Kind::Sphere | Kind::Disk)) {
-        F8::splat(2.0 * PI) * medium.phase.eval_lanes(w2, w1)
-    } else {
-        F8::splat(0.0)
-    };
+    let polar = F8::splat(2.0 * PI) * medium.phase.eval_lanes(w2, w1);
     let mut own_p = F8::splat(0.0);
     let mut sum = F8::splat(0.0);
     for &(m, k) in members {
@@ -201,17 +190,11 @@ fn weights<G: SceneGeometry + ?Sized>(
         }
     }
     let (own_p, sum) = (lanes(own_p), lanes(sum));
-    let mut out = [0.0f32; 8];
+    let mut out = scalar;
     for_lanes(live, |l| {
-        out[l] = if own_p[l] > 0.0 && own_p[l].is_finite() && sum[l].is_finite() {
-            own_p[l] / sum[l]
-        } else {
-            let m = &mv[l];
-            let dl = segs[l].as_ref().map_or(Vec3::ZERO, |s| s.ray.d);
-            let mut z = PathView::new(ctx.vertices, key.vertex as usize, n, 2, m.y0, dl);
-            m.apply(&mut z);
-            mis::weight(set, own, &z, medium)
-        };
+        if own_p[l] > 0.0 && own_p[l].is_finite() && sum[l].is_finite() {
+            out[l] = own_p[l] / sum[l];
+        }
     });
-    Some(out)
+    out
 }

@@ -69,6 +69,28 @@ pub trait PacketSurface: Surface<Hits: Default> {
     }
 }
 
+/// [`PacketSurface::shade8`] of the kinds whose MIS weights
+/// [`crate::spin8`] forms in lanes (spheres, cones, disks, cylinders: a
+/// `prepare` giving a `mis::Moved`, two crossings per lane).
+macro_rules! spin_shade8 {
+    () => {
+        #[inline]
+        fn shade8<G: SceneGeometry + ?Sized>(
+            &self,
+            ctx: &EvalContext<'_, G>,
+            segs: &[Option<Segment>; 8],
+            hits: [[Option<f32>; 2]; 8],
+            lanes: u32,
+            out: &mut [Rgb; 8],
+            rays: &mut u64,
+        ) {
+            crate::spin8::shade_spin(ctx, self.key, segs, &hits, lanes, out, rays, |seg, s, rays| {
+                self.prepare(ctx, seg, s, rays)
+            });
+        }
+    };
+}
+
 /// Calls `f` for every set bit of `mask`, lowest first.
 #[inline(always)]
 pub fn for_lanes(mut mask: u32, mut f: impl FnMut(usize)) {
@@ -110,20 +132,7 @@ impl PacketSurface for SpherePrim {
         sphere8(self.center, self.radius, pkt, lanes)
     }
 
-    #[inline]
-    fn shade8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        segs: &[Option<Segment>; 8],
-        hits: [[Option<f32>; 2]; 8],
-        lanes: u32,
-        out: &mut [Rgb; 8],
-        rays: &mut u64,
-    ) {
-        crate::spin8::shade_spin(ctx, self.key, segs, &hits, lanes, out, rays, |seg, s, rays| {
-            self.prepare(ctx, seg, s, rays)
-        });
-    }
+    spin_shade8!();
 }
 
 impl PacketSurface for LightSpherePrim {
@@ -156,20 +165,7 @@ impl PacketSurface for DiskPrim {
         roots8([s, F8::splat(f32::NAN)], lanes_mask)
     }
 
-    #[inline]
-    fn shade8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        segs: &[Option<Segment>; 8],
-        hits: [[Option<f32>; 2]; 8],
-        lanes: u32,
-        out: &mut [Rgb; 8],
-        rays: &mut u64,
-    ) {
-        crate::spin8::shade_spin(ctx, self.key, segs, &hits, lanes, out, rays, |seg, s, rays| {
-            self.prepare(ctx, seg, s, rays)
-        });
-    }
+    spin_shade8!();
 }
 
 impl PacketSurface for CylinderPrim {
@@ -191,20 +187,7 @@ impl PacketSurface for CylinderPrim {
         roots8(r, lanes_mask)
     }
 
-    #[inline]
-    fn shade8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        segs: &[Option<Segment>; 8],
-        hits: [[Option<f32>; 2]; 8],
-        lanes: u32,
-        out: &mut [Rgb; 8],
-        rays: &mut u64,
-    ) {
-        crate::spin8::shade_spin(ctx, self.key, segs, &hits, lanes, out, rays, |seg, s, rays| {
-            self.prepare(ctx, seg, s, rays)
-        });
-    }
+    spin_shade8!();
 }
 
 impl PacketSurface for LightPlanePrim {
@@ -239,20 +222,7 @@ impl PacketSurface for ConePrim {
         cone8(self.apex, self.axis, self.mu, self.len, pkt, lanes)
     }
 
-    #[inline]
-    fn shade8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        segs: &[Option<Segment>; 8],
-        hits: [[Option<f32>; 2]; 8],
-        lanes: u32,
-        out: &mut [Rgb; 8],
-        rays: &mut u64,
-    ) {
-        crate::spin8::shade_spin(ctx, self.key, segs, &hits, lanes, out, rays, |seg, s, rays| {
-            self.prepare(ctx, seg, s, rays)
-        });
-    }
+    spin_shade8!();
 }
 
 impl PacketSurface for LightConePrim {

@@ -115,10 +115,7 @@ impl Surface for DiskPrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        match self.prepare(ctx, seg, s, rays) {
-            Some(m) => mis::weighted(ctx, self.key, m.c, m.y0, seg.ray.d, |z| m.apply(z)),
-            None => Rgb::ZERO,
-        }
+        mis::weighted_moved(ctx, self.key, seg, self.prepare(ctx, seg, s, rays))
     }
 }
 

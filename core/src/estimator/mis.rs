@@ -386,6 +386,19 @@ impl Moved {
     }
 }
 
+/// The MIS-weighted contribution of a crossing whose `prepare` gave `m`
+/// (zero where it gave nothing): [`weighted`] with what moved written by
+/// [`Moved::apply`]. The shading of spheres, cones, disks and cylinders.
+#[inline]
+pub fn weighted_moved<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    key: PathKey,
+    seg: &super::Segment,
+    m: Option<Moved>,
+) -> Rgb {
+    m.map_or(Rgb::ZERO, |m| weighted(ctx, key, m.c, m.y0, seg.ray.d, |z| m.apply(z)))
+}
+
 /// `c` times the MIS weight of the primitive `key` for the path it found,
 /// with merge vertex `x0` and camera direction `d`; `moved` writes into the
 /// path view what the estimator moved. Nothing is computed for a one-member set.
