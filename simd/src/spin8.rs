@@ -157,8 +157,12 @@ fn weights<G: SceneGeometry + ?Sized>(
     let w2 = splat3::<F8>(base.dirs[2]);
     let dirs = [w1, w2];
     let azimuth = F8::splat(1.0 / (2.0 * PI));
-    // p(μ_1) = 2π ρ(ω_2 · ω_1), for spheres and disks.
-    let polar = F8::splat(2.0 * PI) * medium.phase.eval_lanes(w2, w1);
+    // p(μ_1) = 2π ρ(ω_2 · ω_1), only where a sphere or disk reads it.
+    let polar = if members.iter().any(|(_, k)| matches!(k, Kind::Sphere | Kind::Disk)) {
+        F8::splat(2.0 * PI) * medium.phase.eval_lanes(w2, w1)
+    } else {
+        F8::splat(f32::NAN)
+    };
     let mut own_p = F8::splat(0.0);
     let mut sum = F8::splat(0.0);
     for &(m, k) in members {
