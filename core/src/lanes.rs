@@ -40,6 +40,10 @@ pub trait Lane:
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     /// Whether any lane of `m` is true (kernels skip work no lane needs).
     fn any(m: Self::Mask) -> bool;
+    /// `f` of every lane: how the lane code calls the scalar transcendental
+    /// functions of [`crate::math`] (the same function on the same number,
+    /// so the lanes stay bit-identical to the scalar form).
+    fn map(self, f: impl Fn(f32) -> f32) -> Self;
 }
 
 impl Lane for f32 {
@@ -95,6 +99,10 @@ impl Lane for f32 {
     #[inline(always)]
     fn any(m: bool) -> bool {
         m
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f32) -> f32) -> Self {
+        f(self)
     }
 }
 
@@ -185,4 +193,16 @@ pub fn map2<T: Copy, U>(a: [T; 2], mut f: impl FnMut(T) -> U) -> [U; 2] {
 #[inline(always)]
 pub fn nan<L: Lane>() -> L {
     L::splat(f32::NAN)
+}
+
+/// A glam vector from lane-0-only lanes (the scalar width).
+#[inline(always)]
+pub fn vec3(v: V3<f32>) -> crate::Vec3 {
+    crate::Vec3::new(v[0], v[1], v[2])
+}
+
+/// `-a`.
+#[inline(always)]
+pub fn neg<L: Lane>(a: V3<L>) -> V3<L> {
+    [-a[0], -a[1], -a[2]]
 }

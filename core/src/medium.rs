@@ -7,6 +7,7 @@
 //! (the "hero channel" with the one-sample MIS / mixture density).
 
 use crate::geometry::{Aabb, Ray};
+use crate::lanes::{Lane, V3};
 use crate::math::{exp_neg, ln_1p};
 use crate::phase::Phase;
 use crate::{Rgb, Vec3};
@@ -210,11 +211,26 @@ impl Medium {
     /// `exp(-σ_t len)` per channel (one exponential in a gray medium).
     #[inline]
     pub fn transmittance_along(&self, len: f32) -> Rgb {
+        crate::lanes::vec3(self.transmittance_along_lanes(len))
+    }
+
+    /// [`Medium::transmittance_along`] over lanes of `L` (the channels as a
+    /// 3-vector of lanes; one formula, two widths).
+    #[inline(always)]
+    pub fn transmittance_along_lanes<L: Lane>(&self, len: L) -> V3<L> {
         if self.is_gray() {
-            Rgb::splat(crate::math::exp(-self.sigma_t.x * len))
+            let t = (L::splat(-self.sigma_t.x) * len).map(crate::math::exp);
+            [t, t, t]
         } else {
-            exp_neg(self.sigma_t * len)
+            self.exp_neg_lanes(len)
         }
+    }
+
+    /// `exp(-σ_t,c s)` per channel c, in lanes.
+    #[inline(always)]
+    fn exp_neg_lanes<L: Lane>(&self, s: L) -> V3<L> {
+        let e = |c: usize| (L::splat(self.sigma_t[c]) * s).map(|x| crate::math::exp(-x));
+        [e(0), e(1), e(2)]
     }
 
     /// Whether σ_t is the same in every channel (then survival and free-flight
@@ -237,11 +253,19 @@ impl Medium {
     /// The density of [`Medium::sample_distance`]: (1/3) Σ_c σ_t,c e^{-σ_t,c s}.
     #[inline]
     pub fn distance_pdf(&self, s: f32) -> f32 {
+        self.distance_pdf_lanes(s)
+    }
+
+    /// [`Medium::distance_pdf`] over lanes of `L`.
+    #[inline(always)]
+    pub fn distance_pdf_lanes<L: Lane>(&self, s: L) -> L {
         if self.is_gray() {
             let st = self.sigma_t.x;
-            return st * crate::math::exp(-st * s);
+            return L::splat(st) * (L::splat(-st) * s).map(crate::math::exp);
         }
-        (self.sigma_t * exp_neg(self.sigma_t * s)).element_sum() / 3.0
+        let t = self.exp_neg_lanes(s);
+        let st = |c: usize| L::splat(self.sigma_t[c]);
+        (st(0) * t[0] + st(1) * t[1] + st(2) * t[2]) / L::splat(3.0)
     }
 
     /// `ln` of [`Medium::distance_pdf`], without underflow for large `σ_t s`
@@ -281,12 +305,21 @@ impl Medium {
     /// each channel. Exactly 1 in a gray medium.
     #[inline]
     pub fn survival_weight(&self, s: f32) -> Rgb {
+        crate::lanes::vec3(self.survival_weight_lanes(s))
+    }
+
+    /// [`Medium::survival_weight`] over lanes of `L`.
+    #[inline(always)]
+    pub fn survival_weight_lanes<L: Lane>(&self, s: L) -> V3<L> {
+        let one = L::splat(1.0);
         if self.is_gray() {
-            return Rgb::ONE;
+            return [one, one, one];
         }
-        let t = exp_neg(self.sigma_t * s);
-        let p = t.element_sum() / 3.0;
-        if p > 0.0 { t / p } else { Rgb::ZERO }
+        let t = self.exp_neg_lanes(s);
+        let p = (t[0] + t[1] + t[2]) / L::splat(3.0);
+        let ok = p.gt(L::splat(0.0));
+        let w = |c: usize| L::select(ok, t[c] / p, L::splat(0.0));
+        [w(0), w(1), w(2)]
     }
 
     /// Whether a point lies in the medium (always, when unbounded).

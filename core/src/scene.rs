@@ -68,6 +68,25 @@ pub trait SceneGeometry: Sync {
         }
         occ
     }
+
+    /// Up to 8 shadow rays, one per lane: for each lane `l` set in `lanes`,
+    /// whether the segment from `o[·][l]` along the unit `d[·][l]` of length
+    /// `tmax[l]` is occluded (lane `l`'s bit of the result; the vectors are
+    /// given component by component). Must agree with
+    /// [`SceneGeometry::occluded`] lane by lane; the default calls it.
+    fn occluded_lanes(&self, o: &[[f32; 8]; 3], d: &[[f32; 8]; 3], tmax: &[f32; 8], lanes: u32) -> u32 {
+        let mut occ = 0;
+        let mut mask = lanes;
+        while mask != 0 {
+            let l = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            let at = |v: &[[f32; 8]; 3]| Vec3::new(v[0][l], v[1][l], v[2][l]);
+            if self.occluded(&Ray::new(at(o), at(d)), tmax[l]) {
+                occ |= 1 << l;
+            }
+        }
+        occ
+    }
 }
 
 /// A brute-force [`SceneGeometry`] over a primitive list: the reference the

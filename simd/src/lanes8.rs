@@ -138,6 +138,14 @@ impl Lane for F8 {
     fn any(m: M8) -> bool {
         m.0.any()
     }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f32) -> f32) -> Self {
+        let mut a = self.0.to_array();
+        for x in &mut a {
+            *x = f(*x);
+        }
+        F8(f32x8::from(a))
+    }
 }
 
 /// A packet's 3-vector field as lanes.

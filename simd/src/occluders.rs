@@ -5,7 +5,7 @@
 //! `wide::f32x8` Möller–Trumbore each; spheres are tested one by one. Larger
 //! sets go through the BVH ([`Occluders::new`] decides).
 
-use crate::scene_bvh::{SceneBvh, inv_dir};
+use crate::scene_bvh::{INV_DIR_CAP, SceneBvh, inv_dir};
 use crate::surface8::for_lanes;
 use psurf_core::Vec3;
 use psurf_core::geometry::{Ray, Shape};
@@ -315,6 +315,77 @@ impl SceneGeometry for Occluders {
         let still = open;
         for_lanes(still, |l| {
             if spheres_block(spheres, &Ray::new(o[l], d), tmax[l]) {
+                open &= !(1 << l);
+            }
+        });
+        lanes & !open
+    }
+
+    /// One flat shape against up to 8 rays at a time (one ray–shape pair per
+    /// lane, the operations of [`Occluders::occluded`] per pair); the groups'
+    /// bounds are tested for the 8 segments at once.
+    #[inline]
+    fn occluded_lanes(&self, o: &[[f32; 8]; 3], d: &[[f32; 8]; 3], tmax: &[f32; 8], lanes: u32) -> u32 {
+        let (groups, flats, spheres) = match &self.0 {
+            Repr::Few {
+                groups, flats, spheres, ..
+            } => (groups, flats, spheres),
+            Repr::Many(bvh) => return bvh.occluded_lanes(o, d, tmax, lanes),
+        };
+        if lanes == 0 {
+            return 0;
+        }
+        let o8 = o.map(f32x8::from);
+        let d8 = d.map(f32x8::from);
+        let (tmax8, zero) = (f32x8::from(*tmax), f32x8::ZERO);
+        // `inv_dir` per lane: 1/d, capped at ±INV_DIR_CAP.
+        let cap = f32x8::splat(INV_DIR_CAP);
+        let inv = d8.map(|c| {
+            (c.abs() * cap)
+                .simd_lt(f32x8::ONE)
+                .bitselect(cap.copysign(c), f32x8::ONE / c)
+        });
+        let mut open = lanes;
+        for g in groups {
+            let mut near = zero;
+            let mut far = tmax8;
+            for c in 0..3 {
+                let ta = (f32x8::splat(g.min[c]) - o8[c]) * inv[c];
+                let tb = (f32x8::splat(g.max[c]) - o8[c]) * inv[c];
+                near = near.max(ta.min(tb));
+                far = far.min(ta.max(tb));
+            }
+            let meets = near.simd_le(far).to_bitmask() & open;
+            if meets == 0 {
+                continue;
+            }
+            for &(p0, e1, e2, tri) in &flats[g.first..g.first + g.count] {
+                let e2_8 = splat8(e2);
+                let pvec = cross(d8, e2_8);
+                let e1_8 = splat8(e1);
+                let det = dot(e1_8, pvec);
+                let real = det.simd_ne(zero).to_bitmask();
+                let hits = mt_hits(
+                    splat8(p0),
+                    e1_8,
+                    e2_8,
+                    f32x8::splat(tri),
+                    o8,
+                    d8,
+                    pvec,
+                    f32x8::ONE / det,
+                    tmax8,
+                );
+                open &= !(hits & real & meets);
+                if open == 0 {
+                    return lanes;
+                }
+            }
+        }
+        let still = open;
+        for_lanes(still, |l| {
+            let at = |v: &[[f32; 8]; 3]| Vec3::new(v[0][l], v[1][l], v[2][l]);
+            if spheres_block(spheres, &Ray::new(at(o), at(d)), tmax[l]) {
                 open &= !(1 << l);
             }
         });

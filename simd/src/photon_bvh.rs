@@ -379,9 +379,10 @@ impl<P: Surface> PrimBvh<P> {
 impl<P: PacketSurface> PrimBvh<P> {
     /// The radiance the surfaces add along each live segment of a packet,
     /// lane by lane equal to [`PrimBvh::radiance`] of that segment alone:
-    /// the packet walks the BVH once, the crossings come from
-    /// [`PacketSurface::hits8`], and each lane sums its crossings in the
-    /// single-ray order (leaves, primitives, roots).
+    /// the packet walks the BVH once, each primitive runs
+    /// [`PacketSurface::eval8`] (its 8-ray crossing test and shading), and
+    /// each lane sums its crossings in the single-ray order (leaves,
+    /// primitives, roots).
     #[inline]
     pub fn radiance8<G: SceneGeometry + ?Sized>(
         &self,
@@ -398,8 +399,7 @@ impl<P: PacketSurface> PrimBvh<P> {
         self.for_each_leaf8(pkt, |first, count, lanes| {
             for p in &self.prims[first as usize..(first + count) as usize] {
                 tests += lanes.count_ones() as u64;
-                let hits = p.hits8(pkt, segs, lanes);
-                p.shade8(ctx, segs, hits, lanes, &mut l, &mut rays);
+                p.eval8(ctx, pkt, segs, lanes, &mut l, &mut rays);
             }
         });
         counters.tests += tests;

@@ -14,7 +14,7 @@ use psurf_core::scene::{Primitive, SceneGeometry, SurfaceHit};
 /// Embree), so that axis-parallel rays give large-but-finite slab distances
 /// and `0 · ∞ = NaN` never reaches the box test. obvhs's own `safe_inverse`
 /// caps at 1/ε ≈ 8e6, which can cull boxes far along near-axis rays.
-const INV_DIR_CAP: f32 = 1.0e18;
+pub(crate) const INV_DIR_CAP: f32 = 1.0e18;
 
 /// Boxes are padded by this fraction of their coordinates' magnitude, so that
 /// the f32 slab test never culls a box whose primitive the exact

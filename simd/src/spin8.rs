@@ -1,21 +1,25 @@
-//! Packet shading of spheres, cones, disks and cylinders: the lanes of a packet that cross
-//! one primitive share its photon path, so their MIS weights differ only in
-//! the moved last segments. [`shade_spin`] prepares each crossing lane by
-//! lane (psurf-core's `prepare`, with its shadow ray) and weighs the lanes
-//! together in [`F8`] lanes: every member's scaled normal and proxy over 8
-//! rays, the unmoved segments' free-flight densities once.
+//! Packet shading of spheres, cones, disks and cylinders: psurf-core's
+//! [`Spin`] steps over [`F8`] lanes. The lanes of a packet that cross one
+//! primitive share its photon path, so [`shade_spin`] forms the crossings,
+//! their contributions and their MIS weights 8 rays at a time: the moved
+//! merge vertices and Jacobians ([`Spin::crossing`]), one packet of shadow
+//! rays ([`SceneGeometry::occluded_lanes`]), the contributions before MIS
+//! ([`Spin::contribution`]) and every member's proxy, with the unmoved
+//! segments' free-flight densities formed once.
 //!
-//! Lane by lane the result equals `Surface::shade`: the weight is the same
-//! f32 operations on the same numbers as `psurf_core::estimator::mis::weight`
-//! (the proxies of spheres, cones, disks, cylinders and planes over
-//! segments 1 and 2), and the scalar weight where a lane's proxies
-//! underflow, or where the set has a member these proxies do not cover.
+//! Lane by lane the result equals `Surface::shade`: the same f32 operations
+//! on the same numbers as [`Spin::prepare`] and
+//! `psurf_core::estimator::mis::weight` (the proxies of spheres, cones,
+//! disks, cylinders and planes over segments 1 and 2), and the scalar weight
+//! where a lane's proxies underflow, or where the set has a member these
+//! proxies do not cover.
 
-use crate::lanes8::{F8, lanes};
+use crate::lanes8::{F8, M8, lanes, v8};
+use crate::packet::RayPacket8;
 use crate::surface8::for_lanes;
-use psurf_core::estimator::mis::{self, Moved, PathKey, PathView};
+use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spin};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
-use psurf_core::lanes::{Lane, V3, cross, dot, map2, scale, splat3, sub};
+use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, map2, neg, scale, splat3, sub};
 use psurf_core::math::PI;
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
@@ -23,75 +27,130 @@ use psurf_core::{Rgb, Vec3};
 /// The most members [`weights`] weighs in lanes.
 const SPIN_MIS_MAX: usize = 16;
 
-/// The radiance the crossings `hits` (per lane in `lanes`, up to two) of one
-/// sphere, cone, disk or cylinder add to the lanes of `out`: per lane the sum
-/// `Surface::eval` forms, in the same order. `prepare` is the primitive's
-/// contribution before MIS.
+/// A vector of lanes as one array per component.
+#[inline(always)]
+fn arrays(v: V3<F8>) -> [[f32; 8]; 3] {
+    v.map(lanes)
+}
+
+/// Lane `l` of a vector of lanes.
+#[inline(always)]
+fn at(v: &[[f32; 8]; 3], l: usize) -> Vec3 {
+    Vec3::new(v[0][l], v[1][l], v[2][l])
+}
+
+/// The mask whose lanes are the bits of `bits`.
+#[inline(always)]
+fn mask(bits: u32) -> M8 {
+    let on = f32::from_bits(u32::MAX);
+    let mut m = [0.0f32; 8];
+    for (l, x) in m.iter_mut().enumerate() {
+        if bits >> l & 1 == 1 {
+            *x = on;
+        }
+    }
+    M8(m.into())
+}
+
+/// The radiance the crossings `roots` (per lane, NaN: none) of one sphere,
+/// cone, disk or cylinder `prim` add to the lanes `lanes` of `out`: per lane
+/// the sum `Surface::eval` forms, in the same order.
 #[inline]
 #[allow(clippy::too_many_arguments)]
-pub fn shade_spin<G: SceneGeometry + ?Sized>(
+pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spin>(
+    prim: &P,
     ctx: &EvalContext<'_, G>,
-    key: PathKey,
+    pkt: &RayPacket8,
     segs: &[Option<Segment>; 8],
-    hits: &[[Option<f32>; 2]; 8],
+    roots: [F8; 2],
     lanes_mask: u32,
     out: &mut [Rgb; 8],
     rays: &mut u64,
-    prepare: impl Fn(&Segment, f32, &mut u64) -> Option<Moved>,
 ) {
-    let mut local = [Rgb::ZERO; 8];
-    for k in [0, 1] {
-        // A crossing that adds nothing adds exactly +0, which leaves a sum
-        // that starts at +0 unchanged: only the lanes with a contribution
-        // are kept.
-        let mut mv = [Moved::default(); 8];
-        let mut live = 0u32;
-        for_lanes(lanes_mask, |l| {
-            if let (Some(seg), Some(s)) = (&segs[l], hits[l][k])
-                && let Some(m) = prepare(seg, s, rays)
-            {
-                mv[l] = m;
-                live |= 1 << l;
-            }
-        });
+    let have = lanes_mask & pkt.live;
+    if have == 0 {
+        return;
+    }
+    let (o, d) = (v8(pkt.o), v8(pkt.d));
+    let mut enter = [0.0f32; 8];
+    for_lanes(have, |l| enter[l] = segs[l].as_ref().map_or(0.0, |s| s.s_enter));
+    let enter = F8(enter.into());
+    let zero = F8::splat(0.0);
+    let mut local = [zero; 3];
+    let mut any = 0u32;
+    for s in roots {
+        let has = (!s.0.is_nan()).to_bitmask() & have;
+        if has == 0 {
+            continue;
+        }
+        let x = prim.crossing::<F8>(o, d, s);
+        let cand = x.ok.bits() & has;
+        if cand == 0 {
+            continue;
+        }
+        // The re-connections to x_1, traced back from the merge vertices.
+        *rays += cand.count_ones() as u64;
+        let (y0, w1) = (arrays(x.y0), arrays(x.w1));
+        let live = cand & !ctx.geometry.occluded_lanes(&y0, &arrays(neg(x.w1)), &lanes(x.t1), cand);
         if live == 0 {
             continue;
         }
-        let w = weights(ctx, key, &mv, segs, live);
-        for_lanes(live, |l| {
-            local[l] += if w[l].is_nan() {
+        let c = prim.contribution::<F8>(ctx.medium, &x, d, s - enter);
+        let w = weights(ctx, prim.path_key(), &x, d, live);
+        let mut cw = c.map(|ch| lanes(ch * w));
+        // Lanes the packet weights do not cover take the scalar weight.
+        let scalar = (w.0.is_nan()).to_bitmask() & live;
+        if scalar != 0 {
+            let (c, t1, t2) = (arrays(c), lanes(x.t1), x.t2.map(lanes));
+            for_lanes(scalar, |l| {
                 let seg = segs[l].as_ref().expect("live lanes have segments");
-                mis::weighted_moved(ctx, key, seg, Some(mv[l]))
-            } else {
-                mv[l].c * w[l]
-            };
-        });
-    }
-    for_lanes(lanes_mask, |l| {
-        if segs[l].is_some() {
-            out[l] += local[l];
+                let m = Moved {
+                    c: at(&c, l),
+                    y0: at(&y0, l),
+                    w1: at(&w1, l),
+                    t1: t1[l],
+                    t2: t2.map(|t| t[l]),
+                };
+                let v = mis::weighted_moved(ctx, prim.path_key(), seg, Some(m));
+                for (ch, cw) in cw.iter_mut().enumerate() {
+                    cw[l] = v[ch];
+                }
+            });
         }
-    });
+        let m = mask(live);
+        for (acc, cw) in local.iter_mut().zip(cw) {
+            *acc = F8::select(m, *acc + F8(cw.into()), *acc);
+        }
+        any |= live;
+    }
+    // A crossing that adds nothing adds exactly +0, which leaves a sum
+    // that starts at +0 unchanged: only the lanes with a contribution are
+    // added.
+    if any != 0 {
+        let local = local.map(lanes);
+        for_lanes(any, |l| out[l] += at(&local, l));
+    }
 }
 
-/// Per lane in `live`, the MIS weight `mis::weighted` gives the moved path
-/// `mv[l]`, or NaN where that lane takes `mis::weighted` itself: every lane
-/// where the set is not one [`weights`] covers (the average, a member that
-/// applies and is not a sphere, cone, disk, cylinder or plane over segments
-/// 1 and 2, more than [`SPIN_MIS_MAX`] members), and lanes whose proxies
-/// underflow (the log-space branch).
+/// Per lane in `live`, the MIS weight `mis::weighted` gives the crossing
+/// `x` of the camera rays `d`, or NaN where that lane takes `mis::weighted`
+/// itself: every lane where the set is not one [`weights`] covers (the
+/// average, a member that applies and is not a sphere, cone, disk, cylinder
+/// or plane over segments 1 and 2, more than [`SPIN_MIS_MAX`] members), and
+/// lanes whose proxies underflow (the log-space branch). Other lanes are
+/// unspecified.
 fn weights<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
-    key: PathKey,
-    mv: &[Moved; 8],
-    segs: &[Option<Segment>; 8],
+    key: mis::PathKey,
+    x: &Crossing<F8>,
+    d: V3<F8>,
     live: u32,
-) -> [f32; 8] {
+) -> F8 {
     let set = ctx.set;
     if set.members.len() == 1 {
-        return [1.0; 8];
+        return F8::splat(1.0);
     }
-    let scalar = [f32::NAN; 8];
+    let scalar = F8::splat(f32::NAN);
     if set.combine != Combine::Mis {
         return scalar;
     }
@@ -117,43 +176,28 @@ fn weights<G: SceneGeometry + ?Sized>(
         count += 1;
     }
     if count <= 1 {
-        return [1.0; 8];
+        return F8::splat(1.0);
     }
     let members = &members[..count];
     // The stored path as `mis::weighted` reads it; segment 2's direction
     // never moves here.
     let base = PathView::new(ctx.vertices, key.vertex as usize, n, 2, Vec3::ZERO, Vec3::ZERO);
     let medium = ctx.medium;
-    let mut w1 = [[0.0f32; 8]; 3];
-    let mut d = [[0.0f32; 8]; 3];
-    let mut t = [[0.0f32; 8]; 2];
-    for_lanes(live, |l| {
-        let m = &mv[l];
-        let dl = segs[l].as_ref().map_or(Vec3::ZERO, |s| s.ray.d);
-        for c in 0..3 {
-            w1[c][l] = m.w1[c];
-            d[c][l] = dl[c];
-        }
-        t[0][l] = m.t1;
-        t[1][l] = m.t2.unwrap_or(base.lens[2]);
-    });
+    let (w1, t1) = (x.w1, x.t1);
+    let t2 = x.t2.unwrap_or(F8::splat(base.lens[2]));
     // The free-flight densities of segments 1 and 2: once where every lane
     // has the same length (an unmoved segment), else per lane.
-    let pdf = map2(t, |tk| {
-        let first = tk[live.trailing_zeros() as usize];
+    let pdf = map2([t1, t2], |tk| {
+        let tl = lanes(tk);
+        let first = tl[live.trailing_zeros() as usize];
         let mut same = true;
-        for_lanes(live, |l| same &= tk[l].to_bits() == first.to_bits());
-        let mut p = [0.0f32; 8];
+        for_lanes(live, |l| same &= tl[l].to_bits() == first.to_bits());
         if same {
-            p = [medium.distance_pdf(first); 8];
+            F8::splat(medium.distance_pdf(first))
         } else {
-            for_lanes(live, |l| p[l] = medium.distance_pdf(tk[l]));
+            medium.distance_pdf_lanes(tk)
         }
-        F8(p.into())
     });
-    let v = |a: [[f32; 8]; 3]| -> V3<F8> { a.map(|c| F8(c.into())) };
-    let (w1, d) = (v(w1), v(d));
-    let t1 = F8(t[0].into());
     let w2 = splat3::<F8>(base.dirs[2]);
     let dirs = [w1, w2];
     let azimuth = F8::splat(1.0 / (2.0 * PI));
@@ -193,12 +237,6 @@ fn weights<G: SceneGeometry + ?Sized>(
             own_p = p;
         }
     }
-    let (own_p, sum) = (lanes(own_p), lanes(sum));
-    let mut out = scalar;
-    for_lanes(live, |l| {
-        if own_p[l] > 0.0 && own_p[l].is_finite() && sum[l].is_finite() {
-            out[l] = own_p[l] / sum[l];
-        }
-    });
-    out
+    let ok = own_p.gt(F8::splat(0.0)) & is_finite(own_p) & is_finite(sum);
+    F8::select(ok, own_p / sum, scalar)
 }

@@ -67,26 +67,50 @@ pub trait PacketSurface: Surface<Hits: Default> {
             out[lane] += local;
         });
     }
+
+    /// [`PacketSurface::hits8`], then [`PacketSurface::shade8`]: what the
+    /// packet traversal runs per primitive. Spheres, cones, disks and
+    /// cylinders keep their roots in lanes through it ([`crate::spin8`]).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn eval8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        pkt: &RayPacket8,
+        segs: &[Option<Segment>; 8],
+        lanes: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        let hits = self.hits8(pkt, segs, lanes);
+        self.shade8(ctx, segs, hits, lanes, out, rays);
+    }
 }
 
-/// [`PacketSurface::shade8`] of the kinds whose MIS weights
-/// [`crate::spin8`] forms in lanes (spheres, cones, disks, cylinders: a
-/// `prepare` giving a `mis::Moved`, two crossings per lane).
-macro_rules! spin_shade8 {
-    () => {
-        #[inline]
-        fn shade8<G: SceneGeometry + ?Sized>(
-            &self,
-            ctx: &EvalContext<'_, G>,
-            segs: &[Option<Segment>; 8],
-            hits: [[Option<f32>; 2]; 8],
-            lanes: u32,
-            out: &mut [Rgb; 8],
-            rays: &mut u64,
-        ) {
-            crate::spin8::shade_spin(ctx, self.key, segs, &hits, lanes, out, rays, |seg, s, rays| {
-                self.prepare(ctx, seg, s, rays)
-            });
+/// The [`PacketSurface`] of the kinds [`crate::spin8`] shades in lanes
+/// (spheres, cones, disks, cylinders: two roots per lane from `$roots`).
+macro_rules! spin_packet {
+    ($prim:ty, |$p:ident, $pkt:ident| $roots:expr) => {
+        impl PacketSurface for $prim {
+            #[inline]
+            fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
+                let ($p, $pkt) = (self, pkt);
+                roots8($roots, lanes)
+            }
+
+            #[inline]
+            fn eval8<G: SceneGeometry + ?Sized>(
+                &self,
+                ctx: &EvalContext<'_, G>,
+                pkt: &RayPacket8,
+                segs: &[Option<Segment>; 8],
+                lanes: u32,
+                out: &mut [Rgb; 8],
+                rays: &mut u64,
+            ) {
+                let ($p, $pkt) = (self, pkt);
+                crate::spin8::shade_spin(self, ctx, pkt, segs, $roots, lanes, out, rays);
+            }
         }
     };
 }
@@ -114,81 +138,70 @@ fn roots8(r: [F8; 2], lanes_mask: u32) -> [[Option<f32>; 2]; 8] {
 
 /// The sphere kernel of psurf-core over 8 lanes.
 #[inline(always)]
-fn sphere8(center: psurf_core::Vec3, radius: f32, pkt: &RayPacket8, lanes_mask: u32) -> [[Option<f32>; 2]; 8] {
-    let r = sphere::intersect_lanes(
+fn sphere8(center: psurf_core::Vec3, radius: f32, pkt: &RayPacket8) -> [F8; 2] {
+    sphere::intersect_lanes(
         splat3::<F8>(center),
         F8::splat(radius),
         v8(pkt.o),
         v8(pkt.d),
         F8(pkt.t_min),
         F8(pkt.t_max),
-    );
-    roots8(r, lanes_mask)
+    )
 }
 
-impl PacketSurface for SpherePrim {
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
-        sphere8(self.center, self.radius, pkt, lanes)
-    }
-
-    spin_shade8!();
-}
+spin_packet!(SpherePrim, |p, pkt| sphere8(p.center, p.radius, pkt));
 
 impl PacketSurface for LightSpherePrim {
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
-        sphere8(self.center, self.radius, pkt, lanes)
+        roots8(sphere8(self.center, self.radius, pkt), lanes)
     }
 }
 
 impl PacketSurface for UvSurfacePrim {
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
-        sphere8(self.center(), self.radius, pkt, lanes)
+        roots8(sphere8(self.center(), self.radius, pkt), lanes)
     }
 }
 
-impl PacketSurface for DiskPrim {
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<f32>; 2]; 8] {
-        let s = disk::intersect_lanes(
-            splat3::<F8>(self.center),
-            splat3(self.normal),
-            splat3(self.e_phi),
-            F8::splat(self.radius),
-            v8(pkt.o),
-            v8(pkt.d),
-            F8(pkt.t_min),
-            F8(pkt.t_max),
-        );
-        roots8([s, F8::splat(f32::NAN)], lanes_mask)
-    }
-
-    spin_shade8!();
+/// The disk kernel of psurf-core over 8 lanes (one root).
+#[inline(always)]
+fn disk8(p: &DiskPrim, pkt: &RayPacket8) -> [F8; 2] {
+    let s = disk::intersect_lanes(
+        splat3::<F8>(p.center),
+        splat3(p.normal),
+        splat3(p.e_phi),
+        F8::splat(p.radius),
+        v8(pkt.o),
+        v8(pkt.d),
+        F8(pkt.t_min),
+        F8(pkt.t_max),
+    );
+    [s, F8::splat(f32::NAN)]
 }
 
-impl PacketSurface for CylinderPrim {
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<f32>; 2]; 8] {
-        let h0 = self.len1 * self.mu;
-        let (h_min, h_max) = (self.t2_min + h0, self.t2_max + h0);
-        let r = cylinder::intersect_lanes(
-            splat3::<F8>(self.base),
-            splat3(self.axis),
-            F8::splat(self.radius),
-            F8::splat(h_min),
-            F8::splat(h_max),
-            v8(pkt.o),
-            v8(pkt.d),
-            F8(pkt.t_min),
-            F8(pkt.t_max),
-        );
-        roots8(r, lanes_mask)
-    }
+spin_packet!(DiskPrim, |p, pkt| disk8(p, pkt));
 
-    spin_shade8!();
+/// The cylinder kernel of psurf-core over 8 lanes.
+#[inline(always)]
+fn cylinder8(p: &CylinderPrim, pkt: &RayPacket8) -> [F8; 2] {
+    let h0 = p.len1 * p.mu;
+    let (h_min, h_max) = (p.t2_min + h0, p.t2_max + h0);
+    cylinder::intersect_lanes(
+        splat3::<F8>(p.base),
+        splat3(p.axis),
+        F8::splat(p.radius),
+        F8::splat(h_min),
+        F8::splat(h_max),
+        v8(pkt.o),
+        v8(pkt.d),
+        F8(pkt.t_min),
+        F8(pkt.t_max),
+    )
 }
+
+spin_packet!(CylinderPrim, |p, pkt| cylinder8(p, pkt));
 
 impl PacketSurface for LightPlanePrim {
     #[inline]
@@ -202,8 +215,8 @@ impl PacketSurface for LightPlanePrim {
 
 /// The cone kernel of psurf-core over 8 lanes.
 #[inline(always)]
-fn cone8(apex: Vec3, axis: Vec3, mu: f32, len: f32, pkt: &RayPacket8, lanes_mask: u32) -> [[Option<f32>; 2]; 8] {
-    let r = cone::intersect_lanes(
+fn cone8(apex: Vec3, axis: Vec3, mu: f32, len: f32, pkt: &RayPacket8) -> [F8; 2] {
+    cone::intersect_lanes(
         splat3::<F8>(apex),
         splat3(axis),
         F8::splat(mu),
@@ -212,23 +225,15 @@ fn cone8(apex: Vec3, axis: Vec3, mu: f32, len: f32, pkt: &RayPacket8, lanes_mask
         v8(pkt.d),
         F8(pkt.t_min),
         F8(pkt.t_max),
-    );
-    roots8(r, lanes_mask)
+    )
 }
 
-impl PacketSurface for ConePrim {
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
-        cone8(self.apex, self.axis, self.mu, self.len, pkt, lanes)
-    }
-
-    spin_shade8!();
-}
+spin_packet!(ConePrim, |p, pkt| cone8(p.apex, p.axis, p.mu, p.len, pkt));
 
 impl PacketSurface for LightConePrim {
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
-        cone8(self.apex, self.axis, self.mu, self.len, pkt, lanes)
+        roots8(cone8(self.apex, self.axis, self.mu, self.len, pkt), lanes)
     }
 }
 impl PacketSurface for HyperboloidPrim {

@@ -565,6 +565,62 @@ fn occluders_match_scalar_occlusion() {
                 "{count} occluders: too few blocked packet lanes ({blocked})"
             );
         }
+        // Packets of shadow rays with a direction per lane (random,
+        // axis-parallel, and rays that end at one shared point, as the
+        // re-connections to a cone's apex do), lane 2 left out of the mask.
+        let mut blocked = 0;
+        for r in 0..300 {
+            let end = v();
+            let mut o = [[0.0f32; 8]; 3];
+            let mut d = [[0.0f32; 8]; 3];
+            let mut len = [0.0f32; 8];
+            let mut rays = [Ray::new(Vec3::ZERO, Vec3::X); 8];
+            for l in 0..8 {
+                let (ol, dl, ll) = match (r + l) % 4 {
+                    0 => (
+                        v(),
+                        [Vec3::X, Vec3::NEG_Y, Vec3::Z][l % 3],
+                        0.1 + 3.0 * (l % 7) as f32 / 7.0,
+                    ),
+                    1 => (
+                        v(),
+                        (v() + Vec3::new(0.0, 1e-3, 0.0)).normalize(),
+                        0.1 + 3.0 * (l % 5) as f32 / 5.0,
+                    ),
+                    _ => {
+                        let ol = v();
+                        let x = end - ol;
+                        (ol, x.normalize(), x.length())
+                    }
+                };
+                for c in 0..3 {
+                    o[c][l] = ol[c];
+                    d[c][l] = dl[c];
+                }
+                len[l] = ll;
+                rays[l] = Ray::new(ol, dl);
+            }
+            let mask = 0xff & !(1 << 2);
+            let got = occ.occluded_lanes(&o, &d, &len, mask);
+            for l in 0..8 {
+                let want = mask >> l & 1 == 1 && prims[..].occluded(&rays[l], len[l]);
+                assert_eq!(
+                    got >> l & 1 == 1,
+                    want,
+                    "seed {seed}, {count} occluders, per-lane packet {r}, lane {l}"
+                );
+                if mask >> l & 1 == 1 {
+                    assert_eq!(got >> l & 1 == 1, occ.occluded(&rays[l], len[l]));
+                }
+                blocked += want as u32;
+            }
+        }
+        if count >= 5 {
+            assert!(
+                blocked > 20,
+                "{count} occluders: too few blocked per-lane packet lanes ({blocked})"
+            );
+        }
     }
 }
 

@@ -12,11 +12,12 @@
 //! (ρ(μ_1)/p(μ_1) = 1/(2π) under phase sampling), one shadow ray x_1 → y_0*.
 
 use super::Build;
-use super::mis::{self, PathKey};
+use super::mis::{self, PathKey, Spin};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, dot, length, map2, nan, scale, splat3, sub};
+use crate::lanes::{Lane, V3, add, dot, length, map2, nan, neg, scale, splat3, sub};
 use crate::math::{PI, quadratic_roots_lanes, safe_sqrt};
+use crate::medium::Medium;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -228,40 +229,39 @@ impl Surface for ConePrim {
     }
 }
 
-impl ConePrim {
-    /// The crossing at camera-ray distance `s` before its MIS weight: the
-    /// moved last segment (ω_1*, t_1*) and the contribution, or `None` where
-    /// it adds nothing (grazing, or the re-connection is occluded).
-    /// [`Surface::shade`] is this and `mis::weighted`.
-    #[inline]
-    pub fn prepare<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        s: f32,
-        rays: &mut u64,
-    ) -> Option<mis::Moved> {
-        let d = seg.ray.d;
-        let y0 = seg.ray.at(s);
-        let x = y0 - self.apex;
-        let t1 = x.length();
-        let w1 = x / t1;
-        let jac = scaled_normal(self.axis, self.mu, w1, t1).dot(d).abs();
-        if !(jac > CONE_MIN_SIN * t1 && ctx.visible(y0, -w1, t1, rays)) {
-            return None;
-        }
-        let medium = ctx.medium;
-        let c = self.weight
-            * (medium.phase.eval(w1, -d) / jac)
-            * ctx.camera_transmittance(seg, s)
-            * medium.survival_weight(t1);
-        Some(mis::Moved {
-            c,
+impl mis::Spin for ConePrim {
+    fn path_key(&self) -> PathKey {
+        self.key
+    }
+
+    /// x_0 on the cone: ω_1* towards x_0 from the apex, t_1* = |x_0 - x_1|.
+    #[inline(always)]
+    fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
+        let y0 = add(o, scale(d, s));
+        let x = sub(y0, splat3(self.apex));
+        let t1 = length(x);
+        let w1 = [x[0] / t1, x[1] / t1, x[2] / t1];
+        let (axis, mu) = (splat3(self.axis), L::splat(self.mu));
+        // `scaled_normal` in lanes.
+        let jac = dot(scale(sub(axis, scale(w1, mu)), t1), d).abs();
+        mis::Crossing {
             y0,
             w1,
             t1,
             t2: None,
-        })
+            jac,
+            ok: jac.gt(L::splat(CONE_MIN_SIN) * t1),
+        }
+    }
+
+    #[inline(always)]
+    fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
+        mis::channel_product(
+            self.weight,
+            medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
+            mis::camera_transmittance_lanes(medium, cam),
+            medium.survival_weight_lanes(x.t1),
+        )
     }
 }
 

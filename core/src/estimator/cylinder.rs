@@ -14,11 +14,12 @@
 //! x_1* → y_0* (x_2 → x_1* is visible by the bound on t_2).
 
 use super::Build;
-use super::mis::{self, PathKey};
+use super::mis::{self, PathKey, Spin};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, map2, scale, splat3, sub};
+use crate::lanes::{Lane, V3, add, cross, dot, length, map2, neg, scale, splat3, sub};
 use crate::math::{PI, safe_sqrt};
+use crate::medium::Medium;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -167,41 +168,45 @@ impl Surface for CylinderPrim {
     }
 }
 
-impl CylinderPrim {
-    /// The crossing at camera-ray distance `s` before its MIS weight: the
-    /// moved segments (ω_1*, t̂_1) and t_2*, and the contribution, or `None`
-    /// where it adds nothing (grazing, or the re-connection is occluded).
-    /// [`Surface::shade`] is this and `mis::weighted`.
-    #[inline]
-    pub fn prepare<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        s: f32,
-        rays: &mut u64,
-    ) -> Option<mis::Moved> {
-        let d = seg.ray.d;
-        let y0 = seg.ray.at(s);
-        let t2 = ((y0 - self.base).dot(self.axis) - self.len1 * self.mu).clamp(self.t2_min, self.t2_max);
-        let x1 = self.base + self.axis * t2;
-        let w1 = (y0 - x1).normalize();
-        let jac = scaled_normal(self.axis, self.mu, w1, self.len1).dot(d).abs();
-        if !(jac > CYLINDER_MIN_SIN * self.len1 && ctx.visible(y0, -w1, self.len1, rays)) {
-            return None;
-        }
-        let medium = ctx.medium;
-        let t2 = t2 - self.t2_min;
-        let c = self.weight
-            * (medium.phase.eval(w1, -d) / jac)
-            * ctx.camera_transmittance(seg, s)
-            * medium.survival_weight(t2);
-        Some(mis::Moved {
-            c,
+impl mis::Spin for CylinderPrim {
+    fn path_key(&self) -> PathKey {
+        self.key
+    }
+
+    /// x_0 on the cylinder: t_2* along the axis to the circle through x_0,
+    /// x_1 = x_2 + t_2* ω_2, ω_1* towards x_0; t_1 does not move.
+    #[inline(always)]
+    fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
+        let y0 = add(o, scale(d, s));
+        let (base, axis) = (splat3(self.base), splat3(self.axis));
+        let (mu, len1) = (L::splat(self.mu), L::splat(self.len1));
+        // f32::clamp (a NaN stays NaN).
+        let t2 = dot(sub(y0, base), axis) - len1 * mu;
+        let t2 = L::select(t2.lt(L::splat(self.t2_min)), L::splat(self.t2_min), t2);
+        let t2 = L::select(t2.gt(L::splat(self.t2_max)), L::splat(self.t2_max), t2);
+        let v = sub(y0, add(base, scale(axis, t2)));
+        let w1 = scale(v, L::splat(1.0) / length(v));
+        // `scaled_normal` in lanes.
+        let jac = dot(scale(sub(w1, scale(axis, mu)), len1), d).abs();
+        mis::Crossing {
             y0,
             w1,
-            t1: self.len1,
-            t2: Some(t2),
-        })
+            t1: len1,
+            t2: Some(t2 - L::splat(self.t2_min)),
+            jac,
+            ok: jac.gt(L::splat(CYLINDER_MIN_SIN * self.len1)),
+        }
+    }
+
+    #[inline(always)]
+    fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
+        let t2 = x.t2.expect("cylinders move t_2");
+        mis::channel_product(
+            self.weight,
+            medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
+            mis::camera_transmittance_lanes(medium, cam),
+            medium.survival_weight_lanes(t2),
+        )
     }
 }
 

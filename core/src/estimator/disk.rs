@@ -14,11 +14,12 @@
 //! variance.
 
 use super::Build;
-use super::mis::{self, PathKey};
+use super::mis::{self, PathKey, Spin};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, dot, scale, splat3, sub};
+use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, neg, scale, splat3, sub};
 use crate::math::PI;
+use crate::medium::Medium;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -119,41 +120,42 @@ impl Surface for DiskPrim {
     }
 }
 
-impl DiskPrim {
-    /// The crossing at camera-ray distance `s` before its MIS weight: the
-    /// moved last segment (ω_1*, t_1*) and the contribution, or `None` where
-    /// it adds nothing (grazing, on the axis, or the re-connection is
-    /// occluded). [`Surface::shade`] is this and `mis::weighted`.
-    #[inline]
-    pub fn prepare<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        s: f32,
-        rays: &mut u64,
-    ) -> Option<mis::Moved> {
-        let d = seg.ray.d;
-        let y0 = seg.ray.at(s);
-        let x = y0 - self.center;
-        let t1 = x.length();
-        let w1 = x / t1;
-        // Infinite (then NaN) on the axis, where the meridian has no polar cosine.
-        let jac = scaled_normal(self.axis, w1, t1).dot(d).abs();
-        if !(self.normal.dot(d).abs() > DISK_MIN_COS && jac.is_finite() && ctx.visible(y0, -w1, t1, rays)) {
-            return None;
-        }
-        let medium = ctx.medium;
-        let c = self.weight
-            * (medium.phase.eval(self.axis, w1) * medium.phase.eval(w1, -d) / jac)
-            * ctx.camera_transmittance(seg, s)
-            * medium.survival_weight(t1);
-        Some(mis::Moved {
-            c,
+impl mis::Spin for DiskPrim {
+    fn path_key(&self) -> PathKey {
+        self.key
+    }
+
+    /// x_0 on the half-disk: ω_1* towards x_0 from the centre, t_1* = |x_0 - x_1|.
+    #[inline(always)]
+    fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
+        let y0 = add(o, scale(d, s));
+        let x = sub(y0, splat3(self.center));
+        let t1 = length(x);
+        let w1 = [x[0] / t1, x[1] / t1, x[2] / t1];
+        // `scaled_normal` in lanes: infinite (then NaN) on the axis, where
+        // the meridian has no polar cosine.
+        let c = cross(splat3(self.axis), w1);
+        let jac = dot(scale(c, t1 / dot(c, c)), d).abs();
+        let facing = dot(splat3(self.normal), d).abs().gt(L::splat(DISK_MIN_COS));
+        mis::Crossing {
             y0,
             w1,
             t1,
             t2: None,
-        })
+            jac,
+            ok: facing & is_finite(jac),
+        }
+    }
+
+    #[inline(always)]
+    fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
+        let phase = &medium.phase;
+        mis::channel_product(
+            self.weight,
+            phase.eval_lanes(splat3(self.axis), x.w1) * phase.eval_lanes(x.w1, neg(d)) / x.jac,
+            mis::camera_transmittance_lanes(medium, cam),
+            medium.survival_weight_lanes(x.t1),
+        )
     }
 }
 

@@ -17,6 +17,7 @@
 //! give weights that sum to one.
 
 use super::{Combine, EstimatorSet, EvalContext, Kind};
+use crate::lanes::{self, Lane, V3, neg, splat3, vec3};
 use crate::math::{PI, ln};
 use crate::medium::Medium;
 use crate::photon::PhotonVertex;
@@ -384,6 +385,82 @@ impl Moved {
             z.lens[2] = t2;
         }
     }
+}
+
+/// A crossing of a sphere, cone, disk or cylinder in lanes of `L`, before
+/// its shadow ray: where the moved merge vertex lies, what moved, and the
+/// crossing's Jacobian.
+#[derive(Clone, Copy, Debug)]
+pub struct Crossing<L: Lane> {
+    /// The merge vertex x_0 = o + s d.
+    pub y0: V3<L>,
+    /// The moved ω_1 (unit, from x_1 towards x_0).
+    pub w1: V3<L>,
+    /// The moved t_1: x_1 = x_0 - t_1 ω_1, the shadow ray's length.
+    pub t1: L,
+    /// The moved t_2, for the kinds that move it (cylinders).
+    pub t2: Option<L>,
+    /// |scaled normal · d|.
+    pub jac: L,
+    /// The lanes whose crossing adds something, before the shadow ray (not
+    /// grazing).
+    pub ok: L::Mask,
+}
+
+/// The shading of the spinning kinds whose proxies read two segments
+/// (spheres, cones, disks, cylinders), written once over [`Lane`]: the
+/// scalar `Surface::shade` is [`Spin::prepare`] and [`weighted_moved`];
+/// the packet shading of `psurf-simd` runs the same two steps in 8 lanes.
+pub trait Spin {
+    /// The photon path the primitive came from.
+    fn path_key(&self) -> PathKey;
+    /// The crossing at distance `s` along the camera ray `o + s d`.
+    fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> Crossing<L>;
+    /// The contribution before MIS of the crossing `x` of the camera ray of
+    /// direction `d`, whose camera segment in the medium has length `cam`
+    /// before it (negative or NaN: none).
+    fn contribution<L: Lane>(&self, medium: &Medium, x: &Crossing<L>, d: V3<L>, cam: L) -> V3<L>;
+
+    /// The crossing at camera-ray distance `s` before its MIS weight: the
+    /// moved segments and the contribution, or `None` where it adds nothing
+    /// (grazing, or the re-connection to x_1 is occluded).
+    #[inline]
+    fn prepare<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &super::Segment,
+        s: f32,
+        rays: &mut u64,
+    ) -> Option<Moved> {
+        let d = splat3(seg.ray.d);
+        let x = self.crossing::<f32>(splat3(seg.ray.o), d, s);
+        let (y0, w1) = (vec3(x.y0), vec3(x.w1));
+        if !(x.ok && ctx.visible(y0, vec3(neg(x.w1)), x.t1, rays)) {
+            return None;
+        }
+        Some(Moved {
+            c: vec3(self.contribution(ctx.medium, &x, d, s - seg.s_enter)),
+            y0,
+            w1,
+            t1: x.t1,
+            t2: x.t2,
+        })
+    }
+}
+
+/// The camera transmittance over the medium length `cam` (negative or NaN:
+/// none) in lanes: [`EvalContext::camera_transmittance`]'s formula.
+#[inline(always)]
+pub fn camera_transmittance_lanes<L: Lane>(medium: &Medium, cam: L) -> V3<L> {
+    medium.transmittance_along_lanes(lanes::max(cam, L::splat(0.0)))
+}
+
+/// The product `k a b c` per channel, in the order `((k a) b) c` of glam's
+/// `Rgb * f32 * Rgb * Rgb`.
+#[inline(always)]
+pub fn channel_product<L: Lane>(k: Rgb, a: L, b: V3<L>, c: V3<L>) -> V3<L> {
+    let ch = |i: usize| L::splat(k[i]) * a * b[i] * c[i];
+    [ch(0), ch(1), ch(2)]
 }
 
 /// The MIS-weighted contribution of a crossing whose `prepare` gave `m`

@@ -1065,7 +1065,7 @@ impl<G: SceneGeometry + ?Sized> EvalContext<'_, G> {
     /// Camera-segment transmittance from the medium entry to `s`.
     #[inline]
     pub fn camera_transmittance(&self, seg: &Segment, s: f32) -> Rgb {
-        self.medium.transmittance_along((s - seg.s_enter).max(0.0))
+        crate::lanes::vec3(mis::camera_transmittance_lanes(self.medium, s - seg.s_enter))
     }
 
     /// Whether the open segment from `p` along unit `dir` of length `len` is unoccluded.

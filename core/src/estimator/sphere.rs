@@ -12,10 +12,11 @@
 //! media give high variance (MIS partners: cones, cylinders).
 
 use super::Build;
-use super::mis::{self, PathKey};
+use super::mis::{self, PathKey, Spin};
 use super::{EvalContext, Segment, Surface, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, dot, map2, scale, splat3, sub};
+use crate::lanes::{Lane, V3, add, dot, length, map2, neg, scale, splat3, sub};
+use crate::medium::Medium;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -111,35 +112,40 @@ impl Surface for SpherePrim {
     }
 }
 
-impl SpherePrim {
-    /// The crossing at camera-ray distance `s` before its MIS weight: the
-    /// moved last segment (ω_1*, radius) and the contribution, or `None`
-    /// where it adds nothing (grazing, or the re-connection is occluded).
-    /// [`Surface::shade`] is this and `mis::weighted`.
-    #[inline]
-    pub fn prepare<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        s: f32,
-        rays: &mut u64,
-    ) -> Option<mis::Moved> {
-        let d = seg.ray.d;
-        let y0 = seg.ray.at(s);
-        let w1 = (y0 - self.center).normalize();
-        let jac = scaled_normal(self.radius, w1).dot(d).abs();
-        if !(jac > SPHERE_MIN_COS * self.radius * self.radius && ctx.visible(y0, -w1, self.radius, rays)) {
-            return None;
-        }
-        let phase = &ctx.medium.phase;
-        let c = self.weight * (phase.eval(self.w2, w1) * phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, s);
-        Some(mis::Moved {
-            c,
+impl mis::Spin for SpherePrim {
+    fn path_key(&self) -> PathKey {
+        self.key
+    }
+
+    /// x_0 on the sphere: ω_1* towards x_0 from the centre; t_1 does not move.
+    #[inline(always)]
+    fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
+        let y0 = add(o, scale(d, s));
+        let v = sub(y0, splat3(self.center));
+        let w1 = scale(v, L::splat(1.0) / length(v));
+        let r2 = L::splat(self.radius * self.radius);
+        // `scaled_normal` in lanes.
+        let jac = dot(scale(w1, r2), d).abs();
+        mis::Crossing {
             y0,
             w1,
-            t1: self.radius,
+            t1: L::splat(self.radius),
             t2: None,
-        })
+            jac,
+            ok: jac.gt(L::splat(SPHERE_MIN_COS * self.radius * self.radius)),
+        }
+    }
+
+    #[inline(always)]
+    fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
+        let phase = &medium.phase;
+        let one = L::splat(1.0);
+        mis::channel_product(
+            self.weight,
+            phase.eval_lanes(splat3(self.w2), x.w1) * phase.eval_lanes(x.w1, neg(d)) / x.jac,
+            mis::camera_transmittance_lanes(medium, cam),
+            [one, one, one],
+        )
     }
 }
 
