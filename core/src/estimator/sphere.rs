@@ -69,14 +69,15 @@ pub fn intersect_lanes<L: Lane>(center: V3<L>, radius: L, o: V3<L>, d: V3<L>, s_
     let f = sub(v, scale(d, b));
     let fl = dot(f, f).sqrt();
     let disc = (radius - fl) * (radius + fl);
-    let ok = disc.ge(L::splat(0.0));
-    let root = disc.safe_sqrt();
+    // NaN where the ray misses (disc < 0), which makes both roots NaN and
+    // fails the interval test below: no separate miss mask.
+    let root = disc.sqrt();
     // c0 = |v|² - R² = |f|² - R² + b² = b² - disc; the far root is -b ± root,
     // the near one c0 / q.
     let q = -(b + root.copysign(b));
     let c0 = (fl - radius) * (fl + radius) + b * b;
     map2([q, c0 / q], |s| {
-        L::select(ok & s.gt(s_min) & s.lt(s_max), s, L::splat(f32::NAN))
+        L::select(s.gt(s_min) & s.lt(s_max), s, L::splat(f32::NAN))
     })
 }
 
