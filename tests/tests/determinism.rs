@@ -72,3 +72,49 @@ fn packets_and_single_rays_give_the_same_image() {
         assert_eq!(a, b, "{est}: packet and scalar images differ");
     }
 }
+
+/// The same in a chromatic medium with an HG phase function (the
+/// per-channel survival and free-flight densities in lanes), and with more
+/// surfaces in the medium than the brute-force occluders take (shadow-ray
+/// packets through the BVH).
+#[test]
+fn packets_and_single_rays_agree_in_chromatic_fog_and_many_occluders() {
+    use psurf::render::Method;
+    use psurf_core::estimator::{Combine, EstimatorSet};
+    let base = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
+    let chromatic = base
+        .replace("\"sigma_s\": 0.4", "\"sigma_s\": [0.25, 0.4, 0.7]")
+        .replace("\"type\": \"isotropic\"", "\"type\": \"hg\", \"g\": 0.3");
+    assert_ne!(chromatic, base, "the medium was not replaced");
+    // 40 small floating quads: more than `occluders::BRUTE_FORCE_MAX` flat shapes.
+    let quads: Vec<String> = (0..40)
+        .map(|k| {
+            let (x, y, z) = (-0.8 + 0.04 * k as f32, 0.3 + 0.035 * k as f32, -0.5 + 0.02 * (k % 7) as f32);
+            format!(
+                r#"{{"type": "quad", "corner": [{x}, {y}, {z}], "edge_u": [0.08, 0, 0], "edge_v": [0, 0.02, 0.08], "albedo": [0.5, 0.5, 0.5]}}"#
+            )
+        })
+        .collect();
+    let many = chromatic.replacen("\"surfaces\": [", &format!("\"surfaces\": [{},", quads.join(",")), 1);
+    assert_ne!(many, chromatic, "the quads were not added");
+    for (name, text) in [("chromatic", &chromatic), ("many occluders", &many)] {
+        let scene = load_str("fog-room", text, Path::new(".")).unwrap();
+        for est in ["cones+cylinders+planes", "spheres+disks+cylinders", "3-planes"] {
+            let img = |simd| {
+                let s = RenderSettings {
+                    method: Method::Photons {
+                        set: EstimatorSet::parse(est, Combine::Mis, 0.05).unwrap(),
+                        photons: 300,
+                        only: false,
+                    },
+                    simd,
+                    ..RenderSettings::pt(PtConfig::new(PathClass::Medium, 6), 2, 4)
+                };
+                render(&scene, &s).unwrap().0
+            };
+            let (a, b) = (img(true), img(false));
+            assert!(a.mean() > 0.0);
+            assert_eq!(a, b, "{name}, {est}: packet and scalar images differ");
+        }
+    }
+}
