@@ -363,6 +363,8 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
         })
         .collect();
     let zones: Vec<toroid::Meridian> = zones.iter().map(toroid::Toroid::meridian).collect();
+    let zone_kernels: Vec<toroid::Zone> = zones.iter().filter_map(|m| m.zone().copied()).collect();
+    assert_eq!(zone_kernels.len(), M);
     let mut g = c.benchmark_group(format!("surface_intersect_scalar{suffix}"));
     g.throughput(Throughput::Elements((M * rays.len()) as u64));
     // Monomorphized per kernel (no indirect call per test).
@@ -431,8 +433,8 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     g.bench_function("toroid_zone", |b| {
         b.iter(|| {
             count_all(&rays, M, |i, r| {
-                let h = toroid::intersect(&zones[i], r.o, r.d, 0.0, 4.0);
-                h.iter().flatten().count() as u32
+                let h = toroid::zone_lanes(&zone_kernels[i], splat3(r.o), splat3(r.d), 0.0, 4.0);
+                h.iter().filter(|[s, _, _]| !s.is_nan()).count() as u32
             })
         })
     });
@@ -591,6 +593,17 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                 }
             }
             hits
+        })
+    });
+    // Zones (adjacent spins): the zone kernel in lanes.
+    g.bench_function("toroid_zone", |b| {
+        b.iter(|| {
+            count_all8(&packets, M, |i, p| {
+                let h = toroid::zone_lanes(&zone_kernels[i], v8(p.o), v8(p.d), F8(p.t_min), F8(p.t_max));
+                h.iter()
+                    .map(|[s, _, _]| 8 - s.0.is_nan().to_bitmask().count_ones())
+                    .sum::<u32>()
+            })
         })
     });
     g.bench_function("beam", |b| {

@@ -4,8 +4,9 @@
 //! uv-surfaces and moved triangles, cones (at medium vertices and lights),
 //! disks, cylinders, hyperboloids, beams and points run psurf-core's own
 //! kernels over [`F8`] lanes (one formula, two widths); the quad-light planes
-//! run the plane packet kernel; toroids share an 8-lane culling test and
-//! solve their f64 quartic per remaining lane.
+//! run the plane packet kernel; the zones of adjacent-spin toroids run the
+//! zone kernel in lanes, and the quartic toroids share an 8-lane culling
+//! test and solve their f64 quartic per remaining lane.
 
 use crate::lanes8::{F8, lanes, v8};
 use crate::packet::RayPacket8;
@@ -23,7 +24,7 @@ use psurf_core::estimator::light_sphere::LightSpherePrim;
 use psurf_core::estimator::plane::PlaneHit;
 use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SpherePrim};
-use psurf_core::estimator::toroid::{ToroidHit, ToroidPrim};
+use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim, Zone};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{EvalContext, Segment, Surface};
 use psurf_core::lanes::{self as lv, Lane, splat3};
@@ -337,19 +338,89 @@ impl PacketSurface for ToroidPrim {
     /// Lanes that pass it run the scalar kernel.
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<ToroidHit>; 4]; 8] {
-        let (pivot, l) = self.meridian.ball();
-        let (o, d) = (v8(pkt.o), v8(pkt.d));
-        let op = lv::sub(o, splat3::<F8>(pivot));
-        let s_c = -lv::dot(op, d);
-        let q = lv::add(op, lv::scale(d, s_c));
-        let reach = F8::splat(l) + F8::splat(TOROID_CULL_MARGIN) * (s_c.abs() + lv::length(op) + F8::splat(l));
-        let near = lv::dot(q, q).le(reach * reach) & (F8(pkt.t_min) - s_c).lt(reach) & (F8(pkt.t_max) - s_c).gt(-reach);
         let mut out = [[None; 4]; 8];
-        for_lanes(lanes_mask & near.bits(), |l| {
+        if let Some(z) = self.meridian.zone() {
+            let h = zone8(z, pkt);
+            for_lanes(lanes_mask, |l| {
+                out[l] = h.map(|[s, cos, sin]| {
+                    (!s[l].is_nan()).then(|| ToroidHit {
+                        s: s[l],
+                        cos: cos[l],
+                        sin: sin[l],
+                    })
+                })
+            });
+            return out;
+        }
+        for_lanes(lanes_mask & toroid_near8(self, pkt), |l| {
             if let Some(seg) = &segs[l] {
                 out[l] = self.hits(seg);
             }
         });
         out
     }
+
+    /// Lane by lane after the 8-lane ball test, each lane's crossings
+    /// shaded as they are found (no 8 × 4 array of crossings between the
+    /// two steps: that copy cost more than the test saved).
+    #[inline]
+    fn eval8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        pkt: &RayPacket8,
+        segs: &[Option<Segment>; 8],
+        lanes: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        if let Some(z) = self.meridian.zone() {
+            // The zone's crossings in lanes; shading lane by lane.
+            let h = zone8(z, pkt);
+            for_lanes(lanes, |l| {
+                let Some(seg) = &segs[l] else { return };
+                let mut local = Rgb::ZERO;
+                for [s, cos, sin] in h {
+                    if !s[l].is_nan() {
+                        local += self.shade(
+                            ctx,
+                            seg,
+                            ToroidHit {
+                                s: s[l],
+                                cos: cos[l],
+                                sin: sin[l],
+                            },
+                            rays,
+                        );
+                    }
+                }
+                out[l] += local;
+            });
+            return;
+        }
+        for_lanes(lanes & toroid_near8(self, pkt), |l| {
+            if let Some(seg) = &segs[l] {
+                out[l] += self.eval(ctx, seg, rays);
+            }
+        });
+    }
+}
+
+/// The zone kernel of psurf-core over 8 lanes, as per-hit lane arrays.
+#[inline(always)]
+fn zone8(z: &Zone, pkt: &RayPacket8) -> [[[f32; 8]; 3]; 4] {
+    toroid::zone_lanes(z, v8(pkt.o), v8(pkt.d), F8(pkt.t_min), F8(pkt.t_max)).map(|h| h.map(lanes))
+}
+
+/// The lanes of `pkt` that reach the ball of radius L about the toroid's
+/// pivot within their intervals (with [`TOROID_CULL_MARGIN`]).
+#[inline(always)]
+fn toroid_near8(t: &ToroidPrim, pkt: &RayPacket8) -> u32 {
+    let (pivot, l) = t.meridian.ball();
+    let (o, d) = (v8(pkt.o), v8(pkt.d));
+    let op = lv::sub(o, splat3::<F8>(pivot));
+    let s_c = -lv::dot(op, d);
+    let q = lv::add(op, lv::scale(d, s_c));
+    let reach = F8::splat(l) + F8::splat(TOROID_CULL_MARGIN) * (s_c.abs() + lv::length(op) + F8::splat(l));
+    let near = lv::dot(q, q).le(reach * reach) & (F8(pkt.t_min) - s_c).lt(reach) & (F8(pkt.t_max) - s_c).gt(-reach);
+    near.bits()
 }

@@ -1,7 +1,8 @@
 //! Every photon surface's 8-ray crossing test (`PacketSurface::hits8`)
 //! against its scalar `Surface::hits`, lane by lane and bit for bit (the
-//! packet kernels run psurf-core's own formulas over 8 lanes; the toroids'
-//! packet test culls lanes before the scalar f64 quartic): random rays,
+//! packet kernels run psurf-core's own formulas over 8 lanes; the
+//! quartic toroids' packet test culls lanes before the scalar f64 quartic,
+//! the zones of adjacent spins run their kernel in lanes): random rays,
 //! rays aimed at the surface, axis-parallel and grazing rays, NaN and
 //! infinite components, empty and zero-length intervals; dead lanes and
 //! lanes outside the mask report nothing.
@@ -106,7 +107,7 @@ where
 fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
     let seed = 37;
     let mut rng = Rng::new(seed, 9);
-    let mut seen = [0usize; 13];
+    let mut seen = [0usize; 14];
     for _ in 0..60 {
         let c = point(&mut rng, 2.0);
         let r = 0.2 + 1.5 * rng.uniform();
@@ -289,6 +290,21 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
         };
         let segs_r = segments(&mut rng, center + e1 * shape.radius, aj.cross(e1));
         seen[10] += check("toroid", &toroid, &segs_r);
+        // A spherical zone (adjacent spins: the pivot on the circle's
+        // axis), which runs the zone kernel in lanes.
+        let zone_shape = Toroid {
+            pivot: center - aj * (0.2 + rng.uniform()),
+            zone: true,
+            ..shape
+        };
+        let zone = ToroidPrim {
+            shape: zone_shape,
+            meridian: zone_shape.meridian(),
+            ..toroid
+        };
+        assert!(zone.meridian.zone().is_some());
+        let segs_z = segments(&mut rng, center + e1 * shape.radius, aj.cross(e1));
+        seen[13] += check("toroid zone", &zone, &segs_z);
         // Beams and points (kernel radius r / 4): the rays aimed within it.
         let beam = BeamPrim {
             p0: c,
@@ -328,6 +344,7 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
         "toroid",
         "beam",
         "point",
+        "toroid zone",
     ]
     .iter()
     .zip(seen)

@@ -30,6 +30,7 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
+use crate::lanes::{Lane, V3, add, dot, map2, nan, scale, splat3, sub};
 use crate::math::{PI, Spin, orthonormal_basis, poly_roots_in, quadratic_roots64, safe_sqrt, sqrt64};
 use crate::photon::VertexKind;
 use crate::scene::SceneGeometry;
@@ -123,6 +124,8 @@ pub struct Meridian {
 
 #[derive(Clone, Copy, Debug)]
 enum Form {
+    /// A spherical zone (adjacent spins), intersected in f32 ([`zone_lanes`]).
+    Zone(Zone),
     /// A proper ellipse: M = [[h1, h2], [r1, r2]] (in units of L and L²).
     Ellipse {
         h1: f64,
@@ -137,7 +140,33 @@ enum Form {
     Empty,
 }
 
+/// A spherical zone (adjacent spins, [`Toroid::zone`]): the sphere about
+/// the pivot through the circle, between the heights along the axis that
+/// the circle reaches. A point of it at height h is reached from the two
+/// circle points of that height.
+#[derive(Clone, Copy, Debug)]
+pub struct Zone {
+    pivot: Vec3,
+    axis: Vec3,
+    /// The sphere's radius |C(β) - x_i| (the same for every circle point).
+    radius: f32,
+    /// The height of the circle's centre along the axis.
+    h0: f32,
+    /// The circle's height amplitude r |(e1·a, e2·a)|.
+    hn: f32,
+    /// (e1·a, e2·a) / |(e1·a, e2·a)|: the circle's highest direction.
+    m: [f32; 2],
+}
+
 impl Meridian {
+    /// The spherical zone, for adjacent spins.
+    pub fn zone(&self) -> Option<&Zone> {
+        match &self.form {
+            Form::Zone(z) => Some(z),
+            _ => None,
+        }
+    }
+
     /// The ball around the pivot that holds the surface (radius L), in f32
     /// (for conservative culling; [`intersect`] tests it exactly).
     pub fn ball(&self) -> (Vec3, f32) {
@@ -167,13 +196,29 @@ impl Toroid {
         if !(r_max > 0.0 && r_max.is_finite()) {
             return m;
         }
+        if self.zone {
+            // Once per toroid in f64 from the f32 inputs, rounded once.
+            let hn = sqrt64(h1 * h1 + h2 * h2);
+            let radius = sqrt64(cc.length_squared() + r * r);
+            if hn > 0.0 && hn.is_finite() && radius.is_finite() {
+                m.form = Form::Zone(Zone {
+                    pivot: self.pivot,
+                    axis: self.axis,
+                    radius: radius as f32,
+                    h0: cc.dot(axis) as f32,
+                    hn: hn as f32,
+                    m: [(h1 / hn) as f32, (h2 / hn) as f32],
+                });
+            }
+            return m;
+        }
         let (il, il2) = (1.0 / m.l, 1.0 / r_max);
         m.h0 = cc.dot(axis) * il;
         m.r0 = r0 * il2;
         let (h1, h2, r1, r2) = (h1 * il, h2 * il, r1 * il2, r2 * il2);
         let det = h1 * r2 - h2 * r1;
         let fro2 = h1 * h1 + h2 * h2 + r1 * r1 + r2 * r2;
-        m.form = if !self.zone && det.abs() > TOROID_RANK_TOL * fro2 {
+        m.form = if det.abs() > TOROID_RANK_TOL * fro2 {
             Form::Ellipse { h1, h2, r1, r2, det }
         } else {
             // Rank 1: M ≈ k mᵀ with m the top eigenvector of MᵀM.
@@ -230,6 +275,15 @@ impl Toroid {
 #[inline]
 pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Option<ToroidHit>; 4] {
     let mut out = [None; 4];
+    if let Form::Zone(z) = &t.form {
+        let h = zone_lanes(z, splat3(o), splat3(d), s_min, s_max);
+        for (o, [s, cos, sin]) in out.iter_mut().zip(h) {
+            if !s.is_nan() {
+                *o = Some(ToroidHit { s, cos, sin });
+            }
+        }
+        return out;
+    }
     let d64 = d.as_dvec3();
     let dn = d64.length();
     let op = o.as_dvec3() - t.pivot;
@@ -303,9 +357,37 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
                 }
             }
         }
-        Form::Empty => {}
+        // Handled above.
+        Form::Empty | Form::Zone(_) => {}
     }
     out
+}
+
+/// The crossings of `o + s d`, s ∈ (s_min, s_max), with a spherical zone,
+/// in lanes of `L` (one formula, two widths): per crossing (s, cos β,
+/// sin β), s NaN where there is none; the sphere's roots in the order of
+/// [`super::sphere::intersect_lanes`], each with its two circle points of
+/// the ray point's height, τ m ± (1 - τ²)^½ m⊥ (τ = (h - H_0) / |H|).
+///
+/// Error: the roots are the sphere kernel's (4ε (|o - x_i| + R) / cos);
+/// the circle points are exact for the ray point's height to a few ε (|s| +
+/// |o - x_i|) / |H|, which is ill-conditioned only at the zone's edges
+/// (|τ| → 1, where the two spin tangents are parallel and
+/// [`TOROID_MIN_SIN`] drops the crossing).
+#[inline(always)]
+pub fn zone_lanes<L: Lane>(z: &Zone, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> [[L; 3]; 4] {
+    let roots = super::sphere::intersect_lanes(splat3(z.pivot), L::splat(z.radius), o, d, s_min, s_max);
+    let v = sub(o, splat3(z.pivot));
+    let (m0, m1) = (L::splat(z.m[0]), L::splat(z.m[1]));
+    let one = L::splat(1.0);
+    let hits = map2(roots, |s| {
+        let tau = (dot(add(v, scale(d, s)), splat3(z.axis)) - L::splat(z.h0)) / L::splat(z.hn);
+        let s = L::select(tau.abs().le(one), s, nan());
+        let sq = ((one - tau) * (one + tau)).safe_sqrt();
+        let (p0, p1, q0, q1) = (tau * m0, tau * m1, sq * m1, sq * m0);
+        [[s, p0 - q0, p1 + q1], [s, p0 + q0, p1 - q1]]
+    });
+    [hits[0][0], hits[0][1], hits[1][0], hits[1][1]]
 }
 
 /// The scaled normal ∂x_0/∂φ_i × ∂x_0/∂φ_j = (a_i × (x_0 - x_i)) × (a_j × (x_0 - x_j))
