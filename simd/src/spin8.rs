@@ -1,4 +1,5 @@
-//! Packet shading of spheres, cones, disks and cylinders: psurf-core's
+//! Packet shading of spheres, cones, disks and cylinders (and of the
+//! spheres and cones at lights and surfaces): psurf-core's
 //! [`Spin`] steps over [`F8`] lanes. The lanes of a packet that cross one
 //! primitive share its photon path, so [`shade_spin`] forms the crossings,
 //! their contributions and their MIS weights 8 rays at a time: the moved
@@ -12,7 +13,8 @@
 //! `psurf_core::estimator::mis::weight` (the proxies of spheres, cones,
 //! disks, cylinders and planes over segments 1 and 2), and the scalar weight
 //! where a lane's proxies underflow, or where the set has a member these
-//! proxies do not cover.
+//! proxies do not cover. The kinds at lights and surfaces ([`Spin::LANE_MIS`]
+//! false) take their own scalar weight ([`Spin::weigh`]) lane by lane.
 
 use crate::lanes8::{F8, M8, lanes, v8};
 use crate::packet::RayPacket8;
@@ -91,12 +93,17 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spin>(
         // The re-connections to x_1, traced back from the merge vertices.
         *rays += cand.count_ones() as u64;
         let (y0, w1) = (arrays(x.y0), arrays(x.w1));
-        let live = cand & !ctx.geometry.occluded_lanes(&y0, &arrays(neg(x.w1)), &lanes(x.t1), cand);
+        let len = lanes(prim.shadow_len(&x));
+        let live = cand & !ctx.geometry.occluded_lanes(&y0, &arrays(neg(x.w1)), &len, cand);
         if live == 0 {
             continue;
         }
         let c = prim.contribution::<F8>(ctx.medium, &x, d, s - enter);
-        let w = weights(ctx, prim.path_key(), &x, d, live);
+        let w = if P::LANE_MIS {
+            weights(ctx, prim.path_key(), &x, d, live)
+        } else {
+            F8::splat(f32::NAN)
+        };
         let mut cw = c.map(|ch| lanes(ch * w));
         // Lanes the packet weights do not cover take the scalar weight.
         let scalar = (w.0.is_nan()).to_bitmask() & live;
@@ -111,7 +118,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spin>(
                     t1: t1[l],
                     t2: t2.map(|t| t[l]),
                 };
-                let v = mis::weighted_moved(ctx, prim.path_key(), seg, Some(m));
+                let v = prim.weigh(ctx, seg, m);
                 for (ch, cw) in cw.iter_mut().enumerate() {
                     cw[l] = v[ch];
                 }

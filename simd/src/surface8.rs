@@ -152,12 +152,7 @@ fn sphere8(center: psurf_core::Vec3, radius: f32, pkt: &RayPacket8) -> [F8; 2] {
 
 spin_packet!(SpherePrim, |p, pkt| sphere8(p.center, p.radius, pkt));
 
-impl PacketSurface for LightSpherePrim {
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
-        roots8(sphere8(self.center, self.radius, pkt), lanes)
-    }
-}
+spin_packet!(LightSpherePrim, |p, pkt| sphere8(p.center, p.radius, pkt));
 
 impl PacketSurface for UvSurfacePrim {
     #[inline]
@@ -231,12 +226,7 @@ fn cone8(apex: Vec3, axis: Vec3, mu: f32, len: f32, pkt: &RayPacket8) -> [F8; 2]
 
 spin_packet!(ConePrim, |p, pkt| cone8(p.apex, p.axis, p.mu, p.len, pkt));
 
-impl PacketSurface for LightConePrim {
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
-        roots8(cone8(self.apex, self.axis, self.mu, self.len, pkt), lanes)
-    }
-}
+spin_packet!(LightConePrim, |p, pkt| cone8(p.apex, p.axis, p.mu, p.len, pkt));
 impl PacketSurface for HyperboloidPrim {
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<HyperboloidHit>; 2]; 8] {

@@ -205,7 +205,13 @@ pub fn intersect_lanes<L: Lane>(
 /// the point at distance `t1` from the apex in direction `w1`.
 #[inline]
 pub fn scaled_normal(axis: Vec3, mu: f32, w1: Vec3, t1: f32) -> Vec3 {
-    (axis - w1 * mu) * t1
+    crate::lanes::vec3(scaled_normal_lanes(splat3(axis), mu, splat3(w1), t1))
+}
+
+/// [`scaled_normal`] in lanes of `L`.
+#[inline(always)]
+pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, mu: f32, w1: V3<L>, t1: L) -> V3<L> {
+    scale(sub(axis, scale(w1, L::splat(mu))), t1)
 }
 
 impl Surface for ConePrim {
@@ -225,7 +231,7 @@ impl Surface for ConePrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        mis::weighted_moved(ctx, self.key, seg, self.prepare(ctx, seg, s, rays))
+        self.shade_spin(ctx, seg, s, rays)
     }
 }
 
@@ -241,9 +247,7 @@ impl mis::Spin for ConePrim {
         let x = sub(y0, splat3(self.apex));
         let t1 = length(x);
         let w1 = [x[0] / t1, x[1] / t1, x[2] / t1];
-        let (axis, mu) = (splat3(self.axis), L::splat(self.mu));
-        // `scaled_normal` in lanes.
-        let jac = dot(scale(sub(axis, scale(w1, mu)), t1), d).abs();
+        let jac = dot(scaled_normal_lanes(splat3(self.axis), self.mu, w1, t1), d).abs();
         mis::Crossing {
             y0,
             w1,

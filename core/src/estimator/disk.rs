@@ -116,7 +116,7 @@ impl Surface for DiskPrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        mis::weighted_moved(ctx, self.key, seg, self.prepare(ctx, seg, s, rays))
+        self.shade_spin(ctx, seg, s, rays)
     }
 }
 

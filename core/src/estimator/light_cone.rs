@@ -21,12 +21,14 @@
 //! singular; `light-spheres` covers them by MIS.
 
 use super::Build;
-use super::cone::{CONE_MIN_SIN, intersect, scaled_normal};
+use super::cone::{CONE_MIN_SIN, intersect, scaled_normal_lanes};
 use super::light_vertex::Emitter;
-use super::mis::{self, PathKey};
+use super::mis::{self, PathKey, Spin};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
+use crate::lanes::{Lane, V3, add, dot, length, neg, scale, splat3, sub};
 use crate::math::{PI, safe_sqrt};
+use crate::medium::Medium;
 use crate::pt::SHADOW_END_EPS;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -70,24 +72,58 @@ impl Surface for LightConePrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        let d = seg.ray.d;
-        let y0 = seg.ray.at(s);
-        let x = y0 - self.apex;
-        let t = x.length();
-        let w = x / t;
-        let jac = scaled_normal(self.axis, self.mu, w, t).dot(d).abs();
-        if !(jac > CONE_MIN_SIN * t && ctx.visible(y0, -w, t * (1.0 - SHADOW_END_EPS), rays)) {
-            return Rgb::ZERO;
+        self.shade_spin(ctx, seg, s, rays)
+    }
+}
+
+impl Spin for LightConePrim {
+    /// The members' proxies read the emitter.
+    const LANE_MIS: bool = false;
+
+    fn path_key(&self) -> PathKey {
+        self.key
+    }
+
+    /// x_0 on the cone: ω* towards x_0 from the apex, t* = |x_0 - x_l|.
+    #[inline(always)]
+    fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
+        let y0 = add(o, scale(d, s));
+        let x = sub(y0, splat3(self.apex));
+        let t = length(x);
+        let w = [x[0] / t, x[1] / t, x[2] / t];
+        let jac = dot(scaled_normal_lanes(splat3(self.axis), self.mu, w, t), d).abs();
+        mis::Crossing {
+            y0,
+            w1: w,
+            t1: t,
+            t2: None,
+            jac,
+            ok: jac.gt(L::splat(CONE_MIN_SIN) * t),
         }
-        let medium = ctx.medium;
-        let c = self.weight
-            * (medium.phase.eval(w, -d) / jac)
-            * ctx.camera_transmittance(seg, s)
-            * medium.survival_weight(t);
+    }
+
+    #[inline(always)]
+    fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
+        mis::channel_product(
+            self.weight,
+            medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
+            mis::camera_transmittance_lanes(medium, cam),
+            medium.survival_weight_lanes(x.t1),
+        )
+    }
+
+    /// Short of the light, as the path tracer's shadow rays stop.
+    #[inline(always)]
+    fn shadow_len<L: Lane>(&self, x: &mis::Crossing<L>) -> L {
+        x.t1 * L::splat(1.0 - SHADOW_END_EPS)
+    }
+
+    #[inline]
+    fn weigh<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, m: mis::Moved) -> Rgb {
         let emitter = self.emitter;
-        mis::weighted(ctx, self.key, c, y0, d, |z| {
-            z.set_last(w, t);
-            z.set_emitter(&emitter, w);
+        mis::weighted(ctx, self.key, m.c, m.y0, seg.ray.d, |z| {
+            z.set_last(m.w1, m.t1);
+            z.set_emitter(&emitter, m.w1);
         })
     }
 }

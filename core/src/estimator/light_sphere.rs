@@ -20,10 +20,12 @@
 
 use super::Build;
 use super::light_vertex::Emitter;
-use super::mis::{self, PathKey};
+use super::mis::{self, PathKey, Spin};
 use super::sphere::{SPHERE_MIN_COS, intersect};
 use super::{EvalContext, Segment, Surface, positive, roots, usable};
 use crate::geometry::Aabb;
+use crate::lanes::{Lane, V3, add, dot, length, neg, scale, splat3, sub};
+use crate::medium::Medium;
 use crate::pt::SHADOW_END_EPS;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -67,23 +69,61 @@ impl Surface for LightSpherePrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        let d = seg.ray.d;
-        let y0 = seg.ray.at(s);
-        let w = (y0 - self.center).normalize();
-        let pdf = self.emitter.pdf(w);
-        let r2 = self.radius * self.radius;
-        let jac = r2 * w.dot(d).abs();
-        // The shadow ray stops short of the light, as the path tracer's do
-        // (a light may sit on a surface, and an area light is one).
-        if !(pdf > 0.0 && jac > SPHERE_MIN_COS * r2 && ctx.visible(y0, -w, self.radius * (1.0 - SHADOW_END_EPS), rays))
-        {
-            return Rgb::ZERO;
+        self.shade_spin(ctx, seg, s, rays)
+    }
+}
+
+impl Spin for LightSpherePrim {
+    /// The members' proxies read the emitter.
+    const LANE_MIS: bool = false;
+
+    fn path_key(&self) -> PathKey {
+        self.key
+    }
+
+    /// x_0 on the sphere: ω* towards x_0 from x_l; t̂_l does not move.
+    #[inline(always)]
+    fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
+        let y0 = add(o, scale(d, s));
+        let v = sub(y0, splat3(self.center));
+        let w = scale(v, L::splat(1.0) / length(v));
+        let r2 = L::splat(self.radius * self.radius);
+        let jac = r2 * dot(w, d).abs();
+        let pdf = self.emitter.pdf_lanes(w);
+        mis::Crossing {
+            y0,
+            w1: w,
+            t1: L::splat(self.radius),
+            t2: None,
+            jac,
+            ok: pdf.gt(L::splat(0.0)) & jac.gt(L::splat(SPHERE_MIN_COS) * r2),
         }
-        let c = self.weight * (pdf * ctx.medium.phase.eval(w, -d) / jac) * ctx.camera_transmittance(seg, s);
+    }
+
+    #[inline(always)]
+    fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
+        let one = L::splat(1.0);
+        mis::channel_product(
+            self.weight,
+            self.emitter.pdf_lanes(x.w1) * medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
+            mis::camera_transmittance_lanes(medium, cam),
+            [one, one, one],
+        )
+    }
+
+    /// Short of the light, as the path tracer's shadow rays stop (a light
+    /// may sit on a surface, and an area light is one).
+    #[inline(always)]
+    fn shadow_len<L: Lane>(&self, x: &mis::Crossing<L>) -> L {
+        x.t1 * L::splat(1.0 - SHADOW_END_EPS)
+    }
+
+    #[inline]
+    fn weigh<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, m: mis::Moved) -> Rgb {
         let emitter = self.emitter;
-        mis::weighted(ctx, self.key, c, y0, d, |z| {
-            z.set_last(w, self.radius);
-            z.set_emitter(&emitter, w);
+        mis::weighted(ctx, self.key, m.c, m.y0, seg.ray.d, |z| {
+            z.set_last(m.w1, m.t1);
+            z.set_emitter(&emitter, m.w1);
         })
     }
 }

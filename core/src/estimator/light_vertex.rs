@@ -15,10 +15,11 @@
 
 use crate::Vec3;
 use crate::geometry::Shape;
+use crate::lanes::{Lane, V3, dot, splat3};
 use crate::light::Light;
 use crate::math::{INV_PI, PI};
 use crate::medium::Medium;
-use crate::phase::one_minus_plus_cos;
+use crate::phase::one_minus_plus_cos_lanes;
 use crate::photon::{PhotonVertex, VertexKind};
 
 /// The cone axis at point lights (their emission is uniform, so any axis
@@ -248,19 +249,27 @@ impl Emitter {
     /// direction `w` (unit), 0 where it does not emit.
     #[inline]
     pub fn pdf(&self, w: Vec3) -> f32 {
+        self.pdf_lanes(splat3(w))
+    }
+
+    /// [`Emitter::pdf`] in lanes of `L` (one formula, two widths).
+    #[inline(always)]
+    pub fn pdf_lanes<L: Lane>(&self, w: V3<L>) -> L {
+        let zero = L::splat(0.0);
         match *self {
-            Emitter::Point => 0.25 * INV_PI,
+            Emitter::Point => L::splat(0.25 * INV_PI),
             Emitter::Spot { axis, one_minus_cos } => {
-                if one_minus_plus_cos(w, axis).0 <= one_minus_cos {
-                    1.0 / (2.0 * PI * one_minus_cos)
-                } else {
-                    0.0
-                }
+                let inside = one_minus_plus_cos_lanes(w, splat3(axis)).0.le(L::splat(one_minus_cos));
+                L::select(inside, L::splat(1.0 / (2.0 * PI * one_minus_cos)), zero)
             }
             Emitter::Sphere { normal, .. }
             | Emitter::Quad(QuadLight { normal, .. })
             | Emitter::Triangle { normal, .. }
-            | Emitter::Surface { normal } => normal.dot(w).max(0.0) * INV_PI,
+            | Emitter::Surface { normal } => {
+                // f32::max(x, 0): 0 for NaN.
+                let c = dot(splat3(normal), w);
+                L::select(c.gt(zero), c, zero) * L::splat(INV_PI)
+            }
         }
     }
 

@@ -412,6 +412,10 @@ pub struct Crossing<L: Lane> {
 /// scalar `Surface::shade` is [`Spin::prepare`] and [`weighted_moved`];
 /// the packet shading of `psurf-simd` runs the same two steps in 8 lanes.
 pub trait Spin {
+    /// Whether `psurf-simd`'s lane weights may weigh the crossings (kinds
+    /// at medium vertices, whose proxies read segments 1 and 2); otherwise
+    /// every lane takes [`Spin::weigh`].
+    const LANE_MIS: bool = true;
     /// The photon path the primitive came from.
     fn path_key(&self) -> PathKey;
     /// The crossing at distance `s` along the camera ray `o + s d`.
@@ -420,6 +424,32 @@ pub trait Spin {
     /// direction `d`, whose camera segment in the medium has length `cam`
     /// before it (negative or NaN: none).
     fn contribution<L: Lane>(&self, medium: &Medium, x: &Crossing<L>, d: V3<L>, cam: L) -> V3<L>;
+
+    /// The shadow ray's length from the merge vertex back towards x_1: t_1,
+    /// or short of it where x_1 is on a light or a surface.
+    #[inline(always)]
+    fn shadow_len<L: Lane>(&self, x: &Crossing<L>) -> L {
+        x.t1
+    }
+
+    /// The MIS-weighted contribution of the prepared crossing `m`.
+    #[inline]
+    fn weigh<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &super::Segment, m: Moved) -> Rgb {
+        weighted_moved(ctx, self.path_key(), seg, Some(m))
+    }
+
+    /// `Surface::shade` of the kinds: [`Spin::prepare`], then [`Spin::weigh`].
+    #[inline]
+    fn shade_spin<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &super::Segment,
+        s: f32,
+        rays: &mut u64,
+    ) -> Rgb {
+        self.prepare(ctx, seg, s, rays)
+            .map_or(Rgb::ZERO, |m| self.weigh(ctx, seg, m))
+    }
 
     /// The crossing at camera-ray distance `s` before its MIS weight: the
     /// moved segments and the contribution, or `None` where it adds nothing
@@ -435,7 +465,7 @@ pub trait Spin {
         let d = splat3(seg.ray.d);
         let x = self.crossing::<f32>(splat3(seg.ray.o), d, s);
         let (y0, w1) = (vec3(x.y0), vec3(x.w1));
-        if !(x.ok && ctx.visible(y0, vec3(neg(x.w1)), x.t1, rays)) {
+        if !(x.ok && ctx.visible(y0, vec3(neg(x.w1)), self.shadow_len(&x), rays)) {
             return None;
         }
         Some(Moved {

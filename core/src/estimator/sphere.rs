@@ -109,7 +109,7 @@ impl Surface for SpherePrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        mis::weighted_moved(ctx, self.key, seg, self.prepare(ctx, seg, s, rays))
+        self.shade_spin(ctx, seg, s, rays)
     }
 }
 
