@@ -42,7 +42,7 @@ shim! {
 }
 
 use crate::Vec3;
-use crate::lanes::Lane;
+use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, scale, splat3, sub};
 
 /// π as f32.
 pub const PI: f32 = core::f32::consts::PI;
@@ -73,25 +73,38 @@ impl Spin {
     /// perpendicular to the axis to that of `to`'s; `None` if either is on the axis.
     #[inline]
     pub fn between(axis: Vec3, from: Vec3, to: Vec3) -> Option<Spin> {
-        let u = from - axis * from.dot(axis);
-        let w = to - axis * to.dot(axis);
-        let norm = u.length() * w.length();
-        if !(norm > 0.0 && norm.is_finite()) {
-            return None;
-        }
-        Some(Spin {
-            axis,
-            cos: u.dot(w) / norm,
-            sin: axis.dot(u.cross(w)) / norm,
-        })
+        let (cos, sin, ok) = spin_between_lanes::<f32>(axis, splat3(from), splat3(to));
+        ok.then_some(Spin { axis, cos, sin })
     }
 
     /// The rotated vector.
     #[inline]
     pub fn apply(&self, v: Vec3) -> Vec3 {
-        let a = self.axis;
-        v * self.cos + a.cross(v) * self.sin + a * (a.dot(v) * (1.0 - self.cos))
+        crate::lanes::vec3(spin_apply_lanes(self.axis, self.cos, self.sin, splat3(v)))
     }
+}
+
+/// [`Spin::between`] in lanes of `L`: (cos, sin, whether neither vector is
+/// on the axis).
+#[inline(always)]
+pub fn spin_between_lanes<L: Lane>(axis: Vec3, from: V3<L>, to: V3<L>) -> (L, L, L::Mask) {
+    let a = splat3(axis);
+    let u = sub(from, scale(a, dot(from, a)));
+    let w = sub(to, scale(a, dot(to, a)));
+    let norm = length(u) * length(w);
+    let ok = norm.gt(L::splat(0.0)) & is_finite(norm);
+    (dot(u, w) / norm, dot(a, cross(u, w)) / norm, ok)
+}
+
+/// [`Spin::apply`] in lanes of `L` (Rodrigues).
+#[inline(always)]
+pub fn spin_apply_lanes<L: Lane>(axis: Vec3, cos: L, sin: L, v: V3<L>) -> V3<L> {
+    let a = splat3(axis);
+    let one = L::splat(1.0);
+    add(
+        add(scale(v, cos), scale(cross(a, v), sin)),
+        scale(a, dot(a, v) * (one - cos)),
+    )
 }
 
 /// `exp(-x)` per channel.

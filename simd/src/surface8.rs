@@ -227,21 +227,26 @@ fn cone8(apex: Vec3, axis: Vec3, mu: f32, len: f32, pkt: &RayPacket8) -> [F8; 2]
 spin_packet!(ConePrim, |p, pkt| cone8(p.apex, p.axis, p.mu, p.len, pkt));
 
 spin_packet!(LightConePrim, |p, pkt| cone8(p.apex, p.axis, p.mu, p.len, pkt));
+/// The hyperboloid kernel of psurf-core over 8 lanes: per root, (s, t).
+#[inline(always)]
+fn hyperboloid8(p: &HyperboloidPrim, pkt: &RayPacket8) -> [[F8; 2]; 2] {
+    hyperboloid::intersect_lanes(
+        splat3::<F8>(p.pivot),
+        splat3(p.axis),
+        splat3(p.x1),
+        splat3(p.w1),
+        F8::splat(p.len),
+        v8(pkt.o),
+        v8(pkt.d),
+        F8(pkt.t_min),
+        F8(pkt.t_max),
+    )
+}
+
 impl PacketSurface for HyperboloidPrim {
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<HyperboloidHit>; 2]; 8] {
-        let r = hyperboloid::intersect_lanes(
-            splat3::<F8>(self.pivot),
-            splat3(self.axis),
-            splat3(self.x1),
-            splat3(self.w1),
-            F8::splat(self.len),
-            v8(pkt.o),
-            v8(pkt.d),
-            F8(pkt.t_min),
-            F8(pkt.t_max),
-        );
-        let r = r.map(|[s, t]| [lanes(s), lanes(t)]);
+        let r = hyperboloid8(self, pkt).map(|[s, t]| [lanes(s), lanes(t)]);
         let mut out = [[None; 2]; 8];
         for_lanes(lanes_mask, |l| {
             out[l] = [0, 1].map(|k| {
@@ -250,6 +255,87 @@ impl PacketSurface for HyperboloidPrim {
             });
         });
         out
+    }
+
+    /// The crossings, their spins and the spun chains' shadow rays in lanes
+    /// (one packet per segment); the MIS weight lane by lane.
+    #[inline]
+    fn eval8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        pkt: &RayPacket8,
+        segs: &[Option<Segment>; 8],
+        lanes_mask: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        let have = lanes_mask & pkt.live;
+        if have == 0 || !ctx.medium.contains(self.pivot) {
+            // `EvalContext::reconnect` starts at the pivot: nothing to add.
+            return;
+        }
+        let (o, d) = (v8(pkt.o), v8(pkt.d));
+        let mut enter = [0.0f32; 8];
+        for_lanes(have, |l| enter[l] = segs[l].as_ref().map_or(0.0, |s| s.s_enter));
+        let enter = F8(enter.into());
+        let (verts, m, i) = (ctx.vertices, self.key.vertex as usize, self.i as usize);
+        let mut local = [Rgb::ZERO; 8];
+        let mut any = 0u32;
+        for [s, t] in hyperboloid8(self, pkt) {
+            let has = (!s.0.is_nan()).to_bitmask() & have;
+            if has == 0 {
+                continue;
+            }
+            let x = self.crossing::<F8>(o, d, s, t);
+            let mut alive = x.ok.bits() & has;
+            // x_i → x_{i-1}^Δ → … → x_1^Δ: every spun vertex in the medium,
+            // every spun segment unoccluded; then x_1^Δ → y_0*, traced back.
+            let mut at_k = splat3::<F8>(self.pivot);
+            for k in (2..=i).rev() {
+                if alive == 0 {
+                    break;
+                }
+                let w = self.spun_lanes(&x, verts[m - k].dir);
+                let len = verts[m - k].t_hat;
+                let next = lv::add(at_k, lv::scale(w, F8::splat(len)));
+                let na = next.map(lanes);
+                for_lanes(alive, |l| {
+                    if !ctx.medium.contains(Vec3::new(na[0][l], na[1][l], na[2][l])) {
+                        alive &= !(1 << l);
+                    }
+                });
+                *rays += alive.count_ones() as u64;
+                alive &= !ctx
+                    .geometry
+                    .occluded_lanes(&at_k.map(lanes), &w.map(lanes), &[len; 8], alive);
+                at_k = next;
+            }
+            if alive == 0 {
+                continue;
+            }
+            *rays += alive.count_ones() as u64;
+            let y0 = x.y0.map(lanes);
+            alive &= !ctx
+                .geometry
+                .occluded_lanes(&y0, &lv::neg(x.w1).map(lanes), &lanes(t), alive);
+            if alive == 0 {
+                continue;
+            }
+            let c = self.contribution::<F8>(ctx.medium, &x, d, s - enter, t).map(lanes);
+            let (w1, cos, sin, t) = (x.w1.map(lanes), lanes(x.cos), lanes(x.sin), lanes(t));
+            for_lanes(alive, |l| {
+                let seg = segs[l].as_ref().expect("live lanes have segments");
+                let at = |v: &[[f32; 8]; 3]| Vec3::new(v[0][l], v[1][l], v[2][l]);
+                let spin = psurf_core::math::Spin {
+                    axis: self.axis,
+                    cos: cos[l],
+                    sin: sin[l],
+                };
+                local[l] += self.weigh(ctx, seg, at(&c), at(&y0), spin, at(&w1), t[l]);
+            });
+            any |= alive;
+        }
+        for_lanes(any, |l| out[l] += local[l]);
     }
 }
 

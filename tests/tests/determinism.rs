@@ -99,7 +99,12 @@ fn packets_and_single_rays_agree_in_chromatic_fog_and_many_occluders() {
     assert_ne!(many, chromatic, "the quads were not added");
     for (name, text) in [("chromatic", &chromatic), ("many occluders", &many)] {
         let scene = load_str("fog-room", text, Path::new(".")).unwrap();
-        for est in ["cones+cylinders+planes", "spheres+disks+cylinders", "3-planes"] {
+        for est in [
+            "cones+cylinders+planes",
+            "spheres+disks+cylinders",
+            "cones+hyperboloids",
+            "3-planes",
+        ] {
             let img = |simd| {
                 let s = RenderSettings {
                     method: Method::Photons {

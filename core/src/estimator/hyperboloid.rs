@@ -21,8 +21,9 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, dot, is_finite, length, map2, nan, scale, splat3, sub};
-use crate::math::{PI, Spin, quadratic_roots_lanes, safe_sqrt};
+use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, map2, nan, neg, scale, splat3, sub, vec3};
+use crate::math::{PI, Spin, quadratic_roots_lanes, safe_sqrt, spin_apply_lanes, spin_between_lanes};
+use crate::medium::Medium;
 use crate::photon::VertexKind;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -173,7 +174,98 @@ pub fn intersect_lanes<L: Lane>(
 /// the merge vertex `x0` reached along the spun direction `w1`.
 #[inline]
 pub fn scaled_normal(axis: Vec3, pivot: Vec3, x0: Vec3, w1: Vec3) -> Vec3 {
-    axis.cross(x0 - pivot).cross(w1)
+    vec3(scaled_normal_lanes(axis, pivot, splat3(x0), splat3(w1)))
+}
+
+/// [`scaled_normal`] in lanes of `L`.
+#[inline(always)]
+pub fn scaled_normal_lanes<L: Lane>(axis: Vec3, pivot: Vec3, x0: V3<L>, w1: V3<L>) -> V3<L> {
+    cross(cross(splat3(axis), sub(x0, splat3(pivot))), w1)
+}
+
+/// A crossing of a hyperboloid in lanes of `L`, before its shadow rays.
+#[derive(Clone, Copy, Debug)]
+pub struct HyperboloidCrossing<L: Lane> {
+    /// The merge vertex y_0* = o + s d.
+    pub y0: V3<L>,
+    /// cos of the spin about a_i that carries x_1 + t ω_1 to y_0*.
+    pub cos: L,
+    /// Its sin.
+    pub sin: L,
+    /// The spun ω_1*.
+    pub w1: V3<L>,
+    /// |scaled normal · d|.
+    pub jac: L,
+    /// The lanes whose crossing adds something before the shadow rays (not
+    /// grazing, not on the axis).
+    pub ok: L::Mask,
+}
+
+impl HyperboloidPrim {
+    /// The crossing `(s, t)` of the camera ray `o + s d`, one formula for
+    /// the scalar shading and the packets.
+    #[inline(always)]
+    pub fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L, t: L) -> HyperboloidCrossing<L> {
+        let y0 = add(o, scale(d, s));
+        let pivot = splat3(self.pivot);
+        let from = sub(add(splat3(self.x1), scale(splat3(self.w1), t)), pivot);
+        let to = sub(y0, pivot);
+        let (cos, sin, spun) = spin_between_lanes(self.axis, from, to);
+        let w = spin_apply_lanes(self.axis, cos, sin, splat3(self.w1));
+        let w1 = scale(w, L::splat(1.0) / length(w));
+        let jac = dot(scaled_normal_lanes(self.axis, self.pivot, y0, w1), d).abs();
+        let radius = length(cross(splat3(self.axis), to));
+        HyperboloidCrossing {
+            y0,
+            cos,
+            sin,
+            w1,
+            jac,
+            ok: spun & jac.gt(L::splat(HYPERBOLOID_MIN_SIN) * radius),
+        }
+    }
+
+    /// The contribution before MIS of the crossing `x` at segment parameter
+    /// `t`, for the camera direction `d` and the camera segment's medium
+    /// length `cam`.
+    #[inline(always)]
+    pub fn contribution<L: Lane>(&self, medium: &Medium, x: &HyperboloidCrossing<L>, d: V3<L>, cam: L, t: L) -> V3<L> {
+        mis::channel_product(
+            self.weight,
+            medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
+            mis::camera_transmittance_lanes(medium, cam),
+            medium.survival_weight_lanes(t),
+        )
+    }
+
+    /// The spun direction ω_k* of the stored path (2 ≤ k ≤ i), in lanes.
+    #[inline(always)]
+    pub fn spun_lanes<L: Lane>(&self, x: &HyperboloidCrossing<L>, dir: Vec3) -> V3<L> {
+        spin_apply_lanes(self.axis, x.cos, x.sin, splat3(dir))
+    }
+
+    /// The MIS-weighted contribution `c` of a re-connected crossing (merge
+    /// vertex `y0`, spin `spin`, spun ω_1* `w1`, segment parameter `t`).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn weigh<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        c: Rgb,
+        y0: Vec3,
+        spin: Spin,
+        w1: Vec3,
+        t: f32,
+    ) -> Rgb {
+        let i = self.i as usize;
+        mis::weighted(ctx, self.key, c, y0, seg.ray.d, |z| {
+            for k in 2..=i {
+                z.dirs[k] = spin.apply(z.dirs[k]);
+            }
+            z.set_last(w1, t);
+        })
+    }
 }
 
 impl Surface for HyperboloidPrim {
@@ -199,37 +291,28 @@ impl Surface for HyperboloidPrim {
         hit: HyperboloidHit,
         rays: &mut u64,
     ) -> Rgb {
-        let d = seg.ray.d;
-        let y0 = seg.ray.at(hit.s);
-        let a = self.axis;
-        let Some(spin) = Spin::between(a, self.x1 + self.w1 * hit.t - self.pivot, y0 - self.pivot) else {
-            return Rgb::ZERO;
-        };
-        let w1 = spin.apply(self.w1).normalize();
-        let jac = scaled_normal(a, self.pivot, y0, w1).dot(d).abs();
-        if !(jac > HYPERBOLOID_MIN_SIN * a.cross(y0 - self.pivot).length()) {
+        let d = splat3(seg.ray.d);
+        let x = self.crossing::<f32>(splat3(seg.ray.o), d, hit.s, hit.t);
+        if !x.ok {
             return Rgb::ZERO;
         }
+        let (y0, w1) = (vec3(x.y0), vec3(x.w1));
         // Re-connect the spun chain x_i → x_{i-1}^Δ → … → x_1^Δ → y_0*.
         let verts = ctx.vertices;
         let (m, i) = (self.key.vertex as usize, self.i as usize);
         let spun = (2..=i)
             .rev()
-            .map(|k| (spin.apply(verts[m - k].dir), verts[m - k].t_hat));
+            .map(|k| (vec3(self.spun_lanes(&x, verts[m - k].dir)), verts[m - k].t_hat));
         if !ctx.reconnect(self.pivot, spun, y0, w1, hit.t, rays) {
             return Rgb::ZERO;
         }
-        let medium = ctx.medium;
-        let c = self.weight
-            * (medium.phase.eval(w1, -d) / jac)
-            * ctx.camera_transmittance(seg, hit.s)
-            * medium.survival_weight(hit.t);
-        mis::weighted(ctx, self.key, c, y0, d, |z| {
-            for k in 2..=i {
-                z.dirs[k] = spin.apply(z.dirs[k]);
-            }
-            z.set_last(w1, hit.t);
-        })
+        let c = vec3(self.contribution(ctx.medium, &x, d, hit.s - seg.s_enter, hit.t));
+        let spin = Spin {
+            axis: self.axis,
+            cos: x.cos,
+            sin: x.sin,
+        };
+        self.weigh(ctx, seg, c, y0, spin, w1, hit.t)
     }
 }
 
