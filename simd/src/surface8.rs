@@ -26,7 +26,7 @@ use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SpherePrim};
 use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim, Zone};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
-use psurf_core::estimator::{EvalContext, Segment, Surface};
+use psurf_core::estimator::{EvalContext, Segment, Surface, mis};
 use psurf_core::lanes::{self as lv, Lane, splat3};
 use psurf_core::scene::SceneGeometry;
 
@@ -436,9 +436,9 @@ impl PacketSurface for ToroidPrim {
         out
     }
 
-    /// Lane by lane after the 8-lane ball test, each lane's crossings
-    /// shaded as they are found (no 8 × 4 array of crossings between the
-    /// two steps: that copy cost more than the test saved).
+    /// The crossings (the zone kernel in lanes, or the quartic lane by
+    /// lane after the 8-lane ball test), then their spins, spun chains and
+    /// shadow rays in lanes, the MIS weight lane by lane.
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
         &self,
@@ -449,36 +449,114 @@ impl PacketSurface for ToroidPrim {
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
-        if let Some(z) = self.meridian.zone() {
-            // The zone's crossings in lanes; shading lane by lane.
-            let h = zone8(z, pkt);
-            for_lanes(lanes, |l| {
-                let Some(seg) = &segs[l] else { return };
-                let mut local = Rgb::ZERO;
-                for [s, cos, sin] in h {
-                    if !s[l].is_nan() {
-                        local += self.shade(
-                            ctx,
-                            seg,
-                            ToroidHit {
-                                s: s[l],
-                                cos: cos[l],
-                                sin: sin[l],
-                            },
-                            rays,
-                        );
+        let hits = match self.meridian.zone() {
+            Some(z) => zone8(z, pkt),
+            None => {
+                let mut h = [[[f32::NAN; 8]; 3]; 4];
+                for_lanes(lanes & toroid_near8(self, pkt), |l| {
+                    if let Some(seg) = &segs[l] {
+                        for (k, hit) in self.hits(seg).into_iter().enumerate() {
+                            if let Some(hit) = hit {
+                                (h[k][0][l], h[k][1][l], h[k][2][l]) = (hit.s, hit.cos, hit.sin);
+                            }
+                        }
                     }
-                }
-                out[l] += local;
-            });
-            return;
-        }
-        for_lanes(lanes & toroid_near8(self, pkt), |l| {
-            if let Some(seg) = &segs[l] {
-                out[l] += self.eval(ctx, seg, rays);
+                });
+                h
             }
-        });
+        };
+        shade_toroid8(self, ctx, pkt, segs, hits, lanes, out, rays);
     }
+}
+
+/// The radiance of a toroid's crossings `hits` (per crossing, lanes of s,
+/// cos β, sin β; s NaN: none), each lane's in order: `Surface::shade`'s
+/// steps over 8 lanes, the spun chain as one packet of shadow rays per
+/// segment, the MIS weight lane by lane.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn shade_toroid8<G: SceneGeometry + ?Sized>(
+    p: &ToroidPrim,
+    ctx: &EvalContext<'_, G>,
+    pkt: &RayPacket8,
+    segs: &[Option<Segment>; 8],
+    hits: [[[f32; 8]; 3]; 4],
+    lanes_mask: u32,
+    out: &mut [Rgb; 8],
+    rays: &mut u64,
+) {
+    let have = lanes_mask & pkt.live;
+    if have == 0 || !ctx.medium.contains(p.shape.pivot) {
+        // `EvalContext::reconnect` starts at the pivot: nothing to add.
+        return;
+    }
+    let (o, d) = (v8(pkt.o), v8(pkt.d));
+    let mut enter = [0.0f32; 8];
+    for_lanes(have, |l| enter[l] = segs[l].as_ref().map_or(0.0, |s| s.s_enter));
+    let enter = F8(enter.into());
+    let (verts, m, i) = (ctx.vertices, p.key.vertex as usize, p.i as usize);
+    let mut local = [Rgb::ZERO; 8];
+    let mut any = 0u32;
+    for [s, cos, sin] in hits {
+        let s = F8(s.into());
+        let has = (!s.0.is_nan()).to_bitmask() & have;
+        if has == 0 {
+            continue;
+        }
+        let x = p.crossing::<F8>(o, d, s, F8(cos.into()), F8(sin.into()));
+        let mut alive = x.ok.bits() & has;
+        if alive == 0 {
+            continue;
+        }
+        let mut dirs = [splat3::<F8>(Vec3::ZERO); mis::MAX_DEPTH + 1];
+        for (k, w) in dirs.iter_mut().enumerate().take(i + 1).skip(1) {
+            *w = p.spun_lanes(&x, k, verts[m - k].dir);
+        }
+        let mut at_k = splat3::<F8>(p.shape.pivot);
+        for k in (2..=i).rev() {
+            if alive == 0 {
+                break;
+            }
+            let len = verts[m - k].t_hat;
+            let next = lv::add(at_k, lv::scale(dirs[k], F8::splat(len)));
+            let na = next.map(lanes);
+            for_lanes(alive, |l| {
+                if !ctx.medium.contains(Vec3::new(na[0][l], na[1][l], na[2][l])) {
+                    alive &= !(1 << l);
+                }
+            });
+            *rays += alive.count_ones() as u64;
+            alive &= !ctx
+                .geometry
+                .occluded_lanes(&at_k.map(lanes), &dirs[k].map(lanes), &[len; 8], alive);
+            at_k = next;
+        }
+        if alive == 0 {
+            continue;
+        }
+        *rays += alive.count_ones() as u64;
+        let y0 = x.y0.map(lanes);
+        let len1 = verts[m - 1].t_hat;
+        alive &= !ctx
+            .geometry
+            .occluded_lanes(&y0, &lv::neg(dirs[1]).map(lanes), &[len1; 8], alive);
+        if alive == 0 {
+            continue;
+        }
+        let c = p.contribution::<F8>(ctx.medium, &x, dirs[1], d, s - enter).map(lanes);
+        let dl = dirs.map(|w| w.map(lanes));
+        for_lanes(alive, |l| {
+            let seg = segs[l].as_ref().expect("live lanes have segments");
+            let at = |v: &[[f32; 8]; 3]| Vec3::new(v[0][l], v[1][l], v[2][l]);
+            let mut dirs_l = [Vec3::ZERO; mis::MAX_DEPTH + 1];
+            for k in 1..=i {
+                dirs_l[k] = at(&dl[k]);
+            }
+            local[l] += p.weigh(ctx, seg, at(&c), at(&y0), &dirs_l);
+        });
+        any |= alive;
+    }
+    for_lanes(any, |l| out[l] += local[l]);
 }
 
 /// The zone kernel of psurf-core over 8 lanes, as per-hit lane arrays.

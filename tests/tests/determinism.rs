@@ -37,7 +37,7 @@ fn packets_and_single_rays_give_the_same_image() {
     // 18x10: tiles of 4x2 with partial tiles at the right edge.
     let text = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
     let scene = load_str("fog-room", &text, Path::new(".")).unwrap();
-    let cases: [(&str, PathClass); 14] = [
+    let cases: [(&str, PathClass); 15] = [
         ("planes", PathClass::Medium),
         // Weighed in lanes (psurf_simd::spin8), with plane members and fractions.
         ("cones+cylinders+planes", PathClass::Medium),
@@ -49,6 +49,8 @@ fn packets_and_single_rays_give_the_same_image() {
         ("spheres+disks+cylinders", PathClass::Medium),
         ("cones+hyperboloids", PathClass::Medium),
         ("toroids", PathClass::Medium),
+        // The quartic (non-adjacent spins), solved lane by lane.
+        ("toroids:1,3", PathClass::Medium),
         ("light-spheres+light-cones", PathClass::Single),
         ("ut-planes+uv-planes+ua-planes-cmis", PathClass::Single),
         ("ua-planes-smis+vt-planes", PathClass::Single),

@@ -30,8 +30,11 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, dot, map2, nan, scale, splat3, sub};
-use crate::math::{PI, Spin, orthonormal_basis, poly_roots_in, quadratic_roots64, safe_sqrt, sqrt64};
+use crate::lanes::{Lane, V3, add, cross, dot, length, map2, nan, neg, scale, splat3, sub, vec3};
+use crate::math::{
+    PI, orthonormal_basis, poly_roots_in, quadratic_roots64, safe_sqrt, spin_apply_lanes, spin_between_lanes, sqrt64,
+};
+use crate::medium::Medium;
 use crate::photon::VertexKind;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -394,7 +397,110 @@ pub fn zone_lanes<L: Lane>(z: &Zone, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> 
 /// at the merge vertex `x0`, with the axis a_j and the vertex x_j as spun.
 #[inline]
 pub fn scaled_normal(axis_i: Vec3, xi: Vec3, axis_j: Vec3, xj: Vec3, x0: Vec3) -> Vec3 {
-    axis_i.cross(x0 - xi).cross(axis_j.cross(x0 - xj))
+    vec3(scaled_normal_lanes(axis_i, xi, splat3(axis_j), splat3(xj), splat3(x0)))
+}
+
+/// [`scaled_normal`] in lanes of `L`.
+#[inline(always)]
+pub fn scaled_normal_lanes<L: Lane>(axis_i: Vec3, xi: Vec3, axis_j: V3<L>, xj: V3<L>, x0: V3<L>) -> V3<L> {
+    cross(cross(splat3(axis_i), sub(x0, splat3(xi))), cross(axis_j, sub(x0, xj)))
+}
+
+/// A crossing of a toroid in lanes of `L`, before its shadow rays: the
+/// merge vertex and the two spins that carry the stored path onto it.
+#[derive(Clone, Copy, Debug)]
+pub struct ToroidCrossing<L: Lane> {
+    /// The merge vertex y_0* = o + s d.
+    pub y0: V3<L>,
+    /// The inner spin about a_j by β - β_0 (cos, sin).
+    pub inner: [L; 2],
+    /// The outer spin about a_i (cos, sin).
+    pub outer: [L; 2],
+    /// |scaled normal · d|.
+    pub jac: L,
+    /// The lanes whose crossing adds something before the shadow rays (the
+    /// spun circle point is the hit point, not grazing, off both axes).
+    pub ok: L::Mask,
+}
+
+impl ToroidPrim {
+    /// The crossing at camera-ray distance `s` whose circle point is
+    /// (`cos`, `sin`) β, one formula for the scalar shading and the packets.
+    #[inline(always)]
+    pub fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L, cos: L, sin: L) -> ToroidCrossing<L> {
+        let t = &self.shape;
+        let y0 = add(o, scale(d, s));
+        let pivot = splat3(t.pivot);
+        let rad = L::splat(t.radius);
+        let on_circle = add(
+            splat3(t.center),
+            scale(add(scale(splat3(t.e1), cos), scale(splat3(t.e2), sin)), rad),
+        );
+        let (c0, s0) = (L::splat(self.cos0), L::splat(self.sin0));
+        let inner = [cos * c0 + sin * s0, sin * c0 - cos * s0];
+        let to = sub(y0, pivot);
+        let (oc, os, spun) = spin_between_lanes(t.axis, sub(on_circle, pivot), to);
+        // The spun circle point must be the hit point (it is, up to rounding,
+        // whenever heights and distances match).
+        let reach = length(to);
+        let moved = sub(add(pivot, spin_apply_lanes(t.axis, oc, os, sub(on_circle, pivot))), y0);
+        let on = length(moved).le(L::splat(TOROID_REACH_TOL) * reach);
+        let axis_j = spin_apply_lanes(t.axis, oc, os, splat3(self.axis_j));
+        let xj = add(pivot, spin_apply_lanes(t.axis, oc, os, splat3(self.xj - t.pivot)));
+        let jac = dot(scaled_normal_lanes(t.axis, t.pivot, axis_j, xj, y0), d).abs();
+        let radii = length(cross(splat3(t.axis), to)) * length(cross(axis_j, sub(y0, xj)));
+        ToroidCrossing {
+            y0,
+            inner,
+            outer: [oc, os],
+            jac,
+            ok: spun & on & jac.gt(L::splat(TOROID_MIN_SIN) * radii),
+        }
+    }
+
+    /// The spun direction ω_k* (1 ≤ k ≤ i) of the stored direction `v`:
+    /// the inner spin for k ≤ j, then the outer one, normalized.
+    #[inline(always)]
+    pub fn spun_lanes<L: Lane>(&self, x: &ToroidCrossing<L>, k: usize, v: Vec3) -> V3<L> {
+        let v = splat3(v);
+        let v = if k <= self.j as usize {
+            spin_apply_lanes(self.axis_j, x.inner[0], x.inner[1], v)
+        } else {
+            v
+        };
+        let w = spin_apply_lanes(self.shape.axis, x.outer[0], x.outer[1], v);
+        scale(w, L::splat(1.0) / length(w))
+    }
+
+    /// The contribution before MIS of the crossing `x` with spun ω_1* `w1`,
+    /// for the camera direction `d` and the camera segment's medium length `cam`.
+    #[inline(always)]
+    pub fn contribution<L: Lane>(&self, medium: &Medium, x: &ToroidCrossing<L>, w1: V3<L>, d: V3<L>, cam: L) -> V3<L> {
+        let one = L::splat(1.0);
+        mis::channel_product(
+            self.weight,
+            medium.phase.eval_lanes(w1, neg(d)) / x.jac,
+            mis::camera_transmittance_lanes(medium, cam),
+            [one, one, one],
+        )
+    }
+
+    /// The MIS-weighted contribution `c` of a re-connected crossing with
+    /// merge vertex `y0` and spun directions `dirs[1..=i]`.
+    #[inline]
+    pub fn weigh<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        c: Rgb,
+        y0: Vec3,
+        dirs: &[Vec3; mis::MAX_DEPTH + 1],
+    ) -> Rgb {
+        let i = self.i as usize;
+        mis::weighted(ctx, self.key, c, y0, seg.ray.d, |z| {
+            z.dirs[1..=i].copy_from_slice(&dirs[1..=i])
+        })
+    }
 }
 
 /// A photon toroid.
@@ -448,53 +554,25 @@ impl Surface for ToroidPrim {
         hit: ToroidHit,
         rays: &mut u64,
     ) -> Rgb {
-        let d = seg.ray.d;
-        let y0 = seg.ray.at(hit.s);
-        let t = &self.shape;
-        let on_circle = t.center + (t.e1 * hit.cos + t.e2 * hit.sin) * t.radius;
-        // Inner spin by β - β_0 about a_j, then the outer spin about a_i.
-        let inner = Spin {
-            axis: self.axis_j,
-            cos: hit.cos * self.cos0 + hit.sin * self.sin0,
-            sin: hit.sin * self.cos0 - hit.cos * self.sin0,
-        };
-        let Some(outer) = Spin::between(t.axis, on_circle - t.pivot, y0 - t.pivot) else {
-            return Rgb::ZERO;
-        };
-        // The spun circle point must be the hit point (it is, up to rounding,
-        // whenever heights and distances match).
-        let reach = (y0 - t.pivot).length();
-        if !((t.pivot + outer.apply(on_circle - t.pivot) - y0).length() <= TOROID_REACH_TOL * reach) {
-            return Rgb::ZERO;
-        }
-        let axis_j = outer.apply(self.axis_j);
-        let xj = t.pivot + outer.apply(self.xj - t.pivot);
-        let n = scaled_normal(t.axis, t.pivot, axis_j, xj, y0);
-        let jac = n.dot(d).abs();
-        let radii = t.axis.cross(y0 - t.pivot).length() * axis_j.cross(y0 - xj).length();
-        if !(jac > TOROID_MIN_SIN * radii) {
+        let d = splat3(seg.ray.d);
+        let x = self.crossing::<f32>(splat3(seg.ray.o), d, hit.s, hit.cos, hit.sin);
+        if !x.ok {
             return Rgb::ZERO;
         }
         let verts = ctx.vertices;
-        let (m, i, j) = (self.key.vertex as usize, self.i as usize, self.j as usize);
+        let (m, i) = (self.key.vertex as usize, self.i as usize);
         // The spun directions ω_i* … ω_1*, once for the shadow rays and MIS.
         let mut dirs = [Vec3::ZERO; mis::MAX_DEPTH + 1];
         for (k, w) in dirs.iter_mut().enumerate().take(i + 1).skip(1) {
-            let v = verts[m - k].dir;
-            *w = if k <= j {
-                outer.apply(inner.apply(v))
-            } else {
-                outer.apply(v)
-            }
-            .normalize();
+            *w = vec3(self.spun_lanes(&x, k, verts[m - k].dir));
         }
-        let w1 = dirs[1];
+        let (y0, w1) = (vec3(x.y0), dirs[1]);
         let chain = (2..=i).rev().map(|k| (dirs[k], verts[m - k].t_hat));
-        if !ctx.reconnect(t.pivot, chain, y0, w1, verts[m - 1].t_hat, rays) {
+        if !ctx.reconnect(self.shape.pivot, chain, y0, w1, verts[m - 1].t_hat, rays) {
             return Rgb::ZERO;
         }
-        let c = self.weight * (ctx.medium.phase.eval(w1, -d) / jac) * ctx.camera_transmittance(seg, hit.s);
-        mis::weighted(ctx, self.key, c, y0, d, |z| z.dirs[1..=i].copy_from_slice(&dirs[1..=i]))
+        let c = vec3(self.contribution(ctx.medium, &x, splat3(w1), d, hit.s - seg.s_enter));
+        self.weigh(ctx, seg, c, y0, &dirs)
     }
 }
 
