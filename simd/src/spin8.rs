@@ -1,25 +1,25 @@
 //! Packet shading of spheres, cones, disks and cylinders (and of the
 //! spheres and cones at lights and surfaces): psurf-core's
-//! [`Spin`] steps over [`F8`] lanes. The lanes of a packet that cross one
+//! [`Spinning`] steps over [`F8`] lanes. The lanes of a packet that cross one
 //! primitive share its photon path, so [`shade_spin`] forms the crossings,
 //! their contributions and their MIS weights 8 rays at a time: the moved
-//! merge vertices and Jacobians ([`Spin::crossing`]), one packet of shadow
+//! merge vertices and Jacobians ([`Spinning::crossing`]), one packet of shadow
 //! rays ([`SceneGeometry::occluded_lanes`]), the contributions before MIS
-//! ([`Spin::contribution`]) and every member's proxy, with the unmoved
+//! ([`Spinning::contribution`]) and every member's proxy, with the unmoved
 //! segments' free-flight densities formed once.
 //!
 //! Lane by lane the result equals `Surface::shade`: the same f32 operations
-//! on the same numbers as [`Spin::prepare`] and
+//! on the same numbers as [`Spinning::prepare`] and
 //! `psurf_core::estimator::mis::weight` (the proxies of spheres, cones,
 //! disks, cylinders and planes over segments 1 and 2), and the scalar weight
 //! where a lane's proxies underflow, or where the set has a member these
-//! proxies do not cover. The kinds at lights and surfaces ([`Spin::LANE_MIS`]
-//! false) take their own scalar weight ([`Spin::weigh`]) lane by lane.
+//! proxies do not cover. The kinds at lights and surfaces ([`Spinning::LANE_MIS`]
+//! false) take their own scalar weight ([`Spinning::weigh`]) lane by lane.
 
 use crate::lanes8::{F8, M8, lanes, v8};
 use crate::packet::RayPacket8;
 use crate::surface8::for_lanes;
-use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spin};
+use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spinning};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
 use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, map2, neg, scale, splat3, sub};
 use psurf_core::math::PI;
@@ -59,7 +59,7 @@ fn mask(bits: u32) -> M8 {
 /// the sum `Surface::eval` forms, in the same order.
 #[inline]
 #[allow(clippy::too_many_arguments)]
-pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spin>(
+pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
     prim: &P,
     ctx: &EvalContext<'_, G>,
     pkt: &RayPacket8,

@@ -12,7 +12,7 @@
 //! (ρ(μ_1)/p(μ_1) = 1/(2π) under phase sampling), one shadow ray x_1 → y_0*.
 
 use super::Build;
-use super::mis::{self, PathKey, Spin};
+use super::mis::{self, PathKey, Spinning};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, dot, length, map2, nan, neg, scale, splat3, sub};
@@ -235,7 +235,7 @@ impl Surface for ConePrim {
     }
 }
 
-impl mis::Spin for ConePrim {
+impl mis::Spinning for ConePrim {
     fn path_key(&self) -> PathKey {
         self.key
     }

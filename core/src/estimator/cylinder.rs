@@ -14,7 +14,7 @@
 //! x_1* → y_0* (x_2 → x_1* is visible by the bound on t_2).
 
 use super::Build;
-use super::mis::{self, PathKey, Spin};
+use super::mis::{self, PathKey, Spinning};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, cross, dot, length, map2, neg, scale, splat3, sub};
@@ -168,7 +168,7 @@ impl Surface for CylinderPrim {
     }
 }
 
-impl mis::Spin for CylinderPrim {
+impl mis::Spinning for CylinderPrim {
     fn path_key(&self) -> PathKey {
         self.key
     }

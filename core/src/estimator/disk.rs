@@ -14,7 +14,7 @@
 //! variance.
 
 use super::Build;
-use super::mis::{self, PathKey, Spin};
+use super::mis::{self, PathKey, Spinning};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, neg, scale, splat3, sub};
@@ -120,7 +120,7 @@ impl Surface for DiskPrim {
     }
 }
 
-impl mis::Spin for DiskPrim {
+impl mis::Spinning for DiskPrim {
     fn path_key(&self) -> PathKey {
         self.key
     }

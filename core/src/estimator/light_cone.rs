@@ -23,7 +23,7 @@
 use super::Build;
 use super::cone::{CONE_MIN_SIN, intersect, scaled_normal_lanes};
 use super::light_vertex::Emitter;
-use super::mis::{self, PathKey, Spin};
+use super::mis::{self, PathKey, Spinning};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, dot, length, neg, scale, splat3, sub};
@@ -76,7 +76,7 @@ impl Surface for LightConePrim {
     }
 }
 
-impl Spin for LightConePrim {
+impl Spinning for LightConePrim {
     /// The members' proxies read the emitter.
     const LANE_MIS: bool = false;
 

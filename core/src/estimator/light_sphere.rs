@@ -20,7 +20,7 @@
 
 use super::Build;
 use super::light_vertex::Emitter;
-use super::mis::{self, PathKey, Spin};
+use super::mis::{self, PathKey, Spinning};
 use super::sphere::{SPHERE_MIN_COS, intersect};
 use super::{EvalContext, Segment, Surface, positive, roots, usable};
 use crate::geometry::Aabb;
@@ -73,7 +73,7 @@ impl Surface for LightSpherePrim {
     }
 }
 
-impl Spin for LightSpherePrim {
+impl Spinning for LightSpherePrim {
     /// The members' proxies read the emitter.
     const LANE_MIS: bool = false;
 

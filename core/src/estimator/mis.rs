@@ -409,12 +409,12 @@ pub struct Crossing<L: Lane> {
 
 /// The shading of the spinning kinds whose proxies read two segments
 /// (spheres, cones, disks, cylinders), written once over [`Lane`]: the
-/// scalar `Surface::shade` is [`Spin::prepare`] and [`weighted_moved`];
+/// scalar `Surface::shade` is [`Spinning::prepare`] and [`weighted_moved`];
 /// the packet shading of `psurf-simd` runs the same two steps in 8 lanes.
-pub trait Spin {
+pub trait Spinning {
     /// Whether `psurf-simd`'s lane weights may weigh the crossings (kinds
     /// at medium vertices, whose proxies read segments 1 and 2); otherwise
-    /// every lane takes [`Spin::weigh`].
+    /// every lane takes [`Spinning::weigh`].
     const LANE_MIS: bool = true;
     /// The photon path the primitive came from.
     fn path_key(&self) -> PathKey;
@@ -438,7 +438,7 @@ pub trait Spin {
         weighted_moved(ctx, self.path_key(), seg, Some(m))
     }
 
-    /// `Surface::shade` of the kinds: [`Spin::prepare`], then [`Spin::weigh`].
+    /// `Surface::shade` of the kinds: [`Spinning::prepare`], then [`Spinning::weigh`].
     #[inline]
     fn shade_spin<G: SceneGeometry + ?Sized>(
         &self,

@@ -12,7 +12,7 @@
 //! media give high variance (MIS partners: cones, cylinders).
 
 use super::Build;
-use super::mis::{self, PathKey, Spin};
+use super::mis::{self, PathKey, Spinning};
 use super::{EvalContext, Segment, Surface, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, dot, length, map2, neg, scale, splat3, sub};
@@ -113,7 +113,7 @@ impl Surface for SpherePrim {
     }
 }
 
-impl mis::Spin for SpherePrim {
+impl mis::Spinning for SpherePrim {
     fn path_key(&self) -> PathKey {
         self.key
     }
