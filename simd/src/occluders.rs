@@ -121,6 +121,21 @@ fn mt_hits(
     (inside & t.simd_gt(zero) & t.simd_lt(tmax)).to_bitmask()
 }
 
+/// The lanes in `open` whose open segments `(0, tmax)` (origins `o`,
+/// reciprocal directions `inv`) meet the group's bounds.
+#[inline(always)]
+fn group_lanes(g: &Group, o: &[f32x8; 3], inv: &[f32x8; 3], tmax: f32x8, open: u32) -> u32 {
+    let mut near = f32x8::ZERO;
+    let mut far = tmax;
+    for c in 0..3 {
+        let ta = (f32x8::splat(g.min[c]) - o[c]) * inv[c];
+        let tb = (f32x8::splat(g.max[c]) - o[c]) * inv[c];
+        near = near.max(ta.min(tb));
+        far = far.min(ta.max(tb));
+    }
+    near.simd_le(far).to_bitmask() & open
+}
+
 /// Every lane the same vector.
 #[inline(always)]
 fn splat8(v: Vec3) -> [f32x8; 3] {
@@ -280,20 +295,11 @@ impl SceneGeometry for Occluders {
             return 0;
         }
         let ox = [0, 1, 2].map(|c| f32x8::from(o.map(|p| p[c])));
-        let (d8, tmax8, zero) = (splat8(d), f32x8::from(*tmax), f32x8::ZERO);
-        let inv = inv_dir(d);
+        let (d8, tmax8) = (splat8(d), f32x8::from(*tmax));
+        let inv = splat8(inv_dir(d));
         let mut open = lanes;
         for g in groups {
-            // The lanes whose segments meet the group's bounds.
-            let mut near = zero;
-            let mut far = tmax8;
-            for c in 0..3 {
-                let ta = (f32x8::splat(g.min[c]) - ox[c]) * f32x8::splat(inv[c]);
-                let tb = (f32x8::splat(g.max[c]) - ox[c]) * f32x8::splat(inv[c]);
-                near = near.max(ta.min(tb));
-                far = far.min(ta.max(tb));
-            }
-            let meets = near.simd_le(far).to_bitmask() & open;
+            let meets = group_lanes(g, &ox, &inv, tmax8, open);
             if meets == 0 {
                 continue;
             }
@@ -347,15 +353,7 @@ impl SceneGeometry for Occluders {
         });
         let mut open = lanes;
         for g in groups {
-            let mut near = zero;
-            let mut far = tmax8;
-            for c in 0..3 {
-                let ta = (f32x8::splat(g.min[c]) - o8[c]) * inv[c];
-                let tb = (f32x8::splat(g.max[c]) - o8[c]) * inv[c];
-                near = near.max(ta.min(tb));
-                far = far.min(ta.max(tb));
-            }
-            let meets = near.simd_le(far).to_bitmask() & open;
+            let meets = group_lanes(g, &o8, &inv, tmax8, open);
             if meets == 0 {
                 continue;
             }

@@ -74,9 +74,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
         return;
     }
     let (o, d) = (v8(pkt.o), v8(pkt.d));
-    let mut enter = [0.0f32; 8];
-    for_lanes(have, |l| enter[l] = segs[l].as_ref().map_or(0.0, |s| s.s_enter));
-    let enter = F8(enter.into());
+    let enter = crate::surface8::enter8(segs, have);
     let zero = F8::splat(0.0);
     let mut local = [zero; 3];
     let mut any = 0u32;

@@ -275,9 +275,7 @@ impl PacketSurface for HyperboloidPrim {
             return;
         }
         let (o, d) = (v8(pkt.o), v8(pkt.d));
-        let mut enter = [0.0f32; 8];
-        for_lanes(have, |l| enter[l] = segs[l].as_ref().map_or(0.0, |s| s.s_enter));
-        let enter = F8(enter.into());
+        let enter = enter8(segs, have);
         let (verts, m, i) = (ctx.vertices, self.key.vertex as usize, self.i as usize);
         let mut local = [Rgb::ZERO; 8];
         let mut any = 0u32;
@@ -287,40 +285,14 @@ impl PacketSurface for HyperboloidPrim {
                 continue;
             }
             let x = self.crossing::<F8>(o, d, s, t);
-            let mut alive = x.ok.bits() & has;
-            // x_i → x_{i-1}^Δ → … → x_1^Δ: every spun vertex in the medium,
-            // every spun segment unoccluded; then x_1^Δ → y_0*, traced back.
-            let mut at_k = splat3::<F8>(self.pivot);
-            for k in (2..=i).rev() {
-                if alive == 0 {
-                    break;
-                }
-                let w = self.spun_lanes(&x, verts[m - k].dir);
-                let len = verts[m - k].t_hat;
-                let next = lv::add(at_k, lv::scale(w, F8::splat(len)));
-                let na = next.map(lanes);
-                for_lanes(alive, |l| {
-                    if !ctx.medium.contains(Vec3::new(na[0][l], na[1][l], na[2][l])) {
-                        alive &= !(1 << l);
-                    }
-                });
-                *rays += alive.count_ones() as u64;
-                alive &= !ctx
-                    .geometry
-                    .occluded_lanes(&at_k.map(lanes), &w.map(lanes), &[len; 8], alive);
-                at_k = next;
-            }
+            let chain = (2..=i)
+                .rev()
+                .map(|k| (self.spun_lanes(&x, verts[m - k].dir), verts[m - k].t_hat));
+            let alive = reconnect8(ctx, self.pivot, chain, x.y0, x.w1, t, x.ok.bits() & has, rays);
             if alive == 0 {
                 continue;
             }
-            *rays += alive.count_ones() as u64;
             let y0 = x.y0.map(lanes);
-            alive &= !ctx
-                .geometry
-                .occluded_lanes(&y0, &lv::neg(x.w1).map(lanes), &lanes(t), alive);
-            if alive == 0 {
-                continue;
-            }
             let c = self.contribution::<F8>(ctx.medium, &x, d, s - enter, t).map(lanes);
             let (w1, cos, sin, t) = (x.w1.map(lanes), lanes(x.cos), lanes(x.sin), lanes(t));
             for_lanes(alive, |l| {
@@ -491,9 +463,7 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
         return;
     }
     let (o, d) = (v8(pkt.o), v8(pkt.d));
-    let mut enter = [0.0f32; 8];
-    for_lanes(have, |l| enter[l] = segs[l].as_ref().map_or(0.0, |s| s.s_enter));
-    let enter = F8(enter.into());
+    let enter = enter8(segs, have);
     let (verts, m, i) = (ctx.vertices, p.key.vertex as usize, p.i as usize);
     let mut local = [Rgb::ZERO; 8];
     let mut any = 0u32;
@@ -504,7 +474,7 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
             continue;
         }
         let x = p.crossing::<F8>(o, d, s, F8(cos.into()), F8(sin.into()));
-        let mut alive = x.ok.bits() & has;
+        let alive = x.ok.bits() & has;
         if alive == 0 {
             continue;
         }
@@ -512,37 +482,13 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
         for (k, w) in dirs.iter_mut().enumerate().take(i + 1).skip(1) {
             *w = p.spun_lanes(&x, k, verts[m - k].dir);
         }
-        let mut at_k = splat3::<F8>(p.shape.pivot);
-        for k in (2..=i).rev() {
-            if alive == 0 {
-                break;
-            }
-            let len = verts[m - k].t_hat;
-            let next = lv::add(at_k, lv::scale(dirs[k], F8::splat(len)));
-            let na = next.map(lanes);
-            for_lanes(alive, |l| {
-                if !ctx.medium.contains(Vec3::new(na[0][l], na[1][l], na[2][l])) {
-                    alive &= !(1 << l);
-                }
-            });
-            *rays += alive.count_ones() as u64;
-            alive &= !ctx
-                .geometry
-                .occluded_lanes(&at_k.map(lanes), &dirs[k].map(lanes), &[len; 8], alive);
-            at_k = next;
-        }
+        let chain = (2..=i).rev().map(|k| (dirs[k], verts[m - k].t_hat));
+        let len1 = F8::splat(verts[m - 1].t_hat);
+        let alive = reconnect8(ctx, p.shape.pivot, chain, x.y0, dirs[1], len1, alive, rays);
         if alive == 0 {
             continue;
         }
-        *rays += alive.count_ones() as u64;
         let y0 = x.y0.map(lanes);
-        let len1 = verts[m - 1].t_hat;
-        alive &= !ctx
-            .geometry
-            .occluded_lanes(&y0, &lv::neg(dirs[1]).map(lanes), &[len1; 8], alive);
-        if alive == 0 {
-            continue;
-        }
         let c = p.contribution::<F8>(ctx.medium, &x, dirs[1], d, s - enter).map(lanes);
         let dl = dirs.map(|w| w.map(lanes));
         for_lanes(alive, |l| {
@@ -557,6 +503,65 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
         any |= alive;
     }
     for_lanes(any, |l| out[l] += local[l]);
+}
+
+/// Where each lane's camera segment enters the medium (`Segment::s_enter`;
+/// 0 in lanes outside `have`).
+#[inline(always)]
+pub(crate) fn enter8(segs: &[Option<Segment>; 8], have: u32) -> F8 {
+    let mut enter = [0.0f32; 8];
+    for_lanes(have, |l| enter[l] = segs[l].as_ref().map_or(0.0, |s| s.s_enter));
+    F8(enter.into())
+}
+
+/// `EvalContext::reconnect` over 8 lanes: of the lanes in `alive`, those
+/// whose spun chain from `start` (the segments `chain`, a direction per
+/// lane and a length each) keeps every vertex in the medium and every
+/// segment unoccluded, and whose last segment, traced back from `y0` along
+/// `-w1` for `len1`, is unoccluded. Each segment is one packet of shadow
+/// rays; `rays` counts them as the scalar form does (none after a lane
+/// fails).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn reconnect8<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    start: Vec3,
+    chain: impl Iterator<Item = (lv::V3<F8>, f32)>,
+    y0: lv::V3<F8>,
+    w1: lv::V3<F8>,
+    len1: F8,
+    mut alive: u32,
+    rays: &mut u64,
+) -> u32 {
+    if alive == 0 || !ctx.medium.contains(start) {
+        return 0;
+    }
+    let mut at = splat3::<F8>(start);
+    for (w, len) in chain {
+        if alive == 0 {
+            return 0;
+        }
+        let next = lv::add(at, lv::scale(w, F8::splat(len)));
+        let na = next.map(lanes);
+        for_lanes(alive, |l| {
+            if !ctx.medium.contains(Vec3::new(na[0][l], na[1][l], na[2][l])) {
+                alive &= !(1 << l);
+            }
+        });
+        *rays += alive.count_ones() as u64;
+        alive &= !ctx
+            .geometry
+            .occluded_lanes(&at.map(lanes), &w.map(lanes), &[len; 8], alive);
+        at = next;
+    }
+    if alive == 0 {
+        return 0;
+    }
+    *rays += alive.count_ones() as u64;
+    alive
+        & !ctx
+            .geometry
+            .occluded_lanes(&y0.map(lanes), &lv::neg(w1).map(lanes), &lanes(len1), alive)
 }
 
 /// The zone kernel of psurf-core over 8 lanes, as per-hit lane arrays.

@@ -1,7 +1,8 @@
 //! The image is the same bit for bit whatever the thread count.
 
-use psurf::render::{RenderSettings, render};
-use psurf::scene_file::{builtin_text, load_str};
+use psurf::render::{Image, Method, RenderSettings, render};
+use psurf::scene_file::{LoadedScene, builtin_text, load_str};
+use psurf_core::estimator::{Combine, EstimatorSet};
 use psurf_core::pt::{PathClass, PtConfig};
 use std::path::Path;
 
@@ -32,8 +33,6 @@ fn image_is_identical_across_thread_counts() {
 
 #[test]
 fn packets_and_single_rays_give_the_same_image() {
-    use psurf::render::Method;
-    use psurf_core::estimator::{Combine, EstimatorSet};
     // 18x10: tiles of 4x2 with partial tiles at the right edge.
     let text = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
     let scene = load_str("fog-room", &text, Path::new(".")).unwrap();
@@ -57,22 +56,29 @@ fn packets_and_single_rays_give_the_same_image() {
         ("surface-spheres+surface-cones+light-spheres", PathClass::All),
     ];
     for (est, class) in cases {
-        let img = |simd| {
-            let s = RenderSettings {
-                method: Method::Photons {
-                    set: EstimatorSet::parse(est, Combine::Mis, 0.05).unwrap(),
-                    photons: 300,
-                    only: false,
-                },
-                simd,
-                ..RenderSettings::pt(PtConfig::new(class, 6), 2, 4)
-            };
-            render(&scene, &s).unwrap().0
-        };
-        let (a, b) = (img(true), img(false));
+        let (a, b) = packet_and_scalar(&scene, est, class);
         assert!(a.mean() > 0.0);
         assert_eq!(a, b, "{est}: packet and scalar images differ");
     }
+}
+
+/// `est`'s image of `scene` (300 photon paths, 2 passes of 4 spp, at most
+/// 6 scattering vertices of `class`) rendered with packets and with single
+/// rays.
+fn packet_and_scalar(scene: &LoadedScene, est: &str, class: PathClass) -> (Image, Image) {
+    let img = |simd| {
+        let s = RenderSettings {
+            method: Method::Photons {
+                set: EstimatorSet::parse(est, Combine::Mis, 0.05).unwrap(),
+                photons: 300,
+                only: false,
+            },
+            simd,
+            ..RenderSettings::pt(PtConfig::new(class, 6), 2, 4)
+        };
+        render(scene, &s).unwrap().0
+    };
+    (img(true), img(false))
 }
 
 /// The same in a chromatic medium with an HG phase function (the
@@ -81,8 +87,6 @@ fn packets_and_single_rays_give_the_same_image() {
 /// packets through the BVH).
 #[test]
 fn packets_and_single_rays_agree_in_chromatic_fog_and_many_occluders() {
-    use psurf::render::Method;
-    use psurf_core::estimator::{Combine, EstimatorSet};
     let base = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
     let chromatic = base
         .replace("\"sigma_s\": 0.4", "\"sigma_s\": [0.25, 0.4, 0.7]")
@@ -107,19 +111,7 @@ fn packets_and_single_rays_agree_in_chromatic_fog_and_many_occluders() {
             "cones+hyperboloids",
             "3-planes",
         ] {
-            let img = |simd| {
-                let s = RenderSettings {
-                    method: Method::Photons {
-                        set: EstimatorSet::parse(est, Combine::Mis, 0.05).unwrap(),
-                        photons: 300,
-                        only: false,
-                    },
-                    simd,
-                    ..RenderSettings::pt(PtConfig::new(PathClass::Medium, 6), 2, 4)
-                };
-                render(&scene, &s).unwrap().0
-            };
-            let (a, b) = (img(true), img(false));
+            let (a, b) = packet_and_scalar(&scene, est, PathClass::Medium);
             assert!(a.mean() > 0.0);
             assert_eq!(a, b, "{name}, {est}: packet and scalar images differ");
         }

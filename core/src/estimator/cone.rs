@@ -235,6 +235,27 @@ impl Surface for ConePrim {
     }
 }
 
+/// The crossing at distance `s` along `o + s d` of the cone of apex `apex`
+/// (x_1), axis `axis` and cosine `mu`: ω_1* towards x_0 from the apex,
+/// t_1* = |x_0 - x_1|; the cones at medium vertices, lights and surfaces
+/// share it.
+#[inline(always)]
+pub fn crossing_lanes<L: Lane>(apex: Vec3, axis: Vec3, mu: f32, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
+    let y0 = add(o, scale(d, s));
+    let x = sub(y0, splat3(apex));
+    let t1 = length(x);
+    let w1 = [x[0] / t1, x[1] / t1, x[2] / t1];
+    let jac = dot(scaled_normal_lanes(splat3(axis), mu, w1, t1), d).abs();
+    mis::Crossing {
+        y0,
+        w1,
+        t1,
+        t2: None,
+        jac,
+        ok: jac.gt(L::splat(CONE_MIN_SIN) * t1),
+    }
+}
+
 impl mis::Spinning for ConePrim {
     fn path_key(&self) -> PathKey {
         self.key
@@ -243,19 +264,7 @@ impl mis::Spinning for ConePrim {
     /// x_0 on the cone: ω_1* towards x_0 from the apex, t_1* = |x_0 - x_1|.
     #[inline(always)]
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
-        let y0 = add(o, scale(d, s));
-        let x = sub(y0, splat3(self.apex));
-        let t1 = length(x);
-        let w1 = [x[0] / t1, x[1] / t1, x[2] / t1];
-        let jac = dot(scaled_normal_lanes(splat3(self.axis), self.mu, w1, t1), d).abs();
-        mis::Crossing {
-            y0,
-            w1,
-            t1,
-            t2: None,
-            jac,
-            ok: jac.gt(L::splat(CONE_MIN_SIN) * t1),
-        }
+        crossing_lanes(self.apex, self.axis, self.mu, o, d, s)
     }
 
     #[inline(always)]

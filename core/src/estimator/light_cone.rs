@@ -21,12 +21,12 @@
 //! singular; `light-spheres` covers them by MIS.
 
 use super::Build;
-use super::cone::{CONE_MIN_SIN, intersect, scaled_normal_lanes};
+use super::cone::intersect;
 use super::light_vertex::Emitter;
 use super::mis::{self, PathKey, Spinning};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, dot, length, neg, scale, splat3, sub};
+use crate::lanes::{Lane, V3, neg};
 use crate::math::{PI, safe_sqrt};
 use crate::medium::Medium;
 use crate::pt::SHADOW_END_EPS;
@@ -87,19 +87,7 @@ impl Spinning for LightConePrim {
     /// x_0 on the cone: ω* towards x_0 from the apex, t* = |x_0 - x_l|.
     #[inline(always)]
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
-        let y0 = add(o, scale(d, s));
-        let x = sub(y0, splat3(self.apex));
-        let t = length(x);
-        let w = [x[0] / t, x[1] / t, x[2] / t];
-        let jac = dot(scaled_normal_lanes(splat3(self.axis), self.mu, w, t), d).abs();
-        mis::Crossing {
-            y0,
-            w1: w,
-            t1: t,
-            t2: None,
-            jac,
-            ok: jac.gt(L::splat(CONE_MIN_SIN) * t),
-        }
+        super::cone::crossing_lanes(self.apex, self.axis, self.mu, o, d, s)
     }
 
     #[inline(always)]
@@ -120,11 +108,7 @@ impl Spinning for LightConePrim {
 
     #[inline]
     fn weigh<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, m: mis::Moved) -> Rgb {
-        let emitter = self.emitter;
-        mis::weighted(ctx, self.key, m.c, m.y0, seg.ray.d, |z| {
-            z.set_last(m.w1, m.t1);
-            z.set_emitter(&emitter, m.w1);
-        })
+        super::light_vertex::weigh_at_emitter(ctx, self.key, &self.emitter, seg, m)
     }
 }
 

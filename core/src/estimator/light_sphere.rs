@@ -21,10 +21,10 @@
 use super::Build;
 use super::light_vertex::Emitter;
 use super::mis::{self, PathKey, Spinning};
-use super::sphere::{SPHERE_MIN_COS, intersect};
+use super::sphere::intersect;
 use super::{EvalContext, Segment, Surface, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, dot, length, neg, scale, splat3, sub};
+use crate::lanes::{Lane, V3, neg};
 use crate::medium::Medium;
 use crate::pt::SHADOW_END_EPS;
 use crate::scene::SceneGeometry;
@@ -84,20 +84,10 @@ impl Spinning for LightSpherePrim {
     /// x_0 on the sphere: ω* towards x_0 from x_l; t̂_l does not move.
     #[inline(always)]
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
-        let y0 = add(o, scale(d, s));
-        let v = sub(y0, splat3(self.center));
-        let w = scale(v, L::splat(1.0) / length(v));
-        let r2 = L::splat(self.radius * self.radius);
-        let jac = r2 * dot(w, d).abs();
-        let pdf = self.emitter.pdf_lanes(w);
-        mis::Crossing {
-            y0,
-            w1: w,
-            t1: L::splat(self.radius),
-            t2: None,
-            jac,
-            ok: pdf.gt(L::splat(0.0)) & jac.gt(L::splat(SPHERE_MIN_COS) * r2),
-        }
+        let mut x = super::sphere::crossing_lanes(self.center, self.radius, o, d, s);
+        // Outside a spot's cone or behind an area light: nothing.
+        x.ok = x.ok & self.emitter.pdf_lanes(x.w1).gt(L::splat(0.0));
+        x
     }
 
     #[inline(always)]
@@ -120,11 +110,7 @@ impl Spinning for LightSpherePrim {
 
     #[inline]
     fn weigh<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, m: mis::Moved) -> Rgb {
-        let emitter = self.emitter;
-        mis::weighted(ctx, self.key, m.c, m.y0, seg.ray.d, |z| {
-            z.set_last(m.w1, m.t1);
-            z.set_emitter(&emitter, m.w1);
-        })
+        super::light_vertex::weigh_at_emitter(ctx, self.key, &self.emitter, seg, m)
     }
 }
 

@@ -215,6 +215,25 @@ impl QuadLight {
     }
 }
 
+/// The MIS-weighted contribution of a prepared crossing `m` of a sphere or
+/// cone whose x_1 is the emitter's point (light spheres and cones, and
+/// their surface forms): the moved last segment and the emitted direction
+/// written into the path view.
+#[cfg(any(feature = "light-spheres", feature = "light-cones"))]
+#[inline]
+pub fn weigh_at_emitter<G: crate::scene::SceneGeometry + ?Sized>(
+    ctx: &super::EvalContext<'_, G>,
+    key: super::mis::PathKey,
+    emitter: &Emitter,
+    seg: &super::Segment,
+    m: super::mis::Moved,
+) -> crate::Rgb {
+    super::mis::weighted(ctx, key, m.c, m.y0, seg.ray.d, |z| {
+        z.set_last(m.w1, m.t1);
+        z.set_emitter(emitter, m.w1);
+    })
+}
+
 impl Emitter {
     /// The emitter of `light` at the photon's origin `pos` on its shape
     /// `shape` (the photon vertex records both); `None` for a shape index out

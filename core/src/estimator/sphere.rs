@@ -113,6 +113,28 @@ impl Surface for SpherePrim {
     }
 }
 
+/// The crossing at distance `s` along `o + s d` of the sphere of centre
+/// `center` (x_1, which does not move) and radius `radius` (t_1): ω_1*
+/// towards x_0 from the centre; the spheres at medium vertices, lights and
+/// surfaces share it.
+#[inline(always)]
+pub fn crossing_lanes<L: Lane>(center: Vec3, radius: f32, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
+    let y0 = add(o, scale(d, s));
+    let v = sub(y0, splat3(center));
+    let w1 = scale(v, L::splat(1.0) / length(v));
+    let r2 = L::splat(radius * radius);
+    // `scaled_normal` in lanes.
+    let jac = dot(scale(w1, r2), d).abs();
+    mis::Crossing {
+        y0,
+        w1,
+        t1: L::splat(radius),
+        t2: None,
+        jac,
+        ok: jac.gt(L::splat(SPHERE_MIN_COS * radius * radius)),
+    }
+}
+
 impl mis::Spinning for SpherePrim {
     fn path_key(&self) -> PathKey {
         self.key
@@ -121,20 +143,7 @@ impl mis::Spinning for SpherePrim {
     /// x_0 on the sphere: ω_1* towards x_0 from the centre; t_1 does not move.
     #[inline(always)]
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
-        let y0 = add(o, scale(d, s));
-        let v = sub(y0, splat3(self.center));
-        let w1 = scale(v, L::splat(1.0) / length(v));
-        let r2 = L::splat(self.radius * self.radius);
-        // `scaled_normal` in lanes.
-        let jac = dot(scale(w1, r2), d).abs();
-        mis::Crossing {
-            y0,
-            w1,
-            t1: L::splat(self.radius),
-            t2: None,
-            jac,
-            ok: jac.gt(L::splat(SPHERE_MIN_COS * self.radius * self.radius)),
-        }
+        crossing_lanes(self.center, self.radius, o, d, s)
     }
 
     #[inline(always)]
