@@ -269,11 +269,12 @@ impl mis::Spinning for ConePrim {
 
     #[inline(always)]
     fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
-        mis::channel_product(
+        mis::crossing_contribution(
             self.weight,
             medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
-            mis::camera_transmittance_lanes(medium, cam),
-            medium.survival_weight_lanes(x.t1),
+            medium,
+            cam,
+            Some(x.t1),
         )
     }
 }

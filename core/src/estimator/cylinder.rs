@@ -201,11 +201,12 @@ impl mis::Spinning for CylinderPrim {
     #[inline(always)]
     fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
         let t2 = x.t2.expect("cylinders move t_2");
-        mis::channel_product(
+        mis::crossing_contribution(
             self.weight,
             medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
-            mis::camera_transmittance_lanes(medium, cam),
-            medium.survival_weight_lanes(t2),
+            medium,
+            cam,
+            Some(t2),
         )
     }
 }

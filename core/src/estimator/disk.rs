@@ -150,11 +150,12 @@ impl mis::Spinning for DiskPrim {
     #[inline(always)]
     fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
         let phase = &medium.phase;
-        mis::channel_product(
+        mis::crossing_contribution(
             self.weight,
             phase.eval_lanes(splat3(self.axis), x.w1) * phase.eval_lanes(x.w1, neg(d)) / x.jac,
-            mis::camera_transmittance_lanes(medium, cam),
-            medium.survival_weight_lanes(x.t1),
+            medium,
+            cam,
+            Some(x.t1),
         )
     }
 }

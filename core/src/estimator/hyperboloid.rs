@@ -230,11 +230,12 @@ impl HyperboloidPrim {
     /// length `cam`.
     #[inline(always)]
     pub fn contribution<L: Lane>(&self, medium: &Medium, x: &HyperboloidCrossing<L>, d: V3<L>, cam: L, t: L) -> V3<L> {
-        mis::channel_product(
+        mis::crossing_contribution(
             self.weight,
             medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
-            mis::camera_transmittance_lanes(medium, cam),
-            medium.survival_weight_lanes(t),
+            medium,
+            cam,
+            Some(t),
         )
     }
 

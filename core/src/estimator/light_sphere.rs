@@ -92,12 +92,12 @@ impl Spinning for LightSpherePrim {
 
     #[inline(always)]
     fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
-        let one = L::splat(1.0);
-        mis::channel_product(
+        mis::crossing_contribution(
             self.weight,
             self.emitter.pdf_lanes(x.w1) * medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
-            mis::camera_transmittance_lanes(medium, cam),
-            [one, one, one],
+            medium,
+            cam,
+            None,
         )
     }
 

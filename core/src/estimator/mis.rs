@@ -485,11 +485,17 @@ pub fn camera_transmittance_lanes<L: Lane>(medium: &Medium, cam: L) -> V3<L> {
     medium.transmittance_along_lanes(lanes::max(cam, L::splat(0.0)))
 }
 
-/// The product `k a b c` per channel, in the order `((k a) b) c` of glam's
-/// `Rgb * f32 * Rgb * Rgb`.
+/// The contribution before MIS of a spinning kind's crossing, per channel:
+/// `weight · q · T_cam(cam) · S(t)`, in the order `((weight q) T) S` of
+/// glam's `Rgb * f32 * Rgb * Rgb`, with `q` the kind's ratio of densities
+/// to its Jacobian and S the survival weight of the moved length `t`
+/// (`None`: no length moved, S = 1).
 #[inline(always)]
-pub fn channel_product<L: Lane>(k: Rgb, a: L, b: V3<L>, c: V3<L>) -> V3<L> {
-    let ch = |i: usize| L::splat(k[i]) * a * b[i] * c[i];
+pub fn crossing_contribution<L: Lane>(weight: Rgb, q: L, medium: &Medium, cam: L, t: Option<L>) -> V3<L> {
+    let tr = camera_transmittance_lanes(medium, cam);
+    let one = L::splat(1.0);
+    let sv = t.map_or([one, one, one], |t| medium.survival_weight_lanes(t));
+    let ch = |i: usize| L::splat(weight[i]) * q * tr[i] * sv[i];
     [ch(0), ch(1), ch(2)]
 }
 

@@ -149,12 +149,12 @@ impl mis::Spinning for SpherePrim {
     #[inline(always)]
     fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
         let phase = &medium.phase;
-        let one = L::splat(1.0);
-        mis::channel_product(
+        mis::crossing_contribution(
             self.weight,
             phase.eval_lanes(splat3(self.w2), x.w1) * phase.eval_lanes(x.w1, neg(d)) / x.jac,
-            mis::camera_transmittance_lanes(medium, cam),
-            [one, one, one],
+            medium,
+            cam,
+            None,
         )
     }
 }

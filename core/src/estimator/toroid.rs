@@ -476,12 +476,12 @@ impl ToroidPrim {
     /// for the camera direction `d` and the camera segment's medium length `cam`.
     #[inline(always)]
     pub fn contribution<L: Lane>(&self, medium: &Medium, x: &ToroidCrossing<L>, w1: V3<L>, d: V3<L>, cam: L) -> V3<L> {
-        let one = L::splat(1.0);
-        mis::channel_product(
+        mis::crossing_contribution(
             self.weight,
             medium.phase.eval_lanes(w1, neg(d)) / x.jac,
-            mis::camera_transmittance_lanes(medium, cam),
-            [one, one, one],
+            medium,
+            cam,
+            None,
         )
     }
 
