@@ -13,12 +13,15 @@
 //! `psurf_core::estimator::mis::weight` (the proxies of spheres, cones,
 //! disks, cylinders and planes over segments 1 and 2), and the scalar weight
 //! where a lane's proxies underflow, or where the set has a member these
-//! proxies do not cover. The kinds at lights and surfaces ([`Spinning::LANE_MIS`]
-//! false) take their own scalar weight ([`Spinning::weigh`]) lane by lane.
+//! proxies do not cover; those lanes take the kind's own scalar weight
+//! ([`Spinning::weigh`]). For the spheres and cones at lights and surfaces
+//! the covered proxies are those of the light and surface spheres and cones,
+//! which read the emitter.
 
 use crate::lanes8::{F8, M8, lanes, v8};
 use crate::packet::RayPacket8;
 use crate::surface8::for_lanes;
+use psurf_core::estimator::light_vertex::Emitter;
 use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spinning};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
 use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, map2, neg, scale, splat3, sub};
@@ -97,11 +100,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
             continue;
         }
         let c = prim.contribution::<F8>(ctx.medium, &x, d, s - enter);
-        let w = if P::LANE_MIS {
-            weights(ctx, prim.path_key(), &x, d, live)
-        } else {
-            F8::splat(f32::NAN)
-        };
+        let w = weights(ctx, prim.path_key(), prim.emitter(), &x, d, live);
         let mut cw = c.map(|ch| lanes(ch * w));
         // Lanes the packet weights do not cover take the scalar weight.
         let scalar = (w.0.is_nan()).to_bitmask() & live;
@@ -147,6 +146,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
 fn weights<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     key: mis::PathKey,
+    emitter: Option<Emitter>,
     x: &Crossing<F8>,
     d: V3<F8>,
     live: u32,
@@ -160,18 +160,23 @@ fn weights<G: SceneGeometry + ?Sized>(
         return scalar;
     }
     let (n, own) = (key.length as usize, key.member as usize);
-    // The members that apply to a path of length n through no surface
-    // vertex (`Kind::applies_to`), in order. All read at most segments 1
-    // and 2, as `mis::weighted`'s path view does (`EstimatorSet::mis_depth`).
+    // The members that apply to the path (`Kind::applies_to`: its length,
+    // and a surface vertex before the merge vertex exactly where the own
+    // member has one), in order. At medium vertices all read at most
+    // segments 1 and 2, as `mis::weighted`'s path view does
+    // (`EstimatorSet::mis_depth`); at lights and surfaces, segment 1 and
+    // the emitter.
+    let through = set.members[own].surface_vertex();
     let mut members = [(0usize, Kind::Cone); SPIN_MIS_MAX];
     let mut count = 0;
     for (m, k) in set.members.iter().enumerate() {
-        if !k.applies(n) || k.surface_vertex() {
+        if !k.applies(n) || k.surface_vertex() != through {
             continue;
         }
-        let covered = match *k {
-            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => true,
-            Kind::Plane { i, j } => i <= 2 && j <= 2,
+        let covered = match (*k, emitter.is_some()) {
+            (Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder, false) => true,
+            (Kind::Plane { i, j }, false) => i <= 2 && j <= 2,
+            (Kind::LightSphere | Kind::SurfaceSphere | Kind::LightCone | Kind::SurfaceCone, true) => true,
             _ => false,
         };
         if !covered || count == SPIN_MIS_MAX {
@@ -184,12 +189,17 @@ fn weights<G: SceneGeometry + ?Sized>(
         return F8::splat(1.0);
     }
     let members = &members[..count];
-    // The stored path as `mis::weighted` reads it; segment 2's direction
-    // never moves here.
-    let base = PathView::new(ctx.vertices, key.vertex as usize, n, 2, Vec3::ZERO, Vec3::ZERO);
     let medium = ctx.medium;
     let (w1, t1) = (x.w1, x.t1);
-    let t2 = x.t2.unwrap_or(F8::splat(base.lens[2]));
+    // The stored path as `mis::weighted` reads it, for the kinds at medium
+    // vertices (n ≥ 2); segment 2's direction never moves here.
+    let (w2, t2) = match emitter {
+        None => {
+            let base = PathView::new(ctx.vertices, key.vertex as usize, n, 2, Vec3::ZERO, Vec3::ZERO);
+            (splat3::<F8>(base.dirs[2]), x.t2.unwrap_or(F8::splat(base.lens[2])))
+        }
+        Some(_) => (splat3(Vec3::ZERO), F8::splat(f32::NAN)),
+    };
     // The free-flight densities of segments 1 and 2: once where every lane
     // has the same length (an unmoved segment), else per lane.
     let pdf = map2([t1, t2], |tk| {
@@ -203,7 +213,6 @@ fn weights<G: SceneGeometry + ?Sized>(
             medium.distance_pdf_lanes(tk)
         }
     });
-    let w2 = splat3::<F8>(base.dirs[2]);
     let dirs = [w1, w2];
     let azimuth = F8::splat(1.0 / (2.0 * PI));
     // p(μ_1) = 2π ρ(ω_2 · ω_1), only where a sphere or disk reads it.
@@ -233,6 +242,17 @@ fn weights<G: SceneGeometry + ?Sized>(
             Kind::Plane { i, j } => {
                 let normal = cross(dirs[i as usize - 1], dirs[j as usize - 1]);
                 (dot(normal, d).abs(), pdf[i as usize - 1], pdf[j as usize - 1])
+            }
+            // The emitted direction's density (`PathView::set_emitter`),
+            // then the density already counted with it.
+            Kind::LightSphere | Kind::SurfaceSphere => {
+                let e = emitter.expect("members are checked above");
+                (dot(scale(w1, t1 * t1), d).abs(), e.pdf_lanes(w1), F8::splat(1.0))
+            }
+            Kind::LightCone | Kind::SurfaceCone => {
+                let a = splat3::<F8>(emitter.expect("members are checked above").axis());
+                let normal = scale(sub(a, scale(w1, dot(a, w1))), t1);
+                (dot(normal, d).abs(), azimuth, pdf[0])
             }
             _ => unreachable!("members are checked above"),
         };

@@ -77,11 +77,12 @@ impl Surface for LightConePrim {
 }
 
 impl Spinning for LightConePrim {
-    /// The members' proxies read the emitter.
-    const LANE_MIS: bool = false;
-
     fn path_key(&self) -> PathKey {
         self.key
+    }
+
+    fn emitter(&self) -> Option<Emitter> {
+        Some(self.emitter)
     }
 
     /// x_0 on the cone: ω* towards x_0 from the apex, t* = |x_0 - x_l|.

@@ -74,11 +74,12 @@ impl Surface for LightSpherePrim {
 }
 
 impl Spinning for LightSpherePrim {
-    /// The members' proxies read the emitter.
-    const LANE_MIS: bool = false;
-
     fn path_key(&self) -> PathKey {
         self.key
+    }
+
+    fn emitter(&self) -> Option<Emitter> {
+        Some(self.emitter)
     }
 
     /// x_0 on the sphere: ω* towards x_0 from x_l; t̂_l does not move.

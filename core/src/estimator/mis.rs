@@ -412,12 +412,15 @@ pub struct Crossing<L: Lane> {
 /// scalar `Surface::shade` is [`Spinning::prepare`] and [`weighted_moved`];
 /// the packet shading of `psurf-simd` runs the same two steps in 8 lanes.
 pub trait Spinning {
-    /// Whether `psurf-simd`'s lane weights may weigh the crossings (kinds
-    /// at medium vertices, whose proxies read segments 1 and 2); otherwise
-    /// every lane takes [`Spinning::weigh`].
-    const LANE_MIS: bool = true;
     /// The photon path the primitive came from.
     fn path_key(&self) -> PathKey;
+    /// The emitter at x_1, for the kinds at lights and surfaces (their
+    /// proxies read it); `None` for the kinds at medium vertices.
+    #[cfg(any(feature = "light-spheres", feature = "light-cones"))]
+    #[inline(always)]
+    fn emitter(&self) -> Option<super::light_vertex::Emitter> {
+        None
+    }
     /// The crossing at distance `s` along the camera ray `o + s d`.
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> Crossing<L>;
     /// The contribution before MIS of the crossing `x` of the camera ray of
