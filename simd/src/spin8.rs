@@ -25,7 +25,7 @@ use psurf_core::estimator::light_vertex::Emitter;
 use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spinning};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
 use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, map2, neg, scale, splat3, sub};
-use psurf_core::math::PI;
+use psurf_core::math::{PI, spin_apply_lanes};
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
 
@@ -100,7 +100,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
             continue;
         }
         let c = prim.contribution::<F8>(ctx.medium, &x, d, s - enter);
-        let w = weights(ctx, prim.path_key(), prim.emitter(), &x, d, live);
+        let w = weights(ctx, prim.path_key(), prim.emitter(), None, &x, d, live);
         let mut cw = c.map(|ch| lanes(ch * w));
         // Lanes the packet weights do not cover take the scalar weight.
         let scalar = (w.0.is_nan()).to_bitmask() & live;
@@ -143,10 +143,14 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
 /// or plane over segments 1 and 2, more than [`SPIN_MIS_MAX`] members), and
 /// lanes whose proxies underflow (the log-space branch). Other lanes are
 /// unspecified.
-fn weights<G: SceneGeometry + ?Sized>(
+///
+/// `spin2` (axis, cos, sin): the crossing is a hyperboloid's at x_2, whose
+/// spin also turns ω_2.
+pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     key: mis::PathKey,
     emitter: Option<Emitter>,
+    spin2: Option<(Vec3, F8, F8)>,
     x: &Crossing<F8>,
     d: V3<F8>,
     live: u32,
@@ -176,6 +180,7 @@ fn weights<G: SceneGeometry + ?Sized>(
         let covered = match (*k, emitter.is_some()) {
             (Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder, false) => true,
             (Kind::Plane { i, j }, false) => i <= 2 && j <= 2,
+            (Kind::Hyperboloid { i: 2 }, false) => true,
             (Kind::LightSphere | Kind::SurfaceSphere | Kind::LightCone | Kind::SurfaceCone, true) => true,
             _ => false,
         };
@@ -193,12 +198,20 @@ fn weights<G: SceneGeometry + ?Sized>(
     let (w1, t1) = (x.w1, x.t1);
     // The stored path as `mis::weighted` reads it, for the kinds at medium
     // vertices (n ≥ 2); segment 2's direction never moves here.
-    let (w2, t2) = match emitter {
+    // The hyperboloids at x_2 also read ω_3 and x_2 (`mis::weighted`'s
+    // path view is then 3 deep).
+    let deep = members.iter().any(|(_, k)| matches!(k, Kind::Hyperboloid { .. }));
+    let (w2, t2, w3) = match emitter {
         None => {
-            let base = PathView::new(ctx.vertices, key.vertex as usize, n, 2, Vec3::ZERO, Vec3::ZERO);
-            (splat3::<F8>(base.dirs[2]), x.t2.unwrap_or(F8::splat(base.lens[2])))
+            let depth = if deep { 3 } else { 2 };
+            let base = PathView::new(ctx.vertices, key.vertex as usize, n, depth, Vec3::ZERO, Vec3::ZERO);
+            let w2 = match spin2 {
+                Some((axis, cos, sin)) => spin_apply_lanes(axis, cos, sin, splat3(base.dirs[2])),
+                None => splat3::<F8>(base.dirs[2]),
+            };
+            (w2, x.t2.unwrap_or(F8::splat(base.lens[2])), splat3::<F8>(base.dirs[3]))
         }
-        Some(_) => (splat3(Vec3::ZERO), F8::splat(f32::NAN)),
+        Some(_) => (splat3(Vec3::ZERO), F8::splat(f32::NAN), splat3(Vec3::ZERO)),
     };
     // The free-flight densities of segments 1 and 2: once where every lane
     // has the same length (an unmoved segment), else per lane.
@@ -242,6 +255,12 @@ fn weights<G: SceneGeometry + ?Sized>(
             Kind::Plane { i, j } => {
                 let normal = cross(dirs[i as usize - 1], dirs[j as usize - 1]);
                 (dot(normal, d).abs(), pdf[i as usize - 1], pdf[j as usize - 1])
+            }
+            Kind::Hyperboloid { .. } => {
+                // `PathView::pos(2)`, then `hyperboloid::scaled_normal`.
+                let x2 = sub(sub(x.y0, scale(w1, t1)), scale(w2, t2));
+                let normal = cross(cross(w3, sub(x.y0, x2)), w1);
+                (dot(normal, d).abs(), azimuth, pdf[0])
             }
             // The emitted direction's density (`PathView::set_emitter`),
             // then the density already counted with it.

@@ -21,6 +21,7 @@ use psurf_core::estimator::hyperboloid::{self, HyperboloidHit, HyperboloidPrim};
 use psurf_core::estimator::light_cone::LightConePrim;
 use psurf_core::estimator::light_plane::LightPlanePrim;
 use psurf_core::estimator::light_sphere::LightSpherePrim;
+use psurf_core::estimator::mis::Crossing;
 use psurf_core::estimator::plane::PlaneHit;
 use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SpherePrim};
@@ -294,10 +295,30 @@ impl PacketSurface for HyperboloidPrim {
             }
             let y0 = x.y0.map(lanes);
             let c = self.contribution::<F8>(ctx.medium, &x, d, s - enter, t).map(lanes);
+            // The MIS weights in lanes for spins at x_2 (NaN: the lane takes
+            // the scalar weight).
+            let w = if self.i == 2 {
+                let crossing = Crossing {
+                    y0: x.y0,
+                    w1: x.w1,
+                    t1: t,
+                    t2: None,
+                    jac: x.jac,
+                    ok: x.ok,
+                };
+                let spin2 = Some((self.axis, x.cos, x.sin));
+                lanes(crate::spin8::weights(ctx, self.key, None, spin2, &crossing, d, alive))
+            } else {
+                [f32::NAN; 8]
+            };
             let (w1, cos, sin, t) = (x.w1.map(lanes), lanes(x.cos), lanes(x.sin), lanes(t));
             for_lanes(alive, |l| {
-                let seg = segs[l].as_ref().expect("live lanes have segments");
                 let at = |v: &[[f32; 8]; 3]| Vec3::new(v[0][l], v[1][l], v[2][l]);
+                if !w[l].is_nan() {
+                    local[l] += at(&c) * w[l];
+                    return;
+                }
+                let seg = segs[l].as_ref().expect("live lanes have segments");
                 let spin = psurf_core::math::Spin {
                     axis: self.axis,
                     cos: cos[l],
