@@ -11,7 +11,11 @@ pub trait Lane:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
 {
     /// Per-lane booleans.
-    type Mask: Copy + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
+    type Mask: Copy
+        + core::fmt::Debug
+        + BitAnd<Output = Self::Mask>
+        + BitOr<Output = Self::Mask>
+        + Not<Output = Self::Mask>;
     /// Every lane `x`.
     fn splat(x: f32) -> Self;
     /// √max(x, 0) ([`crate::math::safe_sqrt`]).
@@ -195,7 +199,7 @@ pub fn nan<L: Lane>() -> L {
     L::splat(f32::NAN)
 }
 
-/// A glam vector from lane-0-only lanes (the scalar width).
+/// A 3-vector at the scalar width as a glam vector.
 #[inline(always)]
 pub fn vec3(v: V3<f32>) -> crate::Vec3 {
     crate::Vec3::new(v[0], v[1], v[2])

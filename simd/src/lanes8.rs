@@ -154,6 +154,18 @@ pub fn v8(v: [f32x8; 3]) -> V3<F8> {
     [F8(v[0]), F8(v[1]), F8(v[2])]
 }
 
+/// Lane `l` of a 3-vector given as one array per component.
+#[inline(always)]
+pub fn lane3(v: &[[f32; 8]; 3], l: usize) -> psurf_core::Vec3 {
+    psurf_core::Vec3::new(v[0][l], v[1][l], v[2][l])
+}
+
+/// A 3-vector of lanes as one array per component.
+#[inline(always)]
+pub fn arrays(v: V3<F8>) -> [[f32; 8]; 3] {
+    v.map(lanes)
+}
+
 /// The lanes of `x` as an array.
 #[inline(always)]
 pub fn lanes(x: F8) -> [f32; 8] {

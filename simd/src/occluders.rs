@@ -5,6 +5,7 @@
 //! `wide::f32x8` Möller–Trumbore each; spheres are tested one by one. Larger
 //! sets go through the BVH ([`Occluders::new`] decides).
 
+use crate::lanes8::lane3;
 use crate::scene_bvh::{INV_DIR_CAP, SceneBvh, inv_dir};
 use crate::surface8::for_lanes;
 use psurf_core::Vec3;
@@ -285,46 +286,30 @@ impl SceneGeometry for Occluders {
     /// operations of [`Occluders::occluded`] per ray–shape pair.
     #[inline]
     fn occluded_shared(&self, o: &[Vec3; 8], d: Vec3, tmax: &[f32; 8], lanes: u32) -> u32 {
-        let (groups, flats, spheres) = match &self.0 {
-            Repr::Few {
-                groups, flats, spheres, ..
-            } => (groups, flats, spheres),
-            Repr::Many(bvh) => return bvh.occluded_shared(o, d, tmax, lanes),
-        };
-        if lanes == 0 {
-            return 0;
+        if let Repr::Many(bvh) = &self.0 {
+            return bvh.occluded_shared(o, d, tmax, lanes);
         }
         let ox = [0, 1, 2].map(|c| f32x8::from(o.map(|p| p[c])));
         let (d8, tmax8) = (splat8(d), f32x8::from(*tmax));
         let inv = splat8(inv_dir(d));
-        let mut open = lanes;
-        for g in groups {
-            let meets = group_lanes(g, &ox, &inv, tmax8, open);
-            if meets == 0 {
-                continue;
-            }
-            for &(p0, e1, e2, tri) in &flats[g.first..g.first + g.count] {
+        self.block_lanes(
+            &ox,
+            &inv,
+            tmax8,
+            lanes,
+            |l| Ray::new(o[l], d),
+            |&(p0, e1, e2, tri)| {
                 // The direction's products with the shape's edges, once for the lanes.
                 let pvec = d.cross(e2);
                 let det = e1.dot(pvec);
                 if det == 0.0 {
-                    continue;
+                    return 0;
                 }
                 let (p0, e1, e2) = (splat8(p0), splat8(e1), splat8(e2));
                 let inv = f32x8::splat(1.0 / det);
-                open &= !(mt_hits(p0, e1, e2, f32x8::splat(tri), ox, d8, splat8(pvec), inv, tmax8) & meets);
-                if open == 0 {
-                    return lanes;
-                }
-            }
-        }
-        let still = open;
-        for_lanes(still, |l| {
-            if spheres_block(spheres, &Ray::new(o[l], d), tmax[l]) {
-                open &= !(1 << l);
-            }
-        });
-        lanes & !open
+                mt_hits(p0, e1, e2, f32x8::splat(tri), ox, d8, splat8(pvec), inv, tmax8)
+            },
+        )
     }
 
     /// One flat shape against up to 8 rays at a time (one ray–shape pair per
@@ -332,18 +317,12 @@ impl SceneGeometry for Occluders {
     /// bounds are tested for the 8 segments at once.
     #[inline]
     fn occluded_lanes(&self, o: &[[f32; 8]; 3], d: &[[f32; 8]; 3], tmax: &[f32; 8], lanes: u32) -> u32 {
-        let (groups, flats, spheres) = match &self.0 {
-            Repr::Few {
-                groups, flats, spheres, ..
-            } => (groups, flats, spheres),
-            Repr::Many(bvh) => return bvh.occluded_lanes(o, d, tmax, lanes),
-        };
-        if lanes == 0 {
-            return 0;
+        if let Repr::Many(bvh) = &self.0 {
+            return bvh.occluded_lanes(o, d, tmax, lanes);
         }
         let o8 = o.map(f32x8::from);
         let d8 = d.map(f32x8::from);
-        let (tmax8, zero) = (f32x8::from(*tmax), f32x8::ZERO);
+        let tmax8 = f32x8::from(*tmax);
         // `inv_dir` per lane: 1/d, capped at ±INV_DIR_CAP.
         let cap = f32x8::splat(INV_DIR_CAP);
         let inv = d8.map(|c| {
@@ -351,39 +330,70 @@ impl SceneGeometry for Occluders {
                 .simd_lt(f32x8::ONE)
                 .bitselect(cap.copysign(c), f32x8::ONE / c)
         });
+        let ray = |l| Ray::new(lane3(o, l), lane3(d, l));
+        self.block_lanes(&o8, &inv, tmax8, lanes, ray, |&(p0, e1, e2, tri)| {
+            let e2_8 = splat8(e2);
+            let pvec = cross(d8, e2_8);
+            let e1_8 = splat8(e1);
+            let det = dot(e1_8, pvec);
+            let real = det.simd_ne(f32x8::ZERO).to_bitmask();
+            mt_hits(
+                splat8(p0),
+                e1_8,
+                e2_8,
+                f32x8::splat(tri),
+                o8,
+                d8,
+                pvec,
+                f32x8::ONE / det,
+                tmax8,
+            ) & real
+        })
+    }
+}
+
+impl Occluders {
+    /// The lanes in `lanes` whose segments (origins `o`, reciprocal
+    /// directions `inv`, lengths `tmax`) a surface blocks, for the
+    /// brute-force representation: per group whose bounds some open lane
+    /// meets, `flat_hits` of each of its shapes (the lanes it blocks, before
+    /// the bounds mask), then the spheres for the lanes still open, each
+    /// lane's `ray`.
+    #[inline(always)]
+    fn block_lanes(
+        &self,
+        o: &[f32x8; 3],
+        inv: &[f32x8; 3],
+        tmax: f32x8,
+        lanes: u32,
+        ray: impl Fn(usize) -> Ray,
+        flat_hits: impl Fn(&Flat) -> u32,
+    ) -> u32 {
+        let Repr::Few {
+            groups, flats, spheres, ..
+        } = &self.0
+        else {
+            unreachable!("the BVH representation answers on its own");
+        };
+        if lanes == 0 {
+            return 0;
+        }
         let mut open = lanes;
         for g in groups {
-            let meets = group_lanes(g, &o8, &inv, tmax8, open);
+            let meets = group_lanes(g, o, inv, tmax, open);
             if meets == 0 {
                 continue;
             }
-            for &(p0, e1, e2, tri) in &flats[g.first..g.first + g.count] {
-                let e2_8 = splat8(e2);
-                let pvec = cross(d8, e2_8);
-                let e1_8 = splat8(e1);
-                let det = dot(e1_8, pvec);
-                let real = det.simd_ne(zero).to_bitmask();
-                let hits = mt_hits(
-                    splat8(p0),
-                    e1_8,
-                    e2_8,
-                    f32x8::splat(tri),
-                    o8,
-                    d8,
-                    pvec,
-                    f32x8::ONE / det,
-                    tmax8,
-                );
-                open &= !(hits & real & meets);
+            for f in &flats[g.first..g.first + g.count] {
+                open &= !(flat_hits(f) & meets);
                 if open == 0 {
                     return lanes;
                 }
             }
         }
-        let still = open;
+        let (still, tmax) = (open, tmax.to_array());
         for_lanes(still, |l| {
-            let at = |v: &[[f32; 8]; 3]| Vec3::new(v[0][l], v[1][l], v[2][l]);
-            if spheres_block(spheres, &Ray::new(at(o), at(d)), tmax[l]) {
+            if spheres_block(spheres, &ray(l), tmax[l]) {
                 open &= !(1 << l);
             }
         });

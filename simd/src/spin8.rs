@@ -18,13 +18,14 @@
 //! the covered proxies are those of the light and surface spheres and cones,
 //! which read the emitter.
 
-use crate::lanes8::{F8, M8, lanes, v8};
+use crate::lanes8::{F8, arrays, lane3, lanes, v8};
 use crate::packet::RayPacket8;
 use crate::surface8::for_lanes;
 use psurf_core::estimator::light_vertex::Emitter;
 use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spinning};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
-use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, map2, neg, scale, splat3, sub};
+use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere};
+use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, neg, scale, splat3, sub};
 use psurf_core::math::{PI, spin_apply_lanes};
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
@@ -32,29 +33,22 @@ use psurf_core::{Rgb, Vec3};
 /// The most members [`weights`] weighs in lanes.
 const SPIN_MIS_MAX: usize = 16;
 
-/// A vector of lanes as one array per component.
+/// Adds to `local[l]`, for each lane `l` in `live`, the contribution `c`
+/// (one array per channel) times the lane weight `w[l]`, or where that is
+/// NaN (the lane weights do not cover the lane) what `scalar(l, c_l)`, the
+/// kind's own scalar MIS weighting, gives.
 #[inline(always)]
-fn arrays(v: V3<F8>) -> [[f32; 8]; 3] {
-    v.map(lanes)
-}
-
-/// Lane `l` of a vector of lanes.
-#[inline(always)]
-fn at(v: &[[f32; 8]; 3], l: usize) -> Vec3 {
-    Vec3::new(v[0][l], v[1][l], v[2][l])
-}
-
-/// The mask whose lanes are the bits of `bits`.
-#[inline(always)]
-fn mask(bits: u32) -> M8 {
-    let on = f32::from_bits(u32::MAX);
-    let mut m = [0.0f32; 8];
-    for (l, x) in m.iter_mut().enumerate() {
-        if bits >> l & 1 == 1 {
-            *x = on;
-        }
-    }
-    M8(m.into())
+pub(crate) fn add_weighted(
+    live: u32,
+    c: &[[f32; 8]; 3],
+    w: &[f32; 8],
+    local: &mut [Rgb; 8],
+    mut scalar: impl FnMut(usize, Rgb) -> Rgb,
+) {
+    for_lanes(live, |l| {
+        let cl = lane3(c, l);
+        local[l] += if w[l].is_nan() { scalar(l, cl) } else { cl * w[l] };
+    });
 }
 
 /// The radiance the crossings `roots` (per lane, NaN: none) of one sphere,
@@ -78,8 +72,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
     }
     let (o, d) = (v8(pkt.o), v8(pkt.d));
     let enter = crate::surface8::enter8(segs, have);
-    let zero = F8::splat(0.0);
-    let mut local = [zero; 3];
+    let mut local = [Rgb::ZERO; 8];
     let mut any = 0u32;
     for s in roots {
         let has = (!s.0.is_nan()).to_bitmask() & have;
@@ -99,49 +92,36 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
         if live == 0 {
             continue;
         }
-        let c = prim.contribution::<F8>(ctx.medium, &x, d, s - enter);
-        let w = weights(ctx, prim.path_key(), prim.emitter(), None, &x, d, live);
-        let mut cw = c.map(|ch| lanes(ch * w));
-        // Lanes the packet weights do not cover take the scalar weight.
-        let scalar = (w.0.is_nan()).to_bitmask() & live;
-        if scalar != 0 {
-            let (c, t1, t2) = (arrays(c), lanes(x.t1), x.t2.map(lanes));
-            for_lanes(scalar, |l| {
-                let seg = segs[l].as_ref().expect("live lanes have segments");
-                let m = Moved {
-                    c: at(&c, l),
-                    y0: at(&y0, l),
-                    w1: at(&w1, l),
-                    t1: t1[l],
-                    t2: t2.map(|t| t[l]),
-                };
-                let v = prim.weigh(ctx, seg, m);
-                for (ch, cw) in cw.iter_mut().enumerate() {
-                    cw[l] = v[ch];
-                }
-            });
-        }
-        let m = mask(live);
-        for (acc, cw) in local.iter_mut().zip(cw) {
-            *acc = F8::select(m, *acc + F8(cw.into()), *acc);
-        }
+        let c = arrays(prim.contribution::<F8>(ctx.medium, &x, d, s - enter));
+        let w = lanes(weights(ctx, prim.path_key(), prim.emitter(), None, &x, d, live));
+        let (t1, t2) = (lanes(x.t1), x.t2.map(lanes));
+        add_weighted(live, &c, &w, &mut local, |l, c| {
+            let seg = segs[l].as_ref().expect("live lanes have segments");
+            let m = Moved {
+                c,
+                y0: lane3(&y0, l),
+                w1: lane3(&w1, l),
+                t1: t1[l],
+                t2: t2.map(|t| t[l]),
+            };
+            prim.weigh(ctx, seg, m)
+        });
         any |= live;
     }
     // A crossing that adds nothing adds exactly +0, which leaves a sum
     // that starts at +0 unchanged: only the lanes with a contribution are
     // added.
-    if any != 0 {
-        let local = local.map(lanes);
-        for_lanes(any, |l| out[l] += at(&local, l));
-    }
+    for_lanes(any, |l| out[l] += local[l]);
 }
 
 /// Per lane in `live`, the MIS weight `mis::weighted` gives the crossing
 /// `x` of the camera rays `d`, or NaN where that lane takes `mis::weighted`
 /// itself: every lane where the set is not one [`weights`] covers (the
-/// average, a member that applies and is not a sphere, cone, disk, cylinder
-/// or plane over segments 1 and 2, more than [`SPIN_MIS_MAX`] members), and
-/// lanes whose proxies underflow (the log-space branch). Other lanes are
+/// average; more than [`SPIN_MIS_MAX`] members; a member that applies and
+/// is not, at medium vertices, a sphere, cone, disk, cylinder, plane over
+/// segments 1 and 2 or hyperboloid spinning at x_2, or, at lights and
+/// surfaces (`emitter`), a light or surface sphere or cone), and lanes
+/// whose proxies underflow (the log-space branch). Other lanes are
 /// unspecified.
 ///
 /// `spin2` (axis, cos, sin): the crossing is a hyperboloid's at x_2, whose
@@ -197,9 +177,9 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     let medium = ctx.medium;
     let (w1, t1) = (x.w1, x.t1);
     // The stored path as `mis::weighted` reads it, for the kinds at medium
-    // vertices (n ≥ 2); segment 2's direction never moves here.
-    // The hyperboloids at x_2 also read ω_3 and x_2 (`mis::weighted`'s
-    // path view is then 3 deep).
+    // vertices (n ≥ 2); segment 2's direction moves only with a
+    // hyperboloid's spin (`spin2`). The hyperboloids at x_2 also read ω_3
+    // and x_2 (`mis::weighted`'s path view is then 3 deep).
     let deep = members.iter().any(|(_, k)| matches!(k, Kind::Hyperboloid { .. }));
     let (w2, t2, w3) = match emitter {
         None => {
@@ -213,9 +193,10 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
         }
         Some(_) => (splat3(Vec3::ZERO), F8::splat(f32::NAN), splat3(Vec3::ZERO)),
     };
-    // The free-flight densities of segments 1 and 2: once where every lane
-    // has the same length (an unmoved segment), else per lane.
-    let pdf = map2([t1, t2], |tk| {
+    // The free-flight densities of segments 1 and 2 (at lights and
+    // surfaces, segment 1 only): once where every lane has the same length
+    // (an unmoved segment), else per lane.
+    let density = |tk: F8| {
         let tl = lanes(tk);
         let first = tl[live.trailing_zeros() as usize];
         let mut same = true;
@@ -225,7 +206,15 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
         } else {
             medium.distance_pdf_lanes(tk)
         }
-    });
+    };
+    let pdf = [
+        density(t1),
+        if emitter.is_none() {
+            density(t2)
+        } else {
+            F8::splat(f32::NAN)
+        },
+    ];
     let dirs = [w1, w2];
     let azimuth = F8::splat(1.0 / (2.0 * PI));
     // p(μ_1) = 2π ρ(ω_2 · ω_1), only where a sphere or disk reads it.
@@ -234,44 +223,38 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     } else {
         F8::splat(f32::NAN)
     };
+    let on = |n: V3<F8>| dot(n, d).abs();
     let mut own_p = F8::splat(0.0);
     let mut sum = F8::splat(0.0);
     for &(m, k) in members {
         // `Kind::jacobian_and_dims` of these kinds, in lanes.
         let (jac, pa, pb) = match k {
-            Kind::Sphere => (dot(scale(w1, t1 * t1), d).abs(), polar, azimuth),
-            Kind::Cone => {
-                let normal = scale(sub(w2, scale(w1, dot(w2, w1))), t1);
-                (dot(normal, d).abs(), azimuth, pdf[0])
-            }
-            Kind::Disk => {
-                let c = cross(w2, w1);
-                (dot(scale(c, t1 / dot(c, c)), d).abs(), polar, pdf[0])
-            }
-            Kind::Cylinder => {
-                let normal = scale(sub(w1, scale(w2, dot(w2, w1))), t1);
-                (dot(normal, d).abs(), pdf[1], azimuth)
-            }
+            Kind::Sphere => (on(sphere::scaled_normal_lanes(t1, w1)), polar, azimuth),
+            Kind::Cone => (on(cone::scaled_normal_lanes(w2, dot(w2, w1), w1, t1)), azimuth, pdf[0]),
+            Kind::Disk => (on(disk::scaled_normal_lanes(w2, w1, t1)), polar, pdf[0]),
+            Kind::Cylinder => (
+                on(cylinder::scaled_normal_lanes(w2, dot(w2, w1), w1, t1)),
+                pdf[1],
+                azimuth,
+            ),
             Kind::Plane { i, j } => {
                 let normal = cross(dirs[i as usize - 1], dirs[j as usize - 1]);
-                (dot(normal, d).abs(), pdf[i as usize - 1], pdf[j as usize - 1])
+                (on(normal), pdf[i as usize - 1], pdf[j as usize - 1])
             }
             Kind::Hyperboloid { .. } => {
-                // `PathView::pos(2)`, then `hyperboloid::scaled_normal`.
+                // `PathView::pos(2)`: x_0 - t_1 ω_1 - t_2 ω_2.
                 let x2 = sub(sub(x.y0, scale(w1, t1)), scale(w2, t2));
-                let normal = cross(cross(w3, sub(x.y0, x2)), w1);
-                (dot(normal, d).abs(), azimuth, pdf[0])
+                (on(hyperboloid::scaled_normal_lanes(w3, x2, x.y0, w1)), azimuth, pdf[0])
             }
             // The emitted direction's density (`PathView::set_emitter`),
             // then the density already counted with it.
             Kind::LightSphere | Kind::SurfaceSphere => {
                 let e = emitter.expect("members are checked above");
-                (dot(scale(w1, t1 * t1), d).abs(), e.pdf_lanes(w1), F8::splat(1.0))
+                (on(sphere::scaled_normal_lanes(t1, w1)), e.pdf_lanes(w1), F8::splat(1.0))
             }
             Kind::LightCone | Kind::SurfaceCone => {
                 let a = splat3::<F8>(emitter.expect("members are checked above").axis());
-                let normal = scale(sub(a, scale(w1, dot(a, w1))), t1);
-                (dot(normal, d).abs(), azimuth, pdf[0])
+                (on(cone::scaled_normal_lanes(a, dot(a, w1), w1, t1)), azimuth, pdf[0])
             }
             _ => unreachable!("members are checked above"),
         };

@@ -8,9 +8,10 @@
 //! zone kernel in lanes, and the quartic toroids share an 8-lane culling
 //! test and solve their f64 quartic per remaining lane.
 
-use crate::lanes8::{F8, lanes, v8};
+use crate::lanes8::{F8, arrays, lane3, lanes, v8};
 use crate::packet::RayPacket8;
 use crate::plane8::intersect_packet;
+use crate::spin8::add_weighted;
 use psurf_core::Rgb;
 use psurf_core::Vec3;
 use psurf_core::estimator::beam::{self, BeamHit, BeamPrim};
@@ -21,7 +22,6 @@ use psurf_core::estimator::hyperboloid::{self, HyperboloidHit, HyperboloidPrim};
 use psurf_core::estimator::light_cone::LightConePrim;
 use psurf_core::estimator::light_plane::LightPlanePrim;
 use psurf_core::estimator::light_sphere::LightSpherePrim;
-use psurf_core::estimator::mis::Crossing;
 use psurf_core::estimator::plane::PlaneHit;
 use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SpherePrim};
@@ -46,35 +46,13 @@ pub trait PacketSurface: Surface<Hits: Default> {
         out
     }
 
-    /// Adds to `out[l]`, for every lane `l` in `lanes` with a segment, the
-    /// radiance of its crossings `hits[l]`: the sum [`Surface::eval`] forms
-    /// for that lane, in the same order (`rays` counts shadow rays).
+    /// What the packet traversal runs per primitive: adds to `out[l]`, for
+    /// every lane `l` in `lanes` with a segment, the radiance of its
+    /// crossings, the sum [`Surface::eval`] forms for that lane in the same
+    /// order (`rays` counts shadow rays). The default shades the crossings
+    /// of [`PacketSurface::hits8`] lane by lane; the spinning kinds shade in
+    /// lanes ([`crate::spin8`], hyperboloids, toroids).
     #[inline]
-    fn shade8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        segs: &[Option<Segment>; 8],
-        hits: [Self::Hits; 8],
-        lanes: u32,
-        out: &mut [Rgb; 8],
-        rays: &mut u64,
-    ) {
-        let mut hits = hits;
-        for_lanes(lanes, |lane| {
-            let Some(seg) = &segs[lane] else { return };
-            let mut local = Rgb::ZERO;
-            for h in core::mem::take(&mut hits[lane]).into_iter().flatten() {
-                local += self.shade(ctx, seg, h, rays);
-            }
-            out[lane] += local;
-        });
-    }
-
-    /// [`PacketSurface::hits8`], then [`PacketSurface::shade8`]: what the
-    /// packet traversal runs per primitive. Spheres, cones, disks and
-    /// cylinders keep their roots in lanes through it ([`crate::spin8`]).
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
     fn eval8<G: SceneGeometry + ?Sized>(
         &self,
         ctx: &EvalContext<'_, G>,
@@ -84,8 +62,15 @@ pub trait PacketSurface: Surface<Hits: Default> {
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
-        let hits = self.hits8(pkt, segs, lanes);
-        self.shade8(ctx, segs, hits, lanes, out, rays);
+        let mut hits = self.hits8(pkt, segs, lanes);
+        for_lanes(lanes, |lane| {
+            let Some(seg) = &segs[lane] else { return };
+            let mut local = Rgb::ZERO;
+            for h in core::mem::take(&mut hits[lane]).into_iter().flatten() {
+                local += self.shade(ctx, seg, h, rays);
+            }
+            out[lane] += local;
+        });
     }
 }
 
@@ -271,8 +256,7 @@ impl PacketSurface for HyperboloidPrim {
         rays: &mut u64,
     ) {
         let have = lanes_mask & pkt.live;
-        if have == 0 || !ctx.medium.contains(self.pivot) {
-            // `EvalContext::reconnect` starts at the pivot: nothing to add.
+        if have == 0 {
             return;
         }
         let (o, d) = (v8(pkt.o), v8(pkt.d));
@@ -289,42 +273,30 @@ impl PacketSurface for HyperboloidPrim {
             let chain = (2..=i)
                 .rev()
                 .map(|k| (self.spun_lanes(&x, verts[m - k].dir), verts[m - k].t_hat));
-            let alive = reconnect8(ctx, self.pivot, chain, x.y0, x.w1, t, x.ok.bits() & has, rays);
+            let at = &x.at;
+            let alive = reconnect8(ctx, self.pivot, chain, at.y0, at.w1, t, at.ok.bits() & has, rays);
             if alive == 0 {
                 continue;
             }
-            let y0 = x.y0.map(lanes);
-            let c = self.contribution::<F8>(ctx.medium, &x, d, s - enter, t).map(lanes);
+            let y0 = arrays(at.y0);
+            let c = arrays(self.contribution::<F8>(ctx.medium, &x, d, s - enter));
             // The MIS weights in lanes for spins at x_2 (NaN: the lane takes
             // the scalar weight).
             let w = if self.i == 2 {
-                let crossing = Crossing {
-                    y0: x.y0,
-                    w1: x.w1,
-                    t1: t,
-                    t2: None,
-                    jac: x.jac,
-                    ok: x.ok,
-                };
                 let spin2 = Some((self.axis, x.cos, x.sin));
-                lanes(crate::spin8::weights(ctx, self.key, None, spin2, &crossing, d, alive))
+                lanes(crate::spin8::weights(ctx, self.key, None, spin2, at, d, alive))
             } else {
                 [f32::NAN; 8]
             };
-            let (w1, cos, sin, t) = (x.w1.map(lanes), lanes(x.cos), lanes(x.sin), lanes(t));
-            for_lanes(alive, |l| {
-                let at = |v: &[[f32; 8]; 3]| Vec3::new(v[0][l], v[1][l], v[2][l]);
-                if !w[l].is_nan() {
-                    local[l] += at(&c) * w[l];
-                    return;
-                }
+            let (w1, cos, sin, t) = (arrays(at.w1), lanes(x.cos), lanes(x.sin), lanes(t));
+            add_weighted(alive, &c, &w, &mut local, |l, c| {
                 let seg = segs[l].as_ref().expect("live lanes have segments");
                 let spin = psurf_core::math::Spin {
                     axis: self.axis,
                     cos: cos[l],
                     sin: sin[l],
                 };
-                local[l] += self.weigh(ctx, seg, at(&c), at(&y0), spin, at(&w1), t[l]);
+                self.weigh(ctx, seg, c, lane3(&y0, l), spin, lane3(&w1, l), t[l])
             });
             any |= alive;
         }
@@ -400,16 +372,17 @@ impl PacketSurface for PointPrim {
 const TOROID_CULL_MARGIN: f32 = 1.0e-4;
 
 impl PacketSurface for ToroidPrim {
-    /// The quartic is solved in f64 with safeguarded Newton steps per root
-    /// (no common control flow across lanes); the 8 lanes share the test
-    /// that rejects most of them: the ray misses the ball of radius L about
-    /// the pivot, or its interval ends before or starts after the ball.
-    /// Lanes that pass it run the scalar kernel.
+    /// Zones (adjacent spins) run the zone kernel in lanes. The quartic is
+    /// solved in f64 with safeguarded Newton steps per root (no common
+    /// control flow across lanes); the 8 lanes share the test that rejects
+    /// most of them: the ray misses the ball of radius L about the pivot, or
+    /// its interval ends before or starts after the ball. Lanes that pass it
+    /// run the scalar kernel.
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<ToroidHit>; 4]; 8] {
         let mut out = [[None; 4]; 8];
         if let Some(z) = self.meridian.zone() {
-            let h = zone8(z, pkt);
+            let h = zone8(z, pkt).map(|hit| hit.map(lanes));
             for_lanes(lanes_mask, |l| {
                 out[l] = h.map(|[s, cos, sin]| {
                     (!s[l].is_nan()).then(|| ToroidHit {
@@ -455,7 +428,7 @@ impl PacketSurface for ToroidPrim {
                         }
                     }
                 });
-                h
+                h.map(|hit| hit.map(|c| F8(c.into())))
             }
         };
         shade_toroid8(self, ctx, pkt, segs, hits, lanes, out, rays);
@@ -465,7 +438,8 @@ impl PacketSurface for ToroidPrim {
 /// The radiance of a toroid's crossings `hits` (per crossing, lanes of s,
 /// cos β, sin β; s NaN: none), each lane's in order: `Surface::shade`'s
 /// steps over 8 lanes, the spun chain as one packet of shadow rays per
-/// segment, the MIS weight lane by lane.
+/// segment, the MIS weight lane by lane (toroids read deeper segments
+/// than `spin8::weights` covers).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn shade_toroid8<G: SceneGeometry + ?Sized>(
@@ -473,14 +447,13 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     pkt: &RayPacket8,
     segs: &[Option<Segment>; 8],
-    hits: [[[f32; 8]; 3]; 4],
+    hits: [[F8; 3]; 4],
     lanes_mask: u32,
     out: &mut [Rgb; 8],
     rays: &mut u64,
 ) {
     let have = lanes_mask & pkt.live;
-    if have == 0 || !ctx.medium.contains(p.shape.pivot) {
-        // `EvalContext::reconnect` starts at the pivot: nothing to add.
+    if have == 0 {
         return;
     }
     let (o, d) = (v8(pkt.o), v8(pkt.d));
@@ -489,12 +462,11 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
     let mut local = [Rgb::ZERO; 8];
     let mut any = 0u32;
     for [s, cos, sin] in hits {
-        let s = F8(s.into());
         let has = (!s.0.is_nan()).to_bitmask() & have;
         if has == 0 {
             continue;
         }
-        let x = p.crossing::<F8>(o, d, s, F8(cos.into()), F8(sin.into()));
+        let x = p.crossing::<F8>(o, d, s, cos, sin);
         let alive = x.ok.bits() & has;
         if alive == 0 {
             continue;
@@ -509,17 +481,16 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
         if alive == 0 {
             continue;
         }
-        let y0 = x.y0.map(lanes);
-        let c = p.contribution::<F8>(ctx.medium, &x, dirs[1], d, s - enter).map(lanes);
-        let dl = dirs.map(|w| w.map(lanes));
-        for_lanes(alive, |l| {
+        let y0 = arrays(x.y0);
+        let c = arrays(p.contribution::<F8>(ctx.medium, &x, dirs[1], d, s - enter));
+        let dl = dirs.map(arrays);
+        add_weighted(alive, &c, &[f32::NAN; 8], &mut local, |l, c| {
             let seg = segs[l].as_ref().expect("live lanes have segments");
-            let at = |v: &[[f32; 8]; 3]| Vec3::new(v[0][l], v[1][l], v[2][l]);
             let mut dirs_l = [Vec3::ZERO; mis::MAX_DEPTH + 1];
             for k in 1..=i {
-                dirs_l[k] = at(&dl[k]);
+                dirs_l[k] = lane3(&dl[k], l);
             }
-            local[l] += p.weigh(ctx, seg, at(&c), at(&y0), &dirs_l);
+            p.weigh(ctx, seg, c, lane3(&y0, l), &dirs_l)
         });
         any |= alive;
     }
@@ -563,16 +534,14 @@ fn reconnect8<G: SceneGeometry + ?Sized>(
             return 0;
         }
         let next = lv::add(at, lv::scale(w, F8::splat(len)));
-        let na = next.map(lanes);
+        let na = arrays(next);
         for_lanes(alive, |l| {
-            if !ctx.medium.contains(Vec3::new(na[0][l], na[1][l], na[2][l])) {
+            if !ctx.medium.contains(lane3(&na, l)) {
                 alive &= !(1 << l);
             }
         });
         *rays += alive.count_ones() as u64;
-        alive &= !ctx
-            .geometry
-            .occluded_lanes(&at.map(lanes), &w.map(lanes), &[len; 8], alive);
+        alive &= !ctx.geometry.occluded_lanes(&arrays(at), &arrays(w), &[len; 8], alive);
         at = next;
     }
     if alive == 0 {
@@ -582,13 +551,13 @@ fn reconnect8<G: SceneGeometry + ?Sized>(
     alive
         & !ctx
             .geometry
-            .occluded_lanes(&y0.map(lanes), &lv::neg(w1).map(lanes), &lanes(len1), alive)
+            .occluded_lanes(&arrays(y0), &arrays(lv::neg(w1)), &lanes(len1), alive)
 }
 
-/// The zone kernel of psurf-core over 8 lanes, as per-hit lane arrays.
+/// The zone kernel of psurf-core over 8 lanes: per crossing, (s, cos β, sin β).
 #[inline(always)]
-fn zone8(z: &Zone, pkt: &RayPacket8) -> [[[f32; 8]; 3]; 4] {
-    toroid::zone_lanes(z, v8(pkt.o), v8(pkt.d), F8(pkt.t_min), F8(pkt.t_max)).map(|h| h.map(lanes))
+fn zone8(z: &Zone, pkt: &RayPacket8) -> [[F8; 3]; 4] {
+    toroid::zone_lanes(z, v8(pkt.o), v8(pkt.d), F8(pkt.t_min), F8(pkt.t_max))
 }
 
 /// The lanes of `pkt` that reach the ball of radius L about the toroid's

@@ -566,8 +566,10 @@ fn occluders_match_scalar_occlusion() {
             );
         }
         // Packets of shadow rays with a direction per lane (random,
-        // axis-parallel, and rays that end at one shared point, as the
-        // re-connections to a cone's apex do), lane 2 left out of the mask.
+        // axis-parallel, rays that end at one shared point, as the
+        // re-connections to a cone's apex do, and every 7th packet's lane 7
+        // with a NaN direction component, its lane 6 of zero length), lane 2
+        // left out of the mask.
         let mut blocked = 0;
         for r in 0..300 {
             let end = v();
@@ -577,6 +579,8 @@ fn occluders_match_scalar_occlusion() {
             let mut rays = [Ray::new(Vec3::ZERO, Vec3::X); 8];
             for l in 0..8 {
                 let (ol, dl, ll) = match (r + l) % 4 {
+                    _ if r % 7 == 0 && l == 7 => (v(), Vec3::new(f32::NAN, 0.6, 0.8), 1.0),
+                    _ if r % 7 == 0 && l == 6 => (v(), Vec3::Y, 0.0),
                     0 => (
                         v(),
                         [Vec3::X, Vec3::NEG_Y, Vec3::Z][l % 3],

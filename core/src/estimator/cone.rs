@@ -210,8 +210,8 @@ pub fn scaled_normal(axis: Vec3, mu: f32, w1: Vec3, t1: f32) -> Vec3 {
 
 /// [`scaled_normal`] in lanes of `L`.
 #[inline(always)]
-pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, mu: f32, w1: V3<L>, t1: L) -> V3<L> {
-    scale(sub(axis, scale(w1, L::splat(mu))), t1)
+pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, mu: L, w1: V3<L>, t1: L) -> V3<L> {
+    scale(sub(axis, scale(w1, mu)), t1)
 }
 
 impl Surface for ConePrim {
@@ -231,7 +231,7 @@ impl Surface for ConePrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        self.shade_spin(ctx, seg, s, rays)
+        self.shade_crossing(ctx, seg, s, rays)
     }
 }
 
@@ -245,7 +245,7 @@ pub fn crossing_lanes<L: Lane>(apex: Vec3, axis: Vec3, mu: f32, o: V3<L>, d: V3<
     let x = sub(y0, splat3(apex));
     let t1 = length(x);
     let w1 = [x[0] / t1, x[1] / t1, x[2] / t1];
-    let jac = dot(scaled_normal_lanes(splat3(axis), mu, w1, t1), d).abs();
+    let jac = dot(scaled_normal_lanes(splat3(axis), L::splat(mu), w1, t1), d).abs();
     mis::Crossing {
         y0,
         w1,

@@ -134,7 +134,13 @@ pub fn intersect_lanes<L: Lane>(
 /// sign; length t̂_1 sin θ_1 = the radius) at the point reached along `w1`.
 #[inline]
 pub fn scaled_normal(axis: Vec3, mu: f32, w1: Vec3, len1: f32) -> Vec3 {
-    (w1 - axis * mu) * len1
+    crate::lanes::vec3(scaled_normal_lanes(splat3(axis), mu, splat3(w1), len1))
+}
+
+/// [`scaled_normal`] in lanes of `L`.
+#[inline(always)]
+pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, mu: L, w1: V3<L>, len1: L) -> V3<L> {
+    scale(sub(w1, scale(axis, mu)), len1)
 }
 
 impl Surface for CylinderPrim {
@@ -164,7 +170,7 @@ impl Surface for CylinderPrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        self.shade_spin(ctx, seg, s, rays)
+        self.shade_crossing(ctx, seg, s, rays)
     }
 }
 
@@ -186,8 +192,7 @@ impl mis::Spinning for CylinderPrim {
         let t2 = L::select(t2.gt(L::splat(self.t2_max)), L::splat(self.t2_max), t2);
         let v = sub(y0, add(base, scale(axis, t2)));
         let w1 = scale(v, L::splat(1.0) / length(v));
-        // `scaled_normal` in lanes.
-        let jac = dot(scale(sub(w1, scale(axis, mu)), len1), d).abs();
+        let jac = dot(scaled_normal_lanes(axis, mu, w1, len1), d).abs();
         mis::Crossing {
             y0,
             w1,

@@ -97,8 +97,14 @@ pub fn intersect_lanes<L: Lane>(
 /// direction `w1` from the centre.
 #[inline]
 pub fn scaled_normal(axis: Vec3, w1: Vec3, t1: f32) -> Vec3 {
-    let c = axis.cross(w1);
-    c * (t1 / c.length_squared())
+    crate::lanes::vec3(scaled_normal_lanes(splat3(axis), splat3(w1), t1))
+}
+
+/// [`scaled_normal`] in lanes of `L`.
+#[inline(always)]
+pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, w1: V3<L>, t1: L) -> V3<L> {
+    let c = cross(axis, w1);
+    scale(c, t1 / dot(c, c))
 }
 
 impl Surface for DiskPrim {
@@ -116,7 +122,7 @@ impl Surface for DiskPrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        self.shade_spin(ctx, seg, s, rays)
+        self.shade_crossing(ctx, seg, s, rays)
     }
 }
 
@@ -132,10 +138,9 @@ impl mis::Spinning for DiskPrim {
         let x = sub(y0, splat3(self.center));
         let t1 = length(x);
         let w1 = [x[0] / t1, x[1] / t1, x[2] / t1];
-        // `scaled_normal` in lanes: infinite (then NaN) on the axis, where
-        // the meridian has no polar cosine.
-        let c = cross(splat3(self.axis), w1);
-        let jac = dot(scale(c, t1 / dot(c, c)), d).abs();
+        // Infinite (then NaN) on the axis, where the meridian has no polar
+        // cosine.
+        let jac = dot(scaled_normal_lanes(splat3(self.axis), w1, t1), d).abs();
         let facing = dot(splat3(self.normal), d).abs().gt(L::splat(DISK_MIN_COS));
         mis::Crossing {
             y0,

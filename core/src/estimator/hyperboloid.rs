@@ -174,31 +174,26 @@ pub fn intersect_lanes<L: Lane>(
 /// the merge vertex `x0` reached along the spun direction `w1`.
 #[inline]
 pub fn scaled_normal(axis: Vec3, pivot: Vec3, x0: Vec3, w1: Vec3) -> Vec3 {
-    vec3(scaled_normal_lanes(axis, pivot, splat3(x0), splat3(w1)))
+    vec3(scaled_normal_lanes(splat3(axis), splat3(pivot), splat3(x0), splat3(w1)))
 }
 
 /// [`scaled_normal`] in lanes of `L`.
 #[inline(always)]
-pub fn scaled_normal_lanes<L: Lane>(axis: Vec3, pivot: Vec3, x0: V3<L>, w1: V3<L>) -> V3<L> {
-    cross(cross(splat3(axis), sub(x0, splat3(pivot))), w1)
+pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, pivot: V3<L>, x0: V3<L>, w1: V3<L>) -> V3<L> {
+    cross(cross(axis, sub(x0, pivot)), w1)
 }
 
 /// A crossing of a hyperboloid in lanes of `L`, before its shadow rays.
 #[derive(Clone, Copy, Debug)]
 pub struct HyperboloidCrossing<L: Lane> {
-    /// The merge vertex y_0* = o + s d.
-    pub y0: V3<L>,
+    /// The merge vertex y_0*, the spun ω_1*, t_1* = t (t_2 does not move),
+    /// the Jacobian, and the lanes that add something before the shadow
+    /// rays (not grazing, not on the axis).
+    pub at: mis::Crossing<L>,
     /// cos of the spin about a_i that carries x_1 + t ω_1 to y_0*.
     pub cos: L,
     /// Its sin.
     pub sin: L,
-    /// The spun ω_1*.
-    pub w1: V3<L>,
-    /// |scaled normal · d|.
-    pub jac: L,
-    /// The lanes whose crossing adds something before the shadow rays (not
-    /// grazing, not on the axis).
-    pub ok: L::Mask,
 }
 
 impl HyperboloidPrim {
@@ -213,29 +208,33 @@ impl HyperboloidPrim {
         let (cos, sin, spun) = spin_between_lanes(self.axis, from, to);
         let w = spin_apply_lanes(self.axis, cos, sin, splat3(self.w1));
         let w1 = scale(w, L::splat(1.0) / length(w));
-        let jac = dot(scaled_normal_lanes(self.axis, self.pivot, y0, w1), d).abs();
+        let jac = dot(scaled_normal_lanes(splat3(self.axis), pivot, y0, w1), d).abs();
         let radius = length(cross(splat3(self.axis), to));
         HyperboloidCrossing {
-            y0,
+            at: mis::Crossing {
+                y0,
+                w1,
+                t1: t,
+                t2: None,
+                jac,
+                ok: spun & jac.gt(L::splat(HYPERBOLOID_MIN_SIN) * radius),
+            },
             cos,
             sin,
-            w1,
-            jac,
-            ok: spun & jac.gt(L::splat(HYPERBOLOID_MIN_SIN) * radius),
         }
     }
 
-    /// The contribution before MIS of the crossing `x` at segment parameter
-    /// `t`, for the camera direction `d` and the camera segment's medium
-    /// length `cam`.
+    /// The contribution before MIS of the crossing `x`, for the camera
+    /// direction `d` and the camera segment's medium length `cam`.
     #[inline(always)]
-    pub fn contribution<L: Lane>(&self, medium: &Medium, x: &HyperboloidCrossing<L>, d: V3<L>, cam: L, t: L) -> V3<L> {
+    pub fn contribution<L: Lane>(&self, medium: &Medium, x: &HyperboloidCrossing<L>, d: V3<L>, cam: L) -> V3<L> {
+        let x = &x.at;
         mis::crossing_contribution(
             self.weight,
             medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
             medium,
             cam,
-            Some(t),
+            Some(x.t1),
         )
     }
 
@@ -294,10 +293,10 @@ impl Surface for HyperboloidPrim {
     ) -> Rgb {
         let d = splat3(seg.ray.d);
         let x = self.crossing::<f32>(splat3(seg.ray.o), d, hit.s, hit.t);
-        if !x.ok {
+        if !x.at.ok {
             return Rgb::ZERO;
         }
-        let (y0, w1) = (vec3(x.y0), vec3(x.w1));
+        let (y0, w1) = (vec3(x.at.y0), vec3(x.at.w1));
         // Re-connect the spun chain x_i → x_{i-1}^Δ → … → x_1^Δ → y_0*.
         let verts = ctx.vertices;
         let (m, i) = (self.key.vertex as usize, self.i as usize);
@@ -307,7 +306,7 @@ impl Surface for HyperboloidPrim {
         if !ctx.reconnect(self.pivot, spun, y0, w1, hit.t, rays) {
             return Rgb::ZERO;
         }
-        let c = vec3(self.contribution(ctx.medium, &x, d, hit.s - seg.s_enter, hit.t));
+        let c = vec3(self.contribution(ctx.medium, &x, d, hit.s - seg.s_enter));
         let spin = Spin {
             axis: self.axis,
             cos: x.cos,

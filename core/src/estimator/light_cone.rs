@@ -72,7 +72,7 @@ impl Surface for LightConePrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        self.shade_spin(ctx, seg, s, rays)
+        self.shade_crossing(ctx, seg, s, rays)
     }
 }
 

@@ -359,9 +359,8 @@ pub struct PathKey {
     pub length: u8,
 }
 
-/// What a spinning estimator whose proxies read two segments moved in the
-/// stored path (cones, cylinders), with the contribution before MIS: the
-/// packet shading of `psurf-simd` weighs 8 of them at a time.
+/// What a [`Spinning`] kind's crossing moved in the stored path, with the
+/// contribution before MIS ([`Spinning::prepare`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Moved {
     /// Contribution before the MIS weight.
@@ -387,9 +386,9 @@ impl Moved {
     }
 }
 
-/// A crossing of a sphere, cone, disk or cylinder in lanes of `L`, before
-/// its shadow ray: where the moved merge vertex lies, what moved, and the
-/// crossing's Jacobian.
+/// A crossing of a spinning surface in lanes of `L`, before its shadow
+/// rays: where the moved merge vertex lies, what moved in the last two
+/// segments, and the crossing's Jacobian.
 #[derive(Clone, Copy, Debug)]
 pub struct Crossing<L: Lane> {
     /// The merge vertex x_0 = o + s d.
@@ -407,10 +406,12 @@ pub struct Crossing<L: Lane> {
     pub ok: L::Mask,
 }
 
-/// The shading of the spinning kinds whose proxies read two segments
-/// (spheres, cones, disks, cylinders), written once over [`Lane`]: the
-/// scalar `Surface::shade` is [`Spinning::prepare`] and [`weighted_moved`];
-/// the packet shading of `psurf-simd` runs the same two steps in 8 lanes.
+/// The shading of the spinning kinds that move only the last one or two
+/// segments (spheres, cones, disks, cylinders, and the spheres and cones at
+/// lights and surfaces), written once over [`Lane`]: the scalar
+/// `Surface::shade` is [`Spinning::shade_crossing`] ([`Spinning::prepare`],
+/// then [`Spinning::weigh`]); the packet shading of `psurf-simd` runs the
+/// same steps in 8 lanes.
 pub trait Spinning {
     /// The photon path the primitive came from.
     fn path_key(&self) -> PathKey;
@@ -435,15 +436,16 @@ pub trait Spinning {
         x.t1
     }
 
-    /// The MIS-weighted contribution of the prepared crossing `m`.
+    /// The MIS-weighted contribution of the prepared crossing `m`:
+    /// [`weighted`] with what moved written by [`Moved::apply`].
     #[inline]
     fn weigh<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &super::Segment, m: Moved) -> Rgb {
-        weighted_moved(ctx, self.path_key(), seg, Some(m))
+        weighted(ctx, self.path_key(), m.c, m.y0, seg.ray.d, |z| m.apply(z))
     }
 
     /// `Surface::shade` of the kinds: [`Spinning::prepare`], then [`Spinning::weigh`].
     #[inline]
-    fn shade_spin<G: SceneGeometry + ?Sized>(
+    fn shade_crossing<G: SceneGeometry + ?Sized>(
         &self,
         ctx: &EvalContext<'_, G>,
         seg: &super::Segment,
@@ -500,19 +502,6 @@ pub fn crossing_contribution<L: Lane>(weight: Rgb, q: L, medium: &Medium, cam: L
     let sv = t.map_or([one, one, one], |t| medium.survival_weight_lanes(t));
     let ch = |i: usize| L::splat(weight[i]) * q * tr[i] * sv[i];
     [ch(0), ch(1), ch(2)]
-}
-
-/// The MIS-weighted contribution of a crossing whose `prepare` gave `m`
-/// (zero where it gave nothing): [`weighted`] with what moved written by
-/// [`Moved::apply`]. The shading of spheres, cones, disks and cylinders.
-#[inline]
-pub fn weighted_moved<G: SceneGeometry + ?Sized>(
-    ctx: &EvalContext<'_, G>,
-    key: PathKey,
-    seg: &super::Segment,
-    m: Option<Moved>,
-) -> Rgb {
-    m.map_or(Rgb::ZERO, |m| weighted(ctx, key, m.c, m.y0, seg.ray.d, |z| m.apply(z)))
 }
 
 /// `c` times the MIS weight of the primitive `key` for the path it found,

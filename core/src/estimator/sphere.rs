@@ -85,7 +85,13 @@ pub fn intersect_lanes<L: Lane>(center: V3<L>, radius: L, o: V3<L>, d: V3<L>, s_
 /// sphere of radius `radius` at the point in direction `w1` from the centre.
 #[inline]
 pub fn scaled_normal(radius: f32, w1: Vec3) -> Vec3 {
-    w1 * (radius * radius)
+    crate::lanes::vec3(scaled_normal_lanes(radius, splat3(w1)))
+}
+
+/// [`scaled_normal`] in lanes of `L`.
+#[inline(always)]
+pub fn scaled_normal_lanes<L: Lane>(radius: L, w1: V3<L>) -> V3<L> {
+    scale(w1, radius * radius)
 }
 
 impl Surface for SpherePrim {
@@ -109,7 +115,7 @@ impl Surface for SpherePrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        self.shade_spin(ctx, seg, s, rays)
+        self.shade_crossing(ctx, seg, s, rays)
     }
 }
 
@@ -122,9 +128,7 @@ pub fn crossing_lanes<L: Lane>(center: Vec3, radius: f32, o: V3<L>, d: V3<L>, s:
     let y0 = add(o, scale(d, s));
     let v = sub(y0, splat3(center));
     let w1 = scale(v, L::splat(1.0) / length(v));
-    let r2 = L::splat(radius * radius);
-    // `scaled_normal` in lanes.
-    let jac = dot(scale(w1, r2), d).abs();
+    let jac = dot(scaled_normal_lanes(L::splat(radius), w1), d).abs();
     mis::Crossing {
         y0,
         w1,

@@ -23,8 +23,9 @@
 //! revolution: the surface is a zone of the sphere about x_i of radius
 //! |x_0 - x_i|, between the heights the circle reaches along a_i. Each point
 //! of the zone is reached by two spin pairs (the circle crosses each height
-//! twice), and the estimator sums both. [`intersect`] handles this case, and
-//! the planar annulus (a_i ∥ a_j), as the rank-1 case of one formulation.
+//! twice), and the estimator sums both. [`intersect`] solves the zone with
+//! the f32 sphere kernel ([`zone_lanes`]), and the planar annulus
+//! (a_i ∥ a_j) as the rank-1 case of the quartic's formulation.
 
 use super::Build;
 use super::mis::{self, PathKey};
@@ -264,7 +265,8 @@ impl Toroid {
 /// and solved by [`poly_roots_in`]; the circle point is
 /// adj(M) (h - H0, R - R0) / det M.
 ///
-/// Where M has rank 1 ([`TOROID_RANK_TOL`]; adjacent spins, planar annuli)
+/// Adjacent spins are spherical zones, intersected by [`zone_lanes`].
+/// Where M has rank 1 otherwise ([`TOROID_RANK_TOL`]; planar annuli)
 /// the ellipse is a segment τ k, τ ∈ [-1, 1]: the surface is the quadric
 /// k_2 (h - H0) = k_1 (R - R0) (a sphere, or a plane), solved as a quadratic,
 /// and each crossing with |τ| ≤ 1 has two circle points, τ m ± (1 - τ²)^½ m⊥
