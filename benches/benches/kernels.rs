@@ -343,7 +343,18 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
             },
         })
         .collect();
+    // The same toroids solved in f64 throughout (the kernel of thin meridians).
+    let toroid_prims64: Vec<toroid::ToroidPrim> = toroid_prims
+        .iter()
+        .map(|t| toroid::ToroidPrim {
+            meridian: t.shape.meridian_f64(),
+            ..*t
+        })
+        .collect();
+    let toroids64: Vec<toroid::Meridian> = toroids.iter().map(toroid::Toroid::meridian_f64).collect();
     let toroids: Vec<toroid::Meridian> = toroids.iter().map(toroid::Toroid::meridian).collect();
+    // `toroid` measures the f32 lanes: most of these meridians are well conditioned.
+    assert!(toroids.iter().filter(|m| m.quartic().is_some()).count() >= M * 3 / 4);
     // Beams (kernel radius 0.05) and points (0.1).
     let beams: Vec<beam::BeamPrim> = (0..M)
         .map(|i| beam::BeamPrim {
@@ -426,6 +437,14 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
         b.iter(|| {
             count_all(&rays, M, |i, r| {
                 let h = toroid::intersect(&toroids[i], r.o, r.d, 0.0, 4.0);
+                h.iter().flatten().count() as u32
+            })
+        })
+    });
+    g.bench_function("toroid_f64", |b| {
+        b.iter(|| {
+            count_all(&rays, M, |i, r| {
+                let h = toroid::intersect(&toroids64[i], r.o, r.d, 0.0, 4.0);
                 h.iter().flatten().count() as u32
             })
         })
@@ -582,19 +601,23 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
             })
         })
     });
-    // Toroids: the 8-lane ball test, then the f64 quartic per remaining lane.
-    g.bench_function("toroid", |b| {
-        b.iter(|| {
-            let mut hits = 0u32;
-            for (p, segs) in black_box(&packets).iter().zip(&seg_packets) {
-                for t in &toroid_prims {
-                    let h = t.hits8(p, segs, p.live);
-                    hits += h.iter().map(|l| l.iter().flatten().count() as u32).sum::<u32>();
+    // Toroids: roots isolated in f32 lanes and refined in f64 per lane
+    // (well-conditioned meridians), or the 8-lane ball test, then the f64
+    // quartic per remaining lane (`toroid_f64`: the same toroids in f64).
+    for (name, prims) in [("toroid", &toroid_prims), ("toroid_f64", &toroid_prims64)] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut hits = 0u32;
+                for (p, segs) in black_box(&packets).iter().zip(&seg_packets) {
+                    for t in prims {
+                        let h = t.hits8(p, segs, p.live);
+                        hits += h.iter().map(|l| l.iter().flatten().count() as u32).sum::<u32>();
+                    }
                 }
-            }
-            hits
-        })
-    });
+                hits
+            })
+        });
+    }
     // Zones (adjacent spins): the zone kernel in lanes.
     g.bench_function("toroid_zone", |b| {
         b.iter(|| {

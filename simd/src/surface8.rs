@@ -25,7 +25,7 @@ use psurf_core::estimator::light_sphere::LightSpherePrim;
 use psurf_core::estimator::plane::PlaneHit;
 use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SpherePrim};
-use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim, Zone};
+use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{EvalContext, Segment, Surface, mis};
 use psurf_core::lanes::{self as lv, Lane, splat3};
@@ -372,38 +372,24 @@ impl PacketSurface for PointPrim {
 const TOROID_CULL_MARGIN: f32 = 1.0e-4;
 
 impl PacketSurface for ToroidPrim {
-    /// Zones (adjacent spins) run the zone kernel in lanes. The quartic is
-    /// solved in f64 with safeguarded Newton steps per root (no common
-    /// control flow across lanes); the 8 lanes share the test that rejects
-    /// most of them: the ray misses the ball of radius L about the pivot, or
-    /// its interval ends before or starts after the ball. Lanes that pass it
-    /// run the scalar kernel.
+    /// [`toroid_hits8`], as options.
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<ToroidHit>; 4]; 8] {
+        let h = toroid_hits8(self, pkt, segs, lanes_mask).map(|hit| hit.map(lanes));
         let mut out = [[None; 4]; 8];
-        if let Some(z) = self.meridian.zone() {
-            let h = zone8(z, pkt).map(|hit| hit.map(lanes));
-            for_lanes(lanes_mask, |l| {
-                out[l] = h.map(|[s, cos, sin]| {
-                    (!s[l].is_nan()).then(|| ToroidHit {
-                        s: s[l],
-                        cos: cos[l],
-                        sin: sin[l],
-                    })
+        for_lanes(lanes_mask, |l| {
+            out[l] = h.map(|[s, cos, sin]| {
+                (!s[l].is_nan()).then(|| ToroidHit {
+                    s: s[l],
+                    cos: cos[l],
+                    sin: sin[l],
                 })
-            });
-            return out;
-        }
-        for_lanes(lanes_mask & toroid_near8(self, pkt), |l| {
-            if let Some(seg) = &segs[l] {
-                out[l] = self.hits(seg);
-            }
+            })
         });
         out
     }
 
-    /// The crossings (the zone kernel in lanes, or the quartic lane by
-    /// lane after the 8-lane ball test), then their spins, spun chains and
+    /// The crossings ([`toroid_hits8`]), then their spins, spun chains and
     /// shadow rays in lanes, the MIS weight lane by lane.
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
@@ -415,24 +401,56 @@ impl PacketSurface for ToroidPrim {
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
-        let hits = match self.meridian.zone() {
-            Some(z) => zone8(z, pkt),
-            None => {
-                let mut h = [[[f32::NAN; 8]; 3]; 4];
-                for_lanes(lanes & toroid_near8(self, pkt), |l| {
-                    if let Some(seg) = &segs[l] {
-                        for (k, hit) in self.hits(seg).into_iter().enumerate() {
-                            if let Some(hit) = hit {
-                                (h[k][0][l], h[k][1][l], h[k][2][l]) = (hit.s, hit.cos, hit.sin);
-                            }
-                        }
-                    }
-                });
-                h.map(|hit| hit.map(|c| F8(c.into())))
-            }
-        };
+        let hits = toroid_hits8(self, pkt, segs, lanes);
         shade_toroid8(self, ctx, pkt, segs, hits, lanes, out, rays);
     }
+}
+
+/// A toroid's crossings in the lanes of `mask` (per crossing, lanes of s,
+/// cos β, sin β; s NaN: none), as `Surface::hits` finds them: zones
+/// (adjacent spins) run the zone kernel in lanes; well-conditioned meridian
+/// ellipses isolate their roots in lanes ([`toroid::quartic_lanes`]) and
+/// refine each lane's in f64 ([`toroid::Meridian::refine`]); thin ones are
+/// solved in f64 lane by lane after an 8-lane test that rejects most lanes
+/// (the ray misses the ball of radius L about the pivot, or its interval
+/// ends before or starts after the ball).
+#[inline(always)]
+fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], mask: u32) -> [[F8; 3]; 4] {
+    let (o, d, s_min, s_max) = (v8(pkt.o), v8(pkt.d), F8(pkt.t_min), F8(pkt.t_max));
+    if let Some(z) = t.meridian.zone() {
+        return toroid::zone_lanes(z, o, d, s_min, s_max);
+    }
+    let mut h = [[[f32::NAN; 8]; 3]; 4];
+    let mut put = |l: usize, k: usize, hit: Option<ToroidHit>| {
+        if let Some(hit) = hit {
+            (h[k][0][l], h[k][1][l], h[k][2][l]) = (hit.s, hit.cos, hit.sin);
+        }
+    };
+    if let Some(q) = t.meridian.quartic() {
+        let x = toroid::quartic_lanes(q, o, d, s_min, s_max).map(lanes);
+        for_lanes(mask, |l| {
+            if let Some(seg) = &segs[l] {
+                for (k, x) in x.iter().enumerate() {
+                    if !x[l].is_nan() {
+                        put(
+                            l,
+                            k,
+                            t.meridian.refine(seg.ray.o, seg.ray.d, seg.s_min, seg.s_max, x[l]),
+                        );
+                    }
+                }
+            }
+        });
+    } else {
+        for_lanes(mask & toroid_near8(t, pkt), |l| {
+            if let Some(seg) = &segs[l] {
+                for (k, hit) in t.hits(seg).into_iter().enumerate() {
+                    put(l, k, hit);
+                }
+            }
+        });
+    }
+    h.map(|hit| hit.map(|c| F8(c.into())))
 }
 
 /// The radiance of a toroid's crossings `hits` (per crossing, lanes of s,
@@ -552,12 +570,6 @@ fn reconnect8<G: SceneGeometry + ?Sized>(
         & !ctx
             .geometry
             .occluded_lanes(&arrays(y0), &arrays(lv::neg(w1)), &lanes(len1), alive)
-}
-
-/// The zone kernel of psurf-core over 8 lanes: per crossing, (s, cos β, sin β).
-#[inline(always)]
-fn zone8(z: &Zone, pkt: &RayPacket8) -> [[F8; 3]; 4] {
-    toroid::zone_lanes(z, v8(pkt.o), v8(pkt.d), F8(pkt.t_min), F8(pkt.t_max))
 }
 
 /// The lanes of `pkt` that reach the ball of radius L about the toroid's

@@ -1,8 +1,9 @@
 //! Every photon surface's 8-ray crossing test (`PacketSurface::hits8`)
 //! against its scalar `Surface::hits`, lane by lane and bit for bit (the
-//! packet kernels run psurf-core's own formulas over 8 lanes; the
-//! quartic toroids' packet test culls lanes before the scalar f64 quartic,
-//! the zones of adjacent spins run their kernel in lanes): random rays,
+//! packet kernels run psurf-core's own formulas over 8 lanes; the zones of
+//! adjacent spins and well-conditioned quartic toroids run their f32
+//! kernels in lanes, thin quartic toroids cull lanes before the scalar f64
+//! quartic): random rays,
 //! rays aimed at the surface, axis-parallel and grazing rays, NaN and
 //! infinite components, empty and zero-length intervals; dead lanes and
 //! lanes outside the mask report nothing.
@@ -107,7 +108,7 @@ where
 fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
     let seed = 37;
     let mut rng = Rng::new(seed, 9);
-    let mut seen = [0usize; 14];
+    let mut seen = [0usize; 15];
     for _ in 0..60 {
         let c = point(&mut rng, 2.0);
         let r = 0.2 + 1.5 * rng.uniform();
@@ -261,8 +262,9 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
         };
         let segs_t = segments(&mut rng, c + (e1 + e2) * 0.3, e1.normalize());
         seen[9] += check("uv-triangle", &tri, &segs_t);
-        // Toroids: a circle (normal a_j) revolved about (c, w); the packet
-        // culls with an f32 ball test before the scalar f64 quartic.
+        // Toroids: a circle (normal a_j) revolved about (c, w), in f32 lanes
+        // where the meridian is well conditioned; the f64 form of the same
+        // toroid culls with an f32 ball test before the scalar f64 quartic.
         let aj = uniform_sphere(rng.uniform2());
         let e1 = aj.any_orthonormal_vector();
         let center = c + point(&mut rng, 1.0);
@@ -289,7 +291,13 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
             key: KEY,
         };
         let segs_r = segments(&mut rng, center + e1 * shape.radius, aj.cross(e1));
-        seen[10] += check("toroid", &toroid, &segs_r);
+        let lanes = toroid.meridian.quartic().is_some();
+        seen[if lanes { 10 } else { 14 }] += check("toroid", &toroid, &segs_r);
+        let f64_form = ToroidPrim {
+            meridian: shape.meridian_f64(),
+            ..toroid
+        };
+        seen[14] += check("toroid (f64)", &f64_form, &segs_r);
         // A spherical zone (adjacent spins: the pivot on the circle's
         // axis), which runs the zone kernel in lanes.
         let zone_shape = Toroid {
@@ -345,6 +353,7 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
         "beam",
         "point",
         "toroid zone",
+        "toroid (f64)",
     ]
     .iter()
     .zip(seen)

@@ -19,9 +19,19 @@
 //!   the surface's distance from the pivot and cos the cosine between the ray
 //!   and the surface normal. Roots with cos < 1e-3 (tangent rays) or at the
 //!   zone's edges (where the two spin tangents are parallel and the
-//!   parameterization, not the surface, is singular) may be missing.
+//!   parameterization, not the surface, is singular) may be missing, as may
+//!   those of rays that dip less than 1e3 ε (|o| + L) into the surface
+//!   (r cos², r the circle's radius: f32 rounding of the ray).
+//! * Where the meridian is well conditioned (σ_min(M) ≥ TOROID_LANE_SIGMA),
+//!   the f32 lanes with their f64 refinement find every crossing of the
+//!   f64 kernel that is not one of a near-tangent pair (two crossings within
+//!   1e-2 L), with |δs| ≤ ε (|s| + L) and |δβ| ≤ 4 ε (they are refined in
+//!   f64 to the f64 kernel's roots), and nothing else
+//!   outside such pairs, over circles from 1e-6 to 1 of their distance from
+//!   the pivot.
 
 use glam::DVec3;
+use psurf_core::estimator::toroid::TOROID_LANE_SIGMA;
 use psurf_core::estimator::toroid::{self, TOROID_RANK_TOL, Toroid, ToroidHit};
 use psurf_core::math::poly_roots_in;
 use psurf_core::rng::Rng;
@@ -333,7 +343,7 @@ fn angle_diff(a: f64, b: f64) -> f64 {
 fn toroid_intersections_match_f64_roots() {
     let seed = 21;
     let mut rng = Rng::new(seed, 2);
-    let (mut compared, mut planted, mut skipped) = (0u32, 0u32, 0u32);
+    let (mut compared, mut planted, mut skipped, mut lanes) = (0u32, 0u32, 0u32, 0u32);
     let mut worst = 0.0f64;
     for k in 0..600 {
         let kind = k % 6;
@@ -341,6 +351,7 @@ fn toroid_intersections_match_f64_roots() {
         for (si, &scale) in [1.0, 2f64.powi(-14), 2f64.powi(17)].iter().enumerate() {
             let cfg = base.scaled(scale);
             let t = cfg.shape(kind == 1);
+            lanes += t.meridian().quartic().is_some() as u32;
             let l = ((t.center - t.pivot).length() + t.radius) as f64;
             // Rank-1 allowance of the kernel, from the same inputs.
             let rank = {
@@ -450,7 +461,10 @@ fn toroid_intersections_match_f64_roots() {
                     let bd = bound(s, cos);
                     // A rank-1 meridian may lose the crossings of rays within cos² ~ ρ of tangency.
                     let thin = cos * cos < 10.0 * rank;
-                    if cos < 1e-3 || thin || jn < 1e-2 || s - (s_min as f64) < bd || (s_max as f64) - s < bd {
+                    // f32 rounding of the ray (as for the aimed-at points below).
+                    let shallow = t.radius as f64 * cos * cos <= 1e3 * EPS * (o.length() + l);
+                    if cos < 1e-3 || thin || shallow || jn < 1e-2 || s - (s_min as f64) < bd || (s_max as f64) - s < bd
+                    {
                         continue;
                     }
                     compared += 1;
@@ -482,7 +496,72 @@ fn toroid_intersections_match_f64_roots() {
         }
     }
     eprintln!(
-        "toroid intersections: {compared} f64 roots compared, {planted} aimed-at points found, {skipped} rays without reference; worst error / bound {worst:.3}"
+        "toroid intersections: {compared} f64 roots compared, {planted} aimed-at points found, {skipped} rays without reference; {lanes} of 1800 toroids solved in f32 lanes; worst error / bound {worst:.3}"
     );
     assert!(compared > 20_000 && planted > 5000);
+    // Both kernels are exercised: f32 lanes (most general toroids) and f64.
+    assert!((200..1400).contains(&lanes), "{lanes} toroids in f32 lanes");
+}
+
+#[test]
+fn f32_quartic_lanes_match_the_f64_kernel() {
+    let seed = 5;
+    let mut rng = Rng::new(seed, 3);
+    let (mut lanes, mut compared) = (0u32, 0u32);
+    let (mut worst_s, mut worst_b) = (0.0f64, 0.0f64);
+    for k in 0..4000 {
+        // Spin radii and circles over several decades.
+        let xi = DVec3::new(u(&mut rng), u(&mut rng), u(&mut rng)) - 0.5;
+        let a = random_unit(&mut rng);
+        let xj = xi + random_unit(&mut rng) * (0.05 + 2.0 * u(&mut rng)).powi(2);
+        let aj = random_unit(&mut rng);
+        let x0 = xj + random_unit(&mut rng) * (0.01 + u(&mut rng)).powi(3);
+        let cfg = Config { xi, a, xj, aj, x0 };
+        let t = cfg.shape(false);
+        let m = t.meridian();
+        if m.quartic().is_none() {
+            continue;
+        }
+        lanes += 1;
+        let m64 = t.meridian_f64();
+        let l = ((t.center - t.pivot).length() + t.radius) as f64;
+        for ray in 0..20 {
+            let (alpha, beta) = (u(&mut rng) * std::f64::consts::TAU, u(&mut rng) * std::f64::consts::TAU);
+            let d = random_unit(&mut rng);
+            let o = cfg.at(alpha, beta) - d * l * (0.5 + u(&mut rng));
+            let (o, d) = (o.as_vec3(), d.as_vec3());
+            let got: Vec<ToroidHit> = toroid::intersect(&m, o, d, 0.0, 1e30).into_iter().flatten().collect();
+            let want: Vec<ToroidHit> = toroid::intersect(&m64, o, d, 0.0, 1e30).into_iter().flatten().collect();
+            let ctx =
+                format!("seed {seed}, toroid {k}, ray {ray}: {t:?} o {o:?} d {d:?}: f32 lanes {got:?}, f64 {want:?}");
+            let paired = |hits: &[ToroidHit], h: &ToroidHit| {
+                hits.iter().any(|g| g != h && ((g.s - h.s).abs() as f64) < 1e-2 * l)
+            };
+            for h in want.iter().filter(|h| !paired(&want, h)) {
+                compared += 1;
+                let near = got.iter().find(|g| ((g.s - h.s).abs() as f64) < 1e-2 * l);
+                let Some(g) = near else {
+                    panic!("{ctx}: f64 crossing {h:?} not found");
+                };
+                let ds = (g.s - h.s).abs() as f64 / (EPS * (l + h.s.abs() as f64));
+                let db = ((g.sin * h.cos - g.cos * h.sin) as f64).abs() / EPS;
+                worst_s = worst_s.max(ds);
+                worst_b = worst_b.max(db);
+                assert!(ds <= 1.0 && db <= 4.0, "{ctx}: δs {ds:.1} ε (L + s), δβ {db:.1} ε");
+            }
+            for g in got.iter().filter(|g| !paired(&got, g)) {
+                assert!(
+                    want.iter().any(|h| ((g.s - h.s).abs() as f64) < 1e-2 * l),
+                    "{ctx}: f32 crossing {g:?} has no f64 crossing"
+                );
+            }
+        }
+    }
+    eprintln!(
+        "f32 quartic lanes: {lanes} toroids (σ_min ≥ {TOROID_LANE_SIGMA}), {compared} crossings; worst δs {worst_s:.2} ε (L + s), δβ {worst_b:.1} ε"
+    );
+    assert!(
+        lanes > 1000 && compared > 50_000,
+        "{lanes} toroids, {compared} crossings"
+    );
 }

@@ -31,9 +31,10 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, length, map2, nan, neg, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, V3, add, cross, dot, length, map2, max, min, nan, neg, scale, splat3, sub, vec3};
 use crate::math::{
-    PI, orthonormal_basis, poly_roots_in, quadratic_roots64, safe_sqrt, spin_apply_lanes, spin_between_lanes, sqrt64,
+    PI, orthonormal_basis, poly_roots_in, quadratic_roots_lanes, quadratic_roots64, safe_sqrt, spin_apply_lanes,
+    spin_between_lanes, sqrt64,
 };
 use crate::medium::Medium;
 use crate::photon::VertexKind;
@@ -67,6 +68,27 @@ pub const TOROID_RANK_TOL: f64 = 1.0e-5;
 /// relative error of about ε |M|_F² L⁴ / det² (tiny circles far from the
 /// pivot: 1e-4 for a circle 1e-3 of its distance), hence the loose bound.
 pub const TOROID_CIRCLE_TOL: f64 = 1.0e-2;
+
+/// Meridian ellipses whose smaller singular value σ_min(M) (in units of L
+/// and L², see [`intersect`]) is at least this have their roots isolated in
+/// f32 lanes ([`quartic_lanes`]), each then refined by Newton steps in f64
+/// ([`Meridian::refine`]); thinner ones are solved in f64 throughout. σ_min
+/// is the ellipse's half-width (thin meridians are thin shells: nearly
+/// parallel spin axes, circles small against their distance from the
+/// pivot); the f32 lanes evaluate the quartic to a few ε / σ_min relative
+/// near its roots, so well below it they would lose the crossings of rays
+/// that only dip into the shell. Above it, they find every crossing of the
+/// f64 kernel but those of near-tangent pairs (`tests/tests/toroid_numerics.rs`).
+pub const TOROID_LANE_SIGMA: f64 = 1.0e-2;
+
+/// Where the f64 Newton steps of [`Meridian::refine`] move an f32 root by
+/// more than this (in units of L: a root that is not yet in Newton's
+/// quadratic range, next to a double root), the f32 root is kept.
+const REFINE_STEP_MAX: f64 = 1.0e-3;
+
+/// Iterations of the f32 lanes' safeguarded Newton search per root (a
+/// bisection halves the bracket each step; Newton steps converge in a few).
+const QUARTIC_ITERS: usize = 64;
 
 /// A crossing is kept only if the revolved circle point lies within this
 /// times its distance from the pivot of the camera-ray point (a guard
@@ -130,6 +152,8 @@ pub struct Meridian {
 enum Form {
     /// A spherical zone (adjacent spins), intersected in f32 ([`zone_lanes`]).
     Zone(Zone),
+    /// A proper ellipse with σ_min(M) ≥ [`TOROID_LANE_SIGMA`], solved in f32 lanes ([`quartic_lanes`]).
+    Quartic(Quartic),
     /// A proper ellipse: M = [[h1, h2], [r1, r2]] (in units of L and L²).
     Ellipse {
         h1: f64,
@@ -162,7 +186,41 @@ pub struct Zone {
     m: [f32; 2],
 }
 
+/// A meridian ellipse whose roots are isolated in f32 lanes
+/// ([`quartic_lanes`]): the pivot, axis and the ellipse (in units of L and
+/// L²), each rounded once from the f64 meridian, and the ellipse in f64 for
+/// [`Meridian::refine`].
+#[derive(Clone, Copy, Debug)]
+pub struct Quartic {
+    pivot: Vec3,
+    axis: Vec3,
+    inv_l: f32,
+    h0: f32,
+    r0: f32,
+    h1: f32,
+    h2: f32,
+    r1: f32,
+    r2: f32,
+    det: f32,
+    /// H1² + H2² (the quartic's leading coefficient).
+    hs: f32,
+    /// R1² + R2².
+    rs: f32,
+    /// H1 R1 + H2 R2.
+    hr: f32,
+    /// H1, H2, R1, R2 and det M in f64.
+    m64: [f64; 5],
+}
+
 impl Meridian {
+    /// The f32 form of a well-conditioned meridian ellipse.
+    pub fn quartic(&self) -> Option<&Quartic> {
+        match &self.form {
+            Form::Quartic(q) => Some(q),
+            _ => None,
+        }
+    }
+
     /// The spherical zone, for adjacent spins.
     pub fn zone(&self) -> Option<&Zone> {
         match &self.form {
@@ -181,6 +239,18 @@ impl Meridian {
 impl Toroid {
     /// The meridian the intersection solves against (computed once per toroid).
     pub fn meridian(&self) -> Meridian {
+        self.meridian_with(TOROID_LANE_SIGMA)
+    }
+
+    /// The meridian with every proper ellipse solved in f64 (the reference
+    /// the f32 lanes are tested against).
+    pub fn meridian_f64(&self) -> Meridian {
+        self.meridian_with(f64::INFINITY)
+    }
+
+    /// The meridian with ellipses of σ_min(M) ≥ `lane_sigma` in f32 lanes
+    /// ([`TOROID_LANE_SIGMA`] in [`Toroid::meridian`]).
+    fn meridian_with(&self, lane_sigma: f64) -> Meridian {
         let (pivot, axis) = (self.pivot.as_dvec3(), self.axis.as_dvec3());
         // Differences in f64, after the conversion: the inputs are exact there.
         let cc = self.center.as_dvec3() - pivot;
@@ -222,12 +292,31 @@ impl Toroid {
         let (h1, h2, r1, r2) = (h1 * il, h2 * il, r1 * il2, r2 * il2);
         let det = h1 * r2 - h2 * r1;
         let fro2 = h1 * h1 + h2 * h2 + r1 * r1 + r2 * r2;
-        m.form = if det.abs() > TOROID_RANK_TOL * fro2 {
+        // σ_max² = λ_max(MᵀM), m its eigenvector.
+        let (ma, mb, mc) = (h1 * h1 + r1 * r1, h1 * h2 + r1 * r2, h2 * h2 + r2 * r2);
+        let lam = 0.5 * (ma + mc) + sqrt64(0.25 * (ma - mc) * (ma - mc) + mb * mb);
+        m.form = if det.abs() >= lane_sigma * sqrt64(lam) {
+            let f = |x: f64| x as f32;
+            Form::Quartic(Quartic {
+                pivot: self.pivot,
+                axis: self.axis,
+                inv_l: f(il),
+                h0: f(m.h0),
+                r0: f(m.r0),
+                h1: f(h1),
+                h2: f(h2),
+                r1: f(r1),
+                r2: f(r2),
+                det: f(det),
+                hs: f(h1 * h1 + h2 * h2),
+                rs: f(r1 * r1 + r2 * r2),
+                hr: f(h1 * r1 + h2 * r2),
+                m64: [h1, h2, r1, r2, det],
+            })
+        } else if det.abs() > TOROID_RANK_TOL * fro2 {
             Form::Ellipse { h1, h2, r1, r2, det }
         } else {
-            // Rank 1: M ≈ k mᵀ with m the top eigenvector of MᵀM.
-            let (ma, mb, mc) = (h1 * h1 + r1 * r1, h1 * h2 + r1 * r2, h2 * h2 + r2 * r2);
-            let lam = 0.5 * (ma + mc) + sqrt64(0.25 * (ma - mc) * (ma - mc) + mb * mb);
+            // Rank 1: M ≈ k mᵀ.
             let (va, vb) = ([mb, lam - ma], [lam - mc, mb]);
             let v = if va[0] * va[0] + va[1] * va[1] >= vb[0] * vb[0] + vb[1] * vb[1] {
                 va
@@ -280,14 +369,26 @@ impl Toroid {
 #[inline]
 pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Option<ToroidHit>; 4] {
     let mut out = [None; 4];
-    if let Form::Zone(z) = &t.form {
-        let h = zone_lanes(z, splat3(o), splat3(d), s_min, s_max);
-        for (o, [s, cos, sin]) in out.iter_mut().zip(h) {
-            if !s.is_nan() {
-                *o = Some(ToroidHit { s, cos, sin });
+    match &t.form {
+        Form::Zone(z) => {
+            let h = zone_lanes(z, splat3(o), splat3(d), s_min, s_max);
+            for (o, [s, cos, sin]) in out.iter_mut().zip(h) {
+                if !s.is_nan() {
+                    *o = Some(ToroidHit { s, cos, sin });
+                }
             }
+            return out;
         }
-        return out;
+        Form::Quartic(q) => {
+            let x = quartic_lanes(q, splat3(o), splat3(d), s_min, s_max);
+            for (out, x) in out.iter_mut().zip(x) {
+                if !x.is_nan() {
+                    *out = t.refine(o, d, s_min, s_max, x);
+                }
+            }
+            return out;
+        }
+        _ => {}
     }
     let d64 = d.as_dvec3();
     let dn = d64.length();
@@ -363,9 +464,209 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
             }
         }
         // Handled above.
-        Form::Empty | Form::Zone(_) => {}
+        Form::Empty | Form::Zone(_) | Form::Quartic(_) => {}
     }
     out
+}
+
+/// The roots of the quartic of [`intersect`] for `o + s d`, s ∈ (s_min,
+/// s_max), with a well-conditioned meridian ellipse ([`TOROID_LANE_SIGMA`]),
+/// in lanes of `L` (one formula, two widths): up to four values of the
+/// ray parameter x of [`intersect`] in increasing order, NaN where there is
+/// none, each to be refined in f64 by [`Meridian::refine`] (which also
+/// forms its circle point and checks it).
+///
+/// The quartic of [`intersect`] is never expanded into coefficients: with
+/// x the ray parameter of [`intersect`], u = h - H0 = u0 + da x and
+/// v = R - R0 = v0 + x², its value g(x) = P² + W² - det² is formed from
+/// (P, W) = adj(M) (u, v), whose absolute errors are those of (u, v) (a few
+/// ε, from quantities of size 1), where the expanded coefficients' would
+/// be ε |M|² (cancelling to det² at the roots). Roots are isolated by the
+/// critical points: those of g' = 2 (P P' + W W') lie between the roots of
+/// the quadratic g'' (solved in closed form), those of g between the
+/// critical points of g', each found by safeguarded Newton steps
+/// ([`bracketed_lanes`]), and each root of g is the one sign change of a
+/// monotone piece. Tangent rays (double roots) give no crossing (they are
+/// dropped by [`TOROID_MIN_SIN`] anyway).
+///
+/// Error: a few ε / cos in x (ε L / cos along the ray) from the rounding
+/// of (u, v); each of the refinement's Newton steps squares it.
+#[inline(always)]
+pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> [L; 4] {
+    let (zero, one, two) = (L::splat(0.0), L::splat(1.0), L::splat(2.0));
+    let op = sub(o, splat3(q.pivot));
+    let dd = dot(d, d);
+    let dn = dd.sqrt();
+    let s_c = -dot(op, d) / dd;
+    let il = L::splat(q.inv_l);
+    // The ray's point nearest the pivot, in units of L; x = (s - s_c) |d| / L.
+    let p = scale(add(op, scale(d, s_c)), il);
+    let p2 = dot(p, p);
+    let to_x = dn * il;
+    let lo = max((s_min - s_c) * to_x, -one);
+    let hi = min((s_max - s_c) * to_x, one);
+    let live = p2.le(one) & lo.lt(hi);
+    if !L::any(live) {
+        return [nan(); 4];
+    }
+    let axis = splat3(q.axis);
+    let da = dot(d, axis) / dn;
+    let (u0, v0) = (dot(p, axis) - L::splat(q.h0), p2 - L::splat(q.r0));
+    let (h1, h2, r1, r2) = (L::splat(q.h1), L::splat(q.h2), L::splat(q.r1), L::splat(q.r2));
+    let det = L::splat(q.det);
+    let det2 = det * det;
+    let (r1da, r2da) = (r1 * da, r2 * da);
+    let pw = |x: L| {
+        let (u, v) = (u0 + da * x, v0 + x * x);
+        (r2 * u - h2 * v, h1 * v - r1 * u)
+    };
+    // g and g'/2; g'/2 and g''/2.
+    let g = |x: L| {
+        let (pp, w) = pw(x);
+        let (dp, dw) = (r2da - two * h2 * x, two * h1 * x - r1da);
+        (pp * pp + w * w - det2, two * (pp * dp + w * dw))
+    };
+    let gd = |x: L| {
+        let (pp, w) = pw(x);
+        let (dp, dw) = (r2da - two * h2 * x, two * h1 * x - r1da);
+        (pp * dp + w * dw, dp * dp + dw * dw - two * h2 * pp + two * h1 * w)
+    };
+    // g''/2 = 6 Hs x² - 6 HR da x + Rs da² + 2 Hs v0 - 2 HR u0.
+    let (hs, hr) = (L::splat(q.hs), L::splat(q.hr));
+    let z = quadratic_roots_lanes(
+        L::splat(6.0) * hs,
+        L::splat(-3.0) * hr * da,
+        L::splat(q.rs) * da * da + two * (hs * v0 - hr * u0),
+    )
+    .map(|z| max(min(z, hi), lo));
+    let (z1, z2) = (min(z[0], z[1]), max(z[0], z[1]));
+    let change = |a: L, b: L| (a.lt(zero) & b.gt(zero)) | (a.gt(zero) & b.lt(zero));
+    // The critical points of g: one per monotone piece of g' that changes sign.
+    let ends = [lo, z1, z2, hi];
+    let e = ends.map(|x| gd(x).0);
+    let crit_live: [L::Mask; 3] = core::array::from_fn(|k| live & change(e[k], e[k + 1]));
+    let c = bracketed_lanes(
+        [lo, z1, z2],
+        [z1, z2, hi],
+        [e[0], e[1], e[2]],
+        [e[1], e[2], e[3]],
+        crit_live,
+        (4.0 * f32::EPSILON, f32::MIN_POSITIVE),
+        gd,
+    );
+    let c: [L; 3] = core::array::from_fn(|k| L::select(crit_live[k], c[k], ends[k]));
+    // The roots of g: one per monotone piece that changes sign.
+    let ends = [lo, c[0], c[1], c[2], hi];
+    let f = ends.map(|x| g(x).0);
+    let root_live: [L::Mask; 4] = core::array::from_fn(|k| live & change(f[k], f[k + 1]));
+    let x = bracketed_lanes(
+        [lo, c[0], c[1], c[2]],
+        [c[0], c[1], c[2], hi],
+        [f[0], f[1], f[2], f[3]],
+        [f[1], f[2], f[3], f[4]],
+        root_live,
+        (4.0 * f32::EPSILON, f32::MIN_POSITIVE),
+        g,
+    );
+    core::array::from_fn(|k| L::select(root_live[k], x[k], nan()))
+}
+
+impl Meridian {
+    /// The crossing of `o + s d`, s ∈ (s_min, s_max), at the f32 root `x`
+    /// of [`quartic_lanes`]: two Newton steps on the quartic in f64 (its
+    /// composed form, P² + W² - det², from the f64 ray as in [`intersect`];
+    /// kept where they move x by at most [`REFINE_STEP_MAX`]), then the
+    /// circle point (P, W) / det, kept where its length is 1 within
+    /// [`TOROID_CIRCLE_TOL`]. Each step squares the root's relative error,
+    /// so s and the circle point are those of the f64 kernel to its
+    /// accuracy (the circle point's conditioning is ~1 / σ_min(M)).
+    #[inline]
+    pub fn refine(&self, o: Vec3, d: Vec3, s_min: f32, s_max: f32, x: f32) -> Option<ToroidHit> {
+        let Form::Quartic(q) = &self.form else {
+            return None;
+        };
+        let [h1, h2, r1, r2, det] = q.m64;
+        let d64 = d.as_dvec3();
+        let dn = d64.length();
+        let op = o.as_dvec3() - self.pivot;
+        let s_c = -op.dot(d64) / (dn * dn);
+        let p = (op + d64 * s_c) / self.l;
+        let da = d64.dot(self.axis) / dn;
+        let (u0, v0) = (p.dot(self.axis) - self.h0, p.length_squared() - self.r0);
+        let pw = |x: f64| {
+            let (u, v) = (u0 + da * x, v0 + x * x);
+            (r2 * u - h2 * v, h1 * v - r1 * u)
+        };
+        let newton = |x: f64| {
+            let (pp, w) = pw(x);
+            let g = pp * pp + w * w - det * det;
+            let dg = 2.0 * (pp * (r2 * da - 2.0 * h2 * x) + w * (2.0 * h1 * x - r1 * da));
+            x - g / dg
+        };
+        let x0 = x as f64;
+        let x2 = newton(newton(x0));
+        let x = if (x2 - x0).abs() <= REFINE_STEP_MAX { x2 } else { x0 };
+        let (pp, w) = pw(x);
+        let (cb, sb) = (pp / det, w / det);
+        let norm = sqrt64(cb * cb + sb * sb);
+        let s = (s_c + x * self.l / dn) as f32;
+        ((norm - 1.0).abs() <= TOROID_CIRCLE_TOL && s > s_min && s < s_max).then(|| ToroidHit {
+            s,
+            cos: (cb / norm) as f32,
+            sin: (sb / norm) as f32,
+        })
+    }
+}
+
+/// In each lane of `live[k]`, the root in (`a[k]`, `b[k]`) of `f` (value
+/// and derivative), which changes sign there once (`fa[k]`, `fb[k]` = its
+/// values at the ends): safeguarded Newton steps from the secant point,
+/// bisecting where a step leaves the bracket, until a step is below
+/// `tol` max(|x|, `floor`) or the bracket is one ulp wide
+/// ([`poly_roots_in`]'s search, in lanes). The K searches run together
+/// (each skipped once no lane needs it); a lane's value is frozen once its
+/// search converges, so each lane is the same at every width.
+#[inline(always)]
+fn bracketed_lanes<L: Lane, const K: usize>(
+    mut a: [L; K],
+    mut b: [L; K],
+    fa: [L; K],
+    fb: [L; K],
+    live: [L::Mask; K],
+    (tol, floor): (f32, f32),
+    f: impl Fn(L) -> (L, L),
+) -> [L; K] {
+    let (zero, half) = (L::splat(0.0), L::splat(0.5));
+    let (eps, tiny) = (L::splat(tol), L::splat(floor));
+    let neg_a = fa.map(|v| v.lt(zero));
+    // The secant point to start (the middle where it is not inside).
+    let mut x: [L; K] = core::array::from_fn(|k| {
+        let sec = a[k] - fa[k] * (b[k] - a[k]) / (fb[k] - fa[k]);
+        L::select(sec.gt(a[k]) & sec.lt(b[k]), sec, half * (a[k] + b[k]))
+    });
+    let mut done = live.map(|m| !m);
+    for _ in 0..QUARTIC_ITERS {
+        if !done.iter().any(|&m| L::any(!m)) {
+            break;
+        }
+        for k in 0..K {
+            if !L::any(!done[k]) {
+                continue;
+            }
+            let (fx, dfx) = f(x[k]);
+            let below = fx.lt(zero);
+            let toward_a = (below & neg_a[k]) | (!below & !neg_a[k]);
+            a[k] = L::select(toward_a, x[k], a[k]);
+            b[k] = L::select(toward_a, b[k], x[k]);
+            let newton = x[k] - fx / dfx;
+            let next = L::select(newton.gt(a[k]) & newton.lt(b[k]), newton, half * (a[k] + b[k]));
+            let root = fx.eq(zero);
+            let conv = root | (next - x[k]).abs().le(eps * max(x[k].abs(), tiny)) | next.eq(a[k]) | next.eq(b[k]);
+            x[k] = L::select(done[k] | root, x[k], next);
+            done[k] = done[k] | conv;
+        }
+    }
+    x
 }
 
 /// The crossings of `o + s d`, s ∈ (s_min, s_max), with a spherical zone,
