@@ -86,6 +86,11 @@ pub const TOROID_LANE_SIGMA: f64 = 1.0e-2;
 /// quadratic range, next to a double root), the f32 root is kept.
 const REFINE_STEP_MAX: f64 = 1.0e-3;
 
+/// Step (in units of L) at which the f32 lanes' search for a root of the
+/// quartic stops: [`Meridian::refine`]'s two f64 Newton steps take it from
+/// there to the f64 root.
+const ROOT_TOL: f32 = 1.0e-5;
+
 /// Iterations of the f32 lanes' safeguarded Newton search per root (a
 /// bisection halves the bracket each step; Newton steps converge in a few).
 const QUARTIC_ITERS: usize = 64;
@@ -565,7 +570,7 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
         [f[0], f[1], f[2], f[3]],
         [f[1], f[2], f[3], f[4]],
         root_live,
-        (4.0 * f32::EPSILON, f32::MIN_POSITIVE),
+        (ROOT_TOL, 1.0),
         g,
     );
     core::array::from_fn(|k| L::select(root_live[k], x[k], nan()))
