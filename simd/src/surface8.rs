@@ -372,7 +372,7 @@ impl PacketSurface for PointPrim {
 const TOROID_CULL_MARGIN: f32 = 1.0e-4;
 
 impl PacketSurface for ToroidPrim {
-    /// [`toroid_hits8`], as options.
+    /// The crossings of `toroid_hits8` (zone or f32 quartic lanes, or the f64 quartic lane by lane), as options.
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<ToroidHit>; 4]; 8] {
         let h = toroid_hits8(self, pkt, segs, lanes_mask).map(|hit| hit.map(lanes));
@@ -389,7 +389,7 @@ impl PacketSurface for ToroidPrim {
         out
     }
 
-    /// The crossings ([`toroid_hits8`]), then their spins, spun chains and
+    /// The crossings (`toroid_hits8`), then their spins, spun chains and
     /// shadow rays in lanes, the MIS weight lane by lane.
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(

@@ -84,12 +84,12 @@ pub const TOROID_LANE_SIGMA: f64 = 1.0e-2;
 /// Where the f64 Newton steps of [`Meridian::refine`] move an f32 root by
 /// more than this (in units of L: a root that is not yet in Newton's
 /// quadratic range, next to a double root), the f32 root is kept.
-const REFINE_STEP_MAX: f64 = 1.0e-3;
+pub const REFINE_STEP_MAX: f64 = 1.0e-3;
 
 /// Step (in units of L) at which the f32 lanes' search for a root of the
 /// quartic stops: [`Meridian::refine`]'s two f64 Newton steps take it from
 /// there to the f64 root.
-const ROOT_TOL: f32 = 1.0e-5;
+pub const ROOT_TOL: f32 = 1.0e-5;
 
 /// Iterations of the f32 lanes' safeguarded Newton search per root (a
 /// bisection halves the bracket each step; Newton steps converge in a few).
@@ -490,7 +490,7 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
 /// critical points: those of g' = 2 (P P' + W W') lie between the roots of
 /// the quadratic g'' (solved in closed form), those of g between the
 /// critical points of g', each found by safeguarded Newton steps
-/// ([`bracketed_lanes`]), and each root of g is the one sign change of a
+/// (`bracketed_lanes`), and each root of g is the one sign change of a
 /// monotone piece. Tangent rays (double roots) give no crossing (they are
 /// dropped by [`TOROID_MIN_SIN`] anyway).
 ///
