@@ -642,7 +642,8 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                     F8(p.t_min),
                     F8(p.t_max),
                 );
-                n8([r[0], F8::splat(f32::NAN)])
+                // One chord per lane: count its lanes (no second, all-NaN root).
+                8 - r[0].0.is_nan().to_bitmask().count_ones()
             })
         })
     });
@@ -657,7 +658,8 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                     F8(p.t_min),
                     F8(p.t_max),
                 );
-                n8([r[0], F8::splat(f32::NAN)])
+                // One chord per lane: count its lanes (no second, all-NaN root).
+                8 - r[0].0.is_nan().to_bitmask().count_ones()
             })
         })
     });
