@@ -76,10 +76,12 @@ pub const TOROID_CIRCLE_TOL: f64 = 1.0e-2;
 /// is the ellipse's half-width (thin meridians are thin shells: nearly
 /// parallel spin axes, circles small against their distance from the
 /// pivot); the f32 lanes evaluate the quartic to a few ε / σ_min relative
-/// near its roots, so well below it they would lose the crossings of rays
-/// that only dip into the shell. Above it, they find every crossing of the
-/// f64 kernel but those of near-tangent pairs (`tests/tests/toroid_numerics.rs`).
-pub const TOROID_LANE_SIGMA: f64 = 1.0e-2;
+/// near its roots, so well below it they would lose or invent crossings of
+/// rays that only dip into the shell. Above it, they find every crossing of
+/// the f64 kernel but those of near-tangent pairs, and no other
+/// (`tests/tests/toroid_numerics.rs`); at 1e-4 the tests find a spurious
+/// crossing (cos 0.02 to the normal, a ray grazing a thin shell).
+pub const TOROID_LANE_SIGMA: f64 = 1.0e-3;
 
 /// Where the f64 Newton steps of [`Meridian::refine`] move an f32 root by
 /// more than this (in units of L: a root that is not yet in Newton's
