@@ -429,15 +429,11 @@ fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], m
     if let Some(q) = t.meridian.quartic() {
         let x = toroid::quartic_lanes(q, o, d, s_min, s_max).map(lanes);
         for_lanes(mask, |l| {
-            if let Some(seg) = &segs[l] {
-                for (k, x) in x.iter().enumerate() {
-                    if !x[l].is_nan() {
-                        put(
-                            l,
-                            k,
-                            t.meridian.refine(seg.ray.o, seg.ray.d, seg.s_min, seg.s_max, x[l]),
-                        );
-                    }
+            let xl = x.map(|x| x[l]);
+            if let (Some(seg), true) = (&segs[l], xl.iter().any(|x| !x.is_nan())) {
+                let hits = t.meridian.refine(seg.ray.o, seg.ray.d, seg.s_min, seg.s_max, xl);
+                for (k, hit) in hits.into_iter().enumerate() {
+                    put(l, k, hit);
                 }
             }
         });

@@ -388,10 +388,8 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
         }
         Form::Quartic(q) => {
             let x = quartic_lanes(q, splat3(o), splat3(d), s_min, s_max);
-            for (out, x) in out.iter_mut().zip(x) {
-                if !x.is_nan() {
-                    *out = t.refine(o, d, s_min, s_max, x);
-                }
+            if x.iter().any(|x| !x.is_nan()) {
+                out = t.refine(o, d, s_min, s_max, x);
             }
             return out;
         }
@@ -579,8 +577,9 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
 }
 
 impl Meridian {
-    /// The crossing of `o + s d`, s ∈ (s_min, s_max), at the f32 root `x`
-    /// of [`quartic_lanes`]: two Newton steps on the quartic in f64 (its
+    /// The crossings of `o + s d`, s ∈ (s_min, s_max), at the f32 roots
+    /// `xs` of [`quartic_lanes`] (NaN: none; the ray's f64 set-up formed
+    /// once for all four), each: two Newton steps on the quartic in f64 (its
     /// composed form, P² + W² - det², from the f64 ray as in [`intersect`];
     /// kept where they move x by at most [`REFINE_STEP_MAX`]), then the
     /// circle point (P, W) / det, kept where its length is 1 within
@@ -588,9 +587,9 @@ impl Meridian {
     /// so s and the circle point are those of the f64 kernel to its
     /// accuracy (the circle point's conditioning is ~1 / σ_min(M)).
     #[inline]
-    pub fn refine(&self, o: Vec3, d: Vec3, s_min: f32, s_max: f32, x: f32) -> Option<ToroidHit> {
+    pub fn refine(&self, o: Vec3, d: Vec3, s_min: f32, s_max: f32, xs: [f32; 4]) -> [Option<ToroidHit>; 4] {
         let Form::Quartic(q) = &self.form else {
-            return None;
+            return [None; 4];
         };
         let [h1, h2, r1, r2, det] = q.m64;
         let d64 = d.as_dvec3();
@@ -610,17 +609,23 @@ impl Meridian {
             let dg = 2.0 * (pp * (r2 * da - 2.0 * h2 * x) + w * (2.0 * h1 * x - r1 * da));
             x - g / dg
         };
-        let x0 = x as f64;
-        let x2 = newton(newton(x0));
-        let x = if (x2 - x0).abs() <= REFINE_STEP_MAX { x2 } else { x0 };
-        let (pp, w) = pw(x);
-        let (cb, sb) = (pp / det, w / det);
-        let norm = sqrt64(cb * cb + sb * sb);
-        let s = (s_c + x * self.l / dn) as f32;
-        ((norm - 1.0).abs() <= TOROID_CIRCLE_TOL && s > s_min && s < s_max).then(|| ToroidHit {
-            s,
-            cos: (cb / norm) as f32,
-            sin: (sb / norm) as f32,
+        let to_s = self.l / dn;
+        xs.map(|x| {
+            if x.is_nan() {
+                return None;
+            }
+            let x0 = x as f64;
+            let x2 = newton(newton(x0));
+            let x = if (x2 - x0).abs() <= REFINE_STEP_MAX { x2 } else { x0 };
+            let (pp, w) = pw(x);
+            let (cb, sb) = (pp / det, w / det);
+            let norm = sqrt64(cb * cb + sb * sb);
+            let s = (s_c + x * to_s) as f32;
+            ((norm - 1.0).abs() <= TOROID_CIRCLE_TOL && s > s_min && s < s_max).then(|| ToroidHit {
+                s,
+                cos: (cb / norm) as f32,
+                sin: (sb / norm) as f32,
+            })
         })
     }
 }
