@@ -54,14 +54,18 @@ fn seg(o: Vec3, d: Vec3, s0: f32, s1: f32) -> Segment {
     }
 }
 
-/// Segments: random, aimed at `target`, axis-parallel, grazing along
-/// `along` through `target`, and degenerate ones.
+/// Segments: random, aimed at `target`, aimed exactly at it with the
+/// interval ending within 0.1% of it (`target` lies on the surface: a
+/// crossing at an interval's end), axis-parallel, grazing along `along`
+/// through `target`, and degenerate ones.
 fn segments(rng: &mut Rng, target: Vec3, along: Vec3) -> Vec<Segment> {
     let mut v = Vec::new();
     for i in 0..24 {
         let o = point(rng, 6.0);
         v.push(seg(o, uniform_sphere(rng.uniform2()), 0.0, 20.0));
         v.push(seg(o, (target + point(rng, 0.3) - o).normalize(), 0.0, 20.0));
+        let dist = (target - o).length();
+        v.push(seg(o, (target - o) / dist, 0.0, dist * (0.999 + 0.002 * rng.uniform())));
         v.push(seg(o, [Vec3::X, Vec3::NEG_Y, Vec3::Z][i % 3], 0.0, 20.0));
         v.push(seg(target - along * 2.0, along, 0.0, 5.0));
     }
