@@ -356,10 +356,12 @@ impl Toroid {
 /// once); eliminating β gives the quartic
 /// F(s) = |adj(M) (h - H0, R - R0)|² - det(M)², whose leading coefficient is
 /// H1² + H2² (it drops when a_i ∥ a_j, and then the next one carries the
-/// roots). All of this is formed in f64 from the f32 inputs (the constant
-/// term is a difference of products of four lengths, which cancels in f32)
-/// and solved by [`poly_roots_in`]; the circle point is
-/// adj(M) (h - H0, R - R0) / det M.
+/// roots). Expanded into coefficients, its constant term is a difference of
+/// products of four lengths, which cancels in f32: thin meridian ellipses
+/// ([`TOROID_LANE_SIGMA`]) form it in f64 from the f32 inputs and solve it by
+/// [`poly_roots_in`]; the others isolate its roots in f32 lanes without
+/// expanding it ([`quartic_lanes`]) and refine them in f64
+/// ([`Meridian::refine`]). The circle point is adj(M) (h - H0, R - R0) / det M.
 ///
 /// Adjacent spins are spherical zones, intersected by [`zone_lanes`].
 /// Where M has rank 1 otherwise ([`TOROID_RANK_TOL`]; planar annuli)
@@ -368,11 +370,13 @@ impl Toroid {
 /// and each crossing with |τ| ≤ 1 has two circle points, τ m ± (1 - τ²)^½ m⊥
 /// (m the unit right singular vector of M).
 ///
-/// Error: the inputs are exact in f64, each root is found to f64 accuracy by
-/// safeguarded Newton steps, so the returned s is the f32 rounding of a root
+/// Error: the inputs are exact in f64, each root is found (or refined) to
+/// f64 accuracy by safeguarded Newton steps, so the returned s is the f32
+/// rounding of a root
 /// accurate to about 1e-12 L / cos, with L the distance of the surface from
 /// the pivot and cos = J over the product of the two spin radii. Tangent rays
-/// give a double root, reported once (and then dropped by [`TOROID_MIN_SIN`]).
+/// give a double root, reported once by the f64 kernel and not at all by
+/// the f32 lanes (either way dropped by [`TOROID_MIN_SIN`]).
 #[inline]
 pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Option<ToroidHit>; 4] {
     let mut out = [None; 4];
