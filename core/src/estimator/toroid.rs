@@ -399,18 +399,17 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
         }
         _ => {}
     }
-    let d64 = d.as_dvec3();
-    let dn = d64.length();
-    let op = o.as_dvec3() - t.pivot;
-    let s_c = -op.dot(d64) / (dn * dn);
-    let q = (op + d64 * s_c) / t.l;
-    let v0 = q.length_squared() - t.r0;
-    if matches!(t.form, Form::Empty) || q.length_squared() > 1.0 {
+    let Ray64 {
+        dn,
+        s_c,
+        q2,
+        u0,
+        v0,
+        da,
+    } = t.ray64(o, d);
+    if matches!(t.form, Form::Empty) || q2 > 1.0 {
         return out;
     }
-    let da = d64.dot(t.axis) / dn;
-    let u0 = q.dot(t.axis) - t.h0;
-    // Along the ray, with x = (s - s_c)|d|/L: h - H0 = u0 + da x, R - R0 = v0 + x².
     let lo = ((s_min as f64 - s_c) * dn / t.l).max(-1.0 - 1e-9);
     let hi = ((s_max as f64 - s_c) * dn / t.l).min(1.0 + 1e-9);
     if !(lo < hi) {
@@ -580,7 +579,43 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
     core::array::from_fn(|k| L::select(root_live[k], x[k], nan()))
 }
 
+/// The ray `o + s d` against a meridian in f64, from the f32 inputs (exact
+/// there): with x = (s - s_c) |d| / L, h - H0 = u0 + da x and
+/// R - R0 = v0 + x² (units of L and L²).
+struct Ray64 {
+    /// |d|.
+    dn: f64,
+    /// The distance of the ray's point nearest the pivot.
+    s_c: f64,
+    /// That point's squared distance from the pivot over L² (> 1: a miss).
+    q2: f64,
+    u0: f64,
+    v0: f64,
+    /// d · a / |d|.
+    da: f64,
+}
+
 impl Meridian {
+    /// [`Ray64`] of `o + s d`: for the f64 kernel of [`intersect`] and
+    /// [`Meridian::refine`].
+    #[inline(always)]
+    fn ray64(&self, o: Vec3, d: Vec3) -> Ray64 {
+        let d64 = d.as_dvec3();
+        let dn = d64.length();
+        let op = o.as_dvec3() - self.pivot;
+        let s_c = -op.dot(d64) / (dn * dn);
+        let q = (op + d64 * s_c) / self.l;
+        let q2 = q.length_squared();
+        Ray64 {
+            dn,
+            s_c,
+            q2,
+            u0: q.dot(self.axis) - self.h0,
+            v0: q2 - self.r0,
+            da: d64.dot(self.axis) / dn,
+        }
+    }
+
     /// The crossings of `o + s d`, s ∈ (s_min, s_max), at the f32 roots
     /// `xs` of [`quartic_lanes`] (NaN: none; the ray's f64 set-up formed
     /// once for all four), each: two Newton steps on the quartic in f64 (its
@@ -596,13 +631,9 @@ impl Meridian {
             return [None; 4];
         };
         let [h1, h2, r1, r2, det] = q.m64;
-        let d64 = d.as_dvec3();
-        let dn = d64.length();
-        let op = o.as_dvec3() - self.pivot;
-        let s_c = -op.dot(d64) / (dn * dn);
-        let p = (op + d64 * s_c) / self.l;
-        let da = d64.dot(self.axis) / dn;
-        let (u0, v0) = (p.dot(self.axis) - self.h0, p.length_squared() - self.r0);
+        let Ray64 {
+            dn, s_c, u0, v0, da, ..
+        } = self.ray64(o, d);
         let pw = |x: f64| {
             let (u, v) = (u0 + da * x, v0 + x * x);
             (r2 * u - h2 * v, h1 * v - r1 * u)
