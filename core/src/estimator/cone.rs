@@ -15,7 +15,7 @@ use super::Build;
 use super::mis::{self, PathKey, Spinning};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, dot, length, map2, nan, neg, scale, splat3, sub};
+use crate::lanes::{Lane, V3, add, dot, length, map2, nan, scale, splat3, sub};
 use crate::math::{PI, quadratic_roots_lanes, safe_sqrt};
 use crate::medium::Medium;
 use crate::scene::SceneGeometry;
@@ -269,13 +269,7 @@ impl mis::Spinning for ConePrim {
 
     #[inline(always)]
     fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
-        mis::crossing_contribution(
-            self.weight,
-            medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
-            medium,
-            cam,
-            Some(x.t1),
-        )
+        mis::moved_length_contribution(self.weight, medium, x, d, cam)
     }
 }
 

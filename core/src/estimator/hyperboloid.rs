@@ -21,7 +21,7 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, map2, nan, neg, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, map2, nan, scale, splat3, sub, vec3};
 use crate::math::{PI, Spin, quadratic_roots_lanes, safe_sqrt, spin_apply_lanes, spin_between_lanes};
 use crate::medium::Medium;
 use crate::photon::VertexKind;
@@ -229,13 +229,7 @@ impl HyperboloidPrim {
     #[inline(always)]
     pub fn contribution<L: Lane>(&self, medium: &Medium, x: &HyperboloidCrossing<L>, d: V3<L>, cam: L) -> V3<L> {
         let x = &x.at;
-        mis::crossing_contribution(
-            self.weight,
-            medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
-            medium,
-            cam,
-            Some(x.t1),
-        )
+        mis::moved_length_contribution(self.weight, medium, x, d, cam)
     }
 
     /// The spun direction ω_k* of the stored path (2 ≤ k ≤ i), in lanes.

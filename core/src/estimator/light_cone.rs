@@ -26,7 +26,7 @@ use super::light_vertex::Emitter;
 use super::mis::{self, PathKey, Spinning};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, neg};
+use crate::lanes::{Lane, V3};
 use crate::math::{PI, safe_sqrt};
 use crate::medium::Medium;
 use crate::pt::SHADOW_END_EPS;
@@ -93,13 +93,7 @@ impl Spinning for LightConePrim {
 
     #[inline(always)]
     fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
-        mis::crossing_contribution(
-            self.weight,
-            medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
-            medium,
-            cam,
-            Some(x.t1),
-        )
+        mis::moved_length_contribution(self.weight, medium, x, d, cam)
     }
 
     /// Short of the light, as the path tracer's shadow rays stop.

@@ -504,6 +504,21 @@ pub fn crossing_contribution<L: Lane>(weight: Rgb, q: L, medium: &Medium, cam: L
     [ch(0), ch(1), ch(2)]
 }
 
+/// [`crossing_contribution`] of the kinds whose density ratio is the
+/// phase function at the moved vertex over the Jacobian, ρ(ω_1* · -d) / J,
+/// and which move the segment length t_1 (cones at vertices and lights,
+/// hyperboloids).
+#[inline(always)]
+pub fn moved_length_contribution<L: Lane>(weight: Rgb, medium: &Medium, x: &Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
+    crossing_contribution(
+        weight,
+        medium.phase.eval_lanes(x.w1, neg(d)) / x.jac,
+        medium,
+        cam,
+        Some(x.t1),
+    )
+}
+
 /// `c` times the MIS weight of the primitive `key` for the path it found,
 /// with merge vertex `x0` and camera direction `d`; `moved` writes into the
 /// path view what the estimator moved. Nothing is computed for a one-member set.
