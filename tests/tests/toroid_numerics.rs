@@ -28,7 +28,7 @@
 //!   1e-2 L), with |δs| ≤ ε (|s| + L) and |δβ| ≤ 4 ε (they are refined in
 //!   f64 to the f64 kernel's roots), and nothing else
 //!   outside such pairs, over circles from 1e-6 to 1 of their distance from
-//!   the pivot.
+//!   the pivot, at scales 1, 2^-14 and 2^17.
 
 use glam::DVec3;
 use psurf_core::estimator::toroid::TOROID_LANE_SIGMA;
@@ -516,7 +516,9 @@ fn f32_quartic_lanes_match_the_f64_kernel() {
         let xj = xi + random_unit(&mut rng) * (0.05 + 2.0 * u(&mut rng)).powi(2);
         let aj = random_unit(&mut rng);
         let x0 = xj + random_unit(&mut rng) * (0.01 + u(&mut rng)).powi(3);
-        let cfg = Config { xi, a, xj, aj, x0 };
+        // At three scales in turn (the lanes work in units of L).
+        let scale = [1.0, 2f64.powi(-14), 2f64.powi(17)][k % 3];
+        let cfg = Config { xi, a, xj, aj, x0 }.scaled(scale);
         let t = cfg.shape(false);
         let m = t.meridian();
         if m.quartic().is_none() {
@@ -532,8 +534,9 @@ fn f32_quartic_lanes_match_the_f64_kernel() {
             let (o, d) = (o.as_vec3(), d.as_vec3());
             let got: Vec<ToroidHit> = toroid::intersect(&m, o, d, 0.0, 1e30).into_iter().flatten().collect();
             let want: Vec<ToroidHit> = toroid::intersect(&m64, o, d, 0.0, 1e30).into_iter().flatten().collect();
-            let ctx =
-                format!("seed {seed}, toroid {k}, ray {ray}: {t:?} o {o:?} d {d:?}: f32 lanes {got:?}, f64 {want:?}");
+            let ctx = format!(
+                "seed {seed}, toroid {k} (scale {scale:e}), ray {ray}: {t:?} o {o:?} d {d:?}: f32 lanes {got:?}, f64 {want:?}"
+            );
             let paired = |hits: &[ToroidHit], h: &ToroidHit| {
                 hits.iter().any(|g| g != h && ((g.s - h.s).abs() as f64) < 1e-2 * l)
             };
