@@ -42,6 +42,16 @@ pub trait Lane:
     fn le(self, o: Self) -> Self::Mask;
     /// Per lane, `a` where `m`, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// [`Lane::select`] for a search's state kept in an array indexed by a
+    /// loop variable (`a[k] = select(m, x, a[k])`). The 8-wide form is the
+    /// bitwise select there: with the variable blend of its `select`, the
+    /// compiler turns such an update into a masked store (`vmaskmovps`),
+    /// which on AMD cores costs more than the blend saves (measured in
+    /// `bracketed_lanes`, the toroid's root search: 15% slower).
+    #[inline(always)]
+    fn select_state(m: Self::Mask, a: Self, b: Self) -> Self {
+        Self::select(m, a, b)
+    }
     /// Whether any lane of `m` is true (kernels skip work no lane needs).
     fn any(m: Self::Mask) -> bool;
     /// `f` of every lane: how the lane code calls the scalar transcendental

@@ -84,7 +84,7 @@ impl Lane for F8 {
         // max(x, 0) as f32::max: 0 for NaN (the scalar safe_sqrt's result).
         let z = f32x8::ZERO;
         let m = self.0.simd_gt(z);
-        F8(m.bitselect(self.0, z).sqrt())
+        F8(m.select(self.0, z).sqrt())
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -132,6 +132,14 @@ impl Lane for F8 {
     }
     #[inline(always)]
     fn select(m: M8, a: Self, b: Self) -> Self {
+        // A mask lane is all ones or all zeros, so the variable blend
+        // (one `vblendvps`, which the compiler also folds with the compare
+        // into `vmaxps`/`vminps` where it can) equals the bitwise select
+        // (three operations).
+        F8(m.0.select(a.0, b.0))
+    }
+    #[inline(always)]
+    fn select_state(m: M8, a: Self, b: Self) -> Self {
         F8(m.0.bitselect(a.0, b.0))
     }
     #[inline(always)]

@@ -703,13 +703,13 @@ fn bracketed_lanes<L: Lane, const K: usize>(
             let (fx, dfx) = f(x[k]);
             let below = fx.lt(zero);
             let toward_a = (below & neg_a[k]) | (!below & !neg_a[k]);
-            a[k] = L::select(toward_a, x[k], a[k]);
-            b[k] = L::select(toward_a, b[k], x[k]);
+            a[k] = L::select_state(toward_a, x[k], a[k]);
+            b[k] = L::select_state(toward_a, b[k], x[k]);
             let newton = x[k] - fx / dfx;
             let next = L::select(newton.gt(a[k]) & newton.lt(b[k]), newton, half * (a[k] + b[k]));
             let root = fx.eq(zero);
             let conv = root | (next - x[k]).abs().le(eps * max(x[k].abs(), tiny)) | next.eq(a[k]) | next.eq(b[k]);
-            x[k] = L::select(done[k] | root, x[k], next);
+            x[k] = L::select_state(done[k] | root, x[k], next);
             done[k] = done[k] | conv;
         }
     }
