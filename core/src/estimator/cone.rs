@@ -108,9 +108,10 @@ pub fn intersect_lanes<L: Lane>(
     let s_c = -dot(oa, d);
     let v = add(oa, scale(d, s_c));
     let (da, va) = (dot(d, axis), dot(v, axis));
-    let vl = length(v);
+    let (vv, vd) = (dot(v, v), dot(v, d));
+    let vl = vv.sqrt();
     let a = (da - mu) * (da + mu);
-    let b = va * da - mu * mu * dot(v, d);
+    let b = va * da - mu * mu * vd;
     let c = (va - mu * vl) * (va + mu * vl);
     // Roots are distances from the nearest point.
     let roots = quadratic_roots_lanes(a, b, c);
@@ -119,11 +120,12 @@ pub fn intersect_lanes<L: Lane>(
     // before polishing, which could otherwise pull them onto this one, and
     // so are roots beyond the slant length by more than the polishing can
     // move them (CONE_LEN_SLACK; the final test is exact).
+    // The height (x - apex)·a and |x - apex|² at a root from those at the
+    // nearest point (|d| = 1): a few operations per lane instead of forming x.
     let valid = map2(roots, |s| {
-        let x = add(v, scale(d, s));
         let reach = len + L::splat(CONE_LEN_SLACK) * (vl + len + s.abs());
-        let near = dot(x, x).le(reach * reach);
-        s.gt(s_min) & s.lt(s_max) & (dot(x, axis) * mu).ge(zero) & near
+        let near = (vv + s * (s + vd + vd)).le(reach * reach);
+        s.gt(s_min) & s.lt(s_max) & ((va + da * s) * mu).ge(zero) & near
     });
     if !L::any(valid[0] | valid[1]) {
         return [nan(); 2];
