@@ -668,9 +668,12 @@ impl Meridian {
 /// In each lane of `live[k]`, the root in (`a[k]`, `b[k]`) of `f` (value
 /// and derivative), which changes sign there once (`fa[k]`, `fb[k]` = its
 /// values at the ends): safeguarded Newton steps from the secant point,
-/// bisecting where a step leaves the bracket, until a step is below
-/// `tol` max(|x|, `floor`) or the bracket is one ulp wide
-/// ([`poly_roots_in`]'s search, in lanes). The K searches run together
+/// bisecting where a step leaves the bracket, until a Newton step is below
+/// `tol` max(|x|, `floor`) (taken if it stays inside the bracket, else x is
+/// kept) or the bracket is one ulp wide ([`poly_roots_in`]'s search, in
+/// lanes; bisecting on a converged step that rounding pointed outside was
+/// half of all steps of the critical-point searches and their whole tail
+/// of 15-30 iterations). The K searches run together
 /// (each skipped once no lane needs it); a lane's value is frozen once its
 /// search converges, so each lane is the same at every width.
 #[inline(always)]
@@ -706,9 +709,15 @@ fn bracketed_lanes<L: Lane, const K: usize>(
             a[k] = L::select_state(toward_a, x[k], a[k]);
             b[k] = L::select_state(toward_a, b[k], x[k]);
             let newton = x[k] - fx / dfx;
-            let next = L::select(newton.gt(a[k]) & newton.lt(b[k]), newton, half * (a[k] + b[k]));
+            let inside = newton.gt(a[k]) & newton.lt(b[k]);
+            // A step below the tolerance has converged, inside the bracket
+            // or not: near the root the rounding of f(x) can point it
+            // either way, and x itself is an end of the bracket by now, so
+            // bisecting there would throw the search away from the root.
+            let small = (newton - x[k]).abs().le(eps * max(x[k].abs(), tiny));
+            let next = L::select(inside, newton, L::select(small, x[k], half * (a[k] + b[k])));
             let root = fx.eq(zero);
-            let conv = root | (next - x[k]).abs().le(eps * max(x[k].abs(), tiny)) | next.eq(a[k]) | next.eq(b[k]);
+            let conv = root | small | next.eq(a[k]) | next.eq(b[k]);
             x[k] = L::select_state(done[k] | root, x[k], next);
             done[k] = done[k] | conv;
         }
