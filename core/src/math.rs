@@ -360,12 +360,14 @@ fn bracketed_root(c: &[f64], mut a: f64, mut b: f64, fa: f64) -> f64 {
             b = x;
         }
         let newton = x - f / df;
-        let next = if newton > a && newton < b {
-            newton
-        } else {
-            0.5 * (a + b)
-        };
-        if (next - x).abs() <= 4.0 * f64::EPSILON * x.abs().max(f64::MIN_POSITIVE) || next == a || next == b {
+        let inside = newton > a && newton < b;
+        // A step below the tolerance has converged even where the rounding
+        // of f points it outside the bracket (x is an end of it by now).
+        if (newton - x).abs() <= 4.0 * f64::EPSILON * x.abs().max(f64::MIN_POSITIVE) {
+            return if inside { newton } else { x };
+        }
+        let next = if inside { newton } else { 0.5 * (a + b) };
+        if next == a || next == b {
             return next;
         }
         x = next;
