@@ -106,9 +106,9 @@ pub struct PacketHits {
     /// Bit `l` set: lane `l` hits.
     pub mask: u32,
     u: f32x8,
-    v: f32x8,
-    s: f32x8,
-    det: f32x8,
+    pub(crate) v: f32x8,
+    pub(crate) s: f32x8,
+    pub(crate) det: f32x8,
 }
 
 impl PacketHits {

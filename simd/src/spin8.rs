@@ -16,7 +16,8 @@
 //! proxies do not cover; those lanes take the kind's own scalar weight
 //! ([`Spinning::weigh`]). For the spheres and cones at lights and surfaces
 //! the covered proxies are those of the light and surface spheres and cones,
-//! which read the emitter.
+//! which read the emitter, and at quad lights those of the light planes
+//! (whose packet shading, in `crate::surface8`, weighs with [`weights`] too).
 
 use crate::lanes8::{F8, arrays, lane3, lanes, v8};
 use crate::packet::RayPacket8;
@@ -24,7 +25,7 @@ use crate::surface8::for_lanes;
 use psurf_core::estimator::light_vertex::Emitter;
 use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spinning};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
-use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere};
+use psurf_core::estimator::{LightPlane, cone, cylinder, disk, hyperboloid, light_plane, sphere};
 use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, neg, scale, splat3, sub};
 use psurf_core::math::{PI, spin_apply_lanes};
 use psurf_core::scene::SceneGeometry;
@@ -120,7 +121,8 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
 /// average; more than [`SPIN_MIS_MAX`] members; a member that applies and
 /// is not, at medium vertices, a sphere, cone, disk, cylinder, plane over
 /// segments 1 and 2 or hyperboloid spinning at x_2, or, at lights and
-/// surfaces (`emitter`), a light or surface sphere or cone), and lanes
+/// surfaces (`emitter`), a light or surface sphere or cone, or at a quad
+/// light a light plane other than `ua-planes-smis`), and lanes
 /// whose proxies underflow (the log-space branch). Other lanes are
 /// unspecified.
 ///
@@ -162,6 +164,8 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
             (Kind::Plane { i, j }, false) => i <= 2 && j <= 2,
             (Kind::Hyperboloid { i: 2 }, false) => true,
             (Kind::LightSphere | Kind::SurfaceSphere | Kind::LightCone | Kind::SurfaceCone, true) => true,
+            // At quad lights, every light plane but the exact rotation mean.
+            (Kind::LightPlane(p), true) => p != LightPlane::UaSmis && emitter.and_then(|e| e.quad()).is_some(),
             _ => false,
         };
         if !covered || count == SPIN_MIS_MAX {
@@ -255,6 +259,13 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
             Kind::LightCone | Kind::SurfaceCone => {
                 let a = splat3::<F8>(emitter.expect("members are checked above").axis());
                 (on(cone::scaled_normal_lanes(a, dot(a, w1), w1, t1)), azimuth, pdf[0])
+            }
+            // `light_plane::jacobian`; the light parameters have density 1.
+            Kind::LightPlane(p) => {
+                let q = emitter.and_then(|e| e.quad()).expect("members are checked above");
+                let jac = light_plane::jacobian_lanes(p, &q, w1, d).expect("members are checked above");
+                let pb = if p == LightPlane::Uv { F8::splat(1.0) } else { pdf[0] };
+                (jac, F8::splat(1.0), pb)
             }
             _ => unreachable!("members are checked above"),
         };

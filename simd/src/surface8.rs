@@ -14,14 +14,17 @@ use crate::plane8::intersect_packet;
 use crate::spin8::add_weighted;
 use psurf_core::Rgb;
 use psurf_core::Vec3;
+use psurf_core::estimator::LightPlane;
 use psurf_core::estimator::beam::{self, BeamHit, BeamPrim};
 use psurf_core::estimator::cone::{self, ConePrim};
 use psurf_core::estimator::cylinder::{self, CylinderPrim};
 use psurf_core::estimator::disk::{self, DiskPrim};
 use psurf_core::estimator::hyperboloid::{self, HyperboloidHit, HyperboloidPrim};
 use psurf_core::estimator::light_cone::LightConePrim;
-use psurf_core::estimator::light_plane::LightPlanePrim;
+use psurf_core::estimator::light_plane::{self, LightPlanePrim};
 use psurf_core::estimator::light_sphere::LightSpherePrim;
+use psurf_core::estimator::light_vertex::Emitter;
+use psurf_core::estimator::mis::Crossing;
 use psurf_core::estimator::plane::PlaneHit;
 use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SpherePrim};
@@ -29,6 +32,7 @@ use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{EvalContext, Segment, Surface, mis};
 use psurf_core::lanes::{self as lv, Lane, splat3};
+use psurf_core::pt::SHADOW_END_EPS;
 use psurf_core::scene::SceneGeometry;
 
 /// A photon surface with an 8-ray crossing test.
@@ -193,6 +197,105 @@ impl PacketSurface for LightPlanePrim {
         for_lanes(hits.mask & lanes_mask, |l| out[l] = [Some(hits.lane(l))]);
         out
     }
+
+    #[inline]
+    fn eval8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        pkt: &RayPacket8,
+        segs: &[Option<Segment>; 8],
+        lanes_mask: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        let hits = intersect_packet(&self.hot, pkt);
+        shade_light_plane8(self, ctx, pkt, segs, &hits, lanes_mask, out, rays);
+    }
+}
+
+/// The radiance of a quad-light plane's crossings `hits` (from
+/// [`intersect_packet`]) in the lanes `lanes_mask`, added to `out`: the
+/// steps of `LightPlanePrim::shade` over 8 lanes (the light point, the
+/// Jacobian, one packet of shadow rays to the light point,
+/// `LightPlanePrim::contribution`), then the MIS weight in lanes
+/// ([`crate::spin8`]'s, which covers the light planes but `ua-planes-smis`
+/// and the light spheres and cones), lane by lane where it does not.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn shade_light_plane8<G: SceneGeometry + ?Sized>(
+    p: &LightPlanePrim,
+    ctx: &EvalContext<'_, G>,
+    pkt: &RayPacket8,
+    segs: &[Option<Segment>; 8],
+    hits: &crate::plane8::PacketHits,
+    lanes_mask: u32,
+    out: &mut [Rgb; 8],
+    rays: &mut u64,
+) {
+    let mut have = 0u32;
+    for_lanes(hits.mask & lanes_mask & pkt.live, |l| {
+        have |= (segs[l].is_some() as u32) << l
+    });
+    if have == 0 {
+        return;
+    }
+    let (o, d) = (v8(pkt.o), v8(pkt.d));
+    let (s, det) = (F8(hits.s), F8(hits.det));
+    let y0 = lv::add(o, lv::scale(d, s));
+    let w = splat3::<F8>(p.dir);
+    let t_hat = F8::splat(p.t_hat);
+    let t = if p.form == LightPlane::Uv {
+        t_hat
+    } else {
+        F8(hits.v) * t_hat
+    };
+    let denom = match p.form {
+        LightPlane::Uv => det.abs(),
+        LightPlane::Ut | LightPlane::Vt | LightPlane::Ua => det.abs() / t_hat,
+        LightPlane::UaCmis => F8::splat(p.chord) * light_plane::cmis_jacobian_lanes(&p.light, w, d),
+        LightPlane::UaSmis => {
+            // The closed-form mean over rotations, in f64 per lane.
+            let (y0l, tl, dl) = (arrays(y0), lanes(t), arrays(d));
+            let mut j = [0.0f32; 8];
+            for_lanes(have, |l| {
+                let xl = lane3(&y0l, l) - p.dir * tl[l];
+                j[l] = p.light.mean_chord_jacobian(xl, p.dir, lane3(&dl, l));
+            });
+            F8(j.into())
+        }
+    };
+    let zero = F8::splat(0.0);
+    let cand = (t.gt(zero) & denom.gt(zero)).bits() & have;
+    if cand == 0 {
+        return;
+    }
+    *rays += cand.count_ones() as u64;
+    let len = lanes(t * F8::splat(1.0 - SHADOW_END_EPS));
+    let (y0a, back) = (arrays(y0), arrays(lv::neg(w)));
+    let live = cand & !ctx.geometry.occluded_lanes(&y0a, &back, &len, cand);
+    if live == 0 {
+        return;
+    }
+    let c = arrays(p.contribution(ctx.medium, w, d, denom, t, s - enter8(segs, live)));
+    let emitter = Emitter::Quad(p.light);
+    let x = Crossing {
+        y0,
+        w1: w,
+        t1: t,
+        t2: None,
+        jac: denom,
+        ok: t.gt(zero),
+    };
+    let wt = lanes(crate::spin8::weights(ctx, p.key, Some(emitter), None, &x, d, live));
+    let (tl, dl) = (lanes(t), arrays(d));
+    let mut local = [Rgb::ZERO; 8];
+    add_weighted(live, &c, &wt, &mut local, |l, c| {
+        mis::weighted(ctx, p.key, c, lane3(&y0a, l), lane3(&dl, l), |z| {
+            z.set_last(p.dir, tl[l]);
+            z.set_emitter(&emitter, p.dir);
+        })
+    });
+    for_lanes(live, |l| out[l] += local[l]);
 }
 
 /// The cone kernel of psurf-core over 8 lanes.

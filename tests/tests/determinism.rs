@@ -36,7 +36,7 @@ fn packets_and_single_rays_give_the_same_image() {
     // 18x10: tiles of 4x2 with partial tiles at the right edge.
     let text = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
     let scene = load_str("fog-room", &text, Path::new(".")).unwrap();
-    let cases: [(&str, PathClass); 15] = [
+    let cases: [(&str, PathClass); 16] = [
         ("planes", PathClass::Medium),
         // Weighed in lanes (psurf_simd::spin8), with plane members and fractions.
         ("cones+cylinders+planes", PathClass::Medium),
@@ -53,6 +53,8 @@ fn packets_and_single_rays_give_the_same_image() {
         ("light-spheres+light-cones", PathClass::Single),
         ("ut-planes+uv-planes+ua-planes-cmis", PathClass::Single),
         ("ua-planes-smis+vt-planes", PathClass::Single),
+        // Light planes weighed in lanes with the light spheres and cones.
+        ("light-spheres+light-cones+ut-planes+ua-planes", PathClass::Single),
         ("surface-spheres+surface-cones+light-spheres", PathClass::All),
     ];
     for (est, class) in cases {
@@ -112,6 +114,16 @@ fn packets_and_single_rays_agree_in_chromatic_fog_and_many_occluders() {
             "3-planes",
         ] {
             let (a, b) = packet_and_scalar(&scene, est, PathClass::Medium);
+            assert!(a.mean() > 0.0);
+            assert_eq!(a, b, "{name}, {est}: packet and scalar images differ");
+        }
+        // The quad-light planes: chromatic survival weights, HG phase and
+        // shadow-ray packets to the light point.
+        for est in [
+            "ut-planes+uv-planes+ua-planes-cmis",
+            "light-spheres+vt-planes+ua-planes-smis",
+        ] {
+            let (a, b) = packet_and_scalar(&scene, est, PathClass::Single);
             assert!(a.mean() > 0.0);
             assert_eq!(a, b, "{name}, {est}: packet and scalar images differ");
         }

@@ -57,7 +57,9 @@ use super::mis::{self, PathKey};
 use super::plane::{self, PLANE_MIN_SIN, PlaneHit, PlaneHot};
 use super::{EvalContext, LightPlane, Segment, Surface, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::math::{INV_PI, PI, safe_sqrt};
+use crate::lanes::{Lane, V3, cross, dot, length_squared, neg, scale, splat3, sub, vec3};
+use crate::math::{INV_PI, PI};
+use crate::medium::Medium;
 use crate::pt::SHADOW_END_EPS;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -67,9 +69,25 @@ use alloc::vec::Vec;
 /// over α ∈ [0, π) of |(e_α × ω)·d| for unit in-plane directions e_α, that is
 /// (2/π) R with R the norm of the in-plane part of ω × d (estimators.md §4.4).
 pub fn cmis_jacobian(q: &QuadLight, w: Vec3, d: Vec3) -> f32 {
-    let m = w.cross(d);
-    let r = safe_sqrt((m - q.normal * q.normal.dot(m)).length_squared());
-    2.0 * INV_PI * r
+    cmis_jacobian_lanes(q, splat3(w), splat3(d))
+}
+
+/// [`cmis_jacobian`] in lanes of `L` (the packet shading's form; one formula).
+#[inline(always)]
+pub fn cmis_jacobian_lanes<L: Lane>(q: &QuadLight, w: V3<L>, d: V3<L>) -> L {
+    let m = cross(w, d);
+    let n = splat3(q.normal);
+    let r = length_squared(sub(m, scale(n, dot(n, m)))).safe_sqrt();
+    L::splat(2.0 * INV_PI) * r
+}
+
+/// Cauchy's mean chord of the quad, L̄ = π A / P (A its area, P its
+/// perimeter): the chord factor of [`family_jacobian`]'s proxy.
+#[inline]
+fn mean_chord(q: &QuadLight) -> f32 {
+    let area = q.edge_u.cross(q.edge_v).length();
+    let perimeter = 2.0 * (q.edge_u.length() + q.edge_v.length());
+    PI * area / perimeter
 }
 
 /// The Jacobian in the MIS proxy of the rotated family `form` (see the
@@ -79,9 +97,7 @@ pub fn family_jacobian(form: LightPlane, q: &QuadLight, xl: Vec3, w: Vec3, d: Ve
     if form == LightPlane::UaSmis {
         return q.mean_chord_jacobian(xl, w, d);
     }
-    let area = q.edge_u.cross(q.edge_v).length();
-    let perimeter = 2.0 * (q.edge_u.length() + q.edge_v.length());
-    PI * area / perimeter * cmis_jacobian(q, w, d)
+    mean_chord(q) * cmis_jacobian(q, w, d)
 }
 
 /// The Jacobian of light plane `form` on a path with emitted direction `w`
@@ -90,12 +106,24 @@ pub fn family_jacobian(form: LightPlane, q: &QuadLight, xl: Vec3, w: Vec3, d: Ve
 /// |(e_u × ω)·d|, |(e_v × ω)·d|, |(e_u × e_v)·d|, or for the rotated
 /// families [`family_jacobian`].
 pub fn jacobian(form: LightPlane, q: &QuadLight, xl: Vec3, w: Vec3, d: Vec3) -> f32 {
-    match form {
-        LightPlane::Ut => q.edge_u.cross(w).dot(d).abs(),
-        LightPlane::Vt => q.edge_v.cross(w).dot(d).abs(),
-        LightPlane::Uv => q.edge_u.cross(q.edge_v).dot(d).abs(),
-        LightPlane::Ua | LightPlane::UaCmis | LightPlane::UaSmis => family_jacobian(form, q, xl, w, d),
+    match jacobian_lanes(form, q, splat3(w), splat3(d)) {
+        Some(j) => j,
+        None => q.mean_chord_jacobian(xl, w, d),
     }
+}
+
+/// [`jacobian`] in lanes of `L` (one formula), for every form but
+/// `ua-planes-smis` (`None`: its closed-form mean is formed in f64 per path).
+#[inline(always)]
+pub fn jacobian_lanes<L: Lane>(form: LightPlane, q: &QuadLight, w: V3<L>, d: V3<L>) -> Option<L> {
+    let on = |n: V3<L>| dot(n, d).abs();
+    Some(match form {
+        LightPlane::Ut => on(cross(splat3(q.edge_u), w)),
+        LightPlane::Vt => on(cross(splat3(q.edge_v), w)),
+        LightPlane::Uv => on(splat3(q.edge_u.cross(q.edge_v))),
+        LightPlane::Ua | LightPlane::UaCmis => L::splat(mean_chord(q)) * cmis_jacobian_lanes(q, w, d),
+        LightPlane::UaSmis => return None,
+    })
 }
 
 /// A photon plane at a quad light.
@@ -162,17 +190,26 @@ impl Surface for LightPlanePrim {
             return Rgb::ZERO;
         }
         let medium = ctx.medium;
-        let flight = if self.form == LightPlane::Uv {
-            Rgb::ONE
-        } else {
-            medium.survival_weight(t)
-        };
-        let c = self.weight * (medium.phase.eval(w, -d) / denom) * flight * ctx.camera_transmittance(seg, hit.s);
+        let c = vec3(self.contribution(medium, splat3(w), splat3(d), denom, t, hit.s - seg.s_enter));
         let light = self.light;
         mis::weighted(ctx, self.key, c, y0, d, |z| {
             z.set_last(w, t);
             z.set_emitter(&Emitter::Quad(light), w);
         })
+    }
+}
+
+impl LightPlanePrim {
+    /// The contribution before MIS of a crossing with Jacobian `denom`
+    /// (|det| / t̂ or its rotation mean), light-to-vertex length `t` and
+    /// camera distance `cam` past the medium entry, in lanes of `L` (the
+    /// packet shading's form; one formula): W ρ(ω · -d) / denom · T_cam ·
+    /// S(t) (S = 1 for `uv-planes`, whose flight is sampled).
+    #[inline(always)]
+    pub fn contribution<L: Lane>(&self, medium: &Medium, w: V3<L>, d: V3<L>, denom: L, t: L, cam: L) -> V3<L> {
+        let q = medium.phase.eval_lanes(w, neg(d)) / denom;
+        let flight = (self.form != LightPlane::Uv).then_some(t);
+        mis::crossing_contribution(self.weight, q, medium, cam, flight)
     }
 }
 
