@@ -17,7 +17,7 @@
 //! ([`Spinning::weigh`]). For the spheres and cones at lights and surfaces
 //! the covered proxies are those of the light and surface spheres and cones,
 //! which read the emitter, and at quad lights those of the light planes
-//! (whose packet shading, in `crate::surface8`, weighs with [`weights`] too).
+//! (whose packet shading, in `crate::surface8`, weighs with `weights` too).
 
 use crate::lanes8::{F8, arrays, lane3, lanes, v8};
 use crate::packet::RayPacket8;
