@@ -232,10 +232,7 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
     out: &mut [Rgb; 8],
     rays: &mut u64,
 ) {
-    let mut have = 0u32;
-    for_lanes(hits.mask & lanes_mask & pkt.live, |l| {
-        have |= (segs[l].is_some() as u32) << l
-    });
+    let have = with_segments(segs, hits.mask & lanes_mask & pkt.live);
     if have == 0 {
         return;
     }
@@ -447,6 +444,33 @@ impl PacketSurface for BeamPrim {
         });
         out
     }
+
+    #[inline]
+    fn eval8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        pkt: &RayPacket8,
+        segs: &[Option<Segment>; 8],
+        lanes_mask: u32,
+        out: &mut [Rgb; 8],
+        _: &mut u64,
+    ) {
+        let [s, v, sin2] = beam::closest_lanes(
+            splat3::<F8>(self.p0),
+            splat3(self.dir),
+            F8::splat(self.len),
+            F8::splat(self.radius),
+            v8(pkt.o),
+            v8(pkt.d),
+            F8(pkt.t_min),
+            F8(pkt.t_max),
+        );
+        let have = with_segments(segs, (!s.0.is_nan()).to_bitmask() & lanes_mask);
+        if have != 0 {
+            let c = self.contribution(ctx.medium, v8(pkt.d), s - enter8(segs, have), v, sin2);
+            add_lanes(have, &arrays(c), out);
+        }
+    }
 }
 
 impl PacketSurface for PointPrim {
@@ -466,6 +490,31 @@ impl PacketSurface for PointPrim {
             out[l] = [(!sa[l].is_nan()).then_some(PointHit { sa: sa[l], sb: sb[l] })];
         });
         out
+    }
+
+    #[inline]
+    fn eval8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        pkt: &RayPacket8,
+        segs: &[Option<Segment>; 8],
+        lanes_mask: u32,
+        out: &mut [Rgb; 8],
+        _: &mut u64,
+    ) {
+        let [sa, sb] = point::chord_lanes(
+            splat3::<F8>(self.pos),
+            F8::splat(self.radius),
+            v8(pkt.o),
+            v8(pkt.d),
+            F8(pkt.t_min),
+            F8(pkt.t_max),
+        );
+        let have = with_segments(segs, (!sa.0.is_nan()).to_bitmask() & lanes_mask);
+        if have != 0 {
+            let c = self.contribution(ctx.medium, v8(pkt.d), sa, sb, enter8(segs, have));
+            add_lanes(have, &arrays(c), out);
+        }
     }
 }
 
@@ -612,6 +661,20 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
         any |= alive;
     }
     for_lanes(any, |l| out[l] += local[l]);
+}
+
+/// The lanes of `mask` that have a segment.
+#[inline(always)]
+fn with_segments(segs: &[Option<Segment>; 8], mask: u32) -> u32 {
+    let mut have = 0u32;
+    for_lanes(mask, |l| have |= (segs[l].is_some() as u32) << l);
+    have
+}
+
+/// Adds lane `l` of `c` (one array per channel) to `out[l]` for each lane of `have`.
+#[inline(always)]
+fn add_lanes(have: u32, c: &[[f32; 8]; 3], out: &mut [Rgb; 8]) {
+    for_lanes(have, |l| out[l] += lane3(c, l));
 }
 
 /// Where each lane's camera segment enters the medium (`Segment::s_enter`;

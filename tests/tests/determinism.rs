@@ -112,6 +112,8 @@ fn packets_and_single_rays_agree_in_chromatic_fog_and_many_occluders() {
             "spheres+disks+cylinders",
             "cones+hyperboloids",
             "3-planes",
+            "beams",
+            "points",
         ] {
             let (a, b) = packet_and_scalar(&scene, est, PathClass::Medium);
             assert!(a.mean() > 0.0);

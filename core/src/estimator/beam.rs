@@ -12,8 +12,7 @@
 use super::Build;
 use super::{Segment, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, length_squared, nan, scale, splat3, sub};
-use crate::math::safe_sqrt;
+use crate::lanes::{Lane, V3, add, cross, dot, length_squared, max, nan, neg, scale, splat3, sub, vec3};
 use crate::medium::Medium;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -74,9 +73,19 @@ impl BeamPrim {
     /// The contribution of a crossing.
     #[inline]
     pub fn shade_in(&self, medium: &Medium, seg: &Segment, h: BeamHit) -> Rgb {
-        let d = seg.ray.d;
-        let t_cam = medium.transmittance_along((h.s - seg.s_enter).max(0.0));
-        self.weight * t_cam * (medium.phase.eval(self.dir, -d) / safe_sqrt(h.sin2)) * medium.survival_weight(h.v)
+        vec3(self.contribution(medium, splat3(seg.ray.d), h.s - seg.s_enter, h.v, h.sin2))
+    }
+
+    /// [`BeamPrim::shade_in`] of the crossing (`cam` = s - s_enter, v,
+    /// sin²θ) of a camera ray of direction `d`, in lanes of `L` (the packet
+    /// shading's form; one formula): W T_cam ρ(ω · -d) / sin θ · S(v).
+    #[inline(always)]
+    pub fn contribution<L: Lane>(&self, medium: &Medium, d: V3<L>, cam: L, v: L, sin2: L) -> V3<L> {
+        let t_cam = medium.transmittance_along_lanes(max(cam, L::splat(0.0)));
+        let q = medium.phase.eval_lanes(splat3(self.dir), neg(d)) / sin2.safe_sqrt();
+        let sv = medium.survival_weight_lanes(v);
+        let ch = |i: usize| L::splat(self.weight[i]) * t_cam[i] * q * sv[i];
+        [ch(0), ch(1), ch(2)]
     }
 }
 

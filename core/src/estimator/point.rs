@@ -11,7 +11,7 @@
 use super::Build;
 use super::{Segment, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, dot, length_squared, max, min, nan, scale, splat3, sub};
+use crate::lanes::{Lane, V3, dot, length_squared, max, min, nan, neg, scale, splat3, sub, vec3};
 use crate::math::{PI, exp, exp_m1};
 use crate::medium::Medium;
 use crate::photon::VertexKind;
@@ -64,18 +64,28 @@ impl PointPrim {
     /// The contribution of a chord.
     #[inline]
     pub fn shade_in(&self, medium: &Medium, seg: &Segment, h: PointHit) -> Rgb {
-        let PointHit { sa, sb } = h;
+        vec3(self.contribution(medium, splat3(seg.ray.d), h.sa, h.sb, seg.s_enter))
+    }
+
+    /// [`PointPrim::shade_in`] of the chord [`sa`, `sb`] of a camera ray of
+    /// direction `d` entering the medium at `enter`, in lanes of `L` (the
+    /// packet shading's form; one formula; `exp` and `exp_m1` per lane).
+    #[inline(always)]
+    pub fn contribution<L: Lane>(&self, medium: &Medium, d: V3<L>, sa: L, sb: L, enter: L) -> V3<L> {
         // ∫_sa^sb e^{-σ (s - s_enter)} ds = e^{-σ (sa - s_enter)} (1 - e^{-σ (sb - sa)}) / σ.
+        let (len, before) = (sb - sa, max(sa - enter, L::splat(0.0)));
         let chord = |st: f32| {
             if st > 0.0 {
-                exp(-st * (sa - seg.s_enter).max(0.0)) * (-exp_m1(-st * (sb - sa))) / st
+                let k = L::splat(-st);
+                (k * before).map(exp) * -(k * len).map(exp_m1) / L::splat(st)
             } else {
-                sb - sa
+                len
             }
         };
         let st = medium.sigma_t;
-        let integral = Rgb::new(chord(st.x), chord(st.y), chord(st.z));
-        self.weight * integral * medium.phase.eval(self.dir_in, -seg.ray.d)
+        let ph = medium.phase.eval_lanes(splat3(self.dir_in), neg(d));
+        let ch = |i: usize, c: L| L::splat(self.weight[i]) * c * ph;
+        [ch(0, chord(st.x)), ch(1, chord(st.y)), ch(2, chord(st.z))]
     }
 }
 
