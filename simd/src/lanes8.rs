@@ -84,7 +84,7 @@ impl Lane for F8 {
         // max(x, 0) as f32::max: 0 for NaN (the scalar safe_sqrt's result).
         let z = f32x8::ZERO;
         let m = self.0.simd_gt(z);
-        F8(m.select(self.0, z).sqrt())
+        F8(select8(m, self.0, z).sqrt())
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -132,11 +132,7 @@ impl Lane for F8 {
     }
     #[inline(always)]
     fn select(m: M8, a: Self, b: Self) -> Self {
-        // A mask lane is all ones or all zeros, so the variable blend
-        // (one `vblendvps`, which the compiler also folds with the compare
-        // into `vmaxps`/`vminps` where it can) equals the bitwise select
-        // (three operations).
-        F8(m.0.select(a.0, b.0))
+        F8(select8(m.0, a.0, b.0))
     }
     #[inline(always)]
     fn select_state(m: M8, a: Self, b: Self) -> Self {
@@ -153,6 +149,24 @@ impl Lane for F8 {
             *x = f(*x);
         }
         F8(f32x8::from(a))
+    }
+}
+
+/// Per lane `a` where the mask `m` is set, else `b`. With AVX, the
+/// variable blend: a mask lane is all ones or all zeros, so one `vblendvps`
+/// (which the compiler also folds with a compare into `vmaxps`/`vminps`)
+/// equals the bitwise select's three operations. Without it, the bitwise
+/// select: `wide`'s SSE2 fallback for `select` (xor, and, xor) made the
+/// hyperboloid packet kernel 20% slower at the baseline target.
+#[inline(always)]
+fn select8(m: f32x8, a: f32x8, b: f32x8) -> f32x8 {
+    #[cfg(target_feature = "avx")]
+    {
+        m.select(a, b)
+    }
+    #[cfg(not(target_feature = "avx"))]
+    {
+        m.bitselect(a, b)
     }
 }
 
