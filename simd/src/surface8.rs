@@ -5,8 +5,14 @@
 //! disks, cylinders, hyperboloids, beams and points run psurf-core's own
 //! kernels over [`F8`] lanes (one formula, two widths); the quad-light planes
 //! run the plane packet kernel; the zones of adjacent-spin toroids run the
-//! zone kernel in lanes, and the quartic toroids share an 8-lane culling
-//! test and solve their f64 quartic per remaining lane.
+//! zone kernel in lanes, and the quartic toroids isolate their roots in f32
+//! lanes and refine each hit lane's in f64 (thin meridians: an 8-lane
+//! culling test, then the f64 quartic per remaining lane).
+//! [`PacketSurface::eval8`] shades every kind's crossings in lanes too:
+//! the spinning kinds in [`crate::spin8`] and here (hyperboloids,
+//! toroids), the quad-light planes, the uv-surfaces and moved triangles
+//! (light point, shadow-ray packet, contribution; the MIS weight lane by
+//! lane), beams and points.
 
 use crate::lanes8::{F8, arrays, lane3, lanes, v8};
 use crate::packet::RayPacket8;
@@ -27,11 +33,11 @@ use psurf_core::estimator::light_vertex::Emitter;
 use psurf_core::estimator::mis::Crossing;
 use psurf_core::estimator::plane::PlaneHit;
 use psurf_core::estimator::point::{self, PointHit, PointPrim};
-use psurf_core::estimator::sphere::{self, SpherePrim};
+use psurf_core::estimator::sphere::{self, SPHERE_MIN_COS, SpherePrim};
 use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{EvalContext, Segment, Surface, mis};
-use psurf_core::lanes::{self as lv, Lane, splat3};
+use psurf_core::lanes::{self as lv, Lane, V3, splat3};
 use psurf_core::pt::SHADOW_END_EPS;
 use psurf_core::scene::SceneGeometry;
 
@@ -54,8 +60,8 @@ pub trait PacketSurface: Surface<Hits: Default> {
     /// every lane `l` in `lanes` with a segment, the radiance of its
     /// crossings, the sum [`Surface::eval`] forms for that lane in the same
     /// order (`rays` counts shadow rays). The default shades the crossings
-    /// of [`PacketSurface::hits8`] lane by lane; the spinning kinds shade in
-    /// lanes ([`crate::spin8`], hyperboloids, toroids).
+    /// of [`PacketSurface::hits8`] lane by lane; every kind of psurf-core
+    /// overrides it to shade in lanes.
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
         &self,
@@ -148,6 +154,53 @@ impl PacketSurface for UvSurfacePrim {
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
         roots8(sphere8(self.center(), self.radius, pkt), lanes)
+    }
+
+    #[inline]
+    fn eval8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        pkt: &RayPacket8,
+        segs: &[Option<Segment>; 8],
+        lanes_mask: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        let have = with_segments(segs, lanes_mask & pkt.live);
+        if have == 0 {
+            return;
+        }
+        let (o, d) = (v8(pkt.o), v8(pkt.d));
+        let w = splat3::<F8>(self.dir);
+        let enter = enter8(segs, have);
+        let mut local = [Rgb::ZERO; 8];
+        let mut any = 0u32;
+        for s in sphere8(self.center(), self.radius, pkt) {
+            let y0 = lv::add(o, lv::scale(d, s));
+            let n = self.normal(y0);
+            let (cos, jac) = (lv::dot(n, w), lv::dot(n, d).abs());
+            let cand = (cos.gt(F8::splat(0.0)) & jac.gt(F8::splat(SPHERE_MIN_COS))).bits() & have;
+            let live = to_light8(ctx, y0, self.dir, self.t_hat, cand, rays);
+            if live == 0 {
+                continue;
+            }
+            let c = arrays(self.contribution(ctx.medium, d, cos, jac, s - enter));
+            let (y0, n, dl) = (arrays(y0), arrays(n), arrays(d));
+            let (center, radius) = (self.light_center, self.radius);
+            weigh_lanes(ctx, self.key, (self.dir, self.t_hat), live, &c, &mut local, |l| {
+                (
+                    lane3(&y0, l),
+                    lane3(&dl, l),
+                    Emitter::Sphere {
+                        center,
+                        radius,
+                        normal: lane3(&n, l),
+                    },
+                )
+            });
+            any |= live;
+        }
+        for_lanes(any, |l| out[l] += local[l]);
     }
 }
 
@@ -404,36 +457,141 @@ impl PacketSurface for HyperboloidPrim {
     }
 }
 
+/// The moved-triangle kernel of psurf-core over 8 lanes (one root).
+#[inline(always)]
+fn triangle8(p: &UvTrianglePrim, pkt: &RayPacket8) -> F8 {
+    uv_surface::triangle_lanes(
+        splat3::<F8>(p.p[0]),
+        splat3(p.p[1] - p.p[0]),
+        splat3(p.p[2] - p.p[0]),
+        v8(pkt.o),
+        v8(pkt.d),
+        F8(pkt.t_min),
+        F8(pkt.t_max),
+    )
+}
+
 impl PacketSurface for UvTrianglePrim {
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<f32>; 1]; 8] {
-        let s = uv_surface::triangle_lanes(
-            splat3::<F8>(self.p[0]),
-            splat3(self.p[1] - self.p[0]),
-            splat3(self.p[2] - self.p[0]),
-            v8(pkt.o),
-            v8(pkt.d),
-            F8(pkt.t_min),
-            F8(pkt.t_max),
-        );
+        let s = triangle8(self, pkt);
         roots8([s, F8::splat(f32::NAN)], lanes_mask).map(|[r, _]| [r])
     }
+
+    #[inline]
+    fn eval8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        pkt: &RayPacket8,
+        segs: &[Option<Segment>; 8],
+        lanes_mask: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        let (o, d) = (v8(pkt.o), v8(pkt.d));
+        let s = triangle8(self, pkt);
+        let have = with_segments(segs, (!s.0.is_nan()).to_bitmask() & lanes_mask);
+        let jac = lv::dot(splat3(self.normal), d).abs();
+        let y0 = lv::add(o, lv::scale(d, s));
+        let cand = jac.gt(F8::splat(SPHERE_MIN_COS)).bits() & have;
+        let live = to_light8(ctx, y0, self.dir, self.t_hat, cand, rays);
+        if live == 0 {
+            return;
+        }
+        let c = arrays(self.contribution(ctx.medium, d, jac, s - enter8(segs, live)));
+        let (y0, dl, emitter) = (arrays(y0), arrays(d), self.emitter());
+        let mut local = [Rgb::ZERO; 8];
+        weigh_lanes(ctx, self.key, (self.dir, self.t_hat), live, &c, &mut local, |l| {
+            (lane3(&y0, l), lane3(&dl, l), emitter)
+        });
+        for_lanes(live, |l| out[l] += local[l]);
+    }
+}
+
+/// Of the lanes `cand`, those whose light point, `t_hat` back from the
+/// merge vertex `y0` along the emitted direction `dir`, is visible: one
+/// packet of shadow rays y_0* → x_l* (`ctx.visible` per lane, which `rays`
+/// counts).
+#[inline]
+fn to_light8<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    y0: V3<F8>,
+    dir: Vec3,
+    t_hat: f32,
+    cand: u32,
+    rays: &mut u64,
+) -> u32 {
+    if cand == 0 {
+        return 0;
+    }
+    *rays += cand.count_ones() as u64;
+    let len = [t_hat * (1.0 - SHADOW_END_EPS); 8];
+    let back = arrays(splat3(-dir));
+    cand & !ctx.geometry.occluded_lanes(&arrays(y0), &back, &len, cand)
+}
+
+/// Adds to `local[l]`, per lane of `live`, the contribution `c` (one array
+/// per channel) of a uv-surface crossing weighed by `mis::weighted` (the
+/// light vertex moved to t̂ back along ω, with the lane's emitter); `lane`
+/// gives the lane's merge vertex, camera direction and emitter. A
+/// one-member set adds `c` as it is.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn weigh_lanes<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    key: mis::PathKey,
+    (w, t_hat): (Vec3, f32),
+    live: u32,
+    c: &[[f32; 8]; 3],
+    local: &mut [Rgb; 8],
+    lane: impl Fn(usize) -> (Vec3, Vec3, Emitter),
+) {
+    for_lanes(live, |l| {
+        let cl = lane3(c, l);
+        local[l] += if ctx.set.members.len() == 1 {
+            cl
+        } else {
+            let (y0, d, emitter) = lane(l);
+            mis::weighted(ctx, key, cl, y0, d, |z| {
+                z.set_last(w, t_hat);
+                z.set_emitter(&emitter, w);
+            })
+        };
+    });
+}
+
+/// The beam kernel of psurf-core over 8 lanes: (s, v, sin²θ).
+#[inline(always)]
+fn beam8(p: &BeamPrim, pkt: &RayPacket8) -> [F8; 3] {
+    beam::closest_lanes(
+        splat3::<F8>(p.p0),
+        splat3(p.dir),
+        F8::splat(p.len),
+        F8::splat(p.radius),
+        v8(pkt.o),
+        v8(pkt.d),
+        F8(pkt.t_min),
+        F8(pkt.t_max),
+    )
+}
+
+/// The point kernel of psurf-core over 8 lanes: the chord [sa, sb].
+#[inline(always)]
+fn point8(p: &PointPrim, pkt: &RayPacket8) -> [F8; 2] {
+    point::chord_lanes(
+        splat3::<F8>(p.pos),
+        F8::splat(p.radius),
+        v8(pkt.o),
+        v8(pkt.d),
+        F8(pkt.t_min),
+        F8(pkt.t_max),
+    )
 }
 
 impl PacketSurface for BeamPrim {
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<BeamHit>; 1]; 8] {
-        let r = beam::closest_lanes(
-            splat3::<F8>(self.p0),
-            splat3(self.dir),
-            F8::splat(self.len),
-            F8::splat(self.radius),
-            v8(pkt.o),
-            v8(pkt.d),
-            F8(pkt.t_min),
-            F8(pkt.t_max),
-        );
-        let [s, v, sin2] = r.map(lanes);
+        let [s, v, sin2] = beam8(self, pkt).map(lanes);
         let mut out = [[None]; 8];
         for_lanes(lanes_mask, |l| {
             out[l] = [(!s[l].is_nan()).then_some(BeamHit {
@@ -455,16 +613,7 @@ impl PacketSurface for BeamPrim {
         out: &mut [Rgb; 8],
         _: &mut u64,
     ) {
-        let [s, v, sin2] = beam::closest_lanes(
-            splat3::<F8>(self.p0),
-            splat3(self.dir),
-            F8::splat(self.len),
-            F8::splat(self.radius),
-            v8(pkt.o),
-            v8(pkt.d),
-            F8(pkt.t_min),
-            F8(pkt.t_max),
-        );
+        let [s, v, sin2] = beam8(self, pkt);
         let have = with_segments(segs, (!s.0.is_nan()).to_bitmask() & lanes_mask);
         if have != 0 {
             let c = self.contribution(ctx.medium, v8(pkt.d), s - enter8(segs, have), v, sin2);
@@ -476,15 +625,7 @@ impl PacketSurface for BeamPrim {
 impl PacketSurface for PointPrim {
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<PointHit>; 1]; 8] {
-        let r = point::chord_lanes(
-            splat3::<F8>(self.pos),
-            F8::splat(self.radius),
-            v8(pkt.o),
-            v8(pkt.d),
-            F8(pkt.t_min),
-            F8(pkt.t_max),
-        );
-        let [sa, sb] = r.map(lanes);
+        let [sa, sb] = point8(self, pkt).map(lanes);
         let mut out = [[None]; 8];
         for_lanes(lanes_mask, |l| {
             out[l] = [(!sa[l].is_nan()).then_some(PointHit { sa: sa[l], sb: sb[l] })];
@@ -502,14 +643,7 @@ impl PacketSurface for PointPrim {
         out: &mut [Rgb; 8],
         _: &mut u64,
     ) {
-        let [sa, sb] = point::chord_lanes(
-            splat3::<F8>(self.pos),
-            F8::splat(self.radius),
-            v8(pkt.o),
-            v8(pkt.d),
-            F8(pkt.t_min),
-            F8(pkt.t_max),
-        );
+        let [sa, sb] = point8(self, pkt);
         let have = with_segments(segs, (!sa.0.is_nan()).to_bitmask() & lanes_mask);
         if have != 0 {
             let c = self.contribution(ctx.medium, v8(pkt.d), sa, sb, enter8(segs, have));

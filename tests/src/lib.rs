@@ -278,3 +278,16 @@ pub fn random_plane(
         },
     }
 }
+
+/// fog-room's JSON `t` with its quad light replaced by the light `json`.
+pub fn with_light(t: &str, json: &str) -> String {
+    let start = t
+        .find(
+            r#"{
+      "type": "quad",
+      "corner": [-0.25, 1.98, -0.25]"#,
+        )
+        .expect("the light");
+    let end = start + t[start..].find('}').unwrap() + 1;
+    format!("{}{json}{}", &t[..start], &t[end..])
+}

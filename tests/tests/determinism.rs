@@ -131,3 +131,46 @@ fn packets_and_single_rays_agree_in_chromatic_fog_and_many_occluders() {
         }
     }
 }
+
+/// fog-room (18×10) with its quad light replaced by `light` (JSON).
+fn fog_room_lit_by(light: &str) -> String {
+    let t = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
+    psurf_tests::with_light(&t, light)
+}
+
+/// The uv-surfaces (moved sphere lights, and moved triangles of a mesh
+/// light) and their MIS with the light spheres and cones, packets against
+/// single rays, at a sphere light and at a mesh light in the fog.
+#[test]
+fn packets_and_single_rays_agree_at_sphere_and_mesh_lights() {
+    let dir = std::env::temp_dir().join(format!("psurf-determinism-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let obj = dir.join("lamp.obj");
+    // The lower half of an octahedron: four triangles facing out and down.
+    std::fs::write(
+        &obj,
+        "v 0.2 1.3 -0.2\nv 0.4 1.5 -0.2\nv 0.2 1.5 0\nv 0 1.5 -0.2\nv 0.2 1.5 -0.4\nf 1 2 3\nf 1 3 4\nf 1 4 5\nf 1 5 2\n",
+    )
+    .unwrap();
+    let lights = [
+        (
+            "sphere light",
+            r#"{"type": "sphere", "center": [0.3, 1.5, -0.2], "radius": 0.15, "radiance": 8}"#.to_string(),
+        ),
+        (
+            "mesh light",
+            format!(
+                r#"{{"type": "mesh", "file": {:?}, "radiance": 8}}"#,
+                obj.to_str().unwrap()
+            ),
+        ),
+    ];
+    for (name, light) in lights {
+        let scene = load_str("fog-room", &fog_room_lit_by(&light), Path::new(".")).unwrap();
+        for est in ["uv-surfaces", "uv-surfaces+light-spheres+light-cones"] {
+            let (a, b) = packet_and_scalar(&scene, est, PathClass::Single);
+            assert!(a.mean() > 0.0, "{name}, {est}: black image");
+            assert_eq!(a, b, "{name}, {est}: packet and scalar images differ");
+        }
+    }
+}

@@ -10,19 +10,7 @@
 
 use psurf_core::estimator::Combine;
 use psurf_tests::unbiased::{Setup, check, small, small_with};
-
-/// fog-room's JSON `t` with its quad light replaced by the light `json`.
-fn with_light(t: &str, json: &str) -> String {
-    let start = t
-        .find(
-            r#"{
-      "type": "quad",
-      "corner": [-0.25, 1.98, -0.25]"#,
-        )
-        .expect("the light");
-    let end = start + t[start..].find('}').unwrap() + 1;
-    format!("{}{json}{}", &t[..start], &t[end..])
-}
+use psurf_tests::with_light;
 
 const SETS: [(&str, Combine); 4] = [
     ("light-spheres", Combine::Mis),

@@ -42,8 +42,9 @@ use super::mis::{self, PathKey};
 use super::sphere::{SPHERE_MIN_COS, intersect};
 use super::{EvalContext, Segment, Surface, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, cross, dot, is_finite, nan, splat3, sub};
+use crate::lanes::{Lane, V3, cross, dot, is_finite, length, nan, neg, scale, splat3, sub, vec3};
 use crate::math::PI;
+use crate::medium::Medium;
 use crate::pt::SHADOW_END_EPS;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
@@ -74,6 +75,46 @@ impl UvSurfacePrim {
     pub fn center(&self) -> Vec3 {
         self.light_center + self.dir * self.t_hat
     }
+
+    /// The moved sphere's unit normal n* at the crossing `y0`, in lanes of
+    /// `L` (one formula for the scalar and the packet shading; glam's
+    /// `normalize`: v · (1 / |v|)).
+    #[inline(always)]
+    pub fn normal<L: Lane>(&self, y0: V3<L>) -> V3<L> {
+        let v = sub(y0, splat3(self.center()));
+        scale(v, L::splat(1.0) / length(v))
+    }
+
+    /// The contribution before MIS of a crossing with n* · ω = `cos` and
+    /// |n* · d| = `jac`, `cam` past the camera segment's medium entry, in
+    /// lanes of `L`: W (n* · ω) ρ(ω · -d) / |n* · d| · T_cam.
+    #[inline(always)]
+    pub fn contribution<L: Lane>(&self, medium: &Medium, d: V3<L>, cos: L, jac: L, cam: L) -> V3<L> {
+        let q = cos * medium.phase.eval_lanes(splat3(self.dir), neg(d)) / jac;
+        mis::crossing_contribution(self.weight, q, medium, cam, None)
+    }
+}
+
+impl UvTrianglePrim {
+    /// The contribution before MIS of a crossing with |n · d| = `jac`,
+    /// `cam` past the camera segment's medium entry, in lanes of `L`: W
+    /// ρ(ω · -d) / |n · d| · T_cam.
+    #[inline(always)]
+    pub fn contribution<L: Lane>(&self, medium: &Medium, d: V3<L>, jac: L, cam: L) -> V3<L> {
+        let q = medium.phase.eval_lanes(splat3(self.dir), neg(d)) / jac;
+        mis::crossing_contribution(self.weight, q, medium, cam, None)
+    }
+
+    /// The emitter of the photon's light point: the triangle before it was
+    /// moved by t̂ ω.
+    #[inline]
+    pub fn emitter(&self) -> Emitter {
+        let off = self.dir * self.t_hat;
+        Emitter::Triangle {
+            p: self.p.map(|p| p - off),
+            normal: self.normal,
+        }
+    }
 }
 
 impl Surface for UvSurfacePrim {
@@ -100,12 +141,12 @@ impl Surface for UvSurfacePrim {
         let d = seg.ray.d;
         let y0 = seg.ray.at(s);
         let w = self.dir;
-        let n = (y0 - self.center()).normalize();
+        let n = vec3(self.normal(splat3(y0)));
         let (cos, jac) = (n.dot(w), n.dot(d).abs());
         if !(cos > 0.0 && jac > SPHERE_MIN_COS && ctx.visible(y0, -w, self.t_hat * (1.0 - SHADOW_END_EPS), rays)) {
             return Rgb::ZERO;
         }
-        let c = self.weight * (cos * ctx.medium.phase.eval(w, -d) / jac) * ctx.camera_transmittance(seg, s);
+        let c = vec3(self.contribution(ctx.medium, splat3(d), cos, jac, s - seg.s_enter));
         let emitter = Emitter::Sphere {
             center: self.light_center,
             radius: self.radius,
@@ -193,12 +234,8 @@ impl Surface for UvTrianglePrim {
         if !(jac > SPHERE_MIN_COS && ctx.visible(y0, -w, self.t_hat * (1.0 - SHADOW_END_EPS), rays)) {
             return Rgb::ZERO;
         }
-        let c = self.weight * (ctx.medium.phase.eval(w, -d) / jac) * ctx.camera_transmittance(seg, s);
-        let off = w * self.t_hat;
-        let emitter = Emitter::Triangle {
-            p: self.p.map(|p| p - off),
-            normal: self.normal,
-        };
+        let c = vec3(self.contribution(ctx.medium, splat3(d), jac, s - seg.s_enter));
+        let emitter = self.emitter();
         let t = self.t_hat;
         mis::weighted(ctx, self.key, c, y0, d, |z| {
             z.set_last(w, t);
