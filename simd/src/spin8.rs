@@ -27,7 +27,7 @@ use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spinning};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
 use psurf_core::estimator::{LightPlane, cone, cylinder, disk, hyperboloid, light_plane, sphere};
 use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, neg, scale, splat3, sub};
-use psurf_core::math::{PI, spin_apply_lanes};
+use psurf_core::math::{INV_PI, PI, spin_apply_lanes};
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
 
@@ -94,7 +94,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
             continue;
         }
         let c = arrays(prim.contribution::<F8>(ctx.medium, &x, d, s - enter));
-        let w = lanes(weights(ctx, prim.path_key(), prim.emitter(), None, &x, d, live));
+        let w = lanes(weights(ctx, prim.path_key(), prim.emitter(), None, None, &x, d, live));
         let (t1, t2) = (lanes(x.t1), x.t2.map(lanes));
         add_weighted(live, &c, &w, &mut local, |l, c| {
             let seg = segs[l].as_ref().expect("live lanes have segments");
@@ -121,17 +121,22 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
 /// average; more than [`SPIN_MIS_MAX`] members; a member that applies and
 /// is not, at medium vertices, a sphere, cone, disk, cylinder, plane over
 /// segments 1 and 2 or hyperboloid spinning at x_2, or, at lights and
-/// surfaces (`emitter`), a light or surface sphere or cone, or at a quad
-/// light a light plane other than `ua-planes-smis`), and lanes
+/// surfaces (`emitter`), a light or surface sphere or cone, at a quad
+/// light a light plane other than `ua-planes-smis`, or at a sphere or mesh
+/// light a uv-surface), and lanes
 /// whose proxies underflow (the log-space branch). Other lanes are
 /// unspecified.
 ///
 /// `spin2` (axis, cos, sin): the crossing is a hyperboloid's at x_2, whose
-/// spin also turns ω_2.
+/// spin also turns ω_2. `normal8`: the emitter's normal per lane (a
+/// uv-surface's crossings of a moved sphere light), which its proxies and
+/// the emitted direction's density read in place of the emitter's own.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     key: mis::PathKey,
     emitter: Option<Emitter>,
+    normal8: Option<V3<F8>>,
     spin2: Option<(Vec3, F8, F8)>,
     x: &Crossing<F8>,
     d: V3<F8>,
@@ -166,6 +171,8 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
             (Kind::LightSphere | Kind::SurfaceSphere | Kind::LightCone | Kind::SurfaceCone, true) => true,
             // At quad lights, every light plane but the exact rotation mean.
             (Kind::LightPlane(p), true) => p != LightPlane::UaSmis && emitter.and_then(|e| e.quad()).is_some(),
+            // At sphere and mesh lights.
+            (Kind::UvSurface, true) => matches!(emitter, Some(Emitter::Sphere { .. } | Emitter::Triangle { .. })),
             _ => false,
         };
         if !covered || count == SPIN_MIS_MAX {
@@ -228,6 +235,17 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
         F8::splat(f32::NAN)
     };
     let on = |n: V3<F8>| dot(n, d).abs();
+    // The emitter's normal: per lane where the crossing moved the light
+    // point over a sphere light (`normal8`, the uv-surfaces), else the
+    // emitter's own; `Emitter::pdf_lanes` and `Emitter::axis` with it.
+    let normal = |e: Emitter| normal8.unwrap_or_else(|| splat3(e.axis()));
+    let emission = |e: Emitter| match (normal8, e) {
+        (Some(n), Emitter::Sphere { .. }) => {
+            let (c, zero) = (dot(n, w1), F8::splat(0.0));
+            F8::select(c.gt(zero), c, zero) * F8::splat(INV_PI)
+        }
+        _ => e.pdf_lanes(w1),
+    };
     let mut own_p = F8::splat(0.0);
     let mut sum = F8::splat(0.0);
     for &(m, k) in members {
@@ -254,12 +272,24 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
             // then the density already counted with it.
             Kind::LightSphere | Kind::SurfaceSphere => {
                 let e = emitter.expect("members are checked above");
-                (on(sphere::scaled_normal_lanes(t1, w1)), e.pdf_lanes(w1), F8::splat(1.0))
+                (on(sphere::scaled_normal_lanes(t1, w1)), emission(e), F8::splat(1.0))
             }
             Kind::LightCone | Kind::SurfaceCone => {
-                let a = splat3::<F8>(emitter.expect("members are checked above").axis());
+                let a = normal(emitter.expect("members are checked above"));
                 (on(cone::scaled_normal_lanes(a, dot(a, w1), w1, t1)), azimuth, pdf[0])
             }
+            // `Kind::jacobian_and_dims`: R² |n · d| over the emitted
+            // direction's density, or a triangle's A |n · d|.
+            Kind::UvSurface => match emitter.expect("members are checked above") {
+                e @ Emitter::Sphere { radius, .. } => {
+                    (F8::splat(radius * radius) * on(normal(e)), emission(e), F8::splat(1.0))
+                }
+                Emitter::Triangle { p, normal } => {
+                    let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
+                    (F8::splat(area) * on(splat3(normal)), F8::splat(1.0), F8::splat(1.0))
+                }
+                _ => unreachable!("members are checked above"),
+            },
             // `light_plane::jacobian`; the light parameters have density 1.
             Kind::LightPlane(p) => {
                 let q = emitter.and_then(|e| e.quad()).expect("members are checked above");

@@ -185,19 +185,20 @@ impl PacketSurface for UvSurfacePrim {
                 continue;
             }
             let c = arrays(self.contribution(ctx.medium, d, cos, jac, s - enter));
-            let (y0, n, dl) = (arrays(y0), arrays(n), arrays(d));
-            let (center, radius) = (self.light_center, self.radius);
-            weigh_lanes(ctx, self.key, (self.dir, self.t_hat), live, &c, &mut local, |l| {
-                (
-                    lane3(&y0, l),
-                    lane3(&dl, l),
-                    Emitter::Sphere {
-                        center,
-                        radius,
-                        normal: lane3(&n, l),
-                    },
-                )
-            });
+            let (center, radius, na) = (self.light_center, self.radius, arrays(n));
+            let sphere = |normal| Emitter::Sphere { center, radius, normal };
+            let emitter = (sphere(self.dir), Some(n));
+            weigh_lanes(
+                ctx,
+                self.key,
+                (self.dir, self.t_hat),
+                (y0, d),
+                emitter,
+                live,
+                &c,
+                &mut local,
+                |l| sphere(lane3(&na, l)),
+            );
             any |= live;
         }
         for_lanes(any, |l| out[l] += local[l]);
@@ -336,7 +337,16 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
         jac: denom,
         ok: t.gt(zero),
     };
-    let wt = lanes(crate::spin8::weights(ctx, p.key, Some(emitter), None, &x, d, live));
+    let wt = lanes(crate::spin8::weights(
+        ctx,
+        p.key,
+        Some(emitter),
+        None,
+        None,
+        &x,
+        d,
+        live,
+    ));
     let (tl, dl) = (lanes(t), arrays(d));
     let mut local = [Rgb::ZERO; 8];
     add_weighted(live, &c, &wt, &mut local, |l, c| {
@@ -437,7 +447,7 @@ impl PacketSurface for HyperboloidPrim {
             // the scalar weight).
             let w = if self.i == 2 {
                 let spin2 = Some((self.axis, x.cos, x.sin));
-                lanes(crate::spin8::weights(ctx, self.key, None, spin2, at, d, alive))
+                lanes(crate::spin8::weights(ctx, self.key, None, None, spin2, at, d, alive))
             } else {
                 [f32::NAN; 8]
             };
@@ -499,11 +509,19 @@ impl PacketSurface for UvTrianglePrim {
             return;
         }
         let c = arrays(self.contribution(ctx.medium, d, jac, s - enter8(segs, live)));
-        let (y0, dl, emitter) = (arrays(y0), arrays(d), self.emitter());
+        let emitter = self.emitter();
         let mut local = [Rgb::ZERO; 8];
-        weigh_lanes(ctx, self.key, (self.dir, self.t_hat), live, &c, &mut local, |l| {
-            (lane3(&y0, l), lane3(&dl, l), emitter)
-        });
+        weigh_lanes(
+            ctx,
+            self.key,
+            (self.dir, self.t_hat),
+            (y0, d),
+            (emitter, None),
+            live,
+            &c,
+            &mut local,
+            |_| emitter,
+        );
         for_lanes(live, |l| out[l] += local[l]);
     }
 }
@@ -531,32 +549,50 @@ fn to_light8<G: SceneGeometry + ?Sized>(
 }
 
 /// Adds to `local[l]`, per lane of `live`, the contribution `c` (one array
-/// per channel) of a uv-surface crossing weighed by `mis::weighted` (the
-/// light vertex moved to t̂ back along ω, with the lane's emitter); `lane`
-/// gives the lane's merge vertex, camera direction and emitter. A
-/// one-member set adds `c` as it is.
+/// per channel) of a uv-surface crossing at `y0` of the camera rays `d`,
+/// times its MIS weight: the light vertex moved to t̂ back along ω over
+/// `emitter`, whose normal is `normal8` per lane where given (a sphere
+/// light). The weights come from [`crate::spin8`]'s lanes, or where they do
+/// not cover a lane from `mis::weighted`, with `emitter_of(l)` the lane's
+/// own emitter.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn weigh_lanes<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     key: mis::PathKey,
     (w, t_hat): (Vec3, f32),
+    (y0, d): (V3<F8>, V3<F8>),
+    (emitter, normal8): (Emitter, Option<V3<F8>>),
     live: u32,
     c: &[[f32; 8]; 3],
     local: &mut [Rgb; 8],
-    lane: impl Fn(usize) -> (Vec3, Vec3, Emitter),
+    emitter_of: impl Fn(usize) -> Emitter,
 ) {
-    for_lanes(live, |l| {
-        let cl = lane3(c, l);
-        local[l] += if ctx.set.members.len() == 1 {
-            cl
-        } else {
-            let (y0, d, emitter) = lane(l);
-            mis::weighted(ctx, key, cl, y0, d, |z| {
-                z.set_last(w, t_hat);
-                z.set_emitter(&emitter, w);
-            })
-        };
+    let x = Crossing {
+        y0,
+        w1: splat3(w),
+        t1: F8::splat(t_hat),
+        t2: None,
+        jac: F8::splat(0.0),
+        ok: F8::splat(t_hat).gt(F8::splat(0.0)),
+    };
+    let wt = lanes(crate::spin8::weights(
+        ctx,
+        key,
+        Some(emitter),
+        normal8,
+        None,
+        &x,
+        d,
+        live,
+    ));
+    let (y0, d) = (arrays(y0), arrays(d));
+    add_weighted(live, c, &wt, local, |l, cl| {
+        let e = emitter_of(l);
+        mis::weighted(ctx, key, cl, lane3(&y0, l), lane3(&d, l), |z| {
+            z.set_last(w, t_hat);
+            z.set_emitter(&e, w);
+        })
     });
 }
 
