@@ -238,7 +238,10 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     // The emitter's normal: per lane where the crossing moved the light
     // point over a sphere light (`normal8`, the uv-surfaces), else the
     // emitter's own; `Emitter::pdf_lanes` and `Emitter::axis` with it.
-    let normal = |e: Emitter| normal8.unwrap_or_else(|| splat3(e.axis()));
+    let normal = |e: Emitter| match (normal8, e) {
+        (Some(n), Emitter::Sphere { .. }) => n,
+        _ => splat3(e.axis()),
+    };
     let emission = |e: Emitter| match (normal8, e) {
         (Some(n), Emitter::Sphere { .. }) => {
             let (c, zero) = (dot(n, w1), F8::splat(0.0));

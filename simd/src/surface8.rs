@@ -180,7 +180,7 @@ impl PacketSurface for UvSurfacePrim {
             let n = self.normal(y0);
             let (cos, jac) = (lv::dot(n, w), lv::dot(n, d).abs());
             let cand = (cos.gt(F8::splat(0.0)) & jac.gt(F8::splat(SPHERE_MIN_COS))).bits() & have;
-            let live = to_light8(ctx, y0, self.dir, self.t_hat, cand, rays);
+            let live = to_light8(ctx, y0, self.dir, F8::splat(self.t_hat), cand, rays);
             if live == 0 {
                 continue;
             }
@@ -191,7 +191,7 @@ impl PacketSurface for UvSurfacePrim {
             weigh_lanes(
                 ctx,
                 self.key,
-                (self.dir, self.t_hat),
+                (self.dir, F8::splat(self.t_hat)),
                 (y0, d),
                 emitter,
                 live,
@@ -317,44 +317,24 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
     };
     let zero = F8::splat(0.0);
     let cand = (t.gt(zero) & denom.gt(zero)).bits() & have;
-    if cand == 0 {
-        return;
-    }
-    *rays += cand.count_ones() as u64;
-    let len = lanes(t * F8::splat(1.0 - SHADOW_END_EPS));
-    let (y0a, back) = (arrays(y0), arrays(lv::neg(w)));
-    let live = cand & !ctx.geometry.occluded_lanes(&y0a, &back, &len, cand);
+    let live = to_light8(ctx, y0, p.dir, t, cand, rays);
     if live == 0 {
         return;
     }
     let c = arrays(p.contribution(ctx.medium, w, d, denom, t, s - enter8(segs, live)));
     let emitter = Emitter::Quad(p.light);
-    let x = Crossing {
-        y0,
-        w1: w,
-        t1: t,
-        t2: None,
-        jac: denom,
-        ok: t.gt(zero),
-    };
-    let wt = lanes(crate::spin8::weights(
+    let mut local = [Rgb::ZERO; 8];
+    weigh_lanes(
         ctx,
         p.key,
-        Some(emitter),
-        None,
-        None,
-        &x,
-        d,
+        (p.dir, t),
+        (y0, d),
+        (emitter, None),
         live,
-    ));
-    let (tl, dl) = (lanes(t), arrays(d));
-    let mut local = [Rgb::ZERO; 8];
-    add_weighted(live, &c, &wt, &mut local, |l, c| {
-        mis::weighted(ctx, p.key, c, lane3(&y0a, l), lane3(&dl, l), |z| {
-            z.set_last(p.dir, tl[l]);
-            z.set_emitter(&emitter, p.dir);
-        })
-    });
+        &c,
+        &mut local,
+        |_| emitter,
+    );
     for_lanes(live, |l| out[l] += local[l]);
 }
 
@@ -501,10 +481,13 @@ impl PacketSurface for UvTrianglePrim {
         let (o, d) = (v8(pkt.o), v8(pkt.d));
         let s = triangle8(self, pkt);
         let have = with_segments(segs, (!s.0.is_nan()).to_bitmask() & lanes_mask);
+        if have == 0 {
+            return;
+        }
         let jac = lv::dot(splat3(self.normal), d).abs();
         let y0 = lv::add(o, lv::scale(d, s));
         let cand = jac.gt(F8::splat(SPHERE_MIN_COS)).bits() & have;
-        let live = to_light8(ctx, y0, self.dir, self.t_hat, cand, rays);
+        let live = to_light8(ctx, y0, self.dir, F8::splat(self.t_hat), cand, rays);
         if live == 0 {
             return;
         }
@@ -514,7 +497,7 @@ impl PacketSurface for UvTrianglePrim {
         weigh_lanes(
             ctx,
             self.key,
-            (self.dir, self.t_hat),
+            (self.dir, F8::splat(self.t_hat)),
             (y0, d),
             (emitter, None),
             live,
@@ -526,16 +509,15 @@ impl PacketSurface for UvTrianglePrim {
     }
 }
 
-/// Of the lanes `cand`, those whose light point, `t_hat` back from the
-/// merge vertex `y0` along the emitted direction `dir`, is visible: one
-/// packet of shadow rays y_0* → x_l* (`ctx.visible` per lane, which `rays`
-/// counts).
+/// Of the lanes `cand`, those whose light point, `t` back from the merge
+/// vertex `y0` along the emitted direction `dir`, is visible: one packet of
+/// shadow rays y_0* → x_l* (`ctx.visible` per lane, which `rays` counts).
 #[inline]
 fn to_light8<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     y0: V3<F8>,
     dir: Vec3,
-    t_hat: f32,
+    t: F8,
     cand: u32,
     rays: &mut u64,
 ) -> u32 {
@@ -543,14 +525,15 @@ fn to_light8<G: SceneGeometry + ?Sized>(
         return 0;
     }
     *rays += cand.count_ones() as u64;
-    let len = [t_hat * (1.0 - SHADOW_END_EPS); 8];
+    let len = lanes(t * F8::splat(1.0 - SHADOW_END_EPS));
     let back = arrays(splat3(-dir));
     cand & !ctx.geometry.occluded_lanes(&arrays(y0), &back, &len, cand)
 }
 
 /// Adds to `local[l]`, per lane of `live`, the contribution `c` (one array
-/// per channel) of a uv-surface crossing at `y0` of the camera rays `d`,
-/// times its MIS weight: the light vertex moved to t̂ back along ω over
+/// per channel) of a crossing at `y0` of the camera rays `d` that moved the
+/// light vertex to `t` back along the emitted direction `w` (the light
+/// planes, uv-surfaces and moved triangles), times its MIS weight, over
 /// `emitter`, whose normal is `normal8` per lane where given (a sphere
 /// light). The weights come from [`crate::spin8`]'s lanes, or where they do
 /// not cover a lane from `mis::weighted`, with `emitter_of(l)` the lane's
@@ -560,7 +543,7 @@ fn to_light8<G: SceneGeometry + ?Sized>(
 fn weigh_lanes<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     key: mis::PathKey,
-    (w, t_hat): (Vec3, f32),
+    (w, t): (Vec3, F8),
     (y0, d): (V3<F8>, V3<F8>),
     (emitter, normal8): (Emitter, Option<V3<F8>>),
     live: u32,
@@ -571,10 +554,11 @@ fn weigh_lanes<G: SceneGeometry + ?Sized>(
     let x = Crossing {
         y0,
         w1: splat3(w),
-        t1: F8::splat(t_hat),
+        t1: t,
         t2: None,
+        // Not read by the weights.
         jac: F8::splat(0.0),
-        ok: F8::splat(t_hat).gt(F8::splat(0.0)),
+        ok: t.gt(F8::splat(0.0)),
     };
     let wt = lanes(crate::spin8::weights(
         ctx,
@@ -586,11 +570,11 @@ fn weigh_lanes<G: SceneGeometry + ?Sized>(
         d,
         live,
     ));
-    let (y0, d) = (arrays(y0), arrays(d));
+    let (y0, d, t) = (arrays(y0), arrays(d), lanes(t));
     add_weighted(live, c, &wt, local, |l, cl| {
         let e = emitter_of(l);
         mis::weighted(ctx, key, cl, lane3(&y0, l), lane3(&d, l), |z| {
-            z.set_last(w, t_hat);
+            z.set_last(w, t[l]);
             z.set_emitter(&e, w);
         })
     });
