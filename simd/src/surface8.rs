@@ -387,7 +387,8 @@ impl PacketSurface for HyperboloidPrim {
     }
 
     /// The crossings, their spins and the spun chains' shadow rays in lanes
-    /// (one packet per segment); the MIS weight lane by lane.
+    /// (one packet per segment); the MIS weight in lanes for spins at x_2
+    /// ([`crate::spin8`]'s), lane by lane for the others.
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
         &self,
