@@ -26,9 +26,14 @@ pub trait Lane:
     fn copysign(self, s: Self) -> Self;
     /// |self|.
     fn abs(self) -> Self;
-    /// `a b - c d`, formed in f64 from the f32 operands (both products
-    /// exact, one rounding in the difference) and rounded to f32: the
-    /// cancellation-free discriminant of [`crate::math::quadratic_roots`].
+    /// `a b - c d` without cancellation: the discriminant of
+    /// [`crate::math::quadratic_roots`]. With FMA (x86-64-v3) Kahan's
+    /// algorithm, w = c d, e = fma(-c, d, w) (the rounding error of w,
+    /// exact), fma(a, b, -w) + e, within 1.5 ulp of the exact value
+    /// (Jeannerod, Louvet and Muller 2013); without it, in f64 from the f32
+    /// operands (both products exact, one rounding in the difference)
+    /// rounded to f32. Every width takes the same form in a build, so the
+    /// lanes stay bit-identical to the scalar form.
     fn diff_of_products(a: Self, b: Self, c: Self, d: Self) -> Self;
     /// `self == o`, false for NaN.
     fn eq(self, o: Self) -> Self::Mask;
@@ -60,6 +65,21 @@ pub trait Lane:
     fn map(self, f: impl Fn(f32) -> f32) -> Self;
 }
 
+/// `a b + c` with one rounding (the FMA instruction), for
+/// [`Lane::diff_of_products`] of the scalar lane.
+/// (core has no `f32::mul_add`, and libm's `fmaf` dispatches at run time
+/// through a function pointer.)
+#[cfg(all(target_arch = "x86_64", target_feature = "fma"))]
+#[inline(always)]
+#[allow(unsafe_code)]
+fn fma32(a: f32, b: f32, c: f32) -> f32 {
+    use core::arch::x86_64::{_mm_cvtss_f32, _mm_fmadd_ss, _mm_set_ss};
+    // SAFETY: the intrinsics need SSE and FMA, which this build enables for
+    // every CPU it runs on (the cfg above: the target features of the
+    // build, not of a run-time check).
+    unsafe { _mm_cvtss_f32(_mm_fmadd_ss(_mm_set_ss(a), _mm_set_ss(b), _mm_set_ss(c))) }
+}
+
 impl Lane for f32 {
     type Mask = bool;
     #[inline(always)]
@@ -84,7 +104,15 @@ impl Lane for f32 {
     }
     #[inline(always)]
     fn diff_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
-        ((a as f64) * (b as f64) - (c as f64) * (d as f64)) as f32
+        #[cfg(all(target_arch = "x86_64", target_feature = "fma"))]
+        {
+            let w = c * d;
+            fma32(a, b, -w) + fma32(-c, d, w)
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "fma")))]
+        {
+            ((a as f64) * (b as f64) - (c as f64) * (d as f64)) as f32
+        }
     }
     #[inline(always)]
     fn eq(self, o: Self) -> bool {
