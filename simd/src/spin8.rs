@@ -22,12 +22,13 @@
 use crate::lanes8::{F8, arrays, lane3, lanes, v8};
 use crate::packet::RayPacket8;
 use crate::surface8::for_lanes;
-use psurf_core::estimator::light_vertex::Emitter;
+use psurf_core::estimator::light_vertex::{Emitter, QuadLight};
 use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spinning};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
 use psurf_core::estimator::{LightPlane, cone, cylinder, disk, hyperboloid, light_plane, sphere};
 use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, neg, scale, splat3, sub};
 use psurf_core::math::{INV_PI, PI, spin_apply_lanes};
+use psurf_core::phase::one_minus_plus_cos_lanes;
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
 
@@ -132,6 +133,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
 /// uv-surface's crossings of a moved sphere light), which its proxies and
 /// the emitted direction's density read in place of the emitter's own.
 #[allow(clippy::too_many_arguments)]
+#[inline]
 pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     key: mis::PathKey,
@@ -142,6 +144,33 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     d: V3<F8>,
     live: u32,
 ) -> F8 {
+    // One instance per side, so that the one at medium vertices holds no
+    // code that reads an emitter. In a single instance the compiler hoisted
+    // the emitter members' loop-invariant terms (a mesh triangle's area, the
+    // emitter normal's |n · d|) out of the member loop and ran them on every
+    // call, on the bytes of an absent emitter: subnormal operands there cost
+    // a microcode assist per instruction on Intel cores, which made these
+    // weights 5.7 of a 13.6 s `cones+cylinders` render (0.9 s with the
+    // denormals-are-zero mode; AMD cores take no such assists).
+    match emitter {
+        None => weights_with::<G, false>(ctx, key, None, normal8, spin2, x, d, live),
+        Some(_) => weights_with::<G, true>(ctx, key, emitter, normal8, spin2, x, d, live),
+    }
+}
+
+/// [`weights`] at an emitter (`AT_EMITTER`) or at medium vertices.
+#[allow(clippy::too_many_arguments)]
+fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool>(
+    ctx: &EvalContext<'_, G>,
+    key: mis::PathKey,
+    emitter: Option<Emitter>,
+    normal8: Option<V3<F8>>,
+    spin2: Option<(Vec3, F8, F8)>,
+    x: &Crossing<F8>,
+    d: V3<F8>,
+    live: u32,
+) -> F8 {
+    let emitter = if AT_EMITTER { emitter } else { None };
     let set = ctx.set;
     if set.members.len() == 1 {
         return F8::splat(1.0);
@@ -235,20 +264,8 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
         F8::splat(f32::NAN)
     };
     let on = |n: V3<F8>| dot(n, d).abs();
-    // The emitter's normal: per lane where the crossing moved the light
-    // point over a sphere light (`normal8`, the uv-surfaces), else the
-    // emitter's own; `Emitter::pdf_lanes` and `Emitter::axis` with it.
-    let normal = |e: Emitter| match (normal8, e) {
-        (Some(n), Emitter::Sphere { .. }) => n,
-        _ => splat3(e.axis()),
-    };
-    let emission = |e: Emitter| match (normal8, e) {
-        (Some(n), Emitter::Sphere { .. }) => {
-            let (c, zero) = (dot(n, w1), F8::splat(0.0));
-            F8::select(c.gt(zero), c, zero) * F8::splat(INV_PI)
-        }
-        _ => e.pdf_lanes(w1),
-    };
+    // The emitter's terms, from the fields of its own variant only.
+    let terms = emitter.map(|e| EmitterTerms::new(e, normal8, w1, d));
     let mut own_p = F8::splat(0.0);
     let mut sum = F8::splat(0.0);
     for &(m, k) in members {
@@ -274,29 +291,21 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
             // The emitted direction's density (`PathView::set_emitter`),
             // then the density already counted with it.
             Kind::LightSphere | Kind::SurfaceSphere => {
-                let e = emitter.expect("members are checked above");
-                (on(sphere::scaled_normal_lanes(t1, w1)), emission(e), F8::splat(1.0))
+                let e = terms.as_ref().expect("members are checked above");
+                (on(sphere::scaled_normal_lanes(t1, w1)), e.emission, F8::splat(1.0))
             }
             Kind::LightCone | Kind::SurfaceCone => {
-                let a = normal(emitter.expect("members are checked above"));
+                let a = terms.as_ref().expect("members are checked above").normal;
                 (on(cone::scaled_normal_lanes(a, dot(a, w1), w1, t1)), azimuth, pdf[0])
             }
-            // `Kind::jacobian_and_dims`: R² |n · d| over the emitted
-            // direction's density, or a triangle's A |n · d|.
-            Kind::UvSurface => match emitter.expect("members are checked above") {
-                e @ Emitter::Sphere { radius, .. } => {
-                    (F8::splat(radius * radius) * on(normal(e)), emission(e), F8::splat(1.0))
-                }
-                Emitter::Triangle { p, normal } => {
-                    let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
-                    (F8::splat(area) * on(splat3(normal)), F8::splat(1.0), F8::splat(1.0))
-                }
-                _ => unreachable!("members are checked above"),
-            },
+            Kind::UvSurface => {
+                let (jac, pa) = terms.as_ref().expect("members are checked above").uv;
+                (jac, pa, F8::splat(1.0))
+            }
             // `light_plane::jacobian`; the light parameters have density 1.
             Kind::LightPlane(p) => {
-                let q = emitter.and_then(|e| e.quad()).expect("members are checked above");
-                let jac = light_plane::jacobian_lanes(p, &q, w1, d).expect("members are checked above");
+                let q = &terms.as_ref().expect("members are checked above").quad;
+                let jac = light_plane::jacobian_lanes(p, q, w1, d).expect("members are checked above");
                 let pb = if p == LightPlane::Uv { F8::splat(1.0) } else { pdf[0] };
                 (jac, F8::splat(1.0), pb)
             }
@@ -310,4 +319,84 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     }
     let ok = own_p.gt(F8::splat(0.0)) & is_finite(own_p) & is_finite(sum);
     F8::select(ok, own_p / sum, scalar)
+}
+
+/// The emitter terms [`weights`] reads, formed once per call from the
+/// fields of the emitter's own variant only: every field is defined
+/// whatever the variant (zeros, or NaN, where it has none). The compiler
+/// hoists the loop-invariant arithmetic of match arms out of the member
+/// loop and runs it on every call; formed from the enum's payload it read
+/// the bytes of other variants (a point light has none), whose subnormal
+/// patterns cost a microcode assist per instruction on Intel cores
+/// (`light-spheres+light-cones` at a point light 14.1 s, 4.1 s with
+/// denormals-are-zero).
+struct EmitterTerms {
+    /// The emitter's normal (the cones' axis, `Emitter::axis`): per lane
+    /// where the crossing moved the light point over a sphere light
+    /// (`normal8`, the uv-surfaces), else the emitter's own.
+    normal: V3<F8>,
+    /// The emitted direction's density (`Emitter::pdf_lanes` with that
+    /// normal).
+    emission: F8,
+    /// A uv-surface's `Kind::jacobian_and_dims` (its first two terms): R²
+    /// |n · d| over the emitted direction's density at a sphere light, a
+    /// triangle's A |n · d| and 1 at a mesh light; NaN elsewhere.
+    uv: (F8, F8),
+    /// The quad of a quad light (zeros elsewhere).
+    quad: QuadLight,
+}
+
+impl EmitterTerms {
+    #[inline(always)]
+    fn new(e: Emitter, normal8: Option<V3<F8>>, w1: V3<F8>, d: V3<F8>) -> Self {
+        let zero3 = Vec3::ZERO;
+        let on = |n: V3<F8>| dot(n, d).abs();
+        let axis = e.axis();
+        let (one_minus_cos, radius, corners) = match e {
+            Emitter::Spot { one_minus_cos, .. } => (one_minus_cos, 0.0, [zero3; 3]),
+            Emitter::Sphere { radius, .. } => (0.0, radius, [zero3; 3]),
+            Emitter::Triangle { p, .. } => (0.0, 0.0, p),
+            _ => (0.0, 0.0, [zero3; 3]),
+        };
+        let quad = e.quad().unwrap_or(QuadLight {
+            corner: zero3,
+            edge_u: zero3,
+            edge_v: zero3,
+            normal: zero3,
+        });
+        let normal = match (normal8, e) {
+            (Some(n), Emitter::Sphere { .. }) => n,
+            _ => splat3(axis),
+        };
+        // `Emitter::pdf_lanes`, operation for operation.
+        let zero = F8::splat(0.0);
+        let emission = match e {
+            Emitter::Point => F8::splat(0.25 * INV_PI),
+            Emitter::Spot { .. } => {
+                let inside = one_minus_plus_cos_lanes(w1, splat3(axis))
+                    .0
+                    .le(F8::splat(one_minus_cos));
+                F8::select(inside, F8::splat(1.0 / (2.0 * PI * one_minus_cos)), zero)
+            }
+            _ => {
+                let c = dot(normal, w1);
+                F8::select(c.gt(zero), c, zero) * F8::splat(INV_PI)
+            }
+        };
+        let uv = match e {
+            Emitter::Sphere { .. } => (F8::splat(radius * radius) * on(normal), emission),
+            Emitter::Triangle { .. } => {
+                let [p0, p1, p2] = corners;
+                let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
+                (F8::splat(area) * on(normal), F8::splat(1.0))
+            }
+            _ => (F8::splat(f32::NAN), F8::splat(f32::NAN)),
+        };
+        EmitterTerms {
+            normal,
+            emission,
+            uv,
+            quad,
+        }
+    }
 }

@@ -174,3 +174,22 @@ fn packets_and_single_rays_agree_at_sphere_and_mesh_lights() {
         }
     }
 }
+
+/// The light spheres and cones (and their MIS with medium estimators) at a
+/// point light and at a spot light, packets against single rays: the lane
+/// weights' emitter terms there come from lights without a normal.
+#[test]
+fn packets_and_single_rays_agree_at_point_and_spot_lights() {
+    for name in ["fog-point", "fog-spot"] {
+        let text = builtin_text(name).unwrap().replace("[256, 256]", "[18, 10]");
+        let scene = load_str(name, &text, Path::new(".")).unwrap();
+        for (est, class) in [
+            ("light-spheres+light-cones", PathClass::Single),
+            ("light-spheres+light-cones+3-planes", PathClass::Medium),
+        ] {
+            let (a, b) = packet_and_scalar(&scene, est, class);
+            assert!(a.mean() > 0.0, "{name}, {est}: black image");
+            assert_eq!(a, b, "{name}, {est}: packet and scalar images differ");
+        }
+    }
+}

@@ -446,7 +446,9 @@ fn extreme_matrix() {
             std::iter::once(auto.as_str()).chain(others).collect()
         } else {
             // The rotation runs over the estimators that apply to the case.
-            std::iter::once(auto.as_str()).chain(others.get(ci % others.len().max(1)).copied()).collect()
+            std::iter::once(auto.as_str())
+                .chain(others.get(ci % others.len().max(1)).copied())
+                .collect()
         };
         table += &format!("{:<32}", case.name);
         for (ei, est) in ests.iter().enumerate() {
