@@ -150,7 +150,7 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     // emitter normal's |n · d|) out of the member loop and ran them on every
     // call, on the bytes of an absent emitter: subnormal operands there cost
     // a microcode assist per instruction on Intel cores, which made these
-    // weights 5.7 of a 13.6 s `cones+cylinders` render (0.9 s with the
+    // weights 5.7 s of a 13.6 s `cones+cylinders` render (0.9 s with the
     // denormals-are-zero mode; AMD cores take no such assists).
     match emitter {
         None => weights_with::<G, false>(ctx, key, None, normal8, spin2, x, d, live),
