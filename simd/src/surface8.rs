@@ -166,7 +166,7 @@ impl PacketSurface for UvSurfacePrim {
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
-        let have = with_segments(segs, lanes_mask & pkt.live);
+        let have = lanes_mask & pkt.live;
         if have == 0 {
             return;
         }
@@ -187,6 +187,8 @@ impl PacketSurface for UvSurfacePrim {
             let c = arrays(self.contribution(ctx.medium, d, cos, jac, s - enter));
             let (center, radius, na) = (self.light_center, self.radius, arrays(n));
             let sphere = |normal| Emitter::Sphere { center, radius, normal };
+            // The lane weights read the moved sphere's normal per lane
+            // (`Some(n)`), not the emitter's own, which is a placeholder.
             let emitter = (sphere(self.dir), Some(n));
             weigh_lanes(
                 ctx,
@@ -286,7 +288,7 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
     out: &mut [Rgb; 8],
     rays: &mut u64,
 ) {
-    let have = with_segments(segs, hits.mask & lanes_mask & pkt.live);
+    let have = hits.mask & lanes_mask & pkt.live;
     if have == 0 {
         return;
     }
@@ -481,7 +483,7 @@ impl PacketSurface for UvTrianglePrim {
     ) {
         let (o, d) = (v8(pkt.o), v8(pkt.d));
         let s = triangle8(self, pkt);
-        let have = with_segments(segs, (!s.0.is_nan()).to_bitmask() & lanes_mask);
+        let have = (!s.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
         if have == 0 {
             return;
         }
@@ -635,7 +637,7 @@ impl PacketSurface for BeamPrim {
         _: &mut u64,
     ) {
         let [s, v, sin2] = beam8(self, pkt);
-        let have = with_segments(segs, (!s.0.is_nan()).to_bitmask() & lanes_mask);
+        let have = (!s.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
         if have != 0 {
             let c = self.contribution(ctx.medium, v8(pkt.d), s - enter8(segs, have), v, sin2);
             add_lanes(have, &arrays(c), out);
@@ -665,7 +667,7 @@ impl PacketSurface for PointPrim {
         _: &mut u64,
     ) {
         let [sa, sb] = point8(self, pkt);
-        let have = with_segments(segs, (!sa.0.is_nan()).to_bitmask() & lanes_mask);
+        let have = (!sa.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
         if have != 0 {
             let c = self.contribution(ctx.medium, v8(pkt.d), sa, sb, enter8(segs, have));
             add_lanes(have, &arrays(c), out);
@@ -816,14 +818,6 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
         any |= alive;
     }
     for_lanes(any, |l| out[l] += local[l]);
-}
-
-/// The lanes of `mask` that have a segment.
-#[inline(always)]
-fn with_segments(segs: &[Option<Segment>; 8], mask: u32) -> u32 {
-    let mut have = 0u32;
-    for_lanes(mask, |l| have |= (segs[l].is_some() as u32) << l);
-    have
 }
 
 /// Adds lane `l` of `c` (one array per channel) to `out[l]` for each lane of `have`.
