@@ -33,7 +33,12 @@ pub trait Lane:
     /// (Jeannerod, Louvet and Muller 2013); without it, in f64 from the f32
     /// operands (both products exact, one rounding in the difference)
     /// rounded to f32. Every width takes the same form in a build, so the
-    /// lanes stay bit-identical to the scalar form.
+    /// lanes stay bit-identical to the scalar form. The FMA form is NaN
+    /// where a product overflows f32 (∞ - ∞), where the f64 form rounds the
+    /// difference; the quadratics then report no root. The cone's and the
+    /// hyperboloid's products are of the order of |x|² for scene distances
+    /// |x| (1e10 at the extreme matrix's scale 1e5; the toroid's are in
+    /// units of its size), so this needs distances near 1e19.
     fn diff_of_products(a: Self, b: Self, c: Self, d: Self) -> Self;
     /// `self == o`, false for NaN.
     fn eq(self, o: Self) -> Self::Mask;

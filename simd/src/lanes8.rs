@@ -102,8 +102,8 @@ impl Lane for F8 {
     #[inline(always)]
     fn diff_of_products(a: F8, b: F8, c: F8, d: F8) -> F8 {
         // Kahan's algorithm with FMA, as the scalar form: fma(a, b, -w) +
-        // fma(-c, d, w), w = c d (vfmsub, vfnmadd; 9% of the cone's packet
-        // kernel over the f64 form below).
+        // fma(-c, d, w), w = c d (vfmsub, vfnmadd: the cone's packet kernel
+        // 6-15% faster than with the f64 form below).
         #[cfg(all(target_arch = "x86_64", target_feature = "fma"))]
         {
             let w = c.0 * d.0;

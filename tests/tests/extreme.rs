@@ -479,11 +479,16 @@ fn extreme_matrix() {
                 if again.z.abs() >= 4.0 || again.resolved != (true, true) {
                     failures.push(format!(
                         "{} / {est} (seed {seed}): z = {:.2}, confirmed at {CONFIRM_FACTOR}x the passes \
-                         (seed {}): z = {:.2}",
+                         (seed {}): z = {:.2}{}",
                         case.name,
                         o.z,
                         seed + CONFIRM_SEED,
-                        again.z
+                        again.z,
+                        if again.resolved == (true, true) {
+                            ""
+                        } else {
+                            " (not resolved)"
+                        }
                     ));
                 }
             }
