@@ -94,10 +94,14 @@ fn mean_chord(q: &QuadLight) -> f32 {
 /// module docs): the exact ⟨L_α J_α⟩ for `ua-planes-smis`, else
 /// L̄ (2/π) R with Cauchy's mean chord L̄ = π A / P.
 pub fn family_jacobian(form: LightPlane, q: &QuadLight, xl: Vec3, w: Vec3, d: Vec3) -> f32 {
-    if form == LightPlane::UaSmis {
-        return q.mean_chord_jacobian(xl, w, d);
-    }
-    mean_chord(q) * cmis_jacobian(q, w, d)
+    // [`jacobian`]'s rotated forms: every form but the exact mean takes the
+    // mean-chord proxy.
+    let rotated = if form == LightPlane::UaSmis {
+        LightPlane::UaSmis
+    } else {
+        LightPlane::UaCmis
+    };
+    jacobian(rotated, q, xl, w, d)
 }
 
 /// The Jacobian of light plane `form` on a path with emitted direction `w`
