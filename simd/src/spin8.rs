@@ -22,13 +22,12 @@
 use crate::lanes8::{F8, arrays, lane3, lanes, v8};
 use crate::packet::RayPacket8;
 use crate::surface8::for_lanes;
-use psurf_core::estimator::light_vertex::{Emitter, QuadLight};
+use psurf_core::estimator::light_vertex::{Emitter, QuadLight, cosine_pdf_lanes};
 use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spinning};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
 use psurf_core::estimator::{LightPlane, cone, cylinder, disk, hyperboloid, light_plane, sphere};
 use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, neg, scale, splat3, sub};
-use psurf_core::math::{INV_PI, PI, spin_apply_lanes};
-use psurf_core::phase::one_minus_plus_cos_lanes;
+use psurf_core::math::{PI, spin_apply_lanes};
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
 
@@ -351,12 +350,10 @@ impl EmitterTerms {
     fn new(e: Emitter, normal8: Option<V3<F8>>, w1: V3<F8>, d: V3<F8>) -> Self {
         let zero3 = Vec3::ZERO;
         let on = |n: V3<F8>| dot(n, d).abs();
-        let axis = e.axis();
-        let (one_minus_cos, radius, corners) = match e {
-            Emitter::Spot { one_minus_cos, .. } => (one_minus_cos, 0.0, [zero3; 3]),
-            Emitter::Sphere { radius, .. } => (0.0, radius, [zero3; 3]),
-            Emitter::Triangle { p, .. } => (0.0, 0.0, p),
-            _ => (0.0, 0.0, [zero3; 3]),
+        let (radius, corners) = match e {
+            Emitter::Sphere { radius, .. } => (radius, [zero3; 3]),
+            Emitter::Triangle { p, .. } => (0.0, p),
+            _ => (0.0, [zero3; 3]),
         };
         let quad = e.quad().unwrap_or(QuadLight {
             corner: zero3,
@@ -364,24 +361,10 @@ impl EmitterTerms {
             edge_v: zero3,
             normal: zero3,
         });
-        let normal = match (normal8, e) {
-            (Some(n), Emitter::Sphere { .. }) => n,
-            _ => splat3(axis),
-        };
-        // `Emitter::pdf_lanes`, operation for operation.
-        let zero = F8::splat(0.0);
-        let emission = match e {
-            Emitter::Point => F8::splat(0.25 * INV_PI),
-            Emitter::Spot { .. } => {
-                let inside = one_minus_plus_cos_lanes(w1, splat3(axis))
-                    .0
-                    .le(F8::splat(one_minus_cos));
-                F8::select(inside, F8::splat(1.0 / (2.0 * PI * one_minus_cos)), zero)
-            }
-            _ => {
-                let c = dot(normal, w1);
-                F8::select(c.gt(zero), c, zero) * F8::splat(INV_PI)
-            }
+        // `Emitter::pdf_lanes`, about the moved sphere's normal per lane.
+        let (normal, emission) = match (normal8, e) {
+            (Some(n), Emitter::Sphere { .. }) => (n, cosine_pdf_lanes(n, w1)),
+            _ => (splat3(e.axis()), e.pdf_lanes(w1)),
         };
         let uv = match e {
             Emitter::Sphere { .. } => (F8::splat(radius * radius) * on(normal), emission),

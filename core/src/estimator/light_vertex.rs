@@ -271,23 +271,29 @@ impl Emitter {
         self.pdf_lanes(splat3(w))
     }
 
-    /// [`Emitter::pdf`] in lanes of `L` (one formula, two widths).
+    /// [`Emitter::pdf`] in lanes of `L` (one formula, two widths). The
+    /// arithmetic reads only the axis and the spot's 1 - cos, each taken
+    /// from the active variant (defaults elsewhere) before it: inlined into
+    /// a loop, the compiler may hoist an arm's arithmetic and run it
+    /// whatever the variant, and on the bytes of another variant (a point
+    /// light has none) subnormal patterns cost a microcode assist per
+    /// instruction on Intel cores (`psurf_simd::spin8`'s weights).
     #[inline(always)]
     pub fn pdf_lanes<L: Lane>(&self, w: V3<L>) -> L {
         let zero = L::splat(0.0);
+        let axis = splat3(self.axis());
+        let one_minus_cos = match *self {
+            Emitter::Spot { one_minus_cos, .. } => one_minus_cos,
+            _ => 1.0,
+        };
         match *self {
             Emitter::Point => L::splat(0.25 * INV_PI),
-            Emitter::Spot { axis, one_minus_cos } => {
-                let inside = one_minus_plus_cos_lanes(w, splat3(axis)).0.le(L::splat(one_minus_cos));
+            Emitter::Spot { .. } => {
+                let inside = one_minus_plus_cos_lanes(w, axis).0.le(L::splat(one_minus_cos));
                 L::select(inside, L::splat(1.0 / (2.0 * PI * one_minus_cos)), zero)
             }
-            Emitter::Sphere { normal, .. }
-            | Emitter::Quad(QuadLight { normal, .. })
-            | Emitter::Triangle { normal, .. }
-            | Emitter::Surface { normal } => {
-                // f32::max(x, 0): 0 for NaN.
-                let c = dot(splat3(normal), w);
-                L::select(c.gt(zero), c, zero) * L::splat(INV_PI)
+            Emitter::Sphere { .. } | Emitter::Quad(_) | Emitter::Triangle { .. } | Emitter::Surface { .. } => {
+                cosine_pdf_lanes(axis, w)
             }
         }
     }
@@ -314,6 +320,16 @@ impl Emitter {
             | Emitter::Surface { normal } => normal,
         }
     }
+}
+
+/// The density max(n · w, 0) / π of a cosine lobe about the unit normal
+/// `n` for the unit direction `w`, in lanes of `L` (0 for NaN): diffuse
+/// emitters' [`Emitter::pdf_lanes`].
+#[inline(always)]
+pub fn cosine_pdf_lanes<L: Lane>(n: V3<L>, w: V3<L>) -> L {
+    let zero = L::splat(0.0);
+    let c = dot(n, w);
+    L::select(c.gt(zero), c, zero) * L::splat(INV_PI)
 }
 
 /// Whether every point `light` emits from lies in the medium, so that every
