@@ -12,7 +12,7 @@
 use super::Build;
 use super::{Segment, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, length_squared, max, nan, neg, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, V3, add, cross, dot, length_squared, nan, neg, scale, splat3, sub, vec3};
 use crate::medium::Medium;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -78,14 +78,12 @@ impl BeamPrim {
 
     /// [`BeamPrim::shade_in`] of the crossing (`cam` = s - s_enter, v,
     /// sin²θ) of a camera ray of direction `d`, in lanes of `L` (the packet
-    /// shading's form; one formula): W T_cam ρ(ω · -d) / sin θ · S(v).
+    /// shading's form; one formula): W ρ(ω · -d) / sin θ · T_cam · S(v), as
+    /// [`super::mis::crossing_contribution`] forms the spinning kinds'.
     #[inline(always)]
     pub fn contribution<L: Lane>(&self, medium: &Medium, d: V3<L>, cam: L, v: L, sin2: L) -> V3<L> {
-        let t_cam = medium.transmittance_along_lanes(max(cam, L::splat(0.0)));
         let q = medium.phase.eval_lanes(splat3(self.dir), neg(d)) / sin2.safe_sqrt();
-        let sv = medium.survival_weight_lanes(v);
-        let ch = |i: usize| L::splat(self.weight[i]) * t_cam[i] * q * sv[i];
-        [ch(0), ch(1), ch(2)]
+        super::mis::crossing_contribution(self.weight, q, medium, cam, Some(v))
     }
 }
 
