@@ -33,8 +33,7 @@ fn image_is_identical_across_thread_counts() {
 
 #[test]
 fn packets_and_single_rays_give_the_same_image() {
-    // 18x10: tiles of 4x2 with partial tiles at the right edge.
-    let text = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
+    let text = small_builtin("fog-room");
     let scene = load_str("fog-room", &text, Path::new(".")).unwrap();
     let cases: [(&str, PathClass); 16] = [
         ("planes", PathClass::Medium),
@@ -64,6 +63,14 @@ fn packets_and_single_rays_give_the_same_image() {
     }
 }
 
+/// The built-in scene `name` at 18×10 (tiles of 4×2 with partial tiles at
+/// the right edge).
+fn small_builtin(name: &str) -> String {
+    let text = builtin_text(name).unwrap().replace("[256, 256]", "[18, 10]");
+    assert!(text.contains("[18, 10]"), "{name}: the resolution was not replaced");
+    text
+}
+
 /// `est`'s image of `scene` (300 photon paths, 2 passes of 4 spp, at most
 /// 6 scattering vertices of `class`) rendered with packets and with single
 /// rays.
@@ -89,7 +96,7 @@ fn packet_and_scalar(scene: &LoadedScene, est: &str, class: PathClass) -> (Image
 /// packets through the BVH).
 #[test]
 fn packets_and_single_rays_agree_in_chromatic_fog_and_many_occluders() {
-    let base = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
+    let base = small_builtin("fog-room");
     let chromatic = base
         .replace("\"sigma_s\": 0.4", "\"sigma_s\": [0.25, 0.4, 0.7]")
         .replace("\"type\": \"isotropic\"", "\"type\": \"hg\", \"g\": 0.3");
@@ -134,8 +141,7 @@ fn packets_and_single_rays_agree_in_chromatic_fog_and_many_occluders() {
 
 /// fog-room (18×10) with its quad light replaced by `light` (JSON).
 fn fog_room_lit_by(light: &str) -> String {
-    let t = builtin_text("fog-room").unwrap().replace("[256, 256]", "[18, 10]");
-    psurf_tests::with_light(&t, light)
+    psurf_tests::with_light(&small_builtin("fog-room"), light)
 }
 
 /// The uv-surfaces (moved sphere lights, and moved triangles of a mesh
@@ -181,7 +187,7 @@ fn packets_and_single_rays_agree_at_sphere_and_mesh_lights() {
 #[test]
 fn packets_and_single_rays_agree_at_point_and_spot_lights() {
     for name in ["fog-point", "fog-spot"] {
-        let text = builtin_text(name).unwrap().replace("[256, 256]", "[18, 10]");
+        let text = small_builtin(name);
         let scene = load_str(name, &text, Path::new(".")).unwrap();
         for (est, class) in [
             ("light-spheres+light-cones", PathClass::Single),
