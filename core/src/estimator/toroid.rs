@@ -523,20 +523,24 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
     let (h1, h2, r1, r2) = (L::splat(q.h1), L::splat(q.h2), L::splat(q.r1), L::splat(q.r2));
     let det = L::splat(q.det);
     let det2 = det * det;
-    let (r1da, r2da) = (r1 * da, r2 * da);
-    let pw = |x: L| {
+    // The ray's terms (u0, v0, da) are arguments of g, and r1 da, r2 da are
+    // formed in each evaluation: with them captured (formed once), the
+    // kernel measured 15% slower scalar and 22% slower in packets
+    // (`surface_intersect_*/toroid`, random rays, on the Intel Xeon).
+    let ray = [u0, v0, da];
+    let pw = |[u0, v0, da]: [L; 3], x: L| {
         let (u, v) = (u0 + da * x, v0 + x * x);
         (r2 * u - h2 * v, h1 * v - r1 * u)
     };
     // g and g'/2; g'/2 and g''/2.
-    let g = |x: L| {
-        let (pp, w) = pw(x);
-        let (dp, dw) = (r2da - two * h2 * x, two * h1 * x - r1da);
+    let g = |r: [L; 3], x: L| {
+        let (pp, w) = pw(r, x);
+        let (dp, dw) = (r2 * r[2] - two * h2 * x, two * h1 * x - r1 * r[2]);
         (pp * pp + w * w - det2, two * (pp * dp + w * dw))
     };
-    let gd = |x: L| {
-        let (pp, w) = pw(x);
-        let (dp, dw) = (r2da - two * h2 * x, two * h1 * x - r1da);
+    let gd = |r: [L; 3], x: L| {
+        let (pp, w) = pw(r, x);
+        let (dp, dw) = (r2 * r[2] - two * h2 * x, two * h1 * x - r1 * r[2]);
         (pp * dp + w * dw, dp * dp + dw * dw - two * h2 * pp + two * h1 * w)
     };
     // g''/2 = 6 Hs x² - 6 HR da x + Rs da² + 2 Hs v0 - 2 HR u0.
@@ -551,7 +555,7 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
     let change = |a: L, b: L| (a.lt(zero) & b.gt(zero)) | (a.gt(zero) & b.lt(zero));
     // The critical points of g: one per monotone piece of g' that changes sign.
     let ends = [lo, z1, z2, hi];
-    let e = ends.map(|x| gd(x).0);
+    let e = ends.map(|x| gd(ray, x).0);
     let crit_live: [L::Mask; 3] = core::array::from_fn(|k| live & change(e[k], e[k + 1]));
     let c = bracketed_lanes(
         [lo, z1, z2],
@@ -560,12 +564,13 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
         [e[1], e[2], e[3]],
         crit_live,
         (4.0 * f32::EPSILON, f32::MIN_POSITIVE),
+        ray,
         gd,
     );
     let c: [L; 3] = core::array::from_fn(|k| L::select(crit_live[k], c[k], ends[k]));
     // The roots of g: one per monotone piece that changes sign.
     let ends = [lo, c[0], c[1], c[2], hi];
-    let f = ends.map(|x| g(x).0);
+    let f = ends.map(|x| g(ray, x).0);
     let root_live: [L::Mask; 4] = core::array::from_fn(|k| live & change(f[k], f[k + 1]));
     let x = bracketed_lanes(
         [lo, c[0], c[1], c[2]],
@@ -574,6 +579,7 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
         [f[1], f[2], f[3], f[4]],
         root_live,
         (ROOT_TOL, 1.0),
+        ray,
         g,
     );
     core::array::from_fn(|k| L::select(root_live[k], x[k], nan()))
@@ -666,17 +672,19 @@ impl Meridian {
 }
 
 /// In each lane of `live[k]`, the root in (`a[k]`, `b[k]`) of `f` (value
-/// and derivative), which changes sign there once (`fa[k]`, `fb[k]` = its
-/// values at the ends): safeguarded Newton steps from the secant point,
-/// bisecting where a step leaves the bracket, until a Newton step is below
-/// `tol` max(|x|, `floor`) (taken if it stays inside the bracket, else x is
-/// kept) or the bracket is one ulp wide ([`poly_roots_in`]'s search, in
-/// lanes; bisecting on a converged step that rounding pointed outside was
-/// half of all steps of the critical-point searches and their whole tail
-/// of 15-30 iterations). The K searches run together
-/// (each skipped once no lane needs it); a lane's value is frozen once its
-/// search converges, so each lane is the same at every width.
+/// and derivative, of the lane's ray terms `ray` and x), which changes
+/// sign there once (`fa[k]`, `fb[k]` = its values at the ends):
+/// safeguarded Newton steps from the secant point, bisecting where a step
+/// leaves the bracket, until a Newton step is below `tol` max(|x|, `floor`)
+/// (taken if it stays inside the bracket, else x is kept) or the bracket is
+/// one ulp wide ([`poly_roots_in`]'s search, in lanes; bisecting on a
+/// converged step that rounding pointed outside was half of all steps of
+/// the critical-point searches and their whole tail of 15-30 iterations).
+/// The K searches run together (each skipped once no lane needs it: their
+/// dependency chains overlap); a lane's value is frozen once its search
+/// converges, so each lane is the same at every width.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn bracketed_lanes<L: Lane, const K: usize>(
     mut a: [L; K],
     mut b: [L; K],
@@ -684,7 +692,8 @@ fn bracketed_lanes<L: Lane, const K: usize>(
     fb: [L; K],
     live: [L::Mask; K],
     (tol, floor): (f32, f32),
-    f: impl Fn(L) -> (L, L),
+    ray: [L; 3],
+    f: impl Fn([L; 3], L) -> (L, L),
 ) -> [L; K] {
     let (zero, half) = (L::splat(0.0), L::splat(0.5));
     let (eps, tiny) = (L::splat(tol), L::splat(floor));
@@ -703,7 +712,7 @@ fn bracketed_lanes<L: Lane, const K: usize>(
             if !L::any(!done[k]) {
                 continue;
             }
-            let (fx, dfx) = f(x[k]);
+            let (fx, dfx) = f(ray, x[k]);
             let below = fx.lt(zero);
             let toward_a = (below & neg_a[k]) | (!below & !neg_a[k]);
             a[k] = L::select_state(toward_a, x[k], a[k]);
