@@ -40,6 +40,10 @@ pub trait Lane:
     /// |x| (1e10 at the extreme matrix's scale 1e5; the toroid's are in
     /// units of its size), so this needs distances near 1e19.
     fn diff_of_products(a: Self, b: Self, c: Self, d: Self) -> Self;
+    /// `a b + c`: with FMA (x86-64-v3) in one rounding, else two; every
+    /// width takes the same form in a build, so the lanes stay bit-identical
+    /// to the scalar form (the polynomial of [`crate::math::exp_lanes`]).
+    fn mul_add(a: Self, b: Self, c: Self) -> Self;
     /// `self == o`, false for NaN.
     fn eq(self, o: Self) -> Self::Mask;
     /// `self > o`, false for NaN.
@@ -64,10 +68,9 @@ pub trait Lane:
     }
     /// Whether any lane of `m` is true (kernels skip work no lane needs).
     fn any(m: Self::Mask) -> bool;
-    /// `f` of every lane: how the lane code calls the scalar transcendental
-    /// functions of [`crate::math`] (the same function on the same number,
-    /// so the lanes stay bit-identical to the scalar form).
-    fn map(self, f: impl Fn(f32) -> f32) -> Self;
+    /// 2^n for each lane's integral n in [-126, 127] (exact: the exponent
+    /// field set from n), 0 for n = -127; [`crate::math::exp_lanes`]' scaling.
+    fn pow2i(self) -> Self;
 }
 
 /// `a b + c` with one rounding (the FMA instruction), for
@@ -120,6 +123,17 @@ impl Lane for f32 {
         }
     }
     #[inline(always)]
+    fn mul_add(a: f32, b: f32, c: f32) -> f32 {
+        #[cfg(all(target_arch = "x86_64", target_feature = "fma"))]
+        {
+            fma32(a, b, c)
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "fma")))]
+        {
+            a * b + c
+        }
+    }
+    #[inline(always)]
     fn eq(self, o: Self) -> bool {
         self == o
     }
@@ -148,8 +162,8 @@ impl Lane for f32 {
         m
     }
     #[inline(always)]
-    fn map(self, f: impl Fn(f32) -> f32) -> Self {
-        f(self)
+    fn pow2i(self) -> Self {
+        f32::from_bits(((self as i32 + 127) as u32) << 23)
     }
 }
 

@@ -27,9 +27,9 @@ macro_rules! shim {
 shim! {
     /// Square root.
     fn sqrt() -> f32 = sqrt / sqrtf;
-    /// e^x.
+    /// e^x (the C library's; lane code calls [`exp_lanes`]).
     fn exp() -> f32 = exp / expf;
-    /// e^x - 1, accurate for small x.
+    /// e^x - 1, accurate for small x (lane code calls [`exp_m1_lanes`]).
     fn exp_m1() -> f32 = exp_m1 / expm1f;
     /// ln(1 + x), accurate for small x.
     fn ln_1p() -> f32 = ln_1p / log1pf;
@@ -105,6 +105,78 @@ pub fn spin_apply_lanes<L: Lane>(axis: Vec3, cos: L, sin: L, v: V3<L>) -> V3<L> 
         add(scale(v, cos), scale(cross(a, v), sin)),
         scale(a, dot(a, v) * (one - cos)),
     )
+}
+
+/// The arguments of [`exp_lanes`] are clamped to [`EXP_LO`, `EXP_HI`]:
+/// e^x is 0 below (from x = -87.68 on, n = -127 and 2^n is 0), ∞ above
+/// (from x = 88.7228 on, the product overflows), NaN stays NaN.
+const EXP_LO: f32 = -88.0;
+/// See [`EXP_LO`].
+const EXP_HI: f32 = 89.0;
+/// Below this, e^x - 1 rounds to -1 (e^-30 = 9e-14 is far below half an
+/// ulp of 1, 6e-8), so [`exp_m1_lanes`] clamps its arguments there.
+const EXP_M1_LO: f32 = -30.0;
+
+/// e^x in lanes of `L` (one formula, two widths: the lanes of the packet
+/// kernels' transmittances and MIS weights, and their scalar forms). Cody
+/// and Waite's reduction x = n ln 2 + r, |r| ≤ ln 2 / 2, and Cephes'
+/// degree-5 polynomial for e^r - 1 - r (Moshier's `expf`; Horner steps by
+/// [`Lane::mul_add`], so FMA where the build has it), then e^x = 2^n (1 +
+/// m), m = e^r - 1: within 1 ulp of the exact value over the normal range
+/// (tested against f64). 0 from x = -87.68 on (n = -127; the exact values
+/// there are below 8.3e-39), ∞ from ln(f32::MAX) = 88.7228 on, NaN for NaN,
+/// by the arithmetic itself: no special-case selects. No intermediate is
+/// subnormal (2^n (1 + m), not 2^n m + 2^n, which rounds the same but whose
+/// 2^n m underflows for n near -126), and a result only for x in [-87.68,
+/// -87.34): on Intel cores each subnormal result or operand costs a
+/// microcode assist. It replaces a per-lane call of the C library's `expf`
+/// (which the scalar code outside the lane kernels keeps, [`exp`]).
+#[inline(always)]
+pub fn exp_lanes<L: Lane>(x: L) -> L {
+    let (s, m) = exp_parts(x, EXP_LO);
+    s * (m + L::splat(1.0))
+}
+
+/// e^x - 1 in lanes of `L`, accurate for small x: 2^n - 1 + 2^n m with the
+/// terms of [`exp_lanes`] (for |x| ≤ ln 2 / 2, n = 0 and it is m itself,
+/// r + r² p(r), without cancellation), within 1.5 ulp (tested against
+/// f64); -1 below -30 (its arguments are clamped there, so 2^n ≥ 2^-44
+/// and 2^n m is never subnormal), ∞ from 88.7228 on, NaN for NaN.
+#[inline(always)]
+pub fn exp_m1_lanes<L: Lane>(x: L) -> L {
+    let (s, m) = exp_parts(x, EXP_M1_LO);
+    (s - L::splat(1.0)) + s * m
+}
+
+/// 2^n and m = e^r - 1 of [`exp_lanes`]' reduction of x clamped to
+/// [`lo`, [`EXP_HI`]] (NaN kept), e^x = 2^n (1 + m). n = 128 (x above
+/// 88.376) is taken as 2^127 and 2 (1 + m) - 1.
+#[inline(always)]
+fn exp_parts<L: Lane>(x: L, lo: f32) -> (L, L) {
+    let one = L::splat(1.0);
+    let (lo, hi) = (L::splat(lo), L::splat(EXP_HI));
+    let x = L::select(x.lt(lo), lo, L::select(x.gt(hi), hi, x));
+    // n = round(x / ln 2), to nearest even by the 1.5 2^23 shift.
+    let shift = L::splat(12_582_912.0);
+    let n = (x * L::splat(core::f32::consts::LOG2_E) + shift) - shift;
+    // r = x - n ln 2 with ln 2 in two parts (n C1 is exact).
+    let fma = L::mul_add;
+    let r = fma(n, L::splat(-0.693_359_4), x);
+    let r = fma(n, L::splat(2.121_944_4e-4), r);
+    let c = [
+        1.987_569_1e-4,
+        1.398_199_9e-3,
+        8.333_452e-3,
+        4.166_579_6e-2,
+        1.666_666_6e-1,
+        5.0e-1,
+    ];
+    let p = c[1..].iter().fold(L::splat(c[0]), |p, &k| fma(p, r, L::splat(k)));
+    let m = fma(r * r, p, r);
+    let big = n.gt(L::splat(127.0));
+    let m = L::select(big, (m + m) + one, m);
+    let n = L::select(big, n - one, n);
+    (n.pow2i(), m)
 }
 
 /// `exp(-x)` per channel.
@@ -373,4 +445,80 @@ fn bracketed_root(c: &[f64], mut a: f64, mut b: f64, fa: f64) -> f64 {
         x = next;
     }
     x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The distance of `y` from the exact value `exact` in units of the f32
+    /// spacing at `exact` (2^-149 for subnormal values).
+    fn exp(x: f32) -> f32 {
+        exp_lanes(x)
+    }
+
+    fn exp_m1(x: f32) -> f32 {
+        exp_m1_lanes(x)
+    }
+
+    fn ulps(y: f32, exact: f64) -> f64 {
+        let e = exact.abs().max(f32::MIN_POSITIVE as f64);
+        let spacing = libm::exp2(libm::floor(libm::log2(e)) - 23.0);
+        (y as f64 - exact).abs() / spacing
+    }
+
+    /// Every 1 / 4096 and 200 000 random points of [-87.3, 88.7] (the
+    /// normal range): within 1 ulp of f64 `exp` (measured: 0.95, and 0.99
+    /// with FMA); 0 from -87.68 on, subnormal just above, ∞ from 88.73.
+    #[test]
+    fn exp_is_within_one_ulp_over_the_normal_range() {
+        let mut rng = crate::rng::Rng::new(41, 0);
+        let grid = (0..).map(|i| -87.3 + i as f32 / 4096.0).take_while(|&x| x <= 88.7);
+        let random = (0..200_000).map(|_| -87.3 + 176.0 * rng.uniform());
+        let mut worst = (0.0f64, 0.0f32);
+        for x in grid.chain(random) {
+            let u = ulps(exp(x), libm::exp(x as f64));
+            if u > worst.0 {
+                worst = (u, x);
+            }
+        }
+        assert!(worst.0 <= 1.0, "exp({}): {} ulp", worst.1, worst.0);
+        assert_eq!(exp(0.0), 1.0);
+        assert_eq!(exp(-0.0), 1.0);
+        assert_eq!(exp(-87.69), 0.0);
+        assert!(exp(-87.34) > 0.0 && exp(-87.34) < f32::MIN_POSITIVE);
+        assert_eq!(exp(-1.0e6), 0.0);
+        assert_eq!(exp(f32::NEG_INFINITY), 0.0);
+        assert!(exp(88.72).is_finite() && exp(88.72) > 3.0e38);
+        assert_eq!(exp(88.73), f32::INFINITY);
+        assert_eq!(exp(f32::INFINITY), f32::INFINITY);
+        assert!(exp(f32::NAN).is_nan());
+    }
+
+    /// `exp_m1` within 1.5 ulp of f64 `expm1` (1.38 measured, with or without FMA) on the same points and on tiny
+    /// arguments of both signs (where e^x - 1 would cancel); -1 below the
+    /// range, ∞ above it.
+    #[test]
+    fn exp_m1_is_accurate_for_small_and_large_arguments() {
+        let mut rng = crate::rng::Rng::new(43, 0);
+        let grid = (0..).map(|i| -87.3 + i as f32 / 4096.0).take_while(|&x| x <= 88.7);
+        let random = (0..200_000).map(|_| -87.3 + 176.0 * rng.uniform());
+        let tiny = (0..20_000).flat_map(|i| {
+            let x = libm::exp10f(-30.0 + 30.0 * i as f32 / 20_000.0);
+            [x, -x]
+        });
+        let mut worst = (0.0f64, 0.0f32);
+        for x in grid.chain(random).chain(tiny) {
+            let u = ulps(exp_m1(x), libm::expm1(x as f64));
+            if u > worst.0 {
+                worst = (u, x);
+            }
+        }
+        assert!(worst.0 <= 1.5, "exp_m1({}): {} ulp", worst.1, worst.0);
+        assert_eq!(exp_m1(0.0), 0.0);
+        assert_eq!(exp_m1(-100.0), -1.0);
+        assert_eq!(exp_m1(f32::NEG_INFINITY), -1.0);
+        assert_eq!(exp_m1(89.0), f32::INFINITY);
+        assert!(exp_m1(f32::NAN).is_nan());
+    }
 }

@@ -219,7 +219,7 @@ impl Medium {
     #[inline(always)]
     pub fn transmittance_along_lanes<L: Lane>(&self, len: L) -> V3<L> {
         if self.is_gray() {
-            let t = (L::splat(-self.sigma_t.x) * len).map(crate::math::exp);
+            let t = crate::math::exp_lanes(L::splat(-self.sigma_t.x) * len);
             [t, t, t]
         } else {
             self.exp_neg_lanes(len)
@@ -229,7 +229,7 @@ impl Medium {
     /// `exp(-σ_t,c s)` per channel c, in lanes.
     #[inline(always)]
     fn exp_neg_lanes<L: Lane>(&self, s: L) -> V3<L> {
-        let e = |c: usize| (L::splat(self.sigma_t[c]) * s).map(|x| crate::math::exp(-x));
+        let e = |c: usize| crate::math::exp_lanes(-(L::splat(self.sigma_t[c]) * s));
         [e(0), e(1), e(2)]
     }
 
@@ -261,7 +261,7 @@ impl Medium {
     pub fn distance_pdf_lanes<L: Lane>(&self, s: L) -> L {
         if self.is_gray() {
             let st = self.sigma_t.x;
-            return L::splat(st) * (L::splat(-st) * s).map(crate::math::exp);
+            return L::splat(st) * crate::math::exp_lanes(L::splat(-st) * s);
         }
         let t = self.exp_neg_lanes(s);
         let st = |c: usize| L::splat(self.sigma_t[c]);

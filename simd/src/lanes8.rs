@@ -5,7 +5,7 @@
 
 use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 use psurf_core::lanes::{Lane, V3};
-use wide::f32x8;
+use wide::{f32x8, i32x8};
 
 /// Eight f32 lanes.
 #[derive(Clone, Copy, Debug)]
@@ -122,6 +122,17 @@ impl Lane for F8 {
         }
     }
     #[inline(always)]
+    fn mul_add(a: F8, b: F8, c: F8) -> F8 {
+        #[cfg(all(target_arch = "x86_64", target_feature = "fma"))]
+        {
+            F8(a.0.mul_add(b.0, c.0))
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "fma")))]
+        {
+            a * b + c
+        }
+    }
+    #[inline(always)]
     fn eq(self, o: Self) -> M8 {
         M8(self.0.simd_eq(o.0))
     }
@@ -154,12 +165,10 @@ impl Lane for F8 {
         m.0.any()
     }
     #[inline(always)]
-    fn map(self, f: impl Fn(f32) -> f32) -> Self {
-        let mut a = self.0.to_array();
-        for x in &mut a {
-            *x = f(*x);
-        }
-        F8(f32x8::from(a))
+    fn pow2i(self) -> Self {
+        // The lanes are integers, so any rounding mode converts them exactly.
+        let e = (self.0.fast_round_int() + i32x8::splat(127)) << 23u32;
+        F8(bytemuck::cast(e))
     }
 }
 

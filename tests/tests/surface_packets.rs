@@ -6,7 +6,8 @@
 //! quartic): random rays,
 //! rays aimed at the surface, axis-parallel and grazing rays, NaN and
 //! infinite components, empty and zero-length intervals; dead lanes and
-//! lanes outside the mask report nothing.
+//! lanes outside the mask report nothing. The lane exp of the packet
+//! contributions equals the scalar exp bit for bit.
 
 use psurf_core::estimator::beam::BeamPrim;
 use psurf_core::estimator::cone::ConePrim;
@@ -363,5 +364,50 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
     .zip(seen)
     {
         assert!(n > 200, "seed {seed}: {name}: too few crossings ({n})");
+    }
+}
+
+/// The transmittances' `exp_lanes` and `exp_m1_lanes` over 8 lanes equal
+/// their scalar forms bit for bit: random arguments over the
+/// whole f32 exponent range of both signs, and the special values (±0,
+/// ±∞, NaN, the ends of the normal range).
+#[test]
+fn exp_lanes_equal_the_scalar_exp_bit_for_bit() {
+    use psurf_core::math::{exp_lanes, exp_m1_lanes};
+    use psurf_simd::lanes8::{F8, lanes};
+    let mut rng = Rng::new(47, 0);
+    let special = [
+        0.0,
+        -0.0,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+        88.72,
+        88.73,
+        88.38,
+        -87.33,
+        -87.34,
+        1e-30,
+        -1e-30,
+        0.3465,
+        -0.3466,
+    ];
+    let random = (0..80_000).map(|_| {
+        let x = (rng.uniform() * 2.0 - 1.0) * 256.0f32.powf(rng.uniform());
+        if rng.uniform() < 0.5 { x } else { x * 1e-6 }
+    });
+    let xs: Vec<f32> = special.into_iter().chain(random).collect();
+    for chunk in xs.chunks(8) {
+        let mut a = [0.0f32; 8];
+        a[..chunk.len()].copy_from_slice(chunk);
+        let x = F8(a.into());
+        for (name, got, f) in [
+            ("exp", lanes(exp_lanes(x)), exp_lanes::<f32> as fn(f32) -> f32),
+            ("exp_m1", lanes(exp_m1_lanes(x)), exp_m1_lanes::<f32>),
+        ] {
+            for l in 0..8 {
+                assert_eq!(got[l].to_bits(), f(a[l]).to_bits(), "{name}({}) lane {l}", a[l]);
+            }
+        }
     }
 }

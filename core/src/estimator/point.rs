@@ -12,7 +12,7 @@ use super::Build;
 use super::{Segment, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, dot, length_squared, max, min, nan, neg, scale, splat3, sub, vec3};
-use crate::math::{PI, exp, exp_m1};
+use crate::math::{PI, exp_lanes, exp_m1_lanes};
 use crate::medium::Medium;
 use crate::photon::VertexKind;
 use crate::{Rgb, Vec3};
@@ -77,7 +77,7 @@ impl PointPrim {
         let chord = |st: f32| {
             if st > 0.0 {
                 let k = L::splat(-st);
-                (k * before).map(exp) * -(k * len).map(exp_m1) / L::splat(st)
+                exp_lanes(k * before) * -exp_m1_lanes(k * len) / L::splat(st)
             } else {
                 len
             }
