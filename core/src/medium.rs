@@ -208,10 +208,18 @@ impl Medium {
         })
     }
 
-    /// `exp(-σ_t len)` per channel (one exponential in a gray medium).
+    /// `exp(-σ_t len)` per channel (one exponential in a gray medium), by
+    /// the scalar [`crate::math::exp`] (the C library's): for scalar code
+    /// that no lane kernel has to match bit for bit (the planes shade lane
+    /// by lane in both paths); [`Medium::transmittance_along_lanes`], by
+    /// [`crate::math::exp_lanes`], agrees with it to about 1 ulp.
     #[inline]
     pub fn transmittance_along(&self, len: f32) -> Rgb {
-        crate::lanes::vec3(self.transmittance_along_lanes(len))
+        if self.is_gray() {
+            Rgb::splat(crate::math::exp(-self.sigma_t.x * len))
+        } else {
+            exp_neg(self.sigma_t * len)
+        }
     }
 
     /// [`Medium::transmittance_along`] over lanes of `L` (the channels as a

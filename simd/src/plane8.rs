@@ -3,6 +3,7 @@
 //! [`psurf_core::estimator::plane::intersect`] with the same operations in
 //! the same order. Padding lanes have an infinite `min_det`, so they never hit.
 
+use crate::lanes8::{F8, lanes as lanes8};
 use crate::surface8::for_lanes;
 use psurf_core::estimator::mis::{MAX_DEPTH, PathView};
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim, PlaneShading};
@@ -300,13 +301,22 @@ fn plane_mis<G: SceneGeometry + ?Sized>(
     for (n, &(_, a, b)) in normals.iter_mut().zip(planes) {
         *n = dirs[a].cross(dirs[b]);
     }
+    // The densities of t_i and t_j, 8 lanes at a time (each lane equals
+    // `Medium::distance_pdf` of its own length).
+    let (mut ti, mut tj) = ([0.0f32; 8], [0.0f32; 8]);
+    for_lanes(lanes, |l| {
+        if let Some(s) = &sh[l] {
+            (ti[l], tj[l]) = (s.a - p.a0, s.b);
+        }
+    });
+    let pdf8 = |t: [f32; 8]| lanes8(medium.distance_pdf_lanes(F8(t.into())));
+    let (pi8, pj8) = (pdf8(ti), pdf8(tj));
     for_lanes(lanes, |l| {
         let (Some(s), Some(seg)) = (&sh[l], &segs[l]) else {
             return;
         };
         let d = seg.ray.d;
-        let (ti, tj) = (s.a - p.a0, s.b);
-        let (pi, pj) = (medium.distance_pdf(ti), medium.distance_pdf(tj));
+        let (pi, pj) = (pi8[l], pj8[l]);
         let pdf = |k: usize| {
             if k == i {
                 pi

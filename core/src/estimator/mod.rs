@@ -1065,7 +1065,11 @@ impl<G: SceneGeometry + ?Sized> EvalContext<'_, G> {
     /// Camera-segment transmittance from the medium entry to `s`.
     #[inline]
     pub fn camera_transmittance(&self, seg: &Segment, s: f32) -> Rgb {
-        crate::lanes::vec3(mis::camera_transmittance_lanes(self.medium, s - seg.s_enter))
+        // `mis::camera_transmittance_lanes`' formula (NaN or negative: no
+        // medium length) with the scalar exp: only the planes call it, lane
+        // by lane in both paths, so no lane form has to match it bit for bit.
+        let cam = s - seg.s_enter;
+        self.medium.transmittance_along(if cam > 0.0 { cam } else { 0.0 })
     }
 
     /// Whether the open segment from `p` along unit `dir` of length `len` is unoccluded.
