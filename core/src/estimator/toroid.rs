@@ -651,9 +651,13 @@ impl Meridian {
             x - g / dg
         };
         let to_s = self.l / dn;
-        xs.map(|x| {
+        // A loop rather than `array::map`, whose per-root closure the
+        // compiler left out of line (twice the time of the loop in the
+        // `toroids:1,3` render).
+        let mut out = [None; 4];
+        for (hit, &x) in out.iter_mut().zip(&xs) {
             if x.is_nan() {
-                return None;
+                continue;
             }
             let x0 = x as f64;
             let x2 = newton(newton(x0));
@@ -662,12 +666,13 @@ impl Meridian {
             let (cb, sb) = (pp / det, w / det);
             let norm = sqrt64(cb * cb + sb * sb);
             let s = (s_c + x * to_s) as f32;
-            ((norm - 1.0).abs() <= TOROID_CIRCLE_TOL && s > s_min && s < s_max).then(|| ToroidHit {
+            *hit = ((norm - 1.0).abs() <= TOROID_CIRCLE_TOL && s > s_min && s < s_max).then(|| ToroidHit {
                 s,
                 cos: (cb / norm) as f32,
                 sin: (sb / norm) as f32,
-            })
-        })
+            });
+        }
+        out
     }
 }
 
