@@ -183,11 +183,15 @@ impl QuadLight {
             let lnh = ln64(h);
             // h R sin c and h R cos c, c = ψ + φ₀ (ψ the normal's angle).
             let (hs, hc) = (h * (ny * ks + nx * kc), h * (nx * ks - ny * kc));
-            // γ from the normal, in (-π/2, π/2), and ln cos γ, of a direction (a, b) from x.
-            let gamma = |a: f64, b: f64| atan2_64(nx * b - ny * a, nx * a + ny * b);
-            let g = |gamma: f64, lncos: f64| hs * gamma - hc * lncos;
-            let lo = (gamma(ax, ay), lnh - lnr[i]);
-            let hi = (gamma(bx, by), lnh - lnr[(i + 1) % 4]);
+            // The integral over a sub-sector from direction p to q: the
+            // difference of hs γ - hc ln cos γ (γ from the normal, in
+            // (-π/2, π/2)) between its ends, with γ_q - γ_p the angle from p
+            // to q (one atan2 per sub-sector, not one per end).
+            let piece = |p: (f64, f64), lncos_p: f64, q: (f64, f64), lncos_q: f64| {
+                let dgamma = atan2_64(p.0 * q.1 - p.1 * q.0, p.0 * q.0 + p.1 * q.1);
+                hs * dgamma - hc * (lncos_q - lncos_p)
+            };
+            let (lo, hi) = (lnh - lnr[i], lnh - lnr[(i + 1) % 4]);
             // A zero direction strictly inside the sector.
             let inside = |zx: f64, zy: f64| (ax * zy - ay * zx) > 0.0 && (zx * by - zy * bx) > 0.0;
             let cut = [zero, (-zero.0, -zero.1)].into_iter().find(|z| inside(z.0, z.1));
@@ -203,11 +207,11 @@ impl QuadLight {
             let (ra, rb) = (rad[i], rad[(i + 1) % 4]);
             let (ua, ub) = ((ax / ra, ay / ra), (bx / rb, by / rb));
             match cut {
-                None => total += j_sign(ua, ub) * (g(hi.0, hi.1) - g(lo.0, lo.1)),
+                None => total += j_sign(ua, ub) * piece(ua, lo, ub, hi),
                 Some(z) => {
-                    let mid = (gamma(z.0, z.1), ln64(nx * z.0 + ny * z.1));
-                    total += j_sign(ua, z) * (g(mid.0, mid.1) - g(lo.0, lo.1));
-                    total += j_sign(z, ub) * (g(hi.0, hi.1) - g(mid.0, mid.1));
+                    let mid = ln64(nx * z.0 + ny * z.1);
+                    total += j_sign(ua, z) * piece(ua, lo, z, mid);
+                    total += j_sign(z, ub) * piece(z, mid, ub, hi);
                 }
             }
         }
