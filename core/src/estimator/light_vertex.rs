@@ -180,18 +180,20 @@ impl QuadLight {
             if !(h > 1e-12 * len && rad[i] > 0.0 && rad[(i + 1) % 4] > 0.0) {
                 continue;
             }
-            let lnh = ln64(h);
             // h R sin c and h R cos c, c = ψ + φ₀ (ψ the normal's angle).
             let (hs, hc) = (h * (ny * ks + nx * kc), h * (nx * ks - ny * kc));
             // The integral over a sub-sector from direction p to q: the
             // difference of hs γ - hc ln cos γ (γ from the normal, in
             // (-π/2, π/2)) between its ends, with γ_q - γ_p the angle from p
-            // to q (one atan2 per sub-sector, not one per end).
-            let piece = |p: (f64, f64), lncos_p: f64, q: (f64, f64), lncos_q: f64| {
+            // to q (one atan2 per sub-sector, not one per end) and
+            // ln cos γ = ln h - ln r at a corner at distance r, ln (n · z) in
+            // a zero direction z: ln h cancels between two corners, and
+            // enters the difference with z as ln((n · z) / h).
+            let piece = |p: (f64, f64), q: (f64, f64), dlncos: f64| {
                 let dgamma = atan2_64(p.0 * q.1 - p.1 * q.0, p.0 * q.0 + p.1 * q.1);
-                hs * dgamma - hc * (lncos_q - lncos_p)
+                hs * dgamma - hc * dlncos
             };
-            let (lo, hi) = (lnh - lnr[i], lnh - lnr[(i + 1) % 4]);
+            let (lnra, lnrb) = (lnr[i], lnr[(i + 1) % 4]);
             // A zero direction strictly inside the sector.
             let inside = |zx: f64, zy: f64| (ax * zy - ay * zx) > 0.0 && (zx * by - zy * bx) > 0.0;
             let cut = [zero, (-zero.0, -zero.1)].into_iter().find(|z| inside(z.0, z.1));
@@ -207,11 +209,12 @@ impl QuadLight {
             let (ra, rb) = (rad[i], rad[(i + 1) % 4]);
             let (ua, ub) = ((ax / ra, ay / ra), (bx / rb, by / rb));
             match cut {
-                None => total += j_sign(ua, ub) * piece(ua, lo, ub, hi),
+                None => total += j_sign(ua, ub) * piece(ua, ub, lnra - lnrb),
                 Some(z) => {
-                    let mid = ln64(nx * z.0 + ny * z.1);
-                    total += j_sign(ua, z) * piece(ua, lo, z, mid);
-                    total += j_sign(z, ub) * piece(z, mid, ub, hi);
+                    // ln cos γ_z - ln h.
+                    let mid = ln64((nx * z.0 + ny * z.1) / h);
+                    total += j_sign(ua, z) * piece(ua, z, mid + lnra);
+                    total += j_sign(z, ub) * piece(z, ub, -lnrb - mid);
                 }
             }
         }
