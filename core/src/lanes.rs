@@ -74,7 +74,7 @@ pub trait Lane:
 }
 
 /// `a b + c` with one rounding (the FMA instruction), for
-/// [`Lane::diff_of_products`] of the scalar lane.
+/// [`Lane::diff_of_products`] and [`Lane::mul_add`] of the scalar lane.
 /// (core has no `f32::mul_add`, and libm's `fmaf` dispatches at run time
 /// through a function pointer.)
 #[cfg(all(target_arch = "x86_64", target_feature = "fma"))]

@@ -2,7 +2,8 @@
 //!
 //! With the `std` feature the primitives' own methods are used; without it,
 //! `libm`. Everything else in core calls these wrappers, so the crate builds
-//! for bare-metal targets.
+//! for bare-metal targets. The lane kernels' exponentials are psurf's own,
+//! written over [`Lane`] ([`exp_lanes`], [`exp_m1_lanes`]).
 
 /// Defines each wrapper twice: with the primitive's std method, and with libm.
 macro_rules! shim {
@@ -464,8 +465,8 @@ fn bracketed_root(c: &[f64], mut a: f64, mut b: f64, fa: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// The distance of `y` from the exact value `exact` in units of the f32
-    /// spacing at `exact` (2^-149 for subnormal values).
+    /// The scalar forms under test (the module's own `exp` and `exp_m1`
+    /// are the C library's).
     fn exp(x: f32) -> f32 {
         exp_lanes(x)
     }
@@ -474,6 +475,8 @@ mod tests {
         exp_m1_lanes(x)
     }
 
+    /// The distance of `y` from the exact value `exact` in units of the f32
+    /// spacing at `exact` (2^-149 for subnormal values).
     fn ulps(y: f32, exact: f64) -> f64 {
         let e = exact.abs().max(f32::MIN_POSITIVE as f64);
         let spacing = libm::exp2(libm::floor(libm::log2(e)) - 23.0);

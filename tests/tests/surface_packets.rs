@@ -368,9 +368,10 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
 }
 
 /// The transmittances' `exp_lanes` and `exp_m1_lanes` over 8 lanes equal
-/// their scalar forms bit for bit: random arguments over the
-/// whole f32 exponent range of both signs, and the special values (±0,
-/// ±∞, NaN, the ends of the normal range).
+/// their scalar forms bit for bit: random arguments of both signs with
+/// |x| from 1 to 256 (past both clamps) and a millionth of that, and the
+/// special values (±0, ±∞, NaN, the ends of the normal range, the n = 128
+/// step at 88.38, the edges of the reduction's |r| ≤ ln 2 / 2).
 #[test]
 fn exp_lanes_equal_the_scalar_exp_bit_for_bit() {
     use psurf_core::math::{exp_lanes, exp_m1_lanes};
