@@ -172,19 +172,11 @@ fn exp_parts<L: Lane>(x: L, lo: f32) -> (L, L) {
     let r = fma(n, L::splat(2.121_944_4e-4), r);
     // p(r) = Σ a_k r^k by Estrin's scheme (three dependent steps, where
     // Horner's takes five: the scalar form's latency is what its callers wait on).
-    let a = [
-        5.0e-1,
-        1.666_666_6e-1,
-        4.166_579_6e-2,
-        8.333_452e-3,
-        1.398_199_9e-3,
-        1.987_569_1e-4,
-    ]
-    .map(L::splat);
+    let a = |k: f32| L::splat(k);
     let r2 = r * r;
-    let p01 = fma(a[1], r, a[0]);
-    let p23 = fma(a[3], r, a[2]);
-    let p45 = fma(a[5], r, a[4]);
+    let p01 = fma(a(1.666_666_6e-1), r, a(5.0e-1));
+    let p23 = fma(a(8.333_452e-3), r, a(4.166_579_6e-2));
+    let p45 = fma(a(1.987_569_1e-4), r, a(1.398_199_9e-3));
     let p = fma(p45, r2 * r2, fma(p23, r2, p01));
     let m = fma(r2, p, r);
     let big = n.gt(L::splat(127.0));

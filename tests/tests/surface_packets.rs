@@ -369,7 +369,7 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
 
 /// The transmittances' `exp_lanes` and `exp_m1_lanes` over 8 lanes equal
 /// their scalar forms bit for bit: random arguments of both signs with
-/// |x| from 1 to 256 (past both clamps) and a millionth of that, and the
+/// |x| up to 256 (past both clamps) and a millionth of that, and the
 /// special values (±0, ±∞, NaN, the ends of the normal range, the n = 128
 /// step at 88.38, the edges of the reduction's |r| ≤ ln 2 / 2).
 #[test]

@@ -1068,8 +1068,7 @@ impl<G: SceneGeometry + ?Sized> EvalContext<'_, G> {
         // `mis::camera_transmittance_lanes`' formula (NaN or negative: no
         // medium length) with the scalar exp: only the planes call it, lane
         // by lane in both paths, so no lane form has to match it bit for bit.
-        let cam = s - seg.s_enter;
-        self.medium.transmittance_along(if cam > 0.0 { cam } else { 0.0 })
+        self.medium.transmittance_along(crate::lanes::max(s - seg.s_enter, 0.0))
     }
 
     /// Whether the open segment from `p` along unit `dir` of length `len` is unoccluded.

@@ -526,7 +526,9 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
     // The ray's terms (u0, v0, da) are arguments of g, and r1 da, r2 da are
     // formed in each evaluation: with them captured (formed once), the
     // kernel measured 15% slower scalar and 22% slower in packets
-    // (`surface_intersect_*/toroid`, random rays, on the Intel Xeon).
+    // (`surface_intersect_*/toroid`, random rays, on the Intel Xeon). g and
+    // gd each form (dp, dw) themselves: returned by `pw` instead, the kernel
+    // measured 5% slower scalar and up to 10% in packets.
     let ray = [u0, v0, da];
     let pw = |[u0, v0, da]: [L; 3], x: L| {
         let (u, v) = (u0 + da * x, v0 + x * x);
