@@ -71,6 +71,18 @@ pub trait Lane:
     /// 2^n for each lane's integral n in [-126, 127] (exact: the exponent
     /// field set from n), 0 for n = -127; [`crate::math::exp_lanes`]' scaling.
     fn pow2i(self) -> Self;
+    /// [`max`]: `select(a > b, a, b)`. The 8-wide form is x86's `maxps`,
+    /// which is that select bit for bit (NaN and ±0 included) in one
+    /// instruction instead of a compare and a variable blend.
+    #[inline(always)]
+    fn max_sel(a: Self, b: Self) -> Self {
+        Self::select(a.gt(b), a, b)
+    }
+    /// [`min`]: `select(a < b, a, b)` (`minps` in the 8-wide form).
+    #[inline(always)]
+    fn min_sel(a: Self, b: Self) -> Self {
+        Self::select(a.lt(b), a, b)
+    }
 }
 
 /// `a b + c` with one rounding (the FMA instruction), for
@@ -233,13 +245,13 @@ pub fn is_finite<L: Lane>(x: L) -> L::Mask {
 /// (a NaN `b` is kept, unlike `f32::max`).
 #[inline(always)]
 pub fn max<L: Lane>(a: L, b: L) -> L {
-    L::select(a.gt(b), a, b)
+    L::max_sel(a, b)
 }
 
 /// The smaller of `a` and `b`: `select(a < b, a, b)` (NaN handling as [`max`]).
 #[inline(always)]
 pub fn min<L: Lane>(a: L, b: L) -> L {
-    L::select(a.lt(b), a, b)
+    L::min_sel(a, b)
 }
 
 /// `[f(a[0]), f(a[1])]`, always inlined: the kernels' per-root steps

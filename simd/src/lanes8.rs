@@ -82,9 +82,7 @@ impl Lane for F8 {
     #[inline(always)]
     fn safe_sqrt(self) -> Self {
         // max(x, 0) as f32::max: 0 for NaN (the scalar safe_sqrt's result).
-        let z = f32x8::ZERO;
-        let m = self.0.simd_gt(z);
-        F8(select8(m, self.0, z).sqrt())
+        F8::max_sel(self, F8(f32x8::ZERO)).sqrt()
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -165,6 +163,16 @@ impl Lane for F8 {
         m.0.any()
     }
     #[inline(always)]
+    fn max_sel(a: Self, b: Self) -> Self {
+        // maxps(a, b) is `a > b ? a : b` per lane, the trait's select.
+        F8(a.0.fast_max(b.0))
+    }
+    #[inline(always)]
+    fn min_sel(a: Self, b: Self) -> Self {
+        // minps(a, b) is `a < b ? a : b` per lane.
+        F8(a.0.fast_min(b.0))
+    }
+    #[inline(always)]
     fn pow2i(self) -> Self {
         // The lanes are integers, so any rounding mode converts them exactly.
         let e = (self.0.fast_round_int() + i32x8::splat(127)) << 23u32;
@@ -174,8 +182,9 @@ impl Lane for F8 {
 
 /// Per lane `a` where the mask `m` is set, else `b`. With AVX, the
 /// variable blend: a mask lane is all ones or all zeros, so one `vblendvps`
-/// (which the compiler also folds with a compare into `vmaxps`/`vminps`)
-/// equals the bitwise select's three operations. Without it, the bitwise
+/// equals the bitwise select's three operations. The compiler does not see
+/// a compare and a blend as `vmaxps`/`vminps` (the point kernel kept both),
+/// so [`Lane::max_sel`] and [`Lane::min_sel`] name those instructions. Without it, the bitwise
 /// select: `wide`'s SSE2 fallback for `select` (xor, and, xor) made the
 /// hyperboloid packet kernel 20% slower at the baseline target.
 #[inline(always)]

@@ -7,7 +7,8 @@
 //! rays aimed at the surface, axis-parallel and grazing rays, NaN and
 //! infinite components, empty and zero-length intervals; dead lanes and
 //! lanes outside the mask report nothing. The lane exp of the packet
-//! contributions equals the scalar exp bit for bit.
+//! contributions equals the scalar exp bit for bit, and so do the 8-wide
+//! `max`, `min` and `safe_sqrt` (`maxps`, `minps`) the scalar selects.
 
 use psurf_core::estimator::beam::BeamPrim;
 use psurf_core::estimator::cone::ConePrim;
@@ -409,6 +410,54 @@ fn exp_lanes_equal_the_scalar_exp_bit_for_bit() {
             for l in 0..8 {
                 assert_eq!(got[l].to_bits(), f(a[l]).to_bits(), "{name}({}) lane {l}", a[l]);
             }
+        }
+    }
+}
+
+/// The 8-wide `max` and `min` (x86's `maxps` and `minps`) are the selects
+/// `a > b ? a : b` and `a < b ? a : b` bit for bit, NaN and ±0 included,
+/// over every ordered pair of special and ordinary values; `safe_sqrt` in
+/// lanes equals the scalar one (0 for NaN and negative arguments).
+#[test]
+fn lane_max_min_and_safe_sqrt_equal_the_scalar_selects_bit_for_bit() {
+    use psurf_core::lanes::{Lane, max, min};
+    use psurf_simd::lanes8::{F8, lanes};
+    let values = [
+        0.0f32,
+        -0.0,
+        1.0,
+        -1.0,
+        2.5,
+        -2.5,
+        1e-40,
+        -1e-40,
+        f32::MAX,
+        f32::MIN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+        -f32::NAN,
+    ];
+    let pairs: Vec<(f32, f32)> = values
+        .iter()
+        .flat_map(|&a| values.iter().map(move |&b| (a, b)))
+        .collect();
+    for chunk in pairs.chunks(8) {
+        let (mut a, mut b) = ([0.0f32; 8], [0.0f32; 8]);
+        for (l, &(x, y)) in chunk.iter().enumerate() {
+            (a[l], b[l]) = (x, y);
+        }
+        let (x, y) = (F8(a.into()), F8(b.into()));
+        let (hi, lo, root) = (lanes(max(x, y)), lanes(min(x, y)), lanes(x.safe_sqrt()));
+        for l in 0..8 {
+            let (p, q) = (a[l], b[l]);
+            let want_hi = if p > q { p } else { q };
+            let want_lo = if p < q { p } else { q };
+            assert_eq!(hi[l].to_bits(), want_hi.to_bits(), "max({p}, {q})");
+            assert_eq!(lo[l].to_bits(), want_lo.to_bits(), "min({p}, {q})");
+            assert_eq!(max(p, q).to_bits(), want_hi.to_bits(), "scalar max({p}, {q})");
+            assert_eq!(min(p, q).to_bits(), want_lo.to_bits(), "scalar min({p}, {q})");
+            assert_eq!(root[l], p.safe_sqrt(), "safe_sqrt({p})");
         }
     }
 }
