@@ -50,8 +50,10 @@ pub struct SpherePrim {
 /// (NaN where absent).
 ///
 /// With v = o - c and b = d·v, the discriminant is formed as
-/// R² - |v - b d|² (the squared distance of the ray's closest point to the
-/// centre), which has no cancellation for distant rays; the roots then come
+/// R² - |v - b d|² (|v - b d| is the distance of the ray's closest point to
+/// the centre), in one FMA, which has no cancellation for distant rays (one
+/// square root: the factored (R - |f|)(R + |f|) took a second and was no
+/// more accurate, by `surface_numerics`' errors); the roots then come
 /// from [`crate::math::quadratic_roots`]-style stable forms. Error: the
 /// closest point is accurate to a few ε·(|v| + R), so each root is accurate
 /// to about 4ε(|v| + R)/cos, with cos = |ω_1*·d| (the root moves by δ/cos
@@ -67,15 +69,14 @@ pub fn intersect_lanes<L: Lane>(center: V3<L>, radius: L, o: V3<L>, d: V3<L>, s_
     let v = sub(o, center);
     let b = dot(d, v);
     let f = sub(v, scale(d, b));
-    let fl = dot(f, f).sqrt();
-    let disc = (radius - fl) * (radius + fl);
+    let disc = L::mul_add(radius, radius, -dot(f, f));
     // NaN where the ray misses (disc < 0), which makes both roots NaN and
     // fails the interval test below: no separate miss mask.
     let root = disc.sqrt();
     // c0 = |v|² - R² = |f|² - R² + b² = b² - disc; the far root is -b ± root,
     // the near one c0 / q.
     let q = -(b + root.copysign(b));
-    let c0 = (fl - radius) * (fl + radius) + b * b;
+    let c0 = b * b - disc;
     map2([q, c0 / q], |s| {
         L::select(s.gt(s_min) & s.lt(s_max), s, L::splat(f32::NAN))
     })
