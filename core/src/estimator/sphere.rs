@@ -51,9 +51,11 @@ pub struct SpherePrim {
 ///
 /// With v = o - c and b = d·v, the discriminant is formed as
 /// R² - |v - b d|² (|v - b d| is the distance of the ray's closest point to
-/// the centre), in one FMA, which has no cancellation for distant rays (one
-/// square root: the factored (R - |f|)(R + |f|) took a second and was no
-/// more accurate, by `surface_numerics`' errors); the roots then come
+/// the centre), which has no cancellation for distant rays (one square
+/// root: the factored (R - |f|)(R + |f|) took a second and was no more
+/// accurate, by `surface_numerics`' errors; in one FMA it made near-tangent
+/// crossings differ between the x86-64-v3 and baseline builds, 1.5% in
+/// pixels of a `spheres` render); the roots then come
 /// from [`crate::math::quadratic_roots`]-style stable forms. Error: the
 /// closest point is accurate to a few ε·(|v| + R), so each root is accurate
 /// to about 4ε(|v| + R)/cos, with cos = |ω_1*·d| (the root moves by δ/cos
@@ -69,7 +71,7 @@ pub fn intersect_lanes<L: Lane>(center: V3<L>, radius: L, o: V3<L>, d: V3<L>, s_
     let v = sub(o, center);
     let b = dot(d, v);
     let f = sub(v, scale(d, b));
-    let disc = L::mul_add(radius, radius, -dot(f, f));
+    let disc = radius * radius - dot(f, f);
     // NaN where the ray misses (disc < 0), which makes both roots NaN and
     // fails the interval test below: no separate miss mask.
     let root = disc.sqrt();
