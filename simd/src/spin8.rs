@@ -10,8 +10,9 @@
 //!
 //! Lane by lane the result equals `Surface::shade`: the same f32 operations
 //! on the same numbers as [`Spinning::prepare`] and
-//! `psurf_core::estimator::mis::weight` (the proxies of spheres, cones,
-//! disks, cylinders and planes over segments 1 and 2), and the scalar weight
+//! `psurf_core::estimator::mis::weight` (the proxies of every kind at
+//! medium vertices: (t_i, t_j)-planes, spheres, cones, disks, cylinders,
+//! hyperboloids and toroids, over the moved path), and the scalar weight
 //! where a lane's proxies underflow, or where the set has a member these
 //! proxies do not cover; those lanes take the kind's own scalar weight
 //! ([`Spinning::weigh`]). For the spheres and cones at lights and surfaces
@@ -24,10 +25,10 @@ use crate::packet::RayPacket8;
 use crate::surface8::for_lanes;
 use psurf_core::estimator::light_vertex::{Emitter, QuadLight, cosine_pdf_lanes};
 use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spinning};
-use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
-use psurf_core::estimator::{LightPlane, cone, cylinder, disk, hyperboloid, light_plane, sphere};
+use psurf_core::estimator::{Combine, EstimatorSet, EvalContext, Kind, Segment};
+use psurf_core::estimator::{LightPlane, cone, cylinder, disk, hyperboloid, light_plane, sphere, toroid};
 use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, neg, scale, splat3, sub};
-use psurf_core::math::{PI, spin_apply_lanes};
+use psurf_core::math::PI;
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
 
@@ -94,7 +95,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
             continue;
         }
         let c = arrays(prim.contribution::<F8>(ctx.medium, &x, d, s - enter));
-        let w = lanes(weights(ctx, prim.path_key(), prim.emitter(), None, None, &x, d, live));
+        let w = lanes(weights(ctx, prim.path_key(), prim.emitter(), None, &[], &x, d, live));
         let (t1, t2) = (lanes(x.t1), x.t2.map(lanes));
         add_weighted(live, &c, &w, &mut local, |l, c| {
             let seg = segs[l].as_ref().expect("live lanes have segments");
@@ -119,16 +120,18 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
 /// `x` of the camera rays `d`, or NaN where that lane takes `mis::weighted`
 /// itself: every lane where the set is not one [`weights`] covers (the
 /// average; more than [`SPIN_MIS_MAX`] members; a member that applies and
-/// is not, at medium vertices, a sphere, cone, disk, cylinder, plane over
-/// segments 1 and 2 or hyperboloid spinning at x_2, or, at lights and
-/// surfaces (`emitter`), a light or surface sphere or cone, at a quad
-/// light a light plane other than `ua-planes-smis`, or at a sphere or mesh
-/// light a uv-surface), and lanes
+/// is not, at medium vertices, one of the kinds at medium vertices (the
+/// (t_i, t_j)-planes, spheres, cones, disks, cylinders, hyperboloids and
+/// toroids), or, at lights and surfaces (`emitter`), a light or surface
+/// sphere or cone, at a quad light a light plane other than
+/// `ua-planes-smis`, or at a sphere or mesh light a uv-surface), and lanes
 /// whose proxies underflow (the log-space branch). Other lanes are
 /// unspecified.
 ///
-/// `spin2` (axis, cos, sin): the crossing is a hyperboloid's at x_2, whose
-/// spin also turns ω_2. `normal8`: the emitter's normal per lane (a
+/// `turned`: the moved ω_2, ω_3, … per lane, in order, where the crossing
+/// moves more of the path than its last segment (a hyperboloid's spin at
+/// x_i turns ω_2 … ω_i, a toroid's ω_2 … ω_i); empty otherwise. The rest of
+/// the path is the stored one. `normal8`: the emitter's normal per lane (a
 /// uv-surface's crossings of a moved sphere light), which its proxies and
 /// the emitted direction's density read in place of the emitter's own.
 #[allow(clippy::too_many_arguments)]
@@ -138,7 +141,7 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     key: mis::PathKey,
     emitter: Option<Emitter>,
     normal8: Option<V3<F8>>,
-    spin2: Option<(Vec3, F8, F8)>,
+    turned: &[V3<F8>],
     x: &Crossing<F8>,
     d: V3<F8>,
     live: u32,
@@ -151,51 +154,91 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     // a microcode assist per instruction on Intel cores, which made these
     // weights 5.7 s of a 13.6 s `cones+cylinders` render (0.9 s with the
     // denormals-are-zero mode; AMD cores take no such assists).
+    let mut m = Members {
+        list: [(0usize, Kind::Cone); SPIN_MIS_MAX],
+        count: 0,
+        deepest: 0,
+    };
     match emitter {
-        None => weights_with::<G, false>(ctx, key, None, normal8, spin2, x, d, live),
-        Some(_) => weights_with::<G, true>(ctx, key, emitter, normal8, spin2, x, d, live),
+        None => match members_of::<false>(ctx.set, key, None, &mut m) {
+            Cover::Lanes if m.deepest <= SHALLOW => {
+                weights_with::<G, false, { SHALLOW + 1 }>(ctx, key, None, normal8, turned, x, d, live, &m)
+            }
+            Cover::Lanes => {
+                weights_with::<G, false, { mis::MAX_DEPTH + 1 }>(ctx, key, None, normal8, turned, x, d, live, &m)
+            }
+            Cover::One => F8::splat(1.0),
+            Cover::Scalar => F8::splat(f32::NAN),
+        },
+        Some(_) => match members_of::<true>(ctx.set, key, emitter, &mut m) {
+            Cover::Lanes => weights_with::<G, true, 3>(ctx, key, emitter, normal8, turned, x, d, live, &m),
+            Cover::One => F8::splat(1.0),
+            Cover::Scalar => F8::splat(f32::NAN),
+        },
     }
 }
 
-/// [`weights`] at an emitter (`AT_EMITTER`) or at medium vertices.
-#[allow(clippy::too_many_arguments)]
-fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool>(
-    ctx: &EvalContext<'_, G>,
+/// The deepest path view of [`weights`]' shallow instance at medium
+/// vertices (planes over segments 1 to 3, spheres, cones, disks,
+/// cylinders, hyperboloids at x_2). The deeper sets (planes of later
+/// segments, hyperboloids at x_3 on, toroids) take one as deep as any set
+/// reads. A first form (arrays that deep for every set, the depth from
+/// `EstimatorSet::mis_depth`, the densities formed on first use) measured
+/// 7-13% slower on `cones+cylinders`.
+const SHALLOW: usize = 3;
+
+/// Which members [`weights`] weighs in lanes.
+enum Cover {
+    /// One member applies: the weight is 1.
+    One,
+    /// The lanes take the scalar weight.
+    Scalar,
+    /// The members found, in order.
+    Lanes,
+}
+
+/// The members that apply to a path, and the deepest segment their proxies read.
+struct Members {
+    list: [(usize, Kind); SPIN_MIS_MAX],
+    count: usize,
+    deepest: usize,
+}
+
+/// The members of `set` that apply to the path of `key` (`Kind::applies_to`:
+/// its length, and a surface vertex before the merge vertex exactly where
+/// the own member has one), in order, if [`weights`] covers them all (at
+/// medium vertices, or at the emitter `emitter`, `AT_EMITTER`).
+#[inline(always)]
+fn members_of<const AT_EMITTER: bool>(
+    set: &EstimatorSet,
     key: mis::PathKey,
     emitter: Option<Emitter>,
-    normal8: Option<V3<F8>>,
-    spin2: Option<(Vec3, F8, F8)>,
-    x: &Crossing<F8>,
-    d: V3<F8>,
-    live: u32,
-) -> F8 {
+    m: &mut Members,
+) -> Cover {
     let emitter = if AT_EMITTER { emitter } else { None };
-    let set = ctx.set;
     if set.members.len() == 1 {
-        return F8::splat(1.0);
+        return Cover::One;
     }
-    let scalar = F8::splat(f32::NAN);
     if set.combine != Combine::Mis {
-        return scalar;
+        return Cover::Scalar;
     }
     let (n, own) = (key.length as usize, key.member as usize);
-    // The members that apply to the path (`Kind::applies_to`: its length,
-    // and a surface vertex before the merge vertex exactly where the own
-    // member has one), in order. At medium vertices all read at most
-    // segments 1 and 2, as `mis::weighted`'s path view does
-    // (`EstimatorSet::mis_depth`); at lights and surfaces, segment 1 and
-    // the emitter.
     let through = set.members[own].surface_vertex();
-    let mut members = [(0usize, Kind::Cone); SPIN_MIS_MAX];
-    let mut count = 0;
-    for (m, k) in set.members.iter().enumerate() {
+    for (i, k) in set.members.iter().enumerate() {
         if !k.applies(n) || k.surface_vertex() != through {
             continue;
         }
         let covered = match (*k, emitter.is_some()) {
-            (Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder, false) => true,
-            (Kind::Plane { i, j }, false) => i <= 2 && j <= 2,
-            (Kind::Hyperboloid { i: 2 }, false) => true,
+            (
+                Kind::Sphere
+                | Kind::Cone
+                | Kind::Disk
+                | Kind::Cylinder
+                | Kind::Plane { .. }
+                | Kind::Hyperboloid { .. }
+                | Kind::Toroid { .. },
+                false,
+            ) => true,
             (Kind::LightSphere | Kind::SurfaceSphere | Kind::LightCone | Kind::SurfaceCone, true) => true,
             // At quad lights, every light plane but the exact rotation mean.
             (Kind::LightPlane(p), true) => p != LightPlane::UaSmis && emitter.and_then(|e| e.quad()).is_some(),
@@ -203,38 +246,76 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool>(
             (Kind::UvSurface, true) => matches!(emitter, Some(Emitter::Sphere { .. } | Emitter::Triangle { .. })),
             _ => false,
         };
-        if !covered || count == SPIN_MIS_MAX {
-            return scalar;
+        if !covered || m.count == SPIN_MIS_MAX {
+            return Cover::Scalar;
         }
-        members[count] = (m, *k);
-        count += 1;
+        m.list[m.count] = (i, *k);
+        m.count += 1;
+        m.deepest = m.deepest.max(k.mis_depth().min(n));
     }
-    if count <= 1 {
-        return F8::splat(1.0);
-    }
-    let members = &members[..count];
+    if m.count <= 1 { Cover::One } else { Cover::Lanes }
+}
+
+/// [`weights`] at an emitter (`AT_EMITTER`) or at medium vertices, for
+/// path views of at most `N - 1` segments.
+#[allow(clippy::too_many_arguments)]
+fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usize>(
+    ctx: &EvalContext<'_, G>,
+    key: mis::PathKey,
+    emitter: Option<Emitter>,
+    normal8: Option<V3<F8>>,
+    turned: &[V3<F8>],
+    x: &Crossing<F8>,
+    d: V3<F8>,
+    live: u32,
+    members: &Members,
+) -> F8 {
+    let emitter = if AT_EMITTER { emitter } else { None };
+    let set = ctx.set;
+    let scalar = F8::splat(f32::NAN);
+    let own = key.member as usize;
+    let (deepest, members) = (members.deepest, &members.list[..members.count]);
     let medium = ctx.medium;
-    let (w1, t1) = (x.w1, x.t1);
-    // The stored path as `mis::weighted` reads it, for the kinds at medium
-    // vertices (n ≥ 2); segment 2's direction moves only with a
-    // hyperboloid's spin (`spin2`). The hyperboloids at x_2 also read ω_3
-    // and x_2 (`mis::weighted`'s path view is then 3 deep).
-    let deep = members.iter().any(|(_, k)| matches!(k, Kind::Hyperboloid { .. }));
-    let (w2, t2, w3) = match emitter {
-        None => {
-            let depth = if deep { 3 } else { 2 };
-            let base = PathView::new(ctx.vertices, key.vertex as usize, n, depth, Vec3::ZERO, Vec3::ZERO);
-            let w2 = match spin2 {
-                Some((axis, cos, sin)) => spin_apply_lanes(axis, cos, sin, splat3(base.dirs[2])),
-                None => splat3::<F8>(base.dirs[2]),
-            };
-            (w2, x.t2.unwrap_or(F8::splat(base.lens[2])), splat3::<F8>(base.dirs[3]))
+    // The path as `mis::weighted` reads it, one direction and length per
+    // segment: the stored path (at medium vertices, n ≥ 2) with the
+    // crossing's moved ω_1 and t_1, its t_2 where it moves it (cylinders)
+    // and the directions it turns (`turned`); at lights and surfaces,
+    // segment 1 alone.
+    let zero3 = splat3::<F8>(Vec3::ZERO);
+    let mut dirs = [zero3; N];
+    let mut lens = [F8::splat(0.0); N];
+    // Segments no member reads are left out (`mis::weighted`'s view holds
+    // them as deep as the deepest member that applies at the length).
+    let depth = if emitter.is_none() {
+        let depth = deepest;
+        for k in 2..=depth {
+            let (w, t) = PathView::stored_segment(ctx.vertices, key.vertex as usize, k);
+            (dirs[k], lens[k]) = (splat3(w), F8::splat(t));
         }
-        Some(_) => (splat3(Vec3::ZERO), F8::splat(f32::NAN), splat3(Vec3::ZERO)),
+        if let Some(t2) = x.t2 {
+            lens[2] = t2;
+        }
+        for (k, w) in turned.iter().enumerate() {
+            dirs[k + 2] = *w;
+        }
+        depth
+    } else {
+        1
     };
-    // The free-flight densities of segments 1 and 2 (at lights and
-    // surfaces, segment 1 only): once where every lane has the same length
-    // (an unmoved segment), else per lane.
+    (dirs[1], lens[1]) = (x.w1, x.t1);
+    let (w1, t1, w2) = (dirs[1], lens[1], dirs[2]);
+    // The vertex x_k = x_0 - Σ_{q ≤ k} t_q ω_q (`PathView::pos`), where a
+    // hyperboloid or toroid reads it.
+    let pos = |k: usize| {
+        let mut p = x.y0;
+        for q in 1..=k {
+            p = sub(p, scale(dirs[q], lens[q]));
+        }
+        p
+    };
+    // The free-flight densities of the segments, each formed once (and
+    // once for all lanes where every lane has the same length: an unmoved
+    // segment), as `mis::weight` caches them.
     let density = |tk: F8| {
         let tl = lanes(tk);
         let first = tl[live.trailing_zeros() as usize];
@@ -246,15 +327,11 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool>(
             medium.distance_pdf_lanes(tk)
         }
     };
-    let pdf = [
-        density(t1),
-        if emitter.is_none() {
-            density(t2)
-        } else {
-            F8::splat(f32::NAN)
-        },
-    ];
-    let dirs = [w1, w2];
+    let mut pdfs = [F8::splat(f32::NAN); N];
+    for k in 1..=depth {
+        pdfs[k] = density(lens[k]);
+    }
+    let pdf = |k: usize| pdfs[k];
     let azimuth = F8::splat(1.0 / (2.0 * PI));
     // p(μ_1) = 2π ρ(ω_2 · ω_1), only where a sphere or disk reads it.
     let polar = if members.iter().any(|(_, k)| matches!(k, Kind::Sphere | Kind::Disk)) {
@@ -271,21 +348,26 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool>(
         // `Kind::jacobian_and_dims` of these kinds, in lanes.
         let (jac, pa, pb) = match k {
             Kind::Sphere => (on(sphere::scaled_normal_lanes(t1, w1)), polar, azimuth),
-            Kind::Cone => (on(cone::scaled_normal_lanes(w2, dot(w2, w1), w1, t1)), azimuth, pdf[0]),
-            Kind::Disk => (on(disk::scaled_normal_lanes(w2, w1, t1)), polar, pdf[0]),
+            Kind::Cone => (on(cone::scaled_normal_lanes(w2, dot(w2, w1), w1, t1)), azimuth, pdf(1)),
+            Kind::Disk => (on(disk::scaled_normal_lanes(w2, w1, t1)), polar, pdf(1)),
             Kind::Cylinder => (
                 on(cylinder::scaled_normal_lanes(w2, dot(w2, w1), w1, t1)),
-                pdf[1],
+                pdf(2),
                 azimuth,
             ),
             Kind::Plane { i, j } => {
-                let normal = cross(dirs[i as usize - 1], dirs[j as usize - 1]);
-                (on(normal), pdf[i as usize - 1], pdf[j as usize - 1])
+                let (i, j) = (i as usize, j as usize);
+                (on(cross(dirs[i], dirs[j])), pdf(i), pdf(j))
             }
-            Kind::Hyperboloid { .. } => {
-                // `PathView::pos(2)`: x_0 - t_1 ω_1 - t_2 ω_2.
-                let x2 = sub(sub(x.y0, scale(w1, t1)), scale(w2, t2));
-                (on(hyperboloid::scaled_normal_lanes(w3, x2, x.y0, w1)), azimuth, pdf[0])
+            Kind::Hyperboloid { i } => {
+                let i = i as usize;
+                let n = hyperboloid::scaled_normal_lanes(dirs[i + 1], pos(i), x.y0, w1);
+                (on(n), azimuth, pdf(1))
+            }
+            Kind::Toroid { i, j } => {
+                let (i, j) = (i as usize, j as usize);
+                let n = toroid::scaled_normal_lanes(dirs[i + 1], pos(i), dirs[j + 1], pos(j), x.y0);
+                (on(n), azimuth, azimuth)
             }
             // The emitted direction's density (`PathView::set_emitter`),
             // then the density already counted with it.
@@ -295,7 +377,7 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool>(
             }
             Kind::LightCone | Kind::SurfaceCone => {
                 let a = terms.as_ref().expect("members are checked above").normal;
-                (on(cone::scaled_normal_lanes(a, dot(a, w1), w1, t1)), azimuth, pdf[0])
+                (on(cone::scaled_normal_lanes(a, dot(a, w1), w1, t1)), azimuth, pdf(1))
             }
             Kind::UvSurface => {
                 let (jac, pa) = terms.as_ref().expect("members are checked above").uv;
@@ -305,7 +387,7 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool>(
             Kind::LightPlane(p) => {
                 let q = &terms.as_ref().expect("members are checked above").quad;
                 let jac = light_plane::jacobian_lanes(p, q, w1, d).expect("members are checked above");
-                let pb = if p == LightPlane::Uv { F8::splat(1.0) } else { pdf[0] };
+                let pb = if p == LightPlane::Uv { F8::splat(1.0) } else { pdf(1) };
                 (jac, F8::splat(1.0), pb)
             }
             _ => unreachable!("members are checked above"),

@@ -389,8 +389,8 @@ impl PacketSurface for HyperboloidPrim {
     }
 
     /// The crossings, their spins and the spun chains' shadow rays in lanes
-    /// (one packet per segment); the MIS weight in lanes for spins at x_2
-    /// ([`crate::spin8`]'s), lane by lane for the others.
+    /// (one packet per segment); the MIS weight in lanes ([`crate::spin8`]'s,
+    /// with ω_2 … ω_i as the spin turns them).
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
         &self,
@@ -416,9 +416,12 @@ impl PacketSurface for HyperboloidPrim {
                 continue;
             }
             let x = self.crossing::<F8>(o, d, s, t);
-            let chain = (2..=i)
-                .rev()
-                .map(|k| (self.spun_lanes(&x, verts[m - k].dir), verts[m - k].t_hat));
+            // ω_2 … ω_i as the spin at x_i turns them.
+            let mut turned = [splat3::<F8>(Vec3::ZERO); mis::MAX_DEPTH + 1];
+            for (k, w) in turned.iter_mut().enumerate().take(i + 1).skip(2) {
+                *w = self.spun_lanes(&x, verts[m - k].dir);
+            }
+            let chain = (2..=i).rev().map(|k| (turned[k], verts[m - k].t_hat));
             let at = &x.at;
             let alive = reconnect8(ctx, self.pivot, chain, at.y0, at.w1, t, at.ok.bits() & has, rays);
             if alive == 0 {
@@ -426,14 +429,17 @@ impl PacketSurface for HyperboloidPrim {
             }
             let y0 = arrays(at.y0);
             let c = arrays(self.contribution::<F8>(ctx.medium, &x, d, s - enter));
-            // The MIS weights in lanes for spins at x_2 (NaN: the lane takes
-            // the scalar weight).
-            let w = if self.i == 2 {
-                let spin2 = Some((self.axis, x.cos, x.sin));
-                lanes(crate::spin8::weights(ctx, self.key, None, None, spin2, at, d, alive))
-            } else {
-                [f32::NAN; 8]
-            };
+            // The MIS weights in lanes (NaN: the lane takes the scalar weight).
+            let w = lanes(crate::spin8::weights(
+                ctx,
+                self.key,
+                None,
+                None,
+                &turned[2..=i],
+                at,
+                d,
+                alive,
+            ));
             let (w1, cos, sin, t) = (arrays(at.w1), lanes(x.cos), lanes(x.sin), lanes(t));
             add_weighted(alive, &c, &w, &mut local, |l, c| {
                 let seg = segs[l].as_ref().expect("live lanes have segments");
@@ -568,7 +574,7 @@ fn weigh_lanes<G: SceneGeometry + ?Sized>(
         key,
         Some(emitter),
         normal8,
-        None,
+        &[],
         &x,
         d,
         live,
@@ -761,8 +767,8 @@ fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], m
 /// The radiance of a toroid's crossings `hits` (per crossing, lanes of s,
 /// cos β, sin β; s NaN: none), each lane's in order: `Surface::shade`'s
 /// steps over 8 lanes, the spun chain as one packet of shadow rays per
-/// segment, the MIS weight lane by lane (toroids read deeper segments
-/// than `spin8::weights` covers).
+/// segment, the MIS weight in lanes (`spin8::weights`, with ω_2 … ω_i as
+/// the spins turn them).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn shade_toroid8<G: SceneGeometry + ?Sized>(
@@ -806,8 +812,28 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
         }
         let y0 = arrays(x.y0);
         let c = arrays(p.contribution::<F8>(ctx.medium, &x, dirs[1], d, s - enter));
+        // The MIS weights in lanes (NaN: the lane takes the scalar weight):
+        // the spins turn ω_1 … ω_i and move no length.
+        let at = mis::Crossing {
+            y0: x.y0,
+            w1: dirs[1],
+            t1: F8::splat(mis::PathView::stored_segment(verts, m, 1).1),
+            t2: None,
+            jac: x.jac,
+            ok: x.ok,
+        };
+        let w = lanes(crate::spin8::weights(
+            ctx,
+            p.key,
+            None,
+            None,
+            &dirs[2..=i],
+            &at,
+            d,
+            alive,
+        ));
         let dl = dirs.map(arrays);
-        add_weighted(alive, &c, &[f32::NAN; 8], &mut local, |l, c| {
+        add_weighted(alive, &c, &w, &mut local, |l, c| {
             let seg = segs[l].as_ref().expect("live lanes have segments");
             let mut dirs_l = [Vec3::ZERO; mis::MAX_DEPTH + 1];
             for k in 1..=i {

@@ -35,8 +35,15 @@ fn image_is_identical_across_thread_counts() {
 fn packets_and_single_rays_give_the_same_image() {
     let text = small_builtin("fog-room");
     let scene = load_str("fog-room", &text, Path::new(".")).unwrap();
-    let cases: [(&str, PathClass); 16] = [
+    let cases: [(&str, PathClass); 20] = [
         ("planes", PathClass::Medium),
+        // Weighed in lanes with every kind at medium vertices: planes of
+        // deeper segments, hyperboloids at x_3, toroids (zones and quartic)
+        // among other kinds and as crossings of their own.
+        ("3-planes+cones+cylinders", PathClass::Medium),
+        ("cones+hyperboloids:3", PathClass::Medium),
+        ("cones+toroids", PathClass::Medium),
+        ("toroids:1,3+spheres+planes:2,3", PathClass::Medium),
         // Weighed in lanes (psurf_simd::spin8), with plane members and fractions.
         ("cones+cylinders+planes", PathClass::Medium),
         ("cones@0.5+cylinders", PathClass::Medium),
@@ -118,6 +125,7 @@ fn packets_and_single_rays_agree_in_chromatic_fog_and_many_occluders() {
             "cones+cylinders+planes",
             "spheres+disks+cylinders",
             "cones+hyperboloids",
+            "cones+toroids:1,3",
             "3-planes",
             "beams",
             "points",

@@ -88,11 +88,17 @@ impl PathView {
             emitter: None,
         };
         for k in 1..=depth {
-            let v = &verts[m - k];
-            z.dirs[k] = v.dir;
-            z.lens[k] = v.t_hat - v.t_enter;
+            (z.dirs[k], z.lens[k]) = Self::stored_segment(verts, m, k);
         }
         z
+    }
+
+    /// Segment k (ω_k, t_k) of the stored path whose merge vertex would be
+    /// `verts[m]`, as [`PathView::new`] reads it.
+    #[inline(always)]
+    pub fn stored_segment(verts: &[PhotonVertex], m: usize, k: usize) -> (Vec3, f32) {
+        let v = &verts[m - k];
+        (v.dir, v.t_hat - v.t_enter)
     }
 
     /// Whether the path's vertex before the merge vertex is a surface bounce.

@@ -772,13 +772,19 @@ pub fn zone_lanes<L: Lane>(z: &Zone, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> 
 /// at the merge vertex `x0`, with the axis a_j and the vertex x_j as spun.
 #[inline]
 pub fn scaled_normal(axis_i: Vec3, xi: Vec3, axis_j: Vec3, xj: Vec3, x0: Vec3) -> Vec3 {
-    vec3(scaled_normal_lanes(axis_i, xi, splat3(axis_j), splat3(xj), splat3(x0)))
+    vec3(scaled_normal_lanes(
+        splat3(axis_i),
+        splat3(xi),
+        splat3(axis_j),
+        splat3(xj),
+        splat3(x0),
+    ))
 }
 
 /// [`scaled_normal`] in lanes of `L`.
 #[inline(always)]
-pub fn scaled_normal_lanes<L: Lane>(axis_i: Vec3, xi: Vec3, axis_j: V3<L>, xj: V3<L>, x0: V3<L>) -> V3<L> {
-    cross(cross(splat3(axis_i), sub(x0, splat3(xi))), cross(axis_j, sub(x0, xj)))
+pub fn scaled_normal_lanes<L: Lane>(axis_i: V3<L>, xi: V3<L>, axis_j: V3<L>, xj: V3<L>, x0: V3<L>) -> V3<L> {
+    cross(cross(axis_i, sub(x0, xi)), cross(axis_j, sub(x0, xj)))
 }
 
 /// A crossing of a toroid in lanes of `L`, before its shadow rays: the
@@ -822,7 +828,7 @@ impl ToroidPrim {
         let on = length(moved).le(L::splat(TOROID_REACH_TOL) * reach);
         let axis_j = spin_apply_lanes(t.axis, oc, os, splat3(self.axis_j));
         let xj = add(pivot, spin_apply_lanes(t.axis, oc, os, splat3(self.xj - t.pivot)));
-        let jac = dot(scaled_normal_lanes(t.axis, t.pivot, axis_j, xj, y0), d).abs();
+        let jac = dot(scaled_normal_lanes(splat3(t.axis), splat3(t.pivot), axis_j, xj, y0), d).abs();
         let radii = length(cross(splat3(t.axis), to)) * length(cross(axis_j, sub(y0, xj)));
         ToroidCrossing {
             y0,
