@@ -295,7 +295,8 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
         if let Some(t2) = x.t2 {
             lens[2] = t2;
         }
-        for (k, w) in turned.iter().enumerate() {
+        // (Directions past the deepest segment a member reads are not read.)
+        for (k, w) in turned.iter().enumerate().take(depth.saturating_sub(1)) {
             dirs[k + 2] = *w;
         }
         depth
