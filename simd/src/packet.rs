@@ -21,16 +21,23 @@ pub struct RayPacket8 {
     pub t_max: f32x8,
     /// Bit `l` set: lane `l` is live.
     pub live: u32,
+    /// The live lanes without a NaN component (origin, direction or
+    /// interval end): those [`RayPacket8::hit_box`] reports, as the
+    /// single-ray traversal visits nothing for a segment with a NaN.
+    pub traversable: u32,
 }
 
 impl RayPacket8 {
     /// A packet from up to 8 segments; `None` entries are dead lanes.
     pub fn new(segs: &[Option<Segment>; 8]) -> Self {
         let mut a = [[0.0f32; 8]; 11];
-        let mut live = 0;
+        let (mut live, mut traversable) = (0, 0);
         for (l, s) in segs.iter().enumerate() {
             match s {
                 Some(s) => {
+                    if !s.has_nan() {
+                        traversable |= 1 << l;
+                    }
                     let inv = inv_dir(s.ray.d);
                     for c in 0..3 {
                         a[c][l] = s.ray.o[c];
@@ -55,10 +62,18 @@ impl RayPacket8 {
             t_min: v(9),
             t_max: v(10),
             live,
+            traversable,
         }
     }
 
-    /// The lanes whose intervals overlap the box `[min, max]`.
+    /// The lanes whose intervals overlap the box `[min, max]` (of the
+    /// [`RayPacket8::traversable`] lanes).
+    ///
+    /// The slabs take `minps`/`maxps`. For a finite box and a lane without
+    /// NaN components every slab distance is a number, and they give that
+    /// lane's single-ray test's bits; `wide`'s NaN-skipping `min` and `max`
+    /// (a compare and a blend besides each) made the packet traversal bench
+    /// 23-26% slower. Lanes with a NaN are left out whatever their slabs give.
     #[inline]
     pub fn hit_box(&self, min: [f32; 3], max: [f32; 3]) -> u32 {
         let mut near = self.t_min;
@@ -66,10 +81,10 @@ impl RayPacket8 {
         for c in 0..3 {
             let ta = (f32x8::splat(min[c]) - self.o[c]) * self.inv[c];
             let tb = (f32x8::splat(max[c]) - self.o[c]) * self.inv[c];
-            near = near.max(ta.min(tb));
-            far = far.min(ta.max(tb));
+            near = near.fast_max(ta.fast_min(tb));
+            far = far.fast_min(ta.fast_max(tb));
         }
-        near.simd_le(far).to_bitmask() & self.live
+        near.simd_le(far).to_bitmask() & self.traversable
     }
 }
 

@@ -131,9 +131,13 @@ impl<P: Copy> PrimBvh<P> {
         });
     }
 
-    /// Calls `f(first, count)` for every leaf whose box overlaps the segment.
+    /// Calls `f(first, count)` for every leaf whose box overlaps the segment
+    /// (none for a segment with a NaN component, which crosses nothing).
     #[inline]
     pub fn for_each_leaf(&self, seg: &Segment, mut f: impl FnMut(u32, u32)) {
+        if seg.has_nan() {
+            return;
+        }
         let o = Vec3A::from(seg.ray.o);
         let inv = Vec3A::from(inv_dir(seg.ray.d));
         let (t0, t1) = (seg.s_min, seg.s_max);

@@ -391,6 +391,85 @@ fn special_rays(rng: &mut Rng, planes: &[PlanePrim]) -> Vec<(Ray, f32, f32)> {
     v
 }
 
+/// Packet traversal visits, for each lane, exactly the leaves that the
+/// single-ray traversal of that lane's segment visits, in the same order:
+/// coherent packets (nearby origins and directions), incoherent ones, and
+/// packets with infinite components, empty intervals and dead lanes, and
+/// lanes with a NaN origin, direction or interval end (which both visit
+/// nothing).
+#[test]
+fn packet_traversal_visits_the_leaves_of_single_ray_traversal() {
+    use psurf_simd::packet::RayPacket8;
+    let seed = 93;
+    let mut rng = Rng::new(seed, 3);
+    let prims: Vec<PlanePrim> = (0..3000).map(|_| random_plane(&mut rng)).collect();
+    let bvh = PrimBvh::new(prims, PlanePrim::bounds, PHOTON_BUILD);
+    let special = special_rays(&mut rng, &bvh.prims[..64]);
+    let (mut nan_lanes, mut visits) = (0, 0usize);
+    for k in 0..600 {
+        let mut segs = [None; 8];
+        let centre = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 10.0 - 5.0;
+        let aim = uniform_sphere(rng.uniform2());
+        for (l, seg) in segs.iter_mut().enumerate() {
+            let (ray, s_min, s_max) = match k % 3 {
+                // Coherent: one origin, directions 0.01 apart.
+                0 => {
+                    let d = (aim + Vec3::new(l as f32 % 4.0, (l / 4) as f32, 0.0) * 0.01).normalize();
+                    (Ray::new(centre, d), 0.0, 15.0)
+                }
+                // Incoherent: independent random rays.
+                1 => {
+                    let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 12.0 - 6.0;
+                    (Ray::new(o, uniform_sphere(rng.uniform2())), 0.5 * rng.uniform(), 20.0)
+                }
+                // The special rays, and in one lane a NaN origin, direction
+                // or interval end.
+                _ if l == k % 8 => {
+                    let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 12.0 - 6.0;
+                    match k % 4 {
+                        0 => (Ray::new(Vec3::new(o.x, f32::NAN, o.z), Vec3::Y), 0.0, 20.0),
+                        1 => (Ray::new(o, Vec3::new(f32::NAN, 0.0, 1.0)), 0.0, 20.0),
+                        2 => (Ray::new(o, uniform_sphere(rng.uniform2())), 0.0, f32::NAN),
+                        _ => (Ray::new(o, uniform_sphere(rng.uniform2())), f32::NAN, 20.0),
+                    }
+                }
+                _ => special[(k * 8 + l) % special.len()],
+            };
+            if (k + l) % 5 != 4 || l == k % 8 {
+                *seg = Some(Segment {
+                    ray,
+                    s_min,
+                    s_max,
+                    s_enter: 0.0,
+                });
+            }
+        }
+        let pkt = RayPacket8::new(&segs);
+        nan_lanes += segs.iter().flatten().filter(|s| s.has_nan()).count();
+        let mut got: [Vec<(u32, u32)>; 8] = Default::default();
+        bvh.for_each_leaf8(&pkt, |first, count, lanes| {
+            for (l, g) in got.iter_mut().enumerate() {
+                if lanes >> l & 1 == 1 {
+                    g.push((first, count));
+                }
+            }
+        });
+        for l in 0..8 {
+            let mut want = Vec::new();
+            if let Some(seg) = &segs[l] {
+                bvh.for_each_leaf(seg, |first, count| want.push((first, count)));
+            }
+            visits += want.len();
+            assert_eq!(
+                got[l], want,
+                "seed {seed}, packet {k}, lane {l}: packet and single-ray leaves differ"
+            );
+        }
+    }
+    assert!(nan_lanes >= 150, "too few lanes with a NaN ({nan_lanes})");
+    assert!(visits > 10_000, "too few leaves visited ({visits})");
+}
+
 #[test]
 fn plane8_lanes_match_scalar() {
     let seed = 91;

@@ -964,6 +964,13 @@ pub struct Segment {
 }
 
 impl Segment {
+    /// Whether the ray's origin or direction or the interval's ends hold a
+    /// NaN (such a segment crosses nothing; the traversals skip it).
+    #[inline]
+    pub fn has_nan(&self) -> bool {
+        self.ray.o.is_nan() || self.ray.d.is_nan() || self.s_min.is_nan() || self.s_max.is_nan()
+    }
+
     /// The part of the camera ray `[0, t_surf)` that lies in the medium, or
     /// `None` if it misses the medium.
     #[inline]
