@@ -123,7 +123,10 @@ fn mt_hits(
 }
 
 /// The lanes in `open` whose open segments `(0, tmax)` (origins `o`,
-/// reciprocal directions `inv`) meet the group's bounds.
+/// reciprocal directions `inv`) meet the group's bounds. The slabs take
+/// `minps`/`maxps` (as `RayPacket8::hit_box`): a lane without NaN gets the
+/// single-ray test's bits, and a lane with one, whatever it gets here, is
+/// blocked by no flat shape (its Möller–Trumbore test fails).
 #[inline(always)]
 fn group_lanes(g: &Group, o: &[f32x8; 3], inv: &[f32x8; 3], tmax: f32x8, open: u32) -> u32 {
     let mut near = f32x8::ZERO;
@@ -131,8 +134,8 @@ fn group_lanes(g: &Group, o: &[f32x8; 3], inv: &[f32x8; 3], tmax: f32x8, open: u
     for c in 0..3 {
         let ta = (f32x8::splat(g.min[c]) - o[c]) * inv[c];
         let tb = (f32x8::splat(g.max[c]) - o[c]) * inv[c];
-        near = near.max(ta.min(tb));
-        far = far.min(ta.max(tb));
+        near = near.fast_max(ta.fast_min(tb));
+        far = far.fast_min(ta.fast_max(tb));
     }
     near.simd_le(far).to_bitmask() & open
 }
