@@ -173,33 +173,23 @@ impl<P: Copy> PrimBvh<P> {
 
     /// Depth-first traversal: `test` decides whether to enter a node (and
     /// what to pass to its leaf), `leaf` gets `(first, count, test result)`.
+    /// The stack is an array up to [`ARRAY_STACK`] deep, else a `Vec`; the
+    /// walk is generic over it (through `dyn Stack` each push and pop was a
+    /// call).
     #[inline]
     fn traverse<M>(&self, mut test: impl FnMut(&Bvh2Node) -> Option<M>, mut leaf: impl FnMut(u32, u32, M)) {
         if self.nodes.is_empty() {
             return;
         }
-        let mut visit = |stack: &mut dyn Stack| {
-            stack.push(0);
-            while let Some(i) = stack.pop() {
-                let n = &self.nodes[i as usize];
-                let Some(m) = test(n) else { continue };
-                if n.prim_count > 0 {
-                    leaf(n.first_index, n.prim_count, m);
-                } else {
-                    stack.push(n.first_index + 1);
-                    stack.push(n.first_index);
-                }
-            }
-        };
         if self.depth < ARRAY_STACK {
             let mut s = ArrayStack {
                 data: [0; ARRAY_STACK],
                 len: 0,
             };
-            visit(&mut s);
+            walk(&self.nodes, &mut s, &mut test, &mut leaf);
         } else {
             let mut s = Vec::with_capacity(self.depth + 1);
-            visit(&mut s);
+            walk(&self.nodes, &mut s, &mut test, &mut leaf);
         }
     }
 }
@@ -621,6 +611,27 @@ impl PhotonBvh {
 /// Something done with each per-type BVH ([`PhotonBvh::for_each_other`]).
 trait Visit {
     fn visit<P: PacketSurface>(&mut self, bvh: &PrimBvh<P>);
+}
+
+/// [`PrimBvh::traverse`]'s walk from the root over the stack `stack`.
+#[inline(always)]
+fn walk<M>(
+    nodes: &[Bvh2Node],
+    stack: &mut impl Stack,
+    test: &mut impl FnMut(&Bvh2Node) -> Option<M>,
+    leaf: &mut impl FnMut(u32, u32, M),
+) {
+    stack.push(0);
+    while let Some(i) = stack.pop() {
+        let n = &nodes[i as usize];
+        let Some(m) = test(n) else { continue };
+        if n.prim_count > 0 {
+            leaf(n.first_index, n.prim_count, m);
+        } else {
+            stack.push(n.first_index + 1);
+            stack.push(n.first_index);
+        }
+    }
 }
 
 trait Stack {
