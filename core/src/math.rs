@@ -43,7 +43,7 @@ shim! {
 }
 
 use crate::Vec3;
-use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, scale, splat3, sub};
+use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, max, min, scale, splat3, sub};
 
 /// π as f32.
 pub const PI: f32 = core::f32::consts::PI;
@@ -160,8 +160,9 @@ pub fn exp_m1_lanes<L: Lane>(x: L) -> L {
 #[inline(always)]
 fn exp_parts<L: Lane>(x: L, lo: f32) -> (L, L) {
     let one = L::splat(1.0);
-    let (lo, hi) = (L::splat(lo), L::splat(EXP_HI));
-    let x = L::select(x.lt(lo), lo, L::select(x.gt(hi), hi, x));
+    // min(hi, max(lo, x)): `lanes::max` and `min` keep their second operand
+    // where a comparison fails, so a NaN x stays NaN.
+    let x = min(L::splat(EXP_HI), max(L::splat(lo), x));
     // n = round(x / ln 2), to nearest even by the 1.5 2^23 shift (any
     // integer within a rounding of x / ln 2 keeps |r| ≤ ln 2 / 2 + ε).
     let fma = L::mul_add;
@@ -475,16 +476,20 @@ mod tests {
         (y as f64 - exact).abs() / spacing
     }
 
-    /// Every 1 / 4096 and 200 000 random points of [-87.3, 88.7] (the
-    /// normal range): within 1.05 ulp of f64 `exp` (measured: 1.005, and
+    /// Every 1 / 4096 and 200 000 random points (stream `seed`) of [-87.3,
+    /// 88.7], the normal range of e^x.
+    fn normal_range(seed: u64) -> impl Iterator<Item = f32> {
+        let mut rng = crate::rng::Rng::new(seed, 0);
+        let grid = (0..).map(|i| -87.3 + i as f32 / 4096.0).take_while(|&x| x <= 88.7);
+        grid.chain((0..200_000).map(move |_| -87.3 + 176.0 * rng.uniform()))
+    }
+
+    /// [`normal_range`]: within 1.05 ulp of f64 `exp` (measured: 1.005, and
     /// 1.012 with FMA); 0 from -87.68 on, subnormal just above, ∞ from 88.73.
     #[test]
     fn exp_is_within_an_ulp_over_the_normal_range() {
-        let mut rng = crate::rng::Rng::new(41, 0);
-        let grid = (0..).map(|i| -87.3 + i as f32 / 4096.0).take_while(|&x| x <= 88.7);
-        let random = (0..200_000).map(|_| -87.3 + 176.0 * rng.uniform());
         let mut worst = (0.0f64, 0.0f32);
-        for x in grid.chain(random) {
+        for x in normal_range(41) {
             let u = ulps(exp(x), libm::exp(x as f64));
             if u > worst.0 {
                 worst = (u, x);
@@ -504,19 +509,16 @@ mod tests {
     }
 
     /// `exp_m1` within 1.6 ulp of f64 `expm1` (measured: 1.36, and 1.55
-    /// with FMA) on the same points and on tiny arguments of both signs
+    /// with FMA) on [`normal_range`] and on tiny arguments of both signs
     /// (where e^x - 1 would cancel); -1 below the range, ∞ above it.
     #[test]
     fn exp_m1_is_accurate_for_small_and_large_arguments() {
-        let mut rng = crate::rng::Rng::new(43, 0);
-        let grid = (0..).map(|i| -87.3 + i as f32 / 4096.0).take_while(|&x| x <= 88.7);
-        let random = (0..200_000).map(|_| -87.3 + 176.0 * rng.uniform());
         let tiny = (0..20_000).flat_map(|i| {
             let x = libm::exp10f(-30.0 + 30.0 * i as f32 / 20_000.0);
             [x, -x]
         });
         let mut worst = (0.0f64, 0.0f32);
-        for x in grid.chain(random).chain(tiny) {
+        for x in normal_range(43).chain(tiny) {
             let u = ulps(exp_m1(x), libm::expm1(x as f64));
             if u > worst.0 {
                 worst = (u, x);
