@@ -187,7 +187,9 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
 /// 7-13% slower on `cones+cylinders`.
 const SHALLOW: usize = 3;
 
-/// Which members [`weights`] weighs in lanes.
+/// Which members [`weights`] weighs in lanes (the members themselves are
+/// written into the caller's [`Members`], which the instance then reads in
+/// place).
 enum Cover {
     /// One member applies: the weight is 1.
     One,

@@ -832,12 +832,13 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
             d,
             alive,
         ));
-        let dl = dirs.map(arrays);
+        // Lanes the lane weights do not cover take the scalar weight, from
+        // their own spun directions (taken out of the lanes only there).
         add_weighted(alive, &c, &w, &mut local, |l, c| {
             let seg = segs[l].as_ref().expect("live lanes have segments");
             let mut dirs_l = [Vec3::ZERO; mis::MAX_DEPTH + 1];
             for k in 1..=i {
-                dirs_l[k] = lane3(&dl[k], l);
+                dirs_l[k] = lane3(&arrays(dirs[k]), l);
             }
             p.weigh(ctx, seg, c, lane3(&y0, l), &dirs_l)
         });
