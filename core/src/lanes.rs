@@ -66,6 +66,22 @@ pub trait Lane:
     fn select_state(m: Self::Mask, a: Self, b: Self) -> Self {
         Self::select(m, a, b)
     }
+    /// Per lane, `self` where `m`, else NaN: the kernels' "no root" (the
+    /// NaN's bits are unspecified). The 8-wide form is `self | !m` (a mask
+    /// lane is all ones or all zeros, and all ones is a NaN), two logic
+    /// operations instead of a variable blend.
+    #[inline(always)]
+    fn or_nan(self, m: Self::Mask) -> Self {
+        Self::select(m, self, Self::splat(f32::NAN))
+    }
+    /// Per lane, `self` where `lo < self < hi`, else NaN (also where any of
+    /// them is NaN): the kernels' interval test of a root. The 8-wide form
+    /// with AVX forms the complement in two unordered compares
+    /// (`!(self > lo)`, `!(self < hi)`) and ors it into `self`.
+    #[inline(always)]
+    fn within(self, lo: Self, hi: Self) -> Self {
+        self.or_nan(self.gt(lo) & self.lt(hi))
+    }
     /// Whether any lane of `m` is true (kernels skip work no lane needs).
     fn any(m: Self::Mask) -> bool;
     /// 2^n for each lane's integral n in [-126, 127] (exact: the exponent

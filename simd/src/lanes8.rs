@@ -159,6 +159,19 @@ impl Lane for F8 {
         F8(m.0.bitselect(a.0, b.0))
     }
     #[inline(always)]
+    fn or_nan(self, m: M8) -> Self {
+        F8(self.0 | !m.0)
+    }
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    #[inline(always)]
+    fn within(self, lo: Self, hi: Self) -> Self {
+        use safe_arch::{cmp_op, cmp_op_mask_m256, m256};
+        let (s, lo, hi) = (m256(self.0.into()), m256(lo.0.into()), m256(hi.0.into()));
+        let out = cmp_op_mask_m256::<{ cmp_op!(NotGreaterThanUnordered) }>(s, lo)
+            | cmp_op_mask_m256::<{ cmp_op!(NotLessThanUnordered) }>(s, hi);
+        F8(f32x8::from((s | out).0))
+    }
+    #[inline(always)]
     fn any(m: M8) -> bool {
         m.0.any()
     }

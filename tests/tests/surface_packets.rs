@@ -461,3 +461,55 @@ fn lane_max_min_and_safe_sqrt_equal_the_scalar_selects_bit_for_bit() {
         }
     }
 }
+
+/// `Lane::within` and `Lane::or_nan` (the kernels' root tests: the 8-wide
+/// forms are unordered compares and bitwise ors, not the defining select)
+/// keep a lane's value bit for bit where the scalar test passes and give a
+/// NaN (of any bits) where it fails, over every ordered triple of special
+/// values (NaN, ±0, ±∞, ±MAX, subnormals, ordinary values).
+#[test]
+fn lane_interval_tests_equal_the_scalar_select() {
+    use psurf_core::lanes::Lane;
+    use psurf_simd::lanes8::{F8, lanes};
+    let values = [
+        0.0f32,
+        -0.0,
+        1.0,
+        -1.0,
+        2.5,
+        -2.5,
+        1e-40,
+        -1e-40,
+        f32::MAX,
+        f32::MIN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+        -f32::NAN,
+    ];
+    let n = values.len();
+    let triples: Vec<[f32; 3]> = (0..n * n * n)
+        .map(|k| [values[k / (n * n)], values[k / n % n], values[k % n]])
+        .collect();
+    let same = |got: f32, want: f32| got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan());
+    let mut kept = 0;
+    for chunk in triples.chunks(8) {
+        let mut v = [[0.0f32; 8]; 3];
+        for (l, t) in chunk.iter().enumerate() {
+            for k in 0..3 {
+                v[k][l] = t[k];
+            }
+        }
+        let [s, lo, hi] = v.map(|x| F8(x.into()));
+        let (inside, masked) = (lanes(s.within(lo, hi)), lanes(s.or_nan(s.gt(lo))));
+        for (l, &[x, a, b]) in chunk.iter().enumerate() {
+            let want = if x > a && x < b { x } else { f32::NAN };
+            assert!(same(inside[l], want), "within({x}, {a}, {b}) = {}", inside[l]);
+            assert!(same(x.within(a, b), want), "scalar within({x}, {a}, {b})");
+            let want = if x > a { x } else { f32::NAN };
+            assert!(same(masked[l], want), "or_nan({x}, {x} > {a}) = {}", masked[l]);
+            kept += !want.is_nan() as u32;
+        }
+    }
+    assert!(kept > 500, "too few kept lanes ({kept})");
+}
