@@ -261,7 +261,7 @@ pub fn quadratic_roots_lanes<L: Lane>(a: L, b: L, c: L) -> [L; 2] {
     let ok = disc.ge(L::splat(0.0));
     let root = disc.safe_sqrt();
     let q = -(b + root.copysign(b));
-    crate::lanes::map2([q / a, c / q], |r| L::select(ok, r, L::splat(f32::NAN)))
+    crate::lanes::map2([q / a, c / q], |r| r.or_nan(ok))
 }
 
 /// [`quadratic_roots`] in f64: the real roots of `a x² + 2 b x + c = 0` as

@@ -12,7 +12,7 @@
 use super::Build;
 use super::{Segment, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, length_squared, nan, neg, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, V3, add, cross, dot, length_squared, neg, scale, splat3, sub, vec3};
 use crate::medium::Medium;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -129,7 +129,7 @@ pub fn closest_lanes<L: Lane>(
         & s.gt(s_min)
         & s.lt(s_max)
         & length_squared(sep).le(radius * radius);
-    [L::select(ok, s, nan()), v, sin2]
+    [s.or_nan(ok), v, sin2]
 }
 
 super::kernel_surface!(BeamPrim, BeamHit);

@@ -185,7 +185,7 @@ pub fn intersect_lanes<L: Lane>(
             & dist.le(L::splat(CONE_ROOT_TOL) * (vl + s.abs() + t))
             & t.gt(zero)
             & t.le(len);
-        L::select(ok, s + s_c, nan())
+        (s + s_c).or_nan(ok)
     };
     // Most lanes have at most one candidate: polish the first candidate of
     // every lane in one pass, and the second roots of lanes with two in
@@ -194,7 +194,7 @@ pub fn intersect_lanes<L: Lane>(
     let first = polish(L::select(valid[0], roots[0], roots[1]), valid[0] | valid[1]);
     let second = if L::any(both) { polish(roots[1], both) } else { nan() };
     let mut out = [
-        L::select(valid[0], first, nan()),
+        first.or_nan(valid[0]),
         L::select(both, second, L::select(valid[0], nan(), first)),
     ];
     // Two roots polished onto one crossing count once.

@@ -126,7 +126,7 @@ pub fn intersect_lanes<L: Lane>(
         let h = dot(add(v, scale(d, s)), a);
         let t = s + s_c;
         let keep = ok & t.gt(s_min) & t.lt(s_max) & h.ge(h_min) & h.le(h_max);
-        L::select(keep, t, L::splat(f32::NAN))
+        t.or_nan(keep)
     })
 }
 

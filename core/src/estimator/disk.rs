@@ -89,7 +89,7 @@ pub fn intersect_lanes<L: Lane>(
     let s = dot(sub(center, o), normal) / dn;
     let x = sub(add(o, scale(d, s)), center);
     let ok = s.gt(s_min) & s.lt(s_max) & dot(x, e_phi).ge(L::splat(0.0)) & dot(x, x).le(radius * radius);
-    L::select(ok, s, L::splat(f32::NAN))
+    s.or_nan(ok)
 }
 
 /// The scaled normal ∂x_0/∂μ_1 × ∂x_0/∂t_1 = t_1 (ω_2 × ω_1) / sin² θ_1

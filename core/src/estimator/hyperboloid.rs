@@ -166,7 +166,7 @@ pub fn intersect_lanes<L: Lane>(
         let dist = (length(yr) - big_r).abs() * cos_slope;
         let size = length(q) + length(p) + s.abs() + t;
         let ok = range & dist.le(L::splat(HYPERBOLOID_ROOT_TOL) * size);
-        [L::select(ok, s + s_c, nan()), t]
+        [(s + s_c).or_nan(ok), t]
     })
 }
 

@@ -11,7 +11,7 @@
 use super::Build;
 use super::{Segment, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, dot, length_squared, max, min, nan, neg, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, V3, dot, length_squared, max, min, neg, scale, splat3, sub, vec3};
 use crate::math::{PI, exp_lanes, exp_m1_lanes};
 use crate::medium::Medium;
 use crate::photon::VertexKind;
@@ -111,7 +111,7 @@ pub fn chord_lanes<L: Lane>(pos: V3<L>, radius: L, o: V3<L>, d: V3<L>, s_min: L,
     let sa = max(sm - half, s_min);
     let sb = min(sm + half, s_max);
     let ok = h2.lt(r2) & sb.gt(sa);
-    [L::select(ok, sa, nan()), sb]
+    [sa.or_nan(ok), sb]
 }
 
 super::kernel_surface!(PointPrim, PointHit);

@@ -584,7 +584,7 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
         ray,
         g,
     );
-    core::array::from_fn(|k| L::select(root_live[k], x[k], nan()))
+    core::array::from_fn(|k| x[k].or_nan(root_live[k]))
 }
 
 /// The ray `o + s d` against a meridian in f64, from the f32 inputs (exact
@@ -760,7 +760,7 @@ pub fn zone_lanes<L: Lane>(z: &Zone, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> 
     let one = L::splat(1.0);
     let hits = map2(roots, |s| {
         let tau = (dot(add(v, scale(d, s)), splat3(z.axis)) - L::splat(z.h0)) / L::splat(z.hn);
-        let s = L::select(tau.abs().le(one), s, nan());
+        let s = s.or_nan(tau.abs().le(one));
         let sq = ((one - tau) * (one + tau)).safe_sqrt();
         let (p0, p1, q0, q1) = (tau * m0, tau * m1, sq * m1, sq * m0);
         [[s, p0 - q0, p1 + q1], [s, p0 + q0, p1 - q1]]

@@ -42,7 +42,7 @@ use super::mis::{self, PathKey};
 use super::sphere::{SPHERE_MIN_COS, intersect};
 use super::{EvalContext, Segment, Surface, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, cross, dot, is_finite, length, nan, neg, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, V3, cross, dot, is_finite, length, neg, scale, splat3, sub, vec3};
 use crate::math::PI;
 use crate::medium::Medium;
 use crate::pt::SHADOW_END_EPS;
@@ -201,7 +201,7 @@ pub fn triangle_lanes<L: Lane>(p0: V3<L>, e1: V3<L>, e2: V3<L>, o: V3<L>, d: V3<
         & (a + b).le(L::splat(1.0))
         & t.gt(s_min)
         & t.lt(s_max);
-    L::select(ok, t, nan())
+    t.or_nan(ok)
 }
 
 impl Surface for UvTrianglePrim {
