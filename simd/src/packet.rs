@@ -19,6 +19,9 @@ pub struct RayPacket8 {
     pub t_min: f32x8,
     /// Interval end per lane (-∞ in dead lanes).
     pub t_max: f32x8,
+    /// Where each lane's segment enters the medium ([`Segment::s_enter`];
+    /// 0 in dead lanes): the origin of its transmittance.
+    pub s_enter: f32x8,
     /// Bit `l` set: lane `l` is live.
     pub live: u32,
     /// The live lanes without a NaN component (origin, direction or
@@ -30,7 +33,7 @@ pub struct RayPacket8 {
 impl RayPacket8 {
     /// A packet from up to 8 segments; `None` entries are dead lanes.
     pub fn new(segs: &[Option<Segment>; 8]) -> Self {
-        let mut a = [[0.0f32; 8]; 11];
+        let mut a = [[0.0f32; 8]; 12];
         let (mut live, mut traversable) = (0, 0);
         for (l, s) in segs.iter().enumerate() {
             match s {
@@ -46,6 +49,7 @@ impl RayPacket8 {
                     }
                     a[9][l] = s.s_min;
                     a[10][l] = s.s_max;
+                    a[11][l] = s.s_enter;
                     live |= 1 << l;
                 }
                 None => {
@@ -61,6 +65,7 @@ impl RayPacket8 {
             inv: [v(6), v(7), v(8)],
             t_min: v(9),
             t_max: v(10),
+            s_enter: v(11),
             live,
             traversable,
         }

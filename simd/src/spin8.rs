@@ -73,7 +73,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
         return;
     }
     let (o, d) = (v8(pkt.o), v8(pkt.d));
-    let enter = crate::surface8::enter8(segs, have);
+    let enter = F8(pkt.s_enter);
     let mut local = [Rgb::ZERO; 8];
     let mut any = 0u32;
     for s in roots {

@@ -161,7 +161,7 @@ impl PacketSurface for UvSurfacePrim {
         &self,
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
-        segs: &[Option<Segment>; 8],
+        _segs: &[Option<Segment>; 8],
         lanes_mask: u32,
         out: &mut [Rgb; 8],
         rays: &mut u64,
@@ -172,7 +172,7 @@ impl PacketSurface for UvSurfacePrim {
         }
         let (o, d) = (v8(pkt.o), v8(pkt.d));
         let w = splat3::<F8>(self.dir);
-        let enter = enter8(segs, have);
+        let enter = F8(pkt.s_enter);
         let mut local = [Rgb::ZERO; 8];
         let mut any = 0u32;
         for s in sphere8(self.center(), self.radius, pkt) {
@@ -259,13 +259,13 @@ impl PacketSurface for LightPlanePrim {
         &self,
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
-        segs: &[Option<Segment>; 8],
+        _segs: &[Option<Segment>; 8],
         lanes_mask: u32,
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
         let hits = intersect_packet(&self.hot, pkt);
-        shade_light_plane8(self, ctx, pkt, segs, &hits, lanes_mask, out, rays);
+        shade_light_plane8(self, ctx, pkt, &hits, lanes_mask, out, rays);
     }
 }
 
@@ -282,7 +282,6 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
     p: &LightPlanePrim,
     ctx: &EvalContext<'_, G>,
     pkt: &RayPacket8,
-    segs: &[Option<Segment>; 8],
     hits: &crate::plane8::PacketHits,
     lanes_mask: u32,
     out: &mut [Rgb; 8],
@@ -323,7 +322,7 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
     if live == 0 {
         return;
     }
-    let c = arrays(p.contribution(ctx.medium, w, d, denom, t, s - enter8(segs, live)));
+    let c = arrays(p.contribution(ctx.medium, w, d, denom, t, s - F8(pkt.s_enter)));
     let emitter = Emitter::Quad(p.light);
     let mut local = [Rgb::ZERO; 8];
     weigh_lanes(
@@ -406,7 +405,7 @@ impl PacketSurface for HyperboloidPrim {
             return;
         }
         let (o, d) = (v8(pkt.o), v8(pkt.d));
-        let enter = enter8(segs, have);
+        let enter = F8(pkt.s_enter);
         let (verts, m, i) = (ctx.vertices, self.key.vertex as usize, self.i as usize);
         let mut local = [Rgb::ZERO; 8];
         let mut any = 0u32;
@@ -482,7 +481,7 @@ impl PacketSurface for UvTrianglePrim {
         &self,
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
-        segs: &[Option<Segment>; 8],
+        _segs: &[Option<Segment>; 8],
         lanes_mask: u32,
         out: &mut [Rgb; 8],
         rays: &mut u64,
@@ -500,7 +499,7 @@ impl PacketSurface for UvTrianglePrim {
         if live == 0 {
             return;
         }
-        let c = arrays(self.contribution(ctx.medium, d, jac, s - enter8(segs, live)));
+        let c = arrays(self.contribution(ctx.medium, d, jac, s - F8(pkt.s_enter)));
         let emitter = self.emitter();
         let mut local = [Rgb::ZERO; 8];
         weigh_lanes(
@@ -637,7 +636,7 @@ impl PacketSurface for BeamPrim {
         &self,
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
-        segs: &[Option<Segment>; 8],
+        _segs: &[Option<Segment>; 8],
         lanes_mask: u32,
         out: &mut [Rgb; 8],
         _: &mut u64,
@@ -645,7 +644,7 @@ impl PacketSurface for BeamPrim {
         let [s, v, sin2] = beam8(self, pkt);
         let have = (!s.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
         if have != 0 {
-            let c = self.contribution(ctx.medium, v8(pkt.d), s - enter8(segs, have), v, sin2);
+            let c = self.contribution(ctx.medium, v8(pkt.d), s - F8(pkt.s_enter), v, sin2);
             add_lanes(have, &arrays(c), out);
         }
     }
@@ -667,7 +666,7 @@ impl PacketSurface for PointPrim {
         &self,
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
-        segs: &[Option<Segment>; 8],
+        _segs: &[Option<Segment>; 8],
         lanes_mask: u32,
         out: &mut [Rgb; 8],
         _: &mut u64,
@@ -675,7 +674,7 @@ impl PacketSurface for PointPrim {
         let [sa, sb] = point8(self, pkt);
         let have = (!sa.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
         if have != 0 {
-            let c = self.contribution(ctx.medium, v8(pkt.d), sa, sb, enter8(segs, have));
+            let c = self.contribution(ctx.medium, v8(pkt.d), sa, sb, F8(pkt.s_enter));
             add_lanes(have, &arrays(c), out);
         }
     }
@@ -786,7 +785,7 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
         return;
     }
     let (o, d) = (v8(pkt.o), v8(pkt.d));
-    let enter = enter8(segs, have);
+    let enter = F8(pkt.s_enter);
     let (verts, m, i) = (ctx.vertices, p.key.vertex as usize, p.i as usize);
     let mut local = [Rgb::ZERO; 8];
     let mut any = 0u32;
@@ -851,15 +850,6 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
 #[inline(always)]
 fn add_lanes(have: u32, c: &[[f32; 8]; 3], out: &mut [Rgb; 8]) {
     for_lanes(have, |l| out[l] += lane3(c, l));
-}
-
-/// Where each lane's camera segment enters the medium (`Segment::s_enter`;
-/// 0 in lanes outside `have`).
-#[inline(always)]
-pub(crate) fn enter8(segs: &[Option<Segment>; 8], have: u32) -> F8 {
-    let mut enter = [0.0f32; 8];
-    for_lanes(have, |l| enter[l] = segs[l].as_ref().map_or(0.0, |s| s.s_enter));
-    F8(enter.into())
 }
 
 /// `EvalContext::reconnect` over 8 lanes: of the lanes in `alive`, those

@@ -147,6 +147,26 @@ fn packets_and_single_rays_agree_in_chromatic_fog_and_many_occluders() {
     }
 }
 
+/// The medium-vertex kinds, packets against single rays, in fog-spot's fog
+/// box seen from outside it: each lane's transmittance starts where its
+/// camera ray enters the box (`RayPacket8::s_enter`), not at its origin.
+#[test]
+fn packets_and_single_rays_agree_in_a_fog_box_seen_from_outside() {
+    let scene = load_str("fog-spot", &small_builtin("fog-spot"), Path::new(".")).unwrap();
+    for est in [
+        "cones+cylinders+planes",
+        "spheres+disks",
+        "cones+hyperboloids",
+        "cones+toroids:1,3",
+        "beams",
+        "points",
+    ] {
+        let (a, b) = packet_and_scalar(&scene, est, PathClass::Medium);
+        assert!(a.mean() > 0.0, "{est}: black image");
+        assert_eq!(a, b, "{est}: packet and scalar images differ");
+    }
+}
+
 /// fog-room (18×10) with its quad light replaced by `light` (JSON).
 fn fog_room_lit_by(light: &str) -> String {
     psurf_tests::with_light(&small_builtin("fog-room"), light)
