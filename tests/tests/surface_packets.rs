@@ -414,6 +414,25 @@ fn exp_lanes_equal_the_scalar_exp_bit_for_bit() {
     }
 }
 
+/// Special f32 values for the lane selects' bit-level tests: ±0, ±1,
+/// ±2.5, ± a subnormal, ±MAX, ±∞ and NaN of both signs.
+const SPECIAL: [f32; 14] = [
+    0.0,
+    -0.0,
+    1.0,
+    -1.0,
+    2.5,
+    -2.5,
+    1e-40,
+    -1e-40,
+    f32::MAX,
+    f32::MIN,
+    f32::INFINITY,
+    f32::NEG_INFINITY,
+    f32::NAN,
+    -f32::NAN,
+];
+
 /// The 8-wide `max` and `min` (x86's `maxps` and `minps`) are the selects
 /// `a > b ? a : b` and `a < b ? a : b` bit for bit, NaN and ±0 included,
 /// over every ordered pair of special and ordinary values; `safe_sqrt` in
@@ -422,22 +441,7 @@ fn exp_lanes_equal_the_scalar_exp_bit_for_bit() {
 fn lane_max_min_and_safe_sqrt_equal_the_scalar_selects_bit_for_bit() {
     use psurf_core::lanes::{Lane, max, min};
     use psurf_simd::lanes8::{F8, lanes};
-    let values = [
-        0.0f32,
-        -0.0,
-        1.0,
-        -1.0,
-        2.5,
-        -2.5,
-        1e-40,
-        -1e-40,
-        f32::MAX,
-        f32::MIN,
-        f32::INFINITY,
-        f32::NEG_INFINITY,
-        f32::NAN,
-        -f32::NAN,
-    ];
+    let values = SPECIAL;
     let pairs: Vec<(f32, f32)> = values
         .iter()
         .flat_map(|&a| values.iter().map(move |&b| (a, b)))
@@ -471,22 +475,7 @@ fn lane_max_min_and_safe_sqrt_equal_the_scalar_selects_bit_for_bit() {
 fn lane_interval_tests_equal_the_scalar_select() {
     use psurf_core::lanes::Lane;
     use psurf_simd::lanes8::{F8, lanes};
-    let values = [
-        0.0f32,
-        -0.0,
-        1.0,
-        -1.0,
-        2.5,
-        -2.5,
-        1e-40,
-        -1e-40,
-        f32::MAX,
-        f32::MIN,
-        f32::INFINITY,
-        f32::NEG_INFINITY,
-        f32::NAN,
-        -f32::NAN,
-    ];
+    let values = SPECIAL;
     let n = values.len();
     let triples: Vec<[f32; 3]> = (0..n * n * n)
         .map(|k| [values[k / (n * n)], values[k / n % n], values[k % n]])
