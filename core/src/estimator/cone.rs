@@ -192,14 +192,15 @@ pub fn intersect_lanes<L: Lane>(
     // another, only if there are any.
     let both = valid[0] & valid[1];
     let first = polish(L::select(valid[0], roots[0], roots[1]), valid[0] | valid[1]);
-    let second = if L::any(both) { polish(roots[1], both) } else { nan() };
-    let mut out = [
-        first.or_nan(valid[0]),
-        L::select(both, second, L::select(valid[0], nan(), first)),
-    ];
+    // The second output: a lane's first candidate where it was its second
+    // root, then the polished second roots of the lanes with two.
+    let mut later = first.or_nan(!valid[0]);
+    if L::any(both) {
+        later = L::select(both, polish(roots[1], both), later);
+    }
     // Two roots polished onto one crossing count once.
-    out[1] = L::select(out[0].eq(out[1]), nan(), out[1]);
-    out
+    let out0 = first.or_nan(valid[0]);
+    [out0, later.or_nan(!out0.eq(later))]
 }
 
 /// The scaled normal ∂x_0/∂φ_1 × ∂x_0/∂t_1 = t_1 (ω_2 - μ_1 ω_1) (up to
