@@ -17,7 +17,7 @@ use super::Build;
 use super::mis::{self, PathKey, Spinning};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, length, map2, neg, scale, splat3, sub};
+use crate::lanes::{Lane, V3, add, cross, dot, length, map2, max, min, neg, scale, splat3, sub};
 use crate::math::{PI, safe_sqrt};
 use crate::medium::Medium;
 use crate::scene::SceneGeometry;
@@ -186,10 +186,10 @@ impl mis::Spinning for CylinderPrim {
         let y0 = add(o, scale(d, s));
         let (base, axis) = (splat3(self.base), splat3(self.axis));
         let (mu, len1) = (L::splat(self.mu), L::splat(self.len1));
-        // f32::clamp (a NaN stays NaN).
+        // f32::clamp (a NaN stays NaN): max(a, b) is `a > b ? a : b`, so
+        // max(t2_min, t2) is `t2 < t2_min ? t2_min : t2` (`maxps` in lanes).
         let t2 = dot(sub(y0, base), axis) - len1 * mu;
-        let t2 = L::select(t2.lt(L::splat(self.t2_min)), L::splat(self.t2_min), t2);
-        let t2 = L::select(t2.gt(L::splat(self.t2_max)), L::splat(self.t2_max), t2);
+        let t2 = min(L::splat(self.t2_max), max(L::splat(self.t2_min), t2));
         let v = sub(y0, add(base, scale(axis, t2)));
         let w1 = scale(v, L::splat(1.0) / length(v));
         let jac = dot(scaled_normal_lanes(axis, mu, w1, len1), d).abs();
