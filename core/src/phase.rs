@@ -10,7 +10,7 @@
 //! g = 0.99 is about 0.01 rad wide, where `1 - dot` would lose three digits).
 
 use crate::Vec3;
-use crate::lanes::{Lane, V3, add, length_squared, splat3, sub};
+use crate::lanes::{Lane, V3, add, length_squared, max, min, splat3, sub};
 use crate::math::{INV_4PI, PI, spherical_about};
 
 /// A phase function.
@@ -36,7 +36,9 @@ pub fn one_minus_plus_cos(a: Vec3, b: Vec3) -> (f32, f32) {
 #[inline(always)]
 pub fn one_minus_plus_cos_lanes<L: Lane>(a: V3<L>, b: V3<L>) -> (L, L) {
     let (zero, two, half) = (L::splat(0.0), L::splat(2.0), L::splat(0.5));
-    let clamp = |x: L| L::select(x.lt(zero), zero, L::select(x.gt(two), two, x));
+    // max(a, b) is `a > b ? a : b` and min(a, b) `a < b ? a : b`: these are
+    // the selects `x < 0 ? 0 : (x > 2 ? 2 : x)` (`maxps`/`minps` in lanes).
+    let clamp = |x: L| max(zero, min(two, x));
     (
         clamp(half * length_squared(sub(a, b))),
         clamp(half * length_squared(add(a, b))),

@@ -336,7 +336,7 @@ impl Emitter {
 pub fn cosine_pdf_lanes<L: Lane>(n: V3<L>, w: V3<L>) -> L {
     let zero = L::splat(0.0);
     let c = dot(n, w);
-    L::select(c.gt(zero), c, zero) * L::splat(INV_PI)
+    crate::lanes::max(c, zero) * L::splat(INV_PI)
 }
 
 /// Whether every point `light` emits from lies in the medium, so that every
