@@ -289,8 +289,7 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
     // Segments no member reads are left out (`mis::weighted`'s view holds
     // them as deep as the deepest member that applies at the length).
     let depth = if emitter.is_none() {
-        let depth = deepest;
-        for k in 2..=depth {
+        for k in 2..=deepest {
             let (w, t) = PathView::stored_segment(ctx.vertices, key.vertex as usize, k);
             (dirs[k], lens[k]) = (splat3(w), F8::splat(t));
         }
@@ -298,10 +297,10 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
             lens[2] = t2;
         }
         // (Directions past the deepest segment a member reads are not read.)
-        for (k, w) in turned.iter().enumerate().take(depth.saturating_sub(1)) {
+        for (k, w) in turned.iter().enumerate().take(deepest.saturating_sub(1)) {
             dirs[k + 2] = *w;
         }
-        depth
+        deepest
     } else {
         1
     };
@@ -334,7 +333,6 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
     for k in 1..=depth {
         pdfs[k] = density(lens[k]);
     }
-    let pdf = |k: usize| pdfs[k];
     let azimuth = F8::splat(1.0 / (2.0 * PI));
     // p(μ_1) = 2π ρ(ω_2 · ω_1), only where a sphere or disk reads it.
     let polar = if members.iter().any(|(_, k)| matches!(k, Kind::Sphere | Kind::Disk)) {
@@ -351,21 +349,21 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
         // `Kind::jacobian_and_dims` of these kinds, in lanes.
         let (jac, pa, pb) = match k {
             Kind::Sphere => (on(sphere::scaled_normal_lanes(t1, w1)), polar, azimuth),
-            Kind::Cone => (on(cone::scaled_normal_lanes(w2, dot(w2, w1), w1, t1)), azimuth, pdf(1)),
-            Kind::Disk => (on(disk::scaled_normal_lanes(w2, w1, t1)), polar, pdf(1)),
+            Kind::Cone => (on(cone::scaled_normal_lanes(w2, dot(w2, w1), w1, t1)), azimuth, pdfs[1]),
+            Kind::Disk => (on(disk::scaled_normal_lanes(w2, w1, t1)), polar, pdfs[1]),
             Kind::Cylinder => (
                 on(cylinder::scaled_normal_lanes(w2, dot(w2, w1), w1, t1)),
-                pdf(2),
+                pdfs[2],
                 azimuth,
             ),
             Kind::Plane { i, j } => {
                 let (i, j) = (i as usize, j as usize);
-                (on(cross(dirs[i], dirs[j])), pdf(i), pdf(j))
+                (on(cross(dirs[i], dirs[j])), pdfs[i], pdfs[j])
             }
             Kind::Hyperboloid { i } => {
                 let i = i as usize;
                 let n = hyperboloid::scaled_normal_lanes(dirs[i + 1], pos(i), x.y0, w1);
-                (on(n), azimuth, pdf(1))
+                (on(n), azimuth, pdfs[1])
             }
             Kind::Toroid { i, j } => {
                 let (i, j) = (i as usize, j as usize);
@@ -380,7 +378,7 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
             }
             Kind::LightCone | Kind::SurfaceCone => {
                 let a = terms.as_ref().expect("members are checked above").normal;
-                (on(cone::scaled_normal_lanes(a, dot(a, w1), w1, t1)), azimuth, pdf(1))
+                (on(cone::scaled_normal_lanes(a, dot(a, w1), w1, t1)), azimuth, pdfs[1])
             }
             Kind::UvSurface => {
                 let (jac, pa) = terms.as_ref().expect("members are checked above").uv;
@@ -390,7 +388,7 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
             Kind::LightPlane(p) => {
                 let q = &terms.as_ref().expect("members are checked above").quad;
                 let jac = light_plane::jacobian_lanes(p, q, w1, d).expect("members are checked above");
-                let pb = if p == LightPlane::Uv { F8::splat(1.0) } else { pdf(1) };
+                let pb = if p == LightPlane::Uv { F8::splat(1.0) } else { pdfs[1] };
                 (jac, F8::splat(1.0), pb)
             }
             _ => unreachable!("members are checked above"),
