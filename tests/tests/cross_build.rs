@@ -11,7 +11,9 @@
 //! there, where present; with `PSURF_CROSS_BUILD_COMPARE` set too, the
 //! other target's images must be there. `.ci/run` sets the first for the
 //! x86-64-v3 test run, on a fresh directory, and both for the baseline run
-//! after it. Without them the test says so and checks nothing.
+//! after it. Without them the test says so and checks nothing. By hand,
+//! start from an empty directory: images an older build of the other
+//! target left there would be compared too.
 
 use psurf::output::{read_exr, write_exr};
 use psurf::render::{Image, Method, RenderSettings, render};
