@@ -295,3 +295,72 @@ pub fn vec3(v: V3<f32>) -> crate::Vec3 {
 pub fn neg<L: Lane>(a: V3<L>) -> V3<L> {
     [-a[0], -a[1], -a[2]]
 }
+
+/// An f64 number type, one value or one per lane: the arithmetic of the
+/// toroid's f64 refinement ([`crate::estimator::toroid::Meridian::refine_lanes`]),
+/// one formula at two widths as for [`Lane`]. Implemented here for `f64`;
+/// `psurf-simd` implements it for its 4-wide type. Every operation is
+/// IEEE's correctly rounded one, so the lanes equal the scalar results bit
+/// for bit.
+pub trait Lane64:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    /// Per-lane booleans.
+    type Mask: Copy
+        + core::fmt::Debug
+        + BitAnd<Output = Self::Mask>
+        + BitOr<Output = Self::Mask>
+        + Not<Output = Self::Mask>;
+    /// Every lane `x`.
+    fn splat(x: f64) -> Self;
+    /// The square root (NaN below 0).
+    fn sqrt(self) -> Self;
+    /// |x|.
+    fn abs(self) -> Self;
+    /// `self <= o` (false where either is NaN).
+    fn le(self, o: Self) -> Self::Mask;
+    /// Where `self` is NaN.
+    fn is_nan(self) -> Self::Mask;
+    /// Per lane `a` where `m` is set, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// Whether any lane of `m` is set.
+    fn any(m: Self::Mask) -> bool;
+}
+
+impl Lane64 for f64 {
+    type Mask = bool;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        crate::math::sqrt64(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> bool {
+        self <= o
+    }
+    #[inline(always)]
+    fn is_nan(self) -> bool {
+        f64::is_nan(self)
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m { a } else { b }
+    }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
+    }
+}
+
+/// The dot product of f64 lanes, summed left to right as glam's `DVec3::dot`.
+#[inline(always)]
+pub fn dot64<L: Lane64>(a: [L; 3], b: [L; 3]) -> L {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}

@@ -4,8 +4,8 @@
 //! (lanes equal the scalar results bit for bit; tested).
 
 use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
-use psurf_core::lanes::{Lane, V3};
-use wide::{f32x8, i32x8};
+use psurf_core::lanes::{Lane, Lane64, V3};
+use wide::{f32x8, f64x4, i32x8};
 
 /// Eight f32 lanes.
 #[derive(Clone, Copy, Debug)]
@@ -234,4 +234,146 @@ pub fn arrays(v: V3<F8>) -> [[f32; 8]; 3] {
 #[inline(always)]
 pub fn lanes(x: F8) -> [f32; 8] {
     x.0.to_array()
+}
+
+/// Four f64 lanes: the toroid's f64 refinement of 8 lanes runs on two of
+/// them ([`Lane64`]; `vdivpd`, `vsqrtpd`: IEEE's operations, so each lane
+/// equals the scalar f64 code bit for bit).
+#[derive(Clone, Copy, Debug)]
+#[repr(transparent)]
+pub struct D4(pub f64x4);
+
+/// Four f64 lane masks.
+#[derive(Clone, Copy, Debug)]
+#[repr(transparent)]
+pub struct MD4(pub f64x4);
+
+impl BitAnd for MD4 {
+    type Output = MD4;
+    #[inline(always)]
+    fn bitand(self, o: MD4) -> MD4 {
+        MD4(self.0 & o.0)
+    }
+}
+
+impl BitOr for MD4 {
+    type Output = MD4;
+    #[inline(always)]
+    fn bitor(self, o: MD4) -> MD4 {
+        MD4(self.0 | o.0)
+    }
+}
+
+impl Not for MD4 {
+    type Output = MD4;
+    #[inline(always)]
+    fn not(self) -> MD4 {
+        MD4(!self.0)
+    }
+}
+
+impl MD4 {
+    /// Bit `l` set where lane `l` is true.
+    #[inline(always)]
+    pub fn bits(self) -> u32 {
+        self.0.to_bitmask()
+    }
+}
+
+macro_rules! binop64 {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl $tr for D4 {
+            type Output = D4;
+            #[inline(always)]
+            fn $f(self, o: D4) -> D4 {
+                D4(self.0 $op o.0)
+            }
+        }
+    };
+}
+binop64!(Add, add, +);
+binop64!(Sub, sub, -);
+binop64!(Mul, mul, *);
+binop64!(Div, div, /);
+
+impl Neg for D4 {
+    type Output = D4;
+    #[inline(always)]
+    fn neg(self) -> D4 {
+        D4(-self.0)
+    }
+}
+
+impl Lane64 for D4 {
+    type Mask = MD4;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        D4(f64x4::splat(x))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        D4(self.0.sqrt())
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        D4(self.0.abs())
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> MD4 {
+        MD4(self.0.simd_le(o.0))
+    }
+    #[inline(always)]
+    fn is_nan(self) -> MD4 {
+        MD4(self.0.is_nan())
+    }
+    #[inline(always)]
+    fn select(m: MD4, a: Self, b: Self) -> Self {
+        // As `select8`: the variable blend with AVX, else the bitwise select.
+        #[cfg(target_feature = "avx")]
+        {
+            D4(m.0.select(a.0, b.0))
+        }
+        #[cfg(not(target_feature = "avx"))]
+        {
+            D4(m.0.bitselect(a.0, b.0))
+        }
+    }
+    #[inline(always)]
+    fn any(m: MD4) -> bool {
+        m.0.any()
+    }
+}
+
+/// Lanes `idx` of `a`, widened to f64.
+#[inline(always)]
+pub fn gather64(a: &[f32; 8], idx: [usize; 4]) -> D4 {
+    D4(f64x4::from(idx.map(|l| a[l] as f64)))
+}
+
+/// Lanes `4 h .. 4 h + 4` of `a`, widened to f64 (`vcvtps2pd`).
+#[inline(always)]
+pub fn half64(a: &[f32; 8], h: usize) -> D4 {
+    let a = &a[4 * h..4 * h + 4];
+    D4(f64x4::from([a[0] as f64, a[1] as f64, a[2] as f64, a[3] as f64]))
+}
+
+/// Bits `4 h .. 4 h + 4` of `bits` as a mask of 4 f64 lanes.
+#[inline(always)]
+pub fn half_mask(bits: u32, h: usize) -> MD4 {
+    let lane = |j: usize| f64::from_bits(0u64.wrapping_sub((bits >> (4 * h + j) & 1) as u64));
+    MD4(f64x4::from([lane(0), lane(1), lane(2), lane(3)]))
+}
+
+/// The first `n` of 4 f64 lanes as a mask.
+#[inline(always)]
+pub fn first_lanes(n: usize) -> MD4 {
+    half_mask((1 << n) - 1, 0)
+}
+
+impl D4 {
+    /// `self` where `m` is set, else NaN (all ones: as [`Lane::or_nan`]).
+    #[inline(always)]
+    pub fn or_nan(self, m: MD4) -> D4 {
+        D4(self.0 | !m.0)
+    }
 }

@@ -14,7 +14,7 @@
 //! (light point, shadow-ray packet, contribution; the MIS weight lane by
 //! lane), beams and points.
 
-use crate::lanes8::{F8, arrays, lane3, lanes, v8};
+use crate::lanes8::{D4, F8, arrays, first_lanes, gather64, half_mask, half64, lane3, lanes, v8};
 use crate::packet::RayPacket8;
 use crate::plane8::intersect_packet;
 use crate::spin8::add_weighted;
@@ -34,7 +34,7 @@ use psurf_core::estimator::mis::Crossing;
 use psurf_core::estimator::plane::PlaneHit;
 use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SPHERE_MIN_COS, SpherePrim};
-use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim};
+use psurf_core::estimator::toroid::{self, Refined, ToroidHit, ToroidPrim};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{EvalContext, Segment, Surface, mis};
 use psurf_core::lanes::{self as lv, Lane, V3, splat3};
@@ -742,15 +742,86 @@ fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], m
     };
     if let Some(q) = t.meridian.quartic() {
         let x = toroid::quartic_lanes(q, o, d, s_min, s_max).map(lanes);
-        for_lanes(mask, |l| {
-            let xl = x.map(|x| x[l]);
-            if let (Some(seg), true) = (&segs[l], xl.iter().any(|x| !x.is_nan())) {
-                let hits = t.meridian.refine(seg.ray.o, seg.ray.d, seg.s_min, seg.s_max, xl);
+        // The lanes with a root are refined in f64 four at a time: each
+        // half of the packet as it is (coherent rays: 3.9 lanes of 4 with a
+        // root), or gathered into one batch where both halves have some and
+        // together at most 4 (random rays: 1.3 lanes per half); a lone lane
+        // takes the one-lane form (the same operations; `vdivpd` and
+        // `vsqrtpd` on 4 lanes take about twice a scalar one's throughput).
+        let mut with = 0u32;
+        for l in 0..8 {
+            if x.iter().any(|x| !x[l].is_nan()) {
+                with |= 1 << l;
+            }
+        }
+        with &= mask & pkt.live;
+        let (o, d, s_min, s_max) = (arrays(o), arrays(d), lanes(s_min), lanes(s_max));
+        // The crossings of the lanes `idx` (roots NaN past their end), per
+        // lane and root.
+        let refine4 = |idx: [usize; 4], xs: [D4; 4], o4: [D4; 3], d4: [D4; 3]| {
+            let ray = t.meridian.ray64_lanes(o4, d4);
+            let mut out = [[None; 4]; 4];
+            for (k, r) in t.meridian.refine_lanes(q, &ray, xs).into_iter().enumerate() {
+                let (s, cos, sin, ok) = (r.s.0.to_array(), r.cos.0.to_array(), r.sin.0.to_array(), r.ok.bits());
+                for (j, &l) in idx.iter().enumerate() {
+                    let r = Refined {
+                        s: s[j],
+                        cos: cos[j],
+                        sin: sin[j],
+                        ok: ok >> j & 1 == 1,
+                    };
+                    out[j][k] = r.hit(s_min[l], s_max[l]);
+                }
+            }
+            out
+        };
+        let (lo, hi) = ((with & 0xf).count_ones(), (with >> 4).count_ones());
+        if lo > 0 && hi > 0 && lo + hi <= 4 {
+            // One batch: the lanes with roots, then repeats of the first (no roots).
+            let (mut idx, mut n) = ([0usize; 4], 0);
+            for l in 0..8 {
+                if with >> l & 1 == 1 {
+                    idx[n] = l;
+                    n += 1;
+                }
+            }
+            for j in n..4 {
+                idx[j] = idx[0];
+            }
+            let xs = x.map(|x| gather64(&x, idx).or_nan(first_lanes(n)));
+            let hits = refine4(idx, xs, o.map(|c| gather64(&c, idx)), d.map(|c| gather64(&c, idx)));
+            for (&l, hits) in idx[..n].iter().zip(hits) {
                 for (k, hit) in hits.into_iter().enumerate() {
                     put(l, k, hit);
                 }
             }
-        });
+        } else {
+            for h in 0..2 {
+                let bits = with >> (4 * h) & 0xf;
+                if bits == 0 {
+                    continue;
+                }
+                if bits.count_ones() == 1 {
+                    let l = 4 * h + bits.trailing_zeros() as usize;
+                    let hits = t
+                        .meridian
+                        .refine(lane3(&o, l), lane3(&d, l), s_min[l], s_max[l], x.map(|x| x[l]));
+                    for (k, hit) in hits.into_iter().enumerate() {
+                        put(l, k, hit);
+                    }
+                    continue;
+                }
+                let keep = half_mask(bits, 0);
+                let xs = x.map(|x| half64(&x, h).or_nan(keep));
+                let idx = [4 * h, 4 * h + 1, 4 * h + 2, 4 * h + 3];
+                let hits = refine4(idx, xs, o.map(|c| half64(&c, h)), d.map(|c| half64(&c, h)));
+                for (&l, hits) in idx.iter().zip(hits) {
+                    for (k, hit) in hits.into_iter().enumerate() {
+                        put(l, k, hit);
+                    }
+                }
+            }
+        }
     } else {
         for_lanes(mask & toroid_near8(t, pkt), |l| {
             if let Some(seg) = &segs[l] {

@@ -31,7 +31,9 @@ use super::Build;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, length, map2, max, min, nan, neg, scale, splat3, sub, vec3};
+use crate::lanes::{
+    Lane, Lane64, V3, add, cross, dot, dot64, length, map2, max, min, nan, neg, scale, splat3, sub, vec3,
+};
 use crate::math::{
     PI, orthonormal_basis, poly_roots_in, quadratic_roots_lanes, quadratic_roots64, safe_sqrt, spin_apply_lanes,
     spin_between_lanes, sqrt64,
@@ -406,6 +408,7 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
         u0,
         v0,
         da,
+        ..
     } = t.ray64(o, d);
     if matches!(t.form, Form::Empty) || q2 > 1.0 {
         return out;
@@ -587,20 +590,52 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
     core::array::from_fn(|k| x[k].or_nan(root_live[k]))
 }
 
-/// The ray `o + s d` against a meridian in f64, from the f32 inputs (exact
-/// there): with x = (s - s_c) |d| / L, h - H0 = u0 + da x and
-/// R - R0 = v0 + x² (units of L and L²).
-struct Ray64 {
+/// The ray `o + s d` against a meridian in f64 (in lanes of `L`), from the
+/// f32 inputs (exact there): with x = (s - s_c) |d| / L, h - H0 = u0 + da x
+/// and R - R0 = v0 + x² (units of L and L²).
+pub struct Ray64<L = f64> {
     /// |d|.
-    dn: f64,
+    dn: L,
     /// The distance of the ray's point nearest the pivot.
-    s_c: f64,
+    s_c: L,
     /// That point's squared distance from the pivot over L² (> 1: a miss).
-    q2: f64,
-    u0: f64,
-    v0: f64,
+    q2: L,
+    u0: L,
+    v0: L,
     /// d · a / |d|.
-    da: f64,
+    da: L,
+    /// L / |d|: ray distance per unit of x.
+    to_s: L,
+}
+
+/// One root of [`Meridian::refine_lanes`] per lane: the refined camera-ray
+/// distance (f64) and circle point, and whether the circle point passed
+/// [`TOROID_CIRCLE_TOL`] (the ray's range is tested by [`Refined::hit`],
+/// on the distance rounded to f32).
+#[derive(Clone, Copy, Debug)]
+pub struct Refined<L: Lane64> {
+    /// The camera-ray distance.
+    pub s: L,
+    /// cos β of the circle point.
+    pub cos: L,
+    /// sin β of the circle point.
+    pub sin: L,
+    /// The root is there and its circle point has unit length.
+    pub ok: L::Mask,
+}
+
+impl Refined<f64> {
+    /// The crossing, where the circle point passed and the distance rounded
+    /// to f32 lies in (`s_min`, `s_max`).
+    #[inline(always)]
+    pub fn hit(self, s_min: f32, s_max: f32) -> Option<ToroidHit> {
+        let s = self.s as f32;
+        (self.ok && s > s_min && s < s_max).then_some(ToroidHit {
+            s,
+            cos: self.cos as f32,
+            sin: self.sin as f32,
+        })
+    }
 }
 
 impl Meridian {
@@ -608,71 +643,101 @@ impl Meridian {
     /// [`Meridian::refine`].
     #[inline(always)]
     fn ray64(&self, o: Vec3, d: Vec3) -> Ray64 {
-        let d64 = d.as_dvec3();
-        let dn = d64.length();
-        let op = o.as_dvec3() - self.pivot;
-        let s_c = -op.dot(d64) / (dn * dn);
-        let q = (op + d64 * s_c) / self.l;
-        let q2 = q.length_squared();
+        self.ray64_lanes(o.as_dvec3().to_array(), d.as_dvec3().to_array())
+    }
+
+    /// [`Ray64`] in lanes of `L`. One division (1 / |d|), as the divider
+    /// is the bottleneck of the refinement in lanes (a 4-lane `vdivpd`
+    /// takes about twice a scalar one's throughput on the Intel Xeon).
+    #[inline(always)]
+    pub fn ray64_lanes<L: Lane64>(&self, o: [L; 3], d: [L; 3]) -> Ray64<L> {
+        let (pivot, axis) = (self.pivot.to_array().map(L::splat), self.axis.to_array().map(L::splat));
+        let dn = dot64(d, d).sqrt();
+        let inv_dn = L::splat(1.0) / dn;
+        let op: [L; 3] = core::array::from_fn(|c| o[c] - pivot[c]);
+        let s_c = -dot64(op, d) * (inv_dn * inv_dn);
+        let il = L::splat(1.0 / self.l);
+        let q: [L; 3] = core::array::from_fn(|c| (op[c] + d[c] * s_c) * il);
+        let q2 = dot64(q, q);
         Ray64 {
             dn,
             s_c,
             q2,
-            u0: q.dot(self.axis) - self.h0,
-            v0: q2 - self.r0,
-            da: d64.dot(self.axis) / dn,
+            u0: dot64(q, axis) - L::splat(self.h0),
+            v0: q2 - L::splat(self.r0),
+            da: dot64(d, axis) * inv_dn,
+            to_s: L::splat(self.l) * inv_dn,
         }
     }
 
     /// The crossings of `o + s d`, s ∈ (s_min, s_max), at the f32 roots
-    /// `xs` of [`quartic_lanes`] (NaN: none; the ray's f64 set-up formed
-    /// once for all four), each: two Newton steps on the quartic in f64 (its
-    /// composed form, P² + W² - det², from the f64 ray as in [`intersect`];
-    /// kept where they move x by at most [`REFINE_STEP_MAX`]), then the
-    /// circle point (P, W) / det, kept where its length is 1 within
-    /// [`TOROID_CIRCLE_TOL`]. Each step squares the root's relative error,
-    /// so s and the circle point are those of the f64 kernel to its
-    /// accuracy (the circle point's conditioning is ~1 / σ_min(M)).
+    /// `xs` of [`quartic_lanes`] (NaN: none): [`Meridian::refine_lanes`]
+    /// at one lane.
     #[inline]
     pub fn refine(&self, o: Vec3, d: Vec3, s_min: f32, s_max: f32, xs: [f32; 4]) -> [Option<ToroidHit>; 4] {
         let Form::Quartic(q) = &self.form else {
             return [None; 4];
         };
-        let [h1, h2, r1, r2, det] = q.m64;
-        let Ray64 {
-            dn, s_c, u0, v0, da, ..
-        } = self.ray64(o, d);
-        let pw = |x: f64| {
+        let ray = self.ray64(o, d);
+        self.refine_lanes(q, &ray, xs.map(f64::from))
+            .map(|r| r.hit(s_min, s_max))
+    }
+
+    /// Refines the f32 roots `xs` of [`quartic_lanes`] (NaN: none) of the
+    /// ray `ray` ([`Meridian::ray64_lanes`], formed once for all four), in
+    /// lanes of `L`, each: two Newton steps on the quartic in f64 (its
+    /// composed form, P² + W² - det², from the f64 ray as in [`intersect`];
+    /// kept where they move x by at most [`REFINE_STEP_MAX`]), then the
+    /// circle point (P, W) / det, kept where its length is 1 within
+    /// [`TOROID_CIRCLE_TOL`] (|(P, W)| against |det|, and the point as
+    /// sign(det) (P, W) / |(P, W)|: one division). Each step squares the
+    /// root's relative error, so s and the circle point are those of the f64
+    /// kernel to its accuracy (the circle point's conditioning is
+    /// ~1 / σ_min(M)). A root no lane has is skipped.
+    #[inline(always)]
+    pub fn refine_lanes<L: Lane64>(&self, q: &Quartic, ray: &Ray64<L>, xs: [L; 4]) -> [Refined<L>; 4] {
+        let [h1, h2, r1, r2, det] = q.m64.map(L::splat);
+        let (det_abs, det_sign) = (L::splat(q.m64[4].abs()), L::splat(1.0f64.copysign(q.m64[4])));
+        let &Ray64 {
+            s_c, u0, v0, da, to_s, ..
+        } = ray;
+        let two = L::splat(2.0);
+        let pw = |x: L| {
             let (u, v) = (u0 + da * x, v0 + x * x);
             (r2 * u - h2 * v, h1 * v - r1 * u)
         };
-        let newton = |x: f64| {
+        let newton = |x: L| {
             let (pp, w) = pw(x);
             let g = pp * pp + w * w - det * det;
-            let dg = 2.0 * (pp * (r2 * da - 2.0 * h2 * x) + w * (2.0 * h1 * x - r1 * da));
+            let dg = two * (pp * (r2 * da - two * h2 * x) + w * (two * h1 * x - r1 * da));
             x - g / dg
         };
-        let to_s = self.l / dn;
         // A loop rather than `array::map`, whose per-root closure the
         // compiler left out of line (twice the time of the loop in the
         // `toroids:1,3` render).
-        let mut out = [None; 4];
-        for (hit, &x) in out.iter_mut().zip(&xs) {
-            if x.is_nan() {
+        let none = xs[0].is_nan() & !xs[0].is_nan();
+        let mut out = [Refined {
+            s: xs[0],
+            cos: xs[0],
+            sin: xs[0],
+            ok: none,
+        }; 4];
+        for (hit, &x0) in out.iter_mut().zip(&xs) {
+            let have = !x0.is_nan();
+            if !L::any(have) {
                 continue;
             }
-            let x0 = x as f64;
             let x2 = newton(newton(x0));
-            let x = if (x2 - x0).abs() <= REFINE_STEP_MAX { x2 } else { x0 };
+            let x = L::select((x2 - x0).abs().le(L::splat(REFINE_STEP_MAX)), x2, x0);
             let (pp, w) = pw(x);
-            let (cb, sb) = (pp / det, w / det);
-            let norm = sqrt64(cb * cb + sb * sb);
-            let s = (s_c + x * to_s) as f32;
-            *hit = ((norm - 1.0).abs() <= TOROID_CIRCLE_TOL && s > s_min && s < s_max).then(|| ToroidHit {
-                s,
-                cos: (cb / norm) as f32,
-                sin: (sb / norm) as f32,
-            });
+            let norm = (pp * pp + w * w).sqrt();
+            let to_unit = det_sign / norm;
+            *hit = Refined {
+                s: s_c + x * to_s,
+                cos: pp * to_unit,
+                sin: w * to_unit,
+                ok: have & (norm - det_abs).abs().le(L::splat(TOROID_CIRCLE_TOL) * det_abs),
+            };
         }
         out
     }
