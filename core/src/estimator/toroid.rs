@@ -534,14 +534,17 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
     // measured 5% slower scalar and up to 10% in packets.
     let ray = [u0, v0, da];
     let pw = |[u0, v0, da]: [L; 3], x: L| {
-        let (u, v) = (u0 + da * x, v0 + x * x);
-        (r2 * u - h2 * v, h1 * v - r1 * u)
+        let (u, v) = (L::mul_add(da, x, u0), L::mul_add(x, x, v0));
+        (L::mul_add(r2, u, -(h2 * v)), L::mul_add(h1, v, -(r1 * u)))
     };
     // g and g'/2; g'/2 and g''/2.
     let g = |r: [L; 3], x: L| {
         let (pp, w) = pw(r, x);
         let (dp, dw) = (r2 * r[2] - two * h2 * x, two * h1 * x - r1 * r[2]);
-        (pp * pp + w * w - det2, two * (pp * dp + w * dw))
+        (
+            L::mul_add(pp, pp, L::mul_add(w, w, -det2)),
+            two * L::mul_add(pp, dp, w * dw),
+        )
     };
     let gd = |r: [L; 3], x: L| {
         let (pp, w) = pw(r, x);
