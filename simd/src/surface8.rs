@@ -724,7 +724,8 @@ impl PacketSurface for ToroidPrim {
 /// cos β, sin β; s NaN: none), as `Surface::hits` finds them: zones
 /// (adjacent spins) run the zone kernel in lanes; well-conditioned meridian
 /// ellipses isolate their roots in lanes ([`toroid::quartic_lanes`]) and
-/// refine each lane's in f64 ([`toroid::Meridian::refine`]); thin ones are
+/// refine them in f64 lanes, four at a time
+/// ([`toroid::Meridian::refine_lanes`]); thin ones are
 /// solved in f64 lane by lane after an 8-lane test that rejects most lanes
 /// (the ray misses the ball of radius L about the pivot, or its interval
 /// ends before or starts after the ball).
