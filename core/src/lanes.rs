@@ -6,16 +6,29 @@
 
 use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
-/// A number type the kernels compute in: one value, or one per lane.
-pub trait Lane:
+/// The arithmetic of every lane type ([`Lane`], [`Lane64`]).
+pub trait LaneArith:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
 {
+}
+
+impl<T> LaneArith for T where
+    T: Copy + Add<Output = T> + Sub<Output = T> + Mul<Output = T> + Div<Output = T> + Neg<Output = T>
+{
+}
+
+/// Per-lane booleans of every lane type.
+pub trait LaneMask:
+    Copy + core::fmt::Debug + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self>
+{
+}
+
+impl<T> LaneMask for T where T: Copy + core::fmt::Debug + BitAnd<Output = T> + BitOr<Output = T> + Not<Output = T> {}
+
+/// A number type the kernels compute in: one value, or one per lane.
+pub trait Lane: LaneArith {
     /// Per-lane booleans.
-    type Mask: Copy
-        + core::fmt::Debug
-        + BitAnd<Output = Self::Mask>
-        + BitOr<Output = Self::Mask>
-        + Not<Output = Self::Mask>;
+    type Mask: LaneMask;
     /// Every lane `x`.
     fn splat(x: f32) -> Self;
     /// √max(x, 0) ([`crate::math::safe_sqrt`]).
@@ -302,15 +315,9 @@ pub fn neg<L: Lane>(a: V3<L>) -> V3<L> {
 /// `psurf-simd` implements it for its 4-wide type. Every operation is
 /// IEEE's correctly rounded one, so the lanes equal the scalar results bit
 /// for bit.
-pub trait Lane64:
-    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
-{
+pub trait Lane64: LaneArith {
     /// Per-lane booleans.
-    type Mask: Copy
-        + core::fmt::Debug
-        + BitAnd<Output = Self::Mask>
-        + BitOr<Output = Self::Mask>
-        + Not<Output = Self::Mask>;
+    type Mask: LaneMask;
     /// Every lane `x`.
     fn splat(x: f64) -> Self;
     /// The square root (NaN below 0).

@@ -17,61 +17,61 @@ pub struct F8(pub f32x8);
 #[repr(transparent)]
 pub struct M8(pub f32x8);
 
-impl BitAnd for M8 {
-    type Output = M8;
-    #[inline(always)]
-    fn bitand(self, o: M8) -> M8 {
-        M8(self.0 & o.0)
-    }
-}
-
-impl BitOr for M8 {
-    type Output = M8;
-    #[inline(always)]
-    fn bitor(self, o: M8) -> M8 {
-        M8(self.0 | o.0)
-    }
-}
-
-impl Not for M8 {
-    type Output = M8;
-    #[inline(always)]
-    fn not(self) -> M8 {
-        M8(!self.0)
-    }
-}
-
-impl M8 {
-    /// Bit `l` set where lane `l` is true.
-    #[inline(always)]
-    pub fn bits(self) -> u32 {
-        self.0.to_bitmask()
-    }
-}
-
-macro_rules! binop {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for F8 {
-            type Output = F8;
+/// The operators of a lane newtype `$t` over `wide`'s type and of its mask
+/// newtype `$m`: the wrapped type's, lane by lane.
+macro_rules! lane_newtype_ops {
+    ($t:ident, $m:ident) => {
+        impl BitAnd for $m {
+            type Output = $m;
             #[inline(always)]
-            fn $f(self, o: F8) -> F8 {
-                F8(self.0 $op o.0)
+            fn bitand(self, o: $m) -> $m {
+                $m(self.0 & o.0)
+            }
+        }
+        impl BitOr for $m {
+            type Output = $m;
+            #[inline(always)]
+            fn bitor(self, o: $m) -> $m {
+                $m(self.0 | o.0)
+            }
+        }
+        impl Not for $m {
+            type Output = $m;
+            #[inline(always)]
+            fn not(self) -> $m {
+                $m(!self.0)
+            }
+        }
+        impl $m {
+            /// Bit `l` set where lane `l` is true.
+            #[inline(always)]
+            pub fn bits(self) -> u32 {
+                self.0.to_bitmask()
+            }
+        }
+        lane_newtype_ops!(@bin $t, Add, add, +);
+        lane_newtype_ops!(@bin $t, Sub, sub, -);
+        lane_newtype_ops!(@bin $t, Mul, mul, *);
+        lane_newtype_ops!(@bin $t, Div, div, /);
+        impl Neg for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn neg(self) -> $t {
+                $t(-self.0)
+            }
+        }
+    };
+    (@bin $t:ident, $tr:ident, $f:ident, $op:tt) => {
+        impl $tr for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn $f(self, o: $t) -> $t {
+                $t(self.0 $op o.0)
             }
         }
     };
 }
-binop!(Add, add, +);
-binop!(Sub, sub, -);
-binop!(Mul, mul, *);
-binop!(Div, div, /);
-
-impl Neg for F8 {
-    type Output = F8;
-    #[inline(always)]
-    fn neg(self) -> F8 {
-        F8(-self.0)
-    }
-}
+lane_newtype_ops!(F8, M8);
 
 impl Lane for F8 {
     type Mask = M8;
@@ -248,61 +248,7 @@ pub struct D4(pub f64x4);
 #[repr(transparent)]
 pub struct MD4(pub f64x4);
 
-impl BitAnd for MD4 {
-    type Output = MD4;
-    #[inline(always)]
-    fn bitand(self, o: MD4) -> MD4 {
-        MD4(self.0 & o.0)
-    }
-}
-
-impl BitOr for MD4 {
-    type Output = MD4;
-    #[inline(always)]
-    fn bitor(self, o: MD4) -> MD4 {
-        MD4(self.0 | o.0)
-    }
-}
-
-impl Not for MD4 {
-    type Output = MD4;
-    #[inline(always)]
-    fn not(self) -> MD4 {
-        MD4(!self.0)
-    }
-}
-
-impl MD4 {
-    /// Bit `l` set where lane `l` is true.
-    #[inline(always)]
-    pub fn bits(self) -> u32 {
-        self.0.to_bitmask()
-    }
-}
-
-macro_rules! binop64 {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for D4 {
-            type Output = D4;
-            #[inline(always)]
-            fn $f(self, o: D4) -> D4 {
-                D4(self.0 $op o.0)
-            }
-        }
-    };
-}
-binop64!(Add, add, +);
-binop64!(Sub, sub, -);
-binop64!(Mul, mul, *);
-binop64!(Div, div, /);
-
-impl Neg for D4 {
-    type Output = D4;
-    #[inline(always)]
-    fn neg(self) -> D4 {
-        D4(-self.0)
-    }
-}
+lane_newtype_ops!(D4, MD4);
 
 impl Lane64 for D4 {
     type Mask = MD4;
