@@ -502,3 +502,80 @@ fn lane_interval_tests_equal_the_scalar_select() {
     }
     assert!(kept > 500, "too few kept lanes ({kept})");
 }
+
+/// The f64 lanes of the toroid's refinement (`lanes8::D4`, `wide::f64x4`:
+/// `vdivpd`, `vsqrtpd` at x86-64-v3, two SSE2 halves at the baseline) give
+/// the scalar `f64` lane's results bit for bit, over every ordered pair of
+/// special values (widened, with f64's own extremes and a subnormal): the
+/// operators, `sqrt`, `abs`, `le`, `is_nan` and `select`, and the gathered
+/// and masked forms `gather64`, `half64`, `half_mask`, `first_lanes` and
+/// `or_nan` that the packets build their batches with.
+#[test]
+fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
+    use psurf_core::lanes::Lane64;
+    use psurf_simd::lanes8::{D4, first_lanes, gather64, half_mask, half64};
+    let mut values: Vec<f64> = SPECIAL.iter().map(|&x| x as f64).collect();
+    values.extend([
+        f64::MAX,
+        f64::MIN_POSITIVE / 4.0,
+        -f64::EPSILON,
+        1.0 + f64::EPSILON,
+        3.0,
+    ]);
+    let pairs: Vec<(f64, f64)> = values
+        .iter()
+        .flat_map(|&a| values.iter().map(move |&b| (a, b)))
+        .collect();
+    let bits = |x: f64| x.to_bits();
+    // NaN results may differ in their payload between instructions; the
+    // scalar and lane forms must agree on everything else.
+    let same = |got: f64, want: f64| bits(got) == bits(want) || (got.is_nan() && want.is_nan());
+    for chunk in pairs.chunks(4) {
+        let (mut a, mut b) = ([0.0f64; 4], [0.0f64; 4]);
+        for (l, &(x, y)) in chunk.iter().enumerate() {
+            (a[l], b[l]) = (x, y);
+        }
+        let (x, y) = (D4(a.into()), D4(b.into()));
+        let ops = [x + y, x - y, x * y, x / y, -x, x.sqrt(), x.abs()].map(|v| v.0.to_array());
+        let (le, nan) = (x.le(y).bits(), x.is_nan().bits());
+        let sel = D4::select(x.le(y), x, y).0.to_array();
+        for l in 0..chunk.len() {
+            let (p, q) = (a[l], b[l]);
+            let want = [p + q, p - q, p * q, p / q, -p, Lane64::sqrt(p), Lane64::abs(p)];
+            for (k, w) in want.into_iter().enumerate() {
+                assert!(same(ops[k][l], w), "op {k} of ({p}, {q}): {} against {w}", ops[k][l]);
+            }
+            assert_eq!(le >> l & 1 == 1, Lane64::le(p, q), "le({p}, {q})");
+            assert_eq!(nan >> l & 1 == 1, Lane64::is_nan(p), "is_nan({p})");
+            assert!(
+                same(sel[l], <f64 as Lane64>::select(p <= q, p, q)),
+                "select({p} <= {q})"
+            );
+        }
+    }
+    // The batches' inputs: widened lanes, masks from lane bits, NaN outside.
+    let a: [f32; 8] = core::array::from_fn(|l| SPECIAL[l + 3]);
+    for h in 0..2 {
+        let got = half64(&a, h).0.to_array();
+        for j in 0..4 {
+            assert_eq!(bits(got[j]), bits(a[4 * h + j] as f64), "half64 lane {j} of half {h}");
+        }
+    }
+    let idx = [6, 1, 1, 7];
+    let got = gather64(&a, idx).0.to_array();
+    for (j, &l) in idx.iter().enumerate() {
+        assert_eq!(bits(got[j]), bits(a[l] as f64), "gather64 lane {j}");
+    }
+    for m in 0..256u32 {
+        for h in 0..2 {
+            assert_eq!(half_mask(m, h).bits(), m >> (4 * h) & 0xf, "half_mask({m:#x}, {h})");
+        }
+    }
+    for n in 0..=4 {
+        assert_eq!(first_lanes(n).bits(), (1 << n) - 1, "first_lanes({n})");
+        let kept = D4([1.0, 2.0, 3.0, 4.0].into()).or_nan(first_lanes(n)).0.to_array();
+        for (j, v) in kept.into_iter().enumerate() {
+            assert_eq!(v.is_nan(), j >= n, "or_nan(first_lanes({n})) lane {j}");
+        }
+    }
+}
