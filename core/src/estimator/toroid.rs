@@ -718,6 +718,7 @@ impl Meridian {
         // A loop rather than `array::map`, whose per-root closure the
         // compiler left out of line (twice the time of the loop in the
         // `toroids:1,3` render).
+        // No crossing: an all-false mask (the trait has no constant masks).
         let none = xs[0].is_nan() & !xs[0].is_nan();
         let mut out = [Refined {
             s: xs[0],
