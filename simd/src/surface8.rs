@@ -742,20 +742,15 @@ fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], m
         }
     };
     if let Some(q) = t.meridian.quartic() {
-        let x = toroid::quartic_lanes(q, o, d, s_min, s_max).map(lanes);
+        let x = toroid::quartic_lanes(q, o, d, s_min, s_max);
+        let with = x.iter().fold(0, |m, x| m | (!x.0.is_nan()).to_bitmask()) & mask & pkt.live;
+        let x = x.map(lanes);
         // The lanes with a root are refined in f64 four at a time: each
         // half of the packet as it is (coherent rays: 3.9 lanes of 4 with a
         // root), or gathered into one batch where both halves have some and
         // together at most 4 (random rays: 1.3 lanes per half); a lone lane
         // takes the one-lane form (the same operations; `vdivpd` and
         // `vsqrtpd` on 4 lanes take about twice a scalar one's throughput).
-        let mut with = 0u32;
-        for l in 0..8 {
-            if x.iter().any(|x| !x[l].is_nan()) {
-                with |= 1 << l;
-            }
-        }
-        with &= mask & pkt.live;
         let (o, d, s_min, s_max) = (arrays(o), arrays(d), lanes(s_min), lanes(s_max));
         // The crossings of the lanes `idx` (roots NaN past their end), per
         // lane and root.
@@ -812,7 +807,7 @@ fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], m
                     }
                     continue;
                 }
-                let keep = half_mask(bits, 0);
+                let keep = half_mask(with, h);
                 let xs = x.map(|x| half64(&x, h).or_nan(keep));
                 let idx = [4 * h, 4 * h + 1, 4 * h + 2, 4 * h + 3];
                 let hits = refine4(idx, xs, o.map(|c| half64(&c, h)), d.map(|c| half64(&c, h)));

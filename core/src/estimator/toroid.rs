@@ -150,6 +150,8 @@ pub struct Meridian {
     axis: DVec3,
     /// L.
     l: f64,
+    /// 1 / L.
+    inv_l: f64,
     /// H0 / L.
     h0: f64,
     /// R0 / L².
@@ -268,10 +270,12 @@ impl Toroid {
         let (r1, r2) = (2.0 * r * cc.dot(e1), 2.0 * r * cc.dot(e2));
         let r0 = cc.length_squared() + r * r;
         let r_max = r0 + sqrt64(r1 * r1 + r2 * r2);
+        let l = sqrt64(r_max);
         let mut m = Meridian {
             pivot,
             axis,
-            l: sqrt64(r_max),
+            l,
+            inv_l: 1.0 / l,
             h0: 0.0,
             r0: 1.0,
             form: Form::Empty,
@@ -295,7 +299,7 @@ impl Toroid {
             }
             return m;
         }
-        let (il, il2) = (1.0 / m.l, 1.0 / r_max);
+        let (il, il2) = (m.inv_l, 1.0 / r_max);
         m.h0 = cc.dot(axis) * il;
         m.r0 = r0 * il2;
         let (h1, h2, r1, r2) = (h1 * il, h2 * il, r1 * il2, r2 * il2);
@@ -649,7 +653,7 @@ impl Meridian {
         self.ray64_lanes(o.as_dvec3().to_array(), d.as_dvec3().to_array())
     }
 
-    /// [`Ray64`] in lanes of `L`. One division (1 / |d|), as the divider
+    /// [`Ray64`] in lanes of `L`. One lane division (1 / |d|), as the divider
     /// is the bottleneck of the refinement in lanes (a 4-lane `vdivpd`
     /// takes about twice a scalar one's throughput on the Intel Xeon).
     #[inline(always)]
@@ -659,7 +663,7 @@ impl Meridian {
         let inv_dn = L::splat(1.0) / dn;
         let op: [L; 3] = core::array::from_fn(|c| o[c] - pivot[c]);
         let s_c = -dot64(op, d) * (inv_dn * inv_dn);
-        let il = L::splat(1.0 / self.l);
+        let il = L::splat(self.inv_l);
         let q: [L; 3] = core::array::from_fn(|c| (op[c] + d[c] * s_c) * il);
         let q2 = dot64(q, q);
         Ray64 {
