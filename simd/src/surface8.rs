@@ -6,7 +6,7 @@
 //! kernels over [`F8`] lanes (one formula, two widths); the quad-light planes
 //! run the plane packet kernel; the zones of adjacent-spin toroids run the
 //! zone kernel in lanes, and the quartic toroids isolate their roots in f32
-//! lanes and refine each hit lane's in f64 (thin meridians: an 8-lane
+//! lanes and refine them in f64 lanes, four at a time (thin meridians: an 8-lane
 //! culling test, then the f64 quartic per remaining lane).
 //! [`PacketSurface::eval8`] shades every kind's crossings in lanes too:
 //! the spinning kinds in [`crate::spin8`] and here (hyperboloids,
