@@ -257,7 +257,7 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     use psurf_core::lanes::{Lane, splat3};
     use psurf_simd::lanes8::{F8, v8};
     use psurf_simd::packet::RayPacket8;
-    use psurf_simd::surface8::PacketSurface;
+    use psurf_simd::surface8::toroid_hits8;
     const M: usize = 1 << 11;
     let mut rng = Rng::new(6, 0);
     let mut p3 = || Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5;
@@ -610,8 +610,11 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                 let mut hits = 0u32;
                 for (p, segs) in black_box(&packets).iter().zip(&seg_packets) {
                     for t in prims {
-                        let h = t.hits8(p, segs, p.live);
-                        hits += h.iter().map(|l| l.iter().flatten().count() as u32).sum::<u32>();
+                        let h = toroid_hits8(t, p, segs, p.live);
+                        hits += h
+                            .iter()
+                            .map(|[s, _, _]| 8 - s.0.is_nan().to_bitmask().count_ones())
+                            .sum::<u32>();
                     }
                 }
                 hits

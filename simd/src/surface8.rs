@@ -730,7 +730,7 @@ impl PacketSurface for ToroidPrim {
 /// (the ray misses the ball of radius L about the pivot, or its interval
 /// ends before or starts after the ball).
 #[inline(always)]
-fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], mask: u32) -> [[F8; 3]; 4] {
+pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], mask: u32) -> [[F8; 3]; 4] {
     let (o, d, s_min, s_max) = (v8(pkt.o), v8(pkt.d), F8(pkt.t_min), F8(pkt.t_max));
     if let Some(z) = t.meridian.zone() {
         return toroid::zone_lanes(z, o, d, s_min, s_max);
