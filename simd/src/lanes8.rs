@@ -290,12 +290,6 @@ impl Lane64 for D4 {
     }
 }
 
-/// Lanes `idx` of `a`, widened to f64.
-#[inline(always)]
-pub fn gather64(a: &[f32; 8], idx: [usize; 4]) -> D4 {
-    D4(f64x4::from(idx.map(|l| a[l] as f64)))
-}
-
 /// Lanes `4 h .. 4 h + 4` of `a`, widened to f64 (`vcvtps2pd`).
 #[inline(always)]
 pub fn half64(a: &[f32; 8], h: usize) -> D4 {
@@ -303,17 +297,21 @@ pub fn half64(a: &[f32; 8], h: usize) -> D4 {
     D4(f64x4::from([a[0] as f64, a[1] as f64, a[2] as f64, a[3] as f64]))
 }
 
+/// The lanes of `lo` then those of `hi`, each rounded to f32
+/// (`vcvtpd2ps`; NaN stays NaN).
+#[inline(always)]
+pub fn narrow(lo: D4, hi: D4) -> F8 {
+    let (lo, hi) = (lo.0.to_array(), hi.0.to_array());
+    F8(f32x8::from(core::array::from_fn::<f32, 8, _>(|l| {
+        if l < 4 { lo[l] as f32 } else { hi[l - 4] as f32 }
+    })))
+}
+
 /// Bits `4 h .. 4 h + 4` of `bits` as a mask of 4 f64 lanes.
 #[inline(always)]
 pub fn half_mask(bits: u32, h: usize) -> MD4 {
     let lane = |j: usize| f64::from_bits(0u64.wrapping_sub((bits >> (4 * h + j) & 1) as u64));
     MD4(f64x4::from([lane(0), lane(1), lane(2), lane(3)]))
-}
-
-/// The first `n` of 4 f64 lanes as a mask.
-#[inline(always)]
-pub fn first_lanes(n: usize) -> MD4 {
-    half_mask((1 << n) - 1, 0)
 }
 
 impl D4 {

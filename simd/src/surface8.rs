@@ -6,7 +6,7 @@
 //! kernels over [`F8`] lanes (one formula, two widths); the quad-light planes
 //! run the plane packet kernel; the zones of adjacent-spin toroids run the
 //! zone kernel in lanes, and the quartic toroids isolate their roots in f32
-//! lanes and refine them in f64 lanes, four at a time (thin meridians: an 8-lane
+//! lanes and refine them in f64 lanes, each half packet in four (thin meridians: an 8-lane
 //! culling test, then the f64 quartic per remaining lane).
 //! [`PacketSurface::eval8`] shades every kind's crossings in lanes too:
 //! the spinning kinds in [`crate::spin8`] and here (hyperboloids,
@@ -14,7 +14,7 @@
 //! (light point, shadow-ray packet, contribution; the MIS weight lane by
 //! lane), beams and points.
 
-use crate::lanes8::{D4, F8, arrays, first_lanes, gather64, half_mask, half64, lane3, lanes, v8};
+use crate::lanes8::{D4, F8, M8, arrays, half_mask, half64, lane3, lanes, narrow, v8};
 use crate::packet::RayPacket8;
 use crate::plane8::intersect_packet;
 use crate::spin8::add_weighted;
@@ -34,10 +34,10 @@ use psurf_core::estimator::mis::Crossing;
 use psurf_core::estimator::plane::PlaneHit;
 use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SPHERE_MIN_COS, SpherePrim};
-use psurf_core::estimator::toroid::{self, Refined, ToroidHit, ToroidPrim};
+use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{EvalContext, Segment, Surface, mis};
-use psurf_core::lanes::{self as lv, Lane, V3, splat3};
+use psurf_core::lanes::{self as lv, Lane, Lane64, V3, splat3};
 use psurf_core::pt::SHADOW_END_EPS;
 use psurf_core::scene::SceneGeometry;
 
@@ -724,8 +724,8 @@ impl PacketSurface for ToroidPrim {
 /// cos β, sin β; s NaN: none), as `Surface::hits` finds them: zones
 /// (adjacent spins) run the zone kernel in lanes; well-conditioned meridian
 /// ellipses isolate their roots in lanes ([`toroid::quartic_lanes`]) and
-/// refine them in f64 lanes, four at a time
-/// ([`toroid::Meridian::refine_lanes`]); thin ones are
+/// refine them in f64 lanes, each half of the packet in four
+/// ([`toroid::Meridian::refine_lanes`]), narrowed back to f32; thin ones are
 /// solved in f64 lane by lane after an 8-lane test that rejects most lanes
 /// (the ray misses the ball of radius L about the pivot, or its interval
 /// ends before or starts after the ball).
@@ -735,98 +735,54 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
     if let Some(z) = t.meridian.zone() {
         return toroid::zone_lanes(z, o, d, s_min, s_max);
     }
-    let mut h = [[[f32::NAN; 8]; 3]; 4];
-    let mut put = |l: usize, k: usize, hit: Option<ToroidHit>| {
-        if let Some(hit) = hit {
-            (h[k][0][l], h[k][1][l], h[k][2][l]) = (hit.s, hit.cos, hit.sin);
-        }
-    };
     if let Some(q) = t.meridian.quartic() {
         let x = toroid::quartic_lanes(q, o, d, s_min, s_max);
         let with = x.iter().fold(0, |m, x| m | (!x.0.is_nan()).to_bitmask()) & mask & pkt.live;
-        let x = x.map(lanes);
-        // The lanes with a root are refined in f64 four at a time: each
-        // half of the packet as it is (coherent rays: 3.9 lanes of 4 with a
-        // root), or gathered into one batch where both halves have some and
-        // together at most 4 (random rays: 1.3 lanes per half); a lone lane
-        // takes the one-lane form (the same operations; `vdivpd` and
-        // `vsqrtpd` on 4 lanes take about twice a scalar one's throughput).
-        let (o, d, s_min, s_max) = (arrays(o), arrays(d), lanes(s_min), lanes(s_max));
-        // The crossings of the lanes `idx` (roots NaN past their end), per
-        // lane and root.
-        let refine4 = |idx: [usize; 4], xs: [D4; 4], o4: [D4; 3], d4: [D4; 3]| {
-            let ray = t.meridian.ray64_lanes(o4, d4);
-            let mut out = [[None; 4]; 4];
-            for (k, r) in t.meridian.refine_lanes(q, &ray, xs).into_iter().enumerate() {
-                let (s, cos, sin, ok) = (r.s.0.to_array(), r.cos.0.to_array(), r.sin.0.to_array(), r.ok.bits());
-                for (j, &l) in idx.iter().enumerate() {
-                    let r = Refined {
-                        s: s[j],
-                        cos: cos[j],
-                        sin: sin[j],
-                        ok: ok >> j & 1 == 1,
-                    };
-                    out[j][k] = r.hit(s_min[l], s_max[l]);
-                }
+        let none = [[F8::splat(f32::NAN); 3]; 4];
+        if with == 0 {
+            return none;
+        }
+        // The lanes with a root are refined in f64, each half of the packet
+        // that has one in four lanes, and narrowed back to f32 lanes: no
+        // lane is handled on its own. This measured 15% faster on random
+        // rays and 19% on coherent ones than gathering a sparse packet's
+        // lanes into one batch of four, taking lone lanes at one lane and
+        // forming each lane's crossing as a scalar option: that per-lane
+        // work cost more than the f64 lanes it saved. The gathered batch
+        // alone, its results scattered back to the lanes, gained nothing.
+        let (x, o, d) = (x.map(lanes), arrays(o), arrays(d));
+        let mut half = [[[D4::splat(f64::NAN); 3]; 4]; 2];
+        for (h, out) in half.iter_mut().enumerate() {
+            if with >> (4 * h) & 0xf == 0 {
+                continue;
             }
-            out
-        };
-        let (lo, hi) = ((with & 0xf).count_ones(), (with >> 4).count_ones());
-        if lo > 0 && hi > 0 && lo + hi <= 4 {
-            // One batch: the lanes with roots, then repeats of the first (no roots).
-            let (mut idx, mut n) = ([0usize; 4], 0);
-            for l in 0..8 {
-                if with >> l & 1 == 1 {
-                    idx[n] = l;
-                    n += 1;
-                }
+            let keep = half_mask(with, h);
+            let ray = t
+                .meridian
+                .ray64_lanes(o.map(|c| half64(&c, h)), d.map(|c| half64(&c, h)));
+            let r = t.meridian.refine_lanes(q, &ray, x.map(|x| half64(&x, h).or_nan(keep)));
+            for (o, r) in out.iter_mut().zip(r) {
+                *o = [r.s.or_nan(r.ok), r.cos, r.sin];
             }
-            for j in n..4 {
-                idx[j] = idx[0];
-            }
-            let xs = x.map(|x| gather64(&x, idx).or_nan(first_lanes(n)));
-            let hits = refine4(idx, xs, o.map(|c| gather64(&c, idx)), d.map(|c| gather64(&c, idx)));
-            for (&l, hits) in idx[..n].iter().zip(hits) {
-                for (k, hit) in hits.into_iter().enumerate() {
-                    put(l, k, hit);
-                }
-            }
-        } else {
-            for h in 0..2 {
-                let bits = with >> (4 * h) & 0xf;
-                if bits == 0 {
-                    continue;
-                }
-                if bits.count_ones() == 1 {
-                    let l = 4 * h + bits.trailing_zeros() as usize;
-                    let hits = t
-                        .meridian
-                        .refine(lane3(&o, l), lane3(&d, l), s_min[l], s_max[l], x.map(|x| x[l]));
-                    for (k, hit) in hits.into_iter().enumerate() {
-                        put(l, k, hit);
-                    }
-                    continue;
-                }
-                let keep = half_mask(with, h);
-                let xs = x.map(|x| half64(&x, h).or_nan(keep));
-                let idx = [4 * h, 4 * h + 1, 4 * h + 2, 4 * h + 3];
-                let hits = refine4(idx, xs, o.map(|c| half64(&c, h)), d.map(|c| half64(&c, h)));
-                for (&l, hits) in idx.iter().zip(hits) {
-                    for (k, hit) in hits.into_iter().enumerate() {
-                        put(l, k, hit);
-                    }
+        }
+        // As `Refined::hit`: the distance rounded to f32 within the interval.
+        return core::array::from_fn(|k| {
+            let [s, cos, sin] = core::array::from_fn(|c| narrow(half[0][k][c], half[1][k][c]));
+            let s = s.within(s_min, s_max);
+            let keep = !s.0.is_nan();
+            [s, cos.or_nan(M8(keep)), sin.or_nan(M8(keep))]
+        });
+    }
+    let mut h = [[[f32::NAN; 8]; 3]; 4];
+    for_lanes(mask & toroid_near8(t, pkt), |l| {
+        if let Some(seg) = &segs[l] {
+            for (k, hit) in t.hits(seg).into_iter().enumerate() {
+                if let Some(hit) = hit {
+                    (h[k][0][l], h[k][1][l], h[k][2][l]) = (hit.s, hit.cos, hit.sin);
                 }
             }
         }
-    } else {
-        for_lanes(mask & toroid_near8(t, pkt), |l| {
-            if let Some(seg) = &segs[l] {
-                for (k, hit) in t.hits(seg).into_iter().enumerate() {
-                    put(l, k, hit);
-                }
-            }
-        });
-    }
+    });
     h.map(|hit| hit.map(|c| F8(c.into())))
 }
 

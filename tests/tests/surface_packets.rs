@@ -507,13 +507,13 @@ fn lane_interval_tests_equal_the_scalar_select() {
 /// `vdivpd`, `vsqrtpd` at x86-64-v3, two SSE2 halves at the baseline) give
 /// the scalar `f64` lane's results bit for bit, over every ordered pair of
 /// special values (widened, with f64's own extremes and a subnormal): the
-/// operators, `sqrt`, `abs`, `le`, `is_nan` and `select`, and the gathered
-/// and masked forms `gather64`, `half64`, `half_mask`, `first_lanes` and
-/// `or_nan` that the packets build their batches with.
+/// operators, `sqrt`, `abs`, `le`, `is_nan` and `select`; the halves and
+/// masks `half64`, `half_mask` and `or_nan` that the packets build their
+/// batches with; and `narrow`, which rounds the results back to f32 lanes.
 #[test]
 fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
     use psurf_core::lanes::Lane64;
-    use psurf_simd::lanes8::{D4, first_lanes, gather64, half_mask, half64};
+    use psurf_simd::lanes8::{D4, half_mask, half64, narrow};
     let mut values: Vec<f64> = SPECIAL.iter().map(|&x| x as f64).collect();
     values.extend([
         f64::MAX,
@@ -539,6 +539,7 @@ fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
         let ops = [x + y, x - y, x * y, x / y, -x, x.sqrt(), x.abs()].map(|v| v.0.to_array());
         let (le, nan) = (x.le(y).bits(), x.is_nan().bits());
         let sel = D4::select(x.le(y), x, y).0.to_array();
+        let narrowed = narrow(x, y).0.to_array();
         for l in 0..chunk.len() {
             let (p, q) = (a[l], b[l]);
             let want = [p + q, p - q, p * q, p / q, -p, Lane64::sqrt(p), Lane64::abs(p)];
@@ -551,6 +552,12 @@ fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
                 same(sel[l], <f64 as Lane64>::select(p <= q, p, q)),
                 "select({p} <= {q})"
             );
+            for (got, want) in [(narrowed[l], p as f32), (narrowed[l + 4], q as f32)] {
+                assert!(
+                    got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                    "narrow of ({p}, {q}): {got} against {want}"
+                );
+            }
         }
     }
     // The batches' inputs: widened lanes, masks from lane bits, NaN outside.
@@ -561,21 +568,15 @@ fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
             assert_eq!(bits(got[j]), bits(a[4 * h + j] as f64), "half64 lane {j} of half {h}");
         }
     }
-    let idx = [6, 1, 1, 7];
-    let got = gather64(&a, idx).0.to_array();
-    for (j, &l) in idx.iter().enumerate() {
-        assert_eq!(bits(got[j]), bits(a[l] as f64), "gather64 lane {j}");
-    }
     for m in 0..256u32 {
         for h in 0..2 {
             assert_eq!(half_mask(m, h).bits(), m >> (4 * h) & 0xf, "half_mask({m:#x}, {h})");
         }
     }
-    for n in 0..=4 {
-        assert_eq!(first_lanes(n).bits(), (1 << n) - 1, "first_lanes({n})");
-        let kept = D4([1.0, 2.0, 3.0, 4.0].into()).or_nan(first_lanes(n)).0.to_array();
+    for m in 0..16u32 {
+        let kept = D4([1.0, 2.0, 3.0, 4.0].into()).or_nan(half_mask(m, 0)).0.to_array();
         for (j, v) in kept.into_iter().enumerate() {
-            assert_eq!(v.is_nan(), j >= n, "or_nan(first_lanes({n})) lane {j}");
+            assert_eq!(v.is_nan(), m >> j & 1 == 0, "or_nan(half_mask({m:#x}, 0)) lane {j}");
         }
     }
 }
