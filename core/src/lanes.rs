@@ -6,7 +6,7 @@
 
 use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
-/// The arithmetic of every lane type ([`Lane`], [`Lane64`]).
+/// The arithmetic of every lane type ([`Lane`], [`Real`]).
 pub trait LaneArith:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
 {
@@ -309,35 +309,162 @@ pub fn neg<L: Lane>(a: V3<L>) -> V3<L> {
     [-a[0], -a[1], -a[2]]
 }
 
-/// An f64 number type, one value or one per lane: the arithmetic of the
-/// toroid's f64 refinement ([`crate::estimator::toroid::Meridian::refine_lanes`]),
-/// one formula at two widths as for [`Lane`]. Implemented here for `f64`;
-/// `psurf-simd` implements it for its 4-wide type. Every operation is
-/// IEEE's correctly rounded one, so the lanes equal the scalar results bit
-/// for bit.
-pub trait Lane64: LaneArith {
+/// A number type of either precision, one value or one per lane: the
+/// arithmetic of the toroid's root isolation
+/// ([`crate::estimator::toroid::isolate_lanes`]), which runs in f32 lanes
+/// (every [`Lane`]) and in f64 ones (`f64` here, `psurf-simd`'s 4-wide
+/// type), and of its f64 refinement
+/// ([`crate::estimator::toroid::Meridian::refine_lanes`]). One formula at
+/// two widths, as for [`Lane`]: each precision's forms are bit-identical
+/// across its widths (IEEE's correctly rounded operations; `mul_add` and
+/// `diff_of_products` take FMA in every width of a build or in none).
+pub trait Real: LaneArith {
     /// Per-lane booleans.
     type Mask: LaneMask;
-    /// Every lane `x`.
-    fn splat(x: f64) -> Self;
-    /// The square root (NaN below 0).
+    /// The precision's machine epsilon.
+    const EPSILON: f64;
+    /// The precision's smallest positive normal number.
+    const MIN_POSITIVE: f64;
+    /// Every lane `x`, rounded to the precision.
+    fn real(x: f64) -> Self;
+    /// √x (NaN below 0).
     fn sqrt(self) -> Self;
+    /// √max(x, 0).
+    fn safe_sqrt(self) -> Self;
     /// |x|.
     fn abs(self) -> Self;
+    /// `self` with the sign of `s`.
+    fn copysign(self, s: Self) -> Self;
+    /// `a b + c` ([`Lane::mul_add`]).
+    fn mul_add(a: Self, b: Self, c: Self) -> Self;
+    /// `a b - c d` without cancellation ([`Lane::diff_of_products`]).
+    fn diff_of_products(a: Self, b: Self, c: Self, d: Self) -> Self;
+    /// `self == o` (false where either is NaN).
+    fn eq(self, o: Self) -> Self::Mask;
+    /// `self > o` (false where either is NaN).
+    fn gt(self, o: Self) -> Self::Mask;
+    /// `self < o` (false where either is NaN).
+    fn lt(self, o: Self) -> Self::Mask;
+    /// `self >= o` (false where either is NaN).
+    fn ge(self, o: Self) -> Self::Mask;
     /// `self <= o` (false where either is NaN).
     fn le(self, o: Self) -> Self::Mask;
     /// Where `self` is NaN.
     fn is_nan(self) -> Self::Mask;
     /// Per lane `a` where `m` is set, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// [`Lane::select_state`].
+    fn select_state(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// `self` where `m`, else NaN ([`Lane::or_nan`]).
+    fn or_nan(self, m: Self::Mask) -> Self;
     /// Whether any lane of `m` is set.
     fn any(m: Self::Mask) -> bool;
+    /// `select(a > b, a, b)` ([`max`]).
+    fn max(a: Self, b: Self) -> Self;
+    /// `select(a < b, a, b)` ([`min`]).
+    fn min(a: Self, b: Self) -> Self;
 }
 
-impl Lane64 for f64 {
-    type Mask = bool;
+impl<L: Lane> Real for L {
+    type Mask = L::Mask;
+    const EPSILON: f64 = f32::EPSILON as f64;
+    const MIN_POSITIVE: f64 = f32::MIN_POSITIVE as f64;
     #[inline(always)]
-    fn splat(x: f64) -> Self {
+    fn real(x: f64) -> Self {
+        L::splat(x as f32)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Lane::sqrt(self)
+    }
+    #[inline(always)]
+    fn safe_sqrt(self) -> Self {
+        Lane::safe_sqrt(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Lane::abs(self)
+    }
+    #[inline(always)]
+    fn copysign(self, s: Self) -> Self {
+        Lane::copysign(self, s)
+    }
+    #[inline(always)]
+    fn mul_add(a: Self, b: Self, c: Self) -> Self {
+        Lane::mul_add(a, b, c)
+    }
+    #[inline(always)]
+    fn diff_of_products(a: Self, b: Self, c: Self, d: Self) -> Self {
+        Lane::diff_of_products(a, b, c, d)
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> Self::Mask {
+        Lane::eq(self, o)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Self::Mask {
+        Lane::gt(self, o)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Self::Mask {
+        Lane::lt(self, o)
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> Self::Mask {
+        Lane::ge(self, o)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> Self::Mask {
+        Lane::le(self, o)
+    }
+    #[inline(always)]
+    fn is_nan(self) -> Self::Mask {
+        !Lane::eq(self, self)
+    }
+    #[inline(always)]
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self {
+        Lane::select(m, a, b)
+    }
+    #[inline(always)]
+    fn select_state(m: Self::Mask, a: Self, b: Self) -> Self {
+        Lane::select_state(m, a, b)
+    }
+    #[inline(always)]
+    fn or_nan(self, m: Self::Mask) -> Self {
+        Lane::or_nan(self, m)
+    }
+    #[inline(always)]
+    fn any(m: Self::Mask) -> bool {
+        <L as Lane>::any(m)
+    }
+    #[inline(always)]
+    fn max(a: Self, b: Self) -> Self {
+        Lane::max_sel(a, b)
+    }
+    #[inline(always)]
+    fn min(a: Self, b: Self) -> Self {
+        Lane::min_sel(a, b)
+    }
+}
+
+/// `a b + c` in f64 with one rounding (the FMA instruction), for
+/// [`Real::mul_add`] and [`Real::diff_of_products`] of the f64 lane.
+#[cfg(all(target_arch = "x86_64", target_feature = "fma"))]
+#[inline(always)]
+#[allow(unsafe_code)]
+fn fma64(a: f64, b: f64, c: f64) -> f64 {
+    use core::arch::x86_64::{_mm_cvtsd_f64, _mm_fmadd_sd, _mm_set_sd};
+    // SAFETY: as `fma32`: the build enables SSE2 and FMA for every CPU it
+    // runs on.
+    unsafe { _mm_cvtsd_f64(_mm_fmadd_sd(_mm_set_sd(a), _mm_set_sd(b), _mm_set_sd(c))) }
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    const EPSILON: f64 = f64::EPSILON;
+    const MIN_POSITIVE: f64 = f64::MIN_POSITIVE;
+    #[inline(always)]
+    fn real(x: f64) -> Self {
         x
     }
     #[inline(always)]
@@ -345,8 +472,59 @@ impl Lane64 for f64 {
         crate::math::sqrt64(self)
     }
     #[inline(always)]
+    fn safe_sqrt(self) -> Self {
+        // max(x, 0) as a select: 0 for NaN and -0 (the 4-wide form's `maxpd`).
+        crate::math::sqrt64(if self > 0.0 { self } else { 0.0 })
+    }
+    #[inline(always)]
     fn abs(self) -> Self {
         f64::abs(self)
+    }
+    #[inline(always)]
+    fn copysign(self, s: Self) -> Self {
+        f64::copysign(self, s)
+    }
+    #[inline(always)]
+    fn mul_add(a: f64, b: f64, c: f64) -> f64 {
+        #[cfg(all(target_arch = "x86_64", target_feature = "fma"))]
+        {
+            fma64(a, b, c)
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "fma")))]
+        {
+            a * b + c
+        }
+    }
+    #[inline(always)]
+    fn diff_of_products(a: f64, b: f64, c: f64, d: f64) -> f64 {
+        // Kahan's algorithm with FMA; without it the plain difference (f64
+        // has no wider type at hand; the quadratic's discriminant then
+        // carries ε (b² + |a c|) instead of 1.5 ulp).
+        #[cfg(all(target_arch = "x86_64", target_feature = "fma"))]
+        {
+            let w = c * d;
+            fma64(a, b, -w) + fma64(-c, d, w)
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "fma")))]
+        {
+            a * b - c * d
+        }
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> bool {
+        self == o
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> bool {
+        self >= o
     }
     #[inline(always)]
     fn le(self, o: Self) -> bool {
@@ -361,13 +539,29 @@ impl Lane64 for f64 {
         if m { a } else { b }
     }
     #[inline(always)]
+    fn select_state(m: bool, a: Self, b: Self) -> Self {
+        if m { a } else { b }
+    }
+    #[inline(always)]
+    fn or_nan(self, m: bool) -> Self {
+        if m { self } else { f64::NAN }
+    }
+    #[inline(always)]
     fn any(m: bool) -> bool {
         m
+    }
+    #[inline(always)]
+    fn max(a: Self, b: Self) -> Self {
+        if a > b { a } else { b }
+    }
+    #[inline(always)]
+    fn min(a: Self, b: Self) -> Self {
+        if a < b { a } else { b }
     }
 }
 
 /// The dot product of f64 lanes, summed left to right as glam's `DVec3::dot`.
 #[inline(always)]
-pub fn dot64<L: Lane64>(a: [L; 3], b: [L; 3]) -> L {
+pub fn dot64<L: Real>(a: [L; 3], b: [L; 3]) -> L {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }

@@ -253,12 +253,14 @@ pub fn quadratic_roots(a: f32, b: f32, c: f32) -> [f32; 2] {
 }
 
 /// [`quadratic_roots`] in lanes of `L` (one formula for the scalar and the
-/// packet kernels). The f64 discriminant is rounded to f32 before its sign
-/// test, which keeps the sign (a positive value below f32's range becomes 0).
+/// packet kernels; f32 lanes, or f64 ones for the toroid's thin meridians).
+/// In f32 without FMA the f64 discriminant is rounded to f32 before its
+/// sign test, which keeps the sign (a positive value below f32's range
+/// becomes 0).
 #[inline(always)]
-pub fn quadratic_roots_lanes<L: Lane>(a: L, b: L, c: L) -> [L; 2] {
+pub fn quadratic_roots_lanes<L: crate::lanes::Real>(a: L, b: L, c: L) -> [L; 2] {
     let disc = L::diff_of_products(b, b, a, c);
-    let ok = disc.ge(L::splat(0.0));
+    let ok = disc.ge(L::real(0.0));
     let root = disc.safe_sqrt();
     let q = -(b + root.copysign(b));
     crate::lanes::map2([q / a, c / q], |r| r.or_nan(ok))
@@ -327,131 +329,6 @@ pub fn sin_cos64(x: f64) -> (f64, f64) {
     {
         libm::sincos(x)
     }
-}
-
-/// Σ c_k xᵏ and its derivative (Horner).
-#[inline]
-fn poly_eval(c: &[f64], x: f64) -> (f64, f64) {
-    let mut f = 0.0;
-    let mut df = 0.0;
-    for &ck in c.iter().rev() {
-        df = df * x + f;
-        f = f * x + ck;
-    }
-    (f, df)
-}
-
-/// Σ |c_k| |x|ᵏ: the size of the terms, the scale of `poly_eval`'s rounding error.
-#[inline]
-fn poly_magnitude(c: &[f64], x: f64) -> f64 {
-    c.iter().rev().fold(0.0, |m, &ck| m * x.abs() + ck.abs())
-}
-
-/// A polynomial value this small relative to Σ |c_k| |x|ᵏ at a
-/// stationary point counts as zero: the curve touches the axis there (a
-/// double root, e.g. a ray tangent to a surface): 64 times the unit
-/// roundoff, a few times the rounding error of Horner's scheme for degree 4.
-/// Callers must still check such a root against their geometry.
-pub const POLY_TOUCH_TOL: f64 = 64.0 * f64::EPSILON;
-
-/// The real roots of Σ c_k xᵏ (coefficients `c`, degree at most 4) in the open interval
-/// `(lo, hi)` (finite), in ascending order, written to `out`; returns how
-/// many.
-///
-/// The roots of the derivative (found the same way, recursively) split the
-/// interval into pieces on which the polynomial is monotonic; each piece
-/// whose ends differ in sign holds exactly one root, found by Newton steps
-/// safeguarded by bisection (so it always converges, to full f64 accuracy).
-/// Only evaluations are needed, never a division by the leading
-/// coefficient, so a leading coefficient that is tiny or zero (the degree
-/// drops, a root runs off to infinity) needs no special case. A stationary
-/// point where the value vanishes to within [`POLY_TOUCH_TOL`] and the
-/// neighbouring pieces keep its sign is reported once, as a double root.
-pub fn poly_roots_in(c: &[f64], lo: f64, hi: f64, out: &mut [f64; 4]) -> usize {
-    let mut n = c.len().min(5);
-    while n > 0 && c[n - 1] == 0.0 {
-        n -= 1;
-    }
-    let c = &c[..n];
-    if n <= 1 || !(lo < hi) {
-        return 0;
-    }
-    if n == 2 {
-        let x = -c[0] / c[1];
-        if x > lo && x < hi {
-            out[0] = x;
-            return 1;
-        }
-        return 0;
-    }
-    let mut dc = [0.0f64; 4];
-    for k in 1..n {
-        dc[k - 1] = c[k] * k as f64;
-    }
-    let mut crit = [0.0f64; 4];
-    let nc = poly_roots_in(&dc[..n - 1], lo, hi, &mut crit);
-    // Breakpoints lo < crit... < hi and the values there.
-    let mut xs = [0.0f64; 6];
-    let mut fs = [0.0f64; 6];
-    xs[0] = lo;
-    xs[1..=nc].copy_from_slice(&crit[..nc]);
-    xs[nc + 1] = hi;
-    for k in 0..nc + 2 {
-        fs[k] = poly_eval(c, xs[k]).0;
-    }
-    let mut count = 0;
-    let mut push = |x: f64, count: &mut usize| {
-        if *count < 4 {
-            out[*count] = x;
-            *count += 1;
-        }
-    };
-    for k in 0..nc + 1 {
-        let (a, b, fa, fb) = (xs[k], xs[k + 1], fs[k], fs[k + 1]);
-        if (fa < 0.0 && fb > 0.0) || (fa > 0.0 && fb < 0.0) {
-            push(bracketed_root(c, a, b, fa), &mut count);
-        }
-        // The right end, if it is a stationary point on the axis.
-        if k < nc {
-            let (fc, fnext) = (fb, fs[k + 2]);
-            let exact = fc == 0.0;
-            let touch = fc.abs() <= POLY_TOUCH_TOL * poly_magnitude(c, b) && fa * fc > 0.0 && fnext * fc > 0.0;
-            if exact || touch {
-                push(b, &mut count);
-            }
-        }
-    }
-    count
-}
-
-/// The root of `c` in `(a, b)`, where it changes sign once (`fa` = value at `a`).
-fn bracketed_root(c: &[f64], mut a: f64, mut b: f64, fa: f64) -> f64 {
-    let neg_at_a = fa < 0.0;
-    let mut x = 0.5 * (a + b);
-    for _ in 0..128 {
-        let (f, df) = poly_eval(c, x);
-        if f == 0.0 {
-            return x;
-        }
-        if (f < 0.0) == neg_at_a {
-            a = x;
-        } else {
-            b = x;
-        }
-        let newton = x - f / df;
-        let inside = newton > a && newton < b;
-        // A step below the tolerance has converged even where the rounding
-        // of f points it outside the bracket (x is an end of it by now).
-        if (newton - x).abs() <= 4.0 * f64::EPSILON * x.abs().max(f64::MIN_POSITIVE) {
-            return if inside { newton } else { x };
-        }
-        let next = if inside { newton } else { 0.5 * (a + b) };
-        if next == a || next == b {
-            return next;
-        }
-        x = next;
-    }
-    x
 }
 
 #[cfg(test)]

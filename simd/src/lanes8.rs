@@ -4,7 +4,7 @@
 //! (lanes equal the scalar results bit for bit; tested).
 
 use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
-use psurf_core::lanes::{Lane, Lane64, V3};
+use psurf_core::lanes::{Lane, V3};
 use wide::{f32x8, f64x4, i32x8};
 
 /// Eight f32 lanes.
@@ -237,7 +237,7 @@ pub fn lanes(x: F8) -> [f32; 8] {
 }
 
 /// Four f64 lanes: the toroid's f64 refinement of 8 lanes runs on two of
-/// them ([`Lane64`]; `vdivpd`, `vsqrtpd`: IEEE's operations, so each lane
+/// them ([`psurf_core::lanes::Real`]; `vdivpd`, `vsqrtpd`: IEEE's operations, so each lane
 /// equals the scalar f64 code bit for bit).
 #[derive(Clone, Copy, Debug)]
 #[repr(transparent)]
@@ -250,10 +250,12 @@ pub struct MD4(pub f64x4);
 
 lane_newtype_ops!(D4, MD4);
 
-impl Lane64 for D4 {
+impl psurf_core::lanes::Real for D4 {
     type Mask = MD4;
+    const EPSILON: f64 = f64::EPSILON;
+    const MIN_POSITIVE: f64 = f64::MIN_POSITIVE;
     #[inline(always)]
-    fn splat(x: f64) -> Self {
+    fn real(x: f64) -> Self {
         D4(f64x4::splat(x))
     }
     #[inline(always)]
@@ -261,8 +263,58 @@ impl Lane64 for D4 {
         D4(self.0.sqrt())
     }
     #[inline(always)]
+    fn safe_sqrt(self) -> Self {
+        // max(x, 0) as `maxpd`: 0 for NaN and -0, as the f64 lane's select.
+        D4(self.0.fast_max(f64x4::ZERO).sqrt())
+    }
+    #[inline(always)]
     fn abs(self) -> Self {
         D4(self.0.abs())
+    }
+    #[inline(always)]
+    fn copysign(self, s: Self) -> Self {
+        let sign = f64x4::splat(-0.0);
+        D4(self.0.abs() | (s.0 & sign))
+    }
+    #[inline(always)]
+    fn mul_add(a: D4, b: D4, c: D4) -> D4 {
+        #[cfg(all(target_arch = "x86_64", target_feature = "fma"))]
+        {
+            D4(a.0.mul_add(b.0, c.0))
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "fma")))]
+        {
+            a * b + c
+        }
+    }
+    #[inline(always)]
+    fn diff_of_products(a: D4, b: D4, c: D4, d: D4) -> D4 {
+        // As the f64 lane: Kahan's algorithm with FMA, else the plain difference.
+        #[cfg(all(target_arch = "x86_64", target_feature = "fma"))]
+        {
+            let w = c.0 * d.0;
+            D4(a.0.mul_sub(b.0, w) + c.0.mul_neg_add(d.0, w))
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "fma")))]
+        {
+            a * b - c * d
+        }
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> MD4 {
+        MD4(self.0.simd_eq(o.0))
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> MD4 {
+        MD4(self.0.simd_gt(o.0))
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> MD4 {
+        MD4(self.0.simd_lt(o.0))
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> MD4 {
+        MD4(self.0.simd_ge(o.0))
     }
     #[inline(always)]
     fn le(self, o: Self) -> MD4 {
@@ -285,8 +337,24 @@ impl Lane64 for D4 {
         }
     }
     #[inline(always)]
+    fn select_state(m: MD4, a: Self, b: Self) -> Self {
+        D4(m.0.bitselect(a.0, b.0))
+    }
+    #[inline(always)]
+    fn or_nan(self, m: MD4) -> Self {
+        D4(self.0 | !m.0)
+    }
+    #[inline(always)]
     fn any(m: MD4) -> bool {
         m.0.any()
+    }
+    #[inline(always)]
+    fn max(a: Self, b: Self) -> Self {
+        D4(a.0.fast_max(b.0))
+    }
+    #[inline(always)]
+    fn min(a: Self, b: Self) -> Self {
+        D4(a.0.fast_min(b.0))
     }
 }
 
@@ -312,12 +380,4 @@ pub fn narrow(lo: D4, hi: D4) -> F8 {
 pub fn half_mask(bits: u32, h: usize) -> MD4 {
     let lane = |j: usize| f64::from_bits(0u64.wrapping_sub((bits >> (4 * h + j) & 1) as u64));
     MD4(f64x4::from([lane(0), lane(1), lane(2), lane(3)]))
-}
-
-impl D4 {
-    /// `self` where `m` is set, else NaN (all ones: as [`Lane::or_nan`]).
-    #[inline(always)]
-    pub fn or_nan(self, m: MD4) -> D4 {
-        D4(self.0 | !m.0)
-    }
 }

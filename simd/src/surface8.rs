@@ -37,7 +37,7 @@ use psurf_core::estimator::sphere::{self, SPHERE_MIN_COS, SpherePrim};
 use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{EvalContext, Segment, Surface, mis};
-use psurf_core::lanes::{self as lv, Lane, Lane64, V3, splat3};
+use psurf_core::lanes::{self as lv, Lane, V3, splat3};
 use psurf_core::pt::SHADOW_END_EPS;
 use psurf_core::scene::SceneGeometry;
 
@@ -751,7 +751,7 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
         // work cost more than the f64 lanes it saved. The gathered batch
         // alone, its results scattered back to the lanes, gained nothing.
         let (x, o, d) = (x.map(lanes), arrays(o), arrays(d));
-        let mut half = [[[D4::splat(f64::NAN); 3]; 4]; 2];
+        let mut half = [[[<D4 as lv::Real>::real(f64::NAN); 3]; 4]; 2];
         for (h, out) in half.iter_mut().enumerate() {
             if with >> (4 * h) & 0xf == 0 {
                 continue;
@@ -760,18 +760,40 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
             let ray = t
                 .meridian
                 .ray64_lanes(o.map(|c| half64(&c, h)), d.map(|c| half64(&c, h)));
-            let r = t.meridian.refine_lanes(q, &ray, x.map(|x| half64(&x, h).or_nan(keep)));
+            let r = t
+                .meridian
+                .refine_lanes(q, &ray, x.map(|x| lv::Real::or_nan(half64(&x, h), keep)));
             for (o, r) in out.iter_mut().zip(r) {
-                *o = [r.s.or_nan(r.ok), r.cos, r.sin];
+                *o = [lv::Real::or_nan(r.s, r.ok), r.cos, r.sin];
             }
         }
-        // As `Refined::hit`: the distance rounded to f32 within the interval.
-        return core::array::from_fn(|k| {
-            let [s, cos, sin] = core::array::from_fn(|c| narrow(half[0][k][c], half[1][k][c]));
-            let s = s.within(s_min, s_max);
-            let keep = !s.0.is_nan();
-            [s, cos.or_nan(M8(keep)), sin.or_nan(M8(keep))]
-        });
+        return narrowed(&half, s_min, s_max);
+    }
+    if let Some(e) = t.meridian.ellipse() {
+        // Thin meridians: the lanes the ball test keeps, each half of the
+        // packet that has one in four f64 lanes (`Meridian::ellipse_lanes`,
+        // the scalar kernel's formula), narrowed back to f32 lanes.
+        let near = mask & pkt.live & toroid_near8(t, pkt);
+        let none = [[F8::splat(f32::NAN); 3]; 4];
+        if near == 0 {
+            return none;
+        }
+        let (o, d, lo, hi) = (arrays(o), arrays(d), lanes(s_min), lanes(s_max));
+        let mut half = [[[<D4 as lv::Real>::real(f64::NAN); 3]; 4]; 2];
+        for (h, out) in half.iter_mut().enumerate() {
+            if near >> (4 * h) & 0xf == 0 {
+                continue;
+            }
+            let keep = half_mask(near, h);
+            let ray = t
+                .meridian
+                .ray64_lanes(o.map(|c| half64(&c, h)), d.map(|c| half64(&c, h)));
+            let r = t.meridian.ellipse_lanes(e, &ray, half64(&lo, h), half64(&hi, h));
+            for (o, [s, cos, sin]) in out.iter_mut().zip(r) {
+                *o = [lv::Real::or_nan(s, keep), cos, sin];
+            }
+        }
+        return narrowed(&half, s_min, s_max);
     }
     let mut h = [[[f32::NAN; 8]; 3]; 4];
     for_lanes(mask & toroid_near8(t, pkt), |l| {
@@ -784,6 +806,20 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
         }
     });
     h.map(|hit| hit.map(|c| F8(c.into())))
+}
+
+/// A toroid's crossings from their f64 lanes `half` (per half packet and
+/// crossing, s, cos β, sin β; s NaN: none), rounded to f32 lanes, each
+/// kept where its distance rounded to f32 lies in (`s_min`, `s_max`) (as
+/// [`toroid::Refined::hit`] and the scalar thin-meridian kernel).
+#[inline(always)]
+fn narrowed(half: &[[[D4; 3]; 4]; 2], s_min: F8, s_max: F8) -> [[F8; 3]; 4] {
+    core::array::from_fn(|k| {
+        let [s, cos, sin] = core::array::from_fn(|c| narrow(half[0][k][c], half[1][k][c]));
+        let s = s.within(s_min, s_max);
+        let keep = M8(!s.0.is_nan());
+        [s, cos.or_nan(keep), sin.or_nan(keep)]
+    })
 }
 
 /// The radiance of a toroid's crossings `hits` (per crossing, lanes of s,

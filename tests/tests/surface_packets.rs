@@ -503,16 +503,19 @@ fn lane_interval_tests_equal_the_scalar_select() {
     assert!(kept > 500, "too few kept lanes ({kept})");
 }
 
-/// The f64 lanes of the toroid's refinement (`lanes8::D4`, `wide::f64x4`:
-/// `vdivpd`, `vsqrtpd` at x86-64-v3, two SSE2 halves at the baseline) give
-/// the scalar `f64` lane's results bit for bit, over every ordered pair of
-/// special values (widened, with f64's own extremes and a subnormal): the
-/// operators, `sqrt`, `abs`, `le`, `is_nan` and `select`; the halves and
+/// The f64 lanes of the toroid's thin meridians and refinement
+/// (`lanes8::D4`, `wide::f64x4`: `vdivpd`, `vsqrtpd` at x86-64-v3, two SSE2
+/// halves at the baseline) give the scalar `f64` lane's results bit for
+/// bit, over every ordered pair of special values (widened, with f64's own
+/// extremes and a subnormal) and, for the three-operand forms, a third
+/// operand: the operators, `sqrt`, `safe_sqrt`, `abs`, `copysign`,
+/// `mul_add`, `diff_of_products`, the comparisons, `is_nan`, `select`,
+/// `select_state`, `or_nan`, `max` and `min`; the halves and
 /// masks `half64`, `half_mask` and `or_nan` that the packets build their
 /// batches with; and `narrow`, which rounds the results back to f32 lanes.
 #[test]
 fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
-    use psurf_core::lanes::Lane64;
+    use psurf_core::lanes::Real;
     use psurf_simd::lanes8::{D4, half_mask, half64, narrow};
     let mut values: Vec<f64> = SPECIAL.iter().map(|&x| x as f64).collect();
     values.extend([
@@ -536,22 +539,55 @@ fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
             (a[l], b[l]) = (x, y);
         }
         let (x, y) = (D4(a.into()), D4(b.into()));
-        let ops = [x + y, x - y, x * y, x / y, -x, x.sqrt(), x.abs()].map(|v| v.0.to_array());
-        let (le, nan) = (x.le(y).bits(), x.is_nan().bits());
+        let z = D4::real(0.75);
+        let ops = [
+            x + y,
+            x - y,
+            x * y,
+            x / y,
+            -x,
+            x.sqrt(),
+            x.safe_sqrt(),
+            x.abs(),
+            x.copysign(y),
+            D4::mul_add(x, y, z),
+            D4::diff_of_products(x, y, z, x),
+            D4::max(x, y),
+            D4::min(x, y),
+            D4::select_state(x.lt(y), x, y),
+            x.or_nan(x.ge(y)),
+        ]
+        .map(|v| v.0.to_array());
+        let masks = [x.le(y), x.lt(y), x.ge(y), x.gt(y), x.eq(y), x.is_nan()].map(|m| m.bits());
         let sel = D4::select(x.le(y), x, y).0.to_array();
         let narrowed = narrow(x, y).0.to_array();
         for l in 0..chunk.len() {
             let (p, q) = (a[l], b[l]);
-            let want = [p + q, p - q, p * q, p / q, -p, Lane64::sqrt(p), Lane64::abs(p)];
+            let want = [
+                p + q,
+                p - q,
+                p * q,
+                p / q,
+                -p,
+                Real::sqrt(p),
+                Real::safe_sqrt(p),
+                Real::abs(p),
+                Real::copysign(p, q),
+                <f64 as Real>::mul_add(p, q, 0.75),
+                <f64 as Real>::diff_of_products(p, q, 0.75, p),
+                <f64 as Real>::max(p, q),
+                <f64 as Real>::min(p, q),
+                <f64 as Real>::select_state(p < q, p, q),
+                Real::or_nan(p, p >= q),
+            ];
             for (k, w) in want.into_iter().enumerate() {
                 assert!(same(ops[k][l], w), "op {k} of ({p}, {q}): {} against {w}", ops[k][l]);
             }
-            assert_eq!(le >> l & 1 == 1, Lane64::le(p, q), "le({p}, {q})");
-            assert_eq!(nan >> l & 1 == 1, Lane64::is_nan(p), "is_nan({p})");
-            assert!(
-                same(sel[l], <f64 as Lane64>::select(p <= q, p, q)),
-                "select({p} <= {q})"
-            );
+            let want = [p <= q, p < q, p >= q, p > q, p == q, p.is_nan()];
+            for (k, w) in want.into_iter().enumerate() {
+                assert_eq!(masks[k] >> l & 1 == 1, w, "comparison {k} of ({p}, {q})");
+            }
+            assert!(same(sel[l], <f64 as Real>::select(p <= q, p, q)), "select({p} <= {q})");
             for (got, want) in [(narrowed[l], p as f32), (narrowed[l + 4], q as f32)] {
                 assert!(
                     got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),

@@ -1,9 +1,6 @@
-//! Numerics of the photon toroid: the quartic solver, the scaled normal and
-//! the ray–toroid intersection.
+//! Numerics of the photon toroid: the scaled normal and the ray–toroid
+//! intersection.
 //!
-//! * `poly_roots_in` finds the real roots of quartics built from known roots
-//!   (simple, clustered to 1e-6, double, and with the leading coefficient
-//!   shrunk towards a degree drop) to 1e-9 relative accuracy.
 //! * The analytic scaled normal matches the cross product of central finite
 //!   differences of x_0(φ_i, φ_j) in f64, for adjacent spins (spherical
 //!   zones), general ones, nearly parallel axes, tiny circles and merge
@@ -33,7 +30,6 @@
 use glam::DVec3;
 use psurf_core::estimator::toroid::TOROID_LANE_SIGMA;
 use psurf_core::estimator::toroid::{self, TOROID_RANK_TOL, Toroid, ToroidHit};
-use psurf_core::math::poly_roots_in;
 use psurf_core::rng::Rng;
 use psurf_core::sampling::uniform_sphere;
 
@@ -49,96 +45,6 @@ fn rot(a: DVec3, ang: f64, v: DVec3) -> DVec3 {
 
 fn u(rng: &mut Rng) -> f64 {
     rng.uniform() as f64
-}
-
-#[test]
-fn quartic_roots_match_known_roots() {
-    let seed = 3;
-    let mut rng = Rng::new(seed, 0);
-    let mut checked = 0;
-    for trial in 0..20_000 {
-        // Roots: 0-4 real (some clustered or double), the rest a complex pair.
-        let real = (trial % 5) as usize;
-        let mut roots: Vec<f64> = (0..real).map(|_| 2.0 * u(&mut rng) - 1.0).collect();
-        match trial % 7 {
-            1 if real >= 2 => roots[1] = roots[0] + 1e-6,
-            2 if real >= 2 => roots[1] = roots[0],
-            _ => {}
-        }
-        // Coefficients of Π (x - r) times (x² - 2 p x + p² + q²) for the missing ones.
-        let mut c = vec![1.0f64];
-        let mul = |c: &[f64], f: &[f64]| {
-            let mut out = vec![0.0; c.len() + f.len() - 1];
-            for (i, a) in c.iter().enumerate() {
-                for (j, b) in f.iter().enumerate() {
-                    out[i + j] += a * b;
-                }
-            }
-            out
-        };
-        for &r in &roots {
-            c = mul(&c, &[-r, 1.0]);
-        }
-        if real <= 2 {
-            let (p, q) = (2.0 * u(&mut rng) - 1.0, 0.05 + u(&mut rng));
-            c = mul(&c, &[p * p + q * q, -2.0 * p, 1.0]);
-        }
-        let scale = 10f64.powf(6.0 * u(&mut rng) - 3.0);
-        let c: Vec<f64> = c.iter().map(|x| x * scale).collect();
-        let mut out = [0.0; 4];
-        let n = poly_roots_in(&c, -1.5, 1.5, &mut out);
-        let mut want = roots.clone();
-        want.sort_by(f64::total_cmp);
-        want.dedup();
-        let double = trial % 7 == 2 && real >= 2;
-        let clustered = trial % 7 == 1 && real >= 2;
-        // A double root is reported once, or (rounded coefficients split it)
-        // as two roots within sqrt(ε) of it. Two roots closer than the
-        // solver resolves (the dip between them below POLY_TOUCH_TOL) are
-        // one double root.
-        let mut found: Vec<f64> = out[..n].to_vec();
-        let at = want.iter().position(|&w| w == roots[0]);
-        if double && n == want.len() + 1 {
-            let at = at.unwrap();
-            assert!(
-                (found[at] - found[at + 1]).abs() < 1e-6,
-                "seed {seed}, trial {trial}: {found:?}"
-            );
-            found.remove(at + 1);
-        }
-        if clustered && n + 1 == want.len() {
-            let at = want.iter().position(|&w| w == roots[0].min(roots[1])).unwrap();
-            want[at] = 0.5 * (want[at] + want[at + 1]);
-            want.remove(at + 1);
-        }
-        assert_eq!(
-            found.len(),
-            want.len(),
-            "seed {seed}, trial {trial}: roots {want:?}, found {found:?}"
-        );
-        for (got, w) in found.iter().zip(&want) {
-            let tol = if double || clustered { 1e-6 } else { 1e-10 };
-            assert!(
-                (got - w).abs() <= tol,
-                "seed {seed}, trial {trial}: root {w}, found {got} (all {:?})",
-                &out[..n]
-            );
-            checked += 1;
-        }
-    }
-    // Degree drop: ε x⁴ + (x - 0.3)(x + 0.5)(x - 0.7) has three roots near
-    // those in [-1.5, 1.5] and one near -1/ε outside it.
-    for &e in &[0.0, 1e-30, 1e-12, 1e-6] {
-        let cubic = [0.105, -0.29, -0.5, 1.0];
-        let c = [cubic[0], cubic[1], cubic[2], cubic[3], e];
-        let mut out = [0.0; 4];
-        let n = poly_roots_in(&c, -1.5, 1.5, &mut out);
-        assert_eq!(n, 3, "ε = {e}: {:?}", &out[..n]);
-        for (got, w) in out[..n].iter().zip([-0.5, 0.3, 0.7]) {
-            assert!((got - w).abs() < 1e-5, "ε = {e}: root {w}, found {got}");
-        }
-    }
-    assert!(checked > 20_000);
 }
 
 /// Spin vertex x_i with axis a, inner vertex x_j with axis a_j, and the

@@ -32,11 +32,11 @@ use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{
-    Lane, Lane64, V3, add, cross, dot, dot64, length, map2, max, min, nan, neg, scale, splat3, sub, vec3,
+    Lane, Real, V3, add, cross, dot, dot64, length, map2, max, min, nan, neg, scale, splat3, sub, vec3,
 };
 use crate::math::{
-    PI, orthonormal_basis, poly_roots_in, quadratic_roots_lanes, quadratic_roots64, safe_sqrt, spin_apply_lanes,
-    spin_between_lanes, sqrt64,
+    PI, orthonormal_basis, quadratic_roots_lanes, quadratic_roots64, safe_sqrt, spin_apply_lanes, spin_between_lanes,
+    sqrt64,
 };
 use crate::medium::Medium;
 use crate::photon::VertexKind;
@@ -165,14 +165,8 @@ enum Form {
     Zone(Zone),
     /// A proper ellipse with σ_min(M) ≥ [`TOROID_LANE_SIGMA`], solved in f32 lanes ([`quartic_lanes`]).
     Quartic(Quartic),
-    /// A proper ellipse: M = [[h1, h2], [r1, r2]] (in units of L and L²).
-    Ellipse {
-        h1: f64,
-        h2: f64,
-        r1: f64,
-        r2: f64,
-        det: f64,
-    },
+    /// A proper ellipse, solved in f64 lanes ([`Meridian::ellipse_lanes`]).
+    Ellipse(Ellipse<f64>),
     /// A segment τ k, τ ∈ [-1, 1], reached from the circle point τ m ± (1 - τ²)^½ m⊥.
     Segment { m: [f64; 2], k: [f64; 2] },
     /// Nothing to hit (a degenerate or non-finite toroid).
@@ -228,6 +222,14 @@ impl Meridian {
     pub fn quartic(&self) -> Option<&Quartic> {
         match &self.form {
             Form::Quartic(q) => Some(q),
+            _ => None,
+        }
+    }
+
+    /// The f64 form of a thin meridian ellipse.
+    pub fn ellipse(&self) -> Option<&Ellipse<f64>> {
+        match &self.form {
+            Form::Ellipse(e) => Some(e),
             _ => None,
         }
     }
@@ -327,7 +329,7 @@ impl Toroid {
                 m64: [h1, h2, r1, r2, det],
             })
         } else if det.abs() > TOROID_RANK_TOL * fro2 {
-            Form::Ellipse { h1, h2, r1, r2, det }
+            Form::Ellipse(Ellipse::new(h1, h2, r1, r2, det))
         } else {
             // Rank 1: M ≈ k mᵀ.
             let (va, vb) = ([mb, lam - ma], [lam - mc, mb]);
@@ -362,12 +364,13 @@ impl Toroid {
 /// once); eliminating β gives the quartic
 /// F(s) = |adj(M) (h - H0, R - R0)|² - det(M)², whose leading coefficient is
 /// H1² + H2² (it drops when a_i ∥ a_j, and then the next one carries the
-/// roots). Expanded into coefficients, its constant term is a difference of
-/// products of four lengths, which cancels in f32: thin meridian ellipses
-/// ([`TOROID_LANE_SIGMA`]) form it in f64 from the f32 inputs and solve it by
-/// [`poly_roots_in`]; the others isolate its roots in f32 lanes without
-/// expanding it ([`quartic_lanes`]) and refine them in f64
-/// ([`Meridian::refine`]). The circle point is adj(M) (h - H0, R - R0) / det M.
+/// roots). It is never expanded into coefficients (whose constant term is a
+/// difference of products of four lengths, which cancels): its roots are
+/// isolated in the composed form ([`isolate_lanes`]), in f32 lanes refined
+/// in f64 ([`quartic_lanes`], [`Meridian::refine`]), or, for thin meridian
+/// ellipses ([`TOROID_LANE_SIGMA`]), in f64 from the f32 inputs
+/// ([`Meridian::ellipse_lanes`]). The circle point is
+/// adj(M) (h - H0, R - R0) / det M.
 ///
 /// Adjacent spins are spherical zones, intersected by [`zone_lanes`].
 /// Where M has rank 1 otherwise ([`TOROID_RANK_TOL`]; planar annuli)
@@ -381,8 +384,9 @@ impl Toroid {
 /// rounding of a root
 /// accurate to about 1e-12 L / cos, with L the distance of the surface from
 /// the pivot and cos = J over the product of the two spin radii. Tangent rays
-/// give a double root, reported once by the f64 kernel and not at all by
-/// the f32 lanes (either way dropped by [`TOROID_MIN_SIN`]).
+/// give a double root, which neither form reports (it would be dropped by
+/// [`TOROID_MIN_SIN`]). Each thin meridian's root is in its slot of the
+/// result (one per monotone piece of the quartic), as the f32 lanes' are.
 #[inline]
 pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Option<ToroidHit>; 4] {
     let mut out = [None; 4];
@@ -400,6 +404,20 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
             let x = quartic_lanes(q, splat3(o), splat3(d), s_min, s_max);
             if x.iter().any(|x| !x.is_nan()) {
                 out = t.refine(o, d, s_min, s_max, x);
+            }
+            return out;
+        }
+        Form::Ellipse(e) => {
+            let h = t.ellipse_lanes(e, &t.ray64(o, d), s_min as f64, s_max as f64);
+            for (o, [s, cos, sin]) in out.iter_mut().zip(h) {
+                let s = s as f32;
+                if s > s_min && s < s_max {
+                    *o = Some(ToroidHit {
+                        s,
+                        cos: cos as f32,
+                        sin: sin as f32,
+                    });
+                }
             }
             return out;
         }
@@ -435,28 +453,6 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
         }
     };
     match t.form {
-        Form::Ellipse { h1, h2, r1, r2, det } => {
-            // P1 = R2 U - H2 V, P2 = H1 V - R1 U; each p0 + p1 x + p2 x².
-            let p = [r2 * u0 - h2 * v0, r2 * da, -h2];
-            let w = [h1 * v0 - r1 * u0, -r1 * da, h1];
-            let c = [
-                p[0] * p[0] + w[0] * w[0] - det * det,
-                2.0 * (p[0] * p[1] + w[0] * w[1]),
-                p[1] * p[1] + 2.0 * p[0] * p[2] + w[1] * w[1] + 2.0 * w[0] * w[2],
-                2.0 * (p[1] * p[2] + w[1] * w[2]),
-                p[2] * p[2] + w[2] * w[2],
-            ];
-            let mut roots = [0.0f64; 4];
-            let count = poly_roots_in(&c, lo, hi, &mut roots);
-            for &x in &roots[..count] {
-                let cb = (p[0] + x * (p[1] + x * p[2])) / det;
-                let sb = (w[0] + x * (w[1] + x * w[2])) / det;
-                let norm = sqrt64(cb * cb + sb * sb);
-                if (norm - 1.0).abs() <= TOROID_CIRCLE_TOL {
-                    emit(x, cb / norm, sb / norm);
-                }
-            }
-        }
         Form::Segment { m, k } => {
             // k_2 U - k_1 V = 0: qa x² + 2 qb x + qc = 0.
             let mut xs = quadratic_roots64(-k[0], 0.5 * k[1] * da, k[1] * u0 - k[0] * v0);
@@ -479,7 +475,7 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
             }
         }
         // Handled above.
-        Form::Empty | Form::Zone(_) | Form::Quartic(_) => {}
+        Form::Empty | Form::Zone(_) | Form::Quartic(_) | Form::Ellipse(_) => {}
     }
     out
 }
@@ -501,14 +497,15 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
 /// the quadratic g'' (solved in closed form), those of g between the
 /// critical points of g', each found by safeguarded Newton steps
 /// (`bracketed_lanes`), and each root of g is the one sign change of a
-/// monotone piece. Tangent rays (double roots) give no crossing (they are
+/// monotone piece ([`isolate_lanes`], which the thin meridians' f64 kernel
+/// runs too). Tangent rays (double roots) give no crossing (they are
 /// dropped by [`TOROID_MIN_SIN`] anyway).
 ///
 /// Error: a few ε / cos in x (ε L / cos along the ray) from the rounding
 /// of (u, v); each of the refinement's Newton steps squares it.
 #[inline(always)]
 pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> [L; 4] {
-    let (zero, one, two) = (L::splat(0.0), L::splat(1.0), L::splat(2.0));
+    let one = L::splat(1.0);
     let op = sub(o, splat3(q.pivot));
     let dd = dot(d, d);
     let dn = dd.sqrt();
@@ -527,8 +524,94 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
     let axis = splat3(q.axis);
     let da = dot(d, axis) / dn;
     let (u0, v0) = (dot(p, axis) - L::splat(q.h0), p2 - L::splat(q.r0));
-    let (h1, h2, r1, r2) = (L::splat(q.h1), L::splat(q.h2), L::splat(q.r1), L::splat(q.r2));
-    let det = L::splat(q.det);
+    let m = Ellipse::<L> {
+        h1: L::splat(q.h1),
+        h2: L::splat(q.h2),
+        r1: L::splat(q.r1),
+        r2: L::splat(q.r2),
+        det: L::splat(q.det),
+        hs: L::splat(q.hs),
+        rs: L::splat(q.rs),
+        hr: L::splat(q.hr),
+    };
+    isolate_lanes(&m, [u0, v0, da], lo, hi, live, (ROOT_TOL as f64, 1.0))
+}
+
+/// A meridian ellipse's matrix M = ((H1, H2), (R1, R2)) (units of L and
+/// L²), its determinant and the sums H1² + H2², R1² + R2², H1 R1 + H2 R2,
+/// in lanes of either precision ([`isolate_lanes`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Ellipse<L> {
+    h1: L,
+    h2: L,
+    r1: L,
+    r2: L,
+    det: L,
+    hs: L,
+    rs: L,
+    hr: L,
+}
+
+impl Ellipse<f64> {
+    /// From M's entries.
+    fn new(h1: f64, h2: f64, r1: f64, r2: f64, det: f64) -> Self {
+        Ellipse {
+            h1,
+            h2,
+            r1,
+            r2,
+            det,
+            hs: h1 * h1 + h2 * h2,
+            rs: r1 * r1 + r2 * r2,
+            hr: h1 * r1 + h2 * r2,
+        }
+    }
+
+    /// Every lane this ellipse.
+    #[inline(always)]
+    pub fn lanes<L: Real>(&self) -> Ellipse<L> {
+        let f = L::real;
+        Ellipse {
+            h1: f(self.h1),
+            h2: f(self.h2),
+            r1: f(self.r1),
+            r2: f(self.r2),
+            det: f(self.det),
+            hs: f(self.hs),
+            rs: f(self.rs),
+            hr: f(self.hr),
+        }
+    }
+}
+
+/// The roots x ∈ (`lo`, `hi`) of the quartic g(x) = P² + W² - det² of the
+/// ray with terms `ray` = (u0, v0, da) against the meridian ellipse `m`
+/// (see [`quartic_lanes`]), in the lanes of `live`, in lanes of either
+/// precision (f32 lanes: [`quartic_lanes`]; f64 ones: the thin meridians'
+/// kernel of [`intersect`]): up to four values of x in increasing order,
+/// NaN where there is none, each to a Newton step below `root_tol` =
+/// (tol, floor): tol max(|x|, floor) (units of L).
+#[inline(always)]
+pub fn isolate_lanes<L: Real>(
+    m: &Ellipse<L>,
+    ray: [L; 3],
+    lo: L,
+    hi: L,
+    live: L::Mask,
+    root_tol: (f64, f64),
+) -> [L; 4] {
+    let (zero, two) = (L::real(0.0), L::real(2.0));
+    let [u0, v0, da] = ray;
+    let &Ellipse {
+        h1,
+        h2,
+        r1,
+        r2,
+        det,
+        hs,
+        hr,
+        rs,
+    } = m;
     let det2 = det * det;
     // The ray's terms (u0, v0, da) are arguments of g, and r1 da, r2 da are
     // formed in each evaluation: with them captured (formed once), the
@@ -536,7 +619,6 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
     // (`surface_intersect_*/toroid`, random rays, on the Intel Xeon). g and
     // gd each form (dp, dw) themselves: returned by `pw` instead, the kernel
     // measured 5% slower scalar and up to 10% in packets.
-    let ray = [u0, v0, da];
     let pw = |[u0, v0, da]: [L; 3], x: L| {
         let (u, v) = (L::mul_add(da, x, u0), L::mul_add(x, x, v0));
         (L::mul_add(r2, u, -(h2 * v)), L::mul_add(h1, v, -(r1 * u)))
@@ -556,15 +638,15 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
         (pp * dp + w * dw, dp * dp + dw * dw - two * h2 * pp + two * h1 * w)
     };
     // g''/2 = 6 Hs x² - 6 HR da x + Rs da² + 2 Hs v0 - 2 HR u0.
-    let (hs, hr) = (L::splat(q.hs), L::splat(q.hr));
     let z = quadratic_roots_lanes(
-        L::splat(6.0) * hs,
-        L::splat(-3.0) * hr * da,
-        L::splat(q.rs) * da * da + two * (hs * v0 - hr * u0),
+        L::real(6.0) * hs,
+        L::real(-3.0) * hr * da,
+        rs * da * da + two * (hs * v0 - hr * u0),
     )
-    .map(|z| max(min(z, hi), lo));
-    let (z1, z2) = (min(z[0], z[1]), max(z[0], z[1]));
+    .map(|z| L::max(L::min(z, hi), lo));
+    let (z1, z2) = (L::min(z[0], z[1]), L::max(z[0], z[1]));
     let change = |a: L, b: L| (a.lt(zero) & b.gt(zero)) | (a.gt(zero) & b.lt(zero));
+    let ray = [u0, v0, da];
     // The critical points of g: one per monotone piece of g' that changes sign.
     let ends = [lo, z1, z2, hi];
     let e = ends.map(|x| gd(ray, x).0);
@@ -575,7 +657,7 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
         [e[0], e[1], e[2]],
         [e[1], e[2], e[3]],
         crit_live,
-        (4.0 * f32::EPSILON, f32::MIN_POSITIVE),
+        (4.0 * L::EPSILON, L::MIN_POSITIVE),
         ray,
         gd,
     );
@@ -590,7 +672,7 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
         [f[0], f[1], f[2], f[3]],
         [f[1], f[2], f[3], f[4]],
         root_live,
-        (ROOT_TOL, 1.0),
+        root_tol,
         ray,
         g,
     );
@@ -620,7 +702,7 @@ pub struct Ray64<L = f64> {
 /// [`TOROID_CIRCLE_TOL`] (the ray's range is tested by [`Refined::hit`],
 /// on the distance rounded to f32).
 #[derive(Clone, Copy, Debug)]
-pub struct Refined<L: Lane64> {
+pub struct Refined<L: Real> {
     /// The camera-ray distance.
     pub s: L,
     /// cos β of the circle point.
@@ -657,24 +739,67 @@ impl Meridian {
     /// is the bottleneck of the refinement in lanes (a 4-lane `vdivpd`
     /// takes about twice a scalar one's throughput on the Intel Xeon).
     #[inline(always)]
-    pub fn ray64_lanes<L: Lane64>(&self, o: [L; 3], d: [L; 3]) -> Ray64<L> {
-        let (pivot, axis) = (self.pivot.to_array().map(L::splat), self.axis.to_array().map(L::splat));
+    pub fn ray64_lanes<L: Real>(&self, o: [L; 3], d: [L; 3]) -> Ray64<L> {
+        let (pivot, axis) = (self.pivot.to_array().map(L::real), self.axis.to_array().map(L::real));
         let dn = dot64(d, d).sqrt();
-        let inv_dn = L::splat(1.0) / dn;
+        let inv_dn = L::real(1.0) / dn;
         let op: [L; 3] = core::array::from_fn(|c| o[c] - pivot[c]);
         let s_c = -dot64(op, d) * (inv_dn * inv_dn);
-        let il = L::splat(self.inv_l);
+        let il = L::real(self.inv_l);
         let q: [L; 3] = core::array::from_fn(|c| (op[c] + d[c] * s_c) * il);
         let q2 = dot64(q, q);
         Ray64 {
             dn,
             s_c,
             q2,
-            u0: dot64(q, axis) - L::splat(self.h0),
-            v0: q2 - L::splat(self.r0),
+            u0: dot64(q, axis) - L::real(self.h0),
+            v0: q2 - L::real(self.r0),
             da: dot64(d, axis) * inv_dn,
-            to_s: L::splat(self.l) * inv_dn,
+            to_s: L::real(self.l) * inv_dn,
         }
+    }
+
+    /// The crossings of the f64 ray `ray` ([`Meridian::ray64_lanes`]) with
+    /// the thin meridian ellipse `e` of this meridian, for s ∈ (`s_min`,
+    /// `s_max`) widened by 1e-9 L, in lanes of `L` (the scalar kernel of
+    /// [`intersect`] and the packets' thin meridians): [`isolate_lanes`] in
+    /// f64, each root to a Newton step of 4 ε |x|, then its circle point
+    /// (P, W) / det, kept where its length is 1 within [`TOROID_CIRCLE_TOL`]
+    /// and normalized. Per root in order (s, cos β, sin β), s NaN where
+    /// there is none; the caller tests s, rounded to f32, against the
+    /// interval.
+    #[inline(always)]
+    pub fn ellipse_lanes<L: Real>(&self, e: &Ellipse<f64>, ray: &Ray64<L>, s_min: L, s_max: L) -> [[L; 3]; 4] {
+        let &Ray64 {
+            dn,
+            s_c,
+            q2,
+            u0,
+            v0,
+            da,
+            to_s,
+        } = ray;
+        let one = L::real(1.0);
+        let to_x = dn * L::real(self.inv_l);
+        let lo = L::max((s_min - s_c) * to_x, L::real(-1.0 - 1e-9));
+        let hi = L::min((s_max - s_c) * to_x, L::real(1.0 + 1e-9));
+        let live = q2.le(one) & lo.lt(hi);
+        let nan = L::real(f64::NAN);
+        if !L::any(live) {
+            return [[nan; 3]; 4];
+        }
+        let m = e.lanes::<L>();
+        let xs = isolate_lanes(&m, [u0, v0, da], lo, hi, live, (4.0 * f64::EPSILON, f64::MIN_POSITIVE));
+        let &Ellipse {
+            h1, h2, r1, r2, det, ..
+        } = &m;
+        xs.map(|x| {
+            let (u, v) = (u0 + da * x, v0 + x * x);
+            let (cb, sb) = ((r2 * u - h2 * v) / det, (h1 * v - r1 * u) / det);
+            let norm = (cb * cb + sb * sb).sqrt();
+            let ok = (norm - one).abs().le(L::real(TOROID_CIRCLE_TOL));
+            [(s_c + x * to_s).or_nan(ok), cb / norm, sb / norm]
+        })
     }
 
     /// The crossings of `o + s d`, s ∈ (s_min, s_max), at the f32 roots
@@ -702,13 +827,13 @@ impl Meridian {
     /// kernel to its accuracy (the circle point's conditioning is
     /// ~1 / σ_min(M)). A root no lane has is skipped.
     #[inline(always)]
-    pub fn refine_lanes<L: Lane64>(&self, q: &Quartic, ray: &Ray64<L>, xs: [L; 4]) -> [Refined<L>; 4] {
-        let [h1, h2, r1, r2, det] = q.m64.map(L::splat);
-        let (det_abs, det_sign) = (L::splat(q.m64[4].abs()), L::splat(1.0f64.copysign(q.m64[4])));
+    pub fn refine_lanes<L: Real>(&self, q: &Quartic, ray: &Ray64<L>, xs: [L; 4]) -> [Refined<L>; 4] {
+        let [h1, h2, r1, r2, det] = q.m64.map(L::real);
+        let (det_abs, det_sign) = (L::real(q.m64[4].abs()), L::real(1.0f64.copysign(q.m64[4])));
         let &Ray64 {
             s_c, u0, v0, da, to_s, ..
         } = ray;
-        let two = L::splat(2.0);
+        let two = L::real(2.0);
         let pw = |x: L| {
             let (u, v) = (u0 + da * x, v0 + x * x);
             (r2 * u - h2 * v, h1 * v - r1 * u)
@@ -736,7 +861,7 @@ impl Meridian {
                 continue;
             }
             let x2 = newton(newton(x0));
-            let x = L::select((x2 - x0).abs().le(L::splat(REFINE_STEP_MAX)), x2, x0);
+            let x = L::select((x2 - x0).abs().le(L::real(REFINE_STEP_MAX)), x2, x0);
             let (pp, w) = pw(x);
             let norm = (pp * pp + w * w).sqrt();
             let to_unit = det_sign / norm;
@@ -744,7 +869,7 @@ impl Meridian {
                 s: s_c + x * to_s,
                 cos: pp * to_unit,
                 sin: w * to_unit,
-                ok: have & (norm - det_abs).abs().le(L::splat(TOROID_CIRCLE_TOL) * det_abs),
+                ok: have & (norm - det_abs).abs().le(L::real(TOROID_CIRCLE_TOL) * det_abs),
             };
         }
         out
@@ -757,7 +882,7 @@ impl Meridian {
 /// safeguarded Newton steps from the secant point, bisecting where a step
 /// leaves the bracket, until a Newton step is below `tol` max(|x|, `floor`)
 /// (taken if it stays inside the bracket, else x is kept) or the bracket is
-/// one ulp wide ([`poly_roots_in`]'s search, in lanes; bisecting on a
+/// one ulp wide (bisecting on a
 /// converged step that rounding pointed outside was half of all steps of
 /// the critical-point searches and their whole tail of 15-30 iterations).
 /// The K searches run together (each skipped once no lane needs it: their
@@ -765,18 +890,18 @@ impl Meridian {
 /// converges, so each lane is the same at every width.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn bracketed_lanes<L: Lane, const K: usize>(
+fn bracketed_lanes<L: Real, const K: usize>(
     mut a: [L; K],
     mut b: [L; K],
     fa: [L; K],
     fb: [L; K],
     live: [L::Mask; K],
-    (tol, floor): (f32, f32),
+    (tol, floor): (f64, f64),
     ray: [L; 3],
     f: impl Fn([L; 3], L) -> (L, L),
 ) -> [L; K] {
-    let (zero, half) = (L::splat(0.0), L::splat(0.5));
-    let (eps, tiny) = (L::splat(tol), L::splat(floor));
+    let (zero, half) = (L::real(0.0), L::real(0.5));
+    let (eps, tiny) = (L::real(tol), L::real(floor));
     let neg_a = fa.map(|v| v.lt(zero));
     // The secant point to start (the middle where it is not inside).
     let mut x: [L; K] = core::array::from_fn(|k| {
@@ -803,7 +928,7 @@ fn bracketed_lanes<L: Lane, const K: usize>(
             // or not: near the root the rounding of f(x) can point it
             // either way, and x itself is an end of the bracket by now, so
             // bisecting there would throw the search away from the root.
-            let small = (newton - x[k]).abs().le(eps * max(x[k].abs(), tiny));
+            let small = (newton - x[k]).abs().le(eps * L::max(x[k].abs(), tiny));
             let next = L::select(inside, newton, L::select(small, x[k], half * (a[k] + b[k])));
             let root = fx.eq(zero);
             let conv = root | small | next.eq(a[k]) | next.eq(b[k]);
