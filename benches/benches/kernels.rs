@@ -601,9 +601,11 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
             })
         })
     });
-    // Toroids: roots isolated in f32 lanes and refined in f64 lanes, four
-    // at a time (well-conditioned meridians), or the 8-lane ball test, then the f64
-    // quartic per remaining lane (`toroid_f64`: the same toroids in f64).
+    // Toroids (`toroid_hits8`, the lanes the render shades): roots isolated
+    // in f32 lanes and refined in four f64 lanes per half packet
+    // (well-conditioned meridians), or the 8-lane ball test, then the f64
+    // isolation in four f64 lanes per half packet (`toroid_f64`: the same
+    // toroids in f64).
     for (name, prims) in [("toroid", &toroid_prims), ("toroid_f64", &toroid_prims64)] {
         g.bench_function(name, |b| {
             b.iter(|| {

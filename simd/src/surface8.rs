@@ -6,8 +6,9 @@
 //! kernels over [`F8`] lanes (one formula, two widths); the quad-light planes
 //! run the plane packet kernel; the zones of adjacent-spin toroids run the
 //! zone kernel in lanes, and the quartic toroids isolate their roots in f32
-//! lanes and refine them in f64 lanes, each half packet in four (thin meridians: an 8-lane
-//! culling test, then the f64 quartic per remaining lane).
+//! lanes and refine them in f64 lanes, each half packet in four (thin
+//! meridians: an 8-lane culling test, then the f64 isolation in four f64
+//! lanes per half packet).
 //! [`PacketSurface::eval8`] shades every kind's crossings in lanes too:
 //! the spinning kinds in [`crate::spin8`] and here (hyperboloids,
 //! toroids), the quad-light planes, the uv-surfaces and moved triangles
@@ -726,9 +727,10 @@ impl PacketSurface for ToroidPrim {
 /// ellipses isolate their roots in lanes ([`toroid::quartic_lanes`]) and
 /// refine them in f64 lanes, each half of the packet in four
 /// ([`toroid::Meridian::refine_lanes`]), narrowed back to f32; thin ones are
-/// solved in f64 lane by lane after an 8-lane test that rejects most lanes
-/// (the ray misses the ball of radius L about the pivot, or its interval
-/// ends before or starts after the ball).
+/// solved in four f64 lanes per half packet
+/// ([`toroid::Meridian::ellipse_lanes`]) after an 8-lane test that rejects
+/// most lanes (the ray misses the ball of radius L about the pivot, or its
+/// interval ends before or starts after the ball); rank-1 ones lane by lane.
 #[inline(always)]
 pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], mask: u32) -> [[F8; 3]; 4] {
     let (o, d, s_min, s_max) = (v8(pkt.o), v8(pkt.d), F8(pkt.t_min), F8(pkt.t_max));
