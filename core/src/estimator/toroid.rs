@@ -770,20 +770,12 @@ impl Meridian {
     /// interval.
     #[inline(always)]
     pub fn ellipse_lanes<L: Real>(&self, e: &Ellipse<f64>, ray: &Ray64<L>, s_min: L, s_max: L) -> [[L; 3]; 4] {
-        let &Ray64 {
-            dn,
-            s_c,
-            q2,
-            u0,
-            v0,
-            da,
-            to_s,
-        } = ray;
+        let (s_c, u0, v0, da) = (ray.s_c, ray.u0, ray.v0, ray.da);
         let one = L::real(1.0);
-        let to_x = dn * L::real(self.inv_l);
+        let to_x = ray.dn * L::real(self.inv_l);
         let lo = L::max((s_min - s_c) * to_x, L::real(-1.0 - 1e-9));
         let hi = L::min((s_max - s_c) * to_x, L::real(1.0 + 1e-9));
-        let live = q2.le(one) & lo.lt(hi);
+        let live = ray.q2.le(one) & lo.lt(hi);
         let nan = L::real(f64::NAN);
         if !L::any(live) {
             return [[nan; 3]; 4];
@@ -798,7 +790,7 @@ impl Meridian {
             let (cb, sb) = ((r2 * u - h2 * v) / det, (h1 * v - r1 * u) / det);
             let norm = (cb * cb + sb * sb).sqrt();
             let ok = (norm - one).abs().le(L::real(TOROID_CIRCLE_TOL));
-            [(s_c + x * to_s).or_nan(ok), cb / norm, sb / norm]
+            [(s_c + x * ray.to_s).or_nan(ok), cb / norm, sb / norm]
         })
     }
 
