@@ -560,6 +560,127 @@ impl Real for f64 {
     }
 }
 
+/// Two values of `T` side by side as one lane type (two 4-wide f64 halves
+/// as 8 f64 lanes): every operation runs on both, so their dependency
+/// chains interleave where a search or refinement on one of them would
+/// wait on its own latency. Each half is what `T` gives on its own.
+#[derive(Clone, Copy, Debug)]
+pub struct Pair<T>(pub T, pub T);
+
+macro_rules! pair_ops {
+    ($($tr:ident $f:ident),*) => {
+        $(impl<T: $tr<Output = T>> $tr for Pair<T> {
+            type Output = Pair<T>;
+            #[inline(always)]
+            fn $f(self, o: Pair<T>) -> Pair<T> {
+                Pair(self.0.$f(o.0), self.1.$f(o.1))
+            }
+        })*
+    };
+}
+pair_ops!(Add add, Sub sub, Mul mul, Div div, BitAnd bitand, BitOr bitor);
+
+impl<T: Neg<Output = T>> Neg for Pair<T> {
+    type Output = Pair<T>;
+    #[inline(always)]
+    fn neg(self) -> Pair<T> {
+        Pair(-self.0, -self.1)
+    }
+}
+
+impl<T: Not<Output = T>> Not for Pair<T> {
+    type Output = Pair<T>;
+    #[inline(always)]
+    fn not(self) -> Pair<T> {
+        Pair(!self.0, !self.1)
+    }
+}
+
+impl<T: Real> Real for Pair<T> {
+    type Mask = Pair<T::Mask>;
+    const EPSILON: f64 = T::EPSILON;
+    const MIN_POSITIVE: f64 = T::MIN_POSITIVE;
+    #[inline(always)]
+    fn real(x: f64) -> Self {
+        Pair(T::real(x), T::real(x))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Pair(self.0.sqrt(), self.1.sqrt())
+    }
+    #[inline(always)]
+    fn safe_sqrt(self) -> Self {
+        Pair(self.0.safe_sqrt(), self.1.safe_sqrt())
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Pair(self.0.abs(), self.1.abs())
+    }
+    #[inline(always)]
+    fn copysign(self, s: Self) -> Self {
+        Pair(self.0.copysign(s.0), self.1.copysign(s.1))
+    }
+    #[inline(always)]
+    fn mul_add(a: Self, b: Self, c: Self) -> Self {
+        Pair(T::mul_add(a.0, b.0, c.0), T::mul_add(a.1, b.1, c.1))
+    }
+    #[inline(always)]
+    fn diff_of_products(a: Self, b: Self, c: Self, d: Self) -> Self {
+        Pair(
+            T::diff_of_products(a.0, b.0, c.0, d.0),
+            T::diff_of_products(a.1, b.1, c.1, d.1),
+        )
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> Self::Mask {
+        Pair(self.0.eq(o.0), self.1.eq(o.1))
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Self::Mask {
+        Pair(self.0.gt(o.0), self.1.gt(o.1))
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Self::Mask {
+        Pair(self.0.lt(o.0), self.1.lt(o.1))
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> Self::Mask {
+        Pair(self.0.ge(o.0), self.1.ge(o.1))
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> Self::Mask {
+        Pair(self.0.le(o.0), self.1.le(o.1))
+    }
+    #[inline(always)]
+    fn is_nan(self) -> Self::Mask {
+        Pair(self.0.is_nan(), self.1.is_nan())
+    }
+    #[inline(always)]
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self {
+        Pair(T::select(m.0, a.0, b.0), T::select(m.1, a.1, b.1))
+    }
+    #[inline(always)]
+    fn select_state(m: Self::Mask, a: Self, b: Self) -> Self {
+        Pair(T::select_state(m.0, a.0, b.0), T::select_state(m.1, a.1, b.1))
+    }
+    #[inline(always)]
+    fn or_nan(self, m: Self::Mask) -> Self {
+        Pair(self.0.or_nan(m.0), self.1.or_nan(m.1))
+    }
+    #[inline(always)]
+    fn any(m: Self::Mask) -> bool {
+        T::any(m.0 | m.1)
+    }
+    #[inline(always)]
+    fn max(a: Self, b: Self) -> Self {
+        Pair(T::max(a.0, b.0), T::max(a.1, b.1))
+    }
+    #[inline(always)]
+    fn min(a: Self, b: Self) -> Self {
+        Pair(T::min(a.0, b.0), T::min(a.1, b.1))
+    }
+}
+
 /// The dot product of f64 lanes, summed left to right as glam's `DVec3::dot`.
 #[inline(always)]
 pub fn dot64<L: Real>(a: [L; 3], b: [L; 3]) -> L {

@@ -4,7 +4,7 @@
 //! (lanes equal the scalar results bit for bit; tested).
 
 use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
-use psurf_core::lanes::{Lane, V3};
+use psurf_core::lanes::{Lane, Pair, V3};
 use wide::{f32x8, f64x4, i32x8};
 
 /// Eight f32 lanes.
@@ -365,11 +365,27 @@ pub fn half64(a: &[f32; 8], h: usize) -> D4 {
     D4(f64x4::from([a[0] as f64, a[1] as f64, a[2] as f64, a[3] as f64]))
 }
 
-/// The lanes of `lo` then those of `hi`, each rounded to f32
-/// (`vcvtpd2ps`; NaN stays NaN).
+/// Eight f64 lanes: two [`D4`] halves side by side ([`Pair`]), so that the
+/// halves' dependency chains interleave (the toroid's f64 refinement and
+/// thin meridians).
+pub type D8 = Pair<D4>;
+
+/// The 8 lanes of `a`, widened to f64.
 #[inline(always)]
-pub fn narrow(lo: D4, hi: D4) -> F8 {
-    let (lo, hi) = (lo.0.to_array(), hi.0.to_array());
+pub fn widen(a: &[f32; 8]) -> D8 {
+    Pair(half64(a, 0), half64(a, 1))
+}
+
+/// Bits 0..8 of `bits` as a mask of 8 f64 lanes.
+#[inline(always)]
+pub fn mask64(bits: u32) -> Pair<MD4> {
+    Pair(half_mask(bits, 0), half_mask(bits, 1))
+}
+
+/// The 8 lanes of `x`, each rounded to f32 (`vcvtpd2ps`; NaN stays NaN).
+#[inline(always)]
+pub fn narrow(x: D8) -> F8 {
+    let (lo, hi) = (x.0.0.to_array(), x.1.0.to_array());
     F8(f32x8::from(core::array::from_fn::<f32, 8, _>(|l| {
         if l < 4 { lo[l] as f32 } else { hi[l - 4] as f32 }
     })))

@@ -6,16 +6,15 @@
 //! kernels over [`F8`] lanes (one formula, two widths); the quad-light planes
 //! run the plane packet kernel; the zones of adjacent-spin toroids run the
 //! zone kernel in lanes, and the quartic toroids isolate their roots in f32
-//! lanes and refine them in f64 lanes, each half packet in four (thin
-//! meridians: an 8-lane culling test, then the f64 isolation in four f64
-//! lanes per half packet).
+//! lanes and refine them in 8 f64 lanes (thin meridians: an 8-lane culling
+//! test, then the f64 isolation in 8 f64 lanes).
 //! [`PacketSurface::eval8`] shades every kind's crossings in lanes too:
 //! the spinning kinds in [`crate::spin8`] and here (hyperboloids,
 //! toroids), the quad-light planes, the uv-surfaces and moved triangles
 //! (light point, shadow-ray packet, contribution; the MIS weight lane by
 //! lane), beams and points.
 
-use crate::lanes8::{D4, F8, M8, arrays, half_mask, half64, lane3, lanes, narrow, v8};
+use crate::lanes8::{D8, F8, M8, arrays, lane3, lanes, mask64, narrow, v8, widen};
 use crate::packet::RayPacket8;
 use crate::plane8::intersect_packet;
 use crate::spin8::add_weighted;
@@ -725,9 +724,8 @@ impl PacketSurface for ToroidPrim {
 /// cos β, sin β; s NaN: none), as `Surface::hits` finds them: zones
 /// (adjacent spins) run the zone kernel in lanes; well-conditioned meridian
 /// ellipses isolate their roots in lanes ([`toroid::quartic_lanes`]) and
-/// refine them in f64 lanes, each half of the packet in four
-/// ([`toroid::Meridian::refine_lanes`]), narrowed back to f32; thin ones are
-/// solved in four f64 lanes per half packet
+/// refine them in 8 f64 lanes, two halves side by side
+/// ([`toroid::Meridian::refine_lanes`]), narrowed back to f32; thin ones are solved in 8 f64 lanes
 /// ([`toroid::Meridian::ellipse_lanes`]) after an 8-lane test that rejects
 /// most lanes (the ray misses the ball of radius L about the pivot, or its
 /// interval ends before or starts after the ball); rank-1 ones lane by lane.
@@ -744,58 +742,46 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
         if with == 0 {
             return none;
         }
-        // The lanes with a root are refined in f64, each half of the packet
-        // that has one in four lanes, and narrowed back to f32 lanes: no
-        // lane is handled on its own. This measured 15% faster on random
-        // rays and 19% on coherent ones than gathering a sparse packet's
-        // lanes into one batch of four, taking lone lanes at one lane and
-        // forming each lane's crossing as a scalar option: that per-lane
-        // work cost more than the f64 lanes it saved. The gathered batch
-        // alone, its results scattered back to the lanes, gained nothing.
-        let (x, o, d) = (x.map(lanes), arrays(o), arrays(d));
-        let mut half = [[[<D4 as lv::Real>::real(f64::NAN); 3]; 4]; 2];
-        for (h, out) in half.iter_mut().enumerate() {
-            if with >> (4 * h) & 0xf == 0 {
-                continue;
-            }
-            let keep = half_mask(with, h);
-            let ray = t
-                .meridian
-                .ray64_lanes(o.map(|c| half64(&c, h)), d.map(|c| half64(&c, h)));
-            let r = t
-                .meridian
-                .refine_lanes(q, &ray, x.map(|x| lv::Real::or_nan(half64(&x, h), keep)));
-            for (o, r) in out.iter_mut().zip(r) {
-                *o = [lv::Real::or_nan(r.s, r.ok), r.cos, r.sin];
-            }
-        }
-        return narrowed(&half, s_min, s_max);
+        // The lanes are refined in 8 f64 lanes, two halves of four side by
+        // side (`D8`: their chains interleave), and narrowed back to f32
+        // lanes: no lane is handled on its own. Measured: 15% faster on
+        // random rays and 19% on coherent ones than gathering a sparse
+        // packet's lanes into one batch of four, taking lone lanes at one
+        // lane and forming each lane's crossing as a scalar option (that
+        // per-lane work cost more than the f64 lanes it saved); the halves
+        // side by side 2–9% faster than one after the other, which in turn
+        // gained nothing from skipping a half without roots.
+        let keep = mask64(with);
+        let ray = t
+            .meridian
+            .ray64_lanes(arrays(o).map(|c| widen(&c)), arrays(d).map(|c| widen(&c)));
+        let r = t
+            .meridian
+            .refine_lanes(q, &ray, x.map(|x| lv::Real::or_nan(widen(&lanes(x)), keep)));
+        return narrowed(r.map(|r| [lv::Real::or_nan(r.s, r.ok), r.cos, r.sin]), s_min, s_max);
     }
     if let Some(e) = t.meridian.ellipse() {
-        // Thin meridians: the lanes the ball test keeps, each half of the
-        // packet that has one in four f64 lanes (`Meridian::ellipse_lanes`,
-        // the scalar kernel's formula), narrowed back to f32 lanes.
+        // Thin meridians: the lanes the ball test keeps, in 8 f64 lanes
+        // (`Meridian::ellipse_lanes`, the scalar kernel's formula; the two
+        // halves side by side measured 6–35% faster than one after the
+        // other), narrowed back to f32 lanes.
         let near = mask & pkt.live & toroid_near8(t, pkt);
         let none = [[F8::splat(f32::NAN); 3]; 4];
         if near == 0 {
             return none;
         }
-        let (o, d, lo, hi) = (arrays(o), arrays(d), lanes(s_min), lanes(s_max));
-        let mut half = [[[<D4 as lv::Real>::real(f64::NAN); 3]; 4]; 2];
-        for (h, out) in half.iter_mut().enumerate() {
-            if near >> (4 * h) & 0xf == 0 {
-                continue;
-            }
-            let keep = half_mask(near, h);
-            let ray = t
-                .meridian
-                .ray64_lanes(o.map(|c| half64(&c, h)), d.map(|c| half64(&c, h)));
-            let r = t.meridian.ellipse_lanes(e, &ray, half64(&lo, h), half64(&hi, h));
-            for (o, [s, cos, sin]) in out.iter_mut().zip(r) {
-                *o = [lv::Real::or_nan(s, keep), cos, sin];
-            }
-        }
-        return narrowed(&half, s_min, s_max);
+        let keep = mask64(near);
+        let ray = t
+            .meridian
+            .ray64_lanes(arrays(o).map(|c| widen(&c)), arrays(d).map(|c| widen(&c)));
+        let r = t
+            .meridian
+            .ellipse_lanes(e, &ray, widen(&lanes(s_min)), widen(&lanes(s_max)));
+        return narrowed(
+            r.map(|[s, cos, sin]| [lv::Real::or_nan(s, keep), cos, sin]),
+            s_min,
+            s_max,
+        );
     }
     let mut h = [[[f32::NAN; 8]; 3]; 4];
     for_lanes(mask & toroid_near8(t, pkt), |l| {
@@ -810,14 +796,14 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
     h.map(|hit| hit.map(|c| F8(c.into())))
 }
 
-/// A toroid's crossings from their f64 lanes `half` (per half packet and
-/// crossing, s, cos β, sin β; s NaN: none), rounded to f32 lanes, each
-/// kept where its distance rounded to f32 lies in (`s_min`, `s_max`) (as
-/// [`toroid::Refined::hit`] and the scalar thin-meridian kernel).
+/// A toroid's crossings from their f64 lanes `h` (per crossing, s, cos β,
+/// sin β; s NaN: none), rounded to f32 lanes, each kept where its distance
+/// rounded to f32 lies in (`s_min`, `s_max`) (as [`toroid::Refined::hit`]
+/// and the scalar thin-meridian kernel).
 #[inline(always)]
-fn narrowed(half: &[[[D4; 3]; 4]; 2], s_min: F8, s_max: F8) -> [[F8; 3]; 4] {
-    core::array::from_fn(|k| {
-        let [s, cos, sin] = core::array::from_fn(|c| narrow(half[0][k][c], half[1][k][c]));
+fn narrowed(h: [[D8; 3]; 4], s_min: F8, s_max: F8) -> [[F8; 3]; 4] {
+    h.map(|[s, cos, sin]| {
+        let [s, cos, sin] = [s, cos, sin].map(narrow);
         let s = s.within(s_min, s_max);
         let keep = M8(!s.0.is_nan());
         [s, cos.or_nan(keep), sin.or_nan(keep)]

@@ -512,11 +512,14 @@ fn lane_interval_tests_equal_the_scalar_select() {
 /// `mul_add`, `diff_of_products`, the comparisons, `is_nan`, `select`,
 /// `select_state`, `or_nan`, `max` and `min`; the halves and
 /// masks `half64`, `half_mask` and `or_nan` that the packets build their
-/// batches with; and `narrow`, which rounds the results back to f32 lanes.
+/// batches with; `widen`, `mask64` and the pair of halves (`D8`) the
+/// packets refine in; and `narrow`, which rounds the results back to f32
+/// lanes.
 #[test]
 fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
+    use psurf_core::lanes::Pair;
     use psurf_core::lanes::Real;
-    use psurf_simd::lanes8::{D4, half_mask, half64, narrow};
+    use psurf_simd::lanes8::{D4, half_mask, half64, mask64, narrow, widen};
     let mut values: Vec<f64> = SPECIAL.iter().map(|&x| x as f64).collect();
     values.extend([
         f64::MAX,
@@ -560,7 +563,34 @@ fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
         .map(|v| v.0.to_array());
         let masks = [x.le(y), x.lt(y), x.ge(y), x.gt(y), x.eq(y), x.is_nan()].map(|m| m.bits());
         let sel = D4::select(x.le(y), x, y).0.to_array();
-        let narrowed = narrow(x, y).0.to_array();
+        let narrowed = narrow(Pair(x, y)).0.to_array();
+        // The pair of halves (`D8`) is each half's own result.
+        let (p2, z2) = (Pair(x, y), Pair(z, z));
+        let paired = [
+            <Pair<D4> as Real>::mul_add(p2, p2, z2),
+            <Pair<D4> as Real>::select(p2.lt(z2), p2, z2),
+            <Pair<D4> as Real>::max(p2, z2),
+            p2.safe_sqrt() / z2,
+        ];
+        let halves = [
+            [D4::mul_add(x, x, z), D4::mul_add(y, y, z)],
+            [D4::select(x.lt(z), x, z), D4::select(y.lt(z), y, z)],
+            [D4::max(x, z), D4::max(y, z)],
+            [x.safe_sqrt() / z, y.safe_sqrt() / z],
+        ];
+        for (p, [h0, h1]) in paired.iter().zip(halves) {
+            for (got, want) in [(p.0, h0), (p.1, h1)] {
+                let (got, want) = (got.0.to_array(), want.0.to_array());
+                for l in 0..4 {
+                    assert!(same(got[l], want[l]), "pair lane {l}: {} against {}", got[l], want[l]);
+                }
+            }
+        }
+        assert_eq!(
+            <Pair<D4> as Real>::any(p2.gt(z2)),
+            D4::any(x.gt(z)) || D4::any(y.gt(z)),
+            "pair any"
+        );
         for l in 0..chunk.len() {
             let (p, q) = (a[l], b[l]);
             let want = [
@@ -604,10 +634,17 @@ fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
             assert_eq!(bits(got[j]), bits(a[4 * h + j] as f64), "half64 lane {j} of half {h}");
         }
     }
+    let wide = widen(&a);
+    let wide = [wide.0.0.to_array(), wide.1.0.to_array()].concat();
+    for (l, (&got, &want)) in wide.iter().zip(&a).enumerate() {
+        assert_eq!(bits(got), bits(want as f64), "widen lane {l}");
+    }
     for m in 0..256u32 {
         for h in 0..2 {
             assert_eq!(half_mask(m, h).bits(), m >> (4 * h) & 0xf, "half_mask({m:#x}, {h})");
         }
+        let m8 = mask64(m);
+        assert_eq!(m8.0.bits() | m8.1.bits() << 4, m, "mask64({m:#x})");
     }
     for m in 0..16u32 {
         let kept = D4([1.0, 2.0, 3.0, 4.0].into()).or_nan(half_mask(m, 0)).0.to_array();
