@@ -738,9 +738,8 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
     if let Some(q) = t.meridian.quartic() {
         let x = toroid::quartic_lanes(q, o, d, s_min, s_max);
         let with = x.iter().fold(0, |m, x| m | (!x.0.is_nan()).to_bitmask()) & mask & pkt.live;
-        let none = [[F8::splat(f32::NAN); 3]; 4];
         if with == 0 {
-            return none;
+            return [[F8::splat(f32::NAN); 3]; 4];
         }
         // The lanes are refined in 8 f64 lanes, two halves of four side by
         // side (`D8`: their chains interleave), and narrowed back to f32
@@ -752,9 +751,7 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
         // side by side 2–9% faster than one after the other, which in turn
         // gained nothing from skipping a half without roots.
         let keep = mask64(with);
-        let ray = t
-            .meridian
-            .ray64_lanes(arrays(o).map(|c| widen(&c)), arrays(d).map(|c| widen(&c)));
+        let ray = ray64_8(t, o, d);
         let r = t
             .meridian
             .refine_lanes(q, &ray, x.map(|x| lv::Real::or_nan(widen(&lanes(x)), keep)));
@@ -766,14 +763,11 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
         // halves side by side measured 6–35% faster than one after the
         // other), narrowed back to f32 lanes.
         let near = mask & pkt.live & toroid_near8(t, pkt);
-        let none = [[F8::splat(f32::NAN); 3]; 4];
         if near == 0 {
-            return none;
+            return [[F8::splat(f32::NAN); 3]; 4];
         }
         let keep = mask64(near);
-        let ray = t
-            .meridian
-            .ray64_lanes(arrays(o).map(|c| widen(&c)), arrays(d).map(|c| widen(&c)));
+        let ray = ray64_8(t, o, d);
         let r = t
             .meridian
             .ellipse_lanes(e, &ray, widen(&lanes(s_min)), widen(&lanes(s_max)));
@@ -794,6 +788,14 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
         }
     });
     h.map(|hit| hit.map(|c| F8(c.into())))
+}
+
+/// The f64 ray of each lane of `o + s d` against `t`'s meridian
+/// ([`toroid::Meridian::ray64_lanes`] in 8 f64 lanes).
+#[inline(always)]
+fn ray64_8(t: &ToroidPrim, o: V3<F8>, d: V3<F8>) -> toroid::Ray64<D8> {
+    t.meridian
+        .ray64_lanes(arrays(o).map(|c| widen(&c)), arrays(d).map(|c| widen(&c)))
 }
 
 /// A toroid's crossings from their f64 lanes `h` (per crossing, s, cos β,
