@@ -202,19 +202,10 @@ pub struct Quartic {
     inv_l: f32,
     h0: f32,
     r0: f32,
-    h1: f32,
-    h2: f32,
-    r1: f32,
-    r2: f32,
-    det: f32,
-    /// H1² + H2² (the quartic's leading coefficient).
-    hs: f32,
-    /// R1² + R2².
-    rs: f32,
-    /// H1 R1 + H2 R2.
-    hr: f32,
-    /// H1, H2, R1, R2 and det M in f64.
-    m64: [f64; 5],
+    /// The ellipse in f32, each term rounded once from `m64`'s.
+    m32: Ellipse<f32>,
+    /// The ellipse in f64.
+    m64: Ellipse<f64>,
 }
 
 impl Meridian {
@@ -310,6 +301,7 @@ impl Toroid {
         // σ_max² = λ_max(MᵀM), m its eigenvector.
         let (ma, mb, mc) = (h1 * h1 + r1 * r1, h1 * h2 + r1 * r2, h2 * h2 + r2 * r2);
         let lam = 0.5 * (ma + mc) + sqrt64(0.25 * (ma - mc) * (ma - mc) + mb * mb);
+        let ellipse = Ellipse::new(h1, h2, r1, r2, det);
         m.form = if det.abs() >= lane_sigma * sqrt64(lam) {
             let f = |x: f64| x as f32;
             Form::Quartic(Quartic {
@@ -318,18 +310,11 @@ impl Toroid {
                 inv_l: f(il),
                 h0: f(m.h0),
                 r0: f(m.r0),
-                h1: f(h1),
-                h2: f(h2),
-                r1: f(r1),
-                r2: f(r2),
-                det: f(det),
-                hs: f(h1 * h1 + h2 * h2),
-                rs: f(r1 * r1 + r2 * r2),
-                hr: f(h1 * r1 + h2 * r2),
-                m64: [h1, h2, r1, r2, det],
+                m32: ellipse.map(f),
+                m64: ellipse,
             })
         } else if det.abs() > TOROID_RANK_TOL * fro2 {
-            Form::Ellipse(Ellipse::new(h1, h2, r1, r2, det))
+            Form::Ellipse(ellipse)
         } else {
             // Rank 1: M ≈ k mᵀ.
             let (va, vb) = ([mb, lam - ma], [lam - mc, mb]);
@@ -524,17 +509,7 @@ pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: 
     let axis = splat3(q.axis);
     let da = dot(d, axis) / dn;
     let (u0, v0) = (dot(p, axis) - L::splat(q.h0), p2 - L::splat(q.r0));
-    let m = Ellipse::<L> {
-        h1: L::splat(q.h1),
-        h2: L::splat(q.h2),
-        r1: L::splat(q.r1),
-        r2: L::splat(q.r2),
-        det: L::splat(q.det),
-        hs: L::splat(q.hs),
-        rs: L::splat(q.rs),
-        hr: L::splat(q.hr),
-    };
-    isolate_lanes(&m, [u0, v0, da], lo, hi, live, (ROOT_TOL as f64, 1.0))
+    isolate_lanes(&q.m32.map(L::splat), [u0, v0, da], lo, hi, live, (ROOT_TOL as f64, 1.0))
 }
 
 /// A meridian ellipse's matrix M = ((H1, H2), (R1, R2)) (units of L and
@@ -566,11 +541,12 @@ impl Ellipse<f64> {
             hr: h1 * r1 + h2 * r2,
         }
     }
+}
 
-    /// Every lane this ellipse.
+impl<T: Copy> Ellipse<T> {
+    /// `f` of every term (rounded to f32, or splat into lanes).
     #[inline(always)]
-    pub fn lanes<L: Real>(&self) -> Ellipse<L> {
-        let f = L::real;
+    pub fn map<U>(&self, f: impl Fn(T) -> U) -> Ellipse<U> {
         Ellipse {
             h1: f(self.h1),
             h2: f(self.h2),
@@ -581,6 +557,18 @@ impl Ellipse<f64> {
             rs: f(self.rs),
             hr: f(self.hr),
         }
+    }
+}
+
+impl<L: Real> Ellipse<L> {
+    /// (P, W) = adj(M) (u, v) at the ray parameter x of the ray with terms
+    /// (u0, v0, da) (u = u0 + da x, v = v0 + x²; plain products: the f64
+    /// refinement's and circle points' form; the isolation forms it in
+    /// fused multiply-adds).
+    #[inline(always)]
+    fn pw(&self, [u0, v0, da]: [L; 3], x: L) -> (L, L) {
+        let (u, v) = (u0 + da * x, v0 + x * x);
+        (self.r2 * u - self.h2 * v, self.h1 * v - self.r1 * u)
     }
 }
 
@@ -780,14 +768,11 @@ impl Meridian {
         if !L::any(live) {
             return [[nan; 3]; 4];
         }
-        let m = e.lanes::<L>();
+        let m = e.map(L::real);
         let xs = isolate_lanes(&m, [u0, v0, da], lo, hi, live, (4.0 * f64::EPSILON, f64::MIN_POSITIVE));
-        let &Ellipse {
-            h1, h2, r1, r2, det, ..
-        } = &m;
         xs.map(|x| {
-            let (u, v) = (u0 + da * x, v0 + x * x);
-            let (cb, sb) = ((r2 * u - h2 * v) / det, (h1 * v - r1 * u) / det);
+            let (pp, w) = m.pw([u0, v0, da], x);
+            let (cb, sb) = (pp / m.det, w / m.det);
             let norm = (cb * cb + sb * sb).sqrt();
             let ok = (norm - one).abs().le(L::real(TOROID_CIRCLE_TOL));
             [(s_c + x * ray.to_s).or_nan(ok), cb / norm, sb / norm]
@@ -820,16 +805,16 @@ impl Meridian {
     /// ~1 / σ_min(M)). A root no lane has is skipped.
     #[inline(always)]
     pub fn refine_lanes<L: Real>(&self, q: &Quartic, ray: &Ray64<L>, xs: [L; 4]) -> [Refined<L>; 4] {
-        let [h1, h2, r1, r2, det] = q.m64.map(L::real);
-        let (det_abs, det_sign) = (L::real(q.m64[4].abs()), L::real(1.0f64.copysign(q.m64[4])));
+        let m = q.m64.map(L::real);
+        let Ellipse {
+            h1, h2, r1, r2, det, ..
+        } = m;
+        let (det_abs, det_sign) = (L::real(q.m64.det.abs()), L::real(1.0f64.copysign(q.m64.det)));
         let &Ray64 {
             s_c, u0, v0, da, to_s, ..
         } = ray;
         let two = L::real(2.0);
-        let pw = |x: L| {
-            let (u, v) = (u0 + da * x, v0 + x * x);
-            (r2 * u - h2 * v, h1 * v - r1 * u)
-        };
+        let pw = |x: L| m.pw([u0, v0, da], x);
         let newton = |x: L| {
             let (pp, w) = pw(x);
             let g = pp * pp + w * w - det * det;
