@@ -129,6 +129,33 @@ fn fma32(a: f32, b: f32, c: f32) -> f32 {
     unsafe { _mm_cvtss_f32(_mm_fmadd_ss(_mm_set_ss(a), _mm_set_ss(b), _mm_set_ss(c))) }
 }
 
+/// The comparisons of a one-value lane type (`f32` as [`Lane`], `f64` as
+/// [`Real`]): IEEE's, false where either side is NaN.
+macro_rules! scalar_compares {
+    () => {
+        #[inline(always)]
+        fn eq(self, o: Self) -> bool {
+            self == o
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> bool {
+            self > o
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> bool {
+            self < o
+        }
+        #[inline(always)]
+        fn ge(self, o: Self) -> bool {
+            self >= o
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> bool {
+            self <= o
+        }
+    };
+}
+
 impl Lane for f32 {
     type Mask = bool;
     #[inline(always)]
@@ -174,26 +201,7 @@ impl Lane for f32 {
             a * b + c
         }
     }
-    #[inline(always)]
-    fn eq(self, o: Self) -> bool {
-        self == o
-    }
-    #[inline(always)]
-    fn gt(self, o: Self) -> bool {
-        self > o
-    }
-    #[inline(always)]
-    fn lt(self, o: Self) -> bool {
-        self < o
-    }
-    #[inline(always)]
-    fn ge(self, o: Self) -> bool {
-        self >= o
-    }
-    #[inline(always)]
-    fn le(self, o: Self) -> bool {
-        self <= o
-    }
+    scalar_compares!();
     #[inline(always)]
     fn select(m: bool, a: Self, b: Self) -> Self {
         if m { a } else { b }
@@ -510,26 +518,7 @@ impl Real for f64 {
             a * b - c * d
         }
     }
-    #[inline(always)]
-    fn eq(self, o: Self) -> bool {
-        self == o
-    }
-    #[inline(always)]
-    fn gt(self, o: Self) -> bool {
-        self > o
-    }
-    #[inline(always)]
-    fn lt(self, o: Self) -> bool {
-        self < o
-    }
-    #[inline(always)]
-    fn ge(self, o: Self) -> bool {
-        self >= o
-    }
-    #[inline(always)]
-    fn le(self, o: Self) -> bool {
-        self <= o
-    }
+    scalar_compares!();
     #[inline(always)]
     fn is_nan(self) -> bool {
         f64::is_nan(self)

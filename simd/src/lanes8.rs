@@ -73,6 +73,61 @@ macro_rules! lane_newtype_ops {
 }
 lane_newtype_ops!(F8, M8);
 
+/// The comparisons and selects of a lane newtype `$t` over `wide`'s type,
+/// with mask newtype `$m` ([`Lane`] for [`F8`], `Real` for [`D4`]): the
+/// comparisons are `wide`'s (false where either side is NaN). `select` is,
+/// with AVX, the variable blend: a mask lane is all ones or all zeros, so
+/// one `vblendvps` equals the bitwise select's three operations. The
+/// compiler does not see a compare and a blend as `vmaxps`/`vminps` (the
+/// point kernel kept both), so [`Lane::max_sel`] and [`Lane::min_sel`] name
+/// those instructions. Without AVX, the bitwise select: `wide`'s SSE2
+/// fallback for `select` (xor, and, xor) made the hyperboloid packet kernel
+/// 20% slower at the baseline target. `select_state` is the bitwise select
+/// ([`Lane::select_state`]), `or_nan` an or with the mask's complement.
+macro_rules! wide_selects {
+    ($t:ident, $m:ident) => {
+        #[inline(always)]
+        fn eq(self, o: Self) -> $m {
+            $m(self.0.simd_eq(o.0))
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> $m {
+            $m(self.0.simd_gt(o.0))
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> $m {
+            $m(self.0.simd_lt(o.0))
+        }
+        #[inline(always)]
+        fn ge(self, o: Self) -> $m {
+            $m(self.0.simd_ge(o.0))
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> $m {
+            $m(self.0.simd_le(o.0))
+        }
+        #[inline(always)]
+        fn select(m: $m, a: Self, b: Self) -> Self {
+            #[cfg(target_feature = "avx")]
+            {
+                $t(m.0.select(a.0, b.0))
+            }
+            #[cfg(not(target_feature = "avx"))]
+            {
+                $t(m.0.bitselect(a.0, b.0))
+            }
+        }
+        #[inline(always)]
+        fn select_state(m: $m, a: Self, b: Self) -> Self {
+            $t(m.0.bitselect(a.0, b.0))
+        }
+        #[inline(always)]
+        fn or_nan(self, m: $m) -> Self {
+            $t(self.0 | !m.0)
+        }
+    };
+}
+
 impl Lane for F8 {
     type Mask = M8;
     #[inline(always)]
@@ -130,38 +185,7 @@ impl Lane for F8 {
             a * b + c
         }
     }
-    #[inline(always)]
-    fn eq(self, o: Self) -> M8 {
-        M8(self.0.simd_eq(o.0))
-    }
-    #[inline(always)]
-    fn gt(self, o: Self) -> M8 {
-        M8(self.0.simd_gt(o.0))
-    }
-    #[inline(always)]
-    fn lt(self, o: Self) -> M8 {
-        M8(self.0.simd_lt(o.0))
-    }
-    #[inline(always)]
-    fn ge(self, o: Self) -> M8 {
-        M8(self.0.simd_ge(o.0))
-    }
-    #[inline(always)]
-    fn le(self, o: Self) -> M8 {
-        M8(self.0.simd_le(o.0))
-    }
-    #[inline(always)]
-    fn select(m: M8, a: Self, b: Self) -> Self {
-        F8(select8(m.0, a.0, b.0))
-    }
-    #[inline(always)]
-    fn select_state(m: M8, a: Self, b: Self) -> Self {
-        F8(m.0.bitselect(a.0, b.0))
-    }
-    #[inline(always)]
-    fn or_nan(self, m: M8) -> Self {
-        F8(self.0 | !m.0)
-    }
+    wide_selects!(F8, M8);
     #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
     #[inline(always)]
     fn within(self, lo: Self, hi: Self) -> Self {
@@ -190,25 +214,6 @@ impl Lane for F8 {
         // The lanes are integers, so any rounding mode converts them exactly.
         let e = (self.0.fast_round_int() + i32x8::splat(127)) << 23u32;
         F8(bytemuck::cast(e))
-    }
-}
-
-/// Per lane `a` where the mask `m` is set, else `b`. With AVX, the
-/// variable blend: a mask lane is all ones or all zeros, so one `vblendvps`
-/// equals the bitwise select's three operations. The compiler does not see
-/// a compare and a blend as `vmaxps`/`vminps` (the point kernel kept both),
-/// so [`Lane::max_sel`] and [`Lane::min_sel`] name those instructions. Without it, the bitwise
-/// select: `wide`'s SSE2 fallback for `select` (xor, and, xor) made the
-/// hyperboloid packet kernel 20% slower at the baseline target.
-#[inline(always)]
-fn select8(m: f32x8, a: f32x8, b: f32x8) -> f32x8 {
-    #[cfg(target_feature = "avx")]
-    {
-        m.select(a, b)
-    }
-    #[cfg(not(target_feature = "avx"))]
-    {
-        m.bitselect(a, b)
     }
 }
 
@@ -301,49 +306,10 @@ impl psurf_core::lanes::Real for D4 {
         }
     }
     #[inline(always)]
-    fn eq(self, o: Self) -> MD4 {
-        MD4(self.0.simd_eq(o.0))
-    }
-    #[inline(always)]
-    fn gt(self, o: Self) -> MD4 {
-        MD4(self.0.simd_gt(o.0))
-    }
-    #[inline(always)]
-    fn lt(self, o: Self) -> MD4 {
-        MD4(self.0.simd_lt(o.0))
-    }
-    #[inline(always)]
-    fn ge(self, o: Self) -> MD4 {
-        MD4(self.0.simd_ge(o.0))
-    }
-    #[inline(always)]
-    fn le(self, o: Self) -> MD4 {
-        MD4(self.0.simd_le(o.0))
-    }
-    #[inline(always)]
     fn is_nan(self) -> MD4 {
         MD4(self.0.is_nan())
     }
-    #[inline(always)]
-    fn select(m: MD4, a: Self, b: Self) -> Self {
-        // As `select8`: the variable blend with AVX, else the bitwise select.
-        #[cfg(target_feature = "avx")]
-        {
-            D4(m.0.select(a.0, b.0))
-        }
-        #[cfg(not(target_feature = "avx"))]
-        {
-            D4(m.0.bitselect(a.0, b.0))
-        }
-    }
-    #[inline(always)]
-    fn select_state(m: MD4, a: Self, b: Self) -> Self {
-        D4(m.0.bitselect(a.0, b.0))
-    }
-    #[inline(always)]
-    fn or_nan(self, m: MD4) -> Self {
-        D4(self.0 | !m.0)
-    }
+    wide_selects!(D4, MD4);
     #[inline(always)]
     fn any(m: MD4) -> bool {
         m.0.any()
