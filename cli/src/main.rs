@@ -576,6 +576,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             let pt = pt_config(&transport)?;
             let loaded = load_scene(&scene)?;
+            check_writable(&out)?;
+            if let Some(png) = &png {
+                check_writable(png)?;
+            }
             let stop = stop_flag();
             let settings = RenderSettings {
                 pt,
@@ -603,7 +607,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 Some(e) => println!("own error:  relMSE {e:.4e} expected from the variance between passes"),
                 None => println!("own error:  unknown (one pass)"),
             }
-            write_exr(&out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
+            write_render(&out, &img, &record(&loaded, &settings, &stats))?;
             println!("wrote:      {}", out.display());
             if let Some(png) = png {
                 write_png(&png, &img, 0.0).map_err(|e| Failure(1, e))?;
@@ -677,6 +681,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 check_memory(&loaded, &runs.last().expect("just pushed").settings, limit)
                     .map_err(|Failure(c, e)| Failure(c, format!("{name}: {e}")))?;
             }
+            // The folder is made and checked before the first render (the
+            // reference may take minutes).
+            std::fs::create_dir_all(&out_dir)
+                .map_err(|e| Failure(1, format!("cannot create {}: {e}", out_dir.display())))?;
+            check_writable(&out_dir.join("table.md"))?;
             let reference = match &reference {
                 Some(p) => compare::Reference {
                     image: read_reference(p, &loaded)?,
@@ -699,8 +708,6 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         stop: Some(stop.clone()),
                     };
                     let (image, stats) = psurf::render::render(&loaded, &settings).map_err(|e| Failure(1, e))?;
-                    std::fs::create_dir_all(&out_dir)
-                        .map_err(|e| Failure(1, format!("cannot create {}: {e}", out_dir.display())))?;
                     let path = out_dir.join("reference.exr");
                     write_exr(&path, &image, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
                     compare::Reference {
@@ -785,6 +792,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 stop: Some(stop_flag()),
             };
             let memory = check_memory(&loaded, &settings, memory_limit(&transport)?)?;
+            check_writable(&output.out)?;
+            if !output.no_png {
+                check_writable(&output.png)?;
+            }
             let planned = coverage(&settings).union(psurf::render::surface_coverage(&settings));
             let bar = progress_bar(budget)?;
             // The report is created now and gets one line per pass, appended
@@ -821,7 +832,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     100.0 * (e.mean / e.reference_mean - 1.0)
                 );
             }
-            write_exr(&output.out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
+            write_render(&output.out, &img, &record(&loaded, &settings, &stats))?;
             println!("wrote:      {}", output.out.display());
             if !output.no_png {
                 write_png(&output.png, &img, output.exposure).map_err(|e| Failure(1, e))?;
@@ -830,6 +841,33 @@ fn run(cli: Cli) -> Result<(), Failure> {
             interrupted(&stats)
         }
     }
+}
+
+/// Writes a finished render's EXR to `path`; where that fails (the disk
+/// filled, or the folder went away, after [`check_writable`]), writes it to
+/// the system's temporary folder instead, so the render time is not lost,
+/// and fails (exit 1) naming both paths.
+fn write_render(path: &std::path::Path, img: &psurf::render::Image, rec: &RenderRecord) -> Result<(), Failure> {
+    let Err(e) = write_exr(path, img, Some(rec)) else {
+        return Ok(());
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let fallback = std::env::temp_dir().join(format!("psurf-{}-{name}", std::process::id()));
+    match write_exr(&fallback, img, Some(rec)) {
+        Ok(()) => Err(Failure(
+            1,
+            format!("{e}; the image was written to {} instead", fallback.display()),
+        )),
+        Err(_) => Err(Failure(1, e)),
+    }
+}
+
+/// [`psurf::output::check_writable`], as the commands' failure (exit 1).
+fn check_writable(path: &std::path::Path) -> Result<(), Failure> {
+    psurf::output::check_writable(path).map_err(|e| Failure(1, e))
 }
 
 fn interrupted(stats: &RenderStats) -> Result<(), Failure> {

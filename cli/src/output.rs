@@ -24,6 +24,21 @@ fn atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> R
     }
 }
 
+/// Checks, before a render, that `path` can be written the way
+/// [`write_exr`] and [`write_png`] write it: creates and removes the
+/// temporary file they would create next to it. A render whose output
+/// folder is missing or read-only then fails at once, not after its
+/// render time has been spent.
+pub fn check_writable(path: &Path) -> Result<(), String> {
+    let tmp = temp_path(path);
+    if path.is_dir() {
+        return Err(format!("cannot write {}: it is a folder", path.display()));
+    }
+    std::fs::File::create(&tmp).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    let _ = std::fs::remove_file(&tmp);
+    Ok(())
+}
+
 /// A per-pass report file: created with its header, then one line appended
 /// (in one write, flushed) per pass.
 pub struct ReportFile {

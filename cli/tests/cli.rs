@@ -162,6 +162,80 @@ fn bad_arguments_exit_2() {
     }
 }
 
+/// An output that cannot be written (a missing folder, a folder in the
+/// way, a compare folder under a file) fails with exit 1 and the path named
+/// before anything is rendered: with a 10-minute budget, the command would
+/// otherwise run for that long before the write failed.
+#[test]
+fn unwritable_outputs_fail_before_rendering() {
+    let dir = temp_dir("unwritable");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    std::fs::write(dir.join("a_file"), "").unwrap();
+    std::fs::create_dir_all(dir.join("a_folder.exr")).unwrap();
+    let cases: [(&[&str], &str); 6] = [
+        (
+            &["render", "tiny.json", "--time", "600", "--out", "missing/a.exr"],
+            "missing/a.exr",
+        ),
+        (
+            &["render", "tiny.json", "--time", "600", "--png", "missing/a.png"],
+            "missing/a.png",
+        ),
+        (
+            &["render", "tiny.json", "--time", "600", "--out", "a_folder.exr"],
+            "a_folder.exr",
+        ),
+        (
+            &["reference", "tiny.json", "--time", "600", "--out", "missing/r.exr"],
+            "missing/r.exr",
+        ),
+        (
+            &["reference", "tiny.json", "--time", "600", "--png", "missing/r.png"],
+            "missing/r.png",
+        ),
+        (
+            &[
+                "compare",
+                "tiny.json",
+                "--estimators",
+                "pt",
+                "--time",
+                "600",
+                "--out-dir",
+                "a_file/cmp",
+            ],
+            "a_file/cmp",
+        ),
+    ];
+    for (args, named) in cases {
+        let start = std::time::Instant::now();
+        let out = psurf(args, &dir);
+        let (stdout, stderr) = (
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr),
+        );
+        assert_eq!(out.status.code(), Some(1), "{args:?}:\n{stdout}\n{stderr}");
+        assert!(
+            stderr.contains(named),
+            "{args:?}: the error does not name {named}:\n{stderr}"
+        );
+        // Nothing was rendered: no report, no reference pass, and far less
+        // time than the budget.
+        assert!(
+            !stdout.contains("rays/s") && !stderr.contains("rendering"),
+            "{args:?}:\n{stdout}\n{stderr}"
+        );
+        assert!(start.elapsed().as_secs() < 60, "{args:?} ran for {:?}", start.elapsed());
+    }
+    // The check leaves no temporary file behind.
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["a_file", "a_folder.exr", "tiny.json"]);
+}
+
 #[test]
 fn memory_limit_refuses_up_front_with_the_estimate() {
     let dir = temp_dir("memory");
@@ -535,6 +609,57 @@ fn sigint_keeps_the_image_and_the_report() {
         passes + 1,
         "one line per pass plus the header"
     );
+}
+
+/// A render whose output folder is gone when it ends (removed after the
+/// start-up check, here mid-render) writes its image to the system's
+/// temporary folder instead, says where, and exits 1.
+#[test]
+fn a_failed_final_write_keeps_the_image_elsewhere() {
+    let dir = temp_dir("fallback");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    std::fs::create_dir_all(dir.join("sub")).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_psurf"))
+        .args([
+            "render",
+            "tiny.json",
+            "--time",
+            "60",
+            "--report",
+            "r.csv",
+            "--out",
+            "sub/i.exr",
+            "--no-png",
+        ])
+        .current_dir(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(dir.join("r.csv")).map_or(0, |s| s.lines().count()) < 3 {
+        assert!(start.elapsed().as_secs() < 30, "no passes reported");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::fs::remove_dir_all(dir.join("sub")).unwrap();
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("sub/i.exr"), "{stderr}");
+    let fallback = stderr
+        .split("the image was written to ")
+        .nth(1)
+        .and_then(|rest| rest.split(" instead").next())
+        .unwrap_or_else(|| panic!("no fallback path in {stderr}"));
+    let img = psurf::output::read_exr(Path::new(fallback)).unwrap();
+    let _ = std::fs::remove_file(fallback);
+    assert_eq!((img.width, img.height), (20, 12));
+    assert!(img.mean() > 0.0 && img.pixels.iter().flatten().all(|v| v.is_finite()));
 }
 
 /// The last line of a report, split into columns.
