@@ -5,7 +5,9 @@
 //! kernels in lanes, thin quartic toroids cull lanes before the scalar f64
 //! quartic): random rays,
 //! rays aimed at the surface, axis-parallel and grazing rays, NaN and
-//! infinite components, empty and zero-length intervals; dead lanes and
+//! infinite components, empty and zero-length intervals, and intervals
+//! that end or start at a scalar crossing's distance or one f32 value either
+//! side of it (the final range tests, after any refinement); dead lanes and
 //! lanes outside the mask report nothing. The lane exp of the packet
 //! contributions equals the scalar exp bit for bit, and so do the 8-wide
 //! `max`, `min` and `safe_sqrt` (`maxps`, `minps`) the scalar selects.
@@ -78,10 +80,66 @@ fn segments(rng: &mut Rng, target: Vec3, along: Vec3) -> Vec<Segment> {
     v
 }
 
+/// The camera-ray distances of a crossing (a beam's and a point's are
+/// where the ray enters and leaves the kernel).
+trait Distances {
+    fn distances(&self) -> Vec<f32>;
+}
+
+impl Distances for f32 {
+    fn distances(&self) -> Vec<f32> {
+        vec![*self]
+    }
+}
+
+macro_rules! distances {
+    ($($t:ty => |$h:ident| $e:expr),* $(,)?) => {
+        $(impl Distances for $t {
+            fn distances(&self) -> Vec<f32> {
+                let $h = self;
+                $e
+            }
+        })*
+    };
+}
+
+distances!(
+    psurf_core::estimator::plane::PlaneHit => |h| vec![h.s],
+    psurf_core::estimator::hyperboloid::HyperboloidHit => |h| vec![h.s],
+    psurf_core::estimator::toroid::ToroidHit => |h| vec![h.s],
+    psurf_core::estimator::beam::BeamHit => |h| vec![h.s],
+    psurf_core::estimator::point::PointHit => |h| vec![h.sa, h.sb],
+);
+
 /// Checks `prim`'s packet crossings against the scalar ones on `segs`, in
-/// packets with every third lane dead and a mask that leaves out lane 7;
-/// returns the number of crossings seen.
+/// packets with every third lane dead and a mask that leaves out lane 7,
+/// and again on segments made from those: each scalar crossing's distance
+/// s, and the f32 values either side of it, as the interval's end and as
+/// its start (where the kernels' final range tests decide, after any
+/// refinement has moved the root); returns the number of crossings seen.
 fn check<P: PacketSurface>(name: &str, prim: &P, segs: &[Segment]) -> usize
+where
+    P::Hits: IntoIterator<Item = Option<P::Hit>> + Clone,
+    P::Hit: PartialEq + core::fmt::Debug + Distances,
+{
+    let mut ends = Vec::new();
+    for seg in segs {
+        for hit in prim.hits(seg).into_iter().flatten() {
+            for s in hit.distances() {
+                for e in [s.next_down(), s, s.next_up()] {
+                    ends.push(Segment { s_max: e, ..*seg });
+                    ends.push(Segment { s_min: e, ..*seg });
+                }
+            }
+        }
+    }
+    let crossings = compare_lanes(name, prim, segs);
+    compare_lanes(&format!("{name}, at interval ends"), prim, &ends);
+    crossings
+}
+
+/// [`check`] on one list of segments.
+fn compare_lanes<P: PacketSurface>(name: &str, prim: &P, segs: &[Segment]) -> usize
 where
     P::Hits: IntoIterator<Item = Option<P::Hit>> + Clone,
     P::Hit: PartialEq + core::fmt::Debug,
