@@ -707,6 +707,96 @@ fn occluders_match_scalar_occlusion() {
     }
 }
 
+/// Axis-aligned quads and triangles at dyadic coordinates, and axis rays
+/// whose shadow segments end exactly on them (t = length), pass exactly
+/// along a triangle's hypotenuse (u + v = 1) or a quad's edge (u = 0, v = 1),
+/// or end one f32 value either side: here the tests compute exactly, so
+/// every lane of every packet form must give the scalar answer at the
+/// boundary itself, not only near it.
+#[test]
+fn occluders_match_scalar_occlusion_on_exact_boundaries() {
+    use psurf_core::geometry::Shape;
+    use psurf_core::scene::{Material, Primitive, SceneGeometry};
+    use psurf_simd::occluders::Occluders;
+    let material = Material::Diffuse(Vec3::splat(0.5));
+    for count in [1usize, 12, 40] {
+        // Unit squares and right triangles at heights z = 1 + k / 4, offset
+        // by two units in x so that none shadows another.
+        let prims: Vec<Primitive> = (0..count)
+            .map(|k| {
+                let (x, z) = (k as f32 * 2.0, 1.0 + (k % 4) as f32 * 0.25);
+                let shape = if k % 2 == 0 {
+                    Shape::Quad {
+                        corner: Vec3::new(x, 0.0, z),
+                        edge_u: Vec3::X,
+                        edge_v: Vec3::Y,
+                    }
+                } else {
+                    Shape::Triangle {
+                        p: [Vec3::new(x, 0.0, z), Vec3::new(x + 1.0, 0.0, z), Vec3::new(x, 1.0, z)],
+                    }
+                };
+                Primitive { shape, material }
+            })
+            .collect();
+        let occ = Occluders::new(&prims);
+        // Per primitive: rays up the z axis through its inside, its
+        // hypotenuse or edge, and its corner, ending short of it, on it and
+        // past it.
+        let mut rays = Vec::new();
+        for k in 0..count {
+            let (x, z) = (k as f32 * 2.0, 1.0 + (k % 4) as f32 * 0.25);
+            for (px, py) in [
+                (0.25, 0.25),
+                (0.5, 0.5),
+                (0.0, 0.5),
+                (0.0, 1.0),
+                (1.0, 1.0),
+                (0.75, 0.25),
+            ] {
+                for len in [z.next_down(), z, z.next_up(), 8.0] {
+                    rays.push((Vec3::new(x + px, py, 0.0), Vec3::Z, len));
+                }
+            }
+        }
+        let (mut blocked, mut open) = (0, 0);
+        for (r, chunk) in rays.chunks(8).enumerate() {
+            let mut o = [[0.0f32; 8]; 3];
+            let mut d = [[0.0f32; 8]; 3];
+            let mut len = [0.0f32; 8];
+            let mut want = 0u32;
+            for (l, &(ol, dl, ll)) in chunk.iter().enumerate() {
+                for c in 0..3 {
+                    o[c][l] = ol[c];
+                    d[c][l] = dl[c];
+                }
+                len[l] = ll;
+                let ray = Ray::new(ol, dl);
+                let a = prims[..].occluded(&ray, ll);
+                assert_eq!(occ.occluded(&ray, ll), a, "{count} occluders, ray {ol} length {ll}");
+                want |= (a as u32) << l;
+                (blocked, open) = (blocked + a as u32, open + !a as u32);
+            }
+            let mask = (1u32 << chunk.len()) - 1;
+            assert_eq!(
+                occ.occluded_lanes(&o, &d, &len, mask),
+                want,
+                "{count} occluders, packet {r}"
+            );
+            let ol: [Vec3; 8] = core::array::from_fn(|l| Vec3::new(o[0][l], o[1][l], o[2][l]));
+            assert_eq!(
+                occ.occluded_shared(&ol, Vec3::Z, &len, mask),
+                want,
+                "{count} occluders, shared-direction packet {r}"
+            );
+        }
+        assert!(
+            blocked > 0 && open > 0,
+            "{count} occluders: {blocked} blocked, {open} open"
+        );
+    }
+}
+
 #[test]
 fn plane_packet_lanes_match_scalar_and_dead_lanes_stay_dead() {
     use psurf_simd::packet::RayPacket8;
