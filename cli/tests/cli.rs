@@ -18,6 +18,16 @@ fn temp_dir(tag: &str) -> PathBuf {
     d
 }
 
+/// The names in `dir`, sorted.
+fn file_names(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
 const TINY: &str = r#"{
   "camera": {"position": [0, 1, 3], "look_at": [0, 1, 0], "up": [0, 1, 0], "fov_deg": 50, "resolution": [20, 12]},
   "medium": {"sigma_s": [0.3, 0.4, 0.5], "sigma_a": 0.05, "phase": {"type": "hg", "g": 0.4}},
@@ -57,12 +67,7 @@ fn render_writes_exr_and_png_and_reports() {
     let png = std::fs::read(dir.join("a.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     // Nothing but the scene and the two outputs is left behind (no temporary files).
-    let mut names: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().into_string().unwrap())
-        .collect();
-    names.sort();
-    assert_eq!(names, ["a.exr", "a.png", "tiny.json"]);
+    assert_eq!(file_names(&dir), ["a.exr", "a.png", "tiny.json"]);
 }
 
 #[test]
@@ -228,12 +233,7 @@ fn unwritable_outputs_fail_before_rendering() {
         assert!(start.elapsed().as_secs() < 60, "{args:?} ran for {:?}", start.elapsed());
     }
     // The check leaves no temporary file behind.
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    assert_eq!(names, ["a_file", "a_folder.exr", "tiny.json"]);
+    assert_eq!(file_names(&dir), ["a_file", "a_folder.exr", "tiny.json"]);
 }
 
 #[test]
@@ -562,10 +562,11 @@ fn report_columns_match_errors_computed_from_the_images() {
     }
 }
 
-#[test]
-fn sigint_keeps_the_image_and_the_report() {
-    let dir = temp_dir("sigint");
-    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+/// Runs `psurf render tiny.json --time 60 --report r.csv --out OUT
+/// --no-png` in `dir`, waits until the report has `lines` lines (header and
+/// passes), calls `before`, sends a real SIGINT and waits for the exit;
+/// asserts that it stopped within 30 s of the start.
+fn interrupted_render(dir: &Path, out: &str, lines: usize, before: impl FnOnce()) -> Output {
     let child = Command::new(env!("CARGO_BIN_EXE_psurf"))
         .args([
             "render",
@@ -575,27 +576,36 @@ fn sigint_keeps_the_image_and_the_report() {
             "--report",
             "r.csv",
             "--out",
-            "i.exr",
+            out,
             "--no-png",
         ])
-        .current_dir(&dir)
+        .current_dir(dir)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait until a few passes are reported, then send a real SIGINT.
     let start = std::time::Instant::now();
-    while std::fs::read_to_string(dir.join("r.csv")).map_or(0, |s| s.lines().count()) < 4 {
+    while std::fs::read_to_string(dir.join("r.csv")).map_or(0, |s| s.lines().count()) < lines {
         assert!(start.elapsed().as_secs() < 30, "no passes reported");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
+    before();
     let kill = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
         .unwrap();
     assert!(kill.success());
-    let out = child.wait_with_output().unwrap();
+    let output = child.wait_with_output().unwrap();
     assert!(start.elapsed().as_secs() < 30, "the render did not stop on SIGINT");
+    output
+}
+
+#[test]
+fn sigint_keeps_the_image_and_the_report() {
+    let dir = temp_dir("sigint");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    // Wait until a few passes are reported, then send a real SIGINT.
+    let out = interrupted_render(&dir, "i.exr", 4, || {});
     assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
     let img = psurf::output::read_exr(&dir.join("i.exr")).unwrap();
@@ -619,35 +629,9 @@ fn a_failed_final_write_keeps_the_image_elsewhere() {
     let dir = temp_dir("fallback");
     std::fs::write(dir.join("tiny.json"), TINY).unwrap();
     std::fs::create_dir_all(dir.join("sub")).unwrap();
-    let child = Command::new(env!("CARGO_BIN_EXE_psurf"))
-        .args([
-            "render",
-            "tiny.json",
-            "--time",
-            "60",
-            "--report",
-            "r.csv",
-            "--out",
-            "sub/i.exr",
-            "--no-png",
-        ])
-        .current_dir(&dir)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let start = std::time::Instant::now();
-    while std::fs::read_to_string(dir.join("r.csv")).map_or(0, |s| s.lines().count()) < 3 {
-        assert!(start.elapsed().as_secs() < 30, "no passes reported");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    std::fs::remove_dir_all(dir.join("sub")).unwrap();
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let out = child.wait_with_output().unwrap();
+    let out = interrupted_render(&dir, "sub/i.exr", 3, || {
+        std::fs::remove_dir_all(dir.join("sub")).unwrap()
+    });
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("sub/i.exr"), "{stderr}");
