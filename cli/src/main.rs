@@ -607,7 +607,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 Some(e) => println!("own error:  relMSE {e:.4e} expected from the variance between passes"),
                 None => println!("own error:  unknown (one pass)"),
             }
-            write_render(&out, &img, &record(&loaded, &settings, &stats))?;
+            write_exr(&out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
             println!("wrote:      {}", out.display());
             if let Some(png) = png {
                 write_png(&png, &img, 0.0).map_err(|e| Failure(1, e))?;
@@ -832,7 +832,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     100.0 * (e.mean / e.reference_mean - 1.0)
                 );
             }
-            write_render(&output.out, &img, &record(&loaded, &settings, &stats))?;
+            write_exr(&output.out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
             println!("wrote:      {}", output.out.display());
             if !output.no_png {
                 write_png(&output.png, &img, output.exposure).map_err(|e| Failure(1, e))?;
@@ -840,28 +840,6 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             interrupted(&stats)
         }
-    }
-}
-
-/// Writes a finished render's EXR to `path`; where that fails (the disk
-/// filled, or the folder went away, after [`check_writable`]), writes it to
-/// the system's temporary folder instead, so the render time is not lost,
-/// and fails (exit 1) naming both paths.
-fn write_render(path: &std::path::Path, img: &psurf::render::Image, rec: &RenderRecord) -> Result<(), Failure> {
-    let Err(e) = write_exr(path, img, Some(rec)) else {
-        return Ok(());
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let fallback = std::env::temp_dir().join(format!("psurf-{}-{name}", std::process::id()));
-    match write_exr(&fallback, img, Some(rec)) {
-        Ok(()) => Err(Failure(
-            1,
-            format!("{e}; the image was written to {} instead", fallback.display()),
-        )),
-        Err(_) => Err(Failure(1, e)),
     }
 }
 

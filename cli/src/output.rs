@@ -30,10 +30,10 @@ fn atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> R
 /// folder is missing or read-only then fails at once, not after its
 /// render time has been spent.
 pub fn check_writable(path: &Path) -> Result<(), String> {
-    let tmp = temp_path(path);
     if path.is_dir() {
         return Err(format!("cannot write {}: it is a folder", path.display()));
     }
+    let tmp = temp_path(path);
     std::fs::File::create(&tmp).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     let _ = std::fs::remove_file(&tmp);
     Ok(())
@@ -138,7 +138,27 @@ fn exr_text(s: &str) -> exr::meta::attribute::Text {
 }
 
 /// Writes a linear float32 RGB OpenEXR file, with `record` in its header.
+/// Every EXR psurf writes holds a finished render: where the write fails
+/// (a full disk, or the folder removed after [`check_writable`]), the image
+/// is written to the system's temporary folder as `psurf-PID-NAME` instead,
+/// so its render time is not lost, and the error names both paths.
 pub fn write_exr(path: &Path, img: &Image, record: Option<&RenderRecord>) -> Result<(), String> {
+    let Err(e) = write_exr_at(path, img, record) else {
+        return Ok(());
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let fallback = std::env::temp_dir().join(format!("psurf-{}-{name}", std::process::id()));
+    match write_exr_at(&fallback, img, record) {
+        Ok(()) => Err(format!("{e}; the image was written to {} instead", fallback.display())),
+        Err(_) => Err(e),
+    }
+}
+
+/// [`write_exr`] at `path` alone.
+fn write_exr_at(path: &Path, img: &Image, record: Option<&RenderRecord>) -> Result<(), String> {
     use exr::meta::attribute::AttributeValue;
     use exr::prelude::*;
     atomically(path, |tmp| {
