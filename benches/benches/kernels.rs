@@ -602,10 +602,9 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
         })
     });
     // Toroids (`toroid_hits8`, the lanes the render shades): roots isolated
-    // in f32 lanes and refined in four f64 lanes per half packet
+    // in f32 lanes and refined in 8 f64 lanes, the two halves side by side
     // (well-conditioned meridians), or the 8-lane ball test, then the f64
-    // isolation in four f64 lanes per half packet (`toroid_f64`: the same
-    // toroids in f64).
+    // isolation in 8 f64 lanes (`toroid_f64`: the same toroids in f64).
     for (name, prims) in [("toroid", &toroid_prims), ("toroid_f64", &toroid_prims64)] {
         g.bench_function(name, |b| {
             b.iter(|| {
