@@ -185,8 +185,8 @@ pub struct Zone {
     radius: f32,
     /// The height of the circle's centre along the axis.
     h0: f32,
-    /// The circle's height amplitude r |(e1·a, e2·a)|.
-    hn: f32,
+    /// 1 / the circle's height amplitude r |(e1·a, e2·a)|.
+    inv_hn: f32,
     /// (e1·a, e2·a) / |(e1·a, e2·a)|: the circle's highest direction.
     m: [f32; 2],
 }
@@ -280,13 +280,14 @@ impl Toroid {
             // Once per toroid in f64 from the f32 inputs, rounded once.
             let hn = sqrt64(h1 * h1 + h2 * h2);
             let radius = sqrt64(cc.length_squared() + r * r);
-            if hn > 0.0 && hn.is_finite() && radius.is_finite() {
+            let inv_hn = (1.0 / hn) as f32;
+            if hn > 0.0 && inv_hn.is_finite() && radius.is_finite() {
                 m.form = Form::Zone(Zone {
                     pivot: self.pivot,
                     axis: self.axis,
                     radius: radius as f32,
                     h0: cc.dot(axis) as f32,
-                    hn: hn as f32,
+                    inv_hn,
                     m: [(h1 / hn) as f32, (h2 / hn) as f32],
                 });
             }
@@ -933,8 +934,12 @@ pub fn zone_lanes<L: Lane>(z: &Zone, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> 
     let v = sub(o, splat3(z.pivot));
     let (m0, m1) = (L::splat(z.m[0]), L::splat(z.m[1]));
     let one = L::splat(1.0);
+    // The height over the circle's centre at s, (v + s d)·a - h0, from its
+    // terms at the origin (one multiply-add per root).
+    let axis = splat3(z.axis);
+    let (h_o, h_d) = (dot(v, axis) - L::splat(z.h0), dot(d, axis));
     let hits = map2(roots, |s| {
-        let tau = (dot(add(v, scale(d, s)), splat3(z.axis)) - L::splat(z.h0)) / L::splat(z.hn);
+        let tau = L::mul_add(h_d, s, h_o) * L::splat(z.inv_hn);
         let s = s.or_nan(tau.abs().le(one));
         let sq = ((one - tau) * (one + tau)).safe_sqrt();
         let (p0, p1, q0, q1) = (tau * m0, tau * m1, sq * m1, sq * m0);
