@@ -56,6 +56,17 @@ pub trait PacketSurface: Surface<Hits: Default> {
         out
     }
 
+    /// The number of crossings in the lanes `lanes` of `pkt` (those with a
+    /// segment): the 8-lane test [`PacketSurface::eval8`] runs, without its
+    /// shading, equal to the crossings [`Surface::hits`] finds in those
+    /// lanes. The `render_leaves` benchmark times it against `hits`. The
+    /// default counts [`PacketSurface::hits8`]; every kind of psurf-core
+    /// overrides it with its lanes' test.
+    fn count8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: u32) -> u32 {
+        let hits = self.hits8(pkt, segs, lanes & pkt.live);
+        hits.into_iter().map(|h| h.into_iter().flatten().count() as u32).sum()
+    }
+
     /// What the packet traversal runs per primitive: adds to `out[l]`, for
     /// every lane `l` in `lanes` with a segment, the radiance of its
     /// crossings, the sum [`Surface::eval`] forms for that lane in the same
@@ -96,6 +107,12 @@ macro_rules! spin_packet {
             }
 
             #[inline]
+            fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+                let ($p, $pkt) = (self, pkt);
+                count_lanes($roots, lanes & pkt.live)
+            }
+
+            #[inline]
             fn eval8<G: SceneGeometry + ?Sized>(
                 &self,
                 ctx: &EvalContext<'_, G>,
@@ -120,6 +137,14 @@ pub fn for_lanes(mut mask: u32, mut f: impl FnMut(usize)) {
         mask &= mask - 1;
         f(l);
     }
+}
+
+/// The roots (NaN: none) in the lanes of `mask`.
+#[inline(always)]
+fn count_lanes<const K: usize>(r: [F8; K], mask: u32) -> u32 {
+    r.iter()
+        .map(|s| ((!s.0.is_nan()).to_bitmask() & mask).count_ones())
+        .sum()
 }
 
 /// Two roots per lane (NaN: none) as the scalar kernels' options.
@@ -154,6 +179,11 @@ impl PacketSurface for UvSurfacePrim {
     #[inline]
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
         roots8(sphere8(self.center(), self.radius, pkt), lanes)
+    }
+
+    #[inline]
+    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+        count_lanes(sphere8(self.center(), self.radius, pkt), lanes & pkt.live)
     }
 
     #[inline]
@@ -252,6 +282,11 @@ impl PacketSurface for LightPlanePrim {
         let mut out = [[None]; 8];
         for_lanes(hits.mask & lanes_mask, |l| out[l] = [Some(hits.lane(l))]);
         out
+    }
+
+    #[inline]
+    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+        (intersect_packet(&self.hot, pkt).mask & lanes & pkt.live).count_ones()
     }
 
     #[inline]
@@ -387,6 +422,11 @@ impl PacketSurface for HyperboloidPrim {
         out
     }
 
+    #[inline]
+    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+        count_lanes(hyperboloid8(self, pkt).map(|[s, _]| s), lanes & pkt.live)
+    }
+
     /// The crossings, their spins and the spun chains' shadow rays in lanes
     /// (one packet per segment); the MIS weight in lanes ([`crate::spin8`]'s,
     /// with ω_2 … ω_i as the spin turns them).
@@ -474,6 +514,11 @@ impl PacketSurface for UvTrianglePrim {
     fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<f32>; 1]; 8] {
         let s = triangle8(self, pkt);
         roots8([s, F8::splat(f32::NAN)], lanes_mask).map(|[r, _]| [r])
+    }
+
+    #[inline]
+    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+        count_lanes([triangle8(self, pkt)], lanes & pkt.live)
     }
 
     #[inline]
@@ -632,6 +677,11 @@ impl PacketSurface for BeamPrim {
     }
 
     #[inline]
+    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+        count_lanes([beam8(self, pkt)[0]], lanes & pkt.live)
+    }
+
+    #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
         &self,
         ctx: &EvalContext<'_, G>,
@@ -659,6 +709,11 @@ impl PacketSurface for PointPrim {
             out[l] = [(!sa[l].is_nan()).then_some(PointHit { sa: sa[l], sb: sb[l] })];
         });
         out
+    }
+
+    #[inline]
+    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+        count_lanes([point8(self, pkt)[0]], lanes & pkt.live)
     }
 
     #[inline]
@@ -701,6 +756,11 @@ impl PacketSurface for ToroidPrim {
             })
         });
         out
+    }
+
+    #[inline]
+    fn count8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: u32) -> u32 {
+        count_lanes(toroid_hits8(self, pkt, segs, lanes).map(|h| h[0]), lanes & pkt.live)
     }
 
     /// The crossings (`toroid_hits8`), then their spins, spun chains and

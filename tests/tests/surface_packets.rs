@@ -1,5 +1,6 @@
-//! Every photon surface's 8-ray crossing test (`PacketSurface::hits8`)
-//! against its scalar `Surface::hits`, lane by lane and bit for bit (the
+//! Every photon surface's 8-ray crossing test (`PacketSurface::hits8`, and
+//! the count `count8` of the render's lanes' test) against its scalar
+//! `Surface::hits`, lane by lane and bit for bit (the
 //! packet kernels run psurf-core's own formulas over 8 lanes; the zones of
 //! adjacent spins and well-conditioned quartic toroids run their f32
 //! kernels in lanes, thin quartic toroids cull lanes before the scalar f64
@@ -155,6 +156,7 @@ where
         let pkt = RayPacket8::new(&lanes);
         let mask = pkt.live & 0x7f;
         let got = prim.hits8(&pkt, &lanes, mask);
+        let before = crossings;
         for l in 0..8 {
             let got: Vec<Option<P::Hit>> = got[l].clone().into_iter().collect();
             let want: Vec<Option<P::Hit>> = match &lanes[l] {
@@ -164,6 +166,10 @@ where
             assert_eq!(got, want, "{name}: chunk {ci}, lane {l}");
             crossings += want.iter().flatten().count();
         }
+        // The count the render's 8-lane test gives (`count8`, what the
+        // `render_leaves` benchmark times) is the scalar kernels' count.
+        let counted = prim.count8(&pkt, &lanes, mask) as usize;
+        assert_eq!(counted, crossings - before, "{name}: chunk {ci}, count8");
     }
     crossings
 }
