@@ -1,6 +1,7 @@
 //! Kernel benchmarks: phase sampling, free-flight sampling, whole path
 //! tracer samples on the built-in scenes, every photon primitive's scalar
-//! kernel beside its 8-ray packet kernel, BVH traversal and build.
+//! kernel beside its 8-ray packet kernel (on synthetic rays, and on the
+//! tests a fog-room render runs: `render_leaves`), BVH traversal and build.
 //!
 //! `cargo bench -p psurf-benches --bench kernels`
 
@@ -687,5 +688,161 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, phase, path_tracer, planes, traversal, surfaces);
+/// Photon paths traced for [`render_leaves`].
+const LEAF_PHOTONS: u64 = 1000;
+
+/// One surface kind of [`render_leaves`]: its ray–primitive tests, and the
+/// two ways of running them.
+struct LeafCase {
+    name: &'static str,
+    tests: u64,
+    scalar: Box<dyn Fn() -> usize>,
+    packet: Box<dyn Fn() -> usize>,
+}
+
+/// The (primitive, packet, lanes) triples the packet walk of a BVH of
+/// `prims` reaches (lanes: those whose rays reach the primitive's leaf,
+/// which are the rays whose own walk tests it), and the two ways of testing
+/// them: each lane with the scalar kernel (`Surface::hits`, what
+/// `--no-simd` runs), or the primitive against the packet
+/// (`PacketSurface::count8`: the 8-lane test `eval8` runs). Both count the
+/// crossings, and must agree.
+fn leaf_case<P: psurf_simd::surface8::PacketSurface + 'static>(
+    name: &'static str,
+    prims: Vec<P>,
+    segs: &std::rc::Rc<Vec<[Option<psurf_core::estimator::Segment>; 8]>>,
+    pkts: &std::rc::Rc<Vec<psurf_simd::packet::RayPacket8>>,
+) -> LeafCase {
+    use psurf_simd::surface8::for_lanes;
+    let bvh = std::rc::Rc::new(PrimBvh::surfaces(prims));
+    let mut pairs = Vec::new();
+    for (k, pkt) in pkts.iter().enumerate() {
+        bvh.for_each_leaf8(pkt, |first, count, lanes| {
+            pairs.extend((first..first + count).map(|i| (i, k as u32, lanes)));
+        });
+    }
+    let tests = pairs.iter().map(|p| p.2.count_ones() as u64).sum();
+    println!(
+        "render_leaves: {name}: {} primitives, {} primitive-packet tests, {tests} ray-primitive tests",
+        bvh.len(),
+        pairs.len()
+    );
+    let pairs = std::rc::Rc::new(pairs);
+    let (b, p, s) = (bvh.clone(), pairs.clone(), segs.clone());
+    let scalar: Box<dyn Fn() -> usize> = Box::new(move || {
+        let mut n = 0;
+        for &(i, k, lanes) in black_box(&p).iter() {
+            let prim = &b.prims[i as usize];
+            for_lanes(lanes, |l| {
+                if let Some(seg) = &s[k as usize][l] {
+                    n += prim.hits(seg).into_iter().flatten().count();
+                }
+            });
+        }
+        n
+    });
+    let (s, k8) = (segs.clone(), pkts.clone());
+    let packet: Box<dyn Fn() -> usize> = Box::new(move || {
+        let mut n = 0;
+        for &(i, k, lanes) in black_box(&pairs).iter() {
+            n += bvh.prims[i as usize].count8(&k8[k as usize], &s[k as usize], lanes) as usize;
+        }
+        n
+    });
+    assert_eq!(scalar(), packet(), "render_leaves: {name}: the two tests' crossings");
+    LeafCase {
+        name,
+        tests,
+        scalar,
+        packet,
+    }
+}
+
+/// The crossing tests of a render: fog-room's camera rays through pixel
+/// centres, in the render's 4×2 tiles (one packet each; every fourth tile
+/// across and down), against the
+/// primitives of each surface kind as a render builds them from
+/// [`LEAF_PHOTONS`] photon paths (`--paths all`, 16 bounces), each packet
+/// walked through that kind's BVH. Each kind's (primitive, packet, lanes)
+/// triples are tested with the scalar kernel lane by lane and with the
+/// packet kernel (`render_leaves_{scalar,packet}`; elements: ray–primitive
+/// tests, the render's own count). `toroids:1,3` (non-adjacent spins) is
+/// the quartic, with its thin meridians; `toroids` (adjacent spins) are
+/// spherical zones.
+fn render_leaves(c: &mut Criterion) {
+    use psurf_core::estimator::{Combine, EstimatorSet, Primitives, Segment, build_primitives};
+    use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path_with};
+    use psurf_core::scene::SceneGeometry;
+    use psurf_simd::packet::RayPacket8;
+    use std::rc::Rc;
+    let loaded = load("builtin:fog-room").unwrap();
+    let scene = &loaded.scene;
+    let bvh = SceneBvh::new(&scene.primitives());
+    let medium = scene.medium.as_ref().expect("fog-room has a medium");
+    let cam = scene.camera;
+    let mut segs = Vec::new();
+    // Every fourth tile across and down: the surfaces are large (most of
+    // them reach most pixels), so this is some 300k primitive-packet tests.
+    for ty in (0..cam.height as usize / 2).step_by(4) {
+        for tx in (0..cam.width as usize / 4).step_by(4) {
+            segs.push(core::array::from_fn(|l| {
+                let ray = cam.ray((tx * 4 + l % 4) as f32 + 0.5, (ty * 2 + l / 4) as f32 + 0.5);
+                let t = bvh.intersect(&ray, f32::INFINITY).map_or(f32::INFINITY, |h| h.t);
+                Segment::in_medium(medium, ray, t)
+            }));
+        }
+    }
+    let pkts = Rc::new(segs.iter().map(RayPacket8::new).collect::<Vec<_>>());
+    let segs: Rc<Vec<[Option<Segment>; 8]>> = Rc::new(segs);
+    let built = |spec: &str| -> Primitives {
+        let set = EstimatorSet::parse(spec, Combine::Mis, 0.02).unwrap();
+        let cfg = PhotonConfig {
+            max_vertices: 16,
+            virtual_depth: set.virtual_depth(),
+            surface_bounces: false,
+        };
+        let (mut paths, mut buf, mut bounce, mut rays) = (PhotonPaths::new(), Vec::new(), None, 0);
+        for p in 0..LEAF_PHOTONS {
+            let mut rng = Rng::new(11, p);
+            trace_path_with(scene, &bvh, &cfg, &mut rng, &mut buf, &mut bounce, &mut rays);
+            paths.push_path_with(&buf, bounce);
+        }
+        build_primitives(&set, &paths, &scene.lights, medium, set.coverage(PathClass::All, 16))
+    };
+    let quartic = built("toroids:1,3").toroids;
+    let forms =
+        |f: fn(&psurf_core::estimator::toroid::Meridian) -> bool| quartic.iter().filter(|t| f(&t.meridian)).count();
+    println!(
+        "render_leaves: toroids:1,3 has {} primitives: {} quartic, {} thin meridians",
+        quartic.len(),
+        forms(|m| m.quartic().is_some()),
+        forms(|m| m.ellipse().is_some()),
+    );
+    let cases = [
+        leaf_case("spheres", built("spheres").spheres, &segs, &pkts),
+        leaf_case("cones", built("cones").cones, &segs, &pkts),
+        leaf_case("disks", built("disks").disks, &segs, &pkts),
+        leaf_case("cylinders", built("cylinders").cylinders, &segs, &pkts),
+        leaf_case("hyperboloids", built("hyperboloids").hyperboloids, &segs, &pkts),
+        leaf_case("toroids", built("toroids").toroids, &segs, &pkts),
+        leaf_case("toroids_1_3", quartic, &segs, &pkts),
+        leaf_case("light_spheres", built("light-spheres").light_spheres, &segs, &pkts),
+        leaf_case("light_cones", built("light-cones").light_cones, &segs, &pkts),
+        leaf_case("ut_planes", built("ut-planes").light_planes, &segs, &pkts),
+        leaf_case("beams", built("beams").beams, &segs, &pkts),
+        leaf_case("points", built("points").points, &segs, &pkts),
+    ];
+    for (suffix, packet) in [("scalar", false), ("packet", true)] {
+        let mut g = c.benchmark_group(format!("render_leaves_{suffix}"));
+        g.sample_size(10);
+        for case in &cases {
+            g.throughput(Throughput::Elements(case.tests));
+            let run = if packet { &case.packet } else { &case.scalar };
+            g.bench_function(case.name, |b| b.iter(run));
+        }
+        g.finish();
+    }
+}
+
+criterion_group!(benches, phase, path_tracer, planes, traversal, surfaces, render_leaves);
 criterion_main!(benches);
