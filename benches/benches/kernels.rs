@@ -694,7 +694,7 @@ const LEAF_PHOTONS: u64 = 1000;
 /// One surface kind of [`render_leaves`]: its ray–primitive tests, and the
 /// two ways of running them.
 struct LeafCase {
-    name: &'static str,
+    name: String,
     tests: u64,
     scalar: Box<dyn Fn() -> usize>,
     packet: Box<dyn Fn() -> usize>,
@@ -708,7 +708,7 @@ struct LeafCase {
 /// (`PacketSurface::count8`: the 8-lane test `eval8` runs). Both count the
 /// crossings, and must agree.
 fn leaf_case<P: psurf_simd::surface8::PacketSurface + 'static>(
-    name: &'static str,
+    name: String,
     prims: Vec<P>,
     segs: &std::rc::Rc<Vec<[Option<psurf_core::estimator::Segment>; 8]>>,
     pkts: &std::rc::Rc<Vec<psurf_simd::packet::RayPacket8>>,
@@ -758,31 +758,49 @@ fn leaf_case<P: psurf_simd::surface8::PacketSurface + 'static>(
     }
 }
 
-/// The crossing tests of a render: fog-room's camera rays through pixel
-/// centres, in the render's 4×2 tiles (one packet each; every fourth tile
-/// across and down), against the
-/// primitives of each surface kind as a render builds them from
-/// [`LEAF_PHOTONS`] photon paths (`--paths all`, 16 bounces), each packet
-/// walked through that kind's BVH. Each kind's (primitive, packet, lanes)
-/// triples are tested with the scalar kernel lane by lane and with the
-/// packet kernel (`render_leaves_{scalar,packet}`; elements: ray–primitive
-/// tests, the render's own count). `toroids:1,3` (non-adjacent spins) is
-/// the quartic, with its thin meridians; `toroids` (adjacent spins) are
-/// spherical zones.
+/// The crossing tests of a render: a built-in scene's camera rays through
+/// pixel centres, in the render's 4×2 tiles (one packet each; every fourth
+/// tile across and down), against the primitives of each surface kind as a
+/// render builds them from [`LEAF_PHOTONS`] photon paths (`--paths all`, 16
+/// bounces), each packet walked through that kind's BVH. Each kind's
+/// (primitive, packet, lanes) triples are tested with the scalar kernel lane
+/// by lane and with the packet kernel (`render_leaves_{scalar,packet}`,
+/// named scene/kind; elements: ray–primitive tests, the render's own
+/// count). `toroids:1,3` (non-adjacent spins) is the quartic, with its thin
+/// meridians; `toroids` (adjacent spins) are spherical zones. Two scenes:
+/// fog-room (a quad light in a closed room) and fog-spot (a spot light over
+/// a floor, whose photons start in the spot's cone); the set-up prints how
+/// many tests each kind has.
 fn render_leaves(c: &mut Criterion) {
+    let cases: Vec<LeafCase> = ["fog-room", "fog-spot"].into_iter().flat_map(leaf_cases).collect();
+    for (suffix, packet) in [("scalar", false), ("packet", true)] {
+        let mut g = c.benchmark_group(format!("render_leaves_{suffix}"));
+        g.sample_size(10);
+        for case in &cases {
+            g.throughput(Throughput::Elements(case.tests));
+            let run = if packet { &case.packet } else { &case.scalar };
+            g.bench_function(&case.name, |b| b.iter(run));
+        }
+        g.finish();
+    }
+}
+
+/// The cases of [`render_leaves`] on the built-in scene `name` (kinds the
+/// scene builds no primitive of are left out).
+fn leaf_cases(name: &str) -> Vec<LeafCase> {
     use psurf_core::estimator::{Combine, EstimatorSet, Primitives, Segment, build_primitives};
     use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path_with};
     use psurf_core::scene::SceneGeometry;
     use psurf_simd::packet::RayPacket8;
     use std::rc::Rc;
-    let loaded = load("builtin:fog-room").unwrap();
+    let loaded = load(&format!("builtin:{name}")).unwrap();
     let scene = &loaded.scene;
     let bvh = SceneBvh::new(&scene.primitives());
-    let medium = scene.medium.as_ref().expect("fog-room has a medium");
+    let medium = scene.medium.as_ref().expect("the scene has a medium");
     let cam = scene.camera;
     let mut segs = Vec::new();
-    // Every fourth tile across and down: the surfaces are large (most of
-    // them reach most pixels), so this is some 300k primitive-packet tests.
+    // Every fourth tile across and down: fog-room's surfaces are large (most
+    // of them reach most pixels), so this is some 300k primitive-packet tests.
     for ty in (0..cam.height as usize / 2).step_by(4) {
         for tx in (0..cam.width as usize / 4).step_by(4) {
             segs.push(core::array::from_fn(|l| {
@@ -813,35 +831,29 @@ fn render_leaves(c: &mut Criterion) {
     let forms =
         |f: fn(&psurf_core::estimator::toroid::Meridian) -> bool| quartic.iter().filter(|t| f(&t.meridian)).count();
     println!(
-        "render_leaves: toroids:1,3 has {} primitives: {} quartic, {} thin meridians",
+        "render_leaves: {name}: toroids:1,3 has {} primitives: {} quartic, {} thin meridians",
         quartic.len(),
         forms(|m| m.quartic().is_some()),
         forms(|m| m.ellipse().is_some()),
     );
-    let cases = [
-        leaf_case("spheres", built("spheres").spheres, &segs, &pkts),
-        leaf_case("cones", built("cones").cones, &segs, &pkts),
-        leaf_case("disks", built("disks").disks, &segs, &pkts),
-        leaf_case("cylinders", built("cylinders").cylinders, &segs, &pkts),
-        leaf_case("hyperboloids", built("hyperboloids").hyperboloids, &segs, &pkts),
-        leaf_case("toroids", built("toroids").toroids, &segs, &pkts),
-        leaf_case("toroids_1_3", quartic, &segs, &pkts),
-        leaf_case("light_spheres", built("light-spheres").light_spheres, &segs, &pkts),
-        leaf_case("light_cones", built("light-cones").light_cones, &segs, &pkts),
-        leaf_case("ut_planes", built("ut-planes").light_planes, &segs, &pkts),
-        leaf_case("beams", built("beams").beams, &segs, &pkts),
-        leaf_case("points", built("points").points, &segs, &pkts),
-    ];
-    for (suffix, packet) in [("scalar", false), ("packet", true)] {
-        let mut g = c.benchmark_group(format!("render_leaves_{suffix}"));
-        g.sample_size(10);
-        for case in &cases {
-            g.throughput(Throughput::Elements(case.tests));
-            let run = if packet { &case.packet } else { &case.scalar };
-            g.bench_function(case.name, |b| b.iter(run));
-        }
-        g.finish();
-    }
+    let id = |kind: &str| format!("{name}/{kind}");
+    [
+        leaf_case(id("spheres"), built("spheres").spheres, &segs, &pkts),
+        leaf_case(id("cones"), built("cones").cones, &segs, &pkts),
+        leaf_case(id("disks"), built("disks").disks, &segs, &pkts),
+        leaf_case(id("cylinders"), built("cylinders").cylinders, &segs, &pkts),
+        leaf_case(id("hyperboloids"), built("hyperboloids").hyperboloids, &segs, &pkts),
+        leaf_case(id("toroids"), built("toroids").toroids, &segs, &pkts),
+        leaf_case(id("toroids_1_3"), quartic, &segs, &pkts),
+        leaf_case(id("light_spheres"), built("light-spheres").light_spheres, &segs, &pkts),
+        leaf_case(id("light_cones"), built("light-cones").light_cones, &segs, &pkts),
+        leaf_case(id("ut_planes"), built("ut-planes").light_planes, &segs, &pkts),
+        leaf_case(id("beams"), built("beams").beams, &segs, &pkts),
+        leaf_case(id("points"), built("points").points, &segs, &pkts),
+    ]
+    .into_iter()
+    .filter(|c| c.tests > 0)
+    .collect()
 }
 
 criterion_group!(benches, phase, path_tracer, planes, traversal, surfaces, render_leaves);
