@@ -87,12 +87,6 @@ trait Distances {
     fn distances(&self) -> Vec<f32>;
 }
 
-impl Distances for f32 {
-    fn distances(&self) -> Vec<f32> {
-        vec![*self]
-    }
-}
-
 macro_rules! distances {
     ($($t:ty => |$h:ident| $e:expr),* $(,)?) => {
         $(impl Distances for $t {
@@ -105,6 +99,7 @@ macro_rules! distances {
 }
 
 distances!(
+    f32 => |h| vec![*h],
     psurf_core::estimator::plane::PlaneHit => |h| vec![h.s],
     psurf_core::estimator::hyperboloid::HyperboloidHit => |h| vec![h.s],
     psurf_core::estimator::toroid::ToroidHit => |h| vec![h.s],
