@@ -280,6 +280,9 @@ impl Toroid {
             // Once per toroid in f64 from the f32 inputs, rounded once.
             let hn = sqrt64(h1 * h1 + h2 * h2);
             let radius = sqrt64(cc.length_squared() + r * r);
+            // A zone whose 1 / amplitude overflows f32 (a circle all but
+            // level, hn below ~3e-39) stays empty, as the division's τ = ±∞
+            // gave it no crossing either.
             let inv_hn = (1.0 / hn) as f32;
             if hn > 0.0 && inv_hn.is_finite() && radius.is_finite() {
                 m.form = Form::Zone(Zone {
