@@ -281,8 +281,8 @@ impl Toroid {
             let hn = sqrt64(h1 * h1 + h2 * h2);
             let radius = sqrt64(cc.length_squared() + r * r);
             // A zone whose 1 / amplitude overflows f32 (a circle all but
-            // level, hn below ~3e-39) stays empty, as the division's τ = ±∞
-            // gave it no crossing either.
+            // level, hn below ~3e-39) stays empty: dividing by its rounded
+            // amplitude put τ far outside [-1, 1], so it had no crossing either.
             let inv_hn = (1.0 / hn) as f32;
             if hn > 0.0 && inv_hn.is_finite() && radius.is_finite() {
                 m.form = Form::Zone(Zone {
