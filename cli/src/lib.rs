@@ -2,6 +2,7 @@
 //! `main.rs` is a thin argument parser over this.
 #![warn(missing_docs)]
 
+pub mod budget;
 pub mod compare;
 pub mod json;
 pub mod output;

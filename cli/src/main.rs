@@ -1,21 +1,22 @@
 //! `psurf`: render scenes with homogeneous participating media.
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use psurf::budget;
 use psurf::compare::{self, CompareRun, Equal};
 use psurf::output::{RenderRecord, merge, read_exr, read_exr_with_record, write_exr, write_png};
 use psurf::render::{
-    Method, Passes, RenderSettings, RenderStats, coverage, default_memory_limit, estimate_memory, format_bytes,
+    Budget, Method, Passes, RenderSettings, RenderStats, coverage, default_memory_limit, format_bytes, memory_model,
     render_with_progress, settings_key,
 };
 use psurf::scene_file::{self, BUILTIN, DEFAULT_SCENE, LoadedScene};
-use psurf::select::{auto_estimators, estimators_table};
+use psurf::select::{auto_candidates, auto_estimators, estimators_table};
 use psurf_core::estimator::{Combine, EstimatorSet};
 use psurf_core::pt::{LengthSet, PathClass, PathFilter, PtConfig};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 #[derive(Parser)]
 #[command(
@@ -118,16 +119,26 @@ fn memory_limit(t: &Transport) -> Result<u64, Failure> {
 }
 
 /// Refuses, before anything is rendered, a render whose estimated peak
-/// memory is above `limit`; returns the estimate.
-fn check_memory(loaded: &LoadedScene, settings: &RenderSettings, limit: u64) -> Result<u64, Failure> {
-    let need = estimate_memory(loaded, settings);
+/// memory is above `limit`; returns the estimate. Where the budget chooses
+/// the photon paths per pass, it gets the most that fit (each pass size it
+/// considers is checked against the same model), and the render is refused
+/// only if one path per pass does not fit.
+fn check_memory(loaded: &LoadedScene, settings: &mut RenderSettings, limit: u64) -> Result<u64, Failure> {
+    let model = memory_model(loaded, settings);
+    settings.budget.max_photons = model.max_photons(limit);
+    let photons = match &settings.method {
+        Method::Pt => 0,
+        Method::Photons { .. } if settings.budget.chooses() && settings.budget.choose_photons => 1,
+        Method::Photons { photons, .. } => *photons,
+    };
+    let need = model.bytes(photons);
     if need <= limit {
         return Ok(need);
     }
     let hint = match &settings.method {
-        Method::Photons { photons, .. } => format!(
+        Method::Photons { .. } => format!(
             "; at most about {} photon paths per pass fit (--photons), or raise --max-memory",
-            (*photons as f64 * limit as f64 / need as f64) as u64
+            settings.budget.max_photons
         ),
         Method::Pt => "; lower the resolution or raise --max-memory".to_owned(),
     };
@@ -182,7 +193,11 @@ enum Command {
         /// Number of passes (independent photon sets and camera samples).
         #[arg(long, conflicts_with = "time")]
         passes: Option<u32>,
-        /// Render passes until this many seconds have passed (at least one).
+        /// A time budget in seconds, counted from the command's start to the
+        /// image written: pass sizes left free (--photons, --spp, --spp-pt)
+        /// are chosen by a pilot of at most 5% of it, and passes run until it
+        /// is spent. Not bit-reproducible (the sizes follow the clock); for
+        /// that, give --passes and the sizes.
         #[arg(long, allow_negative_numbers = true)]
         time: Option<f64>,
         /// Index of the first pass: renders of disjoint pass ranges with the
@@ -190,9 +205,13 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         first_pass: u64,
         /// Camera samples per pixel per pass (default: 16 for pt, 4 with photons;
-        /// 1 for pt under --time).
+        /// chosen by the budget under --time).
         #[arg(long)]
         spp: Option<u32>,
+        /// Camera samples per pixel per pass of the path-traced complement of
+        /// a photon render (default: --spp; chosen by the budget under --time).
+        #[arg(long)]
+        spp_pt: Option<u32>,
         #[command(flatten)]
         output: OutputArgs,
         /// Write a CSV line per pass: time, samples, mean and its standard
@@ -290,6 +309,27 @@ enum Command {
         /// Most scattering vertices per path.
         #[arg(long, default_value_t = 16)]
         max_bounces: u32,
+        /// Measure the candidates of `auto` (pilot passes of each for --time
+        /// seconds in all) and print their efficiency and the pick.
+        #[arg(long)]
+        measure: bool,
+        /// Seconds of pilot with --measure.
+        #[arg(long, default_value_t = 10.0)]
+        time: f64,
+        /// Random seed (with --measure).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Worker threads (0 = one per core; with --measure).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
+    /// Print the error of an image against a reference image (relMSE, MSE,
+    /// bias of the mean, and the share of the relMSE in the top 0.1% of pixels).
+    Error {
+        /// The image (EXR).
+        image: PathBuf,
+        /// The reference (EXR of the same size).
+        reference: PathBuf,
     },
     /// List the built-in scenes, or print one as JSON.
     Scenes {
@@ -471,7 +511,21 @@ fn read_reference(path: &std::path::Path, loaded: &LoadedScene) -> Result<psurf:
 
 /// The header record of a finished render.
 fn record(loaded: &LoadedScene, settings: &RenderSettings, stats: &RenderStats) -> RenderRecord {
+    let split = match &stats.split {
+        Some(sp) => format!(
+            "{}; pilot {} passes, {:.3} s{}",
+            stats.size,
+            sp.pilot_passes,
+            sp.pilot_secs,
+            sp.rel_mse()
+                .map(|e| format!("; expected relMSE {e:.4e}"))
+                .unwrap_or_default()
+        ),
+        None => stats.size.to_string(),
+    };
     RenderRecord {
+        spp_pt: stats.spp_pt,
+        split,
         settings: settings_key(loaded, settings),
         passes: vec![psurf::output::PassRange {
             seed: settings.seed,
@@ -532,12 +586,82 @@ fn run(cli: Cli) -> Result<(), Failure> {
             scene,
             paths,
             max_bounces,
+            measure,
+            time,
+            seed,
+            threads,
         } => {
             if max_bounces > 127 {
                 return Err(bad(format!("--max-bounces: expected at most 127, found {max_bounces}")));
             }
+            if measure && !(time.is_finite() && time > 0.0) {
+                return Err(bad(format!(
+                    "--time: expected a positive number of seconds, found {time}"
+                )));
+            }
             let loaded = load_scene(&scene)?;
             print!("{}", estimators_table(&loaded.scene, paths.class(), max_bounces));
+            if measure {
+                let transport = Transport {
+                    paths,
+                    max_bounces,
+                    min_bounces: 1,
+                    seed,
+                    threads,
+                    max_memory: None,
+                };
+                let pt = pt_config(&transport)?;
+                let photon = PhotonArgs {
+                    combine: CombineArg::Mis,
+                    only: false,
+                    photons: None,
+                    radius: 0.02,
+                    no_simd: false,
+                };
+                let limit = memory_limit(&transport)?;
+                // The splits are planned for a render 20x the pilot (the pilot
+                // then being 5% of its budget).
+                let (table, pick) = measure_auto(
+                    &loaded,
+                    &pt,
+                    &photon,
+                    &transport,
+                    time,
+                    19.0 * time,
+                    limit,
+                    &stop_flag(),
+                )?;
+                println!(
+                    "measured: {time} s of pilot passes (splits planned for a {} s render)",
+                    20.0 * time
+                );
+                print!("{}", budget::measure_table(&table, pick));
+                match pick {
+                    Some(i) => println!("measured pick = {}", table[i].label),
+                    None => println!("measured pick = none (no candidate could be measured)"),
+                }
+            }
+            Ok(())
+        }
+        Command::Error { image, reference } => {
+            let img = read_exr(&image).map_err(|e| bad(format!("IMAGE: {e}")))?;
+            let r = read_exr(&reference).map_err(|e| bad(format!("REFERENCE: {e}")))?;
+            if (img.width, img.height) != (r.width, r.height) {
+                return Err(bad(format!(
+                    "REFERENCE: {} is {}x{}, {} is {}x{}",
+                    reference.display(),
+                    r.width,
+                    r.height,
+                    image.display(),
+                    img.width,
+                    img.height
+                )));
+            }
+            let e = psurf::output::error_against(&img, &r);
+            println!(
+                "relMSE {:.6e} MSE {:.6e} mean {:.6} reference {:.6} top0.1% {:.4}",
+                e.rel_mse, e.mse, e.mean, e.reference_mean, e.top_share
+            );
             Ok(())
         }
         Command::Merge { out, inputs, png } => {
@@ -585,7 +709,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 pt,
                 method: Method::Pt,
                 spp,
+                spp_pt: None,
                 passes: budget,
+                budget: Budget::default(),
                 seed: transport.seed,
                 first_pass: 0,
                 threads: transport.threads,
@@ -670,7 +796,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         pt,
                         method: m,
                         spp,
+                        spp_pt: None,
                         passes: budget,
+                        budget: Budget::default(),
                         seed: transport.seed,
                         first_pass: 0,
                         threads: transport.threads,
@@ -678,7 +806,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         stop: Some(stop.clone()),
                     },
                 });
-                check_memory(&loaded, &runs.last().expect("just pushed").settings, limit)
+                check_memory(&loaded, &mut runs.last_mut().expect("just pushed").settings, limit)
                     .map_err(|Failure(c, e)| Failure(c, format!("{name}: {e}")))?;
             }
             // The folder is made and checked before the first render (the
@@ -700,7 +828,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         pt,
                         method: Method::Pt,
                         spp: 1,
+                        spp_pt: None,
                         passes: Passes::Time(Duration::from_secs_f64(reference_time)),
+                        budget: Budget::default(),
                         seed: transport.seed ^ REFERENCE_SEED,
                         first_pass: 0,
                         threads: transport.threads,
@@ -752,15 +882,23 @@ fn run(cli: Cli) -> Result<(), Failure> {
             time,
             first_pass,
             spp,
+            spp_pt,
             output,
             report,
             reference,
         } => {
+            let started = Instant::now();
             let budget = pass_budget(passes, time)?;
             check_exposure(output.exposure)?;
             let pt = pt_config(&transport)?;
             if estimator == "pt" && photon.only {
                 return Err(bad("--only: needs a photon estimator, not pt"));
+            }
+            if spp == Some(0) {
+                return Err(bad("--spp: expected a positive integer, found 0"));
+            }
+            if spp_pt == Some(0) {
+                return Err(bad("--spp-pt: expected a positive integer, found 0"));
             }
             // Estimator names are checked before the scene is read.
             if estimator != "pt" && estimator != "auto" {
@@ -768,34 +906,64 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     .map_err(|e| bad(format!("--estimator: {e}")))?;
             }
             let loaded = load_scene(&scene)?;
-            let method = method(&estimator, &photon, RENDER_PHOTONS, &loaded, &pt)?;
-            let spp = match (spp, &method, budget) {
-                (Some(0), _, _) => return Err(bad("--spp: expected a positive integer, found 0")),
-                (Some(n), _, _) => n,
-                (None, Method::Pt, Passes::Time(_)) => 1,
-                (None, Method::Pt, _) => DEFAULT_SPP,
-                (None, Method::Photons { .. }, _) => 4,
-            };
+            let limit = memory_limit(&transport)?;
+            let stop = stop_flag();
             let reference = match &reference {
                 Some(p) => Some(read_reference(p, &loaded)?),
                 None => None,
             };
-            let settings = RenderSettings {
-                pt,
-                method,
-                spp,
-                passes: budget,
-                seed: transport.seed,
-                first_pass,
-                threads: transport.threads,
-                simd: !photon.no_simd,
-                stop: Some(stop_flag()),
-            };
-            let memory = check_memory(&loaded, &settings, memory_limit(&transport)?)?;
             check_writable(&output.out)?;
             if !output.no_png {
                 check_writable(&output.png)?;
             }
+            // `auto` under a budget long enough for a pilot: measured.
+            let mut measured = None;
+            let mut spec = estimator.clone();
+            if let (true, Passes::Time(t)) = (estimator == "auto", budget) {
+                let total = t.as_secs_f64();
+                let left = total - started.elapsed().as_secs_f64();
+                if total >= AUTO_MEASURE_SECS && !photon.only {
+                    let pilot = 0.05 * total;
+                    let (table, pick) =
+                        measure_auto(&loaded, &pt, &photon, &transport, pilot, left - pilot, limit, &stop)?;
+                    if let Some(i) = pick {
+                        spec = table[i].label.clone();
+                    }
+                    measured = Some((table, pick));
+                }
+            }
+            let method = method(&spec, &photon, RENDER_PHOTONS, &loaded, &pt)?;
+            let budgeted = matches!(budget, Passes::Time(_));
+            let spp_value = match (spp, &method, budget) {
+                (Some(n), _, _) => n,
+                (None, _, Passes::Time(_)) => 1,
+                (None, Method::Pt, _) => DEFAULT_SPP,
+                (None, Method::Photons { .. }, _) => 4,
+            };
+            let plan = measured
+                .as_ref()
+                .and_then(|(table, pick)| pick.map(|i| table[i].split.size));
+            let mut settings = RenderSettings {
+                pt,
+                method,
+                spp: spp_value,
+                spp_pt,
+                passes: budget,
+                budget: Budget {
+                    choose_photons: budgeted && photon.photons.is_none(),
+                    choose_spp: budgeted && spp.is_none(),
+                    choose_spp_pt: budgeted && spp_pt.is_none(),
+                    plan,
+                    started: Some(started),
+                    ..Budget::default()
+                },
+                seed: transport.seed,
+                first_pass,
+                threads: transport.threads,
+                simd: !photon.no_simd,
+                stop: Some(stop),
+            };
+            let memory = check_memory(&loaded, &mut settings, limit)?;
             let planned = coverage(&settings).union(psurf::render::surface_coverage(&settings));
             let bar = progress_bar(budget)?;
             // The report is created now and gets one line per pass, appended
@@ -819,17 +987,32 @@ fn run(cli: Cli) -> Result<(), Failure> {
             if let Some(e) = report_error {
                 return Err(Failure(1, e));
             }
+            if let Some((table, pick)) = &measured {
+                print!(
+                    "auto:       measured pilot, relMSE x seconds per candidate:\n{}",
+                    indent(&budget::measure_table(table, *pick))
+                );
+                if pick.is_none() {
+                    println!("            (no candidate could be measured: the path tracer renders)");
+                }
+            } else if estimator == "auto" && budgeted {
+                println!(
+                    "auto:       picked by rules (a measured pick needs --time of at least {AUTO_MEASURE_SECS} s)"
+                );
+            }
             print_summary(&loaded, &settings, &stats, planned, &transport, estimator == "auto");
             println!("memory:     about {} estimated peak", format_bytes(memory));
             if let Some(r) = &reference {
                 let e = psurf::output::error_against(&img, r);
                 println!(
-                    "error:      relMSE {:.4e}, MSE {:.4e}, mean {:.6} vs reference {:.6} (bias {:+.3}%)",
+                    "error:      relMSE {:.4e}, MSE {:.4e}, mean {:.6} vs reference {:.6} (bias {:+.3}%); \
+                     top 0.1% of pixels {:.1}% of the relMSE",
                     e.rel_mse,
                     e.mse,
                     e.mean,
                     e.reference_mean,
-                    100.0 * (e.mean / e.reference_mean - 1.0)
+                    100.0 * (e.mean / e.reference_mean - 1.0),
+                    100.0 * e.top_share
                 );
             }
             write_exr(&output.out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
@@ -838,9 +1021,72 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 write_png(&output.png, &img, output.exposure).map_err(|e| Failure(1, e))?;
                 println!("wrote:      {}", output.png.display());
             }
+            if let Passes::Time(t) = budget {
+                println!(
+                    "budget:     {:.3} s of {:.3} s spent, from the command's start to the image written",
+                    started.elapsed().as_secs_f64(),
+                    t.as_secs_f64()
+                );
+            }
+            if let Some(note) = &stats.budget_note {
+                eprintln!("warning: {note}");
+            }
             interrupted(&stats)
         }
     }
+}
+
+/// A budget at least this long (seconds) lets `auto` measure its candidates.
+const AUTO_MEASURE_SECS: f64 = 20.0;
+
+/// Every line of `text` indented by 12 spaces.
+fn indent(text: &str) -> String {
+    text.lines().map(|l| format!("            {l}\n")).collect()
+}
+
+/// Runs the pilots of `auto`'s candidates for `pilot_secs` seconds in all
+/// and gives their measurements (for `image_secs` seconds of image) and the pick.
+#[allow(clippy::too_many_arguments)]
+fn measure_auto(
+    loaded: &LoadedScene,
+    pt: &PtConfig,
+    photon: &PhotonArgs,
+    transport: &Transport,
+    pilot_secs: f64,
+    image_secs: f64,
+    limit: u64,
+    stop: &Arc<AtomicBool>,
+) -> Result<(Vec<budget::Measured>, Option<usize>), Failure> {
+    let mut runs = Vec::new();
+    for c in auto_candidates(&loaded.scene, pt.class, pt.max_bounces) {
+        let m = method(&c, photon, RENDER_PHOTONS, loaded, pt)?;
+        let mut s = RenderSettings {
+            pt: *pt,
+            method: m,
+            spp: 1,
+            spp_pt: None,
+            passes: Passes::Time(budget::duration(image_secs)),
+            budget: Budget {
+                choose_photons: true,
+                choose_spp: true,
+                choose_spp_pt: true,
+                ..Budget::default()
+            },
+            seed: transport.seed,
+            first_pass: 0,
+            threads: transport.threads,
+            simd: !photon.no_simd,
+            stop: Some(stop.clone()),
+        };
+        // A candidate that does not fit in memory is left out.
+        if check_memory(loaded, &mut s, limit).is_ok() {
+            runs.push((c, s));
+        }
+    }
+    let measured =
+        budget::measure(loaded, &runs, pilot_secs, image_secs, transport.threads).map_err(|e| Failure(1, e))?;
+    let pick = budget::pick(&measured);
+    Ok((measured, pick))
 }
 
 /// [`psurf::output::check_writable`], as the commands' failure (exit 1).
@@ -940,6 +1186,31 @@ fn print_summary(
         settings.seed,
         settings.first_pass
     );
+    if stats.size.photons > 0 {
+        println!("pass:       {}", stats.size);
+    } else if stats.spp_pt > 0 && !matches!(settings.method, Method::Pt) {
+        println!("pass:       {}", stats.size);
+    }
+    if let Some(sp) = &stats.split {
+        match sp.parts {
+            Some([p, c, t]) => println!(
+                "budget:     sizes from a pilot of {} passes ({:.3} s, not in the image); expected relMSE {:.3e} \
+                 = photons {:.3e} + camera samples {:.3e} + path tracer {:.3e}",
+                sp.pilot_passes,
+                sp.pilot_secs,
+                p + c + t,
+                p,
+                c,
+                t
+            ),
+            None => println!(
+                "budget:     sizes from the measured cost of {} pilot pass{} ({:.3} s, not in the image)",
+                sp.pilot_passes,
+                if sp.pilot_passes == 1 { "" } else { "es" },
+                sp.pilot_secs
+            ),
+        }
+    }
     println!(
         "threads:    {}",
         if transport.threads == 0 {

@@ -90,8 +90,13 @@ pub struct RenderRecord {
     pub passes: Vec<PassRange>,
     /// Photon paths traced in all passes.
     pub photon_paths: u64,
-    /// Camera samples per pixel in all passes.
+    /// Camera samples per pixel in all passes (of the photon estimators in a
+    /// photon render).
     pub spp: u64,
+    /// Camera samples per pixel of the path-traced complement in all passes.
+    pub spp_pt: u64,
+    /// The pass sizes and the split, as text (informative).
+    pub split: String,
 }
 
 impl RenderRecord {
@@ -105,6 +110,8 @@ const KEY_SETTINGS: &str = "psurf.settings";
 const KEY_PASSES: &str = "psurf.passes";
 const KEY_PHOTONS: &str = "psurf.photon_paths";
 const KEY_SPP: &str = "psurf.spp";
+const KEY_SPP_PT: &str = "psurf.spp_pt";
+const KEY_SPLIT: &str = "psurf.split";
 const KEY_PASS_COUNT: &str = "psurf.pass_count";
 const KEY_SEED: &str = "psurf.seed";
 
@@ -180,6 +187,8 @@ fn write_exr_at(path: &Path, img: &Image, record: Option<&RenderRecord>) -> Resu
             put(KEY_PASSES, format_passes(&r.passes));
             put(KEY_PHOTONS, r.photon_paths.to_string());
             put(KEY_SPP, r.spp.to_string());
+            put(KEY_SPP_PT, r.spp_pt.to_string());
+            put(KEY_SPLIT, r.split.clone());
             put(KEY_PASS_COUNT, r.pass_count().to_string());
             if let [one] = r.passes[..] {
                 put(KEY_SEED, one.seed.to_string());
@@ -232,6 +241,8 @@ pub fn read_exr_with_record(path: &Path) -> Result<(Image, Option<RenderRecord>)
                 passes,
                 photon_paths: num(KEY_PHOTONS)?,
                 spp: num(KEY_SPP)?,
+                spp_pt: get(KEY_SPP_PT).and_then(|t| t.parse().ok()).unwrap_or(0),
+                split: get(KEY_SPLIT).unwrap_or_default(),
             })
         }
     };
@@ -245,7 +256,10 @@ pub fn read_exr_with_record(path: &Path) -> Result<(Image, Option<RenderRecord>)
 }
 
 /// Merges renders of the same settings into the image one run over all
-/// their passes gives: the pass-weighted mean. Refuses (naming the file)
+/// their passes gives: the mean weighted by samples (photon paths where
+/// every input has them, else camera samples, both parts), which is the
+/// pass-weighted mean for passes of one size and stays unbiased for passes
+/// of different sizes. Refuses (naming the file)
 /// inputs without a psurf record, of other settings or size, or whose
 /// passes overlap (the same samples twice).
 pub fn merge(inputs: &[(PathBuf, Image, Option<RenderRecord>)]) -> Result<(Image, RenderRecord), String> {
@@ -259,8 +273,12 @@ pub fn merge(inputs: &[(PathBuf, Image, Option<RenderRecord>)]) -> Result<(Image
         });
     };
     let mut ranges = Vec::new();
-    let (mut photons, mut spp) = (0, 0);
+    let (mut photons, mut spp, mut spp_pt) = (0, 0, 0);
     let mut sum = vec![[0.0f64; 3]; first.pixels.len()];
+    let by_photons = inputs
+        .iter()
+        .all(|(_, _, r)| r.as_ref().is_some_and(|r| r.photon_paths > 0));
+    let mut total_weight = 0.0;
     for (path, img, rec) in inputs {
         let rec = rec.as_ref().ok_or_else(|| {
             format!(
@@ -288,7 +306,12 @@ pub fn merge(inputs: &[(PathBuf, Image, Option<RenderRecord>)]) -> Result<(Image
                 first.height
             ));
         }
-        let n = rec.pass_count() as f64;
+        let n = if by_photons {
+            rec.photon_paths as f64
+        } else {
+            (rec.spp + rec.spp_pt).max(rec.pass_count()) as f64
+        };
+        total_weight += n;
         for (s, p) in sum.iter_mut().zip(&img.pixels) {
             for c in 0..3 {
                 s[c] += n * p[c] as f64;
@@ -297,6 +320,7 @@ pub fn merge(inputs: &[(PathBuf, Image, Option<RenderRecord>)]) -> Result<(Image
         ranges.extend(rec.passes.iter().copied());
         photons += rec.photon_paths;
         spp += rec.spp;
+        spp_pt += rec.spp_pt;
     }
     ranges.sort();
     let mut merged: Vec<PassRange> = Vec::new();
@@ -319,8 +343,10 @@ pub fn merge(inputs: &[(PathBuf, Image, Option<RenderRecord>)]) -> Result<(Image
         passes: merged,
         photon_paths: photons,
         spp,
+        spp_pt,
+        split: first_rec.split.clone(),
     };
-    let inv = 1.0 / record.pass_count().max(1) as f64;
+    let inv = 1.0 / total_weight.max(1.0);
     let image = Image {
         width: first.width,
         height: first.height,
@@ -384,30 +410,44 @@ pub struct ImageError {
     pub mean: f64,
     /// Mean of the reference.
     pub reference_mean: f64,
+    /// The share of the relMSE in the 0.1% of pixels with the largest error
+    /// (at least one pixel): how much of the error is in the tails.
+    pub top_share: f64,
 }
 
 /// The error of `img` against `reference` (same size).
 pub fn error_against(img: &Image, reference: &Image) -> ImageError {
     let (mut rel, mut mse) = (0.0, 0.0);
+    let mut per_pixel = Vec::with_capacity(img.pixels.len());
     for (p, r) in img.pixels.iter().zip(&reference.pixels) {
+        let mut px = 0.0;
         for c in 0..3 {
             let (x, r) = (p[c] as f64, r[c] as f64);
             mse += (x - r) * (x - r);
-            rel += (x - r) * (x - r) / (r * r + 0.01);
+            px += (x - r) * (x - r) / (r * r + 0.01);
         }
+        rel += px;
+        per_pixel.push(px);
     }
+    let top = per_pixel.len().div_ceil(1000).max(1).min(per_pixel.len());
+    let top_sum: f64 = if top > 0 {
+        per_pixel.select_nth_unstable_by(top - 1, |a, b| b.total_cmp(a));
+        per_pixel[..top].iter().sum()
+    } else {
+        0.0
+    };
     let n = (3 * img.pixels.len()).max(1) as f64;
     ImageError {
         rel_mse: rel / n,
         mse: mse / n,
         mean: img.mean(),
         reference_mean: reference.mean(),
+        top_share: if rel > 0.0 { top_sum / rel } else { 0.0 },
     }
 }
 
 /// The header of the per-pass error report (`--report`).
-pub const REPORT_HEADER: &str =
-    "pass,elapsed_s,photon_paths,camera_samples,spp,mean,mean_se,rel_mse,mse,bias,bias_se,own_rel_mse";
+pub const REPORT_HEADER: &str = "pass,elapsed_s,photon_paths,camera_samples,spp,mean,mean_se,rel_mse,mse,bias,bias_se,own_rel_mse,spp_pt,pass_photons,pass_spp,pass_spp_pt";
 
 /// One line of the per-pass report: the running image's mean and the
 /// standard error of that mean from the passes' own means, and, with a
@@ -422,7 +462,7 @@ pub fn report_line(report: &crate::render::PassReport, reference: Option<&Image>
     let err = reference.map(|r| error_against(img, r));
     let opt = |v: Option<f64>| v.map(|x| format!("{x:.6e}")).unwrap_or_default();
     format!(
-        "{},{:.4},{},{},{},{:.6e},{},{},{},{},{},{}",
+        "{},{:.4},{},{},{},{:.6e},{},{},{},{},{},{},{},{},{},{}",
         report.passes,
         report.elapsed.as_secs_f64(),
         report.photon_paths,
@@ -435,5 +475,9 @@ pub fn report_line(report: &crate::render::PassReport, reference: Option<&Image>
         opt(err.map(|e| e.mean - e.reference_mean)),
         if err.is_some() { se.clone() } else { String::new() },
         opt(report.self_rel_mse),
+        report.spp_pt,
+        report.size.photons,
+        report.size.spp,
+        report.size.spp_pt,
     )
 }

@@ -9,6 +9,13 @@
 //! photon path draws from its own random stream keyed by (seed, pixel or
 //! pass, sample or path index), and each pixel sums its samples in order, so
 //! an image is the same bit for bit whatever the thread count.
+//!
+//! A pass has three sizes ([`PassSize`]): its photon paths, the camera
+//! samples per pixel that evaluate the photon estimators on them, and the
+//! camera samples per pixel of the path-traced complement. The two parts of
+//! a pixel are averaged apart, each over its own samples. Under a time
+//! budget ([`Passes::Time`]) the sizes the user left free are chosen by
+//! [`crate::budget`] from pilot passes that are not part of the image.
 
 use crate::scene_file::LoadedScene;
 use psurf_core::Rgb;
@@ -58,10 +65,17 @@ pub struct RenderSettings {
     pub pt: PtConfig,
     /// What computes the image.
     pub method: Method,
-    /// Camera samples per pixel per pass.
+    /// Camera samples per pixel per pass (of the photon estimators; of the
+    /// path tracer for [`Method::Pt`]).
     pub spp: u32,
+    /// Camera samples per pixel per pass of the path-traced complement of a
+    /// photon render; `None`: `spp`.
+    pub spp_pt: Option<u32>,
     /// Pass budget.
     pub passes: Passes,
+    /// Under [`Passes::Time`]: which pass sizes the budget chooses, when it
+    /// started counting and the memory a pass may take.
+    pub budget: Budget,
     /// Random seed.
     pub seed: u64,
     /// Index of the first pass: passes `first_pass..` are rendered, so that
@@ -74,6 +88,81 @@ pub struct RenderSettings {
     pub simd: bool,
     /// When set (e.g. by Ctrl-C), the render stops after the pass in flight.
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+}
+
+/// What a time budget decides besides the number of passes.
+#[derive(Clone, Debug)]
+pub struct Budget {
+    /// Choose the photon paths per pass (else `Method::Photons::photons`).
+    pub choose_photons: bool,
+    /// Choose the camera samples per pass (else `spp` and `spp_pt`).
+    pub choose_spp: bool,
+    /// Choose the complement's camera samples per pass (else `spp_pt`, or
+    /// `spp` when that is `None`).
+    pub choose_spp_pt: bool,
+    /// Pass sizes already chosen (by `auto`'s pilot): used as they are.
+    pub plan: Option<PassSize>,
+    /// When the budget started: the command's start; `None`: when the render starts.
+    pub started: Option<Instant>,
+    /// The most photon paths a pass may have (from the memory check).
+    pub max_photons: u32,
+    /// Share of the budget the pilot of a split may take.
+    pub pilot_share: f64,
+}
+
+impl Default for Budget {
+    /// Every size as given, the budget counted from the render's start.
+    fn default() -> Self {
+        Budget {
+            choose_photons: false,
+            choose_spp: false,
+            choose_spp_pt: false,
+            plan: None,
+            started: None,
+            max_photons: u32::MAX,
+            pilot_share: 0.05,
+        }
+    }
+}
+
+impl Budget {
+    /// Whether the budget chooses some size.
+    pub fn chooses(&self) -> bool {
+        self.plan.is_none() && (self.choose_photons || self.choose_spp || self.choose_spp_pt)
+    }
+}
+
+/// The sizes of one pass.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct PassSize {
+    /// Photon paths (0 without photon estimators).
+    pub photons: u32,
+    /// Camera samples per pixel of the photon estimators (0 without them).
+    pub spp: u32,
+    /// Camera samples per pixel of the path tracer (the complement, or the
+    /// whole image for [`Method::Pt`]; 0 when it computes nothing).
+    pub spp_pt: u32,
+}
+
+impl PassSize {
+    /// Camera sample streams a pass uses per pixel.
+    pub fn stride(&self) -> u32 {
+        self.spp.max(self.spp_pt)
+    }
+}
+
+impl core::fmt::Display for PassSize {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.photons == 0 {
+            write!(f, "{} pt spp", self.spp_pt)
+        } else {
+            write!(
+                f,
+                "{} photon paths, {} spp for the estimators, {} spp for the path tracer",
+                self.photons, self.spp, self.spp_pt
+            )
+        }
+    }
 }
 
 /// Packet tile width in pixels.
@@ -96,7 +185,9 @@ impl RenderSettings {
             pt,
             method: Method::Pt,
             spp,
+            spp_pt: None,
             passes: Passes::Count(1),
+            budget: Budget::default(),
             seed,
             first_pass: 0,
             threads: 0,
@@ -128,8 +219,17 @@ impl Image {
 /// What a render did.
 #[derive(Clone, Debug, Default)]
 pub struct RenderStats {
-    /// Samples per pixel (all passes).
+    /// Samples per pixel (all passes; of the photon estimators in a photon
+    /// render, of the path tracer for [`Method::Pt`]).
     pub spp: u64,
+    /// Samples per pixel of the path-traced complement of a photon render (all passes).
+    pub spp_pt: u64,
+    /// The sizes of the image's passes.
+    pub size: PassSize,
+    /// The split a budget chose, with its pilot; `None` when nothing was chosen.
+    pub split: Option<crate::budget::Split>,
+    /// Why the render spent less or more than its budget, if it did.
+    pub budget_note: Option<String>,
     /// Passes run.
     pub passes: u64,
     /// Rays traced (camera, continuation, shadow, photon).
@@ -199,17 +299,53 @@ const BVH_BYTES_PER_PRIM: u64 = 192;
 /// Safety factor on the extrapolated pilot.
 const MEMORY_MARGIN: f64 = 1.25;
 
-/// An estimate of the peak memory of a render, in bytes: the image buffers,
-/// and for photon estimators the photon vertices, primitives (twice: built
-/// and reordered into BVH order) and BVH of one pass, extrapolated from a
-/// pilot of 1024 photon paths traced and built exactly as a pass
-/// does (so path lengths, albedo and the set's primitive counts are the
-/// scene's own), times a margin of 1.25.
-pub fn estimate_memory(loaded: &LoadedScene, settings: &RenderSettings) -> u64 {
+/// Bytes per pixel of the image buffers: the running sums of both parts
+/// and of the squared pass estimates, a pass's buffer (both parts and their
+/// squares), the pilot's sums (f64 RGB each) and the f32 image.
+const IMAGE_BYTES_PER_PIXEL: u64 = (3 + 4 + 5) * 3 * 8 + 3 * 4;
+
+/// The peak memory of a render as a function of its photon paths per pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MemoryModel {
+    /// The image buffers, in bytes.
+    pub images: u64,
+    /// Bytes per photon path of one pass (vertices, primitives twice: built
+    /// and reordered into BVH order, and the BVH), with the margin.
+    pub per_path: f64,
+}
+
+impl MemoryModel {
+    /// The estimate for `photons` paths per pass, in bytes.
+    pub fn bytes(&self, photons: u32) -> u64 {
+        self.images + (self.per_path * photons as f64) as u64
+    }
+
+    /// The most photon paths per pass under `limit` bytes (0 if even the
+    /// images do not fit; `u32::MAX` when paths take no memory).
+    pub fn max_photons(&self, limit: u64) -> u32 {
+        if self.images > limit {
+            return 0;
+        }
+        if self.per_path <= 0.0 {
+            return u32::MAX;
+        }
+        ((limit - self.images) as f64 / self.per_path).min(u32::MAX as f64) as u32
+    }
+}
+
+/// The memory model of a render: the image buffers, and for photon
+/// estimators the photon vertices, primitives (twice: built and reordered
+/// into BVH order) and BVH of one pass per photon path, measured on a pilot
+/// of 1024 photon paths traced and built exactly as a pass does (so path
+/// lengths, albedo and the set's primitive counts are the scene's own),
+/// times a margin of 1.25.
+pub fn memory_model(loaded: &LoadedScene, settings: &RenderSettings) -> MemoryModel {
     let cam = &loaded.scene.camera;
     let pixels = cam.width as u64 * cam.height as u64;
-    // Running sum, pass sum, sum of squares (f64 RGB) and the f32 image.
-    let images = pixels * (3 * 3 * 8 + 3 * 4);
+    let images = MemoryModel {
+        images: pixels * IMAGE_BYTES_PER_PIXEL,
+        per_path: 0.0,
+    };
     let (set, photons) = match &settings.method {
         Method::Pt => return images,
         Method::Photons { set, photons, .. } => (set, *photons),
@@ -230,16 +366,33 @@ pub fn estimate_memory(loaded: &LoadedScene, settings: &RenderSettings) -> u64 {
         virtual_depth: set.virtual_depth(),
         surface_bounces: !surface.is_empty(),
     };
-    let n = photons.min(PILOT_PATHS);
+    let n = if settings.budget.choose_photons {
+        PILOT_PATHS
+    } else {
+        photons.min(PILOT_PATHS)
+    };
     let rays = AtomicU64::new(0);
     let paths = trace_photons(loaded, &bvh, &cfg, settings.seed ^ 0x7069_6c6f_7400, 0, n, &rays);
     let built = build_primitives(set, &paths, &scene.lights, medium, cov);
-    let per_path = (paths.vertices.len() * core::mem::size_of::<psurf_core::photon::PhotonVertex>()
+    let bytes = (paths.vertices.len() * core::mem::size_of::<psurf_core::photon::PhotonVertex>()
         + paths.starts.len() * 4
         + paths.bounces.len() * core::mem::size_of::<psurf_core::photon::Bounce>()
         + 2 * built.bytes()) as f64
         + (built.len() as u64 * BVH_BYTES_PER_PRIM) as f64;
-    images + (per_path / n.max(1) as f64 * photons as f64 * MEMORY_MARGIN) as u64
+    MemoryModel {
+        images: images.images,
+        per_path: bytes / n.max(1) as f64 * MEMORY_MARGIN,
+    }
+}
+
+/// An estimate of the peak memory of a render at its own photon paths per
+/// pass, in bytes ([`memory_model`]).
+pub fn estimate_memory(loaded: &LoadedScene, settings: &RenderSettings) -> u64 {
+    let photons = match &settings.method {
+        Method::Pt => 0,
+        Method::Photons { photons, .. } => *photons,
+    };
+    memory_model(loaded, settings).bytes(photons)
 }
 
 /// The default `--max-memory`: half the physical memory (Linux
@@ -275,20 +428,23 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 }
 
 /// Everything that decides what a render converges to and how its passes
-/// are sampled, except the seed and the passes rendered: the psurf version,
-/// a hash of the whole scene, the path class and filter, the method and the
-/// samples per pass. Renders with equal keys may be merged (`psurf merge`).
+/// are sampled, except the seed, the passes rendered and their sizes: the
+/// psurf version, a hash of the whole scene, the path class and filter, the
+/// method and estimator set. Renders with equal keys may be merged (`psurf
+/// merge`, which weights them by their samples).
 pub fn settings_key(scene: &LoadedScene, settings: &RenderSettings) -> String {
     let cam = &scene.scene.camera;
+    let method = match &settings.method {
+        Method::Pt => "pt".to_owned(),
+        Method::Photons { set, only, .. } => format!("{set:?}; only {only}"),
+    };
     format!(
-        "psurf {}; scene {:016x}; {}x{}; {:?}; {:?}; spp {}",
+        "psurf {}; scene {:016x}; {}x{}; {:?}; {method}",
         env!("CARGO_PKG_VERSION"),
         fnv1a(format!("{:?}", scene.scene).as_bytes()),
         cam.width,
         cam.height,
         settings.pt,
-        settings.method,
-        settings.spp
     )
 }
 
@@ -305,8 +461,13 @@ pub struct PassReport<'a> {
     pub elapsed: Duration,
     /// Photon paths traced so far.
     pub photon_paths: u64,
-    /// Camera samples per pixel so far.
+    /// Camera samples per pixel so far (of the photon estimators in a photon
+    /// render, of the path tracer for [`Method::Pt`]).
     pub spp: u64,
+    /// Camera samples per pixel of the path-traced complement so far.
+    pub spp_pt: u64,
+    /// The sizes of the image's passes.
+    pub size: PassSize,
     /// The image so far (the mean of all passes).
     pub image: &'a Image,
     /// The image mean of each pass alone, in order.
@@ -334,36 +495,465 @@ pub fn render_with_progress(
     pool.install(|| render_in_pool(scene, settings, on_pass))
 }
 
-/// The mean image of `sum` over `spp` samples per pixel.
-fn mean_image(sum: &[[f64; 3]], spp: u64, width: u32, height: u32) -> Image {
-    let inv = 1.0 / spp.max(1) as f64;
-    Image {
-        width,
-        height,
-        pixels: sum
-            .iter()
-            .map(|p| [(p[0] * inv) as f32, (p[1] * inv) as f32, (p[2] * inv) as f32])
-            .collect(),
+/// The samples of one pixel in one pass: the sums of the photon estimators'
+/// and of the path tracer's camera samples, and of their squares (for the
+/// pilot's within-pass variances).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PixelAcc {
+    /// Sum of the photon estimators' samples.
+    pub photon: [f64; 3],
+    /// Sum of their squares.
+    pub photon_sq: [f64; 3],
+    /// Sum of the path tracer's samples.
+    pub pt: [f64; 3],
+    /// Sum of their squares.
+    pub pt_sq: [f64; 3],
+}
+
+/// What a scene's renders share: its BVH and the occluders of moved photon
+/// segments, built once.
+pub struct SceneSetup {
+    /// The scene's BVH.
+    pub bvh: SceneBvh,
+    /// The surfaces that reach into the medium box.
+    pub occluders: Occluders,
+    /// Time taken to build both.
+    pub time: Duration,
+}
+
+impl SceneSetup {
+    /// Builds the BVH and occluders of `loaded`.
+    pub fn new(loaded: &LoadedScene) -> Self {
+        let t = Instant::now();
+        let scene = &loaded.scene;
+        let prims = scene.primitives();
+        let bvh = SceneBvh::new(&prims);
+        // Moved photon segments have both ends in the medium: only surfaces
+        // reaching into the medium box can block them.
+        let occluders = Occluders::new(&SceneBvh::interior_primitives(
+            &prims,
+            scene.medium.as_ref().and_then(|m| m.bounds.as_ref()),
+        ));
+        SceneSetup {
+            bvh,
+            occluders,
+            time: t.elapsed(),
+        }
     }
 }
 
-/// The expected relMSE of the mean of `n` passes from its own noise (see
-/// [`PassReport::self_rel_mse`]), from the sums of the pixels' samples and of
-/// their squared pass means.
-fn self_rel_mse(sum: &[[f64; 3]], sum_sq: &[[f64; 3]], n: u64, spp: u64) -> Option<f64> {
-    if n < 2 {
-        return None;
-    }
-    let nf = n as f64;
-    let mut acc = 0.0;
-    for (s, q) in sum.iter().zip(sum_sq) {
-        for c in 0..3 {
-            let m = s[c] / (nf * spp.max(1) as f64);
-            let var = ((q[c] - nf * m * m) / (nf - 1.0)).max(0.0);
-            acc += var / nf / (m * m + 0.01);
+/// How long the parts of one pass took.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PassTimes {
+    /// The pass's sizes.
+    pub size: PassSize,
+    /// Wall time of the whole pass, in seconds.
+    pub wall: f64,
+    /// Tracing photons and building their primitives and BVH (wall), in seconds.
+    pub photon: f64,
+    /// The photon estimators' share of the camera pass (wall), in seconds.
+    pub eval: f64,
+    /// The path tracer's share of the camera pass (wall), in seconds.
+    pub pt: f64,
+}
+
+/// One method's renderer over a scene set-up: the path tracer with the
+/// complement's filter, the estimator set and the photon settings.
+pub struct Renderer<'a> {
+    loaded: &'a LoadedScene,
+    settings: &'a RenderSettings,
+    setup: &'a SceneSetup,
+    pt: PathTracer<'a, SceneBvh>,
+    active_set: Option<&'a EstimatorSet>,
+    medium: Option<&'a psurf_core::medium::Medium>,
+    photon_cfg: PhotonConfig,
+    coverage: LengthSet,
+    surface_coverage: LengthSet,
+    run_pt: bool,
+    /// Rays traced.
+    pub rays: AtomicU64,
+    /// Ray–primitive tests.
+    pub tests: AtomicU64,
+    /// Camera samples whose value was not finite (dropped).
+    pub non_finite: AtomicU64,
+}
+
+/// The photon paths and primitives of one pass.
+type PhotonPass = (PhotonPaths, PhotonBvh);
+
+impl<'a> Renderer<'a> {
+    /// The renderer of `settings` over `setup`.
+    pub fn new(loaded: &'a LoadedScene, settings: &'a RenderSettings, setup: &'a SceneSetup) -> Self {
+        let scene = &loaded.scene;
+        let mut cov = coverage(settings);
+        let mut surface = surface_coverage(settings);
+        let (set, photons, only) = match &settings.method {
+            Method::Pt => (None, 0, false),
+            Method::Photons { set, photons, only } => (Some(set), *photons, *only),
+        };
+        // The photon pass is needed only if the set computes some path of the class in this medium.
+        let medium = scene.medium.as_ref().filter(|m| m.sigma_t.max_element() > 0.0);
+        let covers = !cov.is_empty() || !surface.is_empty();
+        let active_set = set.filter(|_| covers && medium.is_some() && (photons > 0 || settings.budget.chooses()));
+        if active_set.is_none() {
+            cov = LengthSet::EMPTY;
+            surface = LengthSet::EMPTY;
+        }
+        let mut pt_cfg = settings.pt;
+        if active_set.is_some() {
+            pt_cfg.filter = PathFilter {
+                all_medium: cov.complement().intersect(settings.pt.filter.all_medium),
+                surface_first: surface.complement().intersect(settings.pt.filter.surface_first),
+                other: settings.pt.filter.other,
+            };
+        }
+        let run_pt = !(only && set.is_some()) && !complement_empty(&pt_cfg);
+        Renderer {
+            loaded,
+            settings,
+            setup,
+            pt: PathTracer::new(scene, &setup.bvh, pt_cfg),
+            active_set,
+            medium,
+            photon_cfg: PhotonConfig {
+                max_vertices: settings.pt.max_bounces,
+                virtual_depth: active_set.map_or(0, EstimatorSet::virtual_depth),
+                surface_bounces: !surface.is_empty(),
+            },
+            coverage: cov,
+            surface_coverage: surface,
+            run_pt,
+            rays: AtomicU64::new(0),
+            tests: AtomicU64::new(0),
+            non_finite: AtomicU64::new(0),
         }
     }
-    Some(acc / (3 * sum.len()).max(1) as f64)
+
+    /// Whether a pass traces photons.
+    pub fn has_photons(&self) -> bool {
+        self.active_set.is_some()
+    }
+
+    /// Whether the path tracer computes some path (the whole class, or a
+    /// non-empty complement).
+    pub fn runs_pt(&self) -> bool {
+        self.run_pt
+    }
+
+    /// The all-medium lengths the estimators compute.
+    pub fn coverage(&self) -> LengthSet {
+        self.coverage
+    }
+
+    /// The surface-vertex lengths the estimators compute.
+    pub fn surface_coverage(&self) -> LengthSet {
+        self.surface_coverage
+    }
+
+    /// The pixel count.
+    pub fn pixels(&self) -> usize {
+        let cam = &self.loaded.scene.camera;
+        cam.width as usize * cam.height as usize
+    }
+
+    /// `size` as this renderer runs it: no photon part without a photon pass,
+    /// no path-tracer part when it computes nothing.
+    pub fn effective(&self, size: PassSize) -> PassSize {
+        if self.has_photons() {
+            PassSize {
+                photons: size.photons.max(1),
+                spp: size.spp.max(1),
+                spp_pt: if self.run_pt { size.spp_pt.max(1) } else { 0 },
+            }
+        } else {
+            PassSize {
+                photons: 0,
+                spp: 0,
+                spp_pt: if self.run_pt { size.spp_pt.max(1) } else { 0 },
+            }
+        }
+    }
+
+    /// Renders pass `index` of the streams of `seed` at `size` into `out`
+    /// (one entry per pixel, overwritten); adds photon counts to `stats`.
+    pub fn pass(
+        &self,
+        seed: u64,
+        index: u64,
+        size: PassSize,
+        out: &mut [PixelAcc],
+        stats: &mut RenderStats,
+    ) -> PassTimes {
+        let t_pass = Instant::now();
+        let size = self.effective(size);
+        let scene = &self.loaded.scene;
+        let photon_pass: Option<PhotonPass> = match (self.active_set, self.medium) {
+            (Some(set), Some(medium)) => {
+                let t0 = Instant::now();
+                let paths = trace_photons(
+                    self.loaded,
+                    &self.setup.bvh,
+                    &self.photon_cfg,
+                    seed,
+                    index,
+                    size.photons,
+                    &self.rays,
+                );
+                stats.photon_time += t0.elapsed();
+                stats.photon_paths += paths.traced;
+                let t1 = Instant::now();
+                let prims = build_primitives(set, &paths, &scene.lights, medium, self.coverage);
+                stats.primitives += prims.len() as u64;
+                let pb = PhotonBvh::new(prims);
+                stats.build_time += t1.elapsed();
+                Some((paths, pb))
+            }
+            _ => None,
+        };
+        let photon_secs = t_pass.elapsed().as_secs_f64();
+        let t_cam = Instant::now();
+        let eval_ns = AtomicU64::new(0);
+        let pt_ns = AtomicU64::new(0);
+        let w = scene.camera.width as usize;
+        out.par_chunks_mut(TILE_H * w).enumerate().for_each(|(band, rows)| {
+            let band_h = rows.len() / w;
+            let parts: Vec<(usize, Vec<PixelAcc>)> = (0..w.div_ceil(TASK_W))
+                .into_par_iter()
+                .map(|t| {
+                    let xa = t * TASK_W;
+                    let xb = (xa + TASK_W).min(w);
+                    let mut part = vec![PixelAcc::default(); band_h * (xb - xa)];
+                    let (e, p) = self.render_part(
+                        photon_pass.as_ref(),
+                        seed,
+                        index,
+                        size,
+                        band * TILE_H,
+                        xa,
+                        xb,
+                        &mut part,
+                    );
+                    eval_ns.fetch_add(e, Ordering::Relaxed);
+                    pt_ns.fetch_add(p, Ordering::Relaxed);
+                    (xa, part)
+                })
+                .collect();
+            for (xa, part) in parts {
+                let pw = part.len() / band_h;
+                for (y, src) in part.chunks(pw).enumerate() {
+                    rows[y * w + xa..y * w + xa + pw].copy_from_slice(src);
+                }
+            }
+        });
+        let cam_secs = t_cam.elapsed().as_secs_f64();
+        let (e, p) = (eval_ns.into_inner() as f64, pt_ns.into_inner() as f64);
+        let eval_share = if e + p > 0.0 { e / (e + p) } else { 0.0 };
+        PassTimes {
+            size,
+            wall: t_pass.elapsed().as_secs_f64(),
+            photon: photon_secs,
+            eval: cam_secs * eval_share,
+            pt: cam_secs * (1.0 - eval_share),
+        }
+    }
+
+    /// One task: the rows `y0 .. y0 + TILE_H` (cut at the image's edge) and
+    /// columns `xa .. xb` of a camera pass, into `part` (row-major). Returns
+    /// the thread time of the photon estimators and of the path tracer, in ns.
+    #[allow(clippy::too_many_arguments)]
+    fn render_part(
+        &self,
+        photon_pass: Option<&PhotonPass>,
+        seed: u64,
+        index: u64,
+        size: PassSize,
+        y0: usize,
+        xa: usize,
+        xb: usize,
+        part: &mut [PixelAcc],
+    ) -> (u64, u64) {
+        let cam = &self.loaded.scene.camera;
+        let w = cam.width as usize;
+        let bvh = &self.setup.bvh;
+        let mut counters = EvalCounters::default();
+        let mut local_rays = 0u64;
+        let mut local_bad = 0u64;
+        let (mut eval_ns, mut pt_ns) = (0u64, 0u64);
+        let ctx = match (photon_pass, self.active_set, self.medium) {
+            (Some((paths, _)), Some(set), Some(medium)) => Some(EvalContext {
+                set,
+                medium,
+                vertices: &paths.vertices,
+                geometry: &self.setup.occluders,
+            }),
+            _ => None,
+        };
+        let pw = xb - xa;
+        let band_h = part.len() / pw;
+        let estimate = ctx.as_ref().zip(photon_pass.map(|(_, pb)| pb));
+        let add = |sum: &mut [f64; 3], sq: &mut [f64; 3], l: Rgb, bad: &mut u64| {
+            if l.is_finite() {
+                for c in 0..3 {
+                    let v = l[c] as f64;
+                    sum[c] += v;
+                    sq[c] += v * v;
+                }
+            } else {
+                *bad += 1;
+            }
+        };
+        let stride = size.stride() as u64;
+        let s0 = index * stride;
+        for x0 in (xa..xb).step_by(TILE_W) {
+            // The tile's pixels, lane = ty * tile width + tx (partial tiles at the edges).
+            let tw = TILE_W.min(xb - x0);
+            let n = tw * band_h;
+            let pixel = |k: usize| (x0 + k % tw, y0 + k / tw);
+            for j in 0..stride {
+                let s = s0 + j;
+                let mut rngs: [Rng; LANES] = core::array::from_fn(|k| {
+                    let (x, y) = pixel(k.min(n - 1));
+                    Rng::for_sample(seed, (y * w + x) as u64, s)
+                });
+                let cam_rays: [Ray; LANES] = core::array::from_fn(|k| {
+                    let (x, y) = pixel(k.min(n - 1));
+                    let [jx, jy] = rngs[k].uniform2();
+                    cam.ray(x as f32 + jx, y as f32 + jy)
+                });
+                if let Some((ctx, pb)) = estimate.filter(|_| j < size.spp as u64) {
+                    let t0 = Instant::now();
+                    let mut l = [Rgb::ZERO; LANES];
+                    let mut segs = [None; LANES];
+                    for k in 0..n {
+                        local_rays += 1;
+                        let t_surf = bvh
+                            .intersect(&cam_rays[k], f32::INFINITY)
+                            .map_or(f32::INFINITY, |h| h.t);
+                        segs[k] = Segment::in_medium(ctx.medium, cam_rays[k], t_surf);
+                    }
+                    if self.settings.simd {
+                        l = pb.radiance8(ctx, &segs, &mut counters);
+                    } else {
+                        for (lk, seg) in l.iter_mut().zip(&segs) {
+                            if let Some(seg) = seg {
+                                *lk = pb.radiance_scalar(ctx, seg, &mut counters);
+                            }
+                        }
+                    }
+                    for (k, &lk) in l.iter().enumerate().take(n) {
+                        let (x, y) = pixel(k);
+                        let acc = &mut part[(y - y0) * pw + x - xa];
+                        add(&mut acc.photon, &mut acc.photon_sq, lk, &mut local_bad);
+                    }
+                    eval_ns += t0.elapsed().as_nanos() as u64;
+                }
+                if j < size.spp_pt as u64 {
+                    let t0 = Instant::now();
+                    for (k, rng) in rngs.iter_mut().enumerate().take(n) {
+                        let (x, y) = pixel(k);
+                        let lk = self.pt.radiance(cam_rays[k], rng, &mut local_rays);
+                        let acc = &mut part[(y - y0) * pw + x - xa];
+                        add(&mut acc.pt, &mut acc.pt_sq, lk, &mut local_bad);
+                    }
+                    pt_ns += t0.elapsed().as_nanos() as u64;
+                }
+            }
+        }
+        self.rays.fetch_add(local_rays + counters.rays, Ordering::Relaxed);
+        self.tests.fetch_add(counters.tests, Ordering::Relaxed);
+        self.non_finite.fetch_add(local_bad, Ordering::Relaxed);
+        (eval_ns, pt_ns)
+    }
+}
+
+/// Whether the path tracer with `cfg` computes no path at all: in the
+/// `single` and `medium` classes, when its filter leaves out every
+/// all-medium length (and, for `medium`, every surface-vertex one) up to the
+/// bounce limit. The `all` class always keeps some.
+fn complement_empty(cfg: &PtConfig) -> bool {
+    use psurf_core::pt::PathClass;
+    let lengths = match cfg.class {
+        PathClass::Single => LengthSet::range(1, 1),
+        PathClass::Medium => LengthSet::range(1, cfg.max_bounces),
+        PathClass::All => return false,
+    };
+    cfg.filter.all_medium.intersect(lengths).is_empty()
+}
+
+/// The running image of the image's passes: both parts' sums and the sum of
+/// the squared pass estimates.
+struct Accumulator {
+    photon: Vec<[f64; 3]>,
+    pt: Vec<[f64; 3]>,
+    sq: Vec<[f64; 3]>,
+    passes: u64,
+}
+
+impl Accumulator {
+    fn new(pixels: usize) -> Self {
+        Accumulator {
+            photon: vec![[0.0; 3]; pixels],
+            pt: vec![[0.0; 3]; pixels],
+            sq: vec![[0.0; 3]; pixels],
+            passes: 0,
+        }
+    }
+
+    /// Adds a pass of `size`; returns the pass's image mean.
+    fn add(&mut self, pass: &[PixelAcc], size: PassSize) -> f64 {
+        let ip = 1.0 / size.spp.max(1) as f64;
+        let it = 1.0 / size.spp_pt.max(1) as f64;
+        let mut total = 0.0;
+        for (((a, b), q), p) in self.photon.iter_mut().zip(&mut self.pt).zip(&mut self.sq).zip(pass) {
+            for c in 0..3 {
+                a[c] += p.photon[c];
+                b[c] += p.pt[c];
+                let e = p.photon[c] * ip + p.pt[c] * it;
+                q[c] += e * e;
+                total += e;
+            }
+        }
+        self.passes += 1;
+        total / (3 * pass.len()).max(1) as f64
+    }
+
+    /// The mean image of passes of `size`.
+    fn image(&self, size: PassSize, width: u32, height: u32) -> Image {
+        let n = self.passes.max(1) as f64;
+        let ip = 1.0 / (n * size.spp.max(1) as f64);
+        let it = 1.0 / (n * size.spp_pt.max(1) as f64);
+        Image {
+            width,
+            height,
+            pixels: self
+                .photon
+                .iter()
+                .zip(&self.pt)
+                .map(|(a, b)| core::array::from_fn(|c| (a[c] * ip + b[c] * it) as f32))
+                .collect(),
+        }
+    }
+
+    /// The expected relMSE of the mean from its own noise (see
+    /// [`PassReport::self_rel_mse`]): the pixels' variances between passes.
+    fn self_rel_mse(&self, size: PassSize) -> Option<f64> {
+        let n = self.passes;
+        if n < 2 {
+            return None;
+        }
+        let nf = n as f64;
+        let ip = 1.0 / (nf * size.spp.max(1) as f64);
+        let it = 1.0 / (nf * size.spp_pt.max(1) as f64);
+        let mut acc = 0.0;
+        for ((a, b), q) in self.photon.iter().zip(&self.pt).zip(&self.sq) {
+            for c in 0..3 {
+                let m = a[c] * ip + b[c] * it;
+                let var = ((q[c] - nf * m * m) / (nf - 1.0)).max(0.0);
+                acc += var / nf / (m * m + 0.01);
+            }
+        }
+        Some(acc / (3 * self.photon.len()).max(1) as f64)
+    }
 }
 
 /// Traces `n` photon paths of one pass in parallel (in path order).
@@ -400,231 +990,120 @@ fn trace_photons(
     all
 }
 
+/// The sizes a render's passes have without a budget's choice.
+pub fn given_size(settings: &RenderSettings) -> PassSize {
+    match &settings.method {
+        Method::Pt => PassSize {
+            photons: 0,
+            spp: 0,
+            spp_pt: settings.spp,
+        },
+        Method::Photons { photons, .. } => PassSize {
+            photons: *photons,
+            spp: settings.spp,
+            spp_pt: settings.spp_pt.unwrap_or(settings.spp),
+        },
+    }
+}
+
+/// The camera samples per pixel a pass reports as its `spp`: the photon
+/// estimators', or the path tracer's when there is no photon part.
+fn main_spp(size: PassSize) -> u32 {
+    if size.photons == 0 { size.spp_pt } else { size.spp }
+}
+
+/// Seconds per pixel to write the image at the end (EXR and PNG), for the budget's
+/// reserve: the time to write them is part of the budget.
+const WRITE_SECS_PER_PIXEL: f64 = 1.5e-7;
+
 fn render_in_pool(
     loaded: &LoadedScene,
     settings: &RenderSettings,
     mut on_pass: impl FnMut(&PassReport),
 ) -> Result<(Image, RenderStats), String> {
-    let t_setup = Instant::now();
-    let scene = &loaded.scene;
-    let scene_prims = scene.primitives();
-    let bvh = SceneBvh::new(&scene_prims);
-    // Moved photon segments have both ends in the medium: only surfaces
-    // reaching into the medium box can block them.
-    let occluders = Occluders::new(&SceneBvh::interior_primitives(
-        &scene_prims,
-        scene.medium.as_ref().and_then(|m| m.bounds.as_ref()),
-    ));
+    let started = settings.budget.started.unwrap_or_else(Instant::now);
+    let setup = SceneSetup::new(loaded);
+    let r = Renderer::new(loaded, settings, &setup);
     let mut stats = RenderStats {
-        setup: t_setup.elapsed(),
-        coverage: coverage(settings),
-        surface_coverage: surface_coverage(settings),
+        setup: setup.time,
+        coverage: r.coverage(),
+        surface_coverage: r.surface_coverage(),
         ..RenderStats::default()
     };
-    let (set, photons, only) = match &settings.method {
-        Method::Pt => (None, 0, false),
-        Method::Photons { set, photons, only } => (Some(set), *photons, *only),
-    };
-    // The photon pass is needed only if the set computes some path of the class in this medium.
-    let medium = scene.medium.as_ref().filter(|m| m.sigma_t.max_element() > 0.0);
-    let covers = !stats.coverage.is_empty() || !stats.surface_coverage.is_empty();
-    let active_set = set.filter(|_| covers && medium.is_some() && photons > 0);
-    if active_set.is_none() {
-        stats.coverage = LengthSet::EMPTY;
-        stats.surface_coverage = LengthSet::EMPTY;
-    }
-    let mut pt_cfg = settings.pt;
-    if active_set.is_some() {
-        pt_cfg.filter = PathFilter {
-            all_medium: stats.coverage.complement().intersect(settings.pt.filter.all_medium),
-            surface_first: stats
-                .surface_coverage
-                .complement()
-                .intersect(settings.pt.filter.surface_first),
-            other: settings.pt.filter.other,
-        };
-    }
-    let run_pt = !(only && set.is_some());
-    let pt = PathTracer::new(scene, &bvh, pt_cfg);
-    let photon_cfg = PhotonConfig {
-        max_vertices: settings.pt.max_bounces,
-        virtual_depth: active_set.map_or(0, EstimatorSet::virtual_depth),
-        surface_bounces: !stats.surface_coverage.is_empty(),
-    };
-
-    let cam = &scene.camera;
-    let (w, h) = (cam.width as usize, cam.height as usize);
-    let mut sum = vec![[0.0f64; 3]; w * h];
-    // Per pass: the pixels' sample sums, and over passes the sum of squared
-    // pass means (for the image's own error estimate).
-    let mut pass_sum = vec![[0.0f64; 3]; w * h];
-    let mut sum_sq = vec![[0.0f64; 3]; w * h];
-    let rays = AtomicU64::new(0);
-    let tests = AtomicU64::new(0);
-    let non_finite = AtomicU64::new(0);
-    let start = Instant::now();
-    let spp = settings.spp as u64;
-    let mut pass = 0u64;
-    let mut pass_means = Vec::new();
-    loop {
-        let index = settings.first_pass + pass;
-        // Photon pass.
-        let photon_bvh = if let (Some(set), Some(medium)) = (active_set, medium) {
-            let t0 = Instant::now();
-            let paths = trace_photons(loaded, &bvh, &photon_cfg, settings.seed, index, photons, &rays);
-            stats.photon_time += t0.elapsed();
-            stats.photon_paths += paths.traced;
-            let t1 = Instant::now();
-            let prims = build_primitives(set, &paths, &scene.lights, medium, stats.coverage);
-            stats.primitives += prims.len() as u64;
-            let pb = PhotonBvh::new(prims);
-            stats.build_time += t1.elapsed();
-            Some((paths, pb))
-        } else {
-            None
-        };
-
-        // Camera pass: bands of TILE_H rows; with packets, tiles of 4x2 pixels.
-        let (s0, s1) = (index * spp, (index + 1) * spp);
-        // One task: the rows y0 .. y0 + TILE_H (cut at the image's edge) and
-        // columns xa .. xb of the camera pass, into `part` (row-major).
-        let render_part = |y0: usize, xa: usize, xb: usize, part: &mut [[f64; 3]]| {
-            let mut counters = EvalCounters::default();
-            let mut local_rays = 0u64;
-            let mut local_bad = 0u64;
-            let ctx = match (&photon_bvh, active_set, medium) {
-                (Some((paths, _)), Some(set), Some(medium)) => Some(EvalContext {
-                    set,
-                    medium,
-                    vertices: &paths.vertices,
-                    geometry: &occluders,
-                }),
-                _ => None,
-            };
-            let pw = xb - xa;
-            let band_h = part.len() / pw;
-            let estimate = ctx.as_ref().zip(photon_bvh.as_ref().map(|(_, pb)| pb));
-            let mut add = |acc: &mut [f64; 3], l: Rgb| {
-                if l.is_finite() {
-                    for c in 0..3 {
-                        acc[c] += l[c] as f64;
-                    }
-                } else {
-                    local_bad += 1;
-                }
-            };
-            for x0 in (xa..xb).step_by(TILE_W) {
-                // The tile's pixels, lane = ty * tile width + tx (partial tiles at the edges).
-                let tw = TILE_W.min(xb - x0);
-                let n = tw * band_h;
-                let pixel = |k: usize| (x0 + k % tw, y0 + k / tw);
-                for s in s0..s1 {
-                    let mut rngs: [Rng; LANES] = core::array::from_fn(|k| {
-                        let (x, y) = pixel(k.min(n - 1));
-                        Rng::for_sample(settings.seed, (y * w + x) as u64, s)
-                    });
-                    let cam_rays: [Ray; LANES] = core::array::from_fn(|k| {
-                        let (x, y) = pixel(k.min(n - 1));
-                        let [jx, jy] = rngs[k].uniform2();
-                        cam.ray(x as f32 + jx, y as f32 + jy)
-                    });
-                    let mut l = [Rgb::ZERO; LANES];
-                    if let Some((ctx, pb)) = estimate {
-                        let mut segs = [None; LANES];
-                        for k in 0..n {
-                            local_rays += 1;
-                            let t_surf = bvh
-                                .intersect(&cam_rays[k], f32::INFINITY)
-                                .map_or(f32::INFINITY, |h| h.t);
-                            segs[k] = Segment::in_medium(ctx.medium, cam_rays[k], t_surf);
-                        }
-                        if settings.simd {
-                            l = pb.radiance8(ctx, &segs, &mut counters);
-                        } else {
-                            for (lk, seg) in l.iter_mut().zip(&segs) {
-                                if let Some(seg) = seg {
-                                    *lk = pb.radiance_scalar(ctx, seg, &mut counters);
-                                }
-                            }
-                        }
-                    }
-                    for k in 0..n {
-                        let (x, y) = pixel(k);
-                        let mut lk = l[k];
-                        if run_pt {
-                            lk += pt.radiance(cam_rays[k], &mut rngs[k], &mut local_rays);
-                        }
-                        add(&mut part[(y - y0) * pw + x - xa], lk);
-                    }
-                }
-            }
-            rays.fetch_add(local_rays + counters.rays, Ordering::Relaxed);
-            tests.fetch_add(counters.tests, Ordering::Relaxed);
-            non_finite.fetch_add(local_bad, Ordering::Relaxed);
-        };
-        pass_sum.iter_mut().for_each(|p| *p = [0.0; 3]);
-        pass_sum
-            .par_chunks_mut(TILE_H * w)
-            .enumerate()
-            .for_each(|(band, rows)| {
-                let band_h = rows.len() / w;
-                let parts: Vec<(usize, Vec<[f64; 3]>)> = (0..w.div_ceil(TASK_W))
-                    .into_par_iter()
-                    .map(|t| {
-                        let xa = t * TASK_W;
-                        let xb = (xa + TASK_W).min(w);
-                        let mut part = vec![[0.0f64; 3]; band_h * (xb - xa)];
-                        render_part(band * TILE_H, xa, xb, &mut part);
-                        (xa, part)
-                    })
-                    .collect();
-                for (xa, part) in parts {
-                    let pw = part.len() / band_h;
-                    for (y, src) in part.chunks(pw).enumerate() {
-                        rows[y * w + xa..y * w + xa + pw].copy_from_slice(src);
-                    }
-                }
-            });
-        pass += 1;
-        {
-            let inv = 1.0 / spp.max(1) as f64;
-            let mut total = 0.0;
-            for ((acc, sq), p) in sum.iter_mut().zip(&mut sum_sq).zip(&pass_sum) {
-                for c in 0..3 {
-                    acc[c] += p[c];
-                    sq[c] += (p[c] * inv) * (p[c] * inv);
-                    total += p[c];
-                }
-            }
-            pass_means.push(total * inv / (3 * w * h) as f64);
-            stats.self_rel_mse = self_rel_mse(&sum, &sum_sq, pass, spp);
-            let image = mean_image(&sum, pass * spp, cam.width, cam.height);
-            on_pass(&PassReport {
-                passes: pass,
-                elapsed: start.elapsed(),
-                photon_paths: stats.photon_paths,
-                spp: pass * spp,
-                image: &image,
-                pass_means: &pass_means,
-                rays: rays.load(Ordering::Relaxed),
-                self_rel_mse: stats.self_rel_mse,
-            });
+    let cam = &loaded.scene.camera;
+    let pixels = r.pixels();
+    // The budget's end, less the time to write the image.
+    let deadline = match settings.passes {
+        Passes::Time(t) => {
+            Some(started + t.saturating_sub(Duration::from_secs_f64(0.01 + WRITE_SECS_PER_PIXEL * pixels as f64)))
         }
+        Passes::Count(_) => None,
+    };
+    let size = match (settings.passes, settings.budget.plan) {
+        (Passes::Time(_), Some(plan)) => r.effective(plan),
+        (Passes::Time(_), None) if settings.budget.chooses() => {
+            let deadline = deadline.expect("a time budget");
+            let split = crate::budget::plan_split(&r, settings, deadline);
+            let size = split.size;
+            stats.split = Some(split);
+            size
+        }
+        _ => r.effective(given_size(settings)),
+    };
+    stats.size = size;
+    let mut acc = Accumulator::new(pixels);
+    let mut pass_buf = vec![PixelAcc::default(); pixels];
+    let start = Instant::now();
+    let mut pass_means = Vec::new();
+    let mut slowest = 0.0f64;
+    if let Some(d) = deadline
+        && Instant::now() >= d
+    {
+        stats.budget_note = Some(format!(
+            "the budget was spent before the first pass (set-up and pilot took {:.3} s); one pass was rendered",
+            started.elapsed().as_secs_f64()
+        ));
+    }
+    loop {
+        let index = settings.first_pass + acc.passes;
+        let times = r.pass(settings.seed, index, size, &mut pass_buf, &mut stats);
+        slowest = slowest.max(times.wall);
+        pass_means.push(acc.add(&pass_buf, size));
+        stats.self_rel_mse = acc.self_rel_mse(size);
+        let image = acc.image(size, cam.width, cam.height);
+        on_pass(&PassReport {
+            passes: acc.passes,
+            elapsed: start.elapsed(),
+            photon_paths: stats.photon_paths,
+            spp: acc.passes * main_spp(size) as u64,
+            spp_pt: acc.passes * size.spp_pt as u64,
+            size,
+            image: &image,
+            pass_means: &pass_means,
+            rays: r.rays.load(Ordering::Relaxed),
+            self_rel_mse: stats.self_rel_mse,
+        });
         if settings.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
             stats.interrupted = true;
             break;
         }
-        match settings.passes {
-            Passes::Count(n) if pass >= n as u64 => break,
-            Passes::Time(t) if start.elapsed() >= t => break,
-            _ => {}
+        let done = match (settings.passes, deadline) {
+            (Passes::Count(n), _) => acc.passes >= n as u64,
+            // Stop when the next pass would end after the deadline: the
+            // passes are of one size, so the slowest so far predicts it.
+            (Passes::Time(_), Some(d)) => Instant::now() + Duration::from_secs_f64(slowest) > d,
+            (Passes::Time(_), None) => true,
+        };
+        if done {
+            break;
         }
     }
     stats.elapsed = start.elapsed();
-    stats.passes = pass;
-    stats.spp = pass * spp;
-    stats.rays = rays.into_inner();
-    stats.prim_tests = tests.into_inner();
-    stats.non_finite = non_finite.into_inner();
-    Ok((mean_image(&sum, stats.spp, cam.width, cam.height), stats))
+    stats.passes = acc.passes;
+    stats.spp = acc.passes * main_spp(size) as u64;
+    stats.spp_pt = acc.passes * size.spp_pt as u64;
+    stats.rays = r.rays.into_inner();
+    stats.prim_tests = r.tests.into_inner();
+    stats.non_finite = r.non_finite.into_inner();
+    Ok((acc.image(size, cam.width, cam.height), stats))
 }

@@ -179,6 +179,31 @@ pub fn auto_estimators(scene: &Scene, class: PathClass, max_bounces: u32) -> Opt
     }
 }
 
+/// The candidates a measured `auto` runs pilots of, as `--estimator`
+/// strings: the path tracer; the rule-based pick; the light-vertex
+/// estimators and the quad-light planes where single scattering is in the
+/// class; the plane sets; the spinning set `cones+cylinders`; the
+/// surface-vertex estimators in `all`. Only those that apply, each once.
+pub fn auto_candidates(scene: &Scene, class: PathClass, max_bounces: u32) -> Vec<String> {
+    let mut out = vec!["pt".to_owned()];
+    if let Some(rule) = auto_estimators(scene, class, max_bounces) {
+        out.push(rule);
+    }
+    for spec in [
+        "light-spheres+light-cones",
+        "ut-planes",
+        "planes:1,2",
+        "3-planes",
+        "cones+cylinders",
+        "surface-spheres+surface-cones",
+    ] {
+        if applies(scene, spec, class, max_bounces).is_ok() && !out.iter().any(|o| o == spec) {
+            out.push(spec.to_owned());
+        }
+    }
+    out
+}
+
 /// The table `psurf estimators` prints.
 pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> String {
     let auto = auto_estimators(scene, class, max_bounces);

@@ -472,7 +472,8 @@ fn report_columns_match_errors_computed_from_the_images() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(
         lines[0],
-        "pass,elapsed_s,photon_paths,camera_samples,spp,mean,mean_se,rel_mse,mse,bias,bias_se,own_rel_mse"
+        "pass,elapsed_s,photon_paths,camera_samples,spp,mean,mean_se,rel_mse,mse,bias,bias_se,own_rel_mse,\
+         spp_pt,pass_photons,pass_spp,pass_spp_pt"
     );
     assert_eq!(lines.len(), 4, "{csv}");
     let last: Vec<&str> = lines[3].split(',').collect();
@@ -482,6 +483,8 @@ fn report_columns_match_errors_computed_from_the_images() {
             .unwrap_or_else(|_| panic!("column {i} of {:?}", lines[3]))
     };
     assert_eq!((num(0), num(2), num(3), num(4)), (3.0, 900.0, 3.0 * 20.0 * 12.0, 3.0));
+    // The pass sizes: the complement takes --spp when --spp-pt is not given.
+    assert_eq!((num(12), num(13), num(14), num(15)), (3.0, 300.0, 1.0, 1.0));
     // Independent computation from the written images.
     let x = psurf::output::read_exr(&dir.join("x.exr")).unwrap();
     let r = psurf::output::read_exr(&dir.join("ref.exr")).unwrap();

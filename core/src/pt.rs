@@ -116,6 +116,12 @@ impl LengthSet {
         self.0 == 0
     }
 
+    /// The largest member within `1..=max`, if any.
+    pub fn last(self, max: u32) -> Option<u32> {
+        let within = self.intersect(LengthSet::range(1, max));
+        (!within.is_empty()).then(|| 127 - within.0.leading_zeros())
+    }
+
     /// The members within `1..=max`, as maximal runs `(lo, hi)`.
     pub fn runs(self, max: u32) -> impl Iterator<Item = (u32, u32)> {
         let mut n = 1;
@@ -275,6 +281,15 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
         let mut prev: Option<Prev> = None;
         // Forced scattering where no path of the class has a surface vertex.
         let forced = cfg.class != PathClass::All;
+        // Without surface vertices every path is all-medium: past the
+        // longest length the filter keeps, nothing more is added, and the
+        // path ends (the path-traced complement of photon estimators that
+        // compute the long paths stops at the short ones).
+        let last = if forced {
+            cfg.filter.all_medium.last(cfg.max_bounces).unwrap_or(0)
+        } else {
+            u32::MAX
+        };
         loop {
             *rays += 1;
             let hit = self.geometry.intersect(&ray, f32::INFINITY);
@@ -308,7 +323,7 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
 
             if let Some(t) = scatter {
                 vertices += 1;
-                if vertices > cfg.max_bounces || (cfg.class == PathClass::Single && vertices > 1) {
+                if vertices > cfg.max_bounces || vertices > last || (cfg.class == PathClass::Single && vertices > 1) {
                     break;
                 }
                 let phase = scene
@@ -478,5 +493,21 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
 fn skip_next_event(rng: &mut Rng) {
     for _ in 0..4 {
         rng.uniform();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::LengthSet;
+
+    #[test]
+    fn last_length_within_the_bound() {
+        assert_eq!(LengthSet::EMPTY.last(16), None);
+        assert_eq!(LengthSet::range(1, 1).last(16), Some(1));
+        assert_eq!(LengthSet::range(3, 6).last(16), Some(6));
+        assert_eq!(LengthSet::range(3, 6).last(4), Some(4));
+        assert_eq!(LengthSet::range(3, 6).last(2), None);
+        assert_eq!(LengthSet::ALL.last(127), Some(127));
+        assert_eq!(LengthSet::range(2, 127).complement().last(16), Some(1));
     }
 }

@@ -1,0 +1,812 @@
+//! Time budgets: pass sizes from measured cost, the split between the photon
+//! estimators and the path-traced complement from measured variance, and
+//! `auto`'s pick from measured efficiency.
+//!
+//! A pass of a photon render has three sizes ([`PassSize`]): N photon paths,
+//! s_p camera samples per pixel that evaluate the estimators on those
+//! photons, and s_c camera samples per pixel of the path-traced complement.
+//! After P passes a pixel's variance is
+//!
+//! ```text
+//! V = V_p(N) / P + V_c(N) / (P s_p) + V_t / (P s_c)
+//! ```
+//!
+//! V_p is the variance between passes of the photon part (its photons), V_c
+//! the variance of one camera sample about its pass's mean (the camera
+//! samples of a pass share its photons), V_t that of one path-traced sample.
+//! A pass costs t = o + a N + s_p (e_0 + e_1 N) + s_c c_t seconds. With P =
+//! T / t, the relMSE at the end of a budget T is J / T, J = (V_p + V_c / s_p
+//! + V_t / s_c) t, relMSE × seconds: the split minimises J over the sizes the
+//! user left free, subject to a pass short enough that the budget ends
+//! within a few percent of its mark and that the memory check allows.
+//!
+//! V_p and V_c scale as 1 / N (a pass's estimate is a mean over its photon
+//! paths). The variances are measured by pilot passes that are not part of
+//! the image: each takes two camera samples of each part per pixel, so that
+//! V_c and V_t are the samples' variance within a pass and V_p the variance
+//! between the passes' means less V_c / 2. All variances are normalised as
+//! relMSE, by m² + 0.01 with m the pixel's mean, and averaged over pixels
+//! and channels. Once chosen, the sizes stay fixed for the whole image: a
+//! sample mean whose count depended on its own samples could be biased.
+
+use crate::render::{PassSize, PixelAcc, RenderSettings, RenderStats, Renderer};
+use std::time::{Duration, Instant};
+
+/// Mixed into the seed of pilot passes, so that the image's own streams are
+/// never used by a pilot.
+pub const PILOT_SEED: u64 = 0x7069_6c6f_7470_6173;
+
+/// Passes an image should have at least: a pass then ends at most 1/40 of
+/// the budget before its mark.
+const MIN_PASSES: f64 = 40.0;
+
+/// The shortest pass worth planning (per-pass overheads dominate below it).
+const MIN_PASS_SECS: f64 = 0.005;
+
+/// Photon paths of the first pilot pass.
+const FIRST_PHOTONS: u32 = 32;
+
+/// Variance pilot passes a measurement needs at least.
+const MIN_PILOT_PASSES: u32 = 3;
+
+/// Variance pilot passes a measurement takes at most.
+const MAX_PILOT_PASSES: u32 = 12;
+
+/// A split chosen for a budget.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Split {
+    /// The image's pass sizes.
+    pub size: PassSize,
+    /// Pilot passes run (not in the image).
+    pub pilot_passes: u32,
+    /// Seconds the pilot took.
+    pub pilot_secs: f64,
+    /// The predicted wall time of one pass, in seconds.
+    pub pass_secs: f64,
+    /// The relMSE each part is expected to have at the end of the budget:
+    /// the photons' between-pass term, the camera samples' within-pass term
+    /// and the path-traced complement. `None` when no variance was measured
+    /// (the sizes then come from the cost alone).
+    pub parts: Option<[f64; 3]>,
+    /// relMSE × seconds of the split (J), when measured.
+    pub rel_mse_seconds: Option<f64>,
+}
+
+impl Split {
+    /// The expected relMSE at the end of the budget (the sum of the parts).
+    pub fn rel_mse(&self) -> Option<f64> {
+        self.parts.map(|p| p.iter().sum())
+    }
+}
+
+/// The per-pixel variance sums and the costs a pilot measured.
+#[derive(Clone, Debug, Default)]
+pub struct Pilot {
+    /// The variance passes' size.
+    pub size: PassSize,
+    /// Variance passes run.
+    pub passes: u32,
+    /// Per pixel and channel: the mean (both parts).
+    pub mean: Vec<[f64; 3]>,
+    /// Per pixel and channel: V_p, V_c, V_t (raw, not normalised).
+    pub var: Vec<[[f64; 3]; 3]>,
+    /// The cost model.
+    pub cost: Cost,
+    /// Seconds the pilot took.
+    pub secs: f64,
+}
+
+/// Seconds per pass: t = overhead + per_photon N + s_p (eval0 + eval1 N) + s_c per_pt.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Cost {
+    /// Per-pass overhead (accumulating the image), in seconds.
+    pub overhead: f64,
+    /// Tracing and building per photon path.
+    pub per_photon: f64,
+    /// Evaluating the estimators per camera sample per pixel, the part that
+    /// does not grow with N.
+    pub eval0: f64,
+    /// ... and the part per photon path.
+    pub eval1: f64,
+    /// One path-traced camera sample per pixel.
+    pub per_pt: f64,
+}
+
+impl Cost {
+    /// Seconds one pass of `size` takes.
+    pub fn pass(&self, size: PassSize) -> f64 {
+        let n = size.photons as f64;
+        self.overhead
+            + self.per_photon * n
+            + size.spp as f64 * (self.eval0 + self.eval1 * n)
+            + size.spp_pt as f64 * self.per_pt
+    }
+}
+
+/// The normalised variances of a pilot at its own N: relMSE per pass of
+/// one sample each.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Variances {
+    /// V_p at N photon paths.
+    pub between: f64,
+    /// V_c at N photon paths.
+    pub within: f64,
+    /// V_t.
+    pub pt: f64,
+    /// The N they were measured at.
+    pub photons: u32,
+}
+
+impl Pilot {
+    /// The variances normalised by `m² + 0.01` with the pixel means `mean`
+    /// (the pilot's own when `None`).
+    pub fn variances(&self, mean: Option<&[[f64; 3]]>) -> Variances {
+        let mean = mean.unwrap_or(&self.mean);
+        let mut v = [0.0f64; 3];
+        for (var, m) in self.var.iter().zip(mean) {
+            for c in 0..3 {
+                let d = 1.0 / (m[c] * m[c] + 0.01);
+                for (vk, part) in v.iter_mut().zip(var) {
+                    *vk += part[c] * d;
+                }
+            }
+        }
+        let n = (3 * self.var.len()).max(1) as f64;
+        Variances {
+            between: (v[0] / n).max(0.0),
+            within: (v[1] / n).max(0.0),
+            pt: (v[2] / n).max(0.0),
+            photons: self.size.photons,
+        }
+    }
+}
+
+/// What a renderer's passes have: a photon part, a path-traced part.
+#[derive(Clone, Copy, Debug)]
+struct Shape {
+    photons: bool,
+    pt: bool,
+}
+
+impl Shape {
+    fn of(r: &Renderer) -> Self {
+        Shape {
+            photons: r.has_photons(),
+            pt: r.runs_pt(),
+        }
+    }
+
+    fn has_photons(&self) -> bool {
+        self.photons
+    }
+
+    fn runs_pt(&self) -> bool {
+        self.pt
+    }
+}
+
+/// The free and fixed sizes of a split.
+#[derive(Clone, Copy, Debug)]
+struct Free {
+    photons: Option<u32>,
+    spp: Option<u32>,
+    spp_pt: Option<u32>,
+}
+
+fn free_sizes(settings: &RenderSettings) -> Free {
+    let given = crate::render::given_size(settings);
+    let b = &settings.budget;
+    Free {
+        photons: (!b.choose_photons).then_some(given.photons),
+        spp: (!b.choose_spp).then_some(given.spp),
+        spp_pt: (!(b.choose_spp_pt || b.choose_spp)).then_some(given.spp_pt),
+    }
+}
+
+/// Runs the pilot of `r` for about `secs` seconds (at least one costing
+/// pass; variance passes only when `measure` and three of them fit) with
+/// the pilot streams of `seed`.
+pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bool, max_photons: u32) -> Pilot {
+    let stopped = || {
+        settings
+            .stop
+            .as_ref()
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+    };
+    let t0 = Instant::now();
+    let pixels = r.pixels();
+    let mut buf = vec![PixelAcc::default(); pixels];
+    let seed = settings.seed ^ PILOT_SEED;
+    let photons = |n: u32| {
+        if r.has_photons() {
+            n.clamp(1, max_photons.max(1))
+        } else {
+            0
+        }
+    };
+    // The costing pass: one sample of each part, few photons.
+    let first = r.effective(PassSize {
+        photons: photons(FIRST_PHOTONS),
+        spp: 1,
+        spp_pt: 1,
+    });
+    let mut scratch = RenderStats::default();
+    let t_first = r.pass(seed, 0, first, &mut buf, &mut scratch);
+    let mut cost = cost_from(&[t_first]);
+    let mut pilot = Pilot {
+        size: first,
+        cost,
+        ..Pilot::default()
+    };
+    let left = secs - t0.elapsed().as_secs_f64();
+    if !measure || left <= 0.0 || stopped() {
+        pilot.secs = t0.elapsed().as_secs_f64();
+        return pilot;
+    }
+    // Variance passes: two samples of each part, N sized so that the
+    // passes fill the pilot's time.
+    let per = left / (MIN_PILOT_PASSES as f64 + 1.0);
+    let mut size = r.effective(PassSize {
+        photons: first.photons,
+        spp: 2,
+        spp_pt: 2,
+    });
+    if r.has_photons() {
+        let fixed = cost.overhead + 2.0 * cost.eval0 + 2.0 * cost.per_pt;
+        let per_n = cost.per_photon + 2.0 * cost.eval1;
+        let n = if per_n > 0.0 {
+            (per - fixed) / per_n
+        } else {
+            f64::INFINITY
+        };
+        size.photons = photons(n.clamp(1.0, 1.0e6) as u32);
+    }
+    // Three variance passes must fit in twice what is left, else the sizes
+    // come from the cost alone.
+    if cost.pass(size) * MIN_PILOT_PASSES as f64 > left * 2.0 {
+        pilot.secs = t0.elapsed().as_secs_f64();
+        return pilot;
+    }
+    let mut sums = vec![[[0.0f64; 3]; 5]; pixels];
+    let mut times = vec![t_first];
+    let mut k = 0u32;
+    let (sp, st) = (size.spp.max(1) as f64, size.spp_pt.max(1) as f64);
+    while k < MAX_PILOT_PASSES
+        && !stopped()
+        && (k < MIN_PILOT_PASSES || t0.elapsed().as_secs_f64() + cost.pass(size) < secs)
+    {
+        let t = r.pass(seed, 1 + k as u64, size, &mut buf, &mut scratch);
+        times.push(t);
+        for (s, p) in sums.iter_mut().zip(&buf) {
+            for c in 0..3 {
+                let a = p.photon[c] / sp;
+                let wa = if size.spp > 1 {
+                    ((p.photon_sq[c] - sp * a * a) / (sp - 1.0)).max(0.0)
+                } else {
+                    0.0
+                };
+                let b = p.pt[c] / st;
+                let wb = if size.spp_pt > 1 {
+                    ((p.pt_sq[c] - st * b * b) / (st - 1.0)).max(0.0)
+                } else {
+                    0.0
+                };
+                s[0][c] += a;
+                s[1][c] += a * a;
+                s[2][c] += wa;
+                s[3][c] += b;
+                s[4][c] += wb;
+            }
+        }
+        k += 1;
+        cost = cost_from(&times);
+    }
+    let kf = k as f64;
+    pilot.mean = sums
+        .iter()
+        .map(|s| core::array::from_fn(|c| (s[0][c] + s[3][c]) / kf))
+        .collect();
+    pilot.var = sums
+        .iter()
+        .map(|s| {
+            let mut v = [[0.0; 3]; 3];
+            for c in 0..3 {
+                let ma = s[0][c] / kf;
+                let between = if k > 1 {
+                    ((s[1][c] - kf * ma * ma) / (kf - 1.0)).max(0.0)
+                } else {
+                    0.0
+                };
+                let within = s[2][c] / kf;
+                // Between-pass variance of a pass mean of s_p samples, less
+                // the camera samples' share; may be negative per pixel
+                // (noise), and is clamped only after the sum over pixels.
+                v[0][c] = between - within / sp;
+                v[1][c] = within;
+                v[2][c] = s[4][c] / kf;
+            }
+            v
+        })
+        .collect();
+    pilot.passes = k;
+    pilot.size = size;
+    pilot.cost = cost;
+    pilot.secs = t0.elapsed().as_secs_f64();
+    pilot
+}
+
+/// The cost model from pass timings: the first pass (few photons) and the
+/// rest (the variance passes' N) give the estimators' cost at two N.
+fn cost_from(times: &[crate::render::PassTimes]) -> Cost {
+    let per = |t: &crate::render::PassTimes| {
+        let s = t.size;
+        (
+            s.photons as f64,
+            if s.photons > 0 {
+                t.photon / s.photons as f64
+            } else {
+                0.0
+            },
+            if s.spp > 0 { t.eval / s.spp as f64 } else { 0.0 },
+            if s.spp_pt > 0 { t.pt / s.spp_pt as f64 } else { 0.0 },
+            (t.wall - t.photon - t.eval - t.pt).max(0.0),
+        )
+    };
+    // The variance passes (all of one size) when there are any, else the first.
+    let rest = if times.len() > 1 { &times[1..] } else { times };
+    let k = rest.len() as f64;
+    let mut m = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for t in rest {
+        let p = per(t);
+        m.0 = p.0;
+        m.1 += p.1 / k;
+        m.2 += p.2 / k;
+        m.3 += p.3 / k;
+        m.4 += p.4 / k;
+    }
+    let (n, per_photon, eval, per_pt, overhead) = m;
+    // Split the estimators' cost into a fixed part and a part per photon
+    // path from the first pass's N; proportional when there is one N.
+    let (eval0, eval1) = match times.first().map(per) {
+        Some(f) if times.len() > 1 && f.0 > 0.0 && (n >= 4.0 * f.0 || 4.0 * n <= f.0) => {
+            let e1 = ((eval - f.2) / (n - f.0)).max(0.0);
+            ((eval - e1 * n).max(0.0), e1)
+        }
+        _ if n > 0.0 => (0.0, eval / n),
+        _ => (0.0, 0.0),
+    };
+    Cost {
+        overhead,
+        per_photon,
+        eval0,
+        eval1,
+        per_pt,
+    }
+}
+
+/// The sizes that minimise J = (V_p + V_c / s_p + V_t / s_c) t over the
+/// free sizes, with passes of at most `max_pass` seconds and at most
+/// `max_photons` photon paths; `v` is `None` when no variance was measured
+/// (then s_p and s_c stay at one and N fills the pass). Returns the sizes and J.
+fn optimise(
+    r: Shape,
+    v: Option<Variances>,
+    cost: &Cost,
+    free: Free,
+    max_pass: f64,
+    max_photons: u32,
+) -> (PassSize, Option<f64>) {
+    let max_photons = max_photons.max(1);
+    let photon_grid: Vec<u32> = if !r.has_photons() {
+        vec![0]
+    } else if let Some(n) = free.photons {
+        vec![n.clamp(1, max_photons)]
+    } else {
+        let mut g = Vec::new();
+        let mut n = 1u32;
+        while n < max_photons {
+            g.push(n);
+            n = n.saturating_mul(2);
+            if n > 1 << 26 {
+                break;
+            }
+        }
+        g.push(max_photons.min(1 << 26));
+        g
+    };
+    let spp_grid: Vec<u32> = if !r.has_photons() {
+        vec![0]
+    } else if let Some(s) = free.spp {
+        vec![s.max(1)]
+    } else {
+        (1..=16).collect()
+    };
+    let mut best: Option<(PassSize, f64, f64)> = None; // (size, J or -cost, time)
+    let mut fastest: Option<(PassSize, f64)> = None;
+    for &n in &photon_grid {
+        for &sp in &spp_grid {
+            let base = PassSize {
+                photons: n,
+                spp: sp,
+                spp_pt: 0,
+            };
+            let t_base = cost.pass(base);
+            let scale = |x: f64, vn: u32| if n > 0 && vn > 0 { x * vn as f64 / n as f64 } else { x };
+            let (vp, vc, vt) = match v {
+                Some(v) => (scale(v.between, v.photons), scale(v.within, v.photons), v.pt),
+                None => (0.0, 0.0, 0.0),
+            };
+            let photon_var = vp + if sp > 0 { vc / sp as f64 } else { 0.0 };
+            let sc_options: Vec<u32> = if !r.runs_pt() {
+                vec![0]
+            } else if let Some(s) = free.spp_pt {
+                vec![s.max(1)]
+            } else if !r.has_photons() {
+                // The path tracer alone: the fullest pass that fits (its
+                // variance is V_t / samples whatever the passes).
+                vec![((max_pass - t_base) / cost.per_pt.max(1e-12)).floor().clamp(1.0, 1.0e6) as u32]
+            } else if v.is_none() {
+                vec![1]
+            } else {
+                // The continuous optimum, and what fills the pass.
+                let fill = ((max_pass - t_base) / cost.per_pt.max(1e-12)).floor().max(1.0);
+                let opt = if photon_var > 0.0 && cost.per_pt > 0.0 {
+                    (vt * t_base / (photon_var * cost.per_pt)).sqrt()
+                } else {
+                    fill
+                };
+                let opt = opt.clamp(1.0, fill.max(1.0)).min(1.0e6);
+                let mut o = vec![opt.floor().max(1.0) as u32, opt.ceil().max(1.0) as u32];
+                o.dedup();
+                o
+            };
+            for sc in sc_options {
+                let size = PassSize { spp_pt: sc, ..base };
+                let t = cost.pass(size);
+                if fastest.is_none_or(|(_, ft)| t < ft) {
+                    fastest = Some((size, t));
+                }
+                if t > max_pass {
+                    continue;
+                }
+                let score = match v {
+                    Some(_) => (photon_var + if sc > 0 { vt / sc as f64 } else { 0.0 }) * t,
+                    // Without variances: the largest pass that fits.
+                    None => -t,
+                };
+                if best.is_none_or(|(_, b, _)| score < b) {
+                    best = Some((size, score, t));
+                }
+            }
+        }
+    }
+    match best {
+        Some((size, score, _)) => (size, v.map(|_| score)),
+        None => {
+            let (size, t) = fastest.expect("at least one size");
+            let score = v.map(|v| {
+                let n = size.photons.max(1) as f64;
+                let f = if v.photons > 0 { v.photons as f64 / n } else { 1.0 };
+                (v.between * f
+                    + if size.spp > 0 {
+                        v.within * f / size.spp as f64
+                    } else {
+                        0.0
+                    }
+                    + if size.spp_pt > 0 {
+                        v.pt / size.spp_pt as f64
+                    } else {
+                        0.0
+                    })
+                    * t
+            });
+            (size, score)
+        }
+    }
+}
+
+/// The predicted relMSE parts at the end of `secs` seconds for `size`.
+fn parts(v: &Variances, cost: &Cost, size: PassSize, secs: f64) -> [f64; 3] {
+    let passes = (secs / cost.pass(size).max(1e-9)).max(1.0);
+    let f = if v.photons > 0 && size.photons > 0 {
+        v.photons as f64 / size.photons as f64
+    } else {
+        1.0
+    };
+    [
+        if size.photons > 0 { v.between * f / passes } else { 0.0 },
+        if size.spp > 0 {
+            v.within * f / (size.spp as f64 * passes)
+        } else {
+            0.0
+        },
+        if size.spp_pt > 0 {
+            v.pt / (size.spp_pt as f64 * passes)
+        } else {
+            0.0
+        },
+    ]
+}
+
+/// The longest pass for `secs` seconds of image.
+fn max_pass(secs: f64) -> f64 {
+    (secs / MIN_PASSES).max(MIN_PASS_SECS)
+}
+
+/// A split from a pilot for the image's `secs` seconds.
+pub fn split_from(
+    r: &Renderer,
+    settings: &RenderSettings,
+    pilot: &Pilot,
+    v: Option<Variances>,
+    secs: f64,
+    max_photons: u32,
+) -> Split {
+    let free = free_sizes(settings);
+    let v = v.filter(|_| pilot.passes >= 2);
+    let (size, j) = optimise(Shape::of(r), v, &pilot.cost, free, max_pass(secs), max_photons);
+    if std::env::var_os("PSURF_DEBUG_BUDGET").is_some() {
+        eprintln!(
+            "budget: pilot {:?} x{} in {:.3} s; cost {:?}; variances {:?}; {secs:.3} s left, max pass {:.3} s -> {size:?}, J {j:?}",
+            pilot.size,
+            pilot.passes,
+            pilot.secs,
+            pilot.cost,
+            v,
+            max_pass(secs)
+        );
+    }
+    Split {
+        size,
+        pilot_passes: pilot.passes + 1,
+        pilot_secs: pilot.secs,
+        pass_secs: pilot.cost.pass(size),
+        parts: v.map(|v| parts(&v, &pilot.cost, size, secs)),
+        rel_mse_seconds: j,
+    }
+}
+
+/// The split of a budgeted render: a pilot of up to the budget's pilot
+/// share (its variance passes only when some sample count is free), then the
+/// sizes for what is left until `deadline`.
+pub fn plan_split(r: &Renderer, settings: &RenderSettings, deadline: Instant) -> Split {
+    let left = secs_to(deadline);
+    let max_photons = settings.budget.max_photons;
+    let free = free_sizes(settings);
+    let measure = r.runs_pt() && r.has_photons() && (free.spp.is_none() || free.spp_pt.is_none());
+    let pilot = run_pilot(r, settings, left * settings.budget.pilot_share, measure, max_photons);
+    let v = (pilot.passes >= 2).then(|| pilot.variances(None));
+    let rest = secs_to(deadline);
+    split_from(r, settings, &pilot, v, rest, max_photons)
+}
+
+/// The time from now to `deadline`, in seconds (0 when past).
+pub fn secs_to(deadline: Instant) -> f64 {
+    deadline.saturating_duration_since(Instant::now()).as_secs_f64()
+}
+
+/// A duration of `secs` seconds (0 for negative or NaN).
+pub fn duration(secs: f64) -> Duration {
+    Duration::from_secs_f64(if secs.is_finite() { secs.max(0.0) } else { 0.0 })
+}
+
+/// One candidate of a measured pick.
+#[derive(Clone, Debug)]
+pub struct Measured {
+    /// The candidate, as an `--estimator` string.
+    pub label: String,
+    /// Its split for the image's time, from its pilot.
+    pub split: Split,
+}
+
+impl Measured {
+    /// relMSE × seconds (J), when its variance was measured.
+    pub fn rel_mse_seconds(&self) -> Option<f64> {
+        self.split.rel_mse_seconds
+    }
+}
+
+/// Runs the pilots of `runs` (label and settings, each with its budget's
+/// free sizes), `pilot_secs` seconds in all, shared equally, and gives each
+/// candidate's split for `image_secs` seconds of image. The relMSE of every
+/// candidate is normalised by the same pixel means (the pilots' mean), so
+/// that candidates are compared on one scale. Runs in a pool of `threads`.
+pub fn measure(
+    loaded: &crate::scene_file::LoadedScene,
+    runs: &[(String, RenderSettings)],
+    pilot_secs: f64,
+    image_secs: f64,
+    threads: usize,
+) -> Result<Vec<Measured>, String> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
+    pool.install(|| {
+        let setup = crate::render::SceneSetup::new(loaded);
+        let share = pilot_secs / runs.len().max(1) as f64;
+        let pilots: Vec<Pilot> = runs
+            .iter()
+            .map(|(_, s)| {
+                let r = Renderer::new(loaded, s, &setup);
+                run_pilot(&r, s, share, true, s.budget.max_photons)
+            })
+            .collect();
+        // The pixel means of every measured pilot, averaged.
+        let measured: Vec<&Pilot> = pilots.iter().filter(|p| p.passes >= 2).collect();
+        let pool_mean: Option<Vec<[f64; 3]>> = (!measured.is_empty()).then(|| {
+            let k = measured.len() as f64;
+            (0..measured[0].mean.len())
+                .map(|i| core::array::from_fn(|c| measured.iter().map(|p| p.mean[i][c]).sum::<f64>() / k))
+                .collect()
+        });
+        Ok(runs
+            .iter()
+            .zip(&pilots)
+            .map(|((label, s), pilot)| {
+                let r = Renderer::new(loaded, s, &setup);
+                let v = (pilot.passes >= 2).then(|| pilot.variances(pool_mean.as_deref()));
+                Measured {
+                    label: label.clone(),
+                    split: split_from(&r, s, pilot, v, image_secs, s.budget.max_photons),
+                }
+            })
+            .collect())
+    })
+}
+
+/// The index of the most efficient measured candidate (lowest relMSE ×
+/// seconds); `None` when none was measured.
+pub fn pick(measured: &[Measured]) -> Option<usize> {
+    measured
+        .iter()
+        .enumerate()
+        .filter_map(|(i, m)| m.rel_mse_seconds().filter(|j| j.is_finite()).map(|j| (i, j)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i)
+}
+
+/// The table of a measurement: candidate, pilot passes, relMSE × seconds,
+/// efficiency relative to pt, the chosen pass sizes; the pick marked.
+pub fn measure_table(measured: &[Measured], picked: Option<usize>) -> String {
+    let pt = measured
+        .iter()
+        .find(|m| m.label == "pt")
+        .and_then(Measured::rel_mse_seconds);
+    let mut out = format!(
+        "{:<34} {:>7} {:>13} {:>10}  {}\n",
+        "candidate", "passes", "relMSE x s", "vs pt", "pass (photons / spp / pt spp)"
+    );
+    for (i, m) in measured.iter().enumerate() {
+        let j = m.rel_mse_seconds();
+        let eff = match (pt, j) {
+            (Some(p), Some(j)) if j > 0.0 => format!("{:.2}x", p / j),
+            _ => "-".to_owned(),
+        };
+        out += &format!(
+            "{:<34} {:>7} {:>13} {:>10}  {} / {} / {}{}\n",
+            m.label,
+            m.split.pilot_passes,
+            j.map_or("unmeasured".to_owned(), |j| format!("{j:.3e}")),
+            eff,
+            m.split.size.photons,
+            m.split.size.spp,
+            m.split.size.spp_pt,
+            if Some(i) == picked { "   <- pick" } else { "" }
+        );
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// V_p = 1 and V_t = 4 at N = 100, no camera-sample variance; a photon
+    /// path costs 1 ms and a path-traced sample per pixel 0.1 s. Everything
+    /// scales with N, so N takes its cap, and the complement's optimum is
+    /// s_c = sqrt(V_t a N / (V_p c_t)) = 2: J = (1 + 4 / 2) (0.1 + 0.2) = 0.9.
+    #[test]
+    fn the_split_is_the_analytic_optimum() {
+        let v = Variances {
+            between: 1.0,
+            within: 0.0,
+            pt: 4.0,
+            photons: 100,
+        };
+        let cost = Cost {
+            per_photon: 1e-3,
+            per_pt: 0.1,
+            ..Cost::default()
+        };
+        let free = Free {
+            photons: None,
+            spp: None,
+            spp_pt: None,
+        };
+        let shape = Shape {
+            photons: true,
+            pt: true,
+        };
+        let (size, j) = optimise(shape, Some(v), &cost, free, 10.0, 100);
+        assert_eq!(
+            size,
+            PassSize {
+                photons: 100,
+                spp: 1,
+                spp_pt: 2
+            }
+        );
+        assert!((j.unwrap() - 0.9).abs() < 1e-9, "{j:?}");
+        // Camera-sample variance that costs little per sample: more samples.
+        let v2 = Variances { within: 8.0, ..v };
+        let cost2 = Cost { eval0: 0.005, ..cost };
+        let (size, _) = optimise(shape, Some(v2), &cost2, free, 10.0, 100);
+        assert!(size.spp > 1, "{size:?}");
+        // A pass cap below the optimum's pass: the best that fits.
+        let (size, _) = optimise(shape, Some(v), &cost, free, 0.15, 100);
+        assert!(cost.pass(size) <= 0.15, "{size:?}");
+        assert_eq!((size.photons, size.spp_pt), (32, 1));
+        // Nothing fits: the fastest pass.
+        let (size, _) = optimise(shape, Some(v), &cost, free, 0.05, 100);
+        assert_eq!((size.photons, size.spp, size.spp_pt), (1, 1, 1));
+        // Fixed sizes stay as given.
+        let fixed = Free {
+            photons: Some(30),
+            spp: Some(2),
+            spp_pt: None,
+        };
+        let (size, _) = optimise(shape, Some(v), &cost, fixed, 10.0, 100);
+        assert_eq!((size.photons, size.spp), (30, 2));
+        // No complement: no path-traced samples.
+        let (size, _) = optimise(
+            Shape {
+                photons: true,
+                pt: false,
+            },
+            Some(v),
+            &cost,
+            free,
+            10.0,
+            100,
+        );
+        assert_eq!(size.spp_pt, 0);
+        // The path tracer alone fills its pass.
+        let (size, _) = optimise(
+            Shape {
+                photons: false,
+                pt: true,
+            },
+            Some(v),
+            &cost,
+            free,
+            1.0,
+            100,
+        );
+        assert_eq!((size.photons, size.spp, size.spp_pt), (0, 0, 10));
+    }
+
+    /// The cost model separates the estimators' fixed and per-path parts
+    /// from passes at two photon counts.
+    #[test]
+    fn cost_model_from_two_photon_counts() {
+        let t = |n: u32, eval: f64| crate::render::PassTimes {
+            size: PassSize {
+                photons: n,
+                spp: 2,
+                spp_pt: 2,
+            },
+            wall: 1.0,
+            photon: 1e-4 * n as f64,
+            eval: 2.0 * eval,
+            pt: 0.2,
+        };
+        // eval(N) = 0.01 + 1e-4 N per camera sample.
+        let c = cost_from(&[t(10, 0.011), t(1000, 0.11), t(1000, 0.11)]);
+        assert!((c.eval0 - 0.01).abs() < 1e-9 && (c.eval1 - 1e-4).abs() < 1e-12, "{c:?}");
+        assert!(
+            (c.per_photon - 1e-4).abs() < 1e-12 && (c.per_pt - 0.1).abs() < 1e-12,
+            "{c:?}"
+        );
+    }
+}
