@@ -15,10 +15,15 @@
 //! the variance of one camera sample about its pass's mean (the camera
 //! samples of a pass share its photons), V_t that of one path-traced sample.
 //! A pass costs t = o + a N + s_p (e_0 + e_1 N) + s_c c_t seconds. With P =
-//! T / t, the relMSE at the end of a budget T is J / T, J = (V_p + V_c / s_p
-//! + V_t / s_c) t, relMSE × seconds: the split minimises J over the sizes the
-//! user left free, subject to a pass short enough that the budget ends
-//! within a few percent of its mark and that the memory check allows.
+//! T / t, the relMSE at the end of a budget T is J / T, with
+//!
+//! ```text
+//! J = (V_p + V_c / s_p + V_t / s_c) t
+//! ```
+//!
+//! in relMSE × seconds: the split minimises J over the sizes the user left
+//! free, subject to a pass short enough that the budget ends within a few
+//! percent of its mark and that the memory check allows.
 //!
 //! V_p and V_c scale as 1 / N (a pass's estimate is a mean over its photon
 //! paths). The variances are measured by pilot passes that are not part of
@@ -278,6 +283,7 @@ pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bo
         let t = r.pass(seed, 1 + k as u64, size, &mut buf, &mut scratch);
         times.push(t);
         for (s, p) in sums.iter_mut().zip(&buf) {
+            #[allow(clippy::needless_range_loop)]
             for c in 0..3 {
                 let a = p.photon[c] / sp;
                 let wa = if size.spp > 1 {

@@ -1186,9 +1186,7 @@ fn print_summary(
         settings.seed,
         settings.first_pass
     );
-    if stats.size.photons > 0 {
-        println!("pass:       {}", stats.size);
-    } else if stats.spp_pt > 0 && !matches!(settings.method, Method::Pt) {
+    if stats.size.photons > 0 || !matches!(settings.method, Method::Pt) {
         println!("pass:       {}", stats.size);
     }
     if let Some(sp) = &stats.split {

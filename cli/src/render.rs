@@ -607,7 +607,7 @@ impl<'a> Renderer<'a> {
                 other: settings.pt.filter.other,
             };
         }
-        let run_pt = !(only && set.is_some()) && !complement_empty(&pt_cfg);
+        let run_pt = !(complement_empty(&pt_cfg) || only && set.is_some());
         Renderer {
             loaded,
             settings,

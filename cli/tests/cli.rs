@@ -968,3 +968,127 @@ fn auto_picks_the_documented_set() {
         }
     }
 }
+
+/// `--time` is a budget from the command's start to the image written, for
+/// sets whose default passes take minutes on the 256x256 fog room: the
+/// render ends within twice the budget (a margin for a loaded machine; the
+/// benchmark holds it to 5%) and says what it spent.
+#[test]
+fn time_budget_holds_for_slow_sets() {
+    let dir = temp_dir("budget");
+    for est in ["3-planes+cones+cylinders", "hyperboloids"] {
+        let t0 = std::time::Instant::now();
+        let out = psurf(
+            &[
+                "render",
+                "builtin:fog-room",
+                "--estimator",
+                est,
+                "--paths",
+                "medium",
+                "--time",
+                "2",
+                "--out",
+                "b.exr",
+                "--no-png",
+            ],
+            &dir,
+        );
+        let wall = t0.elapsed().as_secs_f64();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{est}: {stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(wall < 4.0, "{est}: a 2 s budget took {wall:.2} s\n{stdout}");
+        for key in ["budget:     sizes from", "pass:       ", "s of 2.000 s spent"] {
+            assert!(stdout.contains(key), "{est}: report lacks {key:?}:\n{stdout}");
+        }
+        let (img, rec) = psurf::output::read_exr_with_record(&dir.join("b.exr")).unwrap();
+        assert!(img.pixels.iter().flatten().all(|v| v.is_finite()));
+        let rec = rec.expect("psurf record");
+        assert!(rec.spp_pt > 0 && rec.split.contains("photon paths"), "{rec:?}");
+    }
+}
+
+/// A budget shorter than the set-up renders one pass and says so.
+#[test]
+fn a_budget_shorter_than_the_set_up_renders_one_pass_and_says_so() {
+    let dir = temp_dir("budget-short");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    let out = psurf(
+        &[
+            "render",
+            "tiny.json",
+            "--estimator",
+            "planes",
+            "--paths",
+            "medium",
+            "--time",
+            "1e-6",
+            "--out",
+            "s.exr",
+            "--no-png",
+        ],
+        &dir,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("the budget was spent before the first pass"),
+        "{stderr}"
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("1 pass "));
+    assert!(dir.join("s.exr").exists());
+}
+
+/// `psurf estimators --measure`: where one candidate must win, it is the
+/// pick: single scattering from a point light in thin fog (the light
+/// estimators), and a scene without a medium (the path tracer, the only
+/// candidate).
+#[test]
+fn measured_pick_where_one_candidate_must_win() {
+    let dir = temp_dir("measure");
+    let thin = r#"{
+  "camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov_deg": 40, "resolution": [32, 32]},
+  "medium": {"sigma_s": 0.01, "sigma_a": 0.001, "phase": {"type": "isotropic"}},
+  "lights": [{"type": "point", "position": [0.31, 0.17, 0.2], "intensity": 10}]
+}"#;
+    let clear = r#"{
+  "camera": {"position": [0, 1, 3], "look_at": [0, 1, 0], "up": [0, 1, 0], "fov_deg": 50, "resolution": [20, 12]},
+  "lights": [{"type": "sphere", "center": [0, 1.5, 0], "radius": 0.2, "radiance": 5}],
+  "surfaces": [{"type": "quad", "corner": [-2, 0, -2], "edge_u": [0, 0, 4], "edge_v": [4, 0, 0]}]
+}"#;
+    std::fs::write(dir.join("thin.json"), thin).unwrap();
+    std::fs::write(dir.join("clear.json"), clear).unwrap();
+    for (scene, paths, want) in [
+        ("thin.json", "single", "light-spheres+light-cones"),
+        ("clear.json", "all", "pt"),
+    ] {
+        let out = psurf(
+            &[
+                "estimators",
+                scene,
+                "--paths",
+                paths,
+                "--measure",
+                "--time",
+                "1",
+                "--seed",
+                "3",
+            ],
+            &dir,
+        );
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            stdout.contains(&format!("measured pick = {want}\n")),
+            "{scene} (seed 3): expected the pick {want}:\n{stdout}"
+        );
+    }
+}
