@@ -95,6 +95,8 @@ pub struct Pilot {
     pub mean: Vec<[f64; 3]>,
     /// Per pixel and channel: V_p, V_c, V_t (raw, not normalised).
     pub var: Vec<[[f64; 3]; 3]>,
+    /// Per pixel: whether the pilot rendered it (sparse pilots).
+    pub rendered: Vec<bool>,
     /// The cost model.
     pub cost: Cost,
     /// Seconds the pilot took.
@@ -148,7 +150,9 @@ impl Pilot {
     pub fn variances(&self, mean: Option<&[[f64; 3]]>) -> Variances {
         let mean = mean.unwrap_or(&self.mean);
         let mut v = [0.0f64; 3];
-        for (var, m) in self.var.iter().zip(mean) {
+        let mut count = 0usize;
+        for ((var, m), _) in self.var.iter().zip(mean).zip(&self.rendered).filter(|(_, r)| **r) {
+            count += 1;
             for c in 0..3 {
                 let d = 1.0 / (m[c] * m[c] + 0.01);
                 for (vk, part) in v.iter_mut().zip(var) {
@@ -156,7 +160,7 @@ impl Pilot {
                 }
             }
         }
-        let n = (3 * self.var.len()).max(1) as f64;
+        let n = (3 * count).max(1) as f64;
         Variances {
             between: (v[0] / n).max(0.0),
             within: (v[1] / n).max(0.0),
@@ -208,6 +212,20 @@ fn free_sizes(settings: &RenderSettings) -> Free {
     }
 }
 
+/// The sparsity of pilot passes ([`Renderer::pass`]): a pilot renders one
+/// pixel in 16 of an image of 128x128 and more, one in 4 from 64x64, so that
+/// its passes cost a small part of the budget; the variances are per pixel
+/// and the costs are scaled to the whole image.
+fn pilot_sparsity(width: usize, pixels: usize) -> usize {
+    if pixels >= 128 * 128 && width >= 128 {
+        4
+    } else if pixels >= 64 * 64 && width >= 64 {
+        2
+    } else {
+        1
+    }
+}
+
 /// Runs the pilot of `r` for about `secs` seconds (at least one costing
 /// pass; variance passes only when `measure` and three of them fit) with
 /// the pilot streams of `seed`.
@@ -222,6 +240,7 @@ pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bo
     let pixels = r.pixels();
     let mut buf = vec![PixelAcc::default(); pixels];
     let seed = settings.seed ^ PILOT_SEED;
+    let sparse = pilot_sparsity(r.width(), pixels);
     let photons = |n: u32| {
         if r.has_photons() {
             n.clamp(1, max_photons.max(1))
@@ -236,8 +255,14 @@ pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bo
         spp_pt: 1,
     });
     let mut scratch = RenderStats::default();
-    let t_first = r.pass(seed, 0, first, &mut buf, &mut scratch);
+    let t_first = r.pass(seed, 0, first, sparse, &mut buf, &mut scratch);
     let mut cost = cost_from(&[t_first]);
+    // What a pass of the pilot itself takes: the camera part at its sparsity.
+    let scale = t_first.scale.max(1.0);
+    let actual = |c: &Cost, s: PassSize| {
+        let fixed = c.overhead + c.per_photon * s.photons as f64;
+        fixed + (c.pass(s) - fixed) / scale
+    };
     let mut pilot = Pilot {
         size: first,
         cost,
@@ -257,8 +282,8 @@ pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bo
         spp_pt: 2,
     });
     if r.has_photons() {
-        let fixed = cost.overhead + 2.0 * cost.eval0 + 2.0 * cost.per_pt;
-        let per_n = cost.per_photon + 2.0 * cost.eval1;
+        let fixed = cost.overhead + (2.0 * cost.eval0 + 2.0 * cost.per_pt) / scale;
+        let per_n = cost.per_photon + 2.0 * cost.eval1 / scale;
         let n = if per_n > 0.0 {
             (per - fixed) / per_n
         } else {
@@ -268,7 +293,7 @@ pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bo
     }
     // Three variance passes must fit in twice what is left, else the sizes
     // come from the cost alone.
-    if cost.pass(size) * MIN_PILOT_PASSES as f64 > left * 2.0 {
+    if actual(&cost, size) * MIN_PILOT_PASSES as f64 > left * 2.0 {
         pilot.secs = t0.elapsed().as_secs_f64();
         return pilot;
     }
@@ -278,9 +303,9 @@ pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bo
     let (sp, st) = (size.spp.max(1) as f64, size.spp_pt.max(1) as f64);
     while k < MAX_PILOT_PASSES
         && !stopped()
-        && (k < MIN_PILOT_PASSES || t0.elapsed().as_secs_f64() + cost.pass(size) < secs)
+        && (k < MIN_PILOT_PASSES || t0.elapsed().as_secs_f64() + actual(&cost, size) < secs)
     {
-        let t = r.pass(seed, 1 + k as u64, size, &mut buf, &mut scratch);
+        let t = r.pass(seed, 1 + k as u64, size, sparse, &mut buf, &mut scratch);
         times.push(t);
         for (s, p) in sums.iter_mut().zip(&buf) {
             #[allow(clippy::needless_range_loop)]
@@ -334,6 +359,10 @@ pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bo
             v
         })
         .collect();
+    let w = r.width();
+    pilot.rendered = (0..pixels)
+        .map(|i| crate::render::in_sparse(i % w, i / w, sparse))
+        .collect();
     pilot.passes = k;
     pilot.size = size;
     pilot.cost = cost;
@@ -355,7 +384,7 @@ fn cost_from(times: &[crate::render::PassTimes]) -> Cost {
             },
             if s.spp > 0 { t.eval / s.spp as f64 } else { 0.0 },
             if s.spp_pt > 0 { t.pt / s.spp_pt as f64 } else { 0.0 },
-            (t.wall - t.photon - t.eval - t.pt).max(0.0),
+            (t.wall - t.photon - (t.eval + t.pt) / t.scale.max(1.0)).max(0.0),
         )
     };
     // The variance passes (all of one size) when there are any, else the first.
@@ -806,6 +835,7 @@ mod tests {
             photon: 1e-4 * n as f64,
             eval: 2.0 * eval,
             pt: 0.2,
+            scale: 1.0,
         };
         // eval(N) = 0.01 + 1e-4 N per camera sample.
         let c = cost_from(&[t(10, 0.011), t(1000, 0.11), t(1000, 0.11)]);

@@ -555,6 +555,16 @@ pub struct PassTimes {
     pub eval: f64,
     /// The path tracer's share of the camera pass (wall), in seconds.
     pub pt: f64,
+    /// The factor `eval` and `pt` were scaled by from a sparse pass to the
+    /// whole image (1 for a full pass).
+    pub scale: f64,
+}
+
+/// Whether pixel (x, y) is rendered by a pass of sparsity `sparse` (see
+/// [`Renderer::pass`]).
+pub fn in_sparse(x: usize, y: usize, sparse: usize) -> bool {
+    let k = sparse.max(1);
+    (y / TILE_H) % k == 0 && (x / TASK_W) % k == 0
 }
 
 /// One method's renderer over a scene set-up: the path tracer with the
@@ -650,6 +660,11 @@ impl<'a> Renderer<'a> {
         self.surface_coverage
     }
 
+    /// The image width in pixels.
+    pub fn width(&self) -> usize {
+        self.loaded.scene.camera.width as usize
+    }
+
     /// The pixel count.
     pub fn pixels(&self) -> usize {
         let cam = &self.loaded.scene.camera;
@@ -676,14 +691,20 @@ impl<'a> Renderer<'a> {
 
     /// Renders pass `index` of the streams of `seed` at `size` into `out`
     /// (one entry per pixel, overwritten); adds photon counts to `stats`.
+    /// With `sparse` = k > 1 only the pixels where [`in_sparse`] holds are
+    /// rendered (one task in k across and one band in k down; the others
+    /// are zero), and the camera pass's times are scaled to the whole image
+    /// (for pilots).
     pub fn pass(
         &self,
         seed: u64,
         index: u64,
         size: PassSize,
+        sparse: usize,
         out: &mut [PixelAcc],
         stats: &mut RenderStats,
     ) -> PassTimes {
+        let sparse = sparse.max(1);
         let t_pass = Instant::now();
         let size = self.effective(size);
         let scene = &self.loaded.scene;
@@ -715,14 +736,23 @@ impl<'a> Renderer<'a> {
         let eval_ns = AtomicU64::new(0);
         let pt_ns = AtomicU64::new(0);
         let w = scene.camera.width as usize;
+        let rendered = AtomicU64::new(0);
         out.par_chunks_mut(TILE_H * w).enumerate().for_each(|(band, rows)| {
             let band_h = rows.len() / w;
+            if band % sparse != 0 {
+                rows.fill(PixelAcc::default());
+                return;
+            }
             let parts: Vec<(usize, Vec<PixelAcc>)> = (0..w.div_ceil(TASK_W))
                 .into_par_iter()
                 .map(|t| {
                     let xa = t * TASK_W;
                     let xb = (xa + TASK_W).min(w);
                     let mut part = vec![PixelAcc::default(); band_h * (xb - xa)];
+                    if t % sparse != 0 {
+                        return (xa, part);
+                    }
+                    rendered.fetch_add(1, Ordering::Relaxed);
                     let (e, p) = self.render_part(
                         photon_pass.as_ref(),
                         seed,
@@ -748,12 +778,16 @@ impl<'a> Renderer<'a> {
         let cam_secs = t_cam.elapsed().as_secs_f64();
         let (e, p) = (eval_ns.into_inner() as f64, pt_ns.into_inner() as f64);
         let eval_share = if e + p > 0.0 { e / (e + p) } else { 0.0 };
+        let h = scene.camera.height as usize;
+        let tasks = (h.div_ceil(TILE_H) * w.div_ceil(TASK_W)) as f64;
+        let scale = tasks / rendered.into_inner().max(1) as f64;
         PassTimes {
             size,
             wall: t_pass.elapsed().as_secs_f64(),
             photon: photon_secs,
-            eval: cam_secs * eval_share,
-            pt: cam_secs * (1.0 - eval_share),
+            eval: cam_secs * eval_share * scale,
+            pt: cam_secs * (1.0 - eval_share) * scale,
+            scale,
         }
     }
 
@@ -1066,7 +1100,7 @@ fn render_in_pool(
     }
     loop {
         let index = settings.first_pass + acc.passes;
-        let times = r.pass(settings.seed, index, size, &mut pass_buf, &mut stats);
+        let times = r.pass(settings.seed, index, size, 1, &mut pass_buf, &mut stats);
         slowest = slowest.max(times.wall);
         pass_means.push(acc.add(&pass_buf, size));
         stats.self_rel_mse = acc.self_rel_mse(size);
