@@ -564,7 +564,7 @@ pub struct PassTimes {
 /// [`Renderer::pass`]).
 pub fn in_sparse(x: usize, y: usize, sparse: usize) -> bool {
     let k = sparse.max(1);
-    (y / TILE_H) % k == 0 && (x / TASK_W) % k == 0
+    (y / TILE_H).is_multiple_of(k) && (x / TASK_W).is_multiple_of(k)
 }
 
 /// One method's renderer over a scene set-up: the path tracer with the
@@ -739,7 +739,7 @@ impl<'a> Renderer<'a> {
         let rendered = AtomicU64::new(0);
         out.par_chunks_mut(TILE_H * w).enumerate().for_each(|(band, rows)| {
             let band_h = rows.len() / w;
-            if band % sparse != 0 {
+            if !band.is_multiple_of(sparse) {
                 rows.fill(PixelAcc::default());
                 return;
             }
@@ -749,7 +749,7 @@ impl<'a> Renderer<'a> {
                     let xa = t * TASK_W;
                     let xb = (xa + TASK_W).min(w);
                     let mut part = vec![PixelAcc::default(); band_h * (xb - xa)];
-                    if t % sparse != 0 {
+                    if !t.is_multiple_of(sparse) {
                         return (xa, part);
                     }
                     rendered.fetch_add(1, Ordering::Relaxed);
