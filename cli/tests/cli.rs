@@ -1092,3 +1092,57 @@ fn measured_pick_where_one_candidate_must_win() {
         );
     }
 }
+
+/// Pieces with passes of different sizes merge, weighted by their photon
+/// paths: the unbiased combination that one run over their photons gives.
+#[test]
+fn merge_weights_pieces_of_different_sizes_by_their_samples() {
+    let dir = temp_dir("merge-sizes");
+    std::fs::write(dir.join("tiny.json"), TINY).unwrap();
+    let piece = |photons: &str, passes: &str, first: &str, out: &str| {
+        let o = psurf(
+            &[
+                "render",
+                "tiny.json",
+                "--estimator",
+                "planes",
+                "--paths",
+                "medium",
+                "--photons",
+                photons,
+                "--spp",
+                "2",
+                "--spp-pt",
+                "3",
+                "--passes",
+                passes,
+                "--first-pass",
+                first,
+                "--out",
+                out,
+                "--no-png",
+            ],
+            &dir,
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    piece("100", "2", "0", "a.exr");
+    piece("300", "1", "2", "b.exr");
+    let o = psurf(&["merge", "m.exr", "a.exr", "b.exr"], &dir);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read = |f: &str| psurf::output::read_exr_with_record(&dir.join(f)).unwrap();
+    let ((a, ra), (b, rb), (m, rm)) = (read("a.exr"), read("b.exr"), read("m.exr"));
+    let (ra, rb, rm) = (ra.unwrap(), rb.unwrap(), rm.unwrap());
+    assert_eq!((ra.photon_paths, rb.photon_paths, rm.photon_paths), (200, 300, 500));
+    assert_eq!((ra.spp_pt, rb.spp_pt, rm.spp_pt), (6, 3, 9));
+    for ((x, y), z) in a.pixels.iter().zip(&b.pixels).zip(&m.pixels) {
+        for c in 0..3 {
+            let want = (200.0 * x[c] as f64 + 300.0 * y[c] as f64) / 500.0;
+            assert!(
+                (z[c] as f64 - want).abs() <= 1e-6 * want.abs().max(1e-6),
+                "{} vs {want}",
+                z[c]
+            );
+        }
+    }
+}
