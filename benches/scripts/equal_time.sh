@@ -31,6 +31,8 @@ cache=${CACHE:-$HOME/.cache/psurf-bench}
 [ -n "${PSURF_BIN:-}" ] || cargo build --release -q -p psurf
 psurf=${PSURF_BIN:-$PWD/target/release/psurf}
 mkdir -p "$out" "$cache"
+# Measured picks are cached with the results, not in the user's cache.
+export PSURF_CACHE_DIR="$out/cache"
 common=(--max-bounces 8 --threads "$threads" --no-png)
 ref_time=$((time * factor))
 table="$out/table.md"

@@ -637,7 +637,13 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 );
                 print!("{}", budget::measure_table(&table, pick));
                 match pick {
-                    Some(i) => println!("measured pick = {}", table[i].label),
+                    Some(i) => {
+                        println!("measured pick = {}", table[i].label);
+                        match budget::store_pick(&budget::pick_key(&loaded, &pt), &table[i].label) {
+                            Ok(path) => println!("cached in {} for `render --estimator auto`", path.display()),
+                            Err(e) => eprintln!("warning: the measured pick is not cached: {e}"),
+                        }
+                    }
                     None => println!("measured pick = none (no candidate could be measured)"),
                 }
             }
@@ -918,18 +924,31 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             // `auto` under a budget long enough for a pilot: measured.
             let mut measured = None;
+            let mut cached = None;
             let mut spec = estimator.clone();
-            if let (true, Passes::Time(t)) = (estimator == "auto", budget) {
-                let total = t.as_secs_f64();
-                let left = total - started.elapsed().as_secs_f64();
-                if total >= AUTO_MEASURE_SECS && !photon.only {
-                    let pilot = 0.05 * total;
-                    let (table, pick) =
-                        measure_auto(&loaded, &pt, &photon, &transport, pilot, left - pilot, limit, &stop)?;
-                    if let Some(i) = pick {
-                        spec = table[i].label.clone();
+            if estimator == "auto" && !photon.only {
+                let key = budget::pick_key(&loaded, &pt);
+                match budget {
+                    Passes::Time(t) if t.as_secs_f64() >= AUTO_MEASURE_SECS => {
+                        let total = t.as_secs_f64();
+                        let left = total - started.elapsed().as_secs_f64();
+                        let pilot = 0.05 * total;
+                        let (table, pick) =
+                            measure_auto(&loaded, &pt, &photon, &transport, pilot, left - pilot, limit, &stop)?;
+                        if let Some(i) = pick {
+                            spec = table[i].label.clone();
+                            if let Err(e) = budget::store_pick(&key, &spec) {
+                                eprintln!("warning: the measured pick is not cached: {e}");
+                            }
+                        }
+                        measured = Some((table, pick));
                     }
-                    measured = Some((table, pick));
+                    _ => {
+                        if let Some(p) = budget::cached_pick(&key) {
+                            spec = p.clone();
+                            cached = Some(p);
+                        }
+                    }
                 }
             }
             let method = method(&spec, &photon, RENDER_PHOTONS, &loaded, &pt)?;
@@ -995,9 +1014,17 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 if pick.is_none() {
                     println!("            (no candidate could be measured: the path tracer renders)");
                 }
-            } else if estimator == "auto" && budgeted {
+            } else if let Some(p) = &cached {
                 println!(
-                    "auto:       picked by rules (a measured pick needs --time of at least {AUTO_MEASURE_SECS} s)"
+                    "auto:       {p}, measured earlier for this scene and path class (cached in {})",
+                    budget::pick_cache_path()
+                        .map(|p| p.display().to_string())
+                        .unwrap_or_default()
+                );
+            } else if estimator == "auto" {
+                println!(
+                    "auto:       picked by rules (a measured pick needs --time of at least {AUTO_MEASURE_SECS} s, \
+                     or one cached by `psurf estimators --measure`)"
                 );
             }
             print_summary(&loaded, &settings, &stats, planned, &transport, estimator == "auto");

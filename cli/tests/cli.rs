@@ -4,9 +4,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn psurf(args: &[&str], dir: &Path) -> Output {
+    // Measured `auto` picks are cached in the test's own folder, never the user's.
     Command::new(env!("CARGO_BIN_EXE_psurf"))
         .args(args)
         .current_dir(dir)
+        .env("PSURF_CACHE_DIR", dir.join("cache"))
         .output()
         .expect("run psurf")
 }
@@ -1066,31 +1068,54 @@ fn measured_pick_where_one_candidate_must_win() {
         ("thin.json", "single", "light-spheres+light-cones"),
         ("clear.json", "all", "pt"),
     ] {
-        let out = psurf(
-            &[
-                "estimators",
-                scene,
-                "--paths",
-                paths,
-                "--measure",
-                "--time",
-                "1",
-                "--seed",
-                "3",
-            ],
-            &dir,
-        );
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(
-            out.status.success(),
-            "{stdout}\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let run = |args: &[&str]| {
+            let out = Command::new(env!("CARGO_BIN_EXE_psurf"))
+                .args(args)
+                .current_dir(&dir)
+                .env("PSURF_CACHE_DIR", dir.join("cache"))
+                .output()
+                .expect("run psurf");
+            let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+            assert!(
+                out.status.success(),
+                "{stdout}\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            stdout
+        };
+        let stdout = run(&[
+            "estimators",
+            scene,
+            "--paths",
+            paths,
+            "--measure",
+            "--time",
+            "1",
+            "--seed",
+            "3",
+        ]);
         assert!(
             stdout.contains(&format!("measured pick = {want}\n")),
             "{scene} (seed 3): expected the pick {want}:\n{stdout}"
         );
+        // A short `auto` render takes the cached pick.
+        let stdout = run(&[
+            "render",
+            scene,
+            "--paths",
+            paths,
+            "--estimator",
+            "auto",
+            "--time",
+            "1",
+            "--no-png",
+        ]);
+        assert!(
+            stdout.contains(&format!("auto:       {want}, measured earlier")),
+            "{scene}: the cached pick was not used:\n{stdout}"
+        );
     }
+    assert!(dir.join("cache").join("auto-picks.tsv").exists());
 }
 
 /// Pieces with passes of different sizes merge, weighted by their photon
