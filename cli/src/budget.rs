@@ -736,6 +736,54 @@ pub fn measure_table(measured: &[Measured], picked: Option<usize>) -> String {
     out
 }
 
+/// Where measured picks are cached: `$PSURF_CACHE_DIR`, else
+/// `$XDG_CACHE_HOME/psurf`, else `~/.cache/psurf`; the file `auto-picks.tsv`.
+pub fn pick_cache_path() -> Option<std::path::PathBuf> {
+    let dir = std::env::var_os("PSURF_CACHE_DIR")
+        .map(std::path::PathBuf::from)
+        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|d| std::path::PathBuf::from(d).join("psurf")))
+        .or_else(|| std::env::var_os("HOME").map(|d| std::path::PathBuf::from(d).join(".cache").join("psurf")))?;
+    Some(dir.join("auto-picks.tsv"))
+}
+
+/// The cache key of a measured pick: the psurf version, a hash of the whole
+/// scene (resolution included), the path class and filter, the bounce limit.
+pub fn pick_key(loaded: &crate::scene_file::LoadedScene, pt: &psurf_core::pt::PtConfig) -> String {
+    format!(
+        "psurf {} scene {:016x} {:?}",
+        env!("CARGO_PKG_VERSION"),
+        crate::render::fnv1a(format!("{:?}", loaded.scene).as_bytes()),
+        pt
+    )
+}
+
+/// The pick measured last for `key`, if the cache has one.
+pub fn cached_pick(key: &str) -> Option<String> {
+    let text = std::fs::read_to_string(pick_cache_path()?).ok()?;
+    text.lines()
+        .filter_map(|l| l.split_once('\t'))
+        .filter(|(k, _)| *k == key)
+        .map(|(_, v)| v.to_owned())
+        .next_back()
+}
+
+/// Records `pick` as the measured pick for `key` (appended; the last line
+/// for a key wins). Returns the cache's path, or why it could not be written.
+pub fn store_pick(key: &str, pick: &str) -> Result<std::path::PathBuf, String> {
+    use std::io::Write;
+    let path = pick_cache_path().ok_or("no cache folder (set PSURF_CACHE_DIR or HOME)")?;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    writeln!(f, "{key}\t{pick}").map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    Ok(path)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -848,52 +896,4 @@ mod tests {
             "{c:?}"
         );
     }
-}
-
-/// Where measured picks are cached: `$PSURF_CACHE_DIR`, else
-/// `$XDG_CACHE_HOME/psurf`, else `~/.cache/psurf`; the file `auto-picks.tsv`.
-pub fn pick_cache_path() -> Option<std::path::PathBuf> {
-    let dir = std::env::var_os("PSURF_CACHE_DIR")
-        .map(std::path::PathBuf::from)
-        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|d| std::path::PathBuf::from(d).join("psurf")))
-        .or_else(|| std::env::var_os("HOME").map(|d| std::path::PathBuf::from(d).join(".cache").join("psurf")))?;
-    Some(dir.join("auto-picks.tsv"))
-}
-
-/// The cache key of a measured pick: the psurf version, a hash of the whole
-/// scene (resolution included), the path class and filter, the bounce limit.
-pub fn pick_key(loaded: &crate::scene_file::LoadedScene, pt: &psurf_core::pt::PtConfig) -> String {
-    format!(
-        "psurf {} scene {:016x} {:?}",
-        env!("CARGO_PKG_VERSION"),
-        crate::render::fnv1a(format!("{:?}", loaded.scene).as_bytes()),
-        pt
-    )
-}
-
-/// The pick measured last for `key`, if the cache has one.
-pub fn cached_pick(key: &str) -> Option<String> {
-    let text = std::fs::read_to_string(pick_cache_path()?).ok()?;
-    text.lines()
-        .filter_map(|l| l.split_once('\t'))
-        .filter(|(k, _)| *k == key)
-        .map(|(_, v)| v.to_owned())
-        .last()
-}
-
-/// Records `pick` as the measured pick for `key` (appended; the last line
-/// for a key wins). Returns the cache's path, or why it could not be written.
-pub fn store_pick(key: &str, pick: &str) -> Result<std::path::PathBuf, String> {
-    use std::io::Write;
-    let path = pick_cache_path().ok_or("no cache folder (set PSURF_CACHE_DIR or HOME)")?;
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    }
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&path)
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-    writeln!(f, "{key}\t{pick}").map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-    Ok(path)
 }
