@@ -14,6 +14,13 @@
 # in `psurf estimators --measure` (a pilot of TIME / 20 seconds); it is then
 # rendered like the others, with its split chosen by its own pilot.
 #
+# REF_ESTIMATOR (default pt) renders the references with another unbiased
+# estimator: on fog-spot the path tracer's own error (a spot light in view:
+# next-event estimation at vertices near it) is larger than what the
+# photon estimators reach, so its references there are rendered with
+# light-spheres+light-cones (single) or light-spheres+light-cones+3-planes
+# (medium); the reference's name records which.
+#
 # Environment: TIME (seconds per render, 60), REF_FACTOR (8), THREADS (2),
 # SCENES ("fog-room fog-spot"), CLASSES ("single medium all"), SEEDS ("0";
 # several give one row each), CACHE (~/.cache/psurf-bench), REFS_ONLY (1:
@@ -45,11 +52,13 @@ table="$out/table.md"
 field() { sed -n "s/.*$1 \([^ ]*\).*/\1/p" | head -1; }
 for scene in $scenes; do
   for paths in $classes; do
+    ref_est=${REF_ESTIMATOR:-pt}
     key="$scene-$paths-b8-$ref_time"
+    [ "$ref_est" = pt ] || key="$key-$ref_est"
     for r in 1 2; do
       if [ ! -f "$cache/$key-ref$r.exr" ]; then
-        echo "reference $key #$r ($ref_time s)" >&2
-        "$psurf" render "builtin:$scene" --paths "$paths" "${common[@]}" --estimator pt \
+        echo "reference $key #$r ($ref_est, $ref_time s)" >&2
+        "$psurf" render "builtin:$scene" --paths "$paths" "${common[@]}" --estimator "$ref_est" \
           --time "$ref_time" --seed $((1000 + r)) --out "$cache/$key-ref$r.exr" >/dev/null
       fi
     done
@@ -60,7 +69,8 @@ for scene in $scenes; do
     own=$(awk -v e="$own" 'BEGIN { printf "%.4e", e / 4 }')
     "$psurf" estimators "builtin:$scene" --paths "$paths" --max-bounces 8 --threads "$threads" \
       --measure --time "$(awk -v t="$time" 'BEGIN { print t / 20 }')" >"$out/$key-measure.txt"
-    best=$(awk '/^candidate/ { on = 1; next } on && NF >= 4 && $1 != "pt" && $3 ~ /e/ { print $3, $1 }' \
+    best=$(awk '/^candidate/ { on = 1; next } /^measured pick/ { on = 0 }
+      on && NF >= 4 && $1 != "pt" && $3 ~ /e/ { print $3, $1 }' \
       "$out/$key-measure.txt" | sort -g | head -1 | cut -d' ' -f2)
     pt_net=""
     for seed in $seeds; do
@@ -71,7 +81,7 @@ for scene in $scenes; do
           --time "$time" --seed "$seed" --reference "$cache/$key-ref.exr" \
           --out "$out/$key-$est-$seed.exr" >"$log"
         wall=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.2f", b - a }')
-        rel=$(field relMSE <"$log")
+        rel=$(sed -n 's/^error: *relMSE \([^,]*\),.*/\1/p' "$log")
         top=$(sed -n 's/.*top 0.1% of pixels \([^%]*\)%.*/\1/p' "$log")
         net=$(awk -v e="$rel" -v o="$own" 'BEGIN { printf "%.4e", e - o }')
         [ "$est" = pt ] && pt_net=$net

@@ -36,13 +36,13 @@ sets=(planes:1,2 planes:1,3 planes:2,3 3-planes cones cylinders spheres cones+sp
 
 if [ ! -f "$out/reference.exr" ]; then
   echo "reference: pt for ${ref_time} s" >&2
-  "$psurf" render "$out/scene.json" "${common[@]}" --time "$ref_time" --spp 64 --seed 99 \
+  "$psurf" render "$out/scene.json" "${common[@]}" --estimator pt --time "$ref_time" --spp 64 --seed 99 \
     --out "$out/reference.exr" --report "$out/reference.csv" >"$out/reference.txt"
 fi
 
 if [ ! -f "$out/reference2.csv" ]; then
   echo "reference error: a second pt render for $((ref_time / 2)) s" >&2
-  "$psurf" render "$out/scene.json" "${common[@]}" --time "$((ref_time / 2))" --spp 64 --seed 98 \
+  "$psurf" render "$out/scene.json" "${common[@]}" --estimator pt --time "$((ref_time / 2))" --spp 64 --seed 98 \
     --reference "$out/reference.exr" --out "$out/reference2.exr" --report "$out/reference2.csv" >"$out/reference2.txt"
 fi
 ref_err=$(tail -n1 "$out/reference2.csv" | cut -d, -f8 | awk '{printf "%.3e", $1 / 3}')

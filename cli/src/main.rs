@@ -177,20 +177,22 @@ enum Command {
         /// Scene file or builtin:NAME.
         #[arg(default_value = DEFAULT_SCENE)]
         scene: String,
-        /// Estimator: auto (the applicable unbiased estimators of the scene,
-        /// MIS-combined; see `psurf estimators`), pt (reference path tracer),
-        /// planes, planes:I,J, 3-planes, spheres, cones, disks, cylinders,
-        /// hyperboloids, hyperboloids:I, toroids, toroids:I,J, light-spheres,
-        /// light-cones, ut-planes, vt-planes, uv-planes, ua-planes,
-        /// ua-planes-cmis, ua-planes-smis, beams, points, or a combination
+        /// Estimator: auto (measured under --time of 20 s or more, else a pick
+        /// measured earlier or the rules of `psurf estimators`), pt (reference
+        /// path tracer), planes, planes:I,J, 3-planes, spheres, cones, disks,
+        /// cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J,
+        /// light-spheres, light-cones, ut-planes, vt-planes, uv-planes,
+        /// ua-planes, ua-planes-cmis, ua-planes-smis, uv-surfaces,
+        /// surface-spheres, surface-cones, beams, points, or a combination
         /// a+b+c (e.g. cones+cylinders, ua-planes-cmis+uv-planes).
-        #[arg(long, default_value = "pt")]
+        #[arg(long, default_value = "auto")]
         estimator: String,
         #[command(flatten)]
         photon: PhotonArgs,
         #[command(flatten)]
         transport: Transport,
-        /// Number of passes (independent photon sets and camera samples).
+        /// Number of passes (independent photon sets and camera samples);
+        /// without --passes or --time, a budget of 10 s.
         #[arg(long, conflicts_with = "time")]
         passes: Option<u32>,
         /// A time budget in seconds, counted from the command's start to the
@@ -373,6 +375,8 @@ fn bad(msg: impl Into<String>) -> Failure {
 }
 
 const DEFAULT_SPP: u32 = 16;
+/// The budget of `render` without --passes or --time, in seconds.
+const DEFAULT_TIME: f64 = 10.0;
 /// Photon paths per pass of `render`.
 const RENDER_PHOTONS: u32 = 20_000;
 /// Photon paths per pass of `compare`: short passes, so that the error
@@ -474,7 +478,7 @@ fn pass_budget(passes: Option<u32>, time: Option<f64>) -> Result<Passes, Failure
         (Some(n), _) => Ok(Passes::Count(n)),
         (None, Some(t)) if t.is_finite() && t > 0.0 => Ok(Passes::Time(Duration::from_secs_f64(t))),
         (None, Some(t)) => Err(bad(format!("--time: expected a positive number of seconds, found {t}"))),
-        (None, None) => Ok(Passes::Count(1)),
+        (None, None) => Ok(Passes::Time(Duration::from_secs_f64(DEFAULT_TIME))),
     }
 }
 

@@ -42,7 +42,20 @@ fn render_writes_exr_and_png_and_reports() {
     let dir = temp_dir("render");
     std::fs::write(dir.join("tiny.json"), TINY).unwrap();
     let out = psurf(
-        &["render", "tiny.json", "--spp", "4", "--out", "a.exr", "--png", "a.png"],
+        &[
+            "render",
+            "tiny.json",
+            "--estimator",
+            "pt",
+            "--spp",
+            "4",
+            "--passes",
+            "1",
+            "--out",
+            "a.exr",
+            "--png",
+            "a.png",
+        ],
         &dir,
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -72,16 +85,29 @@ fn render_writes_exr_and_png_and_reports() {
     assert_eq!(file_names(&dir), ["a.exr", "a.png", "tiny.json"]);
 }
 
+/// The README's first command: `psurf render` with no flags renders the
+/// fog room with `auto` under a budget of 10 s.
 #[test]
-fn render_defaults_to_fog_room() {
+fn render_defaults_to_auto_on_fog_room_for_ten_seconds() {
     let dir = temp_dir("default");
-    let out = psurf(&["render", "--spp", "1", "--no-png"], &dir);
+    let t0 = std::time::Instant::now();
+    let out = psurf(&["render", "--no-png"], &dir);
+    let wall = t0.elapsed().as_secs_f64();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{stdout}");
-    assert!(
-        stdout.contains("builtin:fog-room") && stdout.contains("256x256"),
-        "{stdout}"
-    );
+    for key in [
+        "builtin:fog-room",
+        "256x256",
+        "(picked by --estimator auto)",
+        "auto:       picked by rules",
+        "s of 10.000 s spent",
+    ] {
+        assert!(
+            stdout.contains(key),
+            "the default render's report lacks {key:?}:\n{stdout}"
+        );
+    }
+    assert!(wall < 20.0, "a 10 s default took {wall:.1} s");
     assert!(dir.join("psurf.exr").exists());
 }
 
@@ -132,7 +158,7 @@ fn bad_arguments_exit_2() {
         &["render", "--estimator", "beams+planes"],
         &["render", "--estimator", "planes", "--photons", "0"],
         &["render", "--estimator", "beams", "--radius", "0"],
-        &["render", "--only"],
+        &["render", "--estimator", "pt", "--only"],
         &["render", "--passes", "0"],
         &["render", "--max-bounces", "500"],
         &["render", "--min-bounces", "0"],
@@ -288,6 +314,8 @@ fn memory_limit_refuses_up_front_with_the_estimate() {
             "64MiB",
             "--spp",
             "1",
+            "--passes",
+            "1",
             "--no-png",
             "--out",
             "fits.exr",
@@ -406,9 +434,21 @@ fn min_bounces_splits_the_medium_paths_by_length() {
         );
         report_mean(&dir, csv)
     };
-    let all = run(&["--max-bounces", "5", "--spp", "8"], "all.csv");
-    let low = run(&["--max-bounces", "2", "--spp", "8"], "low.csv");
-    let high = run(&["--min-bounces", "3", "--max-bounces", "5", "--spp", "8"], "high.csv");
+    let all = run(&["--estimator", "pt", "--max-bounces", "5", "--spp", "8"], "all.csv");
+    let low = run(&["--estimator", "pt", "--max-bounces", "2", "--spp", "8"], "low.csv");
+    let high = run(
+        &[
+            "--estimator",
+            "pt",
+            "--min-bounces",
+            "3",
+            "--max-bounces",
+            "5",
+            "--spp",
+            "8",
+        ],
+        "high.csv",
+    );
     let photons = run(
         &[
             "--min-bounces",
@@ -441,7 +481,19 @@ fn report_columns_match_errors_computed_from_the_images() {
     let dir = temp_dir("report");
     std::fs::write(dir.join("tiny.json"), TINY).unwrap();
     let out = psurf(
-        &["render", "tiny.json", "--spp", "32", "--out", "ref.exr", "--no-png"],
+        &[
+            "render",
+            "tiny.json",
+            "--estimator",
+            "pt",
+            "--spp",
+            "32",
+            "--passes",
+            "1",
+            "--out",
+            "ref.exr",
+            "--no-png",
+        ],
         &dir,
     );
     assert!(out.status.success());
@@ -943,6 +995,8 @@ fn auto_picks_the_documented_set() {
                 "--photons",
                 "100",
                 "--spp",
+                "1",
+                "--passes",
                 "1",
                 "--no-png",
             ][..],
