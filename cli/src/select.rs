@@ -17,8 +17,13 @@
 //! Table 1 analogue in the README) `3-planes` has the lowest relMSE at equal
 //! time of the unbiased sets, with `planes:1,2` alone as close as the
 //! reference allows, and it covers the planes' own singular configurations by
-//! MIS. Without a scattering medium, or when nothing applies, `auto` is the
-//! path tracer and no photon pass runs.
+//! MIS, except at two vertices, where only the (t_1, t_2)-planes apply:
+//! there `spheres` join as their MIS partner (measured on fog-room, `medium`,
+//! 20 s: the share of the relMSE in the top 0.1% of pixels falls from 13%
+//! to 2%, and the relMSE from 7.2e-5 to 6.8e-5). Without a scattering
+//! medium, or when nothing applies, `auto` is the path tracer and no photon
+//! pass runs. Under a budget of 20 s or more, `auto` measures its
+//! candidates instead ([`auto_candidates`], `crate::budget`).
 
 use psurf_core::Vec3;
 use psurf_core::estimator::light_vertex;
@@ -172,6 +177,14 @@ pub fn auto_estimators(scene: &Scene, class: PathClass, max_bounces: u32) -> Opt
         3 => members.push("3-planes".to_owned()),
         _ => members.push(planes.join("+")),
     }
+    // Paths of two vertices have only the (t_1, t_2)-planes among the
+    // planes, and no MIS partner for the configurations where a camera ray
+    // lies in a photon's plane (the contribution diverges as 1 / sin of the
+    // angle: infinite variance, the streaks of one photon path). Photon
+    // spheres, the cheapest surface of that length, cover them.
+    if planes.contains(&"planes:1,2") && applies(scene, "spheres", class, max_bounces).is_ok() {
+        members.push("spheres".to_owned());
+    }
     if members.is_empty() {
         None
     } else {
@@ -194,6 +207,7 @@ pub fn auto_candidates(scene: &Scene, class: PathClass, max_bounces: u32) -> Vec
         "ut-planes",
         "planes:1,2",
         "3-planes",
+        "3-planes+spheres",
         "cones+cylinders",
         "surface-spheres+surface-cones",
     ] {
@@ -217,7 +231,11 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
         "pt", "yes", "volumetric path tracing, the reference; every path class"
     );
     for (spec, about) in CATALOGUE {
-        let in_auto = (AUTO_MEMBERS.contains(&spec) || spec == "light-spheres" || spec == "light-cones")
+        let auto_has = |m: &str| auto.as_deref().is_some_and(|a| a.split('+').any(|x| x == m));
+        let in_auto = (AUTO_MEMBERS.contains(&spec)
+            || spec == "light-spheres"
+            || spec == "light-cones"
+            || (spec == "spheres" && auto_has("spheres")))
             && applies(scene, spec, class, max_bounces).is_ok();
         let (yes, note) = match applies(scene, spec, class, max_bounces) {
             Ok(()) if in_auto => ("yes", format!("{about}; in auto")),
