@@ -798,17 +798,25 @@ fn run(cli: Cli) -> Result<(), Failure> {
             for name in &names {
                 let m = method(name, &photon, COMPARE_PHOTONS, &loaded, &pt)
                     .map_err(|Failure(c, e)| Failure(c, format!("{name}: {e}")))?;
-                let spp = spp.unwrap_or(1);
+                let spp_value = spp.unwrap_or(1);
+                let timed = matches!(equal, EqualArg::Time);
                 let limit = memory_limit(&transport)?;
                 runs.push(CompareRun {
                     label: name.to_string(),
                     settings: RenderSettings {
                         pt,
                         method: m,
-                        spp,
+                        spp: spp_value,
                         spp_pt: None,
                         passes: budget,
-                        budget: Budget::default(),
+                        // At equal time each run is budgeted like `render
+                        // --time`: the sizes not given are chosen by its pilot.
+                        budget: Budget {
+                            choose_photons: timed && photon.photons.is_none(),
+                            choose_spp: timed && spp.is_none(),
+                            choose_spp_pt: timed && spp.is_none(),
+                            ..Budget::default()
+                        },
                         seed: transport.seed,
                         first_pass: 0,
                         threads: transport.threads,

@@ -242,7 +242,8 @@ pub struct RenderStats {
     pub prim_tests: u64,
     /// Camera samples whose estimate was not finite (dropped, counted here; expected 0).
     pub non_finite: u64,
-    /// Wall time of all passes (excluding scene set-up).
+    /// Wall time of all passes (excluding scene set-up); under a time
+    /// budget, from the budget's start (set-up and pilot included).
     pub elapsed: Duration,
     /// Time spent tracing photons.
     pub photon_time: Duration,
@@ -457,7 +458,8 @@ pub fn render(scene: &LoadedScene, settings: &RenderSettings) -> Result<(Image, 
 pub struct PassReport<'a> {
     /// Passes done.
     pub passes: u64,
-    /// Wall time since the first pass started.
+    /// Wall time since the first pass started; under a time budget, since
+    /// the budget started (set-up and pilot included).
     pub elapsed: Duration,
     /// Photon paths traced so far.
     pub photon_paths: u64,
@@ -1087,7 +1089,9 @@ fn render_in_pool(
     stats.size = size;
     let mut acc = Accumulator::new(pixels);
     let mut pass_buf = vec![PixelAcc::default(); pixels];
-    let start = Instant::now();
+    // Under a budget, times count from the budget's start (set-up and pilot
+    // included); otherwise from the first pass.
+    let start = if deadline.is_some() { started } else { Instant::now() };
     let mut pass_means = Vec::new();
     let mut slowest = 0.0f64;
     if let Some(d) = deadline
