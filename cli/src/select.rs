@@ -185,6 +185,13 @@ pub fn auto_estimators(scene: &Scene, class: PathClass, max_bounces: u32) -> Opt
     if planes.contains(&"planes:1,2") && applies(scene, "spheres", class, max_bounces).is_ok() {
         members.push("spheres".to_owned());
     }
+    // In `all`, the paths through a photon's first diffuse bounce: beside
+    // the planes they take a part of the complement's variance (fog-room,
+    // 20 s: 0.56x the path tracer's relMSE with `planes:1,2`, against 0.74x
+    // for the planes alone).
+    if !members.is_empty() && applies(scene, "surface-spheres+surface-cones", class, max_bounces).is_ok() {
+        members.push("surface-spheres+surface-cones".to_owned());
+    }
     if members.is_empty() {
         None
     } else {
@@ -210,6 +217,8 @@ pub fn auto_candidates(scene: &Scene, class: PathClass, max_bounces: u32) -> Vec
         "3-planes+spheres",
         "cones+cylinders",
         "surface-spheres+surface-cones",
+        "planes:1,2+surface-spheres+surface-cones",
+        "3-planes+spheres+surface-spheres+surface-cones",
     ] {
         if applies(scene, spec, class, max_bounces).is_ok() && !out.iter().any(|o| o == spec) {
             out.push(spec.to_owned());
@@ -235,7 +244,8 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
         let in_auto = (AUTO_MEMBERS.contains(&spec)
             || spec == "light-spheres"
             || spec == "light-cones"
-            || (spec == "spheres" && auto_has("spheres")))
+            || (spec == "spheres" && auto_has("spheres"))
+            || (spec.starts_with("surface-") && auto_has(spec)))
             && applies(scene, spec, class, max_bounces).is_ok();
         let (yes, note) = match applies(scene, spec, class, max_bounces) {
             Ok(()) if in_auto => ("yes", format!("{about}; in auto")),

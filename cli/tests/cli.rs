@@ -919,11 +919,23 @@ fn auto_picks_the_documented_set() {
     std::fs::write(dir.join("mesh.json"), &mesh).unwrap();
     // (scene, extra arguments, the set auto picks) as documented in the README.
     let cases: [(&str, &[&str], &str); 10] = [
-        ("builtin:fog-room", &[], "light-spheres+light-cones+3-planes+spheres"),
+        (
+            "builtin:fog-room",
+            &[],
+            "light-spheres+light-cones+3-planes+spheres+surface-spheres+surface-cones",
+        ),
         ("builtin:fog-room", &["--paths", "single"], "light-spheres+light-cones"),
-        ("builtin:fog-point", &[], "light-spheres+light-cones+3-planes+spheres"),
+        (
+            "builtin:fog-point",
+            &[],
+            "light-spheres+light-cones+3-planes+spheres+surface-spheres+surface-cones",
+        ),
         ("builtin:fog-point", &["--paths", "single"], "light-spheres+light-cones"),
-        ("builtin:fog-spot", &[], "light-spheres+light-cones+3-planes+spheres"),
+        (
+            "builtin:fog-spot",
+            &[],
+            "light-spheres+light-cones+3-planes+spheres+surface-spheres+surface-cones",
+        ),
         (
             "tiny.json",
             &["--paths", "medium"],
@@ -932,7 +944,7 @@ fn auto_picks_the_documented_set() {
         (
             "tiny.json",
             &["--max-bounces", "2"],
-            "light-spheres+light-cones+planes:1,2+spheres",
+            "light-spheres+light-cones+planes:1,2+spheres+surface-spheres+surface-cones",
         ),
         ("tiny.json", &["--paths", "single"], "light-spheres+light-cones"),
         ("mesh.json", &["--paths", "single"], "light-spheres+light-cones"),
