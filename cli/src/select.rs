@@ -202,22 +202,27 @@ pub fn auto_estimators(scene: &Scene, class: PathClass, max_bounces: u32) -> Opt
 /// The candidates a measured `auto` runs pilots of, as `--estimator`
 /// strings: the path tracer; the rule-based pick; the light-vertex
 /// estimators and the quad-light planes where single scattering is in the
-/// class; the plane sets; the spinning set `cones+cylinders`; the
-/// surface-vertex estimators in `all`. Only those that apply, each once.
+/// class; the plane sets, each with `spheres`; the spinning set
+/// `cones+cylinders`; the surface-vertex estimators in `all`, alone and
+/// beside the planes. Only those that apply, each once.
 pub fn auto_candidates(scene: &Scene, class: PathClass, max_bounces: u32) -> Vec<String> {
     let mut out = vec!["pt".to_owned()];
     if let Some(rule) = auto_estimators(scene, class, max_bounces) {
         out.push(rule);
     }
+    // The plane sets always with `spheres`: at two vertices the planes alone
+    // have no MIS partner, and a pilot of a few passes cannot see the streaks
+    // that makes (fog-room `all`, seed 1: `planes:1,2+surface-spheres+
+    // surface-cones` picked, 1.32x the path tracer's relMSE, 49% of it in the
+    // top 0.1% of pixels).
     for spec in [
         "light-spheres+light-cones",
         "ut-planes",
-        "planes:1,2",
-        "3-planes",
+        "planes:1,2+spheres",
         "3-planes+spheres",
         "cones+cylinders",
         "surface-spheres+surface-cones",
-        "planes:1,2+surface-spheres+surface-cones",
+        "planes:1,2+spheres+surface-spheres+surface-cones",
         "3-planes+spheres+surface-spheres+surface-cones",
     ] {
         if applies(scene, spec, class, max_bounces).is_ok() && !out.iter().any(|o| o == spec) {
