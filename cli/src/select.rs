@@ -187,8 +187,8 @@ pub fn auto_estimators(scene: &Scene, class: PathClass, max_bounces: u32) -> Opt
     }
     // In `all`, the paths through a photon's first diffuse bounce: beside
     // the planes they take a part of the complement's variance (fog-room,
-    // 20 s: 0.56x the path tracer's relMSE with `planes:1,2`, against 0.74x
-    // for the planes alone).
+    // 20 s, three seeds: 0.63-0.65x the path tracer's relMSE, against
+    // 0.69-0.77x for the planes alone; docs/budget.md).
     if !members.is_empty() && applies(scene, "surface-spheres+surface-cones", class, max_bounces).is_ok() {
         members.push("surface-spheres+surface-cones".to_owned());
     }
