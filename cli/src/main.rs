@@ -803,26 +803,23 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 let limit = memory_limit(&transport)?;
                 runs.push(CompareRun {
                     label: name.to_string(),
-                    settings: RenderSettings {
+                    // At equal time each run is budgeted like `render --time`:
+                    // the sizes not given are chosen by its pilot.
+                    settings: run_settings(
                         pt,
-                        method: m,
-                        spp: spp_value,
-                        spp_pt: None,
-                        passes: budget,
-                        // At equal time each run is budgeted like `render
-                        // --time`: the sizes not given are chosen by its pilot.
-                        budget: Budget {
+                        m,
+                        spp_value,
+                        budget,
+                        Budget {
                             choose_photons: timed && photon.photons.is_none(),
                             choose_spp: timed && spp.is_none(),
                             choose_spp_pt: timed && spp.is_none(),
                             ..Budget::default()
                         },
-                        seed: transport.seed,
-                        first_pass: 0,
-                        threads: transport.threads,
-                        simd: !photon.no_simd,
-                        stop: Some(stop.clone()),
-                    },
+                        &transport,
+                        &photon,
+                        &stop,
+                    ),
                 });
                 check_memory(&loaded, &mut runs.last_mut().expect("just pushed").settings, limit)
                     .map_err(|Failure(c, e)| Failure(c, format!("{name}: {e}")))?;
@@ -975,24 +972,25 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 .as_ref()
                 .and_then(|(table, pick)| pick.map(|i| table[i].split.size));
             let mut settings = RenderSettings {
-                pt,
-                method,
-                spp: spp_value,
                 spp_pt,
-                passes: budget,
-                budget: Budget {
-                    choose_photons: budgeted && photon.photons.is_none(),
-                    choose_spp: budgeted && spp.is_none(),
-                    choose_spp_pt: budgeted && spp_pt.is_none(),
-                    plan,
-                    started: Some(started),
-                    ..Budget::default()
-                },
-                seed: transport.seed,
                 first_pass,
-                threads: transport.threads,
-                simd: !photon.no_simd,
-                stop: Some(stop),
+                ..run_settings(
+                    pt,
+                    method,
+                    spp_value,
+                    budget,
+                    Budget {
+                        choose_photons: budgeted && photon.photons.is_none(),
+                        choose_spp: budgeted && spp.is_none(),
+                        choose_spp_pt: budgeted && spp_pt.is_none(),
+                        plan,
+                        started: Some(started),
+                        ..Budget::default()
+                    },
+                    &transport,
+                    &photon,
+                    &stop,
+                )
             };
             let memory = check_memory(&loaded, &mut settings, limit)?;
             let planned = coverage(&settings).union(psurf::render::surface_coverage(&settings));
@@ -1075,6 +1073,35 @@ fn run(cli: Cli) -> Result<(), Failure> {
     }
 }
 
+/// The settings of a render of `method` with the command's transport and
+/// photon options (seed, threads, packets, the stop flag), from pass 0 and
+/// with the complement's samples equal to `spp`.
+#[allow(clippy::too_many_arguments)]
+fn run_settings(
+    pt: PtConfig,
+    method: Method,
+    spp: u32,
+    passes: Passes,
+    budget: Budget,
+    transport: &Transport,
+    photon: &PhotonArgs,
+    stop: &Arc<AtomicBool>,
+) -> RenderSettings {
+    RenderSettings {
+        pt,
+        method,
+        spp,
+        spp_pt: None,
+        passes,
+        budget,
+        seed: transport.seed,
+        first_pass: 0,
+        threads: transport.threads,
+        simd: !photon.no_simd,
+        stop: Some(stop.clone()),
+    }
+}
+
 /// A budget at least this long (seconds) lets `auto` measure its candidates.
 const AUTO_MEASURE_SECS: f64 = 20.0;
 
@@ -1099,24 +1126,21 @@ fn measure_auto(
     let mut runs = Vec::new();
     for c in auto_candidates(&loaded.scene, pt.class, pt.max_bounces) {
         let m = method(&c, photon, RENDER_PHOTONS, loaded, pt)?;
-        let mut s = RenderSettings {
-            pt: *pt,
-            method: m,
-            spp: 1,
-            spp_pt: None,
-            passes: Passes::Time(budget::duration(image_secs)),
-            budget: Budget {
+        let mut s = run_settings(
+            *pt,
+            m,
+            1,
+            Passes::Time(budget::duration(image_secs)),
+            Budget {
                 choose_photons: true,
                 choose_spp: true,
                 choose_spp_pt: true,
                 ..Budget::default()
             },
-            seed: transport.seed,
-            first_pass: 0,
-            threads: transport.threads,
-            simd: !photon.no_simd,
-            stop: Some(stop.clone()),
-        };
+            transport,
+            photon,
+            stop,
+        );
         // A candidate that does not fit in memory is left out.
         if check_memory(loaded, &mut s, limit).is_ok() {
             runs.push((c, s));
