@@ -559,8 +559,16 @@ fn show_progress(bar: &indicatif::ProgressBar, budget: Passes, p: &psurf::render
         Passes::Count(_) => bar.set_position(p.passes),
         Passes::Time(_) => bar.set_position(p.elapsed.as_millis() as u64),
     }
+    let size = if p.size.photons > 0 {
+        format!(
+            " (passes of {} photon paths, {} + {} pt spp)",
+            p.size.photons, p.size.spp, p.size.spp_pt
+        )
+    } else {
+        String::new()
+    };
     bar.set_message(format!(
-        "{} passes, {} spp, {:.2} M rays/s",
+        "{} passes, {} spp{size}, {:.2} M rays/s",
         p.passes,
         p.spp,
         p.rays as f64 / p.elapsed.as_secs_f64().max(1e-9) / 1e6
