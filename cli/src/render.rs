@@ -294,7 +294,7 @@ const PILOT_PATHS: u32 = 1024;
 /// Bytes per photon primitive for its BVH while it is built: obvhs's input
 /// boxes (32), about two nodes of 32 bytes, the index array (4), builder
 /// scratch of the same order, and the plane blocks' hot copy; a bound
-/// checked against measured peaks (README).
+/// checked against measured peaks (docs/bad-input.md).
 const BVH_BYTES_PER_PRIM: u64 = 192;
 
 /// Safety factor on the extrapolated pilot.

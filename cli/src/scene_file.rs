@@ -1,6 +1,6 @@
 //! Scene files (JSON, version 1) and built-in scenes.
 //!
-//! The format is documented in the README. Every field is validated; a bad
+//! The format is documented in docs/cli.md. Every field is validated; a bad
 //! scene gives a [`SceneError`] naming the file, the JSON path of the field,
 //! what was found and what was expected.
 

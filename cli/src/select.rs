@@ -14,7 +14,7 @@
 //! other's singular configurations), where such a light is inside the
 //! medium and single scattering is in the class, and the
 //! (t_i, t_j)-planes that compute some path of the class: on `fog-room` (the
-//! Table 1 analogue in the README) `3-planes` has the lowest relMSE at equal
+//! Table 1 analogue in docs/performance.md) `3-planes` has the lowest relMSE at equal
 //! time of the unbiased sets, with `planes:1,2` alone as close as the
 //! reference allows, and it covers the planes' own singular configurations by
 //! MIS, except at two vertices, where only the (t_1, t_2)-planes apply:

@@ -917,7 +917,7 @@ fn auto_picks_the_documented_set() {
     );
     assert_ne!(mesh, TINY);
     std::fs::write(dir.join("mesh.json"), &mesh).unwrap();
-    // (scene, extra arguments, the set auto picks) as documented in the README.
+    // (scene, extra arguments, the set auto picks) as documented in docs/cli.md.
     let cases: [(&str, &[&str], &str); 10] = [
         (
             "builtin:fog-room",

@@ -1,4 +1,4 @@
-//! The x86-64-v3 and baseline builds' images agree to rounding (README,
+//! The x86-64-v3 and baseline builds' images agree to rounding (docs/performance.md,
 //! "Measured"): the exponentials' polynomial, the quadratics' discriminant
 //! and `Lane::mul_add` take FMA only at x86-64-v3, which moves values by an
 //! ulp or so, but no crossing may come or go because of it (an FMA in the
