@@ -184,14 +184,6 @@ impl Shape {
             pt: r.runs_pt(),
         }
     }
-
-    fn has_photons(&self) -> bool {
-        self.photons
-    }
-
-    fn runs_pt(&self) -> bool {
-        self.pt
-    }
 }
 
 /// The free and fixed sizes of a split.
@@ -432,7 +424,7 @@ fn optimise(
     max_photons: u32,
 ) -> (PassSize, Option<f64>) {
     let max_photons = max_photons.max(1);
-    let photon_grid: Vec<u32> = if !r.has_photons() {
+    let photon_grid: Vec<u32> = if !r.photons {
         vec![0]
     } else if let Some(n) = free.photons {
         vec![n.clamp(1, max_photons)]
@@ -449,7 +441,7 @@ fn optimise(
         g.push(max_photons.min(1 << 26));
         g
     };
-    let spp_grid: Vec<u32> = if !r.has_photons() {
+    let spp_grid: Vec<u32> = if !r.photons {
         vec![0]
     } else if let Some(s) = free.spp {
         vec![s.max(1)]
@@ -472,11 +464,11 @@ fn optimise(
                 None => (0.0, 0.0, 0.0),
             };
             let photon_var = vp + if sp > 0 { vc / sp as f64 } else { 0.0 };
-            let sc_options: Vec<u32> = if !r.runs_pt() {
+            let sc_options: Vec<u32> = if !r.pt {
                 vec![0]
             } else if let Some(s) = free.spp_pt {
                 vec![s.max(1)]
-            } else if !r.has_photons() {
+            } else if !r.photons {
                 // The path tracer alone: the fullest pass that fits (its
                 // variance is V_t / samples whatever the passes).
                 vec![((max_pass - t_base) / cost.per_pt.max(1e-12)).floor().clamp(1.0, 1.0e6) as u32]

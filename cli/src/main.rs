@@ -492,23 +492,31 @@ fn check_exposure(exposure: f32) -> Result<(), Failure> {
 
 /// Reads a reference image for `loaded` and checks its size and values.
 fn read_reference(path: &std::path::Path, loaded: &LoadedScene) -> Result<psurf::render::Image, Failure> {
-    let r = read_exr(path).map_err(|e| bad(format!("--reference: {e}")))?;
     let cam = &loaded.scene.camera;
-    if (r.width, r.height) != (cam.width, cam.height) {
+    read_image_of_size(path, "--reference", (cam.width, cam.height), "the scene renders")
+}
+
+/// Reads the EXR at `path` (the argument `what`) and checks that it is
+/// `size` (what `other` has) and finite.
+fn read_image_of_size(
+    path: &std::path::Path,
+    what: &str,
+    size: (u32, u32),
+    other: &str,
+) -> Result<psurf::render::Image, Failure> {
+    let r = read_exr(path).map_err(|e| bad(format!("{what}: {e}")))?;
+    if (r.width, r.height) != size {
         return Err(bad(format!(
-            "--reference: {} is {}x{}, the scene renders {}x{}",
+            "{what}: {} is {}x{}, {other} {}x{}",
             path.display(),
             r.width,
             r.height,
-            cam.width,
-            cam.height
+            size.0,
+            size.1
         )));
     }
     if r.pixels.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(bad(format!(
-            "--reference: {} has NaN or infinite pixels",
-            path.display()
-        )));
+        return Err(bad(format!("{what}: {} has NaN or infinite pixels", path.display())));
     }
     Ok(r)
 }
@@ -663,18 +671,12 @@ fn run(cli: Cli) -> Result<(), Failure> {
         }
         Command::Error { image, reference } => {
             let img = read_exr(&image).map_err(|e| bad(format!("IMAGE: {e}")))?;
-            let r = read_exr(&reference).map_err(|e| bad(format!("REFERENCE: {e}")))?;
-            if (img.width, img.height) != (r.width, r.height) {
-                return Err(bad(format!(
-                    "REFERENCE: {} is {}x{}, {} is {}x{}",
-                    reference.display(),
-                    r.width,
-                    r.height,
-                    image.display(),
-                    img.width,
-                    img.height
-                )));
-            }
+            let r = read_image_of_size(
+                &reference,
+                "REFERENCE",
+                (img.width, img.height),
+                &format!("{} is", image.display()),
+            )?;
             let e = psurf::output::error_against(&img, &r);
             println!(
                 "relMSE {:.6e} MSE {:.6e} mean {:.6} reference {:.6} top0.1% {:.4}",

@@ -288,7 +288,7 @@ pub fn surface_coverage(settings: &RenderSettings) -> LengthSet {
     }
 }
 
-/// Photon paths traced by the pilot of [`estimate_memory`].
+/// Photon paths traced by the sample of [`memory_model`].
 const PILOT_PATHS: u32 = 1024;
 
 /// Bytes per photon primitive for its BVH while it is built: obvhs's input
@@ -384,16 +384,6 @@ pub fn memory_model(loaded: &LoadedScene, settings: &RenderSettings) -> MemoryMo
         images: images.images,
         per_path: bytes / n.max(1) as f64 * MEMORY_MARGIN,
     }
-}
-
-/// An estimate of the peak memory of a render at its own photon paths per
-/// pass, in bytes ([`memory_model`]).
-pub fn estimate_memory(loaded: &LoadedScene, settings: &RenderSettings) -> u64 {
-    let photons = match &settings.method {
-        Method::Pt => 0,
-        Method::Photons { photons, .. } => *photons,
-    };
-    memory_model(loaded, settings).bytes(photons)
 }
 
 /// The default `--max-memory`: half the physical memory (Linux
