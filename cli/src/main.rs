@@ -81,6 +81,21 @@ struct Transport {
     /// 512MiB, 2GB, 1e9) [default: half the physical memory].
     #[arg(long, value_name = "SIZE")]
     max_memory: Option<String>,
+    /// Path tracer: equiangular distance sampling towards point and spot
+    /// lights, MIS-combined with free-flight sampling.
+    #[arg(long, value_enum, default_value = "on")]
+    equiangular: Toggle,
+    /// Path tracer: Russian roulette on the throughput from the third
+    /// scattering vertex on (--max-bounces still bounds every path).
+    #[arg(long, value_enum, default_value = "off")]
+    roulette: Toggle,
+}
+
+/// A switch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Toggle {
+    On,
+    Off,
 }
 
 /// Parses a size: a number with an optional unit K, M, G, T (powers of 1000,
@@ -423,6 +438,8 @@ fn pt_config(t: &Transport) -> Result<PtConfig, Failure> {
         } else {
             PathFilter::ALL
         },
+        equiangular: t.equiangular == Toggle::On,
+        roulette: t.roulette == Toggle::On,
         ..PtConfig::new(t.paths.class(), t.max_bounces)
     })
 }
@@ -629,6 +646,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     seed,
                     threads,
                     max_memory: None,
+                    equiangular: Toggle::On,
+                    roulette: Toggle::Off,
                 };
                 let pt = pt_config(&transport)?;
                 let photon = PhotonArgs {

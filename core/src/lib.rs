@@ -94,6 +94,7 @@
 extern crate alloc;
 
 pub mod camera;
+pub mod equiangular;
 pub mod estimator;
 pub mod geometry;
 pub mod lanes;

@@ -114,6 +114,15 @@ impl Light {
         }
     }
 
+    /// The position of a point or spot light; `None` for area lights.
+    #[inline]
+    pub fn point_position(&self) -> Option<Vec3> {
+        match self {
+            Light::Point { position, .. } | Light::Spot { position, .. } => Some(*position),
+            Light::Area(_) => None,
+        }
+    }
+
     /// Total emitted power (channel average), used to pick lights.
     pub fn power(&self) -> f32 {
         let avg = |c: Rgb| (c.x + c.y + c.z) / 3.0;

@@ -42,6 +42,19 @@ shim! {
     fn tan() -> f32 = tan / tanf;
 }
 
+/// atan2(y, x).
+#[inline]
+pub fn atan2(y: f32, x: f32) -> f32 {
+    #[cfg(feature = "std")]
+    {
+        y.atan2(x)
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::atan2f(y, x)
+    }
+}
+
 use crate::Vec3;
 use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, max, min, scale, splat3, sub};
 

@@ -38,6 +38,8 @@ pub struct ForcedFlight {
     /// Transmittance of the whole interval: the weight of the branch that
     /// passes through.
     pub pass: Rgb,
+    /// The density of `t` ([`Medium::flight_pdf`] with `forced`).
+    pub pdf: f32,
 }
 
 /// The outcome of a free-flight sample along a ray segment.
@@ -49,6 +51,8 @@ pub enum FreeFlight {
         t: f32,
         /// Throughput multiplier.
         weight: Rgb,
+        /// The density of `t` (the channel mixture's; [`Medium::flight_pdf`]).
+        pdf: f32,
     },
     /// The sample passed the end of the segment; `weight` = T(L) / P(pass).
     Pass {
@@ -117,7 +121,7 @@ impl Medium {
             } else {
                 Rgb::ZERO
             };
-            FreeFlight::Scatter { t: t0 + s, weight }
+            FreeFlight::Scatter { t: t0 + s, weight, pdf }
         } else {
             let tr = exp_neg(self.sigma_t * (t1 - t0));
             let p = (q * tr).element_sum();
@@ -205,7 +209,45 @@ impl Medium {
             t: t0 + s,
             weight,
             pass,
+            pdf,
         })
+    }
+
+    /// The density at distance `t` of the scattering distance that
+    /// [`Medium::sample_free_flight`] (`forced` false) or
+    /// [`Medium::sample_forced_scatter`] (`forced` true) draws along a ray
+    /// whose medium part is `[t0, t1]`, with throughput `beta`; 0 outside
+    /// the part. What MIS against another distance sampler (equiangular
+    /// sampling) needs.
+    #[inline]
+    pub fn flight_pdf(&self, t0: f32, t1: f32, beta: Rgb, forced: bool, t: f32) -> f32 {
+        if !(t >= t0 && t <= t1) {
+            return 0.0;
+        }
+        let (s, len) = (t - t0, t1 - t0);
+        let q = channel_probs(beta);
+        let mut pdf = 0.0;
+        for k in 0..3 {
+            let sk = self.sigma_t[k];
+            pdf += q[k]
+                * if !forced {
+                    sk * crate::math::exp(-sk * s)
+                } else if sk > 0.0 && len.is_finite() {
+                    let pk = -crate::math::exp_m1(-sk * len);
+                    if pk > 0.0 {
+                        sk * crate::math::exp(-sk * s) / pk
+                    } else {
+                        1.0 / len
+                    }
+                } else if sk > 0.0 {
+                    sk * crate::math::exp(-sk * s)
+                } else if len.is_finite() {
+                    1.0 / len
+                } else {
+                    0.0
+                };
+        }
+        if pdf.is_finite() { pdf } else { 0.0 }
     }
 
     /// `exp(-σ_t len)` per channel (one exponential in a gray medium), by

@@ -19,8 +19,9 @@
 //! vertices (medium or surface), the same convention every estimator in psurf
 //! uses, so any estimator can be checked against it on the same path class.
 
+use crate::equiangular::Equiangular;
 use crate::geometry::Ray;
-use crate::math::{INV_PI, spawn_offset};
+use crate::math::{INV_PI, exp_neg, spawn_offset};
 use crate::medium::FreeFlight;
 use crate::rng::Rng;
 use crate::sampling::{cosine_hemisphere, power_heuristic};
@@ -212,7 +213,18 @@ pub struct PtConfig {
     pub strategy: LightStrategy,
     /// Which paths of the class are added.
     pub filter: PathFilter,
+    /// Equiangular distance sampling towards point and spot lights on every
+    /// medium segment, MIS-combined with free-flight sampling
+    /// ([`crate::equiangular`]).
+    pub equiangular: bool,
+    /// Russian roulette on the throughput from the [`ROULETTE_START`]-th
+    /// scattering vertex on.
+    pub roulette: bool,
 }
+
+/// Russian roulette starts after this many scattering vertices: paths
+/// shorter than this are never cut.
+pub const ROULETTE_START: u32 = 3;
 
 impl PtConfig {
     /// Settings for a path class and bounce limit, with MIS.
@@ -222,6 +234,8 @@ impl PtConfig {
             max_bounces,
             strategy: LightStrategy::Mis,
             filter: PathFilter::ALL,
+            equiangular: true,
+            roulette: false,
         }
     }
 }
@@ -257,15 +271,32 @@ pub struct PathTracer<'a, G: SceneGeometry + ?Sized> {
     pub geometry: &'a G,
     /// Settings.
     pub config: PtConfig,
+    /// Whether the scene has point or spot lights (equiangular sampling has
+    /// something to aim at).
+    point_lights: bool,
+}
+
+/// A medium segment of the current ray, for MIS between free-flight and
+/// equiangular distance sampling.
+#[derive(Clone, Copy)]
+struct FlightSegment {
+    ray: Ray,
+    t0: f32,
+    t1: f32,
+    /// The scattering distance, and its free-flight (or forced) pdf.
+    t: f32,
+    pdf_flight: f32,
 }
 
 impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
     /// A path tracer.
     pub fn new(scene: &'a Scene, geometry: &'a G, config: PtConfig) -> Self {
+        let point_lights = scene.lights.iter().any(|l| l.point_position().is_some());
         PathTracer {
             scene,
             geometry,
             config,
+            point_lights,
         }
     }
 
@@ -295,7 +326,39 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             let hit = self.geometry.intersect(&ray, f32::INFINITY);
             let tsurf = hit.map_or(f32::INFINITY, |h| h.t);
             let mut scatter = None;
+            let mut flight: Option<FlightSegment> = None;
             if let Some(m) = &scene.medium {
+                // Equiangular sampling of this segment towards a point or
+                // spot light, for the next vertex's light: one MIS strategy
+                // here, free flight (weighted in next_event) the other.
+                let aimed = if cfg.equiangular && self.point_lights {
+                    m.interval(&ray, tsurf)
+                } else {
+                    None
+                };
+                if let Some((t0, t1)) = aimed {
+                    let n = vertices + 1;
+                    let next_shape = shape.then(false, n);
+                    let allowed = n <= cfg.max_bounces
+                        && n <= last
+                        && (cfg.class != PathClass::Single || n == 1)
+                        && cfg.filter.includes(next_shape, n);
+                    let (u_light, u_t) = (rng.uniform(), rng.uniform());
+                    if allowed {
+                        l += beta * self.equiangular_direct(m, &ray, (t0, t1), forced, beta, [u_light, u_t], rays);
+                    }
+                }
+                let mut at = |t: f32, pdf_flight: f32| {
+                    if let Some((t0, t1)) = aimed {
+                        flight = Some(FlightSegment {
+                            ray,
+                            t0,
+                            t1,
+                            t,
+                            pdf_flight,
+                        });
+                    }
+                };
                 if forced {
                     // Without surface vertices, the branch that passes
                     // through ends the path where the ray leaves the medium:
@@ -306,12 +369,14 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
                         }
                         beta *= f.weight;
                         scatter = Some(f.t);
+                        at(f.t, f.pdf);
                     }
                 } else {
                     match m.sample_free_flight(&ray, tsurf, beta, rng.uniform(), rng.uniform()) {
-                        FreeFlight::Scatter { t, weight } => {
+                        FreeFlight::Scatter { t, weight, pdf } => {
                             beta *= weight;
                             scatter = Some(t);
+                            at(t, pdf);
                         }
                         FreeFlight::Pass { weight } => beta *= weight,
                     }
@@ -341,12 +406,16 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
                             x,
                             |w| Rgb::splat(phase.eval(wi, w)),
                             |w| phase.eval(wi, w),
+                            flight.as_ref(),
                             rng,
                             rays,
                         );
                 } else {
                     // Keep the random stream aligned with unfiltered runs.
                     skip_next_event(rng);
+                }
+                if cfg.roulette && !self.survives(&mut beta, vertices, rng) {
+                    break;
                 }
                 let wo = phase.sample(wi, rng.uniform2());
                 prev = Some(Prev {
@@ -383,14 +452,18 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
                                 origin,
                                 |w| f * n.dot(w).max(0.0),
                                 |w| n.dot(w).max(0.0) * INV_PI,
+                                None,
                                 rng,
                                 rays,
                             );
                     } else {
                         skip_next_event(rng);
                     }
-                    let wo = cosine_hemisphere(n, rng.uniform2());
                     beta *= albedo;
+                    if cfg.roulette && !self.survives(&mut beta, vertices, rng) {
+                        break;
+                    }
+                    let wo = cosine_hemisphere(n, rng.uniform2());
                     prev = Some(Prev {
                         x,
                         pdf_dir: n.dot(wo).max(0.0) * INV_PI,
@@ -438,12 +511,16 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
     /// Next-event estimation from vertex `x` (shadow rays start at `origin`):
     /// one light picked by power, one point on it, MIS against direction
     /// sampling with `pdf_dir`. `f` is the phase function or BSDF·cos.
+    /// `flight`: the medium segment whose free flight placed `x`, where
+    /// equiangular sampling is the other strategy for point and spot lights.
+    #[allow(clippy::too_many_arguments)]
     fn next_event(
         &self,
         x: Vec3,
         origin: Vec3,
         f: impl Fn(Vec3) -> Rgb,
         pdf_dir: impl Fn(Vec3) -> f32,
+        flight: Option<&FlightSegment>,
         rng: &mut Rng,
         rays: &mut u64,
     ) -> Rgb {
@@ -459,7 +536,13 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             return Rgb::ZERO;
         };
         let weight_of = |pdf_light: f32| match self.config.strategy {
-            _ if ls.delta => 1.0,
+            _ if ls.delta => match (flight, light.point_position()) {
+                (Some(fs), Some(c)) => {
+                    let pdf_eq = Equiangular::new(&fs.ray, fs.t0, fs.t1, c).map_or(0.0, |e| e.pdf(fs.t));
+                    power_heuristic(fs.pdf_flight, pdf_eq)
+                }
+                _ => 1.0,
+            },
             LightStrategy::Mis => power_heuristic(pdf_light, pdf_dir(ls.wi)),
             LightStrategy::LightOnly => 1.0,
             LightStrategy::DirectionOnly => 0.0,
@@ -485,6 +568,81 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             .as_ref()
             .map_or(Rgb::ONE, |m| m.transmittance(&shadow, dist));
         fv * ls.li * tr * (w / p_light)
+    }
+}
+
+impl<G: SceneGeometry + ?Sized> PathTracer<'_, G> {
+    /// The light scattered once towards the ray from a point or spot light
+    /// along the medium part `seg` of `ray`, by one equiangular sample
+    /// (MIS-weighted against the free flight that `beta` and `forced`
+    /// describe). Zero where the light picked by `u[0]` is an area light:
+    /// there free flight is the only strategy and has weight 1.
+    #[allow(clippy::too_many_arguments)]
+    fn equiangular_direct(
+        &self,
+        m: &crate::medium::Medium,
+        ray: &Ray,
+        seg: (f32, f32),
+        forced: bool,
+        beta: Rgb,
+        u: [f32; 2],
+        rays: &mut u64,
+    ) -> Rgb {
+        let scene = self.scene;
+        let Some((li, p_sel)) = scene.light_distribution.sample(u[0]) else {
+            return Rgb::ZERO;
+        };
+        let light = &scene.lights[li];
+        let Some(c) = light.point_position() else {
+            return Rgb::ZERO;
+        };
+        let Some(eq) = Equiangular::new(ray, seg.0, seg.1, c) else {
+            return Rgb::ZERO;
+        };
+        let (t, pdf_eq) = eq.sample(u[1]);
+        if !(pdf_eq > 0.0) {
+            return Rgb::ZERO;
+        }
+        let x = ray.at(t);
+        let Some(ls) = light.sample_li(x, [0.0; 2], 0.0) else {
+            return Rgb::ZERO;
+        };
+        let w = power_heuristic(pdf_eq, m.flight_pdf(seg.0, seg.1, beta, forced, t));
+        let rho = m.phase.eval(ray.d, ls.wi);
+        if w == 0.0 || rho == 0.0 {
+            return Rgb::ZERO;
+        }
+        let shadow = Ray::new(x, ls.wi);
+        *rays += 1;
+        if self.geometry.occluded(&shadow, ls.dist * (1.0 - SHADOW_END_EPS)) {
+            return Rgb::ZERO;
+        }
+        let tr = m.transmittance(&shadow, ls.dist) * exp_neg(m.sigma_t * (t - seg.0));
+        let v = m.sigma_s * tr * ls.li * (rho * w / (p_sel * pdf_eq));
+        // A light within rounding of the ray (its radiance there is
+        // infinite in truth) can overflow; such a sample is dropped.
+        if v.is_finite() { v } else { Rgb::ZERO }
+    }
+
+    /// Russian roulette after the `vertices`-th scattering vertex: from
+    /// [`ROULETTE_START`] on, the path survives with probability
+    /// min(1, max channel of `beta`), which then divides `beta`. Unbiased;
+    /// `max_bounces` still bounds the path.
+    #[inline]
+    fn survives(&self, beta: &mut Rgb, vertices: u32, rng: &mut Rng) -> bool {
+        if vertices < ROULETTE_START {
+            return true;
+        }
+        let q = beta.max_element().min(1.0);
+        let u = rng.uniform();
+        if q >= 1.0 {
+            return true;
+        }
+        if !(u < q) {
+            return false;
+        }
+        *beta /= q;
+        true
     }
 }
 

@@ -46,16 +46,28 @@ pub fn uniform_triangle(u: [f32; 2]) -> (f32, f32) {
     (su * (1.0 - u[1]), su * u[1])
 }
 
-/// Power heuristic (β = 2) weight of a strategy with pdf `a` against one with pdf `b`.
+/// Power heuristic (β = 2) weight of a strategy with pdf `a` against one with
+/// pdf `b`; the two weights of a pair sum to 1, infinite pdfs included.
 #[inline]
 pub fn power_heuristic(a: f32, b: f32) -> f32 {
-    let (a2, b2) = (a * a, b * b);
-    if a2 + b2 > 0.0 && (a2 + b2).is_finite() {
-        a2 / (a2 + b2)
-    } else if a.is_infinite() {
-        1.0
-    } else {
+    // Through the ratio of the smaller to the larger pdf, so that pdfs
+    // whose squares overflow f32 (1e20 and more: equiangular samples next
+    // to a light, free flights in σ_t = 1e6 fog) still weigh right.
+    if a.is_nan() || b.is_nan() || !(a > 0.0 || b > 0.0) {
         0.0
+    } else if a.is_infinite() || b.is_infinite() {
+        match (a.is_infinite(), b.is_infinite()) {
+            (true, true) => 0.5,
+            (true, false) => 1.0,
+            _ => 0.0,
+        }
+    } else if a >= b {
+        let r = b / a;
+        1.0 / (1.0 + r * r)
+    } else {
+        let r = a / b;
+        let r2 = r * r;
+        r2 / (1.0 + r2)
     }
 }
 

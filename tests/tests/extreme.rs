@@ -3,8 +3,9 @@
 //! chromatic media, HG g from -0.99 to 0.99, scene scales from 1e-4 to 1e5
 //! (coefficients scaled inversely), cameras at grazing angles, inside the
 //! light's plane and on a surface, degenerate lights (tiny and thin quads,
-//! spots of 0.1° and 89.9°, a point light on a surface, a sphere light of
-//! radius 0.15 and one of 1e-6) and a single photon per pass.
+//! spots of 0.1° and 89.9°, a point light on a surface, on the view axis,
+//! at the camera and behind it, a sphere light of radius 0.15 and one of
+//! 1e-6) and a single photon per pass.
 //!
 //! For each case and estimator: no panic, every pixel of every pass finite,
 //! and the image mean of `--paths medium --only` within 4 standard errors of
@@ -296,6 +297,25 @@ fn cases() -> Vec<Case> {
         budget: 4,
         ..base("point light on the floor")
     });
+    // Where the path tracer's equiangular sampling is singular: the light
+    // on a camera ray's line (in view, whose pixel has infinite variance),
+    // at the camera itself (every ray's integral diverges at its origin),
+    // and just behind it. The first two are checked for finite pixels only.
+    out.push(Case {
+        light: Light::Point([0.0, 0.95, -0.025], 0.5),
+        judge: false,
+        ..base("point light on the view axis")
+    });
+    out.push(Case {
+        light: Light::Point(CAMERA.0, 0.5),
+        judge: false,
+        ..base("point light at the camera")
+    });
+    out.push(Case {
+        light: Light::Point([0.0, 1.0, 0.99], 0.5),
+        budget: 4,
+        ..base("point light behind the camera")
+    });
     out.push(Case {
         light: Light::Sphere([0.3, 1.5, -0.2], 0.15, 8.0),
         ..base("sphere light")
@@ -501,7 +521,7 @@ fn extreme_matrix() {
         table += "\n";
     }
     eprintln!(
-        "{judged} renders; {unjudged} checked for finiteness only (|g| = 0.99); {unresolved} not resolved at this budget (~: the estimator's passes, ^: the \
+        "{judged} renders; {unjudged} checked for finiteness only (|g| = 0.99, a point light at the camera or on its axis); {unresolved} not resolved at this budget (~: the estimator's passes, ^: the \
          reference's; see `resolved`)"
     );
     eprintln!("image-mean z against the restricted path tracer:\n{table}");

@@ -283,8 +283,12 @@ fn pixel_average(case: &Case, px: u32, py: u32, nodes: &[(f64, f64)]) -> [f64; 3
 /// What renders the checked image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Method {
-    /// The path tracer, 64 spp per pass (256 for the spot and the quad).
+    /// The path tracer (equiangular sampling MIS-combined with free flight
+    /// at point and spot lights), 64 spp per pass (256 for the spot and the
+    /// quad).
     Pt,
+    /// The path tracer with free-flight sampling alone (`--equiangular off`).
+    PtFreeFlight,
     /// A photon estimator set `--only` (MIS), 400 photon paths (1600 for
     /// the spot and the quad) times the second field and 4 spp per pass.
     Photons(&'static str, u32),
@@ -316,6 +320,9 @@ const LIGHT_PLANES: [(&str, u32); 11] = [
 fn check(case: Case) {
     let refs: Vec<[f64; 3]> = (0..W * H).map(|i| pixel_reference(&case, i % W, i / W)).collect();
     check_with(&case, &refs, Method::Pt, 0);
+    if !case.quad {
+        check_with(&case, &refs, Method::PtFreeFlight, 100);
+    }
     let planes: &[(&str, u32)] = if case.quad { &LIGHT_PLANES } else { &[] };
     let sets = LIGHT_VERTEX.iter().map(|s| (*s, 1)).chain(planes.iter().copied());
     for (k, (spec, budget)) in sets.enumerate() {
@@ -336,6 +343,14 @@ fn check_with(case: &Case, refs: &[[f64; 3]], method: Method, index: u64) {
     let k = if case.spot.is_some() || case.quad { 4 } else { 1 };
     let settings = match method {
         Method::Pt => RenderSettings::pt(pt, 64 * k, 0),
+        Method::PtFreeFlight => RenderSettings::pt(
+            PtConfig {
+                equiangular: false,
+                ..pt
+            },
+            64 * k,
+            0,
+        ),
         Method::Photons(spec, budget) => photon_settings(pt, spec, Combine::Mis, 400 * k * budget, 4),
     };
     let seed = case.seed + index * 1000;
