@@ -1,4 +1,7 @@
-//! The path tracer's equiangular sampling at point and spot lights
+//! The path tracer's sampling options, each against the path tracer
+//! without it.
+//!
+//! Equiangular sampling at point and spot lights
 //! (MIS-combined with free flight), checked against free-flight sampling
 //! alone: with a point light, a spot light, and a spot light beside a quad
 //! light (where the light picked for the equiangular sample may be one it
@@ -9,6 +12,10 @@
 //! sampling. The analytic single-scattering references are in
 //! `single_scattering.rs`; here the point is the MIS weights on longer
 //! paths and at surface vertices.
+//!
+//! Russian roulette: with a quad light and with a spot light, in every
+//! path class at 8 bounces, the image and quadrant means agree with the
+//! path tracer without it within 4 standard errors.
 
 use psurf::scene_file::{LoadedScene, load_str};
 use psurf_core::pt::{PathClass, PtConfig};
@@ -23,6 +30,44 @@ const FLOOR: &str =
 fn scene_with(lights: &str) -> LoadedScene {
     let json = format!(r#"{{ {CAMERA}, {MEDIUM}, {FLOOR}, "lights": [{lights}] }}"#);
     load_str("test-scene.json", &json, Path::new(".")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn check_roulette(name: &str, scene: &LoadedScene, seed: u64) {
+    for class in [PathClass::Single, PathClass::Medium, PathClass::All] {
+        let run = |roulette, s| {
+            let pt = PtConfig {
+                roulette,
+                ..PtConfig::new(class, 8)
+            };
+            render_passes(scene, pt, 32, 32, s).regions()
+        };
+        let rr = run(true, seed);
+        let plain = run(false, seed + 1000);
+        assert!(rr[0].0 > 0.0, "{name}: black image");
+        for (r, (a, b)) in rr.iter().zip(plain.iter()).enumerate() {
+            let z = (a.0 - b.0) / (a.1 * a.1 + b.1 * b.1).sqrt();
+            assert!(
+                z.abs() < 4.0,
+                "{name} {} (seeds {seed}, {}): region {r}: roulette {:.5} ± {:.5} vs none {:.5} ± {:.5}, z = {z:.2}",
+                class.name(),
+                seed + 1000,
+                a.0,
+                a.1,
+                b.0,
+                b.1
+            );
+        }
+    }
+}
+
+#[test]
+fn roulette_matches_no_roulette_quad_light() {
+    check_roulette("quad", &scene_with(QUAD), 70);
+}
+
+#[test]
+fn roulette_matches_no_roulette_spot_light() {
+    check_roulette("spot", &scene_with(SPOT), 80);
 }
 
 fn check(name: &str, scene: &LoadedScene, seed: u64) {
