@@ -1,7 +1,8 @@
 //! Kernel benchmarks: phase sampling, free-flight sampling, whole path
 //! tracer samples on the built-in scenes, every photon primitive's scalar
 //! kernel beside its 8-ray packet kernel (on synthetic rays, and on the
-//! tests a fog-room render runs: `render_leaves`), BVH traversal and build.
+//! tests a fog-room render runs: `render_leaves`), scene intersection flat
+//! and by BVH2 (`scene_intersect`), BVH traversal and build.
 //!
 //! `cargo bench -p psurf-benches --bench kernels`
 
@@ -72,6 +73,63 @@ fn path_tracer(c: &mut Criterion) {
                 })
             },
         );
+    }
+    g.finish();
+}
+
+/// Closest-hit and occlusion queries of the scene intersector, flat against
+/// BVH2: on fog-room's 19 quads (rays from inside the room), and on random
+/// quads in the unit cube (16 to 128 of them), to place
+/// `FLAT_MAX_PRIMITIVES`.
+fn scene_intersect(c: &mut Criterion) {
+    use psurf_core::scene::{Material, Primitive, SceneGeometry};
+    use psurf_simd::scene_bvh::SceneLayout;
+    let mut g = c.benchmark_group("scene_intersect");
+    let mut rng = Rng::new(3, 0);
+    let room = load("builtin:fog-room").unwrap().scene.primitives();
+    let room_rays: Vec<Ray> = (0..1024)
+        .map(|_| {
+            Ray::new(
+                Vec3::new(
+                    rng.uniform() * 1.8 - 0.9,
+                    rng.uniform() * 1.8 + 0.1,
+                    rng.uniform() * 1.8 - 0.9,
+                ),
+                uniform_sphere(rng.uniform2()),
+            )
+        })
+        .collect();
+    let mut cases = vec![("fog-room".to_owned(), room, room_rays)];
+    for n in [16, 32, 48, 64, 128] {
+        let prims: Vec<Primitive> = (0..n)
+            .map(|_| Primitive {
+                shape: psurf_core::geometry::Shape::Quad {
+                    corner: Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5,
+                    edge_u: (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5) * 0.4,
+                    edge_v: (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5) * 0.4,
+                },
+                material: Material::Diffuse(Vec3::splat(0.5)),
+            })
+            .collect();
+        cases.push((format!("quads{n}"), prims, unit_cube_rays(&mut rng, 1024)));
+    }
+    for (name, prims, rays) in &cases {
+        g.throughput(Throughput::Elements(rays.len() as u64));
+        for (layout, lname) in [(SceneLayout::Flat, "flat"), (SceneLayout::Bvh2, "bvh2")] {
+            let geo = SceneBvh::with_layout(prims, layout);
+            g.bench_function(format!("{name}/closest_{lname}"), |b| {
+                b.iter(|| {
+                    let mut acc = 0.0f32;
+                    for r in rays {
+                        acc += geo.intersect(black_box(r), f32::INFINITY).map_or(0.0, |h| h.t);
+                    }
+                    acc
+                })
+            });
+            g.bench_function(format!("{name}/occluded_{lname}"), |b| {
+                b.iter(|| rays.iter().filter(|r| geo.occluded(black_box(r), 0.5)).count())
+            });
+        }
     }
     g.finish();
 }
@@ -856,5 +914,14 @@ fn leaf_cases(name: &str) -> Vec<LeafCase> {
     .collect()
 }
 
-criterion_group!(benches, phase, path_tracer, planes, traversal, surfaces, render_leaves);
+criterion_group!(
+    benches,
+    phase,
+    path_tracer,
+    scene_intersect,
+    planes,
+    traversal,
+    surfaces,
+    render_leaves
+);
 criterion_main!(benches);

@@ -1,6 +1,7 @@
 //! Rays, boxes and the analytic shapes psurf scenes are made of.
 
 use crate::Vec3;
+use crate::lanes::{Lane, V3, cross, dot, is_finite, sub};
 use crate::math::safe_sqrt;
 
 /// A ray `o + t d`; `d` is a unit vector wherever psurf creates one.
@@ -123,21 +124,44 @@ pub struct ShapeHit {
     pub n: Vec3,
 }
 
-/// Möller–Trumbore: `(t, a, b)` with `hit = o + t d = p0 + a e1 + b e2`.
+/// Möller–Trumbore: `(t, a, b)` with `hit = o + t d = p0 + a e1 + b e2`;
+/// `None` where the ray is parallel to the plane (or the determinant is not
+/// finite). The arithmetic is [`mt_lanes`]'s, so 8-wide scene tests give
+/// bit-identical hits.
 #[inline]
 fn mt(ray: &Ray, p0: Vec3, e1: Vec3, e2: Vec3) -> Option<(f32, f32, f32)> {
-    let pvec = ray.d.cross(e2);
-    let det = e1.dot(pvec);
+    let (det, t, a, b) = mt_lanes::<f32>(ray.o.into(), ray.d.into(), p0.into(), e1.into(), e2.into());
     if det == 0.0 || !det.is_finite() {
         return None;
     }
-    let inv = 1.0 / det;
-    let tvec = ray.o - p0;
-    let a = tvec.dot(pvec) * inv;
-    let qvec = tvec.cross(e1);
-    let b = ray.d.dot(qvec) * inv;
-    let t = e2.dot(qvec) * inv;
     Some((t, a, b))
+}
+
+/// Möller–Trumbore over lanes: `(det, t, a, b)` with
+/// `o + t d = p0 + a e1 + b e2`, valid where `det` is finite and non-zero.
+#[inline(always)]
+pub fn mt_lanes<L: Lane>(o: V3<L>, d: V3<L>, p0: V3<L>, e1: V3<L>, e2: V3<L>) -> (L, L, L, L) {
+    let pvec = cross(d, e2);
+    let det = dot(e1, pvec);
+    let inv = L::splat(1.0) / det;
+    let tvec = sub(o, p0);
+    let a = dot(tvec, pvec) * inv;
+    let qvec = cross(tvec, e1);
+    let b = dot(d, qvec) * inv;
+    let t = dot(e2, qvec) * inv;
+    (det, t, a, b)
+}
+
+/// Where the lanes of [`mt_lanes`] hit a parallelogram (`triangle` false:
+/// `a, b ∈ [0, 1]`) or a triangle (`a, b ≥ 0`, `a + b ≤ 1`) strictly
+/// within `(tmin, tmax)`: the tests of [`Shape::intersect`].
+#[inline(always)]
+pub fn mt_hit_lanes<L: Lane>(det: L, t: L, a: L, b: L, triangle: L::Mask, tmin: L, tmax: L) -> L::Mask {
+    let zero = L::splat(0.0);
+    let one = L::splat(1.0);
+    let valid = !det.eq(zero) & is_finite(det);
+    let lim = L::select(triangle, a + b, b);
+    valid & a.ge(zero) & a.le(one) & b.ge(zero) & lim.le(one) & t.gt(tmin) & t.lt(tmax)
 }
 
 impl Shape {

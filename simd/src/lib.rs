@@ -11,5 +11,6 @@ pub mod packet;
 pub mod photon_bvh;
 pub mod plane8;
 pub mod scene_bvh;
+pub mod scene_flat;
 pub mod spin8;
 pub mod surface8;

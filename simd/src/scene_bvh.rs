@@ -1,5 +1,7 @@
-//! Scene intersection with an obvhs BVH2.
+//! Scene intersection: an obvhs BVH2, or for small scenes the flat 8-wide
+//! layout of [`crate::scene_flat`].
 
+use crate::scene_flat::{FLAT_MAX_PRIMITIVES, FlatScene};
 use glam::Vec3A;
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb as OAabb;
@@ -21,10 +23,23 @@ pub(crate) const INV_DIR_CAP: f32 = 1.0e18;
 /// intersection routine would accept (flat boxes of axis-aligned quads).
 const BOX_PAD_REL: f32 = 1.0e-6;
 
-/// A BVH over scene primitives, reordered so that BVH slots index them directly.
+/// Scene intersection over the primitives: a BVH2 (primitives reordered so
+/// that BVH slots index them directly), or the flat layout.
 pub struct SceneBvh {
     bvh: Bvh2,
+    flat: Option<FlatScene>,
     prims: Vec<Primitive>,
+}
+
+/// How [`SceneBvh`] lays out the primitives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SceneLayout {
+    /// Flat up to [`FLAT_MAX_PRIMITIVES`] primitives, else a BVH2.
+    Auto,
+    /// Always a BVH2.
+    Bvh2,
+    /// Always flat (every primitive tested for every ray).
+    Flat,
 }
 
 fn to_oaabb(p: &Primitive) -> OAabb {
@@ -63,19 +78,35 @@ pub fn obvhs_ray_segment(ray: &Ray, tmin: f32, tmax: f32) -> ORay {
 }
 
 impl SceneBvh {
-    /// Builds the BVH.
+    /// Builds the scene's intersector ([`SceneLayout::Auto`]).
     pub fn new(prims: &[Primitive]) -> Self {
-        if prims.is_empty() {
+        Self::with_layout(prims, SceneLayout::Auto)
+    }
+
+    /// Builds the scene's intersector in `layout`.
+    pub fn with_layout(prims: &[Primitive], layout: SceneLayout) -> Self {
+        let flat = match layout {
+            SceneLayout::Auto => prims.len() <= FLAT_MAX_PRIMITIVES,
+            SceneLayout::Bvh2 => false,
+            SceneLayout::Flat => true,
+        };
+        if prims.is_empty() || flat {
             return SceneBvh {
                 bvh: Bvh2::default(),
-                prims: Vec::new(),
+                flat: (!prims.is_empty()).then(|| FlatScene::new(prims)),
+                prims: prims.to_vec(),
             };
         }
         let boxes: Vec<OAabb> = prims.iter().map(to_oaabb).collect();
         let mut time = core::time::Duration::default();
         let bvh = build_bvh2(&boxes, BvhBuildParams::medium_build(), &mut time);
         let prims = bvh.primitive_indices.iter().map(|&i| prims[i as usize]).collect();
-        SceneBvh { bvh, prims }
+        SceneBvh { bvh, flat: None, prims }
+    }
+
+    /// Whether the flat layout is in use.
+    pub fn is_flat(&self) -> bool {
+        self.flat.is_some()
     }
 
     /// The primitives that can block a segment whose end points lie in the
@@ -96,7 +127,7 @@ impl SceneBvh {
         }
     }
 
-    /// The primitives, in BVH order.
+    /// The primitives, in BVH order (as given, when flat).
     pub fn primitives(&self) -> &[Primitive] {
         &self.prims
     }
@@ -106,6 +137,9 @@ impl SceneGeometry for SceneBvh {
     fn intersect(&self, ray: &Ray, tmax: f32) -> Option<SurfaceHit> {
         if self.prims.is_empty() {
             return None;
+        }
+        if let Some(f) = &self.flat {
+            return f.intersect(&self.prims, ray, tmax);
         }
         let mut best: Option<SurfaceHit> = None;
         let mut hit = RayHit::none();
@@ -129,6 +163,9 @@ impl SceneGeometry for SceneBvh {
     fn occluded(&self, ray: &Ray, tmax: f32) -> bool {
         if self.prims.is_empty() {
             return false;
+        }
+        if let Some(f) = &self.flat {
+            return f.occluded(&self.prims, ray, tmax);
         }
         !self.bvh.ray_traverse_miss(obvhs_ray(ray, tmax), |r, slot| {
             self.prims[slot]
