@@ -24,7 +24,7 @@ use psurf_core::geometry::Ray;
 use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path_with};
 use psurf_core::pt::{LengthSet, PathFilter, PathTracer, PtConfig};
 use psurf_core::rng::{Rng, mix64};
-use psurf_core::scene::SceneGeometry;
+use psurf_core::scene::{SceneGeometry, SurfaceHit};
 use psurf_simd::occluders::Occluders;
 use psurf_simd::photon_bvh::{EvalCounters, PhotonBvh};
 use psurf_simd::scene_bvh::SceneBvh;
@@ -846,17 +846,21 @@ impl<'a> Renderer<'a> {
                     let [jx, jy] = rngs[k].uniform2();
                     cam.ray(x as f32 + jx, y as f32 + jy)
                 });
+                // The camera rays' first hits, when the estimators traced
+                // them: the path tracer starts from them.
+                let mut first_hits: Option<[Option<SurfaceHit>; LANES]> = None;
                 if let Some((ctx, pb)) = estimate.filter(|_| j < size.spp as u64) {
                     let t0 = Instant::now();
                     let mut l = [Rgb::ZERO; LANES];
                     let mut segs = [None; LANES];
+                    let mut hits = [None; LANES];
                     for k in 0..n {
                         local_rays += 1;
-                        let t_surf = bvh
-                            .intersect(&cam_rays[k], f32::INFINITY)
-                            .map_or(f32::INFINITY, |h| h.t);
+                        hits[k] = bvh.intersect(&cam_rays[k], f32::INFINITY);
+                        let t_surf = hits[k].map_or(f32::INFINITY, |h| h.t);
                         segs[k] = Segment::in_medium(ctx.medium, cam_rays[k], t_surf);
                     }
+                    first_hits = Some(hits);
                     if self.settings.simd {
                         l = pb.radiance8(ctx, &segs, &mut counters);
                     } else {
@@ -877,7 +881,10 @@ impl<'a> Renderer<'a> {
                     let t0 = Instant::now();
                     for (k, rng) in rngs.iter_mut().enumerate().take(n) {
                         let (x, y) = pixel(k);
-                        let lk = self.pt.radiance(cam_rays[k], rng, &mut local_rays);
+                        let lk = match &first_hits {
+                            Some(h) => self.pt.radiance_after_hit(cam_rays[k], h[k], rng, &mut local_rays),
+                            None => self.pt.radiance(cam_rays[k], rng, &mut local_rays),
+                        };
                         let acc = &mut part[(y - y0) * pw + x - xa];
                         add(&mut acc.pt, &mut acc.pt_sq, lk, &mut local_bad);
                     }

@@ -45,6 +45,8 @@ pub struct AreaLight {
     pub shapes: Vec<Shape>,
     /// Area-proportional distribution over `shapes`.
     pub distribution: Discrete,
+    /// Each shape's area (by index in `shapes`).
+    pub areas: Vec<f32>,
     /// Total area.
     pub area: f32,
     /// Emitted radiance.
@@ -60,6 +62,7 @@ impl AreaLight {
         AreaLight {
             shapes,
             distribution,
+            areas,
             area,
             radiance,
         }
@@ -242,16 +245,12 @@ impl Light {
                     Shape::Quad { corner, edge_u, edge_v } => (
                         corner + edge_u * u[0] + edge_v * u[1],
                         edge_u.cross(edge_v).normalize(),
-                        p_shape / a.shapes[i].area(),
+                        p_shape / a.areas[i],
                     ),
                     Shape::Triangle { p } => {
                         let (b1, b2) = uniform_triangle(u);
                         let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
-                        (
-                            p[0] + e1 * b1 + e2 * b2,
-                            e1.cross(e2).normalize(),
-                            p_shape / a.shapes[i].area(),
-                        )
+                        (p[0] + e1 * b1 + e2 * b2, e1.cross(e2).normalize(), p_shape / a.areas[i])
                     }
                 };
                 let v = point - x;
@@ -289,7 +288,7 @@ impl Light {
             _ => {
                 let wi = (p - x) / dist;
                 let cos_l = n.dot(-wi).abs();
-                let area = a.shapes[shape].area();
+                let area = a.areas[shape];
                 if cos_l <= 0.0 || area <= 0.0 {
                     return 0.0;
                 }

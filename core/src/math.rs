@@ -199,10 +199,15 @@ fn exp_parts<L: Lane>(x: L, lo: f32) -> (L, L) {
     (n.pow2i(), m)
 }
 
-/// `exp(-x)` per channel.
+/// `exp(-x)` per channel; one exponential where the channels are equal
+/// (gray media: the same values, a third of the cost).
 #[inline]
 pub fn exp_neg(v: Vec3) -> Vec3 {
-    Vec3::new(exp(-v.x), exp(-v.y), exp(-v.z))
+    if v.x == v.y && v.y == v.z {
+        Vec3::splat(exp(-v.x))
+    } else {
+        Vec3::new(exp(-v.x), exp(-v.y), exp(-v.z))
+    }
 }
 
 /// An orthonormal frame `(e1, e2)` perpendicular to the unit vector `n`

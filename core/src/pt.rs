@@ -302,7 +302,19 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
 
     /// Radiance arriving at `ray.o` along `-ray.d`, restricted to the configured
     /// path class. Adds the number of rays traced to `rays`.
-    pub fn radiance(&self, mut ray: Ray, rng: &mut Rng, rays: &mut u64) -> Rgb {
+    pub fn radiance(&self, ray: Ray, rng: &mut Rng, rays: &mut u64) -> Rgb {
+        self.radiance_from(ray, None, rng, rays)
+    }
+
+    /// [`PathTracer::radiance`] where the host has already intersected
+    /// `ray` with the scene (`first`: its nearest hit, `None` for a miss;
+    /// a render that evaluates photon estimators along the same camera ray
+    /// traces it once). Not counted in `rays`.
+    pub fn radiance_after_hit(&self, ray: Ray, first: Option<SurfaceHit>, rng: &mut Rng, rays: &mut u64) -> Rgb {
+        self.radiance_from(ray, Some(first), rng, rays)
+    }
+
+    fn radiance_from(&self, mut ray: Ray, mut first: Option<Option<SurfaceHit>>, rng: &mut Rng, rays: &mut u64) -> Rgb {
         let cfg = self.config;
         let scene = self.scene;
         let mut l = Rgb::ZERO;
@@ -322,8 +334,13 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             u32::MAX
         };
         loop {
-            *rays += 1;
-            let hit = self.geometry.intersect(&ray, f32::INFINITY);
+            let hit = match first.take() {
+                Some(h) => h,
+                None => {
+                    *rays += 1;
+                    self.geometry.intersect(&ray, f32::INFINITY)
+                }
+            };
             let tsurf = hit.map_or(f32::INFINITY, |h| h.t);
             let mut scatter = None;
             let mut flight: Option<FlightSegment> = None;
