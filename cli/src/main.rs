@@ -85,9 +85,9 @@ struct Transport {
     /// lights, MIS-combined with free-flight sampling.
     #[arg(long, value_enum, default_value = "on")]
     equiangular: Toggle,
-    /// Path tracer: Russian roulette on the throughput from the third
+    /// Path tracer: Russian roulette on the throughput from the fifth
     /// scattering vertex on (--max-bounces still bounds every path).
-    #[arg(long, value_enum, default_value = "off")]
+    #[arg(long, value_enum, default_value = "on")]
     roulette: Toggle,
 }
 
@@ -647,7 +647,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     threads,
                     max_memory: None,
                     equiangular: Toggle::On,
-                    roulette: Toggle::Off,
+                    roulette: Toggle::On,
                 };
                 let pt = pt_config(&transport)?;
                 let photon = PhotonArgs {

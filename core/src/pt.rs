@@ -222,9 +222,9 @@ pub struct PtConfig {
     pub roulette: bool,
 }
 
-/// Russian roulette starts after this many scattering vertices: paths
-/// shorter than this are never cut.
-pub const ROULETTE_START: u32 = 3;
+/// Russian roulette starts at this many scattering vertices: paths of at
+/// most this many are never cut (Mitsuba 3's `rr_depth` is 5 too).
+pub const ROULETTE_START: u32 = 5;
 
 impl PtConfig {
     /// Settings for a path class and bounce limit, with MIS.
@@ -235,7 +235,7 @@ impl PtConfig {
             strategy: LightStrategy::Mis,
             filter: PathFilter::ALL,
             equiangular: true,
-            roulette: false,
+            roulette: true,
         }
     }
 }
