@@ -47,11 +47,13 @@ fn path_tracer(c: &mut Criterion) {
     for (scene, class) in [
         ("builtin:fog-room", PathClass::All),
         ("builtin:fog-room", PathClass::Medium),
+        ("builtin:fog-spot", PathClass::All),
+        ("builtin:fog-spot", PathClass::Medium),
         ("builtin:fog-point", PathClass::Single),
     ] {
         let loaded = load(scene).unwrap();
         let bvh = SceneBvh::new(&loaded.scene.primitives());
-        let pt = PathTracer::new(&loaded.scene, &bvh, PtConfig::new(class, 16));
+        let pt = PathTracer::new(&loaded.scene, &bvh, PtConfig::new(class, 8));
         let cam = loaded.scene.camera;
         let rays: Vec<Ray> = (0..1024)
             .map(|i| cam.ray((i % 32) as f32 * 8.0 + 0.5, (i / 32) as f32 * 8.0 + 0.5))

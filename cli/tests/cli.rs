@@ -1111,17 +1111,20 @@ fn a_budget_shorter_than_the_set_up_renders_one_pass_and_says_so() {
     assert!(dir.join("s.exr").exists());
 }
 
-/// `psurf estimators --measure`: where one candidate must win, it is the
-/// pick: single scattering from a point light in thin fog (the light
-/// estimators), and a scene without a medium (the path tracer, the only
-/// candidate).
+/// `psurf estimators --measure`: where one kind of candidate must win, it
+/// is the pick: single scattering from a large quad light facing the view
+/// in thin fog (a photon estimator: `ut-planes` measure 17x the path
+/// tracer's efficiency there, the light spheres and cones 9x), and a scene
+/// without a medium (the path tracer, the only candidate). (From a point
+/// light the path tracer's equiangular sampling measures better than the
+/// photon estimators, so that case no longer has a sure winner.)
 #[test]
 fn measured_pick_where_one_candidate_must_win() {
     let dir = temp_dir("measure");
     let thin = r#"{
   "camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov_deg": 40, "resolution": [32, 32]},
-  "medium": {"sigma_s": 0.01, "sigma_a": 0.001, "phase": {"type": "isotropic"}},
-  "lights": [{"type": "point", "position": [0.31, 0.17, 0.2], "intensity": 10}]
+  "medium": {"sigma_s": 0.2, "sigma_a": 0.02, "phase": {"type": "isotropic"}},
+  "lights": [{"type": "quad", "corner": [-1.5, -1.5, -1], "edge_u": [3, 0, 0], "edge_v": [0, 3, 0], "radiance": 2}]
 }"#;
     let clear = r#"{
   "camera": {"position": [0, 1, 3], "look_at": [0, 1, 0], "up": [0, 1, 0], "fov_deg": 50, "resolution": [20, 12]},
@@ -1130,9 +1133,14 @@ fn measured_pick_where_one_candidate_must_win() {
 }"#;
     std::fs::write(dir.join("thin.json"), thin).unwrap();
     std::fs::write(dir.join("clear.json"), clear).unwrap();
-    for (scene, paths, want) in [
-        ("thin.json", "single", "light-spheres+light-cones"),
-        ("clear.json", "all", "pt"),
+    let photon_sets = [
+        "ut-planes",
+        "light-spheres+light-cones",
+        "ut-planes+vt-planes+uv-planes",
+    ];
+    for (scene, paths, wants) in [
+        ("thin.json", "single", &photon_sets[..]),
+        ("clear.json", "all", &["pt"][..]),
     ] {
         let run = |args: &[&str]| {
             let out = Command::new(env!("CARGO_BIN_EXE_psurf"))
@@ -1160,9 +1168,14 @@ fn measured_pick_where_one_candidate_must_win() {
             "--seed",
             "3",
         ]);
+        let want = stdout
+            .lines()
+            .find_map(|l| l.strip_prefix("measured pick = "))
+            .unwrap_or_else(|| panic!("{scene}: no measured pick:\n{stdout}"))
+            .to_owned();
         assert!(
-            stdout.contains(&format!("measured pick = {want}\n")),
-            "{scene} (seed 3): expected the pick {want}:\n{stdout}"
+            wants.contains(&want.as_str()),
+            "{scene} (seed 3): expected a pick among {wants:?}, found {want}:\n{stdout}"
         );
         // A short `auto` render takes the cached pick.
         let stdout = run(&[

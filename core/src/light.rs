@@ -126,6 +126,82 @@ impl Light {
         }
     }
 
+    /// The part of `[t0, t1]` along `ray` that a point or spot light can
+    /// illuminate: all of it for a point light, the part inside the cone
+    /// for a spot (the cone is convex up to 90°, so one interval; wider
+    /// cones are not clipped); `None` for area lights or where the segment
+    /// misses the cone. Computed in f64 from the breakpoints of the cone's
+    /// quadratic and of its apex plane, each piece classified at its
+    /// midpoint. Equiangular sampling aims at this interval only; a clip
+    /// that rounding made a little too narrow costs efficiency, not bias
+    /// (free flight alone then has weight 1 at the points it misses).
+    pub fn lit_interval(&self, ray: &crate::geometry::Ray, t0: f32, t1: f32) -> Option<(f32, f32)> {
+        match self {
+            Light::Point { .. } => Some((t0, t1)),
+            Light::Spot {
+                position,
+                direction,
+                cos_cone,
+                ..
+            } if *cos_cone > 0.0 => {
+                let f = |v: Vec3| glam::DVec3::new(v.x as f64, v.y as f64, v.z as f64);
+                let (w, d, a, cos) = (f(ray.o - *position), f(ray.d), f(*direction), *cos_cone as f64);
+                let c2 = cos * cos;
+                let (ad, aw) = (a.dot(d), a.dot(w));
+                let qa = ad * ad - c2;
+                let qb = aw * ad - c2 * w.dot(d);
+                let qc = aw * aw - c2 * w.length_squared();
+                let mut cuts = [f64::NAN; 4];
+                let (lo, hi) = (t0 as f64, t1 as f64);
+                if qa != 0.0 {
+                    let disc = qb * qb - qa * qc;
+                    if disc >= 0.0 {
+                        let [r0, r1] = crate::math::quadratic_roots64(qa, qb, qc);
+                        cuts[0] = r0;
+                        cuts[1] = r1;
+                    }
+                } else if qb != 0.0 {
+                    cuts[0] = -qc / (2.0 * qb);
+                }
+                if ad != 0.0 {
+                    cuts[2] = -aw / ad;
+                }
+                let mut pts = [lo, hi, lo, lo, lo, lo];
+                let mut n = 2;
+                for c in cuts {
+                    if c > lo && c < hi {
+                        pts[n] = c;
+                        n += 1;
+                    }
+                }
+                let pts = &mut pts[..n];
+                pts.sort_by(|x, y| x.total_cmp(y));
+                let inside = |t: f64| {
+                    let v = w + d * t;
+                    a.dot(v) >= cos * v.length()
+                };
+                let mut out: Option<(f64, f64)> = None;
+                for k in 0..n - 1 {
+                    let (x, y) = (pts[k], pts[k + 1]);
+                    if !(y > x) {
+                        continue;
+                    }
+                    let mid = if y.is_finite() {
+                        0.5 * (x + y)
+                    } else {
+                        x + 1.0 + x.abs()
+                    };
+                    if inside(mid) {
+                        out = Some(out.map_or((x, y), |(s, _)| (s, y)));
+                    }
+                }
+                out.map(|(x, y)| (x as f32, y as f32)).filter(|(x, y)| y > x)
+            }
+            Light::Spot { .. } => Some((t0, t1)),
+            Light::Area(_) => None,
+        }
+    }
+
     /// Total emitted power (channel average), used to pick lights.
     pub fn power(&self) -> f32 {
         let avg = |c: Rgb| (c.x + c.y + c.z) / 3.0;
@@ -339,4 +415,63 @@ fn sample_sphere_cone(x: Vec3, center: Vec3, radius: f32, u: [f32; 2], le: Rgb) 
         pdf,
         delta: false,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Ray;
+    use crate::rng::Rng;
+    use crate::sampling::uniform_sphere;
+
+    /// A spot's lit interval holds every point of the segment inside the
+    /// cone (checked at 2000 points per ray) and no point well outside it,
+    /// for rays through, beside, along and from inside cones of 5° to 89°.
+    #[test]
+    fn spot_lit_interval_is_the_part_inside_the_cone() {
+        let mut rng = Rng::new(11, 0);
+        let mut clipped = 0;
+        for k in 0..3000 {
+            let cone = [5.0f32, 25.0, 60.0, 89.0][k % 4].to_radians();
+            let axis = uniform_sphere(rng.uniform2());
+            let light = Light::spot(Vec3::ZERO, axis, Rgb::ONE, cone);
+            let o = (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5) * 4.0;
+            let d = if k % 7 == 0 {
+                axis
+            } else {
+                uniform_sphere(rng.uniform2())
+            };
+            let ray = Ray::new(o, d);
+            let (t0, t1) = (0.0, if k % 5 == 0 { f32::INFINITY } else { 3.0 });
+            let cos = cone.cos();
+            let inside = |t: f32| {
+                let v = ray.at(t);
+                axis.dot(v) >= cos * v.length()
+            };
+            let got = light.lit_interval(&ray, t0, t1);
+            let end = t1.min(50.0);
+            for i in 0..2000 {
+                let t = t0 + (end - t0) * (i as f32 + 0.5) / 2000.0;
+                // Points within 1e-3 (relative) of the cone's surface may
+                // fall either way.
+                let v = ray.at(t);
+                let margin = (axis.dot(v) - cos * v.length()).abs() / v.length().max(1e-6);
+                if margin < 1e-3 {
+                    continue;
+                }
+                let within = got.is_some_and(|(a, b)| t >= a && t <= b);
+                assert_eq!(inside(t), within, "ray {k}: t {t}, interval {got:?}, cone {cone}");
+            }
+            if got.is_some_and(|(a, b)| a > t0 || b < t1) {
+                clipped += 1;
+            }
+        }
+        assert!(clipped > 500, "only {clipped} rays clipped");
+        let p = Light::Point {
+            position: Vec3::ZERO,
+            intensity: Rgb::ONE,
+        };
+        let ray = Ray::new(Vec3::ONE, Vec3::X);
+        assert_eq!(p.lit_interval(&ray, 0.5, 2.0), Some((0.5, 2.0)));
+    }
 }

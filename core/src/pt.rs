@@ -21,6 +21,7 @@
 
 use crate::equiangular::Equiangular;
 use crate::geometry::Ray;
+use crate::light::Light;
 use crate::math::{INV_PI, exp_neg, spawn_offset};
 use crate::medium::FreeFlight;
 use crate::rng::Rng;
@@ -553,12 +554,12 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             return Rgb::ZERO;
         };
         let weight_of = |pdf_light: f32| match self.config.strategy {
-            _ if ls.delta => match (flight, light.point_position()) {
-                (Some(fs), Some(c)) => {
-                    let pdf_eq = Equiangular::new(&fs.ray, fs.t0, fs.t1, c).map_or(0.0, |e| e.pdf(fs.t));
+            _ if ls.delta => match flight {
+                Some(fs) => {
+                    let pdf_eq = aim(light, &fs.ray, (fs.t0, fs.t1)).map_or(0.0, |e| e.pdf(fs.t));
                     power_heuristic(fs.pdf_flight, pdf_eq)
                 }
-                _ => 1.0,
+                None => 1.0,
             },
             LightStrategy::Mis => power_heuristic(pdf_light, pdf_dir(ls.wi)),
             LightStrategy::LightOnly => 1.0,
@@ -609,13 +610,10 @@ impl<G: SceneGeometry + ?Sized> PathTracer<'_, G> {
         let Some((li, p_sel)) = scene.light_distribution.sample(u[0]) else {
             return Rgb::ZERO;
         };
+        let Some(eq) = aim(&scene.lights[li], ray, seg) else {
+            return Rgb::ZERO;
+        };
         let light = &scene.lights[li];
-        let Some(c) = light.point_position() else {
-            return Rgb::ZERO;
-        };
-        let Some(eq) = Equiangular::new(ray, seg.0, seg.1, c) else {
-            return Rgb::ZERO;
-        };
         let (t, pdf_eq) = eq.sample(u[1]);
         if !(pdf_eq > 0.0) {
             return Rgb::ZERO;
@@ -661,6 +659,17 @@ impl<G: SceneGeometry + ?Sized> PathTracer<'_, G> {
         *beta /= q;
         true
     }
+}
+
+/// The equiangular sampler of the medium segment `seg` of `ray` towards a
+/// point or spot light, over the part the light can illuminate
+/// ([`Light::lit_interval`]: a spot's cone); `None` for area lights. The
+/// same in sampling and in the free-flight vertex's MIS weight.
+#[inline]
+fn aim(light: &Light, ray: &Ray, seg: (f32, f32)) -> Option<Equiangular> {
+    let c = light.point_position()?;
+    let (a, b) = light.lit_interval(ray, seg.0, seg.1)?;
+    Equiangular::new(ray, a, b, c)
 }
 
 /// Consumes the random numbers of one [`PathTracer::next_event`] call.
