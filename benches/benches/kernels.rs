@@ -80,9 +80,9 @@ fn path_tracer(c: &mut Criterion) {
 }
 
 /// Closest-hit and occlusion queries of the scene intersector, flat against
-/// BVH2: on fog-room's 19 quads (rays from inside the room), and on random
-/// quads in the unit cube (16 to 128 of them), to place
-/// `FLAT_MAX_PRIMITIVES`.
+/// BVH2 and CWBVH: on fog-room's 19 quads (rays from inside the room), on
+/// random quads in the unit cube (16 to 128 of them), to place
+/// `FLAT_MAX_PRIMITIVES`, and on a 205k-triangle mesh (rays from inside).
 fn scene_intersect(c: &mut Criterion) {
     use psurf_core::scene::{Material, Primitive, SceneGeometry};
     use psurf_simd::scene_bvh::SceneLayout;
@@ -115,9 +115,49 @@ fn scene_intersect(c: &mut Criterion) {
             .collect();
         cases.push((format!("quads{n}"), prims, unit_cube_rays(&mut rng, 1024)));
     }
+    // A bumpy sphere of 2 x 320 x 320 triangles (205k), rays from inside.
+    let (nu, nv) = (320usize, 320usize);
+    let at = |i: usize, j: usize| {
+        let (th, ph) = (
+            std::f32::consts::PI * i as f32 / nu as f32,
+            2.0 * std::f32::consts::PI * j as f32 / nv as f32,
+        );
+        let r = 1.0 + 0.05 * (7.0 * th).sin() * (5.0 * ph).cos();
+        Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin()) * r
+    };
+    let mut mesh = Vec::new();
+    for i in 0..nu {
+        for j in 0..nv {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            for p in [[a, b, c], [a, c, d]] {
+                mesh.push(Primitive {
+                    shape: psurf_core::geometry::Shape::Triangle { p },
+                    material: Material::Diffuse(Vec3::splat(0.5)),
+                });
+            }
+        }
+    }
+    let mesh_rays: Vec<Ray> = (0..1024)
+        .map(|_| {
+            Ray::new(
+                (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5) * 1.2,
+                uniform_sphere(rng.uniform2()),
+            )
+        })
+        .collect();
+    cases.push(("mesh205k".to_owned(), mesh, mesh_rays));
     for (name, prims, rays) in &cases {
         g.throughput(Throughput::Elements(rays.len() as u64));
-        for (layout, lname) in [(SceneLayout::Flat, "flat"), (SceneLayout::Bvh2, "bvh2")] {
+        let layouts: &[(SceneLayout, &str)] = if prims.len() > 1000 {
+            &[(SceneLayout::Bvh2, "bvh2"), (SceneLayout::CwBvh, "cwbvh")]
+        } else {
+            &[
+                (SceneLayout::Flat, "flat"),
+                (SceneLayout::Bvh2, "bvh2"),
+                (SceneLayout::CwBvh, "cwbvh"),
+            ]
+        };
+        for &(layout, lname) in layouts {
             let geo = SceneBvh::with_layout(prims, layout);
             g.bench_function(format!("{name}/closest_{lname}"), |b| {
                 b.iter(|| {
