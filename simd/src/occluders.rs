@@ -170,7 +170,7 @@ enum Repr {
         prims: Vec<Primitive>,
     },
     /// Many: a BVH.
-    Many(SceneBvh),
+    Many(Box<SceneBvh>),
 }
 
 use crate::packet::{cross, dot};
@@ -187,7 +187,7 @@ impl Occluders {
             })
             .collect();
         if flat.len() > BRUTE_FORCE_MAX {
-            return Occluders(Repr::Many(SceneBvh::new(prims)));
+            return Occluders(Repr::Many(Box::new(SceneBvh::new(prims))));
         }
         let spheres = prims
             .iter()
