@@ -50,10 +50,15 @@ pub fn uniform_triangle(u: [f32; 2]) -> (f32, f32) {
 /// pdf `b`; the two weights of a pair sum to 1, infinite pdfs included.
 #[inline]
 pub fn power_heuristic(a: f32, b: f32) -> f32 {
-    // Through the ratio of the smaller to the larger pdf, so that pdfs
-    // whose squares overflow f32 (1e20 and more: equiangular samples next
-    // to a light, free flights in σ_t = 1e6 fog) still weigh right.
-    if a.is_nan() || b.is_nan() || !(a > 0.0 || b > 0.0) {
+    // Squares of pdfs below 1e18 cannot overflow: the direct form. Larger
+    // ones (equiangular samples next to a light, free flights in σ_t = 1e6
+    // fog) go through the ratio of the smaller pdf to the larger.
+    const DIRECT: f32 = 1.0e18;
+    if a < DIRECT && b < DIRECT {
+        let (a2, b2) = (a * a, b * b);
+        return if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 };
+    }
+    if a.is_nan() || b.is_nan() {
         0.0
     } else if a.is_infinite() || b.is_infinite() {
         match (a.is_infinite(), b.is_infinite()) {
@@ -134,5 +139,32 @@ impl Discrete {
     /// The sum of the (clean) weights.
     pub fn total(&self) -> f32 {
         self.total
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::power_heuristic;
+
+    /// The two weights of a pair sum to 1 (within rounding) for pdfs whose
+    /// squares overflow f32 as for ordinary ones, and a NaN weighs 0.
+    #[test]
+    fn power_heuristic_pairs_sum_to_one() {
+        for (a, b) in [
+            (0.5f32, 2.0f32),
+            (1.0, 1.0),
+            (1e20, 1.0),
+            (1e30, 1e30),
+            (3e38, 1e-3),
+            (f32::INFINITY, 1.0),
+            (f32::INFINITY, f32::INFINITY),
+            (0.0, 1e25),
+        ] {
+            let s = power_heuristic(a, b) + power_heuristic(b, a);
+            assert!((s - 1.0).abs() < 1e-6, "({a}, {b}): weights sum to {s}");
+        }
+        assert!((power_heuristic(1e20, 1e19) - 100.0 / 101.0).abs() < 1e-6);
+        assert_eq!(power_heuristic(f32::NAN, 1.0), 0.0);
+        assert_eq!(power_heuristic(0.0, 0.0), 0.0);
     }
 }
