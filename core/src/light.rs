@@ -10,6 +10,11 @@ use crate::sampling::{Discrete, cosine_hemisphere, uniform_cone, uniform_sphere,
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
+/// [`Light::lit_interval`] clips to a spot's cone widened by 1e-3 rad: its
+/// cosine and sine.
+const CLIP_WIDEN_COS: f64 = 0.999_999_500_000_041_7;
+const CLIP_WIDEN_SIN: f64 = 0.000_999_999_833_333_341_7;
+
 /// A light source.
 #[derive(Clone, Debug)]
 pub enum Light {
@@ -128,9 +133,9 @@ impl Light {
 
     /// The part of `[t0, t1]` along `ray` that a point or spot light can
     /// illuminate: all of it for a point light, the part inside the cone
-    /// for a spot (the cone is convex up to 90°, so one interval; wider
-    /// cones are not clipped); `None` for area lights or where the segment
-    /// misses the cone. Computed in f64 from the breakpoints of the cone's
+    /// (widened by 1e-3 rad) for a spot (the cone is convex up to 90°, so
+    /// one interval; wider cones are not clipped); `None` for area lights
+    /// or where the segment misses the cone. Computed in f64 from the breakpoints of the cone's
     /// quadratic and of its apex plane, each piece classified at its
     /// midpoint. Equiangular sampling aims at this interval only; a clip
     /// that rounding made a little too narrow costs efficiency, not bias
@@ -145,7 +150,19 @@ impl Light {
                 ..
             } if *cos_cone > 0.0 => {
                 let f = |v: Vec3| glam::DVec3::new(v.x as f64, v.y as f64, v.z as f64);
-                let (w, d, a, cos) = (f(ray.o - *position), f(ray.d), f(*direction), *cos_cone as f64);
+                // The cone widened by 1e-3 rad, so that every point
+                // the f32 test of `sample_li` finds inside lies inside the
+                // interval: a point of the cone left out would be reached by
+                // free flight alone, with weight 1 and its 1/r² next to the
+                // apex (seen as a single sample holding 99.7% of an image's
+                // error before the widening).
+                let cos0 = *cos_cone as f64;
+                let sin0 = crate::math::sqrt64((1.0 - cos0 * cos0).max(0.0));
+                let cos = cos0 * CLIP_WIDEN_COS - sin0 * CLIP_WIDEN_SIN;
+                if cos <= 0.0 {
+                    return Some((t0, t1));
+                }
+                let (w, d, a) = (f(ray.o - *position), f(ray.d), f(*direction));
                 let c2 = cos * cos;
                 let (ad, aw) = (a.dot(d), a.dot(w));
                 let qa = ad * ad - c2;
@@ -452,11 +469,12 @@ mod tests {
             let end = t1.min(50.0);
             for i in 0..2000 {
                 let t = t0 + (end - t0) * (i as f32 + 0.5) / 2000.0;
-                // Points within 1e-3 (relative) of the cone's surface may
-                // fall either way.
+                // Points within 2e-3 (relative) of the cone's surface may
+                // fall either way (the interval is that of a cone 1e-3 rad
+                // wider).
                 let v = ray.at(t);
                 let margin = (axis.dot(v) - cos * v.length()).abs() / v.length().max(1e-6);
-                if margin < 1e-3 {
+                if margin < 2e-3 {
                     continue;
                 }
                 let within = got.is_some_and(|(a, b)| t >= a && t <= b);
