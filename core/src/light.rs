@@ -154,8 +154,7 @@ impl Light {
                 // the f32 test of `sample_li` finds inside lies inside the
                 // interval: a point of the cone left out would be reached by
                 // free flight alone, with weight 1 and its 1/r² next to the
-                // apex (seen as a single sample holding 99.7% of an image's
-                // error before the widening).
+                // apex.
                 let cos0 = *cos_cone as f64;
                 let sin0 = crate::math::sqrt64((1.0 - cos0 * cos0).max(0.0));
                 let cos = cos0 * CLIP_WIDEN_COS - sin0 * CLIP_WIDEN_SIN;
