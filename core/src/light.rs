@@ -52,6 +52,8 @@ pub struct AreaLight {
     pub distribution: Discrete,
     /// Each shape's area (by index in `shapes`).
     pub areas: Vec<f32>,
+    /// Each flat shape's unit front normal (zero for spheres).
+    pub normals: Vec<Vec3>,
     /// Total area.
     pub area: f32,
     /// Emitted radiance.
@@ -64,10 +66,19 @@ impl AreaLight {
         let areas: Vec<f32> = shapes.iter().map(|s| s.area()).collect();
         let distribution = Discrete::new(&areas);
         let area = areas.iter().sum();
+        let normals = shapes
+            .iter()
+            .map(|s| match *s {
+                Shape::Quad { edge_u, edge_v, .. } => edge_u.cross(edge_v).normalize(),
+                Shape::Triangle { p } => (p[1] - p[0]).cross(p[2] - p[0]).normalize(),
+                Shape::Sphere { .. } => Vec3::ZERO,
+            })
+            .collect();
         AreaLight {
             shapes,
             distribution,
             areas,
+            normals,
             area,
             radiance,
         }
@@ -336,13 +347,13 @@ impl Light {
                     }
                     Shape::Quad { corner, edge_u, edge_v } => (
                         corner + edge_u * u[0] + edge_v * u[1],
-                        edge_u.cross(edge_v).normalize(),
+                        a.normals[i],
                         p_shape / a.areas[i],
                     ),
                     Shape::Triangle { p } => {
                         let (b1, b2) = uniform_triangle(u);
                         let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
-                        (p[0] + e1 * b1 + e2 * b2, e1.cross(e2).normalize(), p_shape / a.areas[i])
+                        (p[0] + e1 * b1 + e2 * b2, a.normals[i], p_shape / a.areas[i])
                     }
                 };
                 let v = point - x;
