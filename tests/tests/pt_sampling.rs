@@ -19,7 +19,7 @@
 
 use psurf::scene_file::{LoadedScene, load_str};
 use psurf_core::pt::{PathClass, PtConfig};
-use psurf_tests::render_passes;
+use psurf_tests::{assert_regions_agree, render_passes};
 use std::path::Path;
 
 const CAMERA: &str = r#""camera": {"position": [0, 1, 3.2], "look_at": [0, 0.9, 0], "up": [0, 1, 0], "fov_deg": 55, "resolution": [16, 16]}"#;
@@ -32,32 +32,36 @@ fn scene_with(lights: &str) -> LoadedScene {
     load_str("test-scene.json", &json, Path::new(".")).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn check_roulette(name: &str, scene: &LoadedScene, seed: u64) {
-    for class in [PathClass::Single, PathClass::Medium, PathClass::All] {
-        let run = |roulette, s| {
-            let pt = PtConfig {
-                roulette,
-                ..PtConfig::new(class, 8)
-            };
-            render_passes(scene, pt, 32, 32, s).regions()
-        };
-        let rr = run(true, seed);
-        let plain = run(false, seed + 1000);
-        assert!(rr[0].0 > 0.0, "{name}: black image");
-        for (r, (a, b)) in rr.iter().zip(plain.iter()).enumerate() {
-            let z = (a.0 - b.0) / (a.1 * a.1 + b.1 * b.1).sqrt();
-            assert!(
-                z.abs() < 4.0,
-                "{name} {} (seeds {seed}, {}): region {r}: roulette {:.5} ± {:.5} vs none {:.5} ± {:.5}, z = {z:.2}",
+/// Renders `scene` in every path class at `bounces` with `variant(pt,
+/// true)` and `variant(pt, false)` and asserts that the two agree on the
+/// image and its quadrants; returns, per class, the two image means'
+/// standard errors.
+fn agree(
+    name: &str,
+    scene: &LoadedScene,
+    seed: u64,
+    bounces: u32,
+    variant: impl Fn(PtConfig, bool) -> PtConfig,
+) -> Vec<(PathClass, f64, f64)> {
+    [PathClass::Single, PathClass::Medium, PathClass::All]
+        .into_iter()
+        .map(|class| {
+            let pt = PtConfig::new(class, bounces);
+            let on = render_passes(scene, variant(pt, true), 32, 32, seed);
+            let off = render_passes(scene, variant(pt, false), 32, 32, seed + 1000);
+            let what = format!(
+                "{name} {} (seeds {seed}, {}): on against off",
                 class.name(),
-                seed + 1000,
-                a.0,
-                a.1,
-                b.0,
-                b.1
+                seed + 1000
             );
-        }
-    }
+            assert_regions_agree(&on, &off, &what);
+            (class, on.image_mean().1, off.image_mean().1)
+        })
+        .collect()
+}
+
+fn check_roulette(name: &str, scene: &LoadedScene, seed: u64) {
+    agree(name, scene, seed, 8, |pt, roulette| PtConfig { roulette, ..pt });
 }
 
 #[test]
@@ -71,42 +75,15 @@ fn roulette_matches_no_roulette_spot_light() {
 }
 
 fn check(name: &str, scene: &LoadedScene, seed: u64) {
-    for class in [PathClass::Single, PathClass::Medium, PathClass::All] {
-        let run = |equiangular, s| {
-            let pt = PtConfig {
-                equiangular,
-                ..PtConfig::new(class, 4)
-            };
-            render_passes(scene, pt, 32, 32, s).regions()
-        };
-        let eq = run(true, seed);
-        let ff = run(false, seed + 1000);
-        assert!(eq[0].0 > 0.0, "{name}: black image");
-        for (r, (a, b)) in eq.iter().zip(ff.iter()).enumerate() {
-            let z = (a.0 - b.0) / (a.1 * a.1 + b.1 * b.1).sqrt();
-            assert!(
-                z.abs() < 4.0,
-                "{name} {} (seeds {seed}, {}): region {r}: equiangular {:.5} ± {:.5} vs free flight {:.5} ± {:.5}, z = {z:.2}",
-                class.name(),
-                seed + 1000,
-                a.0,
-                a.1,
-                b.0,
-                b.1
-            );
-        }
+    for (class, se_eq, se_ff) in agree(name, scene, seed, 4, |pt, equiangular| PtConfig { equiangular, ..pt }) {
         eprintln!(
-            "{name} {}: s.e. equiangular {:.3e}, free flight {:.3e}",
-            class.name(),
-            eq[0].1,
-            ff[0].1
+            "{name} {}: s.e. equiangular {se_eq:.3e}, free flight {se_ff:.3e}",
+            class.name()
         );
         if class == PathClass::Single {
             assert!(
-                eq[0].1 < ff[0].1,
-                "{name} single: equiangular s.e. {} is not below free flight's {}",
-                eq[0].1,
-                ff[0].1
+                se_eq < se_ff,
+                "{name} single: equiangular s.e. {se_eq} is not below free flight's {se_ff}"
             );
         }
     }

@@ -42,7 +42,7 @@ use super::mis::{self, PathKey};
 use super::sphere::{SPHERE_MIN_COS, intersect};
 use super::{EvalContext, Segment, Surface, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, cross, dot, is_finite, length, neg, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, V3, length, neg, scale, splat3, sub, vec3};
 use crate::math::PI;
 use crate::medium::Medium;
 use crate::pt::SHADOW_END_EPS;
@@ -186,22 +186,10 @@ pub struct UvTrianglePrim {
 #[inline(always)]
 pub fn triangle_lanes<L: Lane>(p0: V3<L>, e1: V3<L>, e2: V3<L>, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> L {
     let zero = L::splat(0.0);
-    let pvec = cross(d, e2);
-    let det = dot(e1, pvec);
-    let inv = L::splat(1.0) / det;
-    let tvec = sub(o, p0);
-    let a = dot(tvec, pvec) * inv;
-    let qvec = cross(tvec, e1);
-    let b = dot(d, qvec) * inv;
-    let t = dot(e2, qvec) * inv;
-    let ok = !det.eq(zero)
-        & is_finite(det)
-        & a.ge(zero)
-        & b.ge(zero)
-        & (a + b).le(L::splat(1.0))
-        & t.gt(s_min)
-        & t.lt(s_max);
-    t.or_nan(ok)
+    let (det, t, a, b) = crate::geometry::mt_lanes(o, d, p0, e1, e2);
+    // Every lane a triangle (a ≤ 1 then follows from b ≥ 0, a + b ≤ 1).
+    let triangle = zero.eq(zero);
+    t.or_nan(crate::geometry::mt_hit_lanes(det, t, a, b, triangle, s_min, s_max))
 }
 
 impl Surface for UvTrianglePrim {
