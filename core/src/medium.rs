@@ -94,14 +94,13 @@ impl Medium {
         }
     }
 
-    /// Samples a free flight along `ray` up to `tmax` (the next surface).
-    /// `beta` is the current throughput (it picks the sampling channel);
-    /// `u_channel`, `u_dist` are uniform numbers.
+    /// Samples a free flight over a ray's medium part `part` = `[t0, t1]`
+    /// ([`Medium::interval`] up to the next surface). `beta` is the current
+    /// throughput (it picks the sampling channel); `u_channel`, `u_dist`
+    /// are uniform numbers.
     #[inline]
-    pub fn sample_free_flight(&self, ray: &Ray, tmax: f32, beta: Rgb, u_channel: f32, u_dist: f32) -> FreeFlight {
-        let Some((t0, t1)) = self.interval(ray, tmax) else {
-            return FreeFlight::Pass { weight: Rgb::ONE };
-        };
+    pub fn sample_free_flight(&self, part: (f32, f32), beta: Rgb, u_channel: f32, u_dist: f32) -> FreeFlight {
+        let (t0, t1) = part;
         let q = channel_probs(beta);
         let c = if u_channel < q.x {
             0
@@ -115,7 +114,7 @@ impl Medium {
         let s = if st > 0.0 { -ln_1p(-u_dist) / st } else { f32::INFINITY };
         if t0 + s < t1 {
             let tr = exp_neg(self.sigma_t * s);
-            let pdf = (q * self.sigma_t * tr).element_sum();
+            let pdf = self.mixture_pdf(q, tr, t1 - t0, false);
             let weight = if pdf > 0.0 && pdf.is_finite() {
                 self.sigma_s * tr / pdf
             } else {
@@ -130,27 +129,27 @@ impl Medium {
         }
     }
 
-    /// A scattering distance forced into the medium part `[t0, t1)` of `ray`
-    /// before `tmax`, or `None` where the ray misses the medium. Distances
-    /// follow the mixture (channel `c` with probability ∝ `beta`) of each
-    /// channel's exponential truncated to the interval (uniform for a
-    /// channel with σ_t = 0 over a finite interval); `weight` = σ_s T(s) /
-    /// pdf(s), and `pass` = T(t1 - t0) is the transmittance of the whole
-    /// interval, the weight of the branch that does not scatter. A path
-    /// tracer that scores the pass branch deterministically wherever it ends
-    /// the path (path classes without surface vertices) wastes no sample on
-    /// flights that leave thin media: at σ_t L = 1e-6 free-flight sampling
-    /// scatters once in a million tries, this every time.
+    /// A scattering distance forced into a ray's medium part `part` =
+    /// `[t0, t1)` ([`Medium::interval`]), or `None` where the part is
+    /// infinite and nothing scatters. Distances follow the mixture (channel
+    /// `c` with probability ∝ `beta`) of each channel's exponential
+    /// truncated to the interval (uniform for a channel with σ_t = 0 over a
+    /// finite interval); `weight` = σ_s T(s) / pdf(s), and `pass` =
+    /// T(t1 - t0) is the transmittance of the whole interval, the weight of
+    /// the branch that does not scatter. A path tracer that scores the pass
+    /// branch deterministically wherever it ends the path (path classes
+    /// without surface vertices) wastes no sample on flights that leave thin
+    /// media: at σ_t L = 1e-6 free-flight sampling scatters once in a
+    /// million tries, this every time.
     #[inline]
     pub fn sample_forced_scatter(
         &self,
-        ray: &Ray,
-        tmax: f32,
+        part: (f32, f32),
         beta: Rgb,
         u_channel: f32,
         u_dist: f32,
     ) -> Option<ForcedFlight> {
-        let (t0, t1) = self.interval(ray, tmax)?;
+        let (t0, t1) = part;
         let len = t1 - t0;
         let q = channel_probs(beta);
         let c = if u_channel < q.x {
@@ -160,18 +159,8 @@ impl Medium {
         } else {
             2
         };
-        // Probability of scattering inside the interval, per channel.
-        let p_in = |st: f32| {
-            if len.is_finite() {
-                -crate::math::exp_m1(-st * len)
-            } else if st > 0.0 {
-                1.0
-            } else {
-                0.0
-            }
-        };
         let st = self.sigma_t[c];
-        let pc = p_in(st);
+        let pc = scatter_probability(st, len);
         let s = if st > 0.0 && pc > 0.0 {
             // Inverse of the truncated CDF (1 - e^{-σ s}) / P.
             -ln_1p(-u_dist * pc) / st
@@ -182,19 +171,7 @@ impl Medium {
         };
         let s = s.min(len);
         let tr = exp_neg(self.sigma_t * s);
-        let mut pdf = 0.0;
-        for k in 0..3 {
-            let sk = self.sigma_t[k];
-            let pk = p_in(sk);
-            pdf += q[k]
-                * if sk > 0.0 && pk > 0.0 {
-                    sk * tr[k] / pk
-                } else if len.is_finite() {
-                    1.0 / len
-                } else {
-                    0.0
-                };
-        }
+        let pdf = self.mixture_pdf(q, tr, len, true);
         let weight = if pdf > 0.0 && pdf.is_finite() {
             self.sigma_s * tr / pdf
         } else {
@@ -215,39 +192,43 @@ impl Medium {
 
     /// The density at distance `t` of the scattering distance that
     /// [`Medium::sample_free_flight`] (`forced` false) or
-    /// [`Medium::sample_forced_scatter`] (`forced` true) draws along a ray
-    /// whose medium part is `[t0, t1]`, with throughput `beta`; 0 outside
-    /// the part. What MIS against another distance sampler (equiangular
-    /// sampling) needs.
+    /// [`Medium::sample_forced_scatter`] (`forced` true) draws over the
+    /// medium part `[t0, t1]` with throughput `beta`; 0 outside the part.
+    /// What MIS against another distance sampler (equiangular sampling)
+    /// needs.
     #[inline]
     pub fn flight_pdf(&self, t0: f32, t1: f32, beta: Rgb, forced: bool, t: f32) -> f32 {
         if !(t >= t0 && t <= t1) {
             return 0.0;
         }
-        let (s, len) = (t - t0, t1 - t0);
-        let q = channel_probs(beta);
+        let pdf = self.mixture_pdf(channel_probs(beta), exp_neg(self.sigma_t * (t - t0)), t1 - t0, forced);
+        if pdf.is_finite() { pdf } else { 0.0 }
+    }
+
+    /// The density of the flight samplers at an offset whose transmittance
+    /// is `tr` per channel, for channel probabilities `q` over a part of
+    /// length `len`: the mixture of the channels' exponentials (free flight)
+    /// or of the exponentials truncated to `len` (forced; uniform for a
+    /// channel with σ_t = 0 over a finite part).
+    #[inline]
+    fn mixture_pdf(&self, q: Rgb, tr: Rgb, len: f32, forced: bool) -> f32 {
+        if !forced {
+            return (q * self.sigma_t * tr).element_sum();
+        }
         let mut pdf = 0.0;
         for k in 0..3 {
             let sk = self.sigma_t[k];
+            let pk = scatter_probability(sk, len);
             pdf += q[k]
-                * if !forced {
-                    sk * crate::math::exp(-sk * s)
-                } else if sk > 0.0 && len.is_finite() {
-                    let pk = -crate::math::exp_m1(-sk * len);
-                    if pk > 0.0 {
-                        sk * crate::math::exp(-sk * s) / pk
-                    } else {
-                        1.0 / len
-                    }
-                } else if sk > 0.0 {
-                    sk * crate::math::exp(-sk * s)
+                * if sk > 0.0 && pk > 0.0 {
+                    sk * tr[k] / pk
                 } else if len.is_finite() {
                     1.0 / len
                 } else {
                     0.0
                 };
         }
-        if pdf.is_finite() { pdf } else { 0.0 }
+        pdf
     }
 
     /// `exp(-σ_t len)` per channel (one exponential in a gray medium), by
@@ -393,6 +374,18 @@ impl Medium {
     }
 }
 
+/// The probability that a flight of extinction `st` scatters within `len`.
+#[inline]
+fn scatter_probability(st: f32, len: f32) -> f32 {
+    if len.is_finite() {
+        -crate::math::exp_m1(-st * len)
+    } else if st > 0.0 {
+        1.0
+    } else {
+        0.0
+    }
+}
+
 /// Channel probabilities proportional to the throughput (uniform if it is zero or invalid).
 #[inline]
 fn channel_probs(beta: Rgb) -> Rgb {
@@ -408,6 +401,59 @@ fn channel_probs(beta: Rgb) -> Rgb {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `flight_pdf` is the density the samplers report at their samples,
+    /// and integrates over the part to the probability of scattering there
+    /// (free flight) or to 1 (forced), in gray, chromatic and partly
+    /// transparent media.
+    #[test]
+    fn flight_pdf_is_the_samplers_density() {
+        for (sigma_t, beta) in [
+            (Rgb::splat(0.7), Rgb::ONE),
+            (Rgb::new(0.2, 1.0, 3.0), Rgb::new(1.0, 0.5, 0.1)),
+            (Rgb::new(0.0, 0.5, 2.0), Rgb::ONE),
+        ] {
+            let m = Medium::new(sigma_t * 0.8, sigma_t * 0.2, Phase::Isotropic, None);
+            let (t0, t1) = (0.5f32, 2.5f32);
+            for forced in [false, true] {
+                for k in 0..50 {
+                    let (uc, ud) = ((k as f32 + 0.5) / 50.0, ((k * 7) % 50) as f32 / 50.0 + 0.01);
+                    let (t, pdf) = if forced {
+                        let f = m.sample_forced_scatter((t0, t1), beta, uc, ud).unwrap();
+                        (f.t, f.pdf)
+                    } else {
+                        match m.sample_free_flight((t0, t1), beta, uc, ud) {
+                            FreeFlight::Scatter { t, pdf, .. } => (t, pdf),
+                            FreeFlight::Pass { .. } => continue,
+                        }
+                    };
+                    let p = m.flight_pdf(t0, t1, beta, forced, t);
+                    assert!(
+                        (p - pdf).abs() <= 1e-5 * pdf,
+                        "{sigma_t:?} forced {forced}: {p} vs {pdf} at {t}"
+                    );
+                }
+                let n = 100_000;
+                let h = (t1 - t0) as f64 / n as f64;
+                let total: f64 = (0..n)
+                    .map(|i| m.flight_pdf(t0, t1, beta, forced, t0 + ((i as f64 + 0.5) * h) as f32) as f64 * h)
+                    .sum();
+                let q = channel_probs(beta);
+                let want = if forced {
+                    1.0
+                } else {
+                    (0..3)
+                        .map(|c| q[c] as f64 * (1.0 - (-(sigma_t[c] as f64) * 2.0).exp()))
+                        .sum()
+                };
+                assert!(
+                    (total - want).abs() < 1e-4,
+                    "{sigma_t:?} forced {forced}: ∫pdf = {total}, want {want}"
+                );
+                assert_eq!(m.flight_pdf(t0, t1, beta, forced, t0 - 0.1), 0.0);
+            }
+        }
+    }
 
     /// The forced scattering weight integrates, per channel, to the
     /// probability of scattering within the interval times the albedo,
@@ -435,7 +481,8 @@ mod tests {
             for i in 0..n {
                 for j in 0..n {
                     let (uc, ud) = ((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
-                    let f = m.sample_forced_scatter(&ray, len, beta, uc, ud).unwrap();
+                    let part = m.interval(&ray, len).unwrap();
+                    let f = m.sample_forced_scatter(part, beta, uc, ud).unwrap();
                     assert!(f.t >= 0.0 && f.t <= len && f.weight.is_finite(), "{f:?}");
                     for c in 0..3 {
                         acc[c] += f.weight[c] as f64 / (n * n) as f64;

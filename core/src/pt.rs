@@ -223,8 +223,10 @@ pub struct PtConfig {
     pub roulette: bool,
 }
 
-/// Russian roulette starts at this many scattering vertices: paths of at
-/// most this many are never cut (Mitsuba 3's `rr_depth` is 5 too).
+/// Russian roulette starts at this many scattering vertices: a path always
+/// reaches its fifth vertex and the light from it (by next-event
+/// estimation); only going on is played for (Mitsuba 3's `rr_depth` is 5
+/// too).
 pub const ROULETTE_START: u32 = 5;
 
 impl PtConfig {
@@ -277,13 +279,22 @@ pub struct PathTracer<'a, G: SceneGeometry + ?Sized> {
     point_lights: bool,
 }
 
-/// A medium segment of the current ray, for MIS between free-flight and
-/// equiangular distance sampling.
+/// The equiangular strategy of a medium segment: the segment's medium part,
+/// the light it picked and its sampler towards that light (`None` for an
+/// area light, or a spot whose cone the segment misses).
+#[derive(Clone, Copy)]
+struct Aimed {
+    seg: (f32, f32),
+    light: usize,
+    sampler: Option<Equiangular>,
+}
+
+/// A free-flight vertex on a segment with an equiangular strategy, for the
+/// MIS weight of its next-event estimate.
 #[derive(Clone, Copy)]
 struct FlightSegment {
     ray: Ray,
-    t0: f32,
-    t1: f32,
+    aimed: Aimed,
     /// The scattering distance, and its free-flight (or forced) pdf.
     t: f32,
     pdf_flight: f32,
@@ -346,58 +357,59 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
             let mut scatter = None;
             let mut flight: Option<FlightSegment> = None;
             if let Some(m) = &scene.medium {
+                let part = m.interval(&ray, tsurf);
                 // Equiangular sampling of this segment towards a point or
                 // spot light, for the next vertex's light: one MIS strategy
                 // here, free flight (weighted in next_event) the other.
-                let aimed = if cfg.equiangular && self.point_lights {
-                    m.interval(&ray, tsurf)
-                } else {
-                    None
-                };
-                if let Some((t0, t1)) = aimed {
+                let mut aimed: Option<Aimed> = None;
+                if let Some(seg) = part.filter(|_| cfg.equiangular && self.point_lights) {
                     let n = vertices + 1;
-                    let next_shape = shape.then(false, n);
                     let allowed = n <= cfg.max_bounces
                         && n <= last
                         && (cfg.class != PathClass::Single || n == 1)
-                        && cfg.filter.includes(next_shape, n);
+                        && cfg.filter.includes(shape.then(false, n), n);
                     let (u_light, u_t) = (rng.uniform(), rng.uniform());
-                    if allowed {
-                        l += beta * self.equiangular_direct(m, &ray, (t0, t1), forced, beta, [u_light, u_t], rays);
+                    if let Some((light, p_sel)) = scene.light_distribution.sample(u_light).filter(|_| allowed) {
+                        let sampler = aim(&scene.lights[light], &ray, seg);
+                        if let Some(eq) = &sampler {
+                            l += beta
+                                * self.equiangular_direct(m, &ray, seg, forced, beta, (light, p_sel), eq, u_t, rays);
+                        }
+                        aimed = Some(Aimed { seg, light, sampler });
                     }
                 }
                 let mut at = |t: f32, pdf_flight: f32| {
-                    if let Some((t0, t1)) = aimed {
-                        flight = Some(FlightSegment {
-                            ray,
-                            t0,
-                            t1,
-                            t,
-                            pdf_flight,
-                        });
-                    }
+                    flight = aimed.map(|aimed| FlightSegment {
+                        ray,
+                        aimed,
+                        t,
+                        pdf_flight,
+                    });
                 };
-                if forced {
-                    // Without surface vertices, the branch that passes
-                    // through ends the path where the ray leaves the medium:
-                    // it is scored here, and the path goes on scattering.
-                    if let Some(f) = m.sample_forced_scatter(&ray, tsurf, beta, rng.uniform(), rng.uniform()) {
-                        if let Some(h) = &hit {
-                            l += beta * f.pass * self.emitted(h, &ray, prev, vertices, shape);
+                match part {
+                    None => {}
+                    Some(part) if forced => {
+                        // Without surface vertices, the branch that passes
+                        // through ends the path where the ray leaves the
+                        // medium: it is scored here, and the path goes on
+                        // scattering.
+                        if let Some(f) = m.sample_forced_scatter(part, beta, rng.uniform(), rng.uniform()) {
+                            if let Some(h) = &hit {
+                                l += beta * f.pass * self.emitted(h, &ray, prev, vertices, shape);
+                            }
+                            beta *= f.weight;
+                            scatter = Some(f.t);
+                            at(f.t, f.pdf);
                         }
-                        beta *= f.weight;
-                        scatter = Some(f.t);
-                        at(f.t, f.pdf);
                     }
-                } else {
-                    match m.sample_free_flight(&ray, tsurf, beta, rng.uniform(), rng.uniform()) {
+                    Some(part) => match m.sample_free_flight(part, beta, rng.uniform(), rng.uniform()) {
                         FreeFlight::Scatter { t, weight, pdf } => {
                             beta *= weight;
                             scatter = Some(t);
                             at(t, pdf);
                         }
                         FreeFlight::Pass { weight } => beta *= weight,
-                    }
+                    },
                 }
             }
             if !beta.is_finite() || beta == Rgb::ZERO {
@@ -556,8 +568,14 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
         let weight_of = |pdf_light: f32| match self.config.strategy {
             _ if ls.delta => match flight {
                 Some(fs) => {
-                    let pdf_eq = aim(light, &fs.ray, (fs.t0, fs.t1)).map_or(0.0, |e| e.pdf(fs.t));
-                    power_heuristic(fs.pdf_flight, pdf_eq)
+                    // The segment's sampler where next-event estimation
+                    // picked the same light (always, with one light).
+                    let sampler = if fs.aimed.light == li {
+                        fs.aimed.sampler
+                    } else {
+                        aim(light, &fs.ray, fs.aimed.seg)
+                    };
+                    power_heuristic(fs.pdf_flight, sampler.map_or(0.0, |e| e.pdf(fs.t)))
                 }
                 None => 1.0,
             },
@@ -590,11 +608,10 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
 }
 
 impl<G: SceneGeometry + ?Sized> PathTracer<'_, G> {
-    /// The light scattered once towards the ray from a point or spot light
-    /// along the medium part `seg` of `ray`, by one equiangular sample
-    /// (MIS-weighted against the free flight that `beta` and `forced`
-    /// describe). Zero where the light picked by `u[0]` is an area light:
-    /// there free flight is the only strategy and has weight 1.
+    /// The light scattered once towards the ray from the point or spot
+    /// light `picked` (its index and selection probability) along the
+    /// medium part `seg` of `ray`, by one sample of `eq` (MIS-weighted
+    /// against the free flight that `beta` and `forced` describe).
     #[allow(clippy::too_many_arguments)]
     fn equiangular_direct(
         &self,
@@ -603,18 +620,13 @@ impl<G: SceneGeometry + ?Sized> PathTracer<'_, G> {
         seg: (f32, f32),
         forced: bool,
         beta: Rgb,
-        u: [f32; 2],
+        picked: (usize, f32),
+        eq: &Equiangular,
+        u: f32,
         rays: &mut u64,
     ) -> Rgb {
-        let scene = self.scene;
-        let Some((li, p_sel)) = scene.light_distribution.sample(u[0]) else {
-            return Rgb::ZERO;
-        };
-        let Some(eq) = aim(&scene.lights[li], ray, seg) else {
-            return Rgb::ZERO;
-        };
-        let light = &scene.lights[li];
-        let (t, pdf_eq) = eq.sample(u[1]);
+        let (light, p_sel) = (&self.scene.lights[picked.0], picked.1);
+        let (t, pdf_eq) = eq.sample(u);
         if !(pdf_eq > 0.0) {
             return Rgb::ZERO;
         }
@@ -649,6 +661,7 @@ impl<G: SceneGeometry + ?Sized> PathTracer<'_, G> {
             return true;
         }
         let q = beta.max_element().min(1.0);
+        // Drawn whatever q is, so that the stream stays aligned.
         let u = rng.uniform();
         if q >= 1.0 {
             return true;
