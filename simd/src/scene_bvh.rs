@@ -25,14 +25,21 @@ pub(crate) const INV_DIR_CAP: f32 = 1.0e18;
 /// intersection routine would accept (flat boxes of axis-aligned quads).
 const BOX_PAD_REL: f32 = 1.0e-6;
 
-/// Scene intersection over the primitives: a BVH2 (primitives reordered so
-/// that BVH slots index them directly), or the flat layout.
+/// Scene intersection over the primitives, in one of the layouts of
+/// [`SceneLayout`]; the hierarchies reorder the primitives so that their
+/// slots index them directly.
 pub struct SceneBvh {
-    bvh: Bvh2,
-    /// The 8-wide compressed BVH, where chosen (then `bvh` is empty).
-    wide: Option<CwBvh>,
-    flat: Option<FlatScene>,
+    accel: Accel,
     prims: Vec<Primitive>,
+}
+
+/// The structure [`SceneBvh`] traverses.
+enum Accel {
+    /// No primitives.
+    Empty,
+    Flat(FlatScene),
+    Bvh2(Bvh2),
+    Wide(CwBvh),
 }
 
 /// How [`SceneBvh`] lays out the primitives.
@@ -47,8 +54,7 @@ pub enum SceneLayout {
     Bvh2,
     /// Always flat (every primitive tested for every ray).
     Flat,
-    /// obvhs's 8-wide compressed BVH (CWBVH, up to 3 primitives a leaf),
-    /// converted from the BVH2.
+    /// obvhs's 8-wide compressed BVH (CWBVH, built by its PLOC builder).
     CwBvh,
 }
 
@@ -95,48 +101,41 @@ impl SceneBvh {
 
     /// Builds the scene's intersector in `layout`.
     pub fn with_layout(prims: &[Primitive], layout: SceneLayout) -> Self {
+        if prims.is_empty() {
+            return SceneBvh {
+                accel: Accel::Empty,
+                prims: Vec::new(),
+            };
+        }
         let layout = match layout {
-            SceneLayout::Auto if prims.len() > FLAT_MAX_PRIMITIVES => SceneLayout::CwBvh,
+            SceneLayout::Auto if prims.len() <= FLAT_MAX_PRIMITIVES => SceneLayout::Flat,
+            SceneLayout::Auto => SceneLayout::CwBvh,
             l => l,
         };
-        let flat = match layout {
-            SceneLayout::Auto => prims.len() <= FLAT_MAX_PRIMITIVES,
-            SceneLayout::Bvh2 | SceneLayout::CwBvh => false,
-            SceneLayout::Flat => true,
-        };
-        if prims.is_empty() || flat {
-            return SceneBvh {
-                bvh: Bvh2::default(),
-                wide: None,
-                flat: (!prims.is_empty()).then(|| FlatScene::new(prims)),
-                prims: prims.to_vec(),
-            };
-        }
-        let boxes: Vec<OAabb> = prims.iter().map(to_oaabb).collect();
+        let boxes = || prims.iter().map(to_oaabb).collect::<Vec<OAabb>>();
         let mut time = core::time::Duration::default();
-        if layout == SceneLayout::CwBvh {
-            // Its primitive indices, like the BVH2's, name the input's.
-            let wide = build_cwbvh(&boxes, BvhBuildParams::medium_build(), &mut time);
-            return SceneBvh {
-                bvh: Bvh2::default(),
-                prims: wide.primitive_indices.iter().map(|&i| prims[i as usize]).collect(),
-                wide: Some(wide),
-                flat: None,
-            };
+        // The hierarchies' primitive indices name the input's primitives.
+        let reorder = |indices: &[u32]| indices.iter().map(|&i| prims[i as usize]).collect();
+        match layout {
+            SceneLayout::Flat | SceneLayout::Auto => SceneBvh {
+                accel: Accel::Flat(FlatScene::new(prims)),
+                prims: prims.to_vec(),
+            },
+            SceneLayout::CwBvh => {
+                let wide = build_cwbvh(&boxes(), BvhBuildParams::medium_build(), &mut time);
+                SceneBvh {
+                    prims: reorder(&wide.primitive_indices),
+                    accel: Accel::Wide(wide),
+                }
+            }
+            SceneLayout::Bvh2 => {
+                let bvh = build_bvh2(&boxes(), BvhBuildParams::medium_build(), &mut time);
+                SceneBvh {
+                    prims: reorder(&bvh.primitive_indices),
+                    accel: Accel::Bvh2(bvh),
+                }
+            }
         }
-        let bvh = build_bvh2(&boxes, BvhBuildParams::medium_build(), &mut time);
-        let prims = bvh.primitive_indices.iter().map(|&i| prims[i as usize]).collect();
-        SceneBvh {
-            bvh,
-            wide: None,
-            flat: None,
-            prims,
-        }
-    }
-
-    /// Whether the flat layout is in use.
-    pub fn is_flat(&self) -> bool {
-        self.flat.is_some()
     }
 
     /// The primitives that can block a segment whose end points lie in the
@@ -165,12 +164,6 @@ impl SceneBvh {
 
 impl SceneGeometry for SceneBvh {
     fn intersect(&self, ray: &Ray, tmax: f32) -> Option<SurfaceHit> {
-        if self.prims.is_empty() {
-            return None;
-        }
-        if let Some(f) = &self.flat {
-            return f.intersect(&self.prims, ray, tmax);
-        }
         let mut best: Option<SurfaceHit> = None;
         let mut hit = RayHit::none();
         let mut test = |r: &ORay, slot: usize| {
@@ -187,29 +180,27 @@ impl SceneGeometry for SceneBvh {
                 None => f32::INFINITY,
             }
         };
-        match &self.wide {
-            Some(w) => w.ray_traverse(obvhs_ray(ray, tmax), &mut hit, &mut test),
-            None => self.bvh.ray_traverse(obvhs_ray(ray, tmax), &mut hit, &mut test),
+        match &self.accel {
+            Accel::Empty => return None,
+            Accel::Flat(f) => return f.intersect(&self.prims, ray, tmax),
+            Accel::Bvh2(b) => b.ray_traverse(obvhs_ray(ray, tmax), &mut hit, &mut test),
+            Accel::Wide(w) => w.ray_traverse(obvhs_ray(ray, tmax), &mut hit, &mut test),
         };
         best
     }
 
     fn occluded(&self, ray: &Ray, tmax: f32) -> bool {
-        if self.prims.is_empty() {
-            return false;
-        }
-        if let Some(f) = &self.flat {
-            return f.occluded(&self.prims, ray, tmax);
-        }
         let test = |r: &ORay, slot: usize| {
             self.prims[slot]
                 .shape
                 .intersect(ray, 0.0, r.tmax)
                 .map_or(f32::INFINITY, |h| h.t)
         };
-        match &self.wide {
-            Some(w) => !w.ray_traverse_miss(obvhs_ray(ray, tmax), test),
-            None => !self.bvh.ray_traverse_miss(obvhs_ray(ray, tmax), test),
+        match &self.accel {
+            Accel::Empty => false,
+            Accel::Flat(f) => f.occluded(&self.prims, ray, tmax),
+            Accel::Bvh2(b) => !b.ray_traverse_miss(obvhs_ray(ray, tmax), test),
+            Accel::Wide(w) => !w.ray_traverse_miss(obvhs_ray(ray, tmax), test),
         }
     }
 }

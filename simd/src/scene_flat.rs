@@ -29,8 +29,6 @@ struct Group8 {
     e2: V3<F8>,
     /// Lanes that are triangles.
     triangle: M8,
-    /// Lanes that hold a primitive (the last group is padded).
-    live: M8,
 }
 
 /// The flat layout of a scene.
@@ -77,14 +75,14 @@ impl FlatScene {
         let mut groups = Vec::new();
         let mut lane_prim = Vec::new();
         for chunk in planar.chunks(8) {
-            // Padding lanes repeat the first primitive and are masked off.
+            // The last group's spare lanes repeat its first primitive: the
+            // same hit at the same distance, so no lane mask is needed.
             let at = |l: usize| chunk.get(l).copied().unwrap_or(chunk[0]);
             groups.push(Group8 {
                 p0: lanes_of(core::array::from_fn(|l| at(l).1)),
                 e1: lanes_of(core::array::from_fn(|l| at(l).2)),
                 e2: lanes_of(core::array::from_fn(|l| at(l).3)),
                 triangle: mask_of(core::array::from_fn(|l| at(l).4)),
-                live: mask_of(core::array::from_fn(|l| l < chunk.len())),
             });
             lane_prim.extend((0..8).map(|l| at(l).0));
         }
@@ -105,7 +103,7 @@ impl FlatScene {
         let mut best: Option<u32> = None;
         for (g, grp) in self.groups.iter().enumerate() {
             let (det, t, a, b) = mt_lanes(o, d, grp.p0, grp.e1, grp.e2);
-            let hit = grp.live & mt_hit_lanes(det, t, a, b, grp.triangle, zero, F8::splat(best_t));
+            let hit = mt_hit_lanes(det, t, a, b, grp.triangle, zero, F8::splat(best_t));
             let bits = hit.bits();
             if bits == 0 {
                 continue;
@@ -147,7 +145,7 @@ impl FlatScene {
         let (zero, tmax8) = (F8::splat(0.0), F8::splat(tmax));
         for grp in &self.groups {
             let (det, t, a, b) = mt_lanes(o, d, grp.p0, grp.e1, grp.e2);
-            if F8::any(grp.live & mt_hit_lanes(det, t, a, b, grp.triangle, zero, tmax8)) {
+            if F8::any(mt_hit_lanes(det, t, a, b, grp.triangle, zero, tmax8)) {
                 return true;
             }
         }
