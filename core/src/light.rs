@@ -178,22 +178,16 @@ impl Light {
                 let qa = ad * ad - c2;
                 let qb = aw * ad - c2 * w.dot(d);
                 let qc = aw * aw - c2 * w.length_squared();
-                let mut cuts = [f64::NAN; 4];
+                // Where the ray crosses the double cone (NaN for no
+                // crossing) and the apex plane.
+                let [r0, r1] = if qa != 0.0 {
+                    crate::math::quadratic_roots64(qa, qb, qc)
+                } else {
+                    [-qc / (2.0 * qb), f64::NAN]
+                };
+                let cuts = [r0, r1, -aw / ad];
                 let (lo, hi) = (t0 as f64, t1 as f64);
-                if qa != 0.0 {
-                    let disc = qb * qb - qa * qc;
-                    if disc >= 0.0 {
-                        let [r0, r1] = crate::math::quadratic_roots64(qa, qb, qc);
-                        cuts[0] = r0;
-                        cuts[1] = r1;
-                    }
-                } else if qb != 0.0 {
-                    cuts[0] = -qc / (2.0 * qb);
-                }
-                if ad != 0.0 {
-                    cuts[2] = -aw / ad;
-                }
-                let mut pts = [lo, hi, lo, lo, lo, lo];
+                let mut pts = [lo, hi, lo, lo, lo];
                 let mut n = 2;
                 for c in cuts {
                     if c > lo && c < hi {
