@@ -839,12 +839,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         m,
                         spp_value,
                         budget,
-                        Budget {
-                            choose_photons: timed && photon.photons.is_none(),
-                            choose_spp: timed && spp.is_none(),
-                            choose_spp_pt: timed && spp.is_none(),
-                            ..Budget::default()
-                        },
+                        free_sizes(timed, photon.photons, spp, spp),
                         &transport,
                         &photon,
                         &stop,
@@ -1009,12 +1004,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     spp_value,
                     budget,
                     Budget {
-                        choose_photons: budgeted && photon.photons.is_none(),
-                        choose_spp: budgeted && spp.is_none(),
-                        choose_spp_pt: budgeted && spp_pt.is_none(),
                         plan,
                         started: Some(started),
-                        ..Budget::default()
+                        ..free_sizes(budgeted, photon.photons, spp, spp_pt)
                     },
                     &transport,
                     &photon,
@@ -1131,6 +1123,17 @@ fn run_settings(
     }
 }
 
+/// A budget whose pilot chooses, when `timed`, the pass sizes the command
+/// line leaves free (photon paths, estimator samples, complement samples).
+fn free_sizes(timed: bool, photons: Option<u32>, spp: Option<u32>, spp_pt: Option<u32>) -> Budget {
+    Budget {
+        choose_photons: timed && photons.is_none(),
+        choose_spp: timed && spp.is_none(),
+        choose_spp_pt: timed && spp_pt.is_none(),
+        ..Budget::default()
+    }
+}
+
 /// A budget at least this long (seconds) lets `auto` measure its candidates.
 const AUTO_MEASURE_SECS: f64 = 20.0;
 
@@ -1160,12 +1163,7 @@ fn measure_auto(
             m,
             1,
             Passes::Time(budget::duration(image_secs)),
-            Budget {
-                choose_photons: true,
-                choose_spp: true,
-                choose_spp_pt: true,
-                ..Budget::default()
-            },
+            free_sizes(true, None, None, None),
             transport,
             photon,
             stop,

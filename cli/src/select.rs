@@ -244,15 +244,16 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
         "{:<30} {:<8} {}\n",
         "pt", "yes", "volumetric path tracing, the reference; every path class"
     );
+    let auto_has = |m: &str| auto.as_deref().is_some_and(|a| a.split('+').any(|x| x == m));
     for (spec, about) in CATALOGUE {
-        let auto_has = |m: &str| auto.as_deref().is_some_and(|a| a.split('+').any(|x| x == m));
+        let applies = applies(scene, spec, class, max_bounces);
         let in_auto = (AUTO_MEMBERS.contains(&spec)
             || spec == "light-spheres"
             || spec == "light-cones"
             || (spec == "spheres" && auto_has("spheres"))
             || (spec.starts_with("surface-") && auto_has(spec)))
-            && applies(scene, spec, class, max_bounces).is_ok();
-        let (yes, note) = match applies(scene, spec, class, max_bounces) {
+            && applies.is_ok();
+        let (yes, note) = match applies {
             Ok(()) if in_auto => ("yes", format!("{about}; in auto")),
             Ok(()) => ("yes", about.to_owned()),
             Err(why) => ("no", why),
