@@ -5,6 +5,7 @@
 pub mod budget;
 pub mod compare;
 pub mod json;
+pub mod mitsuba;
 pub mod output;
 pub mod render;
 pub mod scene_file;

@@ -45,7 +45,23 @@ pub struct LoadedScene {
     pub scene: Scene,
     /// Non-fatal remarks (e.g. an OBJ's material library could not be read).
     pub warnings: Vec<String>,
+    /// What the file says about the render (Mitsuba's integrator and
+    /// sampler); flags given on the command line win.
+    pub render: RenderHints,
 }
+
+/// Render settings a scene file may carry.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RenderHints {
+    /// The bounce limit (`--max-bounces`).
+    pub max_bounces: Option<u32>,
+    /// Camera samples per pixel in all, when neither `--time` nor
+    /// `--passes` is given.
+    pub spp: Option<u32>,
+}
+
+/// The largest `--max-bounces`.
+pub const MAX_BOUNCES: u32 = 127;
 
 /// The JSON text of a built-in scene.
 pub fn builtin_text(name: &str) -> Option<&'static str> {
@@ -70,6 +86,9 @@ pub fn load(spec: &str) -> Result<LoadedScene, SceneError> {
         })?;
         return load_str(spec, text, Path::new("."));
     }
+    if Path::new(spec).extension().is_some_and(|e| e.eq_ignore_ascii_case("xml")) {
+        return crate::mitsuba::load(spec);
+    }
     let text = std::fs::read_to_string(spec).map_err(|e| SceneError {
         file: spec.to_owned(),
         path: String::new(),
@@ -93,6 +112,7 @@ pub fn load_str(file: &str, text: &str, dir: &Path) -> Result<LoadedScene, Scene
         name: file.to_owned(),
         scene,
         warnings,
+        render: RenderHints::default(),
     })
 }
 
@@ -341,15 +361,27 @@ fn read_surface(
 }
 
 /// Triangles of an OBJ file with each triangle's material Kd, if any.
-struct ObjMesh {
-    triangles: Vec<Shape>,
-    kd: Vec<Option<Vec3>>,
+pub(crate) struct ObjMesh {
+    pub(crate) triangles: Vec<Shape>,
+    pub(crate) kd: Vec<Option<Vec3>>,
 }
 
 fn load_obj(file: &Located, dir: &Path, warnings: &mut Vec<String>) -> Result<ObjMesh, SceneError> {
     let node = file.node();
     let name = node.string()?;
-    let path = dir.join(name);
+    let at = format!("{}: field `{}`", node.file(), node.path());
+    read_obj(&dir.join(name), name, &at, warnings).map_err(|(expected, found)| node.error_found(expected, found))
+}
+
+/// The triangles of the OBJ file at `path` (`name` as the scene gives it;
+/// `at`: where the scene names it, for warnings), or what was expected and
+/// what was found.
+pub(crate) fn read_obj(
+    path: &Path,
+    name: &str,
+    at: &str,
+    warnings: &mut Vec<String>,
+) -> Result<ObjMesh, (String, String)> {
     let shown = path.display().to_string();
     let opts = tobj::LoadOptions {
         triangulate: true,
@@ -357,22 +389,20 @@ fn load_obj(file: &Located, dir: &Path, warnings: &mut Vec<String>) -> Result<Ob
         ignore_points: true,
         ignore_lines: true,
     };
-    let (models, materials) = tobj::load_obj(&path, &opts).map_err(|e| {
+    let (models, materials) = tobj::load_obj(path, &opts).map_err(|e| {
         let found = match e {
             tobj::LoadError::OpenFileFailed | tobj::LoadError::ReadError => {
                 format!("\"{name}\", which cannot be read ({shown}: {e})")
             }
             _ => format!("\"{name}\", which is not a valid OBJ ({shown}: {e})"),
         };
-        node.error_found("a readable OBJ file", found)
+        ("a readable OBJ file".to_owned(), found)
     })?;
     let materials = match materials {
         Ok(m) => m,
         Err(e) => {
             warnings.push(format!(
-                "{}: field `{}`: the material library of {shown} could not be read ({e}); using the default albedo",
-                node.file(),
-                node.path()
+                "{at}: the material library of {shown} could not be read ({e}); using the default albedo"
             ));
             Vec::new()
         }
@@ -395,8 +425,8 @@ fn load_obj(file: &Located, dir: &Path, warnings: &mut Vec<String>) -> Result<Ob
             for k in 0..3 {
                 let i = tri[k] as usize * 3;
                 let v = pos.get(i..i + 3).map(|s| Vec3::new(s[0], s[1], s[2])).ok_or_else(|| {
-                    node.error_found(
-                        "a valid OBJ file",
+                    (
+                        "a valid OBJ file".to_owned(),
                         format!(
                             "\"{name}\": face {ti} of object \"{}\" indexes a missing vertex",
                             m.name
@@ -404,8 +434,8 @@ fn load_obj(file: &Located, dir: &Path, warnings: &mut Vec<String>) -> Result<Ob
                     )
                 })?;
                 if !v.is_finite() {
-                    return Err(node.error_found(
-                        "an OBJ file with finite vertex positions",
+                    return Err((
+                        "an OBJ file with finite vertex positions".to_owned(),
                         format!("\"{name}\": a non-finite vertex in object \"{}\"", m.name),
                     ));
                 }
@@ -419,8 +449,8 @@ fn load_obj(file: &Located, dir: &Path, warnings: &mut Vec<String>) -> Result<Ob
         }
     }
     if mesh.triangles.is_empty() {
-        return Err(node.error_found(
-            "an OBJ file with at least one non-degenerate triangle",
+        return Err((
+            "an OBJ file with at least one non-degenerate triangle".to_owned(),
             format!("\"{name}\" with none"),
         ));
     }

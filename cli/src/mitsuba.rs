@@ -1,0 +1,1260 @@
+//! Mitsuba 3 scene files (`.xml`): the subset psurf renders, read into the
+//! same [`Scene`] as psurf's JSON (docs/cli.md, "Mitsuba 3 scenes").
+//!
+//! Every element and property psurf cannot render is named with its file,
+//! line and column and what psurf supports instead; nothing is guessed.
+//! References (`<ref id>`) may point to BSDFs and media defined anywhere at
+//! the top level of the file or of a file it includes before the reference.
+
+use crate::json::SceneError;
+use crate::scene_file::{LoadedScene, RenderHints, read_obj};
+use glam::{DMat4, DVec3, DVec4, Vec3};
+use psurf_core::camera::Camera;
+use psurf_core::geometry::{Aabb, Shape};
+use psurf_core::light::{AreaLight, Light};
+use psurf_core::medium::Medium;
+use psurf_core::phase::Phase;
+use psurf_core::scene::{Material, Primitive, Scene};
+use roxmltree::{Document, Node};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Triangles of the fan a `disk` becomes (its area is 0.9999 of the disk's).
+pub const DISK_SEGMENTS: usize = 256;
+
+/// The largest `near_clip` accepted without a warning: psurf's camera has
+/// none, and Mitsuba's default of 0.01 leaves out the first 1 cm of fog.
+pub const NEAR_CLIP_MAX: f64 = 1e-3;
+
+/// Loads the Mitsuba 3 scene file at `spec`.
+pub fn load(spec: &str) -> Result<LoadedScene, SceneError> {
+    let path = Path::new(spec);
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: spec.to_owned(),
+        path: String::new(),
+        found: format!("an unreadable file ({e})"),
+        expected: "a readable scene file".to_owned(),
+    })?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    load_str(spec, &text, &dir)
+}
+
+/// Loads a Mitsuba 3 scene from its text; relative file names (meshes,
+/// includes) resolve against `dir`.
+pub fn load_str(file: &str, text: &str, dir: &Path) -> Result<LoadedScene, SceneError> {
+    let mut b = Builder::default();
+    let canonical = std::fs::canonicalize(Path::new(file)).unwrap_or_else(|_| PathBuf::from(file));
+    b.stack.push(canonical);
+    b.file(file, text, dir, true)?;
+    b.finish(file)
+}
+
+/// A scattering model of a shape.
+#[derive(Clone, Copy, Debug)]
+enum Bsdf {
+    Diffuse(Vec3),
+    /// Index-matched boundary (a medium's box).
+    Null,
+}
+
+/// A homogeneous medium as the file gives it.
+#[derive(Clone, Copy, Debug)]
+struct MediumSpec {
+    sigma_s: Vec3,
+    sigma_a: Vec3,
+    phase: Phase,
+}
+
+/// A property of an element: its value and where it is.
+#[derive(Clone, Debug)]
+enum Value {
+    Number(f64),
+    Integer(i64),
+    Bool(bool),
+    Text(String),
+    Vector(DVec3),
+    Color(DVec3),
+    Transform(DMat4),
+    Ref(String),
+    /// A nested object (the element itself is kept beside the value).
+    Object,
+}
+
+/// Where an element is, for messages: `file:line:column`.
+fn at(file: &str, doc: &Document, node: Node) -> String {
+    let p = doc.text_pos_at(node.range().start);
+    format!("{file}:{}:{}", p.row, p.col)
+}
+
+/// `<tag type="t">`, `<tag name="n">` or `<tag>`.
+fn describe(node: Node) -> String {
+    let tag = node.tag_name().name();
+    if let Some(t) = node.attribute("type") {
+        format!("<{tag} type=\"{t}\">")
+    } else if let Some(n) = node.attribute("name") {
+        format!("<{tag} name=\"{n}\">")
+    } else {
+        format!("<{tag}>")
+    }
+}
+
+/// One file's reading state: its name, text and folder, and the defaults.
+struct FileCtx<'d, 'i> {
+    name: &'d str,
+    doc: &'d Document<'i>,
+    dir: &'d Path,
+    defaults: HashMap<String, String>,
+}
+
+impl FileCtx<'_, '_> {
+    fn error(&self, node: Node, expected: impl Into<String>, found: impl Into<String>) -> SceneError {
+        SceneError {
+            file: at(self.name, self.doc, node),
+            path: String::new(),
+            found: found.into(),
+            expected: expected.into(),
+        }
+    }
+
+    /// An element psurf cannot render.
+    fn unsupported(&self, node: Node, supported: &str) -> SceneError {
+        self.error(
+            node,
+            supported.to_owned(),
+            format!("{}, which psurf does not support", describe(node)),
+        )
+    }
+
+    /// Attribute `name` with `$name` defaults substituted.
+    fn attr(&self, node: Node, name: &str) -> Result<Option<String>, SceneError> {
+        let Some(raw) = node.attribute(name) else {
+            return Ok(None);
+        };
+        let mut out = String::new();
+        let mut rest = raw;
+        while let Some(i) = rest.find('$') {
+            out.push_str(&rest[..i]);
+            let tail = &rest[i + 1..];
+            let len = tail
+                .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+                .unwrap_or(tail.len());
+            let key = &tail[..len];
+            let v = self.defaults.get(key).ok_or_else(|| {
+                self.error(
+                    node,
+                    format!("a parameter defined by <default name=\"{key}\" value=\"...\">"),
+                    format!("${key} in attribute `{name}`, which no <default> defines"),
+                )
+            })?;
+            out.push_str(v);
+            rest = &tail[len..];
+        }
+        out.push_str(rest);
+        Ok(Some(out))
+    }
+
+    fn req_attr(&self, node: Node, name: &str) -> Result<String, SceneError> {
+        self.attr(node, name)?.ok_or_else(|| {
+            self.error(
+                node,
+                format!("an attribute `{name}`"),
+                format!("{} without one", describe(node)),
+            )
+        })
+    }
+
+    fn number(&self, node: Node, attr: &str, text: &str) -> Result<f64, SceneError> {
+        match text.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(self.error(
+                node,
+                format!("a finite number in `{attr}`"),
+                format!("\"{text}\" in {}", describe(node)),
+            )),
+        }
+    }
+
+    /// Numbers separated by commas or spaces.
+    fn numbers(&self, node: Node, attr: &str, text: &str) -> Result<Vec<f64>, SceneError> {
+        text.split(|c: char| c == ',' || c.is_whitespace())
+            .filter(|s| !s.is_empty())
+            .map(|s| self.number(node, attr, s))
+            .collect()
+    }
+
+    /// `x`, `y`, `z` attributes (default `missing`), or `value` of 1 or 3 numbers.
+    fn triple(&self, node: Node, missing: f64) -> Result<DVec3, SceneError> {
+        if let Some(v) = self.attr(node, "value")? {
+            let n = self.numbers(node, "value", &v)?;
+            return match n.len() {
+                1 => Ok(DVec3::splat(n[0])),
+                3 => Ok(DVec3::new(n[0], n[1], n[2])),
+                _ => Err(self.error(node, "1 or 3 numbers in `value`", format!("\"{v}\""))),
+            };
+        }
+        let mut c = [missing; 3];
+        for (k, name) in ["x", "y", "z"].iter().enumerate() {
+            if let Some(v) = self.attr(node, name)? {
+                c[k] = self.number(node, name, &v)?;
+            }
+        }
+        Ok(DVec3::from(c))
+    }
+
+    /// The value of a property element.
+    fn value(&self, node: Node) -> Result<Value, SceneError> {
+        let tag = node.tag_name().name();
+        Ok(match tag {
+            "float" => Value::Number(self.number(node, "value", &self.req_attr(node, "value")?)?),
+            "integer" => {
+                let v = self.req_attr(node, "value")?;
+                Value::Integer(v.trim().parse().map_err(|_| {
+                    self.error(node, "an integer in `value`", format!("\"{v}\" in {}", describe(node)))
+                })?)
+            }
+            "boolean" => {
+                let v = self.req_attr(node, "value")?;
+                Value::Bool(match v.trim() {
+                    "true" => true,
+                    "false" => false,
+                    _ => {
+                        return Err(self.error(
+                            node,
+                            "\"true\" or \"false\" in `value`",
+                            format!("\"{v}\" in {}", describe(node)),
+                        ));
+                    }
+                })
+            }
+            "string" => Value::Text(self.req_attr(node, "value")?),
+            "point" | "vector" => Value::Vector(self.triple(node, 0.0)?),
+            "rgb" => {
+                let v = self.req_attr(node, "value")?;
+                let n = self.numbers(node, "value", &v)?;
+                Value::Color(match n.len() {
+                    1 => DVec3::splat(n[0]),
+                    3 => DVec3::new(n[0], n[1], n[2]),
+                    _ => return Err(self.error(node, "1 or 3 numbers in `value`", format!("\"{v}\""))),
+                })
+            }
+            "spectrum" => {
+                let v = self.req_attr(node, "value")?;
+                if v.contains(':') || node.attribute("filename").is_some() {
+                    return Err(self.error(
+                        node,
+                        "a constant spectrum (<spectrum value=\"v\">) or <rgb>",
+                        format!("spectral data \"{v}\", which psurf does not support"),
+                    ));
+                }
+                Value::Color(DVec3::splat(self.number(node, "value", &v)?))
+            }
+            "transform" => Value::Transform(self.transform(node)?),
+            "ref" => Value::Ref(self.req_attr(node, "id")?),
+            "bsdf" | "medium" | "phase" | "emitter" | "film" | "sampler" | "rfilter" | "texture" | "shape"
+            | "volume" => Value::Object,
+            _ => {
+                return Err(self.error(
+                    node,
+                    "a property (float, integer, boolean, string, point, vector, rgb, spectrum, transform, ref) or a nested object",
+                    format!("{}", describe(node)),
+                ));
+            }
+        })
+    }
+
+    /// A `<transform>`: its steps applied in order (each one after those before it).
+    fn transform(&self, node: Node) -> Result<DMat4, SceneError> {
+        let mut m = DMat4::IDENTITY;
+        for step in node.children().filter(Node::is_element) {
+            let t = match step.tag_name().name() {
+                "translate" => DMat4::from_translation(self.triple(step, 0.0)?),
+                "scale" => {
+                    let s = self.triple(step, 1.0)?;
+                    DMat4::from_scale(s)
+                }
+                "rotate" => {
+                    let axis = self.triple(step, 0.0)?;
+                    let angle = self.number(step, "angle", &self.req_attr(step, "angle")?)?;
+                    let axis = axis.try_normalize().ok_or_else(|| {
+                        self.error(step, "a non-zero rotation axis (x, y, z)", "a zero axis")
+                    })?;
+                    DMat4::from_axis_angle(axis, angle.to_radians())
+                }
+                "matrix" => {
+                    let v = self.req_attr(step, "value")?;
+                    let n = self.numbers(step, "value", &v)?;
+                    match n.len() {
+                        16 => DMat4::from_cols_array(&[
+                            n[0], n[4], n[8], n[12], n[1], n[5], n[9], n[13], n[2], n[6], n[10], n[14], n[3],
+                            n[7], n[11], n[15],
+                        ]),
+                        9 => DMat4::from_cols_array(&[
+                            n[0], n[3], n[6], 0.0, n[1], n[4], n[7], 0.0, n[2], n[5], n[8], 0.0, 0.0, 0.0, 0.0,
+                            1.0,
+                        ]),
+                        _ => {
+                            return Err(self.error(
+                                step,
+                                "16 (4x4) or 9 (3x3) numbers in `value`, row by row",
+                                format!("{} numbers", n.len()),
+                            ));
+                        }
+                    }
+                }
+                "lookat" => {
+                    let vec = |name: &str| -> Result<DVec3, SceneError> {
+                        let v = self.req_attr(step, name)?;
+                        let n = self.numbers(step, name, &v)?;
+                        if n.len() != 3 {
+                            return Err(self.error(step, format!("3 numbers in `{name}`"), format!("\"{v}\"")));
+                        }
+                        Ok(DVec3::new(n[0], n[1], n[2]))
+                    };
+                    let origin = vec("origin")?;
+                    let target = vec("target")?;
+                    let up = match step.attribute("up") {
+                        Some(_) => vec("up")?,
+                        None => DVec3::Y,
+                    };
+                    look_at(origin, target, up).ok_or_else(|| {
+                        self.error(
+                            step,
+                            "a target apart from the origin and an up vector not along the view",
+                            "a degenerate <lookat>",
+                        )
+                    })?
+                }
+                _ => {
+                    return Err(self.error(
+                        step,
+                        "translate, rotate, scale, matrix or lookat",
+                        describe(step),
+                    ));
+                }
+            };
+            m = t * m;
+        }
+        if !m.is_finite() {
+            return Err(self.error(node, "a finite transform", "non-finite entries"));
+        }
+        Ok(m)
+    }
+}
+
+/// Mitsuba's `lookat`: +z towards the target, +y the up vector made
+/// orthogonal, +x = up × dir (the image's right is -x).
+fn look_at(origin: DVec3, target: DVec3, up: DVec3) -> Option<DMat4> {
+    let dir = (target - origin).try_normalize()?;
+    let left = up.cross(dir).try_normalize()?;
+    let new_up = dir.cross(left);
+    Some(DMat4::from_cols(
+        left.extend(0.0),
+        new_up.extend(0.0),
+        dir.extend(0.0),
+        DVec4::new(origin.x, origin.y, origin.z, 1.0),
+    ))
+}
+
+/// An element's properties, each used at most once; what is left unused at
+/// the end is named as unsupported ([`Props::done`]).
+struct Props<'a, 'i> {
+    node: Node<'a, 'i>,
+    children: Vec<Node<'a, 'i>>,
+    items: Vec<(String, Value, usize)>,
+    used: Vec<bool>,
+}
+
+impl<'a, 'i> Props<'a, 'i> {
+    fn read(cx: &FileCtx<'a, 'i>, node: Node<'a, 'i>) -> Result<Self, SceneError> {
+        let children: Vec<Node> = node.children().filter(Node::is_element).collect();
+        let mut items = Vec::new();
+        for (i, &c) in children.iter().enumerate() {
+            let value = cx.value(c)?;
+            let name = match cx.attr(c, "name")? {
+                Some(n) => n,
+                None => c.tag_name().name().to_owned(),
+            };
+            items.push((name, value, i));
+        }
+        let used = vec![false; items.len()];
+        Ok(Props {
+            node,
+            children,
+            items,
+            used,
+        })
+    }
+
+    /// The property `name`, marked used.
+    fn take(&mut self, name: &str) -> Option<(Value, Node<'a, 'i>)> {
+        let k = self.items.iter().position(|(n, _, _)| n == name)?;
+        self.used[k] = true;
+        Some((self.items[k].1.clone(), self.children[self.items[k].2]))
+    }
+
+    /// The nested objects and references not yet used, in order.
+    fn take_objects(&mut self) -> Vec<(Value, Node<'a, 'i>, String)> {
+        let mut out = Vec::new();
+        for k in 0..self.items.len() {
+            if !self.used[k] && matches!(self.items[k].1, Value::Object | Value::Ref(_)) {
+                self.used[k] = true;
+                out.push((self.items[k].1.clone(), self.children[self.items[k].2], self.items[k].0.clone()));
+            }
+        }
+        out
+    }
+
+    fn number(&mut self, cx: &FileCtx, name: &str) -> Result<Option<f64>, SceneError> {
+        match self.take(name) {
+            None => Ok(None),
+            Some((Value::Number(v), _)) => Ok(Some(v)),
+            Some((Value::Integer(v), _)) => Ok(Some(v as f64)),
+            Some((_, n)) => Err(cx.error(n, format!("a <float name=\"{name}\">"), describe(n))),
+        }
+    }
+
+    fn integer(&mut self, cx: &FileCtx, name: &str) -> Result<Option<i64>, SceneError> {
+        match self.take(name) {
+            None => Ok(None),
+            Some((Value::Integer(v), _)) => Ok(Some(v)),
+            Some((_, n)) => Err(cx.error(n, format!("an <integer name=\"{name}\">"), describe(n))),
+        }
+    }
+
+    fn boolean(&mut self, cx: &FileCtx, name: &str) -> Result<bool, SceneError> {
+        match self.take(name) {
+            None => Ok(false),
+            Some((Value::Bool(v), _)) => Ok(v),
+            Some((_, n)) => Err(cx.error(n, format!("a <boolean name=\"{name}\">"), describe(n))),
+        }
+    }
+
+    fn text(&mut self, cx: &FileCtx, name: &str) -> Result<Option<(String, Node<'a, 'i>)>, SceneError> {
+        match self.take(name) {
+            None => Ok(None),
+            Some((Value::Text(v), n)) => Ok(Some((v, n))),
+            Some((_, n)) => Err(cx.error(n, format!("a <string name=\"{name}\">"), describe(n))),
+        }
+    }
+
+    fn point(&mut self, cx: &FileCtx, name: &str) -> Result<Option<DVec3>, SceneError> {
+        match self.take(name) {
+            None => Ok(None),
+            Some((Value::Vector(v), _)) => Ok(Some(v)),
+            Some((_, n)) => Err(cx.error(n, format!("a <point name=\"{name}\">"), describe(n))),
+        }
+    }
+
+    fn transform(&mut self, cx: &FileCtx, name: &str) -> Result<DMat4, SceneError> {
+        match self.take(name) {
+            None => Ok(DMat4::IDENTITY),
+            Some((Value::Transform(m), _)) => Ok(m),
+            Some((_, n)) => Err(cx.error(n, format!("a <transform name=\"{name}\">"), describe(n))),
+        }
+    }
+
+    /// A colour: <rgb>, a constant <spectrum> or a <float>; a texture is
+    /// named as unsupported.
+    fn color(&mut self, cx: &FileCtx, name: &str) -> Result<Option<(DVec3, Node<'a, 'i>)>, SceneError> {
+        match self.take(name) {
+            None => Ok(None),
+            Some((Value::Color(c), n)) => Ok(Some((c, n))),
+            Some((Value::Number(v), n)) => Ok(Some((DVec3::splat(v), n))),
+            Some((Value::Object, n)) if n.tag_name().name() == "texture" => Err(cx.unsupported(
+                n,
+                &format!("a constant colour for `{name}` (<rgb>, <spectrum value=\"v\"> or <float>)"),
+            )),
+            Some((_, n)) => Err(cx.error(n, format!("a colour for `{name}` (<rgb>, <spectrum> or <float>)"), describe(n))),
+        }
+    }
+
+    /// Marks `names` used: properties psurf reads but does not need.
+    fn ignore(&mut self, names: &[&str]) {
+        for name in names {
+            let _ = self.take(name);
+        }
+    }
+
+    /// Fails on the first property not used.
+    fn done(&self, cx: &FileCtx) -> Result<(), SceneError> {
+        for (k, (name, _, i)) in self.items.iter().enumerate() {
+            if !self.used[k] {
+                let n = self.children[*i];
+                return Err(cx.error(
+                    n,
+                    format!("a property that {} of psurf reads", describe(self.node)),
+                    format!("`{name}` ({}), which psurf does not support", describe(n)),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The scene as it is read.
+#[derive(Default)]
+struct Builder {
+    /// Canonical paths of the files being read (include cycles).
+    stack: Vec<PathBuf>,
+    bsdfs: HashMap<String, Bsdf>,
+    media: HashMap<String, MediumSpec>,
+    camera: Option<(Camera, String)>,
+    camera_medium: Option<String>,
+    /// The medium, its id and its box.
+    medium: Option<(MediumSpec, String, Option<Aabb>)>,
+    lights: Vec<Light>,
+    surfaces: Vec<Primitive>,
+    warnings: Vec<String>,
+    warned_one_sided: bool,
+    render: RenderHints,
+    anonymous: usize,
+}
+
+impl Builder {
+    /// Reads one file (the scene or an include).
+    fn file(&mut self, name: &str, text: &str, dir: &Path, top: bool) -> Result<(), SceneError> {
+        let opts = roxmltree::ParsingOptions {
+            allow_dtd: true,
+            ..Default::default()
+        };
+        let doc = Document::parse_with_options(text, opts).map_err(|e| {
+            let p = e.pos();
+            SceneError {
+                file: format!("{name}:{}:{}", p.row, p.col),
+                path: String::new(),
+                found: format!("malformed XML ({e})"),
+                expected: "a well-formed Mitsuba 3 XML file".to_owned(),
+            }
+        })?;
+        let root = doc.root_element();
+        let mut cx = FileCtx {
+            name,
+            doc: &doc,
+            dir,
+            defaults: HashMap::new(),
+        };
+        if root.tag_name().name() != "scene" {
+            return Err(cx.error(root, "a <scene> element at the top", describe(root)));
+        }
+        if top {
+            match root.attribute("version") {
+                Some(v) if v.starts_with("3.") || v.starts_with("2.") => {}
+                Some(v) => {
+                    return Err(cx.error(root, "<scene version=\"3.x.y\"> (Mitsuba 3)", format!("version \"{v}\"")));
+                }
+                None => return Err(cx.error(root, "<scene version=\"3.x.y\">", "no version")),
+            }
+        }
+        let children: Vec<Node> = root.children().filter(Node::is_element).collect();
+        // Defaults first, then definitions (so references may come before
+        // them in the file), then everything else in order.
+        for &c in &children {
+            if c.tag_name().name() == "default" {
+                let key = cx.req_attr(c, "name")?;
+                let value = cx.req_attr(c, "value")?;
+                cx.defaults.entry(key).or_insert(value);
+            }
+        }
+        for &c in &children {
+            match c.tag_name().name() {
+                "bsdf" | "medium" if c.attribute("id").is_some() => self.definition(&cx, c)?,
+                "include" => self.include(&cx, c)?,
+                _ => {}
+            }
+        }
+        for &c in &children {
+            match c.tag_name().name() {
+                "default" | "include" => {}
+                "bsdf" | "medium" if c.attribute("id").is_some() => {}
+                "integrator" => self.integrator(&cx, c)?,
+                "sensor" => self.sensor(&cx, c)?,
+                "shape" => self.shape(&cx, c)?,
+                "emitter" => self.emitter(&cx, c, None)?,
+                "bsdf" | "medium" => {
+                    return Err(cx.error(c, format!("an `id` on a top-level {}", describe(c)), "none"));
+                }
+                "texture" | "volume" | "spectrum" => {
+                    return Err(cx.unsupported(c, "constant colours (<rgb>, <spectrum value=\"v\">)"));
+                }
+                _ => {
+                    return Err(cx.unsupported(
+                        c,
+                        "default, include, integrator, sensor, shape, emitter, bsdf, medium",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn include(&mut self, cx: &FileCtx, node: Node) -> Result<(), SceneError> {
+        let name = cx.req_attr(node, "filename")?;
+        let path = cx.dir.join(&name);
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            cx.error(node, "a readable file to include", format!("\"{name}\" ({}: {e})", path.display()))
+        })?;
+        let canonical = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
+        if self.stack.contains(&canonical) {
+            return Err(cx.error(
+                node,
+                "an include that does not include itself",
+                format!("\"{name}\", which is already being read (an include cycle)"),
+            ));
+        }
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+        self.stack.push(canonical);
+        let shown = path.display().to_string();
+        let r = self.file(&shown, &text, &dir, false);
+        self.stack.pop();
+        r
+    }
+
+    /// A top-level `<bsdf id>` or `<medium id>`.
+    fn definition(&mut self, cx: &FileCtx, node: Node) -> Result<(), SceneError> {
+        let id = cx.req_attr(node, "id")?;
+        match node.tag_name().name() {
+            "bsdf" => {
+                let b = self.bsdf(cx, node)?;
+                self.bsdfs.insert(id, b);
+            }
+            _ => {
+                let m = medium(cx, node)?;
+                self.media.insert(id, m);
+            }
+        }
+        Ok(())
+    }
+
+    fn bsdf(&mut self, cx: &FileCtx, node: Node) -> Result<Bsdf, SceneError> {
+        let ty = cx.req_attr(node, "type")?;
+        let mut p = Props::read(cx, node)?;
+        let b = match ty.as_str() {
+            "diffuse" => {
+                self.warn_one_sided(cx, node);
+                Bsdf::Diffuse(reflectance(cx, &mut p)?)
+            }
+            "twosided" => {
+                let inner = p.take_objects();
+                let [(Value::Object, n, _)] = inner.as_slice() else {
+                    return Err(cx.error(node, "one nested <bsdf type=\"diffuse\">", "something else"));
+                };
+                let n = *n;
+                if n.tag_name().name() != "bsdf" || cx.attr(n, "type")?.as_deref() != Some("diffuse") {
+                    return Err(cx.unsupported(n, "<bsdf type=\"diffuse\"> inside twosided"));
+                }
+                let mut q = Props::read(cx, n)?;
+                let r = reflectance(cx, &mut q)?;
+                q.done(cx)?;
+                Bsdf::Diffuse(r)
+            }
+            "null" => Bsdf::Null,
+            _ => return Err(cx.unsupported(node, "<bsdf type=\"diffuse\">, \"twosided\" or \"null\"")),
+        };
+        p.done(cx)?;
+        Ok(b)
+    }
+
+    fn warn_one_sided(&mut self, cx: &FileCtx, node: Node) {
+        if !self.warned_one_sided {
+            self.warned_one_sided = true;
+            self.warnings.push(format!(
+                "{}: <bsdf type=\"diffuse\"> is one-sided in Mitsuba; psurf's diffuse surfaces are two-sided",
+                at(cx.name, cx.doc, node)
+            ));
+        }
+    }
+
+    fn integrator(&mut self, cx: &FileCtx, node: Node) -> Result<(), SceneError> {
+        let ty = cx.req_attr(node, "type")?;
+        if !matches!(ty.as_str(), "volpath" | "path") {
+            return Err(cx.unsupported(node, "<integrator type=\"volpath\"> or \"path\""));
+        }
+        let mut p = Props::read(cx, node)?;
+        if let Some(d) = p.integer(cx, "max_depth")? {
+            self.render.max_bounces = Some(match d {
+                -1 => {
+                    self.warnings.push(format!(
+                        "{}: max_depth -1 (unbounded) renders with psurf's largest, {} bounces",
+                        at(cx.name, cx.doc, node),
+                        crate::scene_file::MAX_BOUNCES
+                    ));
+                    crate::scene_file::MAX_BOUNCES
+                }
+                d if (2..=crate::scene_file::MAX_BOUNCES as i64 + 1).contains(&d) => d as u32 - 1,
+                _ => {
+                    return Err(cx.error(
+                        node,
+                        format!("max_depth -1 or 2 to {}", crate::scene_file::MAX_BOUNCES + 1),
+                        format!("{d}"),
+                    ));
+                }
+            });
+        }
+        p.ignore(&["rr_depth"]);
+        p.done(cx)
+    }
+
+    fn sensor(&mut self, cx: &FileCtx, node: Node) -> Result<(), SceneError> {
+        if self.camera.is_some() {
+            return Err(cx.error(node, "one <sensor>", "a second one"));
+        }
+        let ty = cx.req_attr(node, "type")?;
+        if ty != "perspective" {
+            return Err(cx.unsupported(node, "<sensor type=\"perspective\">"));
+        }
+        let mut p = Props::read(cx, node)?;
+        let m = p.transform(cx, "to_world")?;
+        let fov = p.number(cx, "fov")?.unwrap_or(45.0);
+        if !(fov > 0.0 && fov < 180.0) {
+            return Err(cx.error(node, "a fov in (0, 180) degrees", format!("{fov}")));
+        }
+        let axis = p.text(cx, "fov_axis")?;
+        if let Some(near) = p.number(cx, "near_clip")?
+            && near > NEAR_CLIP_MAX
+        {
+            self.warnings.push(format!(
+                "{}: near_clip {near}: psurf's camera has no near clip and renders the fog from the lens on",
+                at(cx.name, cx.doc, node)
+            ));
+        }
+        p.ignore(&["far_clip", "focus_distance", "principal_point_offset_x", "principal_point_offset_y"]);
+        let (mut w, mut h) = (768u32, 576u32);
+        for (v, n, name) in p.take_objects() {
+            match (v, n.tag_name().name()) {
+                (Value::Object, "film") => (w, h) = self.film(cx, n)?,
+                (Value::Object, "sampler") => {
+                    let mut s = Props::read(cx, n)?;
+                    if let Some(c) = s.integer(cx, "sample_count")? {
+                        if c < 1 || c > u32::MAX as i64 {
+                            return Err(cx.error(n, "a sample_count of at least 1", format!("{c}")));
+                        }
+                        self.render.spp = Some(c as u32);
+                    }
+                    s.ignore(&["seed", "jitter"]);
+                    s.done(cx)?;
+                }
+                (Value::Object, "medium") => {
+                    let id = self.nested_medium(cx, n)?;
+                    self.camera_medium = Some(id);
+                }
+                (Value::Ref(id), _) if name == "medium" => {
+                    self.media_ref(cx, n, &id)?;
+                    self.camera_medium = Some(id);
+                }
+                _ => return Err(cx.unsupported(n, "a <film>, <sampler> or <medium> in the sensor")),
+            }
+        }
+        p.done(cx)?;
+        let (wf, hf) = (w as f64, h as f64);
+        let t = (fov.to_radians() / 2.0).tan();
+        let axis_name = axis.as_ref().map_or("x", |(a, _)| a.as_str());
+        let tan_y = match axis_name {
+            "x" => t * hf / wf,
+            "y" => t,
+            "diagonal" => t * hf / (wf * wf + hf * hf).sqrt(),
+            "smaller" if w <= h => t * hf / wf,
+            "smaller" => t,
+            "larger" if w >= h => t * hf / wf,
+            "larger" => t,
+            other => {
+                let n = axis.as_ref().map_or(node, |(_, n)| *n);
+                return Err(cx.error(n, "fov_axis x, y, diagonal, smaller or larger", format!("\"{other}\"")));
+            }
+        };
+        let vfov = (2.0 * tan_y.atan()).to_degrees();
+        if m.determinant() <= 0.0 {
+            return Err(cx.error(node, "a sensor to_world that does not mirror", "a mirroring transform"));
+        }
+        let position = m.transform_point3(DVec3::ZERO);
+        let forward = m.transform_vector3(DVec3::Z).normalize();
+        let up = m.transform_vector3(DVec3::Y);
+        let camera = Camera::new(
+            position.as_vec3(),
+            (position + forward).as_vec3(),
+            up.as_vec3(),
+            vfov as f32,
+            w,
+            h,
+        )
+        .ok_or_else(|| cx.error(node, "a sensor to_world with distinct view and up directions", "a degenerate one"))?;
+        self.camera = Some((camera, at(cx.name, cx.doc, node)));
+        Ok(())
+    }
+
+    fn film(&mut self, cx: &FileCtx, node: Node) -> Result<(u32, u32), SceneError> {
+        let ty = cx.req_attr(node, "type")?;
+        if ty != "hdrfilm" {
+            return Err(cx.unsupported(node, "<film type=\"hdrfilm\">"));
+        }
+        let mut p = Props::read(cx, node)?;
+        let mut size = |name: &str, default: u32| -> Result<u32, SceneError> {
+            match p.integer(cx, name)? {
+                None => Ok(default),
+                Some(v) if (1..=1 << 16).contains(&v) => Ok(v as u32),
+                Some(v) => Err(cx.error(node, format!("a {name} of 1 to 65536 pixels"), format!("{v}"))),
+            }
+        };
+        let w = size("width", 768)?;
+        let h = size("height", 576)?;
+        p.ignore(&["pixel_format", "component_format", "file_format", "banner", "high_quality_edges"]);
+        for (v, n, _) in p.take_objects() {
+            match (v, n.tag_name().name()) {
+                (Value::Object, "rfilter") => {
+                    if cx.attr(n, "type")?.as_deref() != Some("box") {
+                        self.warnings.push(format!(
+                            "{}: {}: psurf filters pixels with a box",
+                            at(cx.name, cx.doc, n),
+                            describe(n)
+                        ));
+                    }
+                }
+                _ => return Err(cx.unsupported(n, "an <rfilter> in the film")),
+            }
+        }
+        p.done(cx)?;
+        Ok((w, h))
+    }
+
+    /// A medium nested in a shape or sensor: read and given an id.
+    fn nested_medium(&mut self, cx: &FileCtx, node: Node) -> Result<String, SceneError> {
+        let m = medium(cx, node)?;
+        let id = match cx.attr(node, "id")? {
+            Some(id) => id,
+            None => {
+                self.anonymous += 1;
+                format!("#medium{}", self.anonymous)
+            }
+        };
+        self.media.insert(id.clone(), m);
+        Ok(id)
+    }
+
+    fn media_ref(&self, cx: &FileCtx, node: Node, id: &str) -> Result<MediumSpec, SceneError> {
+        self.media
+            .get(id)
+            .copied()
+            .ok_or_else(|| cx.error(node, "a <ref> to a medium defined in the file", format!("id \"{id}\", which no medium has")))
+    }
+
+    /// Records `id` as the scene's medium (psurf renders one).
+    fn use_medium(&mut self, cx: &FileCtx, node: Node, id: &str, bounds: Option<Aabb>) -> Result<(), SceneError> {
+        let spec = self.media_ref(cx, node, id)?;
+        match &mut self.medium {
+            Some((_, old, _)) if old != id => Err(cx.error(
+                node,
+                "one medium (psurf renders a single homogeneous medium)",
+                format!("a second medium \"{id}\""),
+            )),
+            Some((_, _, b)) => {
+                if bounds.is_some() {
+                    if b.is_some() {
+                        return Err(cx.error(node, "one box for the medium", "a second shape bounding it"));
+                    }
+                    *b = bounds;
+                }
+                Ok(())
+            }
+            None => {
+                self.medium = Some((spec, id.to_owned(), bounds));
+                Ok(())
+            }
+        }
+    }
+
+    fn shape(&mut self, cx: &FileCtx, node: Node) -> Result<(), SceneError> {
+        let ty = cx.req_attr(node, "type")?;
+        let mut p = Props::read(cx, node)?;
+        let m = p.transform(cx, "to_world")?;
+        let flip = p.boolean(cx, "flip_normals")?;
+        p.ignore(&["face_normals"]);
+        // Shapes in world space, front sides as Mitsuba's normals.
+        let mirrored = m.determinant() < 0.0;
+        let quad = |corner: DVec3, eu: DVec3, ev: DVec3, flip: bool| {
+            let (c, u, v) = (m.transform_point3(corner), m.transform_vector3(eu), m.transform_vector3(ev));
+            let (u, v) = if flip != mirrored { (v, u) } else { (u, v) };
+            Shape::Quad {
+                corner: c.as_vec3(),
+                edge_u: u.as_vec3(),
+                edge_v: v.as_vec3(),
+            }
+        };
+        let mut is_cube = false;
+        let shapes: Vec<Shape> = match ty.as_str() {
+            "rectangle" => vec![quad(DVec3::new(-1.0, -1.0, 0.0), 2.0 * DVec3::X, 2.0 * DVec3::Y, flip)],
+            "cube" => {
+                is_cube = true;
+                let mut faces = Vec::new();
+                for a in 0..3 {
+                    let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+                    let e = |k: usize| DVec3::from(core::array::from_fn::<f64, 3, _>(|i| (i == k) as u8 as f64));
+                    for s in [1.0, -1.0] {
+                        // Front faces outwards: e_b × e_c = e_a; swapped for the -a face.
+                        let (u, v) = if s > 0.0 { (e(b), e(c)) } else { (e(c), e(b)) };
+                        faces.push(quad(s * e(a) - u - v, 2.0 * u, 2.0 * v, flip));
+                    }
+                }
+                faces
+            }
+            "sphere" => {
+                let center = p.point(cx, "center")?.unwrap_or(DVec3::ZERO);
+                let radius = p.number(cx, "radius")?.unwrap_or(1.0);
+                if !(radius > 0.0) {
+                    return Err(cx.error(node, "a positive radius", format!("{radius}")));
+                }
+                let cols = [m.x_axis.truncate(), m.y_axis.truncate(), m.z_axis.truncate()];
+                let s = cols[0].length();
+                let similar = cols.iter().all(|c| (c.length() - s).abs() <= 1e-6 * s)
+                    && cols[0].dot(cols[1]).abs() <= 1e-6 * s * s
+                    && cols[1].dot(cols[2]).abs() <= 1e-6 * s * s
+                    && cols[0].dot(cols[2]).abs() <= 1e-6 * s * s;
+                if !similar || s <= 0.0 {
+                    return Err(cx.unsupported(
+                        node,
+                        "a sphere whose to_world keeps it round (rotation, uniform scale, translation)",
+                    ));
+                }
+                vec![Shape::Sphere {
+                    center: m.transform_point3(center).as_vec3(),
+                    radius: (radius * s) as f32,
+                }]
+            }
+            "disk" => {
+                let pt = |k: usize| {
+                    let a = std::f64::consts::TAU * (k % DISK_SEGMENTS) as f64 / DISK_SEGMENTS as f64;
+                    m.transform_point3(DVec3::new(a.cos(), a.sin(), 0.0)).as_vec3()
+                };
+                let c = m.transform_point3(DVec3::ZERO).as_vec3();
+                (0..DISK_SEGMENTS)
+                    .map(|k| {
+                        let (a, b) = if flip != mirrored { (pt(k + 1), pt(k)) } else { (pt(k), pt(k + 1)) };
+                        Shape::Triangle { p: [c, a, b] }
+                    })
+                    .collect()
+            }
+            "obj" => {
+                let (name, n) = p
+                    .text(cx, "filename")?
+                    .ok_or_else(|| cx.error(node, "a <string name=\"filename\">", "none"))?;
+                let here = at(cx.name, cx.doc, n);
+                let mesh = read_obj(&cx.dir.join(&name), &name, &here, &mut self.warnings)
+                    .map_err(|(expected, found)| cx.error(n, expected, found))?;
+                mesh.triangles
+                    .into_iter()
+                    .map(|t| {
+                        let Shape::Triangle { p } = t else { return t };
+                        let w = p.map(|v| m.transform_point3(v.as_dvec3()).as_vec3());
+                        Shape::Triangle {
+                            p: if flip { [w[0], w[2], w[1]] } else { w },
+                        }
+                    })
+                    .collect()
+            }
+            _ => {
+                return Err(cx.unsupported(node, "<shape type=\"rectangle\">, \"cube\", \"sphere\", \"disk\" or \"obj\""));
+            }
+        };
+        if let Some(bad) = shapes.iter().find(|s| !shape_finite(s)) {
+            return Err(cx.error(node, "a shape with finite coordinates", format!("{bad:?}")));
+        }
+        let mut bsdf = None;
+        let mut emitter = None;
+        let mut interior = None;
+        for (v, n, name) in p.take_objects() {
+            let tag = n.tag_name().name();
+            match (v, tag) {
+                (Value::Object, "bsdf") => bsdf = Some(self.bsdf(cx, n)?),
+                (Value::Object, "emitter") => emitter = Some(n),
+                (Value::Object, "medium") if name == "interior" => interior = Some(self.nested_medium(cx, n)?),
+                (Value::Ref(id), _) if name == "interior" => {
+                    self.media_ref(cx, n, &id)?;
+                    interior = Some(id);
+                }
+                (Value::Ref(id), _) if name == "exterior" => {
+                    return Err(cx.unsupported(
+                        n,
+                        &format!("media as the interior of a cube (exterior \"{id}\" is not read)"),
+                    ));
+                }
+                (Value::Ref(id), _) => match self.bsdfs.get(&id) {
+                    Some(b) => bsdf = Some(*b),
+                    None if self.media.contains_key(&id) => {
+                        return Err(cx.error(n, "<ref name=\"interior\" id=...> for a medium", format!("<ref id=\"{id}\"> without that name")));
+                    }
+                    None => {
+                        return Err(cx.error(n, "a <ref> to a BSDF or medium defined in the file", format!("id \"{id}\", which nothing has")));
+                    }
+                },
+                _ => return Err(cx.unsupported(n, "a <bsdf>, an area <emitter> or an interior <medium> in a shape")),
+            }
+        }
+        p.done(cx)?;
+        if let Some(id) = interior {
+            if !is_cube {
+                return Err(cx.unsupported(node, "a medium as the interior of a <shape type=\"cube\">"));
+            }
+            let bounds = axis_aligned_box(&shapes).ok_or_else(|| {
+                cx.unsupported(node, "an axis-aligned medium cube (translate and scale only)")
+            })?;
+            self.use_medium(cx, node, &id, Some(bounds))?;
+        }
+        if let Some(e) = emitter {
+            if matches!(shapes.first(), Some(Shape::Sphere { .. })) && flip {
+                return Err(cx.unsupported(node, "a sphere emitter with outward normals"));
+            }
+            let radiance = self.area_emitter(cx, e)?;
+            if let Some(Bsdf::Diffuse(a)) = bsdf
+                && a.max_element() > 0.0
+            {
+                self.warnings.push(format!(
+                    "{}: an emitter's shape reflects nothing in psurf (its BSDF is dropped)",
+                    at(cx.name, cx.doc, node)
+                ));
+            }
+            self.lights.push(Light::Area(AreaLight::new(shapes, radiance)));
+            return Ok(());
+        }
+        match bsdf.unwrap_or(Bsdf::Diffuse(Vec3::splat(0.5))) {
+            Bsdf::Null => {}
+            Bsdf::Diffuse(albedo) => {
+                for shape in shapes {
+                    self.surfaces.push(Primitive {
+                        shape,
+                        material: Material::Diffuse(albedo),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// An `<emitter type="area">` of a shape: its radiance.
+    fn area_emitter(&mut self, cx: &FileCtx, node: Node) -> Result<Vec3, SceneError> {
+        let ty = cx.req_attr(node, "type")?;
+        if ty != "area" {
+            return Err(cx.unsupported(node, "<emitter type=\"area\"> on a shape"));
+        }
+        let mut p = Props::read(cx, node)?;
+        let r = p
+            .color(cx, "radiance")?
+            .map(|(c, n)| non_negative(cx, n, c))
+            .transpose()?
+            .unwrap_or(Vec3::ONE);
+        p.done(cx)?;
+        Ok(r)
+    }
+
+    /// A top-level `<emitter>`: point or spot.
+    fn emitter(&mut self, cx: &FileCtx, node: Node, _shape: Option<()>) -> Result<(), SceneError> {
+        let ty = cx.req_attr(node, "type")?;
+        let mut p = Props::read(cx, node)?;
+        let m = p.transform(cx, "to_world")?;
+        let intensity = p
+            .color(cx, "intensity")?
+            .map(|(c, n)| non_negative(cx, n, c))
+            .transpose()?
+            .unwrap_or(Vec3::ONE);
+        let light = match ty.as_str() {
+            "point" => {
+                let position = match p.point(cx, "position")? {
+                    Some(q) => q,
+                    None => m.transform_point3(DVec3::ZERO),
+                };
+                Light::Point {
+                    position: position.as_vec3(),
+                    intensity,
+                }
+            }
+            "spot" => {
+                let cutoff = p.number(cx, "cutoff_angle")?.unwrap_or(20.0);
+                let beam = p.number(cx, "beam_width")?.unwrap_or(cutoff * 0.75);
+                if !(cutoff > 0.0 && cutoff < 90.0) {
+                    return Err(cx.error(node, "a cutoff_angle in (0, 90) degrees", format!("{cutoff}")));
+                }
+                if beam < cutoff * (1.0 - 1e-3) {
+                    return Err(cx.error(
+                        node,
+                        "a spot with beam_width equal to cutoff_angle (psurf's spot has a hard edge)",
+                        format!(
+                            "beam_width {beam} below cutoff_angle {cutoff} (Mitsuba's smooth falloff, which psurf does not support; Mitsuba's default beam_width is 3/4 of the cutoff)"
+                        ),
+                    ));
+                }
+                let position = m.transform_point3(DVec3::ZERO);
+                let direction = m.transform_vector3(DVec3::Z);
+                if direction.length() <= 0.0 {
+                    return Err(cx.error(node, "a spot to_world that keeps +z", "a degenerate transform"));
+                }
+                Light::spot(
+                    position.as_vec3(),
+                    direction.normalize().as_vec3(),
+                    intensity,
+                    cutoff.to_radians() as f32,
+                )
+            }
+            _ => {
+                return Err(cx.unsupported(
+                    node,
+                    "<emitter type=\"point\">, \"spot\", or \"area\" on a shape",
+                ));
+            }
+        };
+        p.done(cx)?;
+        self.lights.push(light);
+        Ok(())
+    }
+
+    fn finish(mut self, file: &str) -> Result<LoadedScene, SceneError> {
+        let whole = |expected: &str, found: &str| SceneError {
+            file: file.to_owned(),
+            path: String::new(),
+            found: found.to_owned(),
+            expected: expected.to_owned(),
+        };
+        let Some((camera, _)) = self.camera.take() else {
+            return Err(whole("a <sensor type=\"perspective\">", "no sensor"));
+        };
+        if self.lights.is_empty() {
+            return Err(whole("at least one emitter (area, point or spot)", "none"));
+        }
+        if let Some(id) = self.camera_medium.clone() {
+            let spec = self.media[&id];
+            match &self.medium {
+                Some((_, old, _)) if *old != id => {
+                    return Err(whole(
+                        "the sensor in the medium that the scene's cube holds",
+                        &format!("the sensor in \"{id}\" and a cube of \"{old}\""),
+                    ));
+                }
+                Some(_) => {}
+                None => self.medium = Some((spec, id, None)),
+            }
+        }
+        let medium = self
+            .medium
+            .map(|(s, _, bounds)| Medium::new(s.sigma_s, s.sigma_a, s.phase, bounds));
+        Ok(LoadedScene {
+            name: file.to_owned(),
+            scene: Scene::new(camera, medium, self.lights, self.surfaces),
+            warnings: self.warnings,
+            render: self.render,
+        })
+    }
+}
+
+fn shape_finite(s: &Shape) -> bool {
+    match *s {
+        Shape::Quad { corner, edge_u, edge_v } => corner.is_finite() && edge_u.is_finite() && edge_v.is_finite(),
+        Shape::Triangle { p } => p.iter().all(|v| v.is_finite()),
+        Shape::Sphere { center, radius } => center.is_finite() && radius.is_finite(),
+    }
+}
+
+/// The box of a cube's six faces, if each face is axis-aligned.
+fn axis_aligned_box(faces: &[Shape]) -> Option<Aabb> {
+    let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    for f in faces {
+        let Shape::Quad { corner, edge_u, edge_v } = *f else {
+            return None;
+        };
+        for e in [edge_u, edge_v] {
+            let big = e.abs().max_element();
+            if (e.abs().cmpgt(Vec3::splat(1e-6 * big))).bitmask().count_ones() != 1 {
+                return None;
+            }
+        }
+        for p in [corner, corner + edge_u, corner + edge_v, corner + edge_u + edge_v] {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    }
+    lo.cmplt(hi).all().then(|| Aabb::new(lo, hi))
+}
+
+fn non_negative(cx: &FileCtx, node: Node, c: DVec3) -> Result<Vec3, SceneError> {
+    let v = c.as_vec3();
+    if v.is_finite() && v.cmpge(Vec3::ZERO).all() {
+        Ok(v)
+    } else {
+        Err(cx.error(node, "a colour of finite values >= 0", format!("{c}")))
+    }
+}
+
+/// A diffuse BSDF's `reflectance` (Mitsuba's default 0.5), in [0, 1].
+fn reflectance(cx: &FileCtx, p: &mut Props) -> Result<Vec3, SceneError> {
+    match p.color(cx, "reflectance")? {
+        None => Ok(Vec3::splat(0.5)),
+        Some((c, n)) => {
+            let v = non_negative(cx, n, c)?;
+            if v.cmple(Vec3::ONE).all() {
+                Ok(v)
+            } else {
+                Err(cx.error(n, "a reflectance in [0, 1]", format!("{c}")))
+            }
+        }
+    }
+}
+
+/// A `<medium type="homogeneous">`.
+fn medium(cx: &FileCtx, node: Node) -> Result<MediumSpec, SceneError> {
+    let ty = cx.req_attr(node, "type")?;
+    if ty != "homogeneous" {
+        return Err(cx.unsupported(node, "<medium type=\"homogeneous\">"));
+    }
+    let mut p = Props::read(cx, node)?;
+    let sigma_t = p
+        .color(cx, "sigma_t")?
+        .map(|(c, n)| non_negative(cx, n, c))
+        .transpose()?
+        .unwrap_or(Vec3::ONE);
+    let albedo = match p.color(cx, "albedo")? {
+        None => Vec3::splat(0.75),
+        Some((c, n)) => {
+            let v = non_negative(cx, n, c)?;
+            if !v.cmple(Vec3::ONE).all() {
+                return Err(cx.error(n, "an albedo in [0, 1]", format!("{c}")));
+            }
+            v
+        }
+    };
+    let scale = p.number(cx, "scale")?.unwrap_or(1.0);
+    if !(scale >= 0.0) {
+        return Err(cx.error(node, "a scale >= 0", format!("{scale}")));
+    }
+    p.ignore(&["sample_emitters", "has_spectral_extinction"]);
+    let mut phase = Phase::Isotropic;
+    for (v, n, _) in p.take_objects() {
+        match (v, n.tag_name().name()) {
+            (Value::Object, "phase") => phase = read_phase(cx, n)?,
+            _ => return Err(cx.unsupported(n, "a <phase> in the medium")),
+        }
+    }
+    p.done(cx)?;
+    let st = sigma_t * scale as f32;
+    if !st.is_finite() {
+        return Err(cx.error(node, "sigma_t x scale finite in f32", format!("{st}")));
+    }
+    let sigma_s = st * albedo;
+    Ok(MediumSpec {
+        sigma_s,
+        sigma_a: (st - sigma_s).max(Vec3::ZERO),
+        phase,
+    })
+}
+
+fn read_phase(cx: &FileCtx, node: Node) -> Result<Phase, SceneError> {
+    let ty = cx.req_attr(node, "type")?;
+    let mut p = Props::read(cx, node)?;
+    let phase = match ty.as_str() {
+        "isotropic" => Phase::Isotropic,
+        "hg" => {
+            let g = p.number(cx, "g")?.unwrap_or(0.8);
+            if !(g > -1.0 && g < 1.0) {
+                return Err(cx.error(node, "a g in (-1, 1)", format!("{g}")));
+            }
+            Phase::HenyeyGreenstein { g: g as f32 }
+        }
+        _ => return Err(cx.unsupported(node, "<phase type=\"isotropic\"> or \"hg\"")),
+    };
+    p.done(cx)?;
+    Ok(phase)
+}

@@ -1,0 +1,391 @@
+//! Mitsuba 3 XML scenes: each supported element and transform read into the
+//! same scene as its JSON twin, and each unsupported element named with its
+//! file, line and column.
+
+use glam::Vec3;
+use psurf::scene_file::LoadedScene;
+use psurf_core::geometry::Shape;
+use psurf_core::light::Light;
+use psurf_core::pt::{PathClass, PtConfig};
+use std::path::{Path, PathBuf};
+
+/// fog-spot (cli/scenes/fog-spot.json) at 32x32, written as Mitsuba's
+/// documentation writes scenes: defaults and `$` substitution, a BSDF and a
+/// medium by reference, lookat, scale, rotate and translate.
+const FOG_SPOT: &str = r#"<?xml version="1.0" encoding="utf-8"?>
+<scene version="3.0.0">
+    <default name="res" value="32"/>
+    <default name="spp" value="64"/>
+    <integrator type="volpath">
+        <integer name="max_depth" value="9"/>
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="45"/>
+        <string name="fov_axis" value="y"/>
+        <float name="near_clip" value="1e-6"/>
+        <transform name="to_world">
+            <lookat origin="0, 1.1, 3.8" target="0, 0.8, 0" up="0, 1, 0"/>
+        </transform>
+        <film type="hdrfilm">
+            <integer name="width" value="$res"/>
+            <integer name="height" value="$res"/>
+            <rfilter type="box"/>
+        </film>
+        <sampler type="independent">
+            <integer name="sample_count" value="$spp"/>
+        </sampler>
+    </sensor>
+    <emitter type="spot">
+        <rgb name="intensity" value="20"/>
+        <float name="cutoff_angle" value="25"/>
+        <float name="beam_width" value="25"/>
+        <transform name="to_world">
+            <lookat origin="0, 1.9, 0" target="0, 0, 0" up="0, 0, 1"/>
+        </transform>
+    </emitter>
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale value="3"/>
+            <rotate x="1" angle="-90"/>
+        </transform>
+        <ref id="floor"/>
+    </shape>
+    <shape type="cube">
+        <transform name="to_world">
+            <scale x="1.5" y="1" z="1.5"/>
+            <translate y="1"/>
+        </transform>
+        <bsdf type="null"/>
+        <ref name="interior" id="fog"/>
+    </shape>
+    <bsdf type="twosided" id="floor">
+        <bsdf type="diffuse">
+            <spectrum name="reflectance" value="0.6"/>
+        </bsdf>
+    </bsdf>
+    <medium type="homogeneous" id="fog">
+        <rgb name="sigma_t" value="0.11, 0.11, 0.11"/>
+        <float name="scale" value="5"/>
+        <float name="albedo" value="0.9090909090909091"/>
+        <phase type="hg">
+            <float name="g" value="0.3"/>
+        </phase>
+    </medium>
+</scene>
+"#;
+
+fn xml(text: &str) -> Result<LoadedScene, String> {
+    psurf::mitsuba::load_str("scene.xml", text, Path::new(".")).map_err(|e| e.to_string())
+}
+
+fn json_fog_spot() -> LoadedScene {
+    let text = psurf::scene_file::builtin_text("fog-spot")
+        .unwrap()
+        .replace("[256, 256]", "[32, 32]");
+    psurf::scene_file::load_str("fog-spot.json", &text, Path::new(".")).unwrap()
+}
+
+fn close(a: Vec3, b: Vec3, what: &str) {
+    assert!(
+        (a - b).abs().max_element() <= 1e-5 * (1.0 + a.abs().max_element()),
+        "{what}: XML {a} vs JSON {b}"
+    );
+}
+
+/// A quad or triangle's front normal (area-weighted) and its bounds.
+fn footprint(s: &Shape) -> (Vec3, Vec3, Vec3) {
+    let b = s.bounds();
+    let n = match *s {
+        Shape::Quad { edge_u, edge_v, .. } => edge_u.cross(edge_v),
+        Shape::Triangle { p } => (p[1] - p[0]).cross(p[2] - p[0]) * 0.5,
+        Shape::Sphere { .. } => Vec3::ZERO,
+    };
+    (n, b.min, b.max)
+}
+
+/// Path-traced passes of `scene` (4 spp each, seeds `seed0 + k`).
+fn passes_pt(scene: &LoadedScene, seed0: u64) -> psurf_tests::PassStats {
+    psurf_tests::render_passes(scene, PtConfig::new(PathClass::All, 8), 4, 12, seed0)
+}
+
+/// The XML fog-spot is the JSON fog-spot: camera rays, light, medium and
+/// floor agree to f32 rounding, the render hints are read, and path-traced
+/// images of each agree on the mean and each quadrant within 4 standard
+/// errors (independent seeds: the same seed would follow the same paths
+/// only until the first last-bit difference of the geometry).
+#[test]
+fn xml_scene_matches_its_json_twin() {
+    let a = xml(FOG_SPOT).unwrap();
+    let b = json_fog_spot();
+    assert_eq!(a.render.max_bounces, Some(8), "max_depth 9");
+    assert_eq!(a.render.spp, Some(64), "sample_count $spp");
+    let (ca, cb) = (&a.scene.camera, &b.scene.camera);
+    assert_eq!((ca.width, ca.height), (32, 32));
+    for (x, y) in [(0.0, 0.0), (16.0, 16.0), (32.0, 0.0), (3.5, 29.25)] {
+        let (ra, rb) = (ca.ray(x, y), cb.ray(x, y));
+        close(ra.o, rb.o, "camera ray origin");
+        close(ra.d, rb.d, &format!("camera ray direction at ({x}, {y})"));
+    }
+    match (&a.scene.lights[..], &b.scene.lights[..]) {
+        (
+            [Light::Spot { position: pa, direction: da, intensity: ia, cos_cone: ka, .. }],
+            [Light::Spot { position: pb, direction: db, intensity: ib, cos_cone: kb, .. }],
+        ) => {
+            close(*pa, *pb, "spot position");
+            close(*da, *db, "spot direction");
+            close(*ia, *ib, "spot intensity");
+            assert!((ka - kb).abs() < 1e-6, "spot cone {ka} vs {kb}");
+        }
+        other => panic!("lights differ: {other:?}"),
+    }
+    let (ma, mb) = (a.scene.medium.as_ref().unwrap(), b.scene.medium.as_ref().unwrap());
+    close(ma.sigma_s, mb.sigma_s, "sigma_s");
+    close(ma.sigma_a, mb.sigma_a, "sigma_a");
+    assert_eq!(format!("{:?}", ma.phase), format!("{:?}", mb.phase));
+    let (ba, bb) = (ma.bounds.unwrap(), mb.bounds.unwrap());
+    close(ba.min, bb.min, "medium box min");
+    close(ba.max, bb.max, "medium box max");
+    assert_eq!(a.scene.surfaces.len(), 1);
+    let (fa, fb) = (footprint(&a.scene.surfaces[0].shape), footprint(&b.scene.surfaces[0].shape));
+    close(fa.0, fb.0, "floor normal x area");
+    close(fa.1, fb.1, "floor min");
+    close(fa.2, fb.2, "floor max");
+    assert_eq!(
+        format!("{:?}", a.scene.surfaces[0].material),
+        format!("{:?}", b.scene.surfaces[0].material)
+    );
+    psurf_tests::assert_regions_agree(&passes_pt(&a, 100), &passes_pt(&b, 200), "XML vs JSON fog-spot, seeds 100/200");
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("psurf-mitsuba-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Rectangles and cubes as area lights and surfaces, an OBJ and a disk
+/// under a transform, includes, a point light by position and by
+/// to_world, and the sensor inside an unbounded medium.
+#[test]
+fn shapes_lights_includes_and_matrices() {
+    let dir = temp_dir("shapes");
+    std::fs::write(
+        dir.join("tri.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("lights.xml"),
+        r#"<scene version="3.0.0">
+    <emitter type="point">
+        <point name="position" x="0" y="2" z="0"/>
+        <rgb name="intensity" value="1, 2, 3"/>
+    </emitter>
+    <emitter type="point">
+        <transform name="to_world"><translate x="1" y="2" z="3"/></transform>
+    </emitter>
+</scene>"#,
+    )
+    .unwrap();
+    let text = r#"<scene version="3.0.0">
+    <include filename="lights.xml"/>
+    <medium type="homogeneous" id="air">
+        <float name="sigma_t" value="0.01"/>
+        <rgb name="albedo" value="0.5, 0.5, 0.5"/>
+    </medium>
+    <sensor type="perspective">
+        <float name="fov" value="90"/>
+        <ref name="medium" id="air"/>
+        <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="20"/><integer name="height" value="10"/></film>
+    </sensor>
+    <shape type="rectangle">
+        <transform name="to_world"><scale x="0.5" y="0.25"/><translate z="-1"/></transform>
+        <emitter type="area"><rgb name="radiance" value="4"/></emitter>
+    </shape>
+    <shape type="rectangle">
+        <boolean name="flip_normals" value="true"/>
+        <emitter type="area"><float name="radiance" value="2"/></emitter>
+    </shape>
+    <shape type="cube">
+        <transform name="to_world"><matrix value="2 0 0 1  0 1 0 0  0 0 1 0  0 0 0 1"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.25"/></bsdf>
+    </shape>
+    <shape type="obj">
+        <string name="filename" value="tri.obj"/>
+        <transform name="to_world"><rotate z="1" angle="90"/></transform>
+    </shape>
+    <shape type="disk">
+        <transform name="to_world"><scale value="2"/></transform>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="0" y="0" z="1"/>
+        <float name="radius" value="0.5"/>
+        <transform name="to_world"><scale value="2"/></transform>
+    </shape>
+</scene>"#;
+    let s = psurf::mitsuba::load_str("scene.xml", text, &dir).unwrap();
+    let sc = &s.scene;
+    // The sensor's medium without a box: unbounded, the camera in it.
+    let m = sc.medium.as_ref().unwrap();
+    assert!(m.bounds.is_none());
+    close(m.sigma_s, Vec3::splat(0.005), "sigma_s = albedo x sigma_t");
+    // fov 90 along x (the default axis) on a 2:1 film: tan(v/2) = 1/2.
+    let r = sc.camera.ray(10.0, 0.0);
+    close(r.d, Vec3::new(0.0, 0.5, -1.0).normalize(), "top edge ray (fov_axis x)");
+    // Lights in file order: the include's two points, then the area lights.
+    match &sc.lights[..] {
+        [Light::Point { position: p0, intensity: i0 }, Light::Point { position: p1, intensity: i1 }, Light::Area(a), Light::Area(b)] =>
+        {
+            close(*p0, Vec3::new(0.0, 2.0, 0.0), "point position");
+            close(*i0, Vec3::new(1.0, 2.0, 3.0), "point intensity");
+            close(*p1, Vec3::new(1.0, 2.0, 3.0), "point to_world");
+            close(*i1, Vec3::ONE, "default intensity");
+            close(a.radiance, Vec3::splat(4.0), "area radiance");
+            let (n, lo, hi) = footprint(&a.shapes[0]);
+            close(n, Vec3::new(0.0, 0.0, 0.5), "rectangle front along +z, area 0.5");
+            close(lo, Vec3::new(-0.5, -0.25, -1.0), "rectangle min");
+            close(hi, Vec3::new(0.5, 0.25, -1.0), "rectangle max");
+            let (n, _, _) = footprint(&b.shapes[0]);
+            close(n, Vec3::new(0.0, 0.0, -4.0), "flip_normals: front along -z");
+        }
+        other => panic!("lights: {other:?}"),
+    }
+    // The cube's six faces (x scaled by 2 and moved by 1 through a matrix),
+    // each facing out; then the OBJ's triangle turned 90 degrees about z;
+    // then the disk's fan; then the sphere.
+    let faces: Vec<_> = sc.surfaces[..6].iter().map(|p| footprint(&p.shape)).collect();
+    for (n, lo, hi) in &faces {
+        let c = (*lo + *hi) * 0.5;
+        assert!(n.dot(c - Vec3::new(1.0, 0.0, 0.0)) > 0.0, "cube face {n} at {c} faces inwards");
+        close(lo.min(Vec3::splat(-1.0)), Vec3::new(-1.0, -1.0, -1.0), "cube min");
+    }
+    let total: f32 = faces.iter().map(|(n, _, _)| n.length()).sum();
+    assert!((total - 2.0 * (8.0 + 8.0 + 4.0)).abs() < 1e-4, "cube area {total}");
+    assert_eq!(format!("{:?}", sc.surfaces[0].material), format!("{:?}", psurf_core::scene::Material::Diffuse(Vec3::splat(0.25))));
+    let Shape::Triangle { p } = sc.surfaces[6].shape else { panic!("OBJ triangle") };
+    close(p[1], Vec3::new(0.0, 1.0, 0.0), "OBJ vertex 2 rotated");
+    close(p[2], Vec3::new(-1.0, 0.0, 0.0), "OBJ vertex 3 rotated");
+    let disk = &sc.surfaces[7..7 + psurf::mitsuba::DISK_SEGMENTS];
+    let area: f32 = disk.iter().map(|p| p.shape.area()).sum();
+    assert!((area - 4.0 * std::f32::consts::PI).abs() < 1e-3 * area, "disk area {area}");
+    assert!(disk.iter().all(|p| footprint(&p.shape).0.z > 0.0), "disk faces +z");
+    match sc.surfaces.last().unwrap().shape {
+        Shape::Sphere { center, radius } => {
+            close(center, Vec3::new(0.0, 0.0, 2.0), "sphere centre under to_world");
+            assert!((radius - 1.0).abs() < 1e-6);
+        }
+        ref s => panic!("sphere: {s:?}"),
+    }
+    // A plain diffuse (one-sided in Mitsuba) is warned about once.
+    assert_eq!(s.warnings.iter().filter(|w| w.contains("one-sided")).count(), 1, "{:?}", s.warnings);
+}
+
+/// What is not supported, and what is malformed, is named with the file,
+/// line and column and the element; nothing loads.
+#[test]
+fn unsupported_and_bad_elements_are_named() {
+    let base = |body: &str| {
+        format!(
+            r#"<scene version="3.0.0">
+    <sensor type="perspective"/>
+    <emitter type="point"/>
+{body}
+</scene>"#
+        )
+    };
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "rough",
+            r#"    <shape type="rectangle"><bsdf type="roughconductor"/></shape>"#,
+            &["scene.xml:4:", "<bsdf type=\"roughconductor\">", "not support", "diffuse"],
+        ),
+        ("envmap", r#"    <emitter type="envmap"/>"#, &["scene.xml:4:5", "<emitter type=\"envmap\">"]),
+        (
+            "texture",
+            r#"    <shape type="rectangle"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"/></bsdf></shape>"#,
+            &["<texture type=\"bitmap\">", "constant colour"],
+        ),
+        (
+            "heterogeneous",
+            r#"    <medium type="heterogeneous" id="m"/>"#,
+            &["<medium type=\"heterogeneous\">", "homogeneous"],
+        ),
+        (
+            "smooth spot",
+            r#"    <emitter type="spot"><float name="cutoff_angle" value="30"/></emitter>"#,
+            &["beam_width 22.5", "smooth falloff"],
+        ),
+        (
+            "rotated box",
+            r#"    <medium type="homogeneous" id="m"/>
+    <shape type="cube"><transform name="to_world"><rotate y="1" angle="30"/></transform><bsdf type="null"/><ref name="interior" id="m"/></shape>"#,
+            &["axis-aligned medium cube"],
+        ),
+        (
+            "two media",
+            r#"    <medium type="homogeneous" id="a"/>
+    <medium type="homogeneous" id="b"/>
+    <shape type="cube"><bsdf type="null"/><ref name="interior" id="a"/></shape>
+    <shape type="cube"><transform name="to_world"><translate x="5"/></transform><bsdf type="null"/><ref name="interior" id="b"/></shape>"#,
+            &["scene.xml:7:", "a second medium \"b\""],
+        ),
+        (
+            "unknown ref",
+            r#"    <shape type="rectangle"><ref id="nothing"/></shape>"#,
+            &["scene.xml:4:", "id \"nothing\""],
+        ),
+        (
+            "unknown property",
+            r#"    <shape type="rectangle"><float name="wobble" value="1"/></shape>"#,
+            &["`wobble`", "<shape type=\"rectangle\">"],
+        ),
+        (
+            "ply",
+            r#"    <shape type="ply"><string name="filename" value="a.ply"/></shape>"#,
+            &["<shape type=\"ply\">", "obj"],
+        ),
+        (
+            "negative sigma_t",
+            r#"    <medium type="homogeneous" id="m"><float name="sigma_t" value="-1"/></medium>"#,
+            &["scene.xml:4:", ">= 0"],
+        ),
+        (
+            "nan",
+            r#"    <shape type="sphere"><float name="radius" value="nan"/></shape>"#,
+            &["finite number", "\"nan\""],
+        ),
+        (
+            "undefined parameter",
+            r#"    <shape type="sphere"><float name="radius" value="$r"/></shape>"#,
+            &["$r", "<default"],
+        ),
+        (
+            "missing mesh",
+            r#"    <shape type="obj"><string name="filename" value="missing.obj"/></shape>"#,
+            &["scene.xml:4:", "missing.obj", "cannot be read"],
+        ),
+        ("malformed", r#"    <shape type="sphere">"#, &["scene.xml:", "malformed XML"]),
+        ("unknown top", r#"    <shapegroup id="g"/>"#, &["<shapegroup>"]),
+    ];
+    for (what, body, says) in cases {
+        let msg = match xml(&base(body)) {
+            Ok(_) => panic!("{what}: loaded without error"),
+            Err(e) => e,
+        };
+        for s in *says {
+            assert!(msg.contains(s), "{what}: message does not say {s:?}: {msg}");
+        }
+    }
+    // An include cycle.
+    let dir = temp_dir("cycle");
+    std::fs::write(dir.join("a.xml"), r#"<scene version="3.0.0"><include filename="b.xml"/></scene>"#).unwrap();
+    std::fs::write(dir.join("b.xml"), r#"<scene version="3.0.0"><include filename="a.xml"/></scene>"#).unwrap();
+    let e = psurf::mitsuba::load(dir.join("a.xml").to_str().unwrap()).unwrap_err().to_string();
+    assert!(e.contains("include cycle") && e.contains("b.xml:1:"), "{e}");
+    // No sensor, no emitter.
+    let e = xml(r#"<scene version="3.0.0"><emitter type="point"/></scene>"#).unwrap_err();
+    assert!(e.contains("no sensor"), "{e}");
+    let e = xml(r#"<scene version="3.0.0"><sensor type="perspective"/></scene>"#).unwrap_err();
+    assert!(e.contains("at least one emitter"), "{e}");
+}
