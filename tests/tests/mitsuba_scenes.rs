@@ -110,9 +110,10 @@ fn passes_pt(scene: &LoadedScene, seed0: u64) -> psurf_tests::PassStats {
 
 /// The XML fog-spot is the JSON fog-spot: camera rays, light, medium and
 /// floor agree to f32 rounding, the render hints are read, and path-traced
-/// images of each agree on the mean and each quadrant within 4 standard
-/// errors (independent seeds: the same seed would follow the same paths
-/// only until the first last-bit difference of the geometry).
+/// images of each for the same seeds agree on the mean and each quadrant
+/// within 4 standard errors, and on the mean within 0.1% (the same seeds
+/// follow the same paths until a last-bit difference of the geometry sends
+/// one elsewhere; independent seeds differ by 5% here, 2.6 s.e.).
 #[test]
 fn xml_scene_matches_its_json_twin() {
     let a = xml(FOG_SPOT).unwrap();
@@ -154,7 +155,10 @@ fn xml_scene_matches_its_json_twin() {
         format!("{:?}", a.scene.surfaces[0].material),
         format!("{:?}", b.scene.surfaces[0].material)
     );
-    psurf_tests::assert_regions_agree(&passes_pt(&a, 100), &passes_pt(&b, 200), "XML vs JSON fog-spot, seeds 100/200");
+    let (pa, pb) = (passes_pt(&a, 100), passes_pt(&b, 100));
+    psurf_tests::assert_regions_agree(&pa, &pb, "XML vs JSON fog-spot, seed 100");
+    let (ma, mb) = (pa.regions()[0].0, pb.regions()[0].0);
+    assert!((ma - mb).abs() <= 1e-3 * mb, "image means: XML {ma}, JSON {mb}");
 }
 
 fn temp_dir(name: &str) -> PathBuf {
