@@ -4,6 +4,7 @@
 
 pub mod budget;
 pub mod compare;
+pub mod convert;
 pub mod json;
 pub mod mitsuba;
 pub mod output;

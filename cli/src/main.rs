@@ -1,6 +1,7 @@
 //! `psurf`: render scenes with homogeneous participating media.
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::parser::ValueSource;
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use psurf::budget;
 use psurf::compare::{self, CompareRun, Equal};
 use psurf::output::{RenderRecord, merge, read_exr, read_exr_with_record, write_exr, write_png};
@@ -354,6 +355,16 @@ enum Command {
         #[arg(long, value_name = "NAME")]
         dump: Option<String>,
     },
+    /// Write a scene (JSON, Mitsuba 3 XML or builtin:NAME) as psurf's JSON
+    /// or as Mitsuba 3 XML, by the output's extension; triangle meshes go to
+    /// OBJ files beside it.
+    Convert {
+        /// Scene file or builtin:NAME.
+        scene: String,
+        /// Output file: .json or .xml.
+        #[arg(long)]
+        out: std::path::PathBuf,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -600,11 +611,34 @@ fn show_progress(bar: &indicatif::ProgressBar, budget: Passes, p: &psurf::render
     ));
 }
 
-fn run(cli: Cli) -> Result<(), Failure> {
+fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
     match cli.command {
         Command::Scenes { dump: None } => {
             for (name, about, _) in BUILTIN {
                 println!("builtin:{name:<12} {about}");
+            }
+            Ok(())
+        }
+        Command::Convert { scene, out } => {
+            if !matches!(
+                out.extension()
+                    .and_then(|e| e.to_str())
+                    .map(str::to_ascii_lowercase)
+                    .as_deref(),
+                Some("json" | "xml")
+            ) {
+                return Err(bad(format!(
+                    "--out: expected a file name ending in .json or .xml, found {}",
+                    out.display()
+                )));
+            }
+            let loaded = load_scene(&scene)?;
+            for w in &loaded.warnings {
+                eprintln!("warning: {w}");
+            }
+            let files = psurf::convert::write(&loaded, &out).map_err(|e| Failure(1, e))?;
+            for f in files {
+                println!("wrote:      {}", f.display());
             }
             Ok(())
         }
@@ -916,20 +950,20 @@ fn run(cli: Cli) -> Result<(), Failure> {
             scene,
             estimator,
             photon,
-            transport,
+            mut transport,
             passes,
             time,
             first_pass,
-            spp,
+            mut spp,
             spp_pt,
             output,
             report,
             reference,
         } => {
             let started = Instant::now();
-            let budget = pass_budget(passes, time)?;
+            let mut budget = pass_budget(passes, time)?;
             check_exposure(output.exposure)?;
-            let pt = pt_config(&transport)?;
+            let mut pt = pt_config(&transport)?;
             if estimator == "pt" && photon.only {
                 return Err(bad("--only: needs a photon estimator, not pt"));
             }
@@ -945,6 +979,24 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     .map_err(|e| bad(format!("--estimator: {e}")))?;
             }
             let loaded = load_scene(&scene)?;
+            // What the scene file says about the render (a Mitsuba
+            // integrator's max_depth, a sampler's sample_count), where the
+            // command line says nothing.
+            let hints = loaded.render;
+            if let Some(b) = hints.max_bounces
+                && !given.iter().any(|g| g == "max_bounces")
+            {
+                transport.max_bounces = b;
+                pt = pt_config(&transport)?;
+            }
+            if let Some(n) = hints.spp
+                && passes.is_none()
+                && time.is_none()
+                && spp.is_none()
+            {
+                spp = Some(n);
+                budget = Passes::Count(1);
+            }
             let limit = memory_limit(&transport)?;
             let stop = stop_flag();
             let reference = match &reference {
@@ -1358,8 +1410,19 @@ fn main() -> ExitCode {
         eprintln!("error: {msg}");
         return ExitCode::from(2);
     }
-    let cli = Cli::parse();
-    match run(cli) {
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    // Flags given on the command line win over what a scene file says.
+    let given: Vec<String> = matches
+        .subcommand()
+        .map(|(_, m)| {
+            m.ids()
+                .filter(|id| m.value_source(id.as_str()) == Some(ValueSource::CommandLine))
+                .map(|id| id.as_str().to_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    match run(cli, &given) {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure(code, msg)) => {
             eprintln!("error: {msg}");

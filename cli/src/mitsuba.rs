@@ -35,7 +35,10 @@ pub fn load(spec: &str) -> Result<LoadedScene, SceneError> {
         found: format!("an unreadable file ({e})"),
         expected: "a readable scene file".to_owned(),
     })?;
-    let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    let dir = path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
     load_str(spec, &text, &dir)
 }
 
@@ -74,7 +77,9 @@ enum Value {
     Text(String),
     Vector(DVec3),
     Color(DVec3),
-    Transform(DMat4),
+    /// The matrix, and the lookat's origin, target and up when the transform
+    /// is one `<lookat>` alone.
+    Transform(DMat4, Option<[DVec3; 3]>),
     Ref(String),
     /// A nested object (the element itself is kept beside the value).
     Object,
@@ -208,9 +213,11 @@ impl FileCtx<'_, '_> {
             "float" => Value::Number(self.number(node, "value", &self.req_attr(node, "value")?)?),
             "integer" => {
                 let v = self.req_attr(node, "value")?;
-                Value::Integer(v.trim().parse().map_err(|_| {
-                    self.error(node, "an integer in `value`", format!("\"{v}\" in {}", describe(node)))
-                })?)
+                Value::Integer(
+                    v.trim().parse().map_err(|_| {
+                        self.error(node, "an integer in `value`", format!("\"{v}\" in {}", describe(node)))
+                    })?,
+                )
             }
             "boolean" => {
                 let v = self.req_attr(node, "value")?;
@@ -248,7 +255,10 @@ impl FileCtx<'_, '_> {
                 }
                 Value::Color(DVec3::splat(self.number(node, "value", &v)?))
             }
-            "transform" => Value::Transform(self.transform(node)?),
+            "transform" => {
+                let (m, look) = self.transform(node)?;
+                Value::Transform(m, look)
+            }
             "ref" => Value::Ref(self.req_attr(node, "id")?),
             "bsdf" | "medium" | "phase" | "emitter" | "film" | "sampler" | "rfilter" | "texture" | "shape"
             | "volume" => Value::Object,
@@ -256,16 +266,19 @@ impl FileCtx<'_, '_> {
                 return Err(self.error(
                     node,
                     "a property (float, integer, boolean, string, point, vector, rgb, spectrum, transform, ref) or a nested object",
-                    format!("{}", describe(node)),
+                    describe(node),
                 ));
             }
         })
     }
 
-    /// A `<transform>`: its steps applied in order (each one after those before it).
-    fn transform(&self, node: Node) -> Result<DMat4, SceneError> {
+    /// A `<transform>`: its steps applied in order (each one after those
+    /// before it); and a lone `<lookat>`'s origin, target and up.
+    fn transform(&self, node: Node) -> Result<(DMat4, Option<[DVec3; 3]>), SceneError> {
         let mut m = DMat4::IDENTITY;
-        for step in node.children().filter(Node::is_element) {
+        let steps: Vec<Node> = node.children().filter(Node::is_element).collect();
+        let mut look = None;
+        for &step in &steps {
             let t = match step.tag_name().name() {
                 "translate" => DMat4::from_translation(self.triple(step, 0.0)?),
                 "scale" => {
@@ -275,9 +288,9 @@ impl FileCtx<'_, '_> {
                 "rotate" => {
                     let axis = self.triple(step, 0.0)?;
                     let angle = self.number(step, "angle", &self.req_attr(step, "angle")?)?;
-                    let axis = axis.try_normalize().ok_or_else(|| {
-                        self.error(step, "a non-zero rotation axis (x, y, z)", "a zero axis")
-                    })?;
+                    let axis = axis
+                        .try_normalize()
+                        .ok_or_else(|| self.error(step, "a non-zero rotation axis (x, y, z)", "a zero axis"))?;
                     DMat4::from_axis_angle(axis, angle.to_radians())
                 }
                 "matrix" => {
@@ -285,12 +298,11 @@ impl FileCtx<'_, '_> {
                     let n = self.numbers(step, "value", &v)?;
                     match n.len() {
                         16 => DMat4::from_cols_array(&[
-                            n[0], n[4], n[8], n[12], n[1], n[5], n[9], n[13], n[2], n[6], n[10], n[14], n[3],
-                            n[7], n[11], n[15],
+                            n[0], n[4], n[8], n[12], n[1], n[5], n[9], n[13], n[2], n[6], n[10], n[14], n[3], n[7],
+                            n[11], n[15],
                         ]),
                         9 => DMat4::from_cols_array(&[
-                            n[0], n[3], n[6], 0.0, n[1], n[4], n[7], 0.0, n[2], n[5], n[8], 0.0, 0.0, 0.0, 0.0,
-                            1.0,
+                            n[0], n[3], n[6], 0.0, n[1], n[4], n[7], 0.0, n[2], n[5], n[8], 0.0, 0.0, 0.0, 0.0, 1.0,
                         ]),
                         _ => {
                             return Err(self.error(
@@ -316,6 +328,9 @@ impl FileCtx<'_, '_> {
                         Some(_) => vec("up")?,
                         None => DVec3::Y,
                     };
+                    if steps.len() == 1 {
+                        look = Some([origin, target, up]);
+                    }
                     look_at(origin, target, up).ok_or_else(|| {
                         self.error(
                             step,
@@ -325,11 +340,7 @@ impl FileCtx<'_, '_> {
                     })?
                 }
                 _ => {
-                    return Err(self.error(
-                        step,
-                        "translate, rotate, scale, matrix or lookat",
-                        describe(step),
-                    ));
+                    return Err(self.error(step, "translate, rotate, scale, matrix or lookat", describe(step)));
                 }
             };
             m = t * m;
@@ -337,7 +348,7 @@ impl FileCtx<'_, '_> {
         if !m.is_finite() {
             return Err(self.error(node, "a finite transform", "non-finite entries"));
         }
-        Ok(m)
+        Ok((m, look))
     }
 }
 
@@ -398,7 +409,11 @@ impl<'a, 'i> Props<'a, 'i> {
         for k in 0..self.items.len() {
             if !self.used[k] && matches!(self.items[k].1, Value::Object | Value::Ref(_)) {
                 self.used[k] = true;
-                out.push((self.items[k].1.clone(), self.children[self.items[k].2], self.items[k].0.clone()));
+                out.push((
+                    self.items[k].1.clone(),
+                    self.children[self.items[k].2],
+                    self.items[k].0.clone(),
+                ));
             }
         }
         out
@@ -446,9 +461,14 @@ impl<'a, 'i> Props<'a, 'i> {
     }
 
     fn transform(&mut self, cx: &FileCtx, name: &str) -> Result<DMat4, SceneError> {
+        Ok(self.transform_and_look(cx, name)?.0)
+    }
+
+    /// [`Props::transform`], and a lone `<lookat>`'s origin, target and up.
+    fn transform_and_look(&mut self, cx: &FileCtx, name: &str) -> Result<(DMat4, Option<[DVec3; 3]>), SceneError> {
         match self.take(name) {
-            None => Ok(DMat4::IDENTITY),
-            Some((Value::Transform(m), _)) => Ok(m),
+            None => Ok((DMat4::IDENTITY, None)),
+            Some((Value::Transform(m, look), _)) => Ok((m, look)),
             Some((_, n)) => Err(cx.error(n, format!("a <transform name=\"{name}\">"), describe(n))),
         }
     }
@@ -464,7 +484,11 @@ impl<'a, 'i> Props<'a, 'i> {
                 n,
                 &format!("a constant colour for `{name}` (<rgb>, <spectrum value=\"v\"> or <float>)"),
             )),
-            Some((_, n)) => Err(cx.error(n, format!("a colour for `{name}` (<rgb>, <spectrum> or <float>)"), describe(n))),
+            Some((_, n)) => Err(cx.error(
+                n,
+                format!("a colour for `{name}` (<rgb>, <spectrum> or <float>)"),
+                describe(n),
+            )),
         }
     }
 
@@ -540,7 +564,11 @@ impl Builder {
             match root.attribute("version") {
                 Some(v) if v.starts_with("3.") || v.starts_with("2.") => {}
                 Some(v) => {
-                    return Err(cx.error(root, "<scene version=\"3.x.y\"> (Mitsuba 3)", format!("version \"{v}\"")));
+                    return Err(cx.error(
+                        root,
+                        "<scene version=\"3.x.y\"> (Mitsuba 3)",
+                        format!("version \"{v}\""),
+                    ));
                 }
                 None => return Err(cx.error(root, "<scene version=\"3.x.y\">", "no version")),
             }
@@ -577,10 +605,7 @@ impl Builder {
                     return Err(cx.unsupported(c, "constant colours (<rgb>, <spectrum value=\"v\">)"));
                 }
                 _ => {
-                    return Err(cx.unsupported(
-                        c,
-                        "default, include, integrator, sensor, shape, emitter, bsdf, medium",
-                    ));
+                    return Err(cx.unsupported(c, "default, include, integrator, sensor, shape, emitter, bsdf, medium"));
                 }
             }
         }
@@ -591,7 +616,11 @@ impl Builder {
         let name = cx.req_attr(node, "filename")?;
         let path = cx.dir.join(&name);
         let text = std::fs::read_to_string(&path).map_err(|e| {
-            cx.error(node, "a readable file to include", format!("\"{name}\" ({}: {e})", path.display()))
+            cx.error(
+                node,
+                "a readable file to include",
+                format!("\"{name}\" ({}: {e})", path.display()),
+            )
         })?;
         let canonical = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
         if self.stack.contains(&canonical) {
@@ -601,7 +630,10 @@ impl Builder {
                 format!("\"{name}\", which is already being read (an include cycle)"),
             ));
         }
-        let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+        let dir = path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."));
         self.stack.push(canonical);
         let shown = path.display().to_string();
         let r = self.file(&shown, &text, &dir, false);
@@ -703,7 +735,7 @@ impl Builder {
             return Err(cx.unsupported(node, "<sensor type=\"perspective\">"));
         }
         let mut p = Props::read(cx, node)?;
-        let m = p.transform(cx, "to_world")?;
+        let (m, look) = p.transform_and_look(cx, "to_world")?;
         let fov = p.number(cx, "fov")?.unwrap_or(45.0);
         if !(fov > 0.0 && fov < 180.0) {
             return Err(cx.error(node, "a fov in (0, 180) degrees", format!("{fov}")));
@@ -717,7 +749,12 @@ impl Builder {
                 at(cx.name, cx.doc, node)
             ));
         }
-        p.ignore(&["far_clip", "focus_distance", "principal_point_offset_x", "principal_point_offset_y"]);
+        p.ignore(&[
+            "far_clip",
+            "focus_distance",
+            "principal_point_offset_x",
+            "principal_point_offset_y",
+        ]);
         let (mut w, mut h) = (768u32, 576u32);
         for (v, n, name) in p.take_objects() {
             match (v, n.tag_name().name()) {
@@ -761,22 +798,28 @@ impl Builder {
                 return Err(cx.error(n, "fov_axis x, y, diagonal, smaller or larger", format!("\"{other}\"")));
             }
         };
-        let vfov = (2.0 * tan_y.atan()).to_degrees();
+        let vfov = if axis_name == "y" {
+            fov as f32
+        } else {
+            (2.0 * tan_y.atan()).to_degrees() as f32
+        };
         if m.determinant() <= 0.0 {
             return Err(cx.error(node, "a sensor to_world that does not mirror", "a mirroring transform"));
         }
-        let position = m.transform_point3(DVec3::ZERO);
-        let forward = m.transform_vector3(DVec3::Z).normalize();
-        let up = m.transform_vector3(DVec3::Y);
-        let camera = Camera::new(
-            position.as_vec3(),
-            (position + forward).as_vec3(),
-            up.as_vec3(),
-            vfov as f32,
-            w,
-            h,
-        )
-        .ok_or_else(|| cx.error(node, "a sensor to_world with distinct view and up directions", "a degenerate one"))?;
+        // A lone lookat gives the camera its numbers as written (as psurf's
+        // JSON does), so that a scene converted either way reads back the same.
+        let [position, target, up] = look.unwrap_or_else(|| {
+            let position = m.transform_point3(DVec3::ZERO);
+            let forward = m.transform_vector3(DVec3::Z).normalize();
+            [position, position + forward, m.transform_vector3(DVec3::Y)]
+        });
+        let camera = Camera::new(position.as_vec3(), target.as_vec3(), up.as_vec3(), vfov, w, h).ok_or_else(|| {
+            cx.error(
+                node,
+                "a sensor to_world with distinct view and up directions",
+                "a degenerate one",
+            )
+        })?;
         self.camera = Some((camera, at(cx.name, cx.doc, node)));
         Ok(())
     }
@@ -796,7 +839,13 @@ impl Builder {
         };
         let w = size("width", 768)?;
         let h = size("height", 576)?;
-        p.ignore(&["pixel_format", "component_format", "file_format", "banner", "high_quality_edges"]);
+        p.ignore(&[
+            "pixel_format",
+            "component_format",
+            "file_format",
+            "banner",
+            "high_quality_edges",
+        ]);
         for (v, n, _) in p.take_objects() {
             match (v, n.tag_name().name()) {
                 (Value::Object, "rfilter") => {
@@ -830,10 +879,13 @@ impl Builder {
     }
 
     fn media_ref(&self, cx: &FileCtx, node: Node, id: &str) -> Result<MediumSpec, SceneError> {
-        self.media
-            .get(id)
-            .copied()
-            .ok_or_else(|| cx.error(node, "a <ref> to a medium defined in the file", format!("id \"{id}\", which no medium has")))
+        self.media.get(id).copied().ok_or_else(|| {
+            cx.error(
+                node,
+                "a <ref> to a medium defined in the file",
+                format!("id \"{id}\", which no medium has"),
+            )
+        })
     }
 
     /// Records `id` as the scene's medium (psurf renders one).
@@ -870,7 +922,11 @@ impl Builder {
         // Shapes in world space, front sides as Mitsuba's normals.
         let mirrored = m.determinant() < 0.0;
         let quad = |corner: DVec3, eu: DVec3, ev: DVec3, flip: bool| {
-            let (c, u, v) = (m.transform_point3(corner), m.transform_vector3(eu), m.transform_vector3(ev));
+            let (c, u, v) = (
+                m.transform_point3(corner),
+                m.transform_vector3(eu),
+                m.transform_vector3(ev),
+            );
             let (u, v) = if flip != mirrored { (v, u) } else { (u, v) };
             Shape::Quad {
                 corner: c.as_vec3(),
@@ -898,7 +954,7 @@ impl Builder {
             "sphere" => {
                 let center = p.point(cx, "center")?.unwrap_or(DVec3::ZERO);
                 let radius = p.number(cx, "radius")?.unwrap_or(1.0);
-                if !(radius > 0.0) {
+                if radius <= 0.0 {
                     return Err(cx.error(node, "a positive radius", format!("{radius}")));
                 }
                 let cols = [m.x_axis.truncate(), m.y_axis.truncate(), m.z_axis.truncate()];
@@ -926,7 +982,11 @@ impl Builder {
                 let c = m.transform_point3(DVec3::ZERO).as_vec3();
                 (0..DISK_SEGMENTS)
                     .map(|k| {
-                        let (a, b) = if flip != mirrored { (pt(k + 1), pt(k)) } else { (pt(k), pt(k + 1)) };
+                        let (a, b) = if flip != mirrored {
+                            (pt(k + 1), pt(k))
+                        } else {
+                            (pt(k), pt(k + 1))
+                        };
                         Shape::Triangle { p: [c, a, b] }
                     })
                     .collect()
@@ -950,7 +1010,10 @@ impl Builder {
                     .collect()
             }
             _ => {
-                return Err(cx.unsupported(node, "<shape type=\"rectangle\">, \"cube\", \"sphere\", \"disk\" or \"obj\""));
+                return Err(cx.unsupported(
+                    node,
+                    "<shape type=\"rectangle\">, \"cube\", \"sphere\", \"disk\" or \"obj\"",
+                ));
             }
         };
         if let Some(bad) = shapes.iter().find(|s| !shape_finite(s)) {
@@ -978,10 +1041,18 @@ impl Builder {
                 (Value::Ref(id), _) => match self.bsdfs.get(&id) {
                     Some(b) => bsdf = Some(*b),
                     None if self.media.contains_key(&id) => {
-                        return Err(cx.error(n, "<ref name=\"interior\" id=...> for a medium", format!("<ref id=\"{id}\"> without that name")));
+                        return Err(cx.error(
+                            n,
+                            "<ref name=\"interior\" id=...> for a medium",
+                            format!("<ref id=\"{id}\"> without that name"),
+                        ));
                     }
                     None => {
-                        return Err(cx.error(n, "a <ref> to a BSDF or medium defined in the file", format!("id \"{id}\", which nothing has")));
+                        return Err(cx.error(
+                            n,
+                            "a <ref> to a BSDF or medium defined in the file",
+                            format!("id \"{id}\", which nothing has"),
+                        ));
                     }
                 },
                 _ => return Err(cx.unsupported(n, "a <bsdf>, an area <emitter> or an interior <medium> in a shape")),
@@ -992,9 +1063,8 @@ impl Builder {
             if !is_cube {
                 return Err(cx.unsupported(node, "a medium as the interior of a <shape type=\"cube\">"));
             }
-            let bounds = axis_aligned_box(&shapes).ok_or_else(|| {
-                cx.unsupported(node, "an axis-aligned medium cube (translate and scale only)")
-            })?;
+            let bounds = axis_aligned_box(&shapes)
+                .ok_or_else(|| cx.unsupported(node, "an axis-aligned medium cube (translate and scale only)"))?;
             self.use_medium(cx, node, &id, Some(bounds))?;
         }
         if let Some(e) = emitter {
@@ -1088,14 +1158,12 @@ impl Builder {
                     position.as_vec3(),
                     direction.normalize().as_vec3(),
                     intensity,
-                    cutoff.to_radians() as f32,
+                    // As the JSON loader converts cone_deg.
+                    (cutoff as f32).to_radians(),
                 )
             }
             _ => {
-                return Err(cx.unsupported(
-                    node,
-                    "<emitter type=\"point\">, \"spot\", or \"area\" on a shape",
-                ));
+                return Err(cx.unsupported(node, "<emitter type=\"point\">, \"spot\", or \"area\" on a shape"));
             }
         };
         p.done(cx)?;
@@ -1217,7 +1285,7 @@ fn medium(cx: &FileCtx, node: Node) -> Result<MediumSpec, SceneError> {
         }
     };
     let scale = p.number(cx, "scale")?.unwrap_or(1.0);
-    if !(scale >= 0.0) {
+    if scale < 0.0 {
         return Err(cx.error(node, "a scale >= 0", format!("{scale}")));
     }
     p.ignore(&["sample_emitters", "has_spectral_extinction"]);

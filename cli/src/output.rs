@@ -13,6 +13,12 @@ fn temp_path(path: &Path) -> PathBuf {
 }
 
 /// Writes to a temporary file with `write`, then renames it onto `path`.
+/// Writes `text` to `path` through a temporary file and a rename, so the
+/// file is whole or absent.
+pub fn write_text(path: &Path, text: &str) -> Result<(), String> {
+    atomically(path, |tmp| std::fs::write(tmp, text).map_err(|e| e.to_string()))
+}
+
 fn atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
     let tmp = temp_path(path);
     match write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| e.to_string())) {

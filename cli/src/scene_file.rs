@@ -86,7 +86,10 @@ pub fn load(spec: &str) -> Result<LoadedScene, SceneError> {
         })?;
         return load_str(spec, text, Path::new("."));
     }
-    if Path::new(spec).extension().is_some_and(|e| e.eq_ignore_ascii_case("xml")) {
+    if Path::new(spec)
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
+    {
         return crate::mitsuba::load(spec);
     }
     let text = std::fs::read_to_string(spec).map_err(|e| SceneError {
@@ -107,17 +110,38 @@ pub fn load_str(file: &str, text: &str, dir: &Path) -> Result<LoadedScene, Scene
     let root = json::parse(file, text)?;
     let root = Located::root(file, &root);
     let mut warnings = Vec::new();
-    let scene = read_scene(root.node(), dir, &mut warnings)?;
+    let (scene, render) = read_scene(root.node(), dir, &mut warnings)?;
     Ok(LoadedScene {
         name: file.to_owned(),
         scene,
         warnings,
-        render: RenderHints::default(),
+        render,
     })
 }
 
-fn read_scene(root: Node, dir: &Path, warnings: &mut Vec<String>) -> Result<Scene, SceneError> {
-    let obj = root.object(&["version", "camera", "medium", "lights", "surfaces"])?;
+fn read_render(l: &Located) -> Result<RenderHints, SceneError> {
+    let o = l.node().object(&["max_bounces", "spp"])?;
+    Ok(RenderHints {
+        max_bounces: o
+            .get("max_bounces")
+            .map(|v| v.node().integer(1, MAX_BOUNCES as u64))
+            .transpose()?
+            .map(|v| v as u32),
+        spp: o
+            .get("spp")
+            .map(|v| v.node().integer(1, u32::MAX as u64))
+            .transpose()?
+            .map(|v| v as u32),
+    })
+}
+
+fn read_scene(root: Node, dir: &Path, warnings: &mut Vec<String>) -> Result<(Scene, RenderHints), SceneError> {
+    let obj = root.object(&["version", "camera", "medium", "lights", "surfaces", "render"])?;
+    let render = obj
+        .get("render")
+        .map(|r| read_render(&r))
+        .transpose()?
+        .unwrap_or_default();
     if let Some(v) = obj.get("version") {
         v.node().integer(1, 1)?;
     }
@@ -138,7 +162,7 @@ fn read_scene(root: Node, dir: &Path, warnings: &mut Vec<String>) -> Result<Scen
             read_surface(&item, dir, warnings, &mut surfaces)?;
         }
     }
-    Ok(Scene::new(camera, medium, lights, surfaces))
+    Ok((Scene::new(camera, medium, lights, surfaces), render))
 }
 
 fn read_camera(l: &Located) -> Result<Camera, SceneError> {

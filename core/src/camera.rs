@@ -19,6 +19,9 @@ pub struct Camera {
     pub width: u32,
     /// Image height in pixels.
     pub height: u32,
+    /// What it was made from ([`Camera::new`]'s look-at point, up vector and
+    /// field of view), so that a scene written out reads back bit for bit.
+    given: (Vec3, Vec3, f32),
 }
 
 impl Camera {
@@ -26,6 +29,7 @@ impl Camera {
     /// vertical field of view. Returns `None` if the view direction is zero
     /// or parallel to `up`.
     pub fn new(position: Vec3, look_at: Vec3, up: Vec3, fov_deg: f32, width: u32, height: u32) -> Option<Self> {
+        let up_given = up;
         let forward = (look_at - position).try_normalize()?;
         let right = forward.cross(up).try_normalize()?;
         let up = right.cross(forward);
@@ -37,6 +41,7 @@ impl Camera {
             tan_half: tan(0.5 * fov_deg.to_radians()),
             width,
             height,
+            given: (look_at, up_given, fov_deg),
         })
     }
 
@@ -55,5 +60,20 @@ impl Camera {
     /// The unit view direction.
     pub fn forward(&self) -> Vec3 {
         self.forward
+    }
+
+    /// The unit up direction of the image (orthogonal to [`Camera::forward`]).
+    pub fn up(&self) -> Vec3 {
+        self.up
+    }
+
+    /// The full vertical field of view in degrees, as given to [`Camera::new`].
+    pub fn fov_deg(&self) -> f32 {
+        self.given.2
+    }
+
+    /// The point it looks at and the up vector, as given to [`Camera::new`].
+    pub fn look_at_and_up(&self) -> (Vec3, Vec3) {
+        (self.given.0, self.given.1)
     }
 }

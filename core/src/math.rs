@@ -383,7 +383,10 @@ mod tests {
                 let want = (x as f64).ln_1p();
                 let got = ln_1p(x) as f64;
                 let err = (got - want).abs() / want.abs().max(f64::MIN_POSITIVE);
-                assert!(err < 6e-7, "ln_1p({x:e}) = {got:e}, want {want:e} (relative error {err:e})");
+                assert!(
+                    err < 6e-7,
+                    "ln_1p({x:e}) = {got:e}, want {want:e} (relative error {err:e})"
+                );
                 worst = worst.max(err);
             }
         }

@@ -129,8 +129,24 @@ fn xml_scene_matches_its_json_twin() {
     }
     match (&a.scene.lights[..], &b.scene.lights[..]) {
         (
-            [Light::Spot { position: pa, direction: da, intensity: ia, cos_cone: ka, .. }],
-            [Light::Spot { position: pb, direction: db, intensity: ib, cos_cone: kb, .. }],
+            [
+                Light::Spot {
+                    position: pa,
+                    direction: da,
+                    intensity: ia,
+                    cos_cone: ka,
+                    ..
+                },
+            ],
+            [
+                Light::Spot {
+                    position: pb,
+                    direction: db,
+                    intensity: ib,
+                    cos_cone: kb,
+                    ..
+                },
+            ],
         ) => {
             close(*pa, *pb, "spot position");
             close(*da, *db, "spot direction");
@@ -147,7 +163,10 @@ fn xml_scene_matches_its_json_twin() {
     close(ba.min, bb.min, "medium box min");
     close(ba.max, bb.max, "medium box max");
     assert_eq!(a.scene.surfaces.len(), 1);
-    let (fa, fb) = (footprint(&a.scene.surfaces[0].shape), footprint(&b.scene.surfaces[0].shape));
+    let (fa, fb) = (
+        footprint(&a.scene.surfaces[0].shape),
+        footprint(&b.scene.surfaces[0].shape),
+    );
     close(fa.0, fb.0, "floor normal x area");
     close(fa.1, fb.1, "floor min");
     close(fa.2, fb.2, "floor max");
@@ -173,11 +192,7 @@ fn temp_dir(name: &str) -> PathBuf {
 #[test]
 fn shapes_lights_includes_and_matrices() {
     let dir = temp_dir("shapes");
-    std::fs::write(
-        dir.join("tri.obj"),
-        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
-    )
-    .unwrap();
+    std::fs::write(dir.join("tri.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     std::fs::write(
         dir.join("lights.xml"),
         r#"<scene version="3.0.0">
@@ -239,8 +254,18 @@ fn shapes_lights_includes_and_matrices() {
     close(r.d, Vec3::new(0.0, 0.5, -1.0).normalize(), "top edge ray (fov_axis x)");
     // Lights in file order: the include's two points, then the area lights.
     match &sc.lights[..] {
-        [Light::Point { position: p0, intensity: i0 }, Light::Point { position: p1, intensity: i1 }, Light::Area(a), Light::Area(b)] =>
-        {
+        [
+            Light::Point {
+                position: p0,
+                intensity: i0,
+            },
+            Light::Point {
+                position: p1,
+                intensity: i1,
+            },
+            Light::Area(a),
+            Light::Area(b),
+        ] => {
             close(*p0, Vec3::new(0.0, 2.0, 0.0), "point position");
             close(*i0, Vec3::new(1.0, 2.0, 3.0), "point intensity");
             close(*p1, Vec3::new(1.0, 2.0, 3.0), "point to_world");
@@ -261,18 +286,29 @@ fn shapes_lights_includes_and_matrices() {
     let faces: Vec<_> = sc.surfaces[..6].iter().map(|p| footprint(&p.shape)).collect();
     for (n, lo, hi) in &faces {
         let c = (*lo + *hi) * 0.5;
-        assert!(n.dot(c - Vec3::new(1.0, 0.0, 0.0)) > 0.0, "cube face {n} at {c} faces inwards");
+        assert!(
+            n.dot(c - Vec3::new(1.0, 0.0, 0.0)) > 0.0,
+            "cube face {n} at {c} faces inwards"
+        );
         close(lo.min(Vec3::splat(-1.0)), Vec3::new(-1.0, -1.0, -1.0), "cube min");
     }
     let total: f32 = faces.iter().map(|(n, _, _)| n.length()).sum();
     assert!((total - 2.0 * (8.0 + 8.0 + 4.0)).abs() < 1e-4, "cube area {total}");
-    assert_eq!(format!("{:?}", sc.surfaces[0].material), format!("{:?}", psurf_core::scene::Material::Diffuse(Vec3::splat(0.25))));
-    let Shape::Triangle { p } = sc.surfaces[6].shape else { panic!("OBJ triangle") };
+    assert_eq!(
+        format!("{:?}", sc.surfaces[0].material),
+        format!("{:?}", psurf_core::scene::Material::Diffuse(Vec3::splat(0.25)))
+    );
+    let Shape::Triangle { p } = sc.surfaces[6].shape else {
+        panic!("OBJ triangle")
+    };
     close(p[1], Vec3::new(0.0, 1.0, 0.0), "OBJ vertex 2 rotated");
     close(p[2], Vec3::new(-1.0, 0.0, 0.0), "OBJ vertex 3 rotated");
     let disk = &sc.surfaces[7..7 + psurf::mitsuba::DISK_SEGMENTS];
     let area: f32 = disk.iter().map(|p| p.shape.area()).sum();
-    assert!((area - 4.0 * std::f32::consts::PI).abs() < 1e-3 * area, "disk area {area}");
+    assert!(
+        (area - 4.0 * std::f32::consts::PI).abs() < 1e-3 * area,
+        "disk area {area}"
+    );
     assert!(disk.iter().all(|p| footprint(&p.shape).0.z > 0.0), "disk faces +z");
     match sc.surfaces.last().unwrap().shape {
         Shape::Sphere { center, radius } => {
@@ -282,7 +318,12 @@ fn shapes_lights_includes_and_matrices() {
         ref s => panic!("sphere: {s:?}"),
     }
     // A plain diffuse (one-sided in Mitsuba) is warned about once.
-    assert_eq!(s.warnings.iter().filter(|w| w.contains("one-sided")).count(), 1, "{:?}", s.warnings);
+    assert_eq!(
+        s.warnings.iter().filter(|w| w.contains("one-sided")).count(),
+        1,
+        "{:?}",
+        s.warnings
+    );
 }
 
 /// What is not supported, and what is malformed, is named with the file,
@@ -302,9 +343,18 @@ fn unsupported_and_bad_elements_are_named() {
         (
             "rough",
             r#"    <shape type="rectangle"><bsdf type="roughconductor"/></shape>"#,
-            &["scene.xml:4:", "<bsdf type=\"roughconductor\">", "not support", "diffuse"],
+            &[
+                "scene.xml:4:",
+                "<bsdf type=\"roughconductor\">",
+                "not support",
+                "diffuse",
+            ],
         ),
-        ("envmap", r#"    <emitter type="envmap"/>"#, &["scene.xml:4:5", "<emitter type=\"envmap\">"]),
+        (
+            "envmap",
+            r#"    <emitter type="envmap"/>"#,
+            &["scene.xml:4:5", "<emitter type=\"envmap\">"],
+        ),
         (
             "texture",
             r#"    <shape type="rectangle"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"/></bsdf></shape>"#,
@@ -369,7 +419,11 @@ fn unsupported_and_bad_elements_are_named() {
             r#"    <shape type="obj"><string name="filename" value="missing.obj"/></shape>"#,
             &["scene.xml:4:", "missing.obj", "cannot be read"],
         ),
-        ("malformed", r#"    <shape type="sphere">"#, &["scene.xml:", "malformed XML"]),
+        (
+            "malformed",
+            r#"    <shape type="sphere">"#,
+            &["scene.xml:", "malformed XML"],
+        ),
         ("unknown top", r#"    <shapegroup id="g"/>"#, &["<shapegroup>"]),
     ];
     for (what, body, says) in cases {
@@ -383,13 +437,128 @@ fn unsupported_and_bad_elements_are_named() {
     }
     // An include cycle.
     let dir = temp_dir("cycle");
-    std::fs::write(dir.join("a.xml"), r#"<scene version="3.0.0"><include filename="b.xml"/></scene>"#).unwrap();
-    std::fs::write(dir.join("b.xml"), r#"<scene version="3.0.0"><include filename="a.xml"/></scene>"#).unwrap();
-    let e = psurf::mitsuba::load(dir.join("a.xml").to_str().unwrap()).unwrap_err().to_string();
+    std::fs::write(
+        dir.join("a.xml"),
+        r#"<scene version="3.0.0"><include filename="b.xml"/></scene>"#,
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("b.xml"),
+        r#"<scene version="3.0.0"><include filename="a.xml"/></scene>"#,
+    )
+    .unwrap();
+    let e = psurf::mitsuba::load(dir.join("a.xml").to_str().unwrap())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("include cycle") && e.contains("b.xml:1:"), "{e}");
     // No sensor, no emitter.
     let e = xml(r#"<scene version="3.0.0"><emitter type="point"/></scene>"#).unwrap_err();
     assert!(e.contains("no sensor"), "{e}");
     let e = xml(r#"<scene version="3.0.0"><sensor type="perspective"/></scene>"#).unwrap_err();
     assert!(e.contains("at least one emitter"), "{e}");
+}
+
+fn render_pt(scene: &LoadedScene, spp: u32, seed: u64) -> psurf::render::Image {
+    let settings = psurf::render::RenderSettings {
+        threads: 2,
+        ..psurf::render::RenderSettings::pt(PtConfig::new(PathClass::All, 6), spp, seed)
+    };
+    psurf::render::render(scene, &settings).unwrap().0
+}
+
+/// `psurf convert` of each built-in scene to XML reads back as the same
+/// scene: the camera's rays, the lights and the surfaces bit for bit, the
+/// medium's coefficients to f32 rounding (Mitsuba's sigma_t and albedo
+/// hold sigma_s + sigma_a and their ratio) and its box 1e-4 larger (so that
+/// Mitsuba sees walls on its faces inside the medium); a render for the
+/// same seed has the same mean within 0.1%. The XML converted once more to
+/// JSON renders bit for bit the XML's image.
+#[test]
+fn builtin_scenes_round_trip_through_xml_and_json() {
+    let dir = temp_dir("convert");
+    for (name, _, _) in psurf::scene_file::BUILTIN {
+        let spec = format!("builtin:{name}");
+        let original = psurf::scene_file::load(&spec).unwrap();
+        let xml_path = dir.join(format!("{name}.xml"));
+        psurf::convert::write(&original, &xml_path).unwrap();
+        let from_xml = psurf::scene_file::load(xml_path.to_str().unwrap()).unwrap();
+        assert!(from_xml.warnings.is_empty(), "{name}: {:?}", from_xml.warnings);
+        let (o, x) = (&original.scene, &from_xml.scene);
+        assert_eq!(o.camera, x.camera, "{name}: camera");
+        assert_eq!(format!("{:?}", o.lights), format!("{:?}", x.lights), "{name}: lights");
+        assert_eq!(
+            format!("{:?}", o.surfaces),
+            format!("{:?}", x.surfaces),
+            "{name}: surfaces"
+        );
+        let (mo, mx) = (o.medium.as_ref().unwrap(), x.medium.as_ref().unwrap());
+        for (u, v, what) in [(mo.sigma_s, mx.sigma_s, "sigma_s"), (mo.sigma_a, mx.sigma_a, "sigma_a")] {
+            assert!(
+                (u - v).abs().max_element() <= 4.0 * f32::EPSILON * (u + v).max_element(),
+                "{name}: {what} {u} vs {v}"
+            );
+        }
+        assert_eq!(format!("{:?}", mo.phase), format!("{:?}", mx.phase));
+        if let (Some(bo), Some(bx)) = (mo.bounds, mx.bounds) {
+            let grow = 0.5 * (bo.max - bo.min) * psurf::convert::XML_BOX_MARGIN;
+            close(bx.min, bo.min - grow, "box min");
+            close(bx.max, bo.max + grow, "box max");
+        } else {
+            assert_eq!(mo.bounds.is_some(), mx.bounds.is_some(), "{name}: bounds");
+        }
+        let json_path = dir.join(format!("{name}.json"));
+        psurf::convert::write(&from_xml, &json_path).unwrap();
+        let from_json = psurf::scene_file::load(json_path.to_str().unwrap()).unwrap();
+        let (a, b, c) = (
+            render_pt(&original, 2, 9),
+            render_pt(&from_xml, 2, 9),
+            render_pt(&from_json, 2, 9),
+        );
+        let (ma, mb) = (a.mean(), b.mean());
+        assert!(
+            ma > 0.0 && (ma - mb).abs() <= 1e-3 * ma,
+            "{name}: built-in mean {ma}, via XML {mb}"
+        );
+        assert_eq!(b.pixels, c.pixels, "{name}: XML and its JSON conversion differ");
+    }
+}
+
+/// Triangle meshes and mesh lights go to OBJ files beside the JSON and come
+/// back with the same triangles; the render hints go to its `render` object.
+#[test]
+fn meshes_and_hints_convert_to_json() {
+    let dir = temp_dir("convert-mesh");
+    std::fs::write(dir.join("tri.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let text = r#"<scene version="3.0.0">
+    <integrator type="path"><integer name="max_depth" value="4"/></integrator>
+    <sensor type="perspective">
+        <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film>
+        <sampler type="independent"><integer name="sample_count" value="3"/></sampler>
+    </sensor>
+    <shape type="cube"><emitter type="area"><rgb name="radiance" value="1, 2, 3"/></emitter></shape>
+    <shape type="obj"><string name="filename" value="tri.obj"/><bsdf type="twosided"><bsdf type="diffuse"><rgb name="reflectance" value="0.3"/></bsdf></bsdf></shape>
+    <shape type="obj"><string name="filename" value="tri.obj"/><transform name="to_world"><translate z="1"/></transform></shape>
+</scene>"#;
+    let from_xml = psurf::mitsuba::load_str("m.xml", text, &dir).unwrap();
+    let out = dir.join("m.json");
+    let files = psurf::convert::write(&from_xml, &out).unwrap();
+    assert_eq!(
+        files.len(),
+        4,
+        "the JSON, the light's OBJ and two albedos' OBJs: {files:?}"
+    );
+    let back = psurf::scene_file::load(out.to_str().unwrap()).unwrap();
+    assert_eq!(back.render, from_xml.render);
+    assert_eq!(back.render.max_bounces, Some(3));
+    assert_eq!(back.render.spp, Some(3));
+    let area = |s: &LoadedScene| -> Vec<f32> { s.scene.surfaces.iter().map(|p| p.shape.area()).collect() };
+    assert_eq!(area(&back), area(&from_xml));
+    let (Light::Area(a), Light::Area(b)) = (&from_xml.scene.lights[0], &back.scene.lights[0]) else {
+        panic!("area lights")
+    };
+    assert_eq!(a.radiance, b.radiance);
+    let total = |l: &psurf_core::light::AreaLight| -> f32 { l.shapes.iter().map(Shape::area).sum() };
+    assert!((total(a) - 24.0).abs() < 1e-4 && (total(b) - 24.0).abs() < 1e-4);
+    assert_eq!(render_pt(&from_xml, 3, 1).pixels, render_pt(&back, 3, 1).pixels);
 }
