@@ -58,6 +58,21 @@ pub enum SceneLayout {
     CwBvh,
 }
 
+/// Whether the scene's bounding box has a finite surface area in f32: the
+/// BVH builders' SAH costs overflow otherwise (obvhs's CWBVH conversion then
+/// indexes out of bounds), so such scenes (coordinates beyond about 1e18)
+/// are intersected flat, which any coordinates suit.
+fn sah_finite(prims: &[Primitive]) -> bool {
+    let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+    for p in prims {
+        let b = to_oaabb(p);
+        lo = lo.min(b.min);
+        hi = hi.max(b.max);
+    }
+    let e = hi - lo;
+    (e.x * e.y + e.y * e.z + e.z * e.x).is_finite()
+}
+
 fn to_oaabb(p: &Primitive) -> OAabb {
     let b = p.shape.bounds();
     let pad = BOX_PAD_REL * max_abs(b.min).max(max_abs(b.max)) + f32::MIN_POSITIVE;
@@ -108,7 +123,7 @@ impl SceneBvh {
             };
         }
         let layout = match layout {
-            SceneLayout::Auto if prims.len() <= FLAT_MAX_PRIMITIVES => SceneLayout::Flat,
+            SceneLayout::Auto if prims.len() <= FLAT_MAX_PRIMITIVES || !sah_finite(prims) => SceneLayout::Flat,
             SceneLayout::Auto => SceneLayout::CwBvh,
             l => l,
         };
@@ -268,5 +283,31 @@ mod tests {
             assert_eq!(occ[0], h[0].is_some(), "ray {k}");
         }
         assert!(hits > 400, "only {hits} hits");
+    }
+
+    /// A scene too large for f32 bounding-box areas (a triangle at 1e38,
+    /// beside 100 near the origin) is intersected flat: no panic in the
+    /// builders, and the near triangles are hit as the flat scan hits them.
+    #[test]
+    fn huge_scenes_fall_back_to_flat() {
+        let tri = |y: f32| Primitive {
+            shape: Shape::Triangle {
+                p: [
+                    Vec3::new(-1.0, y, -1.0),
+                    Vec3::new(1.0, y, -1.0),
+                    Vec3::new(0.0, y, 1.0),
+                ],
+            },
+            material: Material::Diffuse(Rgb::splat(0.5)),
+        };
+        let mut prims: Vec<Primitive> = (0..100).map(|i| tri(i as f32 * 0.01)).collect();
+        prims.push(tri(1e38));
+        let auto = SceneBvh::new(&prims);
+        assert!(matches!(auto.accel, Accel::Flat(_)));
+        let flat = SceneBvh::with_layout(&prims, SceneLayout::Flat);
+        let ray = Ray::new(Vec3::new(0.0, 5.0, 0.0), Vec3::new(0.0, -1.0, 0.0));
+        let (a, b) = (auto.intersect(&ray, f32::INFINITY), flat.intersect(&ray, f32::INFINITY));
+        assert_eq!(a.map(|h| h.t.to_bits()), b.map(|h| h.t.to_bits()));
+        assert!((a.unwrap().t - (5.0 - 0.99)).abs() < 1e-5);
     }
 }

@@ -306,3 +306,217 @@ fn scene_loader_and_obj_survive_mutations() {
     let _ = std::fs::remove_dir_all(&dir);
     assert!(cases > 100);
 }
+
+/// XML mutations: numbers replaced by extremes, spans deleted, duplicated
+/// or truncated, attribute values swapped for Mitsuba's element types and
+/// property names, markup inserted.
+fn mutate_xml(rng: &mut Rng, text: &str) -> String {
+    const VALUES: &[&str] = &[
+        "rectangle",
+        "cube",
+        "sphere",
+        "disk",
+        "obj",
+        "ply",
+        "diffuse",
+        "twosided",
+        "null",
+        "area",
+        "point",
+        "spot",
+        "homogeneous",
+        "hg",
+        "isotropic",
+        "perspective",
+        "hdrfilm",
+        "box",
+        "volpath",
+        "to_world",
+        "radiance",
+        "intensity",
+        "sigma_t",
+        "albedo",
+        "scale",
+        "reflectance",
+        "interior",
+        "medium",
+        "fov",
+        "fov_axis",
+        "max_depth",
+        "filename",
+        "m.obj",
+        "missing.obj",
+        "$x",
+        "",
+        "nan",
+        "-inf",
+        "1e39",
+        "-1",
+    ];
+    const MARKUP: &[&str] = &[
+        "<",
+        ">",
+        "/>",
+        "</shape>",
+        "<shape type=\"cube\">",
+        "<ref id=\"x\"/>",
+        "<include filename=\"x.xml\"/>",
+        "&",
+        "&amp;",
+        "\"",
+        "<!--",
+        "-->",
+        "<default name=\"x\" value=\"1\"/>",
+        "<transform name=\"to_world\">",
+        "<rotate angle=\"90\"/>",
+        "<matrix value=\"1 2 3\"/>",
+        "é",
+        "\u{0}",
+    ];
+    let mut s = text.to_owned();
+    for _ in 0..1 + rng.next_u32() % 3 {
+        let len = s.len().max(1);
+        let at = floor_boundary(&s, (rng.next_u32() as usize) % len);
+        match rng.next_u32() % 7 {
+            0..=1 => {
+                let nums = numbers(&s);
+                if nums.is_empty() {
+                    continue;
+                }
+                let (a, b) = nums[(rng.next_u32() as usize) % nums.len()];
+                let v = pick(
+                    rng,
+                    &[
+                        "0",
+                        "-0",
+                        "-1",
+                        "1e38",
+                        "1e400",
+                        "nan",
+                        "inf",
+                        "-inf",
+                        "1e-45",
+                        "x",
+                        "4294967296",
+                        "0.5",
+                    ],
+                );
+                s.replace_range(a..b, v);
+            }
+            2 => {
+                let end = floor_boundary(&s, at + (rng.next_u32() as usize) % 40);
+                s.replace_range(at..end, "");
+            }
+            3 => {
+                let end = floor_boundary(&s, at + (rng.next_u32() as usize) % 80);
+                let span = s[at..end].to_owned();
+                s.insert_str(at, &span);
+            }
+            4 => s.truncate(at),
+            5 => {
+                let quotes: Vec<usize> = s.match_indices('"').map(|(i, _)| i).collect();
+                let words: Vec<(usize, usize)> = quotes
+                    .chunks(2)
+                    .filter(|c| c.len() == 2)
+                    .map(|c| (c[0] + 1, c[1]))
+                    .collect();
+                if words.is_empty() {
+                    continue;
+                }
+                let (a, b) = words[(rng.next_u32() as usize) % words.len()];
+                s.replace_range(a..b, pick(rng, VALUES));
+            }
+            _ => s.insert_str(at, pick(rng, MARKUP)),
+        }
+    }
+    s
+}
+
+/// The Mitsuba 3 XML loader under the same regime: built-in scenes as
+/// `psurf convert` writes them and a scene of every supported shape,
+/// mutated; never a panic, every error names the file, every tenth scene
+/// that loads renders finite pixels. `PSURF_FUZZ_SECS` and
+/// `PSURF_FUZZ_SEED` as above.
+#[test]
+fn xml_loader_survives_mutations() {
+    let secs: f64 = std::env::var("PSURF_FUZZ_SECS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(3.0);
+    let seed: u64 = std::env::var("PSURF_FUZZ_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    let dir = std::env::temp_dir().join(format!("psurf-fuzz-xml-{}-{seed}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("m.obj"), OBJ).unwrap();
+    let mut seeds = Vec::new();
+    for (name, _, _) in BUILTIN {
+        let loaded = psurf::scene_file::load(&format!("builtin:{name}")).unwrap();
+        let path = dir.join(format!("{name}.xml"));
+        psurf::convert::write(&loaded, &path).unwrap();
+        seeds.push(std::fs::read_to_string(&path).unwrap());
+    }
+    seeds.push(
+        r#"<scene version="3.0.0">
+    <default name="r" value="0.5"/>
+    <integrator type="volpath"><integer name="max_depth" value="5"/></integrator>
+    <medium type="homogeneous" id="fog"><rgb name="sigma_t" value="0.5, 0.6, 0.7"/><float name="albedo" value="0.8"/>
+        <phase type="hg"><float name="g" value="0.4"/></phase></medium>
+    <sensor type="perspective"><float name="fov" value="50"/><ref name="medium" id="fog"/>
+        <transform name="to_world"><lookat origin="0, 1, 3" target="0, 1, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="6"/></film></sensor>
+    <emitter type="point"><point name="position" x="0" y="1.5" z="0"/><rgb name="intensity" value="3"/></emitter>
+    <emitter type="spot"><float name="cutoff_angle" value="30"/><float name="beam_width" value="30"/>
+        <transform name="to_world"><lookat origin="0, 2, 0" target="0, 0, 0" up="0, 0, 1"/></transform></emitter>
+    <shape type="rectangle"><transform name="to_world"><scale value="2"/><rotate x="1" angle="-90"/></transform>
+        <bsdf type="twosided"><bsdf type="diffuse"><rgb name="reflectance" value="0.5, 0.4, 0.3"/></bsdf></bsdf></shape>
+    <shape type="sphere"><point name="center" x="0.5" y="0.5" z="0"/><float name="radius" value="$r"/></shape>
+    <shape type="disk"><transform name="to_world"><translate y="1.9"/></transform>
+        <emitter type="area"><rgb name="radiance" value="2"/></emitter></shape>
+    <shape type="obj"><string name="filename" value="m.obj"/><boolean name="flip_normals" value="true"/></shape>
+    <shape type="cube"><transform name="to_world"><matrix value="1 0 0 0 0 1 0 1 0 0 1 0 0 0 0 1"/></transform>
+        <bsdf type="null"/><ref name="interior" id="fog"/></shape>
+</scene>"#
+            .to_owned(),
+    );
+    let mut rng = Rng::new(seed, 1);
+    let start = Instant::now();
+    let budget = Duration::from_secs_f64(secs);
+    let (mut cases, mut loaded_ok, mut rendered) = (0u64, 0u64, 0u64);
+    while start.elapsed() < budget {
+        cases += 1;
+        let base = &seeds[(rng.next_u32() as usize) % seeds.len()];
+        let text = mutate_xml(&mut rng, base);
+        let what = || format!("seed {seed}, case {cases}:\n--- scene\n{text}");
+        let result = catch_unwind(AssertUnwindSafe(|| psurf::mitsuba::load_str("fuzz.xml", &text, &dir)));
+        let loaded = match result {
+            Err(_) => panic!("the XML loader panicked: {}", what()),
+            Ok(Err(e)) => {
+                let msg = e.to_string();
+                assert!(
+                    msg.contains("fuzz.xml") || msg.contains("m.obj") || msg.contains(".xml"),
+                    "error does not name the file: {msg}\n{}",
+                    what()
+                );
+                continue;
+            }
+            Ok(Ok(l)) => l,
+        };
+        loaded_ok += 1;
+        if loaded_ok % 10 == 1 {
+            let mut loaded = loaded;
+            match catch_unwind(AssertUnwindSafe(|| render_small(&mut loaded))) {
+                Err(_) => panic!("rendering panicked: {}", what()),
+                Ok(Err(e)) => panic!("rendering failed ({e}): {}", what()),
+                Ok(Ok(())) => rendered += 1,
+            }
+        }
+    }
+    eprintln!(
+        "xml fuzz: {cases} cases in {:.1} s ({loaded_ok} loaded, {rendered} rendered), seed {seed}",
+        start.elapsed().as_secs_f64()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(cases > 100 && loaded_ok > 0, "{cases} cases, {loaded_ok} loaded");
+}
