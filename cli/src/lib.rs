@@ -8,6 +8,7 @@ pub mod convert;
 pub mod json;
 pub mod mitsuba;
 pub mod output;
+mod ply;
 pub mod render;
 pub mod scene_file;
 pub mod select;

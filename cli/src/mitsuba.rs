@@ -991,14 +991,19 @@ impl Builder {
                     })
                     .collect()
             }
-            "obj" => {
+            "obj" | "ply" => {
                 let (name, n) = p
                     .text(cx, "filename")?
                     .ok_or_else(|| cx.error(node, "a <string name=\"filename\">", "none"))?;
                 let here = at(cx.name, cx.doc, n);
-                let mesh = read_obj(&cx.dir.join(&name), &name, &here, &mut self.warnings)
-                    .map_err(|(expected, found)| cx.error(n, expected, found))?;
-                mesh.triangles
+                let path = cx.dir.join(&name);
+                let triangles = if ty == "ply" {
+                    crate::ply::read_ply(&path, &name)
+                } else {
+                    read_obj(&path, &name, &here, &mut self.warnings).map(|m| m.triangles)
+                }
+                .map_err(|(expected, found)| cx.error(n, expected, found))?;
+                triangles
                     .into_iter()
                     .map(|t| {
                         let Shape::Triangle { p } = t else { return t };
@@ -1012,7 +1017,7 @@ impl Builder {
             _ => {
                 return Err(cx.unsupported(
                     node,
-                    "<shape type=\"rectangle\">, \"cube\", \"sphere\", \"disk\" or \"obj\"",
+                    "<shape type=\"rectangle\">, \"cube\", \"sphere\", \"disk\", \"obj\" or \"ply\"",
                 ));
             }
         };

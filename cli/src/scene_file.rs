@@ -327,7 +327,7 @@ fn read_light(l: &Located, dir: &Path, warnings: &mut Vec<String>) -> Result<Lig
         "quad" => Light::Area(AreaLight::new(vec![read_quad(&o)?], rgb("radiance")?)),
         "sphere" => Light::Area(AreaLight::new(vec![read_sphere(&o)?], rgb("radiance")?)),
         _ => {
-            let file = o.req("file", "an OBJ file name")?;
+            let file = o.req("file", "an OBJ or PLY file name")?;
             let mesh = load_obj(&file, dir, warnings)?;
             let area: f32 = mesh.triangles.iter().map(Shape::area).sum();
             if area.is_nan() || area <= 0.0 {
@@ -371,7 +371,7 @@ fn read_surface(
             material: diffuse(albedo),
         }),
         _ => {
-            let file = o.req("file", "an OBJ file name")?;
+            let file = o.req("file", "an OBJ or PLY file name")?;
             let mesh = load_obj(&file, dir, warnings)?;
             for (tri, kd) in mesh.triangles.into_iter().zip(mesh.kd) {
                 out.push(Primitive {
@@ -394,7 +394,16 @@ fn load_obj(file: &Located, dir: &Path, warnings: &mut Vec<String>) -> Result<Ob
     let node = file.node();
     let name = node.string()?;
     let at = format!("{}: field `{}`", node.file(), node.path());
-    read_obj(&dir.join(name), name, &at, warnings).map_err(|(expected, found)| node.error_found(expected, found))
+    let path = dir.join(name);
+    let mesh = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("ply")) {
+        crate::ply::read_ply(&path, name).map(|triangles| ObjMesh {
+            kd: vec![None; triangles.len()],
+            triangles,
+        })
+    } else {
+        read_obj(&path, name, &at, warnings)
+    };
+    mesh.map_err(|(expected, found)| node.error_found(expected, found))
 }
 
 /// The triangles of the OBJ file at `path` (`name` as the scene gives it;

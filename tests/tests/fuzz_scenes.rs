@@ -34,6 +34,8 @@ const MESH_SCENE: &str = r#"{
 
 const OBJ: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0.5\nvn 0 0 1\nf 1 2 3\nf 2 4 3\nf 1//1 2//1 4//1\n";
 
+const PLY_ASCII: &str = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0.5\n4 0 1 2 3\n";
+
 const EXTREMES: &[&str] = &[
     "0",
     "-0",
@@ -432,13 +434,13 @@ fn mutate_xml(rng: &mut Rng, text: &str) -> String {
     s
 }
 
-/// The Mitsuba 3 XML loader under the same regime: built-in scenes as
-/// `psurf convert` writes them and a scene of every supported shape,
-/// mutated; never a panic, every error names the file, every tenth scene
+/// The Mitsuba 3 XML and PLY loaders under the same regime: built-in
+/// scenes as `psurf convert` writes them and a scene of every supported
+/// shape, mutated (or its ASCII and binary PLY meshes mutated); never a panic, every error names the file, every tenth scene
 /// that loads renders finite pixels. `PSURF_FUZZ_SECS` and
 /// `PSURF_FUZZ_SEED` as above.
 #[test]
-fn xml_loader_survives_mutations() {
+fn xml_and_ply_loaders_survive_mutations() {
     let secs: f64 = std::env::var("PSURF_FUZZ_SECS")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -450,6 +452,18 @@ fn xml_loader_survives_mutations() {
     let dir = std::env::temp_dir().join(format!("psurf-fuzz-xml-{}-{seed}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("m.obj"), OBJ).unwrap();
+    let mut ply_binary = b"ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar uint vertex_indices\nend_header\n".to_vec();
+    for v in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.5]] {
+        for c in v {
+            ply_binary.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for f in [[0u32, 1, 2], [1, 3, 2]] {
+        ply_binary.push(3);
+        for i in f {
+            ply_binary.extend_from_slice(&i.to_le_bytes());
+        }
+    }
     let mut seeds = Vec::new();
     for (name, _, _) in BUILTIN {
         let loaded = psurf::scene_file::load(&format!("builtin:{name}")).unwrap();
@@ -475,6 +489,8 @@ fn xml_loader_survives_mutations() {
     <shape type="disk"><transform name="to_world"><translate y="1.9"/></transform>
         <emitter type="area"><rgb name="radiance" value="2"/></emitter></shape>
     <shape type="obj"><string name="filename" value="m.obj"/><boolean name="flip_normals" value="true"/></shape>
+    <shape type="ply"><string name="filename" value="a.ply"/></shape>
+    <shape type="ply"><string name="filename" value="b.ply"/><emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>
     <shape type="cube"><transform name="to_world"><matrix value="1 0 0 0 0 1 0 1 0 0 1 0 0 0 0 1"/></transform>
         <bsdf type="null"/><ref name="interior" id="fog"/></shape>
 </scene>"#
@@ -487,15 +503,35 @@ fn xml_loader_survives_mutations() {
     while start.elapsed() < budget {
         cases += 1;
         let base = &seeds[(rng.next_u32() as usize) % seeds.len()];
-        let text = mutate_xml(&mut rng, base);
-        let what = || format!("seed {seed}, case {cases}:\n--- scene\n{text}");
+        // The PLY files: an ASCII one mutated like an OBJ, a binary one with
+        // bytes replaced or cut; otherwise the scene text is mutated.
+        let (text, ascii, binary) = match rng.next_u32() % 4 {
+            0 => (base.clone(), mutate(&mut rng, PLY_ASCII, true), ply_binary.clone()),
+            1 => {
+                let mut b = ply_binary.clone();
+                for _ in 0..1 + rng.next_u32() % 4 {
+                    let i = (rng.next_u32() as usize) % b.len().max(1);
+                    match rng.next_u32() % 3 {
+                        0 if i < b.len() => b[i] = rng.next_u32() as u8,
+                        1 => b.truncate(i),
+                        _ => b.insert(i.min(b.len()), rng.next_u32() as u8),
+                    }
+                }
+                (base.clone(), PLY_ASCII.to_owned(), b)
+            }
+            _ => (mutate_xml(&mut rng, base), PLY_ASCII.to_owned(), ply_binary.clone()),
+        };
+        std::fs::write(dir.join("a.ply"), &ascii).unwrap();
+        std::fs::write(dir.join("b.ply"), &binary).unwrap();
+        let what =
+            || format!("seed {seed}, case {cases}:\n--- scene\n{text}\n--- a.ply\n{ascii}\n--- b.ply\n{binary:?}");
         let result = catch_unwind(AssertUnwindSafe(|| psurf::mitsuba::load_str("fuzz.xml", &text, &dir)));
         let loaded = match result {
             Err(_) => panic!("the XML loader panicked: {}", what()),
             Ok(Err(e)) => {
                 let msg = e.to_string();
                 assert!(
-                    msg.contains("fuzz.xml") || msg.contains("m.obj") || msg.contains(".xml"),
+                    msg.contains("fuzz.xml") || msg.contains(".obj") || msg.contains(".ply") || msg.contains(".xml"),
                     "error does not name the file: {msg}\n{}",
                     what()
                 );

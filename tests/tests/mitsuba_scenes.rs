@@ -395,9 +395,14 @@ fn unsupported_and_bad_elements_are_named() {
             &["`wobble`", "<shape type=\"rectangle\">"],
         ),
         (
-            "ply",
+            "missing ply",
             r#"    <shape type="ply"><string name="filename" value="a.ply"/></shape>"#,
-            &["<shape type=\"ply\">", "obj"],
+            &["scene.xml:4:", "a.ply", "cannot be read"],
+        ),
+        (
+            "unknown shape",
+            r#"    <shape type="cylinder"/>"#,
+            &["<shape type=\"cylinder\">", "ply"],
         ),
         (
             "negative sigma_t",
@@ -561,4 +566,116 @@ fn meshes_and_hints_convert_to_json() {
     let total = |l: &psurf_core::light::AreaLight| -> f32 { l.shapes.iter().map(Shape::area).sum() };
     assert!((total(a) - 24.0).abs() < 1e-4 && (total(b) - 24.0).abs() < 1e-4);
     assert_eq!(render_pt(&from_xml, 3, 1).pixels, render_pt(&back, 3, 1).pixels);
+}
+
+/// A quad and a triangle as OBJ, and as PLY in ASCII (with normals and an
+/// extra element to read past), binary little endian and binary big
+/// endian (double coordinates, int indices): the same triangles, bit for
+/// bit, from `<shape type="ply">` and from a JSON mesh surface. A face
+/// past the vertices is named.
+#[test]
+fn ply_meshes_match_the_obj() {
+    let dir = temp_dir("ply");
+    let v: [[f32; 3]; 5] = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.5, 0.5, 0.7],
+    ];
+    let faces: [&[u32]; 2] = [&[0, 1, 2, 3], &[0, 1, 4]];
+    let mut obj = String::new();
+    for p in &v {
+        obj += &format!("v {} {} {}\n", p[0], p[1], p[2]);
+    }
+    for f in &faces {
+        obj += "f";
+        for i in *f {
+            obj += &format!(" {}", i + 1);
+        }
+        obj += "\n";
+    }
+    std::fs::write(dir.join("m.obj"), obj).unwrap();
+    let mut ascii = String::from(
+        "ply\nformat ascii 1.0\ncomment psurf test\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nelement face 2\nproperty list uchar int vertex_indices\nelement edge 1\nproperty int vertex1\nproperty int vertex2\nend_header\n",
+    );
+    for p in &v {
+        ascii += &format!("{} {} {} 0\n", p[0], p[1], p[2]);
+    }
+    for f in &faces {
+        ascii += &format!(
+            "{} {}\n",
+            f.len(),
+            f.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
+        );
+    }
+    ascii += "0 1\n";
+    std::fs::write(dir.join("ascii.ply"), ascii).unwrap();
+    for (file, format, big) in [
+        ("le.ply", "binary_little_endian", false),
+        ("be.ply", "binary_big_endian", true),
+    ] {
+        let mut b = format!(
+            "ply\nformat {format} 1.0\nelement vertex 5\nproperty double x\nproperty double y\nproperty double z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
+        )
+        .into_bytes();
+        for p in &v {
+            for c in p {
+                let d = *c as f64;
+                b.extend_from_slice(&if big { d.to_be_bytes() } else { d.to_le_bytes() });
+            }
+        }
+        for f in &faces {
+            b.push(f.len() as u8);
+            for &i in *f {
+                b.extend_from_slice(&if big {
+                    (i as i32).to_be_bytes()
+                } else {
+                    (i as i32).to_le_bytes()
+                });
+            }
+        }
+        std::fs::write(dir.join(file), b).unwrap();
+    }
+    let scene = |shape: &str| {
+        format!(
+            r#"<scene version="3.0.0"><sensor type="perspective"/><emitter type="point"/>
+    <shape type="{}"><string name="filename" value="{shape}"/><transform name="to_world"><translate x="2"/></transform></shape>
+</scene>"#,
+            if shape.ends_with(".ply") { "ply" } else { "obj" }
+        )
+    };
+    let tris = |file: &str| -> Vec<String> {
+        let s = psurf::mitsuba::load_str("s.xml", &scene(file), &dir).unwrap();
+        s.scene.surfaces.iter().map(|p| format!("{:?}", p.shape)).collect()
+    };
+    let want = tris("m.obj");
+    assert_eq!(want.len(), 3, "{want:?}");
+    for file in ["ascii.ply", "le.ply", "be.ply"] {
+        assert_eq!(tris(file), want, "{file}");
+    }
+    // The JSON loader reads PLY meshes too.
+    let json = r#"{"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov_deg": 40, "resolution": [4, 4]},
+        "lights": [{"type": "point", "position": [0, 0, 3], "intensity": 1}],
+        "surfaces": [{"type": "mesh", "file": "le.ply", "albedo": 0.5}]}"#;
+    let j = psurf::scene_file::load_str("s.json", json, &dir).unwrap();
+    assert_eq!(j.scene.surfaces.len(), 3);
+    // Bad faces are named with the file.
+    std::fs::write(
+        dir.join("bad.ply"),
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
+    )
+    .unwrap();
+    let e = psurf::mitsuba::load_str("s.xml", &scene("bad.ply"), &dir)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("s.xml:2:") && e.contains("bad.ply") && e.contains("face 0 indexes vertex 7"),
+        "{e}"
+    );
+    std::fs::write(dir.join("junk.ply"), "ply\nformat nonsense\n").unwrap();
+    let e = psurf::mitsuba::load_str("s.xml", &scene("junk.ply"), &dir)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("junk.ply") && e.contains("header"), "{e}");
 }
