@@ -26,6 +26,12 @@ use std::time::{Duration, Instant};
     about = "Unbiased volumetric light transport with photon surfaces"
 )]
 struct Cli {
+    /// Mitsuba 3 scenes: give what psurf cannot render a documented
+    /// stand-in (a diffuse BSDF of the material's albedo or the texture's
+    /// mean, a hard-edged spot, dropped environment maps and unknown
+    /// shapes and properties), each with a warning, instead of an error.
+    #[arg(long, global = true)]
+    approximate: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -413,7 +419,8 @@ const COMPARE_PHOTONS: u32 = 1_000;
 const REFERENCE_SEED: u64 = 0x7265_6665_7265_6e63;
 
 fn load_scene(spec: &str) -> Result<LoadedScene, Failure> {
-    let loaded = scene_file::load(spec).map_err(|e| bad(e.to_string()))?;
+    let approximate = APPROXIMATE.load(Ordering::Relaxed);
+    let loaded = scene_file::load_with(spec, approximate).map_err(|e| bad(e.to_string()))?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
@@ -611,7 +618,11 @@ fn show_progress(bar: &indicatif::ProgressBar, budget: Passes, p: &psurf::render
     ));
 }
 
+/// `--approximate`, set once from the command line before any scene loads.
+static APPROXIMATE: AtomicBool = AtomicBool::new(false);
+
 fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
+    APPROXIMATE.store(cli.approximate, Ordering::Relaxed);
     match cli.command {
         Command::Scenes { dump: None } => {
             for (name, about, _) in BUILTIN {
@@ -633,9 +644,6 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
                 )));
             }
             let loaded = load_scene(&scene)?;
-            for w in &loaded.warnings {
-                eprintln!("warning: {w}");
-            }
             let files = psurf::convert::write(&loaded, &out).map_err(|e| Failure(1, e))?;
             for f in files {
                 println!("wrote:      {}", f.display());

@@ -27,7 +27,7 @@ pub const DISK_SEGMENTS: usize = 256;
 pub const NEAR_CLIP_MAX: f64 = 1e-3;
 
 /// Loads the Mitsuba 3 scene file at `spec`.
-pub fn load(spec: &str) -> Result<LoadedScene, SceneError> {
+pub fn load(spec: &str, approximate: bool) -> Result<LoadedScene, SceneError> {
     let path = Path::new(spec);
     let text = std::fs::read_to_string(path).map_err(|e| SceneError {
         file: spec.to_owned(),
@@ -39,13 +39,23 @@ pub fn load(spec: &str) -> Result<LoadedScene, SceneError> {
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
-    load_str(spec, &text, &dir)
+    load_str_with(spec, &text, &dir, approximate)
 }
 
 /// Loads a Mitsuba 3 scene from its text; relative file names (meshes,
 /// includes) resolve against `dir`.
 pub fn load_str(file: &str, text: &str, dir: &Path) -> Result<LoadedScene, SceneError> {
-    let mut b = Builder::default();
+    load_str_with(file, text, dir, false)
+}
+
+/// [`load_str`]; with `approximate`, what psurf cannot render gets a
+/// documented stand-in and a warning instead of an error (docs/cli.md,
+/// "--approximate").
+pub fn load_str_with(file: &str, text: &str, dir: &Path, approximate: bool) -> Result<LoadedScene, SceneError> {
+    let mut b = Builder {
+        approximate,
+        ..Builder::default()
+    };
     let canonical = std::fs::canonicalize(Path::new(file)).unwrap_or_else(|_| PathBuf::from(file));
     b.stack.push(canonical);
     b.file(file, text, dir, true)?;
@@ -109,9 +119,27 @@ struct FileCtx<'d, 'i> {
     doc: &'d Document<'i>,
     dir: &'d Path,
     defaults: HashMap<String, String>,
+    /// `--approximate`: stand-ins for what psurf cannot render ([`FileCtx::stand_in`]).
+    approximate: bool,
+    /// The substitutions made, for the scene's warnings.
+    notes: std::cell::RefCell<Vec<String>>,
 }
 
 impl FileCtx<'_, '_> {
+    /// Under `--approximate`, records that `node` is replaced by `stand_in`
+    /// (a warning); otherwise the error that psurf does not support it.
+    fn stand_in(&self, node: Node, supported: &str, stand_in: &str) -> Result<(), SceneError> {
+        if !self.approximate {
+            return Err(self.unsupported(node, supported));
+        }
+        self.notes.borrow_mut().push(format!(
+            "{}: {} is not supported; --approximate: {stand_in}",
+            at(self.name, self.doc, node),
+            describe(node)
+        ));
+        Ok(())
+    }
+
     fn error(&self, node: Node, expected: impl Into<String>, found: impl Into<String>) -> SceneError {
         SceneError {
             file: at(self.name, self.doc, node),
@@ -480,10 +508,15 @@ impl<'a, 'i> Props<'a, 'i> {
             None => Ok(None),
             Some((Value::Color(c), n)) => Ok(Some((c, n))),
             Some((Value::Number(v), n)) => Ok(Some((DVec3::splat(v), n))),
-            Some((Value::Object, n)) if n.tag_name().name() == "texture" => Err(cx.unsupported(
-                n,
-                &format!("a constant colour for `{name}` (<rgb>, <spectrum value=\"v\"> or <float>)"),
-            )),
+            Some((Value::Object, n)) if n.tag_name().name() == "texture" => {
+                let supported = format!("a constant colour for `{name}` (<rgb>, <spectrum value=\"v\"> or <float>)");
+                if !cx.approximate {
+                    return Err(cx.unsupported(n, &supported));
+                }
+                let mean = texture_mean(cx, n)?;
+                cx.stand_in(n, &supported, &format!("its mean colour {mean}"))?;
+                Ok(Some((mean, n)))
+            }
             Some((_, n)) => Err(cx.error(
                 n,
                 format!("a colour for `{name}` (<rgb>, <spectrum> or <float>)"),
@@ -504,6 +537,10 @@ impl<'a, 'i> Props<'a, 'i> {
         for (k, (name, _, i)) in self.items.iter().enumerate() {
             if !self.used[k] {
                 let n = self.children[*i];
+                if cx.approximate {
+                    cx.stand_in(n, "", &format!("property `{name}` of {} ignored", describe(self.node)))?;
+                    continue;
+                }
                 return Err(cx.error(
                     n,
                     format!("a property that {} of psurf reads", describe(self.node)),
@@ -532,6 +569,8 @@ struct Builder {
     warned_one_sided: bool,
     render: RenderHints,
     anonymous: usize,
+    /// `--approximate`.
+    approximate: bool,
 }
 
 impl Builder {
@@ -556,6 +595,8 @@ impl Builder {
             doc: &doc,
             dir,
             defaults: HashMap::new(),
+            approximate: self.approximate,
+            notes: Default::default(),
         };
         if root.tag_name().name() != "scene" {
             return Err(cx.error(root, "a <scene> element at the top", describe(root)));
@@ -602,13 +643,18 @@ impl Builder {
                     return Err(cx.error(c, format!("an `id` on a top-level {}", describe(c)), "none"));
                 }
                 "texture" | "volume" | "spectrum" => {
-                    return Err(cx.unsupported(c, "constant colours (<rgb>, <spectrum value=\"v\">)"));
+                    cx.stand_in(c, "constant colours (<rgb>, <spectrum value=\"v\">)", "dropped")?;
                 }
                 _ => {
-                    return Err(cx.unsupported(c, "default, include, integrator, sensor, shape, emitter, bsdf, medium"));
+                    cx.stand_in(
+                        c,
+                        "default, include, integrator, sensor, shape, emitter, bsdf, medium",
+                        "dropped",
+                    )?;
                 }
             }
         }
+        self.warnings.extend(cx.notes.take());
         Ok(())
     }
 
@@ -660,6 +706,7 @@ impl Builder {
     fn bsdf(&mut self, cx: &FileCtx, node: Node) -> Result<Bsdf, SceneError> {
         let ty = cx.req_attr(node, "type")?;
         let mut p = Props::read(cx, node)?;
+        const SUPPORTED: &str = "<bsdf type=\"diffuse\">, \"twosided\" or \"null\"";
         let b = match ty.as_str() {
             "diffuse" => {
                 self.warn_one_sided(cx, node);
@@ -671,16 +718,49 @@ impl Builder {
                     return Err(cx.error(node, "one nested <bsdf type=\"diffuse\">", "something else"));
                 };
                 let n = *n;
-                if n.tag_name().name() != "bsdf" || cx.attr(n, "type")?.as_deref() != Some("diffuse") {
+                if n.tag_name().name() != "bsdf" {
                     return Err(cx.unsupported(n, "<bsdf type=\"diffuse\"> inside twosided"));
                 }
-                let mut q = Props::read(cx, n)?;
-                let r = reflectance(cx, &mut q)?;
-                q.done(cx)?;
-                Bsdf::Diffuse(r)
+                if cx.attr(n, "type")?.as_deref() == Some("diffuse") {
+                    let mut q = Props::read(cx, n)?;
+                    let r = reflectance(cx, &mut q)?;
+                    q.done(cx)?;
+                    Bsdf::Diffuse(r)
+                } else {
+                    self.bsdf(cx, n)?
+                }
             }
             "null" => Bsdf::Null,
-            _ => return Err(cx.unsupported(node, "<bsdf type=\"diffuse\">, \"twosided\" or \"null\"")),
+            _ => {
+                if !cx.approximate {
+                    return Err(cx.unsupported(node, SUPPORTED));
+                }
+                // A wrapper (mask, bumpmap, blendbsdf, ...) stands in for
+                // its first BSDF; any other for a diffuse of its albedo.
+                let nested = p
+                    .take_objects()
+                    .into_iter()
+                    .find(|(v, n, _)| matches!(v, Value::Object) && n.tag_name().name() == "bsdf");
+                if let Some((_, n, _)) = nested {
+                    cx.stand_in(node, SUPPORTED, "its nested BSDF")?;
+                    return self.bsdf(cx, n);
+                }
+                let mut albedo = DVec3::splat(0.5);
+                for name in [
+                    "reflectance",
+                    "diffuse_reflectance",
+                    "base_color",
+                    "specular_reflectance",
+                ] {
+                    if let Some((c, _)) = p.color(cx, name)? {
+                        albedo = c;
+                        break;
+                    }
+                }
+                let albedo = albedo.clamp(DVec3::ZERO, DVec3::ONE).as_vec3();
+                cx.stand_in(node, SUPPORTED, &format!("diffuse with albedo {albedo}"))?;
+                return Ok(Bsdf::Diffuse(albedo));
+            }
         };
         p.done(cx)?;
         Ok(b)
@@ -1015,10 +1095,11 @@ impl Builder {
                     .collect()
             }
             _ => {
-                return Err(cx.unsupported(
+                return cx.stand_in(
                     node,
                     "<shape type=\"rectangle\">, \"cube\", \"sphere\", \"disk\", \"obj\" or \"ply\"",
-                ));
+                    "dropped",
+                );
             }
         };
         if let Some(bad) = shapes.iter().find(|s| !shape_finite(s)) {
@@ -1145,7 +1226,12 @@ impl Builder {
                 if !(cutoff > 0.0 && cutoff < 90.0) {
                     return Err(cx.error(node, "a cutoff_angle in (0, 90) degrees", format!("{cutoff}")));
                 }
-                if beam < cutoff * (1.0 - 1e-3) {
+                let mut cutoff = cutoff;
+                if beam < cutoff * (1.0 - 1e-3) && cx.approximate {
+                    let mid = 0.5 * (beam + cutoff);
+                    cx.stand_in(node, "", &format!("a hard-edged spot of half-angle {mid} (between beam_width {beam} and cutoff_angle {cutoff})"))?;
+                    cutoff = mid;
+                } else if beam < cutoff * (1.0 - 1e-3) {
                     return Err(cx.error(
                         node,
                         "a spot with beam_width equal to cutoff_angle (psurf's spot has a hard edge)",
@@ -1168,7 +1254,11 @@ impl Builder {
                 )
             }
             _ => {
-                return Err(cx.unsupported(node, "<emitter type=\"point\">, \"spot\", or \"area\" on a shape"));
+                return cx.stand_in(
+                    node,
+                    "<emitter type=\"point\">, \"spot\", or \"area\" on a shape",
+                    "dropped",
+                );
             }
         };
         p.done(cx)?;
@@ -1330,4 +1420,66 @@ fn read_phase(cx: &FileCtx, node: Node) -> Result<Phase, SceneError> {
     };
     p.done(cx)?;
     Ok(phase)
+}
+
+/// The mean colour of a `<texture>` (`--approximate`): a checkerboard's two
+/// colours averaged (Mitsuba's defaults 0.4 and 0.2), a bitmap's pixels
+/// averaged (PNG as sRGB, EXR as linear), 0.5 for any other.
+fn texture_mean(cx: &FileCtx, node: Node) -> Result<DVec3, SceneError> {
+    let ty = cx.attr(node, "type")?.unwrap_or_default();
+    let mut p = Props::read(cx, node)?;
+    match ty.as_str() {
+        "checkerboard" => {
+            let a = p.color(cx, "color0")?.map_or(DVec3::splat(0.4), |c| c.0);
+            let b = p.color(cx, "color1")?.map_or(DVec3::splat(0.2), |c| c.0);
+            Ok(0.5 * (a + b))
+        }
+        "bitmap" => {
+            let (name, n) = p
+                .text(cx, "filename")?
+                .ok_or_else(|| cx.error(node, "a <string name=\"filename\">", "none"))?;
+            image_mean(&cx.dir.join(&name))
+                .map_err(|e| cx.error(n, "a readable PNG or EXR image", format!("\"{name}\" ({e})")))
+        }
+        _ => Ok(DVec3::splat(0.5)),
+    }
+}
+
+/// The mean linear colour of a PNG (sRGB-encoded) or EXR image.
+fn image_mean(path: &Path) -> Result<DVec3, String> {
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
+        let img = crate::output::read_exr(path)?;
+        let n = img.pixels.len().max(1) as f64;
+        let sum = img
+            .pixels
+            .iter()
+            .fold(DVec3::ZERO, |s, p| s + Vec3::from(*p).as_dvec3());
+        return Ok(sum / n);
+    }
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    let mut reader = decoder.read_info().map_err(|e| e.to_string())?;
+    let mut buf = vec![0; reader.output_buffer_size().ok_or("image too large")?];
+    let info = reader.next_frame(&mut buf).map_err(|e| e.to_string())?;
+    let channels = info.color_type.samples();
+    let linear = |v: u8| {
+        let c = v as f64 / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let (mut sum, mut n) = (DVec3::ZERO, 0usize);
+    for px in buf[..info.buffer_size()].chunks_exact(channels) {
+        let rgb = if channels >= 3 {
+            DVec3::new(linear(px[0]), linear(px[1]), linear(px[2]))
+        } else {
+            DVec3::splat(linear(px[0]))
+        };
+        sum += rgb;
+        n += 1;
+    }
+    Ok(sum / n.max(1) as f64)
 }

@@ -70,6 +70,12 @@ pub fn builtin_text(name: &str) -> Option<&'static str> {
 
 /// Loads `builtin:NAME` or a scene file.
 pub fn load(spec: &str) -> Result<LoadedScene, SceneError> {
+    load_with(spec, false)
+}
+
+/// [`load`]; `approximate` gives Mitsuba elements psurf cannot render a
+/// documented stand-in instead of an error (`--approximate`).
+pub fn load_with(spec: &str, approximate: bool) -> Result<LoadedScene, SceneError> {
     if let Some(name) = spec.strip_prefix("builtin:") {
         let text = builtin_text(name).ok_or_else(|| SceneError {
             file: spec.to_owned(),
@@ -90,7 +96,7 @@ pub fn load(spec: &str) -> Result<LoadedScene, SceneError> {
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
     {
-        return crate::mitsuba::load(spec);
+        return crate::mitsuba::load(spec, approximate);
     }
     let text = std::fs::read_to_string(spec).map_err(|e| SceneError {
         file: spec.to_owned(),

@@ -452,7 +452,7 @@ fn unsupported_and_bad_elements_are_named() {
         r#"<scene version="3.0.0"><include filename="a.xml"/></scene>"#,
     )
     .unwrap();
-    let e = psurf::mitsuba::load(dir.join("a.xml").to_str().unwrap())
+    let e = psurf::mitsuba::load(dir.join("a.xml").to_str().unwrap(), false)
         .unwrap_err()
         .to_string();
     assert!(e.contains("include cycle") && e.contains("b.xml:1:"), "{e}");
@@ -678,4 +678,64 @@ fn ply_meshes_match_the_obj() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("junk.ply") && e.contains("header"), "{e}");
+}
+
+/// `--approximate`: each unsupported element gets its documented stand-in
+/// and one warning naming it; without it the same file is refused.
+#[test]
+fn approximate_gives_stand_ins_with_warnings() {
+    let dir = temp_dir("approx");
+    // A 2x2 PNG, every pixel sRGB (188, 188, 188): linear 0.5029.
+    psurf::output::write_png_rgb8(&dir.join("t.png"), 2, 2, &[188; 12]).unwrap();
+    let text = r#"<scene version="3.0.0">
+    <sensor type="perspective"/>
+    <emitter type="envmap"><string name="filename" value="sky.exr"/></emitter>
+    <emitter type="spot"><float name="cutoff_angle" value="30"/><float name="beam_width" value="20"/></emitter>
+    <shape type="rectangle"><bsdf type="roughconductor"><rgb name="specular_reflectance" value="0.9"/><float name="alpha" value="0.1"/></bsdf></shape>
+    <shape type="rectangle"><bsdf type="diffuse"><texture type="checkerboard" name="reflectance"/></bsdf></shape>
+    <shape type="rectangle"><bsdf type="twosided"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="t.png"/></texture></bsdf></bsdf></shape>
+    <shape type="rectangle"><bsdf type="bumpmap"><texture type="bitmap"><string name="filename" value="t.png"/></texture><bsdf type="diffuse"><rgb name="reflectance" value="0.2"/></bsdf></bsdf></shape>
+    <shape type="cylinder"/>
+    <shape type="rectangle"><float name="wobble" value="1"/></shape>
+    <shapegroup id="g"/>
+</scene>"#;
+    assert!(psurf::mitsuba::load_str("a.xml", text, &dir).is_err());
+    let s = psurf::mitsuba::load_str_with("a.xml", text, &dir, true).unwrap();
+    let notes: Vec<&String> = s.warnings.iter().filter(|w| w.contains("--approximate")).collect();
+    for want in [
+        "a.xml:3:5: <emitter type=\"envmap\">",
+        "<emitter type=\"spot\">",
+        "<bsdf type=\"roughconductor\">",
+        "<texture type=\"checkerboard\">",
+        "<texture type=\"bitmap\">",
+        "<bsdf type=\"bumpmap\">",
+        "<shape type=\"cylinder\">",
+        "property `wobble`",
+        "<shapegroup>",
+    ] {
+        assert!(
+            notes.iter().any(|w| w.contains(want)),
+            "no warning about {want}: {notes:#?}"
+        );
+    }
+    // The envmap and the cylinder are dropped; the spot is hard-edged at 25 degrees.
+    assert_eq!(s.scene.lights.len(), 1);
+    let Light::Spot { cos_cone, .. } = s.scene.lights[0] else {
+        panic!("spot")
+    };
+    assert!((cos_cone - 25f32.to_radians().cos()).abs() < 1e-6);
+    assert_eq!(s.scene.surfaces.len(), 5, "{:?}", s.scene.surfaces);
+    let a = |k: usize| match s.scene.surfaces[k].material {
+        psurf_core::scene::Material::Diffuse(a) => a,
+        ref m => panic!("{m:?}"),
+    };
+    close(
+        a(0),
+        Vec3::splat(0.9),
+        "roughconductor: diffuse of its specular reflectance",
+    );
+    close(a(1), Vec3::splat(0.3), "checkerboard: mean of 0.4 and 0.2");
+    close(a(2), Vec3::splat(0.502886), "bitmap: mean of its linear pixels");
+    close(a(3), Vec3::splat(0.2), "bumpmap: its nested BSDF");
+    close(a(4), Vec3::splat(0.5), "unknown property ignored, default BSDF");
 }
