@@ -653,12 +653,12 @@ pub fn measure(
         .build()
         .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
     pool.install(|| {
-        let setup = crate::render::SceneSetup::new(loaded);
+        let setup = loaded.setup();
         let share = pilot_secs / runs.len().max(1) as f64;
         let pilots: Vec<Pilot> = runs
             .iter()
             .map(|(_, s)| {
-                let r = Renderer::new(loaded, s, &setup);
+                let r = Renderer::new(loaded, s, setup);
                 run_pilot(&r, s, share, true, s.budget.max_photons)
             })
             .collect();
@@ -674,7 +674,7 @@ pub fn measure(
             .iter()
             .zip(&pilots)
             .map(|((label, s), pilot)| {
-                let r = Renderer::new(loaded, s, &setup);
+                let r = Renderer::new(loaded, s, setup);
                 let v = (pilot.passes >= 2).then(|| pilot.variances(pool_mean.as_deref()));
                 Measured {
                     label: label.clone(),

@@ -1300,6 +1300,7 @@ impl Builder {
             scene: Scene::new(camera, medium, self.lights, self.surfaces),
             warnings: self.warnings,
             render: self.render,
+            setup: Default::default(),
         })
     }
 }

@@ -360,8 +360,7 @@ pub fn memory_model(loaded: &LoadedScene, settings: &RenderSettings) -> MemoryMo
     if cov.is_empty() && surface.is_empty() {
         return images;
     }
-    let prims = scene.primitives();
-    let bvh = SceneBvh::new(&prims);
+    let bvh = &loaded.setup().bvh;
     let cfg = PhotonConfig {
         max_vertices: settings.pt.max_bounces,
         virtual_depth: set.virtual_depth(),
@@ -373,7 +372,7 @@ pub fn memory_model(loaded: &LoadedScene, settings: &RenderSettings) -> MemoryMo
         photons.min(PILOT_PATHS)
     };
     let rays = AtomicU64::new(0);
-    let paths = trace_photons(loaded, &bvh, &cfg, settings.seed ^ 0x7069_6c6f_7400, 0, n, &rays);
+    let paths = trace_photons(loaded, bvh, &cfg, settings.seed ^ 0x7069_6c6f_7400, 0, n, &rays);
     let built = build_primitives(set, &paths, &scene.lights, medium, cov);
     let bytes = (paths.vertices.len() * core::mem::size_of::<psurf_core::photon::PhotonVertex>()
         + paths.starts.len() * 4
@@ -503,10 +502,11 @@ pub struct PixelAcc {
 }
 
 /// What a scene's renders share: its BVH and the occluders of moved photon
-/// segments, built once.
+/// segments, built once per loaded scene ([`LoadedScene::setup`]): the
+/// memory model, the measured `auto`'s pilot and the render use the same.
 pub struct SceneSetup {
     /// The scene's BVH.
-    pub bvh: SceneBvh,
+    pub bvh: std::sync::Arc<SceneBvh>,
     /// The surfaces that reach into the medium box.
     pub occluders: Occluders,
     /// Time taken to build both.
@@ -519,13 +519,16 @@ impl SceneSetup {
         let t = Instant::now();
         let scene = &loaded.scene;
         let prims = scene.primitives();
-        let bvh = SceneBvh::new(&prims);
+        let bvh = std::sync::Arc::new(SceneBvh::new(&prims));
         // Moved photon segments have both ends in the medium: only surfaces
-        // reaching into the medium box can block them.
-        let occluders = Occluders::new(&SceneBvh::interior_primitives(
-            &prims,
-            scene.medium.as_ref().and_then(|m| m.bounds.as_ref()),
-        ));
+        // reaching into the medium box can block them. Where those are all
+        // of them (a room in fog), the occluders go through the same BVH.
+        let interior = SceneBvh::interior_primitives(&prims, scene.medium.as_ref().and_then(|m| m.bounds.as_ref()));
+        let occluders = if interior.len() == prims.len() {
+            Occluders::shared(&bvh)
+        } else {
+            Occluders::new(&interior)
+        };
         SceneSetup {
             bvh,
             occluders,
@@ -1055,8 +1058,8 @@ fn render_in_pool(
     mut on_pass: impl FnMut(&PassReport),
 ) -> Result<(Image, RenderStats), String> {
     let started = settings.budget.started.unwrap_or_else(Instant::now);
-    let setup = SceneSetup::new(loaded);
-    let r = Renderer::new(loaded, settings, &setup);
+    let setup = loaded.setup();
+    let r = Renderer::new(loaded, settings, setup);
     let mut stats = RenderStats {
         setup: setup.time,
         coverage: r.coverage(),

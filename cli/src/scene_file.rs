@@ -5,6 +5,7 @@
 //! what was found and what was expected.
 
 use crate::json::{self, Located, Node, Object, SceneError};
+use crate::render::SceneSetup;
 use glam::Vec3;
 use psurf_core::camera::Camera;
 use psurf_core::geometry::{Aabb, Shape};
@@ -48,6 +49,28 @@ pub struct LoadedScene {
     /// What the file says about the render (Mitsuba's integrator and
     /// sampler); flags given on the command line win.
     pub render: RenderHints,
+    /// The scene's BVH and occluders, built on first use ([`LoadedScene::setup`]).
+    pub setup: SetupCell,
+}
+
+/// A scene's [`SceneSetup`], built once on first use and shared by clones.
+#[derive(Clone, Default)]
+pub struct SetupCell(std::sync::Arc<std::sync::OnceLock<SceneSetup>>);
+
+impl std::fmt::Debug for SetupCell {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        let built = self.0.get().map(|s| s.time);
+        write!(f, "SetupCell({built:?})")
+    }
+}
+
+impl LoadedScene {
+    /// The scene's BVH and occluders, built on the first call (the build
+    /// time is in [`SceneSetup::time`]). The scene's geometry must not
+    /// change afterwards; a changed scene is a new [`LoadedScene`].
+    pub fn setup(&self) -> &SceneSetup {
+        self.setup.0.get_or_init(|| SceneSetup::new(self))
+    }
 }
 
 /// Render settings a scene file may carry.
@@ -122,6 +145,7 @@ pub fn load_str(file: &str, text: &str, dir: &Path) -> Result<LoadedScene, Scene
         scene,
         warnings,
         render,
+        setup: SetupCell::default(),
     })
 }
 

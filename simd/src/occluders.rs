@@ -170,12 +170,27 @@ enum Repr {
         prims: Vec<Primitive>,
     },
     /// Many: a BVH.
-    Many(Box<SceneBvh>),
+    Many(std::sync::Arc<SceneBvh>),
 }
 
 use crate::packet::{cross, dot};
 
 impl Occluders {
+    /// Occluders that are all of `bvh`'s primitives, through `bvh` itself
+    /// (no second build) when they are too many for the brute-force form.
+    pub fn shared(bvh: &std::sync::Arc<SceneBvh>) -> Self {
+        let flats = bvh
+            .primitives()
+            .iter()
+            .filter(|p| !matches!(p.shape, Shape::Sphere { .. }))
+            .count();
+        if flats > BRUTE_FORCE_MAX {
+            Occluders(Repr::Many(bvh.clone()))
+        } else {
+            Occluders::new(bvh.primitives())
+        }
+    }
+
     /// Chooses the representation for `prims`.
     pub fn new(prims: &[Primitive]) -> Self {
         let mut flat: Vec<Flat> = prims
@@ -187,7 +202,7 @@ impl Occluders {
             })
             .collect();
         if flat.len() > BRUTE_FORCE_MAX {
-            return Occluders(Repr::Many(Box::new(SceneBvh::new(prims))));
+            return Occluders(Repr::Many(std::sync::Arc::new(SceneBvh::new(prims))));
         }
         let spheres = prims
             .iter()
