@@ -5,6 +5,7 @@
 pub mod budget;
 pub mod compare;
 pub mod convert;
+pub mod furnished;
 pub mod json;
 pub mod mitsuba;
 pub mod output;

@@ -626,8 +626,13 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
     match cli.command {
         Command::Scenes { dump: None } => {
             for (name, about, _) in BUILTIN {
-                println!("builtin:{name:<12} {about}");
+                println!("builtin:{name:<13} {about}");
             }
+            println!(
+                "builtin:{:<13} {} (generated: `psurf convert` writes it out)",
+                psurf::furnished::NAME,
+                psurf::furnished::ABOUT
+            );
             Ok(())
         }
         Command::Convert { scene, out } => {

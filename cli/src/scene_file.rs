@@ -99,18 +99,28 @@ pub fn load(spec: &str) -> Result<LoadedScene, SceneError> {
 /// [`load`]; `approximate` gives Mitsuba elements psurf cannot render a
 /// documented stand-in instead of an error (`--approximate`).
 pub fn load_with(spec: &str, approximate: bool) -> Result<LoadedScene, SceneError> {
+    if spec == format!("builtin:{}", crate::furnished::NAME) {
+        let mut room = load("builtin:fog-room")?;
+        let s = room.scene;
+        let mut surfaces = s.surfaces;
+        surfaces.extend(crate::furnished::furniture());
+        room.scene = Scene::new(s.camera, s.medium, s.lights, surfaces);
+        room.name = spec.to_owned();
+        return Ok(room);
+    }
     if let Some(name) = spec.strip_prefix("builtin:") {
         let text = builtin_text(name).ok_or_else(|| SceneError {
             file: spec.to_owned(),
             path: String::new(),
             found: format!("no built-in scene named \"{name}\""),
             expected: format!(
-                "one of {}",
+                "one of {}, builtin:{}",
                 BUILTIN
                     .iter()
                     .map(|(n, _, _)| format!("builtin:{n}"))
                     .collect::<Vec<_>>()
-                    .join(", ")
+                    .join(", "),
+                crate::furnished::NAME
             ),
         })?;
         return load_str(spec, text, Path::new("."));
