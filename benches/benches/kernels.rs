@@ -80,7 +80,9 @@ fn path_tracer(c: &mut Criterion) {
 }
 
 /// Closest-hit and occlusion queries of the scene intersector, flat against
-/// BVH2 and CWBVH: on fog-room's 19 quads (rays from inside the room), on
+/// BVH2 and CWBVH: on fog-room's 19 quads and on the same room furnished
+/// with 201k triangles (`builtin:fog-furnished`; the same rays, from inside
+/// the room), on
 /// random quads in the unit cube (16 to 128 of them), to place
 /// `FLAT_MAX_PRIMITIVES`, and on a 205k-triangle mesh (rays from inside).
 fn scene_intersect(c: &mut Criterion) {
@@ -101,7 +103,12 @@ fn scene_intersect(c: &mut Criterion) {
             )
         })
         .collect();
-    let mut cases = vec![("fog-room".to_owned(), room, room_rays)];
+    // The same rays through fog-room furnished with 201k triangles.
+    let furnished = load("builtin:fog-furnished").unwrap().scene.primitives();
+    let mut cases = vec![
+        ("fog-room".to_owned(), room, room_rays.clone()),
+        ("fog-furnished".to_owned(), furnished, room_rays),
+    ];
     for n in [16, 32, 48, 64, 128] {
         let prims: Vec<Primitive> = (0..n)
             .map(|_| Primitive {
