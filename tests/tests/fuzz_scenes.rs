@@ -248,44 +248,47 @@ fn render_small(loaded: &mut psurf::scene_file::LoadedScene) -> Result<(), Strin
     Ok(())
 }
 
-#[test]
-fn scene_loader_and_obj_survive_mutations() {
-    let secs: f64 = std::env::var("PSURF_FUZZ_SECS")
+/// `PSURF_FUZZ_SECS` (default 3) and `PSURF_FUZZ_SEED` (default 1).
+fn fuzz_settings() -> (f64, u64) {
+    let secs = std::env::var("PSURF_FUZZ_SECS")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(3.0);
-    let seed: u64 = std::env::var("PSURF_FUZZ_SEED")
+    let seed = std::env::var("PSURF_FUZZ_SEED")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(1);
-    let dir = std::env::temp_dir().join(format!("psurf-fuzz-{}-{seed}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let mut seeds: Vec<&str> = BUILTIN.iter().map(|b| b.2).collect();
-    seeds.push(MESH_SCENE);
-    let mut rng = Rng::new(seed, 0);
+    (secs, seed)
+}
+
+/// Runs cases for `secs` seconds: `case` makes one (its description for
+/// messages, and what loading it gave), which must not panic; an error
+/// must name one of the files in `names`; every tenth scene that loads is
+/// rendered by [`render_small`]. Returns (cases, loaded).
+fn fuzz_loop(
+    label: &str,
+    secs: f64,
+    names: &[&str],
+    mut case: impl FnMut(
+        u64,
+    ) -> (
+        String,
+        std::thread::Result<Result<psurf::scene_file::LoadedScene, psurf::SceneError>>,
+    ),
+) -> (u64, u64) {
     let start = Instant::now();
     let budget = Duration::from_secs_f64(secs);
     let (mut cases, mut loaded_ok, mut rendered) = (0u64, 0u64, 0u64);
     while start.elapsed() < budget {
         cases += 1;
-        let base = seeds[(rng.next_u32() as usize) % seeds.len()];
-        let mutate_obj = base == MESH_SCENE && rng.next_u32().is_multiple_of(2);
-        let (scene_text, obj_text) = if mutate_obj {
-            (base.to_owned(), mutate(&mut rng, OBJ, true))
-        } else {
-            (mutate(&mut rng, base, false), OBJ.to_owned())
-        };
-        std::fs::write(dir.join("m.obj"), &obj_text).unwrap();
-        let what = || format!("seed {seed}, case {cases}:\n--- scene\n{scene_text}\n--- obj\n{obj_text}");
-        let result = catch_unwind(AssertUnwindSafe(|| load_str("fuzz.json", &scene_text, &dir)));
+        let (what, result) = case(cases);
         let loaded = match result {
-            Err(_) => panic!("the loader panicked: {}", what()),
+            Err(_) => panic!("the loader panicked: {what}"),
             Ok(Err(e)) => {
                 let msg = e.to_string();
                 assert!(
-                    msg.contains("fuzz.json") || msg.contains("m.obj"),
-                    "error does not name the file: {msg}\n{}",
-                    what()
+                    names.iter().any(|n| msg.contains(n)),
+                    "error does not name the file: {msg}\n{what}"
                 );
                 continue;
             }
@@ -295,16 +298,42 @@ fn scene_loader_and_obj_survive_mutations() {
         if loaded_ok % 10 == 1 {
             let mut loaded = loaded;
             match catch_unwind(AssertUnwindSafe(|| render_small(&mut loaded))) {
-                Err(_) => panic!("rendering panicked: {}", what()),
-                Ok(Err(e)) => panic!("rendering failed ({e}): {}", what()),
+                Err(_) => panic!("rendering panicked: {what}"),
+                Ok(Err(e)) => panic!("rendering failed ({e}): {what}"),
                 Ok(Ok(())) => rendered += 1,
             }
         }
     }
     eprintln!(
-        "fuzz: {cases} cases in {:.1} s ({loaded_ok} loaded, {rendered} rendered), seed {seed}",
+        "{label}: {cases} cases in {:.1} s ({loaded_ok} loaded, {rendered} rendered)",
         start.elapsed().as_secs_f64()
     );
+    (cases, loaded_ok)
+}
+
+#[test]
+fn scene_loader_and_obj_survive_mutations() {
+    let (secs, seed) = fuzz_settings();
+    let dir = std::env::temp_dir().join(format!("psurf-fuzz-{}-{seed}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut seeds: Vec<&str> = BUILTIN.iter().map(|b| b.2).collect();
+    seeds.push(MESH_SCENE);
+    let mut rng = Rng::new(seed, 0);
+    let (cases, _) = fuzz_loop(&format!("fuzz, seed {seed}"), secs, &["fuzz.json", "m.obj"], |k| {
+        let base = seeds[(rng.next_u32() as usize) % seeds.len()];
+        let mutate_obj = base == MESH_SCENE && rng.next_u32().is_multiple_of(2);
+        let (scene_text, obj_text) = if mutate_obj {
+            (base.to_owned(), mutate(&mut rng, OBJ, true))
+        } else {
+            (mutate(&mut rng, base, false), OBJ.to_owned())
+        };
+        std::fs::write(dir.join("m.obj"), &obj_text).unwrap();
+        let what = format!("seed {seed}, case {k}:\n--- scene\n{scene_text}\n--- obj\n{obj_text}");
+        (
+            what,
+            catch_unwind(AssertUnwindSafe(|| load_str("fuzz.json", &scene_text, &dir))),
+        )
+    });
     let _ = std::fs::remove_dir_all(&dir);
     assert!(cases > 100);
 }
@@ -441,14 +470,7 @@ fn mutate_xml(rng: &mut Rng, text: &str) -> String {
 /// `PSURF_FUZZ_SEED` as above.
 #[test]
 fn xml_and_ply_loaders_survive_mutations() {
-    let secs: f64 = std::env::var("PSURF_FUZZ_SECS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(3.0);
-    let seed: u64 = std::env::var("PSURF_FUZZ_SEED")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1);
+    let (secs, seed) = fuzz_settings();
     let dir = std::env::temp_dir().join(format!("psurf-fuzz-xml-{}-{seed}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("m.obj"), OBJ).unwrap();
@@ -497,11 +519,8 @@ fn xml_and_ply_loaders_survive_mutations() {
             .to_owned(),
     );
     let mut rng = Rng::new(seed, 1);
-    let start = Instant::now();
-    let budget = Duration::from_secs_f64(secs);
-    let (mut cases, mut loaded_ok, mut rendered) = (0u64, 0u64, 0u64);
-    while start.elapsed() < budget {
-        cases += 1;
+    let names = ["fuzz.xml", ".obj", ".ply", ".xml"];
+    let (cases, loaded_ok) = fuzz_loop(&format!("xml fuzz, seed {seed}"), secs, &names, |k| {
         let base = &seeds[(rng.next_u32() as usize) % seeds.len()];
         // The PLY files: an ASCII one mutated like an OBJ, a binary one with
         // bytes replaced or cut; otherwise the scene text is mutated.
@@ -523,36 +542,12 @@ fn xml_and_ply_loaders_survive_mutations() {
         };
         std::fs::write(dir.join("a.ply"), &ascii).unwrap();
         std::fs::write(dir.join("b.ply"), &binary).unwrap();
-        let what =
-            || format!("seed {seed}, case {cases}:\n--- scene\n{text}\n--- a.ply\n{ascii}\n--- b.ply\n{binary:?}");
-        let result = catch_unwind(AssertUnwindSafe(|| psurf::mitsuba::load_str("fuzz.xml", &text, &dir)));
-        let loaded = match result {
-            Err(_) => panic!("the XML loader panicked: {}", what()),
-            Ok(Err(e)) => {
-                let msg = e.to_string();
-                assert!(
-                    msg.contains("fuzz.xml") || msg.contains(".obj") || msg.contains(".ply") || msg.contains(".xml"),
-                    "error does not name the file: {msg}\n{}",
-                    what()
-                );
-                continue;
-            }
-            Ok(Ok(l)) => l,
-        };
-        loaded_ok += 1;
-        if loaded_ok % 10 == 1 {
-            let mut loaded = loaded;
-            match catch_unwind(AssertUnwindSafe(|| render_small(&mut loaded))) {
-                Err(_) => panic!("rendering panicked: {}", what()),
-                Ok(Err(e)) => panic!("rendering failed ({e}): {}", what()),
-                Ok(Ok(())) => rendered += 1,
-            }
-        }
-    }
-    eprintln!(
-        "xml fuzz: {cases} cases in {:.1} s ({loaded_ok} loaded, {rendered} rendered), seed {seed}",
-        start.elapsed().as_secs_f64()
-    );
+        let what = format!("seed {seed}, case {k}:\n--- scene\n{text}\n--- a.ply\n{ascii}\n--- b.ply\n{binary:?}");
+        (
+            what,
+            catch_unwind(AssertUnwindSafe(|| psurf::mitsuba::load_str("fuzz.xml", &text, &dir))),
+        )
+    });
     let _ = std::fs::remove_dir_all(&dir);
     assert!(cases > 100 && loaded_ok > 0, "{cases} cases, {loaded_ok} loaded");
 }
