@@ -744,7 +744,7 @@ pub fn pick_key(loaded: &crate::scene_file::LoadedScene, pt: &psurf_core::pt::Pt
     format!(
         "psurf {} scene {:016x} {:?}",
         env!("CARGO_PKG_VERSION"),
-        crate::render::fnv1a(format!("{:?}", loaded.scene).as_bytes()),
+        crate::render::scene_hash(&loaded.scene),
         pt
     )
 }

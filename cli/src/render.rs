@@ -410,11 +410,77 @@ pub fn format_bytes(bytes: u64) -> String {
     }
 }
 
-/// FNV-1a, 64 bits.
-pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-    })
+/// Folds `bytes` into the FNV-1a hash `h`.
+fn fnv1a(h: &mut u64, bytes: &[u8]) {
+    for &b in bytes {
+        *h = (*h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+    }
+}
+
+/// Folds the bits of `v` into `h`.
+fn fnv1a_f32s(h: &mut u64, v: &[f32]) {
+    for x in v {
+        fnv1a(h, &x.to_bits().to_le_bytes());
+    }
+}
+
+/// Folds a shape's kind and floats into `h`.
+fn hash_shape(h: &mut u64, s: &psurf_core::geometry::Shape) {
+    use psurf_core::geometry::Shape;
+    match *s {
+        Shape::Quad { corner, edge_u, edge_v } => {
+            fnv1a(h, &[0]);
+            for v in [corner, edge_u, edge_v] {
+                fnv1a_f32s(h, &v.to_array());
+            }
+        }
+        Shape::Triangle { p } => {
+            fnv1a(h, &[1]);
+            for v in p {
+                fnv1a_f32s(h, &v.to_array());
+            }
+        }
+        Shape::Sphere { center, radius } => {
+            fnv1a(h, &[2]);
+            fnv1a_f32s(h, &[center.x, center.y, center.z, radius]);
+        }
+    }
+}
+
+/// A hash of everything in `scene` (FNV-1a): the camera, medium and point
+/// and spot lights through their `Debug` text, shapes and albedos by their
+/// floats' bits (formatting 200k triangles' floats took 2.5% of a render).
+pub fn scene_hash(scene: &psurf_core::scene::Scene) -> u64 {
+    use psurf_core::light::Light;
+    use psurf_core::scene::Material;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    fnv1a(&mut h, format!("{:?} {:?}", scene.camera, scene.medium).as_bytes());
+    for light in &scene.lights {
+        match light {
+            Light::Area(a) => {
+                fnv1a(&mut h, format!("area {:?} {}", a.radiance, a.shapes.len()).as_bytes());
+                for s in &a.shapes {
+                    hash_shape(&mut h, s);
+                }
+            }
+            other => fnv1a(&mut h, format!("{other:?}").as_bytes()),
+        }
+    }
+    for p in &scene.surfaces {
+        hash_shape(&mut h, &p.shape);
+        match p.material {
+            Material::Diffuse(a) => {
+                fnv1a(&mut h, &[0]);
+                fnv1a_f32s(&mut h, &a.to_array());
+            }
+            Material::Emitter { light, shape } => {
+                fnv1a(&mut h, &[1]);
+                fnv1a(&mut h, &light.to_le_bytes());
+                fnv1a(&mut h, &shape.to_le_bytes());
+            }
+        }
+    }
+    h
 }
 
 /// Everything that decides what a render converges to and how its passes
@@ -431,7 +497,7 @@ pub fn settings_key(scene: &LoadedScene, settings: &RenderSettings) -> String {
     format!(
         "psurf {}; scene {:016x}; {}x{}; {:?}; {method}",
         env!("CARGO_PKG_VERSION"),
-        fnv1a(format!("{:?}", scene.scene).as_bytes()),
+        scene_hash(&scene.scene),
         cam.width,
         cam.height,
         settings.pt,

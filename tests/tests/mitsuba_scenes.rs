@@ -739,3 +739,25 @@ fn approximate_gives_stand_ins_with_warnings() {
     close(a(3), Vec3::splat(0.2), "bumpmap: its nested BSDF");
     close(a(4), Vec3::splat(0.5), "unknown property ignored, default BSDF");
 }
+
+/// The scene hash behind `merge`'s settings key and the cached `auto`
+/// picks: equal for two loads of a scene, different when one triangle's
+/// vertex moves by one ulp or one surface's albedo changes.
+#[test]
+fn scene_hash_sees_every_float() {
+    let a = psurf::scene_file::load("builtin:fog-furnished").unwrap().scene;
+    let b = psurf::scene_file::load("builtin:fog-furnished").unwrap().scene;
+    let h = psurf::render::scene_hash(&a);
+    assert_eq!(h, psurf::render::scene_hash(&b));
+    let mut moved = b.clone();
+    let k = moved.surfaces.len() / 2;
+    if let Shape::Triangle { ref mut p } = moved.surfaces[k].shape {
+        p[1].x = f32::from_bits(p[1].x.to_bits() + 1);
+    } else {
+        panic!("triangle expected");
+    }
+    assert_ne!(h, psurf::render::scene_hash(&moved));
+    let mut recoloured = b;
+    recoloured.surfaces[0].material = psurf_core::scene::Material::Diffuse(Vec3::splat(0.5));
+    assert_ne!(h, psurf::render::scene_hash(&recoloured));
+}
