@@ -418,8 +418,7 @@ const COMPARE_PHOTONS: u32 = 1_000;
 /// independent of the path tracer run being compared.
 const REFERENCE_SEED: u64 = 0x7265_6665_7265_6e63;
 
-fn load_scene(spec: &str) -> Result<LoadedScene, Failure> {
-    let approximate = APPROXIMATE.load(Ordering::Relaxed);
+fn load_scene(spec: &str, approximate: bool) -> Result<LoadedScene, Failure> {
     let loaded = scene_file::load_with(spec, approximate).map_err(|e| bad(e.to_string()))?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
@@ -618,11 +617,8 @@ fn show_progress(bar: &indicatif::ProgressBar, budget: Passes, p: &psurf::render
     ));
 }
 
-/// `--approximate`, set once from the command line before any scene loads.
-static APPROXIMATE: AtomicBool = AtomicBool::new(false);
-
 fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
-    APPROXIMATE.store(cli.approximate, Ordering::Relaxed);
+    let approximate = cli.approximate;
     match cli.command {
         Command::Scenes { dump: None } => {
             for (name, about, _) in BUILTIN {
@@ -648,7 +644,7 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
                     out.display()
                 )));
             }
-            let loaded = load_scene(&scene)?;
+            let loaded = load_scene(&scene, approximate)?;
             let files = psurf::convert::write(&loaded, &out).map_err(|e| Failure(1, e))?;
             for f in files {
                 println!("wrote:      {}", f.display());
@@ -683,7 +679,7 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
                     "--time: expected a positive number of seconds, found {time}"
                 )));
             }
-            let loaded = load_scene(&scene)?;
+            let loaded = load_scene(&scene, approximate)?;
             print!("{}", estimators_table(&loaded.scene, paths.class(), max_bounces));
             if measure {
                 let transport = Transport {
@@ -785,7 +781,7 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
                 return Err(bad("--spp: expected a positive integer, found 0"));
             }
             let pt = pt_config(&transport)?;
-            let loaded = load_scene(&scene)?;
+            let loaded = load_scene(&scene, approximate)?;
             check_writable(&out)?;
             if let Some(png) = &png {
                 check_writable(png)?;
@@ -860,7 +856,7 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
                 )));
             }
             let pt = pt_config(&transport)?;
-            let loaded = load_scene(&scene)?;
+            let loaded = load_scene(&scene, approximate)?;
             let names: Vec<&str> = estimators.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
             if names.is_empty() {
                 return Err(bad("--estimators: expected a comma-separated list, found none"));
@@ -991,7 +987,7 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
                 EstimatorSet::parse(&estimator, Combine::Mis, photon.radius)
                     .map_err(|e| bad(format!("--estimator: {e}")))?;
             }
-            let loaded = load_scene(&scene)?;
+            let loaded = load_scene(&scene, approximate)?;
             // What the scene file says about the render (a Mitsuba
             // integrator's max_depth, a sampler's sample_count), where the
             // command line says nothing.
