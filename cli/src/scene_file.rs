@@ -125,12 +125,19 @@ pub fn load_with(spec: &str, approximate: bool) -> Result<LoadedScene, SceneErro
         })?;
         return load_str(spec, text, Path::new("."));
     }
+    let (text, dir) = read_scene_text(spec)?;
     if Path::new(spec)
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
     {
-        return crate::mitsuba::load(spec, approximate);
+        return crate::mitsuba::load_str_with(spec, &text, &dir, approximate);
     }
+    load_str(spec, &text, &dir)
+}
+
+/// The text of the scene file `spec` and the folder its relative paths
+/// resolve against.
+pub(crate) fn read_scene_text(spec: &str) -> Result<(String, PathBuf), SceneError> {
     let text = std::fs::read_to_string(spec).map_err(|e| SceneError {
         file: spec.to_owned(),
         path: String::new(),
@@ -141,7 +148,7 @@ pub fn load_with(spec: &str, approximate: bool) -> Result<LoadedScene, SceneErro
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
-    load_str(spec, &text, &dir)
+    Ok((text, dir))
 }
 
 /// Loads a scene from JSON text; relative paths resolve against `dir`.

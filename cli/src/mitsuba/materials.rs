@@ -32,6 +32,14 @@ pub(super) fn non_negative(cx: &FileCtx, node: Node, c: DVec3) -> Result<Vec3, S
     }
 }
 
+/// The colour property `name` of `p`, finite and >= 0; `default` if absent.
+pub(super) fn non_negative_prop(cx: &FileCtx, p: &mut Props, name: &str, default: Vec3) -> Result<Vec3, SceneError> {
+    Ok(p.color(cx, name)?
+        .map(|(c, n)| non_negative(cx, n, c))
+        .transpose()?
+        .unwrap_or(default))
+}
+
 /// A diffuse BSDF's `reflectance` (Mitsuba's default 0.5), in [0, 1].
 pub(super) fn reflectance(cx: &FileCtx, p: &mut Props) -> Result<Vec3, SceneError> {
     match p.color(cx, "reflectance")? {
@@ -54,11 +62,7 @@ pub(super) fn medium(cx: &FileCtx, node: Node) -> Result<MediumSpec, SceneError>
         return Err(cx.unsupported(node, "<medium type=\"homogeneous\">"));
     }
     let mut p = Props::read(cx, node)?;
-    let sigma_t = p
-        .color(cx, "sigma_t")?
-        .map(|(c, n)| non_negative(cx, n, c))
-        .transpose()?
-        .unwrap_or(Vec3::ONE);
+    let sigma_t = non_negative_prop(cx, &mut p, "sigma_t", Vec3::ONE)?;
     let albedo = match p.color(cx, "albedo")? {
         None => Vec3::splat(0.75),
         Some((c, n)) => {

@@ -19,7 +19,7 @@ use roxmltree::{Document, Node};
 mod materials;
 mod props;
 
-use materials::{Bsdf, MediumSpec, medium, non_negative, reflectance};
+use materials::{Bsdf, MediumSpec, medium, non_negative_prop, reflectance};
 use props::{FileCtx, Props, Value, at, describe};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -33,17 +33,7 @@ pub const NEAR_CLIP_MAX: f64 = 1e-3;
 
 /// Loads the Mitsuba 3 scene file at `spec`.
 pub fn load(spec: &str, approximate: bool) -> Result<LoadedScene, SceneError> {
-    let path = Path::new(spec);
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
-        file: spec.to_owned(),
-        path: String::new(),
-        found: format!("an unreadable file ({e})"),
-        expected: "a readable scene file".to_owned(),
-    })?;
-    let dir = path
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."));
+    let (text, dir) = crate::scene_file::read_scene_text(spec)?;
     load_str_with(spec, &text, &dir, approximate)
 }
 
@@ -74,7 +64,7 @@ struct Builder {
     stack: Vec<PathBuf>,
     bsdfs: HashMap<String, Bsdf>,
     media: HashMap<String, MediumSpec>,
-    camera: Option<(Camera, String)>,
+    camera: Option<Camera>,
     camera_medium: Option<String>,
     /// The medium, its id and its box.
     medium: Option<(MediumSpec, String, Option<Aabb>)>,
@@ -153,7 +143,7 @@ impl Builder {
                 "integrator" => self.integrator(&cx, c)?,
                 "sensor" => self.sensor(&cx, c)?,
                 "shape" => self.shape(&cx, c)?,
-                "emitter" => self.emitter(&cx, c, None)?,
+                "emitter" => self.emitter(&cx, c)?,
                 "bsdf" | "medium" => {
                     return Err(cx.error(c, format!("an `id` on a top-level {}", describe(c)), "none"));
                 }
@@ -415,7 +405,7 @@ impl Builder {
                 "a degenerate one",
             )
         })?;
-        self.camera = Some((camera, at(cx.name, cx.doc, node)));
+        self.camera = Some(camera);
         Ok(())
     }
 
@@ -705,25 +695,17 @@ impl Builder {
             return Err(cx.unsupported(node, "<emitter type=\"area\"> on a shape"));
         }
         let mut p = Props::read(cx, node)?;
-        let r = p
-            .color(cx, "radiance")?
-            .map(|(c, n)| non_negative(cx, n, c))
-            .transpose()?
-            .unwrap_or(Vec3::ONE);
+        let r = non_negative_prop(cx, &mut p, "radiance", Vec3::ONE)?;
         p.done(cx)?;
         Ok(r)
     }
 
     /// A top-level `<emitter>`: point or spot.
-    fn emitter(&mut self, cx: &FileCtx, node: Node, _shape: Option<()>) -> Result<(), SceneError> {
+    fn emitter(&mut self, cx: &FileCtx, node: Node) -> Result<(), SceneError> {
         let ty = cx.req_attr(node, "type")?;
         let mut p = Props::read(cx, node)?;
         let m = p.transform(cx, "to_world")?;
-        let intensity = p
-            .color(cx, "intensity")?
-            .map(|(c, n)| non_negative(cx, n, c))
-            .transpose()?
-            .unwrap_or(Vec3::ONE);
+        let intensity = non_negative_prop(cx, &mut p, "intensity", Vec3::ONE)?;
         let light = match ty.as_str() {
             "point" => {
                 let position = match p.point(cx, "position")? {
@@ -788,7 +770,7 @@ impl Builder {
             found: found.to_owned(),
             expected: expected.to_owned(),
         };
-        let Some((camera, _)) = self.camera.take() else {
+        let Some(camera) = self.camera.take() else {
             return Err(whole("a <sensor type=\"perspective\">", "no sensor"));
         };
         if self.lights.is_empty() {

@@ -377,45 +377,62 @@ impl<'a, 'i> Props<'a, 'i> {
         out
     }
 
-    pub(super) fn number(&mut self, cx: &FileCtx, name: &str) -> Result<Option<f64>, SceneError> {
-        match self.take(name) {
-            None => Ok(None),
-            Some((Value::Number(v), _)) => Ok(Some(v)),
-            Some((Value::Integer(v), _)) => Ok(Some(v as f64)),
-            Some((_, n)) => Err(cx.error(n, format!("a <float name=\"{name}\">"), describe(n))),
+    /// The property `name` as `get` reads its value, with its element; an
+    /// error naming `kind` (`a <float`, ...) if `get` refuses it.
+    fn typed<T>(
+        &mut self,
+        cx: &FileCtx,
+        name: &str,
+        kind: &str,
+        get: impl FnOnce(Value) -> Option<T>,
+    ) -> Result<Option<(T, Node<'a, 'i>)>, SceneError> {
+        let Some((v, n)) = self.take(name) else {
+            return Ok(None);
+        };
+        match get(v) {
+            Some(t) => Ok(Some((t, n))),
+            None => Err(cx.error(n, format!("{kind} name=\"{name}\">"), describe(n))),
         }
+    }
+
+    pub(super) fn number(&mut self, cx: &FileCtx, name: &str) -> Result<Option<f64>, SceneError> {
+        let v = self.typed(cx, name, "a <float", |v| match v {
+            Value::Number(x) => Some(x),
+            Value::Integer(i) => Some(i as f64),
+            _ => None,
+        })?;
+        Ok(v.map(|(x, _)| x))
     }
 
     pub(super) fn integer(&mut self, cx: &FileCtx, name: &str) -> Result<Option<i64>, SceneError> {
-        match self.take(name) {
-            None => Ok(None),
-            Some((Value::Integer(v), _)) => Ok(Some(v)),
-            Some((_, n)) => Err(cx.error(n, format!("an <integer name=\"{name}\">"), describe(n))),
-        }
+        let v = self.typed(cx, name, "an <integer", |v| match v {
+            Value::Integer(i) => Some(i),
+            _ => None,
+        })?;
+        Ok(v.map(|(i, _)| i))
     }
 
     pub(super) fn boolean(&mut self, cx: &FileCtx, name: &str) -> Result<bool, SceneError> {
-        match self.take(name) {
-            None => Ok(false),
-            Some((Value::Bool(v), _)) => Ok(v),
-            Some((_, n)) => Err(cx.error(n, format!("a <boolean name=\"{name}\">"), describe(n))),
-        }
+        let v = self.typed(cx, name, "a <boolean", |v| match v {
+            Value::Bool(b) => Some(b),
+            _ => None,
+        })?;
+        Ok(v.is_some_and(|(b, _)| b))
     }
 
     pub(super) fn text(&mut self, cx: &FileCtx, name: &str) -> Result<Option<(String, Node<'a, 'i>)>, SceneError> {
-        match self.take(name) {
-            None => Ok(None),
-            Some((Value::Text(v), n)) => Ok(Some((v, n))),
-            Some((_, n)) => Err(cx.error(n, format!("a <string name=\"{name}\">"), describe(n))),
-        }
+        self.typed(cx, name, "a <string", |v| match v {
+            Value::Text(t) => Some(t),
+            _ => None,
+        })
     }
 
     pub(super) fn point(&mut self, cx: &FileCtx, name: &str) -> Result<Option<DVec3>, SceneError> {
-        match self.take(name) {
-            None => Ok(None),
-            Some((Value::Vector(v), _)) => Ok(Some(v)),
-            Some((_, n)) => Err(cx.error(n, format!("a <point name=\"{name}\">"), describe(n))),
-        }
+        let v = self.typed(cx, name, "a <point", |v| match v {
+            Value::Vector(p) => Some(p),
+            _ => None,
+        })?;
+        Ok(v.map(|(p, _)| p))
     }
 
     pub(super) fn transform(&mut self, cx: &FileCtx, name: &str) -> Result<DMat4, SceneError> {
