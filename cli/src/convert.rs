@@ -275,6 +275,29 @@ fn rect_matrix(corner: Vec3, eu: Vec3, ev: Vec3) -> String {
         .join("  ")
 }
 
+/// A `<shape>` of `kind` with its geometry's elements and `inner` (BSDF, emitter).
+fn xml_shape(kind: &str, geometry: &str, inner: &str) -> String {
+    format!("    <shape type=\"{kind}\">\n        {geometry}\n        {inner}\n    </shape>\n")
+}
+
+fn rect_xml(corner: Vec3, eu: Vec3, ev: Vec3) -> String {
+    format!(
+        "<transform name=\"to_world\"><matrix value=\"{}\"/></transform>",
+        rect_matrix(corner, eu, ev)
+    )
+}
+
+fn sphere_xml(center: Vec3, radius: f32) -> String {
+    format!(
+        "<point name=\"center\" value=\"{}\"/>\n        <float name=\"radius\" value=\"{radius}\"/>",
+        csv(center)
+    )
+}
+
+fn obj_xml(name: &str) -> String {
+    format!("<string name=\"filename\" value=\"{name}\"/>\n        <boolean name=\"face_normals\" value=\"true\"/>")
+}
+
 fn to_xml(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, String> {
     let s = &loaded.scene;
     let mut files = Vec::new();
@@ -385,24 +408,17 @@ fn to_xml(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, String> {
                 );
             }
             Light::Area(a) => {
-                let emitter = format!(
-                    "<emitter type=\"area\"><rgb name=\"radiance\" value=\"{}\"/></emitter>",
+                // Black, as psurf's emitters are where they do not emit.
+                let inner = format!(
+                    "{black}\n        <emitter type=\"area\"><rgb name=\"radiance\" value=\"{}\"/></emitter>",
                     csv(a.radiance)
                 );
                 match a.shapes.as_slice() {
                     [Shape::Quad { corner, edge_u, edge_v }] => {
-                        let _ = writeln!(
-                            x,
-                            "    <shape type=\"rectangle\">\n        <transform name=\"to_world\"><matrix value=\"{}\"/></transform>\n        {black}\n        {emitter}\n    </shape>",
-                            rect_matrix(*corner, *edge_u, *edge_v)
-                        );
+                        x += &xml_shape("rectangle", &rect_xml(*corner, *edge_u, *edge_v), &inner);
                     }
                     [Shape::Sphere { center, radius }] => {
-                        let _ = writeln!(
-                            x,
-                            "    <shape type=\"sphere\">\n        <point name=\"center\" value=\"{}\"/>\n        <float name=\"radius\" value=\"{radius}\"/>\n        {black}\n        {emitter}\n    </shape>",
-                            csv(*center)
-                        );
+                        x += &xml_shape("sphere", &sphere_xml(*center, *radius), &inner);
                     }
                     shapes => {
                         let tris = triangles(shapes).ok_or_else(|| {
@@ -410,10 +426,7 @@ fn to_xml(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, String> {
                         })?;
                         let (name, path) = write_obj(out, &format!("light{i}"), &tris)?;
                         files.push(path);
-                        let _ = writeln!(
-                            x,
-                            "    <shape type=\"obj\">\n        <string name=\"filename\" value=\"{name}\"/>\n        <boolean name=\"face_normals\" value=\"true\"/>\n        {black}\n        {emitter}\n    </shape>"
-                        );
+                        x += &xml_shape("obj", &obj_xml(&name), &inner);
                     }
                 }
             }
@@ -423,20 +436,10 @@ fn to_xml(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, String> {
         let Material::Diffuse(a) = prim.material else { continue };
         match prim.shape {
             Shape::Quad { corner, edge_u, edge_v } => {
-                let _ = writeln!(
-                    x,
-                    "    <shape type=\"rectangle\">\n        <transform name=\"to_world\"><matrix value=\"{}\"/></transform>\n        {}\n    </shape>",
-                    rect_matrix(corner, edge_u, edge_v),
-                    diffuse(a)
-                );
+                x += &xml_shape("rectangle", &rect_xml(corner, edge_u, edge_v), &diffuse(a));
             }
             Shape::Sphere { center, radius } => {
-                let _ = writeln!(
-                    x,
-                    "    <shape type=\"sphere\">\n        <point name=\"center\" value=\"{}\"/>\n        <float name=\"radius\" value=\"{radius}\"/>\n        {}\n    </shape>",
-                    csv(center),
-                    diffuse(a)
-                );
+                x += &xml_shape("sphere", &sphere_xml(center, radius), &diffuse(a));
             }
             Shape::Triangle { .. } => {}
         }
@@ -444,11 +447,7 @@ fn to_xml(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, String> {
     for (k, (albedo, tris)) in triangle_groups(loaded).into_iter().enumerate() {
         let (name, path) = write_obj(out, &format!("mesh{k}"), &tris)?;
         files.push(path);
-        let _ = writeln!(
-            x,
-            "    <shape type=\"obj\">\n        <string name=\"filename\" value=\"{name}\"/>\n        <boolean name=\"face_normals\" value=\"true\"/>\n        {}\n    </shape>",
-            diffuse(albedo)
-        );
+        x += &xml_shape("obj", &obj_xml(&name), &diffuse(albedo));
     }
     x.push_str("</scene>\n");
     write_text(out, &x)?;
