@@ -144,6 +144,19 @@ fn floor_boundary(s: &str, mut i: usize) -> usize {
     i
 }
 
+/// Deletes up to `max` bytes of `s` from `at` (a char boundary).
+fn delete_span(rng: &mut Rng, s: &mut String, at: usize, max: usize) {
+    let end = floor_boundary(s, at + (rng.next_u32() as usize) % max);
+    s.replace_range(at..end, "");
+}
+
+/// Repeats up to `max` bytes of `s` from `at` (a char boundary) in place.
+fn duplicate_span(rng: &mut Rng, s: &mut String, at: usize, max: usize) {
+    let end = floor_boundary(s, at + (rng.next_u32() as usize) % max);
+    let span = s[at..end].to_owned();
+    s.insert_str(at, &span);
+}
+
 fn mutate(rng: &mut Rng, text: &str, obj: bool) -> String {
     let mut s = text.to_owned();
     let steps = 1 + rng.next_u32() % 3;
@@ -168,15 +181,8 @@ fn mutate(rng: &mut Rng, text: &str, obj: bool) -> String {
                 };
                 s.replace_range(a..b, v);
             }
-            3 => {
-                let end = floor_boundary(&s, at + (rng.next_u32() as usize) % 40);
-                s.replace_range(at..end, "");
-            }
-            4 => {
-                let end = floor_boundary(&s, at + (rng.next_u32() as usize) % 60);
-                let span = s[at..end].to_owned();
-                s.insert_str(at, &span);
-            }
+            3 => delete_span(rng, &mut s, at, 40),
+            4 => duplicate_span(rng, &mut s, at, 60),
             5 => s.truncate(at),
             6 if !obj => {
                 // Swap a quoted word for a key or a type name.
@@ -434,15 +440,8 @@ fn mutate_xml(rng: &mut Rng, text: &str) -> String {
                 );
                 s.replace_range(a..b, v);
             }
-            2 => {
-                let end = floor_boundary(&s, at + (rng.next_u32() as usize) % 40);
-                s.replace_range(at..end, "");
-            }
-            3 => {
-                let end = floor_boundary(&s, at + (rng.next_u32() as usize) % 80);
-                let span = s[at..end].to_owned();
-                s.insert_str(at, &span);
-            }
+            2 => delete_span(rng, &mut s, at, 40),
+            3 => duplicate_span(rng, &mut s, at, 80),
             4 => s.truncate(at),
             5 => {
                 let quotes: Vec<usize> = s.match_indices('"').map(|(i, _)| i).collect();
