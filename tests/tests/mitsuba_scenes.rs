@@ -290,8 +290,11 @@ fn shapes_lights_includes_and_matrices() {
             n.dot(c - Vec3::new(1.0, 0.0, 0.0)) > 0.0,
             "cube face {n} at {c} faces inwards"
         );
-        close(lo.min(Vec3::splat(-1.0)), Vec3::new(-1.0, -1.0, -1.0), "cube min");
     }
+    let lo = faces.iter().fold(Vec3::INFINITY, |a, f| a.min(f.1));
+    let hi = faces.iter().fold(Vec3::NEG_INFINITY, |a, f| a.max(f.2));
+    close(lo, Vec3::new(-1.0, -1.0, -1.0), "cube min");
+    close(hi, Vec3::new(3.0, 1.0, 1.0), "cube max");
     let total: f32 = faces.iter().map(|(n, _, _)| n.length()).sum();
     assert!((total - 2.0 * (8.0 + 8.0 + 4.0)).abs() < 1e-4, "cube area {total}");
     assert_eq!(
