@@ -199,15 +199,9 @@ enum Command {
         /// Scene file or builtin:NAME.
         #[arg(default_value = DEFAULT_SCENE)]
         scene: String,
-        /// Estimator: auto (measured under --time of 20 s or more, else a pick
-        /// measured earlier or the rules of `psurf estimators`), pt (reference
-        /// path tracer), planes, planes:I,J, 3-planes, spheres, cones, disks,
-        /// cylinders, hyperboloids, hyperboloids:I, toroids, toroids:I,J,
-        /// light-spheres, light-cones, ut-planes, vt-planes, uv-planes,
-        /// ua-planes, ua-planes-cmis, ua-planes-smis, uv-surfaces,
-        /// surface-spheres, surface-cones, beams, points, or a combination
-        /// a+b+c (e.g. cones+cylinders, ua-planes-cmis+uv-planes).
-        #[arg(long, default_value = "auto")]
+        /// Estimator: auto, pt, a name `psurf estimators` lists, or a
+        /// combination a+b+c (e.g. cones+cylinders).
+        #[arg(long, default_value = "auto", long_help = psurf::select::estimator_help())]
         estimator: String,
         #[command(flatten)]
         photon: PhotonArgs,

@@ -32,51 +32,49 @@ use psurf_core::light::Light;
 use psurf_core::pt::PathClass;
 use psurf_core::scene::Scene;
 
-/// Every estimator `psurf estimators` lists, in order, with a description.
-pub const CATALOGUE: [(&str, &str); 27] = [
-    ("light-spheres", "photon spheres at lights (single scattering)"),
-    ("light-cones", "photon cones at lights (single scattering)"),
-    ("ut-planes", "(u,t)-planes at quad lights (single scattering)"),
-    ("vt-planes", "(v,t)-planes at quad lights (single scattering)"),
-    ("uv-planes", "(u,v)-planes at quad lights (single scattering)"),
-    ("ua-planes", "randomly rotated (u_a,t)-planes at quad lights"),
-    (
-        "ua-planes-cmis",
-        "(u_a,t)-planes, continuous MIS over rotations (Deng et al.)",
-    ),
-    (
-        "ua-planes-smis",
-        "(u_a,t)-planes, balance heuristic over rotations with chord lengths",
-    ),
-    ("ut-planes+vt-planes+uv-planes", "the three quad-light planes, MIS"),
-    (
-        "uv-surfaces",
-        "sphere and mesh lights moved by the first flight (single scattering)",
-    ),
-    (
-        "surface-spheres",
-        "photon spheres at the first diffuse bounce off a surface (--paths all)",
-    ),
-    (
-        "surface-cones",
-        "photon cones at the first diffuse bounce off a surface (--paths all)",
-    ),
-    ("surface-spheres+surface-cones", "both, MIS"),
-    ("planes:1,2", "photon planes (integrate t_2, t_1)"),
+/// What `psurf estimators` lists besides psurf-core's names
+/// ([`psurf_core::estimator::NAMES`]): members of the parameterised
+/// families and combinations.
+const EXAMPLES: [(&str, &str); 7] = [
     ("planes:1,3", "(t_1, t_3)-planes"),
     ("planes:2,3", "(t_2, t_3)-planes"),
-    ("3-planes", "the three planes, MIS"),
-    ("spheres", "photon spheres (integrate the direction at x_1)"),
-    ("cones", "photon cones (phi_1, t_1)"),
-    ("disks", "photon disks (cos theta_1, t_1)"),
-    ("cylinders", "photon cylinders (t_2, phi_1)"),
-    ("hyperboloids", "photon hyperboloids (phi_2, t_1)"),
-    ("toroids", "photon toroids, adjacent spins (phi_2, phi_1)"),
     ("toroids:1,3", "photon toroids (phi_3, phi_1)"),
+    ("ut-planes+vt-planes+uv-planes", "the three quad-light planes, MIS"),
+    ("surface-spheres+surface-cones", "both, MIS"),
     ("3-planes+cones+cylinders", "the paper's Table 1 set, MIS"),
-    ("beams", "photon beams (biased: kernel radius)"),
-    ("points", "photon points (biased: kernel radius)"),
+    (
+        "light-spheres+light-cones",
+        "both, MIS: each covers the other's singular cases",
+    ),
 ];
+
+/// Every estimator `psurf estimators` lists, in order, with a description:
+/// each of psurf-core's names, then [`EXAMPLES`].
+pub fn catalogue() -> Vec<(&'static str, &'static str)> {
+    psurf_core::estimator::NAMES
+        .iter()
+        .map(|n| (n.name, n.help))
+        .chain(EXAMPLES)
+        .collect()
+}
+
+/// The long help of `--estimator`: every name and pattern with its line.
+pub fn estimator_help() -> String {
+    use psurf_core::estimator::{NAMES, PATTERNS};
+    let mut out = String::from(
+        "Estimator: auto (measured under --time of 20 s or more, else a pick measured earlier or the rules of \
+         `psurf estimators`), pt (the reference path tracer), or one of the names below, or a combination a+b+c of \
+         them (their MIS; e.g. cones+cylinders, ua-planes-cmis+uv-planes), each optionally NAME@F: the fraction F \
+         of photon paths that build it.\n",
+    );
+    for n in NAMES {
+        out += &format!("\n  {:<16} {}", n.name, n.help);
+    }
+    for p in PATTERNS {
+        out += &format!("\n  {:<16} {}", p.usage, p.help);
+    }
+    out
+}
 
 /// The planes `auto` combines.
 const AUTO_MEMBERS: [&str; 3] = ["planes:1,2", "planes:1,3", "planes:2,3"];
@@ -245,9 +243,11 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
         "pt", "yes", "volumetric path tracing, the reference; every path class"
     );
     let auto_has = |m: &str| auto.as_deref().is_some_and(|a| a.split('+').any(|x| x == m));
-    for (spec, about) in CATALOGUE {
+    for (spec, about) in catalogue() {
         let applies = applies(scene, spec, class, max_bounces);
         let in_auto = (AUTO_MEMBERS.contains(&spec)
+            || spec == "planes"
+            || spec == "3-planes"
             || spec == "light-spheres"
             || spec == "light-cones"
             || (spec == "spheres" && auto_has("spheres"))

@@ -964,7 +964,7 @@ fn auto_picks_the_documented_set() {
             "{scene} {extra:?}: auto = {auto}"
         );
         // Every catalogue entry is listed with a verdict.
-        for (name, _) in psurf::select::CATALOGUE {
+        for (name, _) in psurf::select::catalogue() {
             assert!(
                 stdout
                     .lines()
@@ -974,9 +974,7 @@ fn auto_picks_the_documented_set() {
         }
         if want == "pt" {
             assert!(
-                stdout
-                    .lines()
-                    .any(|l| l.starts_with("planes:1,2 ") && l.contains(" no ")),
+                stdout.lines().any(|l| l.starts_with("planes ") && l.contains(" no ")),
                 "{stdout}"
             );
         }
@@ -1248,5 +1246,31 @@ fn merge_weights_pieces_of_different_sizes_by_their_samples() {
                 z[c]
             );
         }
+    }
+}
+
+/// `render --help` lists every name and pattern psurf-core parses, each of
+/// which parses (the help is generated from the registry, so it cannot
+/// drift from the parser).
+#[test]
+fn render_help_lists_every_estimator_name() {
+    use psurf_core::estimator::{Combine, EstimatorSet, NAMES, PATTERNS};
+    let dir = temp_dir("help-names");
+    let out = psurf(&["render", "--help"], &dir);
+    assert!(out.status.success());
+    let help = String::from_utf8_lossy(&out.stdout);
+    for name in NAMES.iter().map(|n| n.name).chain(PATTERNS.iter().map(|p| p.usage)) {
+        assert!(
+            help.lines().any(|l| l.trim_start().starts_with(&format!("{name} "))),
+            "{name} missing from render --help:\n{help}"
+        );
+    }
+    for n in NAMES {
+        let set = EstimatorSet::parse(n.name, Combine::Mis, 0.1).unwrap();
+        assert_eq!(set.members, n.members, "{}", n.name);
+    }
+    for (p, example) in PATTERNS.iter().zip(["planes:1,3", "hyperboloids:3", "toroids:1,3"]) {
+        assert!(example.starts_with(p.prefix));
+        assert!(EstimatorSet::parse(example, Combine::Mis, 0.1).is_ok(), "{example}");
     }
 }

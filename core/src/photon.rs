@@ -9,8 +9,8 @@
 //! path inside the medium; past the first segment that a surface or the
 //! medium boundary cuts (t̂ ≥ `t_vis`), vertices are `Virtual`. Estimators
 //! only keep unmoved vertices that are real; moved vertices are checked
-//! against the medium box and re-connected with shadow rays (estimators.md
-//! §2.5, §3.9). This generalizes the virtual vertex of Bitterli & Jarosz's
+//! against the medium box and re-connected with shadow rays
+//! (docs/math/README.md, "Virtual vertices"). This generalizes the virtual vertex of Bitterli & Jarosz's
 //! photon planes to chains of any depth.
 //!
 //! Weights: `beta` is the tracer weight after sampling the outgoing direction

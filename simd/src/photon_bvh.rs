@@ -13,19 +13,7 @@ use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2;
 use obvhs::bvh2::node::Bvh2Node;
 use psurf_core::Rgb;
-use psurf_core::estimator::beam::BeamPrim;
-use psurf_core::estimator::cone::ConePrim;
-use psurf_core::estimator::cylinder::CylinderPrim;
-use psurf_core::estimator::disk::DiskPrim;
-use psurf_core::estimator::hyperboloid::HyperboloidPrim;
-use psurf_core::estimator::light_cone::LightConePrim;
-use psurf_core::estimator::light_plane::LightPlanePrim;
-use psurf_core::estimator::light_sphere::LightSpherePrim;
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim};
-use psurf_core::estimator::point::PointPrim;
-use psurf_core::estimator::sphere::SpherePrim;
-use psurf_core::estimator::toroid::ToroidPrim;
-use psurf_core::estimator::uv_surface::{UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{EvalContext, Primitives, Segment, Surface};
 use psurf_core::geometry::Aabb;
 use psurf_core::math::max_abs;
@@ -310,39 +298,43 @@ impl PlaneBvh {
     }
 }
 
-/// Every photon primitive of a pass, by type, each type with its own BVH.
-pub struct PhotonBvh {
-    /// Planes.
-    pub planes: PlaneBvh,
-    /// Number of planes (without padding).
-    pub plane_count: usize,
-    /// Beams.
-    pub beams: PrimBvh<BeamPrim>,
-    /// Points.
-    pub points: PrimBvh<PointPrim>,
-    /// Spheres.
-    pub spheres: PrimBvh<SpherePrim>,
-    /// Cones.
-    pub cones: PrimBvh<ConePrim>,
-    /// Disks.
-    pub disks: PrimBvh<DiskPrim>,
-    /// Cylinders.
-    pub cylinders: PrimBvh<CylinderPrim>,
-    /// Hyperboloids.
-    pub hyperboloids: PrimBvh<HyperboloidPrim>,
-    /// Toroids.
-    pub toroids: PrimBvh<ToroidPrim>,
-    /// Spheres at point and spot lights.
-    pub light_spheres: PrimBvh<LightSpherePrim>,
-    /// Cones at point and spot lights.
-    pub light_cones: PrimBvh<LightConePrim>,
-    /// Planes at quad lights.
-    pub light_planes: PrimBvh<LightPlanePrim>,
-    /// Moved sphere lights.
-    pub uv_surfaces: PrimBvh<UvSurfacePrim>,
-    /// Moved triangles of mesh lights.
-    pub uv_triangles: PrimBvh<UvTrianglePrim>,
+/// [`PhotonBvh`] from psurf-core's table of primitive types: the planes in
+/// their own [`PlaneBvh`], every other type in a [`PrimBvh`].
+macro_rules! photon_bvh {
+    ("planes" planes: $plane:ty, $plane_doc:literal; $($feature:literal $field:ident: $ty:ty, $doc:literal;)*) => {
+        /// Every photon primitive of a pass, by type, each type with its own BVH.
+        pub struct PhotonBvh {
+            #[doc = $plane_doc]
+            pub planes: PlaneBvh,
+            /// Number of planes (without padding).
+            pub plane_count: usize,
+            $(
+                #[doc = $doc]
+                pub $field: PrimBvh<$ty>,
+            )*
+        }
+
+        impl PhotonBvh {
+            /// Builds the BVHs.
+            pub fn new(prims: Primitives) -> Self {
+                let plane_count = prims.planes.len();
+                PhotonBvh {
+                    planes: PlaneBvh::new(prims.planes),
+                    plane_count,
+                    $($field: PrimBvh::surfaces(prims.$field),)*
+                }
+            }
+
+            /// Calls `v` with the BVH of every type but planes, in the order the
+            /// radiance sums them.
+            fn for_each_other(&self, v: &mut impl Visit) {
+                $(v.visit(&self.$field);)*
+            }
+        }
+    };
 }
+
+psurf_core::for_each_primitive_type!(photon_bvh);
 
 impl<P: Surface> PrimBvh<P> {
     /// Builds the BVH of photon surfaces over their bounds.
@@ -412,28 +404,6 @@ pub struct EvalCounters {
 }
 
 impl PhotonBvh {
-    /// Builds the BVHs.
-    pub fn new(prims: Primitives) -> Self {
-        let plane_count = prims.planes.len();
-        PhotonBvh {
-            planes: PlaneBvh::new(prims.planes),
-            plane_count,
-            beams: PrimBvh::surfaces(prims.beams),
-            points: PrimBvh::surfaces(prims.points),
-            spheres: PrimBvh::surfaces(prims.spheres),
-            cones: PrimBvh::surfaces(prims.cones),
-            disks: PrimBvh::surfaces(prims.disks),
-            cylinders: PrimBvh::surfaces(prims.cylinders),
-            hyperboloids: PrimBvh::surfaces(prims.hyperboloids),
-            toroids: PrimBvh::surfaces(prims.toroids),
-            light_spheres: PrimBvh::surfaces(prims.light_spheres),
-            light_cones: PrimBvh::surfaces(prims.light_cones),
-            light_planes: PrimBvh::surfaces(prims.light_planes),
-            uv_surfaces: PrimBvh::surfaces(prims.uv_surfaces),
-            uv_triangles: PrimBvh::surfaces(prims.uv_triangles),
-        }
-    }
-
     /// Total number of primitives.
     pub fn len(&self) -> usize {
         self.plane_count + self.others_len()
@@ -455,24 +425,6 @@ impl PhotonBvh {
         let mut c = Count(0);
         self.for_each_other(&mut c);
         c.0
-    }
-
-    /// Calls `v` with the BVH of every type but planes, in the order the
-    /// radiance sums them (the one list of the types).
-    fn for_each_other(&self, v: &mut impl Visit) {
-        v.visit(&self.beams);
-        v.visit(&self.points);
-        v.visit(&self.spheres);
-        v.visit(&self.cones);
-        v.visit(&self.disks);
-        v.visit(&self.cylinders);
-        v.visit(&self.hyperboloids);
-        v.visit(&self.toroids);
-        v.visit(&self.light_spheres);
-        v.visit(&self.light_cones);
-        v.visit(&self.light_planes);
-        v.visit(&self.uv_surfaces);
-        v.visit(&self.uv_triangles);
     }
 
     /// Whether there are none.

@@ -23,11 +23,10 @@
 use crate::lanes8::{F8, arrays, lane3, lanes, v8};
 use crate::packet::RayPacket8;
 use crate::surface8::for_lanes;
-use psurf_core::estimator::light_vertex::{Emitter, QuadLight, cosine_pdf_lanes};
-use psurf_core::estimator::mis::{self, Crossing, Moved, PathView, Spinning};
-use psurf_core::estimator::{Combine, EstimatorSet, EvalContext, Kind, Segment};
-use psurf_core::estimator::{LightPlane, cone, cylinder, disk, hyperboloid, light_plane, sphere, toroid};
-use psurf_core::lanes::{Lane, V3, cross, dot, is_finite, neg, scale, splat3, sub};
+use psurf_core::estimator::light_vertex::{Emitter, EmitterTerms};
+use psurf_core::estimator::mis::{self, Crossing, Density, Moved, PathView, ProxyPath, Spinning};
+use psurf_core::estimator::{Combine, EstimatorSet, EvalContext, Kind, LightPlane, Segment};
+use psurf_core::lanes::{Lane, V3, is_finite, neg, scale, splat3, sub};
 use psurf_core::math::PI;
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
@@ -305,16 +304,7 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
         1
     };
     (dirs[1], lens[1]) = (x.w1, x.t1);
-    let (w1, t1, w2) = (dirs[1], lens[1], dirs[2]);
-    // The vertex x_k = x_0 - Σ_{q ≤ k} t_q ω_q (`PathView::pos`), where a
-    // hyperboloid or toroid reads it.
-    let pos = |k: usize| {
-        let mut p = x.y0;
-        for q in 1..=k {
-            p = sub(p, scale(dirs[q], lens[q]));
-        }
-        p
-    };
+    let (w1, w2) = (dirs[1], dirs[2]);
     // The free-flight densities of the segments, each formed once (and
     // once for all lanes where every lane has the same length: an unmoved
     // segment), as `mis::weight` caches them.
@@ -334,65 +324,29 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
         pdfs[k] = density(lens[k]);
     }
     let azimuth = F8::splat(1.0 / (2.0 * PI));
-    // p(μ_1) = 2π ρ(ω_2 · ω_1), only where a sphere or disk reads it.
-    let polar = if members.iter().any(|(_, k)| matches!(k, Kind::Sphere | Kind::Disk)) {
-        F8::splat(2.0 * PI) * medium.phase.eval_lanes(w2, w1)
-    } else {
-        F8::splat(f32::NAN)
-    };
-    let on = |n: V3<F8>| dot(n, d).abs();
     // The emitter's terms, from the fields of its own variant only.
     let terms = emitter.map(|e| EmitterTerms::new(e, normal8, w1, d));
+    let view = LaneView {
+        dirs: &dirs,
+        lens: &lens,
+        x0: x.y0,
+        d,
+        terms: terms.as_ref(),
+    };
+    let mut polar = None;
+    let mut eval_dim = |dim: Density| match dim {
+        Density::Distance(k) => pdfs[k],
+        // p(μ_1) = 2π ρ(ω_2 · ω_1), formed where a member first reads it.
+        Density::Polar => *polar.get_or_insert_with(|| F8::splat(2.0 * PI) * medium.phase.eval_lanes(w2, w1)),
+        Density::Azimuth => azimuth,
+        Density::Emission => terms.as_ref().map_or(F8::splat(0.0), |t| t.emission),
+        Density::Unit => F8::splat(1.0),
+    };
     let mut own_p = F8::splat(0.0);
     let mut sum = F8::splat(0.0);
     for &(m, k) in members {
-        // `Kind::jacobian_and_dims` of these kinds, in lanes.
-        let (jac, pa, pb) = match k {
-            Kind::Sphere => (on(sphere::scaled_normal_lanes(t1, w1)), polar, azimuth),
-            Kind::Cone => (on(cone::scaled_normal_lanes(w2, dot(w2, w1), w1, t1)), azimuth, pdfs[1]),
-            Kind::Disk => (on(disk::scaled_normal_lanes(w2, w1, t1)), polar, pdfs[1]),
-            Kind::Cylinder => (
-                on(cylinder::scaled_normal_lanes(w2, dot(w2, w1), w1, t1)),
-                pdfs[2],
-                azimuth,
-            ),
-            Kind::Plane { i, j } => {
-                let (i, j) = (i as usize, j as usize);
-                (on(cross(dirs[i], dirs[j])), pdfs[i], pdfs[j])
-            }
-            Kind::Hyperboloid { i } => {
-                let i = i as usize;
-                let n = hyperboloid::scaled_normal_lanes(dirs[i + 1], pos(i), x.y0, w1);
-                (on(n), azimuth, pdfs[1])
-            }
-            Kind::Toroid { i, j } => {
-                let (i, j) = (i as usize, j as usize);
-                let n = toroid::scaled_normal_lanes(dirs[i + 1], pos(i), dirs[j + 1], pos(j), x.y0);
-                (on(n), azimuth, azimuth)
-            }
-            // The emitted direction's density (`PathView::set_emitter`),
-            // then the density already counted with it.
-            Kind::LightSphere | Kind::SurfaceSphere => {
-                let e = terms.as_ref().expect("members are checked above");
-                (on(sphere::scaled_normal_lanes(t1, w1)), e.emission, F8::splat(1.0))
-            }
-            Kind::LightCone | Kind::SurfaceCone => {
-                let a = terms.as_ref().expect("members are checked above").normal;
-                (on(cone::scaled_normal_lanes(a, dot(a, w1), w1, t1)), azimuth, pdfs[1])
-            }
-            Kind::UvSurface => {
-                let (jac, pa) = terms.as_ref().expect("members are checked above").uv;
-                (jac, pa, F8::splat(1.0))
-            }
-            // `light_plane::jacobian`; the light parameters have density 1.
-            Kind::LightPlane(p) => {
-                let q = &terms.as_ref().expect("members are checked above").quad;
-                let jac = light_plane::jacobian_lanes(p, q, w1, d).expect("members are checked above");
-                let pb = if p == LightPlane::Uv { F8::splat(1.0) } else { pdfs[1] };
-                (jac, F8::splat(1.0), pb)
-            }
-            _ => unreachable!("members are checked above"),
-        };
+        let (jac, [a, b]) = k.mis_terms(&view);
+        let (pa, pb) = (eval_dim(a), eval_dim(b));
         let p = F8::splat(set.fractions[m]) * (jac / (pa * pb));
         sum = sum + p;
         if m == own {
@@ -403,66 +357,45 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
     F8::select(ok, own_p / sum, scalar)
 }
 
-/// The emitter terms [`weights`] reads, formed once per call from the
-/// fields of the emitter's own variant only: every field is defined
-/// whatever the variant (zeros, or NaN, where it has none). The compiler
-/// hoists the loop-invariant arithmetic of match arms out of the member
-/// loop and runs it on every call; formed from the enum's payload it read
-/// the bytes of other variants (a point light has none), whose subnormal
-/// patterns cost a microcode assist per instruction on Intel cores
-/// (`light-spheres+light-cones` at a point light 14.1 s, 4.1 s with
-/// denormals-are-zero).
-struct EmitterTerms {
-    /// The emitter's normal (the cones' axis, `Emitter::axis`): per lane
-    /// where the crossing moved the light point over a sphere light
-    /// (`normal8`, the uv-surfaces), else the emitter's own.
-    normal: V3<F8>,
-    /// The emitted direction's density (`Emitter::pdf_lanes` with that
-    /// normal).
-    emission: F8,
-    /// A uv-surface's `Kind::jacobian_and_dims` (its first two terms): R²
-    /// |n · d| over the emitted direction's density at a sphere light, a
-    /// triangle's A |n · d| and 1 at a mesh light; NaN elsewhere.
-    uv: (F8, F8),
-    /// The quad of a quad light (zeros elsewhere).
-    quad: QuadLight,
+/// The moved paths of a packet's lanes as the proxies read them
+/// ([`ProxyPath`]): the segments `weights_with` holds, the merge vertices,
+/// the camera directions and the emitter's terms.
+struct LaneView<'a, const N: usize> {
+    dirs: &'a [V3<F8>; N],
+    lens: &'a [F8; N],
+    x0: V3<F8>,
+    d: V3<F8>,
+    terms: Option<&'a EmitterTerms<F8>>,
 }
 
-impl EmitterTerms {
+impl<const N: usize> ProxyPath<F8> for LaneView<'_, N> {
     #[inline(always)]
-    fn new(e: Emitter, normal8: Option<V3<F8>>, w1: V3<F8>, d: V3<F8>) -> Self {
-        let zero3 = Vec3::ZERO;
-        let on = |n: V3<F8>| dot(n, d).abs();
-        let (radius, corners) = match e {
-            Emitter::Sphere { radius, .. } => (radius, [zero3; 3]),
-            Emitter::Triangle { p, .. } => (0.0, p),
-            _ => (0.0, [zero3; 3]),
-        };
-        let quad = e.quad().unwrap_or(QuadLight {
-            corner: zero3,
-            edge_u: zero3,
-            edge_v: zero3,
-            normal: zero3,
-        });
-        // `Emitter::pdf_lanes`, about the moved sphere's normal per lane.
-        let (normal, emission) = match (normal8, e) {
-            (Some(n), Emitter::Sphere { .. }) => (n, cosine_pdf_lanes(n, w1)),
-            _ => (splat3(e.axis()), e.pdf_lanes(w1)),
-        };
-        let uv = match e {
-            Emitter::Sphere { .. } => (F8::splat(radius * radius) * on(normal), emission),
-            Emitter::Triangle { .. } => {
-                let [p0, p1, p2] = corners;
-                let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
-                (F8::splat(area) * on(normal), F8::splat(1.0))
-            }
-            _ => (F8::splat(f32::NAN), F8::splat(f32::NAN)),
-        };
-        EmitterTerms {
-            normal,
-            emission,
-            uv,
-            quad,
+    fn dir(&self, k: usize) -> V3<F8> {
+        self.dirs[k]
+    }
+    #[inline(always)]
+    fn len(&self, k: usize) -> F8 {
+        self.lens[k]
+    }
+    /// `PathView::pos` in lanes.
+    #[inline(always)]
+    fn pos(&self, k: usize) -> V3<F8> {
+        let mut p = self.x0;
+        for q in 1..=k {
+            p = sub(p, scale(self.dirs[q], self.lens[q]));
         }
+        p
+    }
+    #[inline(always)]
+    fn x0(&self) -> V3<F8> {
+        self.x0
+    }
+    #[inline(always)]
+    fn d(&self) -> V3<F8> {
+        self.d
+    }
+    #[inline(always)]
+    fn emitter(&self) -> Option<&EmitterTerms<F8>> {
+        self.terms
     }
 }

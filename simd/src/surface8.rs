@@ -661,79 +661,58 @@ fn point8(p: &PointPrim, pkt: &RayPacket8) -> [F8; 2] {
     )
 }
 
-impl PacketSurface for BeamPrim {
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<BeamHit>; 1]; 8] {
-        let [s, v, sin2] = beam8(self, pkt).map(lanes);
-        let mut out = [[None]; 8];
-        for_lanes(lanes_mask, |l| {
-            out[l] = [(!s[l].is_nan()).then_some(BeamHit {
-                s: s[l],
-                v: v[l],
-                sin2: sin2[l],
-            })];
-        });
-        out
-    }
+/// The [`PacketSurface`] of the kernel-radius baselines: one crossing per
+/// lane from `$kernel` (its lanes of the hit's fields, NaN in the first:
+/// none), whose contribution `$contribution` reads the primitive `$p`, the
+/// medium `$m`, the camera directions `$d`, the medium entries `$enter` and
+/// the fields.
+macro_rules! kernel_packet {
+    ($prim:ty, $kernel:ident, $hit:ident { $first:ident $(, $rest:ident)* },
+     |$p:ident, $m:ident, $d:ident, $enter:ident| $contribution:expr) => {
+        impl PacketSurface for $prim {
+            #[inline]
+            fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<$hit>; 1]; 8] {
+                let [$first $(, $rest)*] = $kernel(self, pkt).map(lanes);
+                let mut out = [[None]; 8];
+                for_lanes(lanes_mask, |l| {
+                    out[l] = [(!$first[l].is_nan()).then_some($hit {
+                        $first: $first[l],
+                        $($rest: $rest[l],)*
+                    })];
+                });
+                out
+            }
 
-    #[inline]
-    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
-        count_lanes([beam8(self, pkt)[0]], lanes & pkt.live)
-    }
+            #[inline]
+            fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+                count_lanes([$kernel(self, pkt)[0]], lanes & pkt.live)
+            }
 
-    #[inline]
-    fn eval8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        pkt: &RayPacket8,
-        _segs: &[Option<Segment>; 8],
-        lanes_mask: u32,
-        out: &mut [Rgb; 8],
-        _: &mut u64,
-    ) {
-        let [s, v, sin2] = beam8(self, pkt);
-        let have = (!s.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
-        if have != 0 {
-            let c = self.contribution(ctx.medium, v8(pkt.d), s - F8(pkt.s_enter), v, sin2);
-            add_lanes(have, &arrays(c), out);
+            #[inline]
+            fn eval8<G: SceneGeometry + ?Sized>(
+                &self,
+                ctx: &EvalContext<'_, G>,
+                pkt: &RayPacket8,
+                _segs: &[Option<Segment>; 8],
+                lanes_mask: u32,
+                out: &mut [Rgb; 8],
+                _: &mut u64,
+            ) {
+                let [$first $(, $rest)*] = $kernel(self, pkt);
+                let have = (!$first.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
+                if have != 0 {
+                    let ($p, $m, $d, $enter) = (self, ctx.medium, v8(pkt.d), F8(pkt.s_enter));
+                    add_lanes(have, &arrays($contribution), out);
+                }
+            }
         }
-    }
+    };
 }
 
-impl PacketSurface for PointPrim {
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<PointHit>; 1]; 8] {
-        let [sa, sb] = point8(self, pkt).map(lanes);
-        let mut out = [[None]; 8];
-        for_lanes(lanes_mask, |l| {
-            out[l] = [(!sa[l].is_nan()).then_some(PointHit { sa: sa[l], sb: sb[l] })];
-        });
-        out
-    }
-
-    #[inline]
-    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
-        count_lanes([point8(self, pkt)[0]], lanes & pkt.live)
-    }
-
-    #[inline]
-    fn eval8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        pkt: &RayPacket8,
-        _segs: &[Option<Segment>; 8],
-        lanes_mask: u32,
-        out: &mut [Rgb; 8],
-        _: &mut u64,
-    ) {
-        let [sa, sb] = point8(self, pkt);
-        let have = (!sa.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
-        if have != 0 {
-            let c = self.contribution(ctx.medium, v8(pkt.d), sa, sb, F8(pkt.s_enter));
-            add_lanes(have, &arrays(c), out);
-        }
-    }
-}
+kernel_packet!(BeamPrim, beam8, BeamHit { s, v, sin2 }, |p, medium, d, enter| p
+    .contribution(medium, d, s - enter, v, sin2));
+kernel_packet!(PointPrim, point8, PointHit { sa, sb }, |p, medium, d, enter| p
+    .contribution(medium, d, sa, sb, enter));
 
 /// Relative margin of the toroids' 8-lane ball test: f32 rounding of the
 /// ray's closest point is a few ε (|o - pivot| + L), far below it, so a lane

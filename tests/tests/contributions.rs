@@ -701,7 +701,8 @@ fn beam_case() -> Case {
             s_max: s_max as f32,
             s_enter: 0.0,
         };
-        Some((prim.eval(&m, &seg).x as f64, want))
+        let got = prim.crossing(&seg).map_or(0.0, |h| prim.shade_in(&m, &seg, h).x as f64);
+        Some((got, want))
     })
 }
 
@@ -749,7 +750,8 @@ fn point_case() -> Case {
             s_max: (100.0 * k) as f32,
             s_enter: 0.0,
         };
-        Some((prim.eval(&m, &seg).x as f64, want))
+        let got = prim.crossing(&seg).map_or(0.0, |h| prim.shade_in(&m, &seg, h).x as f64);
+        Some((got, want))
     })
 }
 

@@ -24,9 +24,6 @@ fn random_view(rng: &mut Rng, n: usize) -> PathView {
         lens: [0.0; mis::MAX_DEPTH + 1],
         x0: Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 4.0 - 2.0,
         d: uniform_sphere(rng.uniform2()),
-        // An emission density and a cone axis of some light.
-        emission_pdf: 1.0 / (4.0 * std::f32::consts::PI) * (1.0 + 10.0 * rng.uniform()),
-        light_axis: uniform_sphere(rng.uniform2()),
         emitter: None,
     };
     for k in 1..=z.depth {
@@ -44,7 +41,8 @@ fn random_view(rng: &mut Rng, n: usize) -> PathView {
     if q.normal.dot(z.dirs[1]) < 0.0 {
         q = QuadLight::new(xl - eu * fu - ev * fv, ev, eu);
     }
-    z.emitter = Some(psurf_core::estimator::light_vertex::Emitter::Quad(q));
+    // (Its normal is the cones' axis, its cosine lobe the emission density.)
+    z.set_emitter(&psurf_core::estimator::light_vertex::Emitter::Quad(q), z.dirs[1]);
     z
 }
 
@@ -92,9 +90,11 @@ fn mis_weights_sum_to_one() {
                     let mut z = random_view(&mut rng, n);
                     // A third of the paths go through a surface bounce.
                     if trial % 3 == 0 {
-                        z.emitter = Some(psurf_core::estimator::light_vertex::Emitter::Surface {
-                            normal: uniform_sphere(rng.uniform2()),
-                        });
+                        // (Oriented so that the cosine lobe emits ω_1.)
+                        let n = uniform_sphere(rng.uniform2());
+                        let normal = if n.dot(z.dirs[1]) < 0.0 { -n } else { n };
+                        let e = psurf_core::estimator::light_vertex::Emitter::Surface { normal };
+                        z.set_emitter(&e, z.dirs[1]);
                     }
                     let applicable: Vec<usize> = set
                         .members
@@ -137,10 +137,9 @@ fn mis_weight_vanishes_where_a_light_cone_or_sphere_is_singular() {
         lens: [0.0; mis::MAX_DEPTH + 1],
         x0: Vec3::ZERO,
         d: Vec3::new(0.3, 0.8, 0.5).normalize(),
-        emission_pdf: 1.0 / (4.0 * std::f32::consts::PI),
-        light_axis: psurf_core::estimator::light_vertex::POINT_AXIS,
         emitter: None,
     };
+    z.set_emitter(&psurf_core::estimator::light_vertex::Emitter::Point, Vec3::Z);
     z.lens[1] = 1.5;
     // Along the point light's cone axis: the cone degenerates.
     z.dirs[1] = psurf_core::estimator::light_vertex::POINT_AXIS;
@@ -233,8 +232,6 @@ fn mis_weight_vanishes_where_a_plane_is_singular() {
         lens: [0.0; mis::MAX_DEPTH + 1],
         x0: Vec3::ZERO,
         d: Vec3::ZERO,
-        emission_pdf: 0.0,
-        light_axis: Vec3::ZERO,
         emitter: None,
     };
     z.dirs[1] = Vec3::X;

@@ -104,7 +104,7 @@ fn surfaces_match_path_tracer_forward_scattering() {
 /// checks. At g = 0.8 these estimators are heavy-tailed: one pass's image
 /// mean reaches 5 to 25 times the average (a grazing hit on a surface where
 /// the phase-function factor is large; disks evaluate the phase function at
-/// x_1 instead of sampling it, estimators.md §3.4). With 32 passes most runs
+/// x_1 instead of sampling it, docs/math/disks.md). With 32 passes most runs
 /// miss those rare values, so the standard error is underestimated and z
 /// leans negative (z = -4.8 on a quadrant for hyperboloids on one seed).
 /// With 512 passes, 10 independent runs each of spheres, disks and

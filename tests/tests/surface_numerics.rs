@@ -8,7 +8,7 @@
 //!   bound 256 ε S (S: the size of the tangents' product).
 //! * Intersections: the f32 roots match f64 roots computed independently
 //!   (textbook quadratics in f64, the hyperboloid through the other
-//!   elimination of estimators.md §3.6) over random and adversarial rays
+//!   elimination of docs/math/hyperboloids.md) over random and adversarial rays
 //!   (grazing and tangent, along the axis, through the apex, parallel to a
 //!   generator, planar annuli). Bound: |δs| ≤ 64 ε L / cos, with L the size
 //!   of the configuration and cos the cosine between ray and surface normal

@@ -1,5 +1,5 @@
 //! Photon beams with a 1D box kernel ("Beam × Beam 1D", Jarosz et al. 2011;
-//! estimators.md §6), a biased baseline. A beam is the visible, in-medium
+//! docs/math/baselines.md), a biased baseline. A beam is the visible, in-medium
 //! part of a real photon segment, bounded by its sampled length ("short
 //! beams": survival instead of transmittance). With ω the beam direction,
 //! sin θ = |d × ω|, v the beam parameter and s the camera parameter of the
@@ -43,15 +43,6 @@ impl BeamPrim {
         let p1 = self.p0 + self.dir * self.len;
         let r = Vec3::splat(self.radius);
         Aabb::new(self.p0.min(p1) - r, self.p0.max(p1) + r)
-    }
-
-    /// Contribution to the radiance along the camera segment.
-    #[inline]
-    pub fn eval(&self, medium: &Medium, seg: &Segment) -> Rgb {
-        match self.crossing(seg) {
-            Some(h) => self.shade_in(medium, seg, h),
-            None => Rgb::ZERO,
-        }
     }
 
     /// Where the camera segment passes the beam within the kernel radius.

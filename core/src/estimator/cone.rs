@@ -1,7 +1,7 @@
 //! Photon cones: integrate the azimuth φ_1 and the length t_1 of the segment
 //! leaving the last medium vertex x_1; the merge vertex sweeps the cone of
 //! apex x_1, axis ω_2 (the direction arriving at x_1, about which the phase
-//! sample's azimuth is uniform) and half-angle θ_1 (estimators.md §3.3).
+//! sample's azimuth is uniform) and half-angle θ_1 (docs/math/cones.md).
 //! Survival form: t_1 ∈ (0, t̂_1]. Per root,
 //!
 //! ```text
@@ -12,13 +12,13 @@
 //! (ρ(μ_1)/p(μ_1) = 1/(2π) under phase sampling), one shadow ray x_1 → y_0*.
 
 use super::Build;
-use super::mis::{self, PathKey, Spinning};
-use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, roots, usable};
+use super::mis::{self, PathKey};
+use super::mis::{Density, ProxyPath};
+use super::{circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, dot, length, map2, nan, scale, splat3, sub};
 use crate::math::{PI, quadratic_roots_lanes, safe_sqrt};
 use crate::medium::Medium;
-use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -217,26 +217,9 @@ pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, mu: L, w1: V3<L>, t1: L) -> V3<
     scale(sub(axis, scale(w1, mu)), t1)
 }
 
-impl Surface for ConePrim {
-    type Hit = f32;
-    type Hits = [Option<f32>; 2];
-
-    fn bounds(&self) -> Aabb {
-        self.bbox
-    }
-
-    #[inline]
-    fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
-        let (o, d) = (seg.ray.o, seg.ray.d);
-        roots(intersect(
-            self.apex, self.axis, self.mu, self.len, o, d, seg.s_min, seg.s_max,
-        ))
-    }
-
-    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        self.shade_crossing(ctx, seg, s, rays)
-    }
-}
+super::spinning_surface!(ConePrim, |p, seg| intersect(
+    p.apex, p.axis, p.mu, p.len, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max
+));
 
 /// The crossing at distance `s` along `o + s d` of the cone of apex `apex`
 /// (x_1), axis `axis` and cosine `mu`: ω_1* towards x_0 from the apex,
@@ -304,4 +287,15 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<ConePrim>) {
             key: b.key(k + 1),
         });
     }
+}
+
+/// The MIS terms of photon cones ([`super::Kind::mis_terms`]): |n · d| of
+/// the cone about ω_2 and the densities of the azimuth at x_1 and t_1.
+#[inline(always)]
+pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
+    let (w1, w2) = (z.dir(1), z.dir(2));
+    (
+        dot(scaled_normal_lanes(w2, dot(w2, w1), w1, z.len(1)), z.d()).abs(),
+        [Density::Azimuth, Density::Distance(1)],
+    )
 }

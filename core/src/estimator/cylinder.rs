@@ -1,7 +1,7 @@
 //! Photon cylinders: integrate the length t_2 of the segment arriving at x_1
 //! and the azimuth φ_1 about it; x_1 slides along the segment from x_2 and the
 //! merge vertex sweeps the cylinder of axis line (x_2, ω_2) and radius
-//! r = t̂_1 sin θ_1, at axial heights t_2 + t̂_1 μ_1 (estimators.md §3.5).
+//! r = t̂_1 sin θ_1, at axial heights t_2 + t̂_1 μ_1 (docs/math/cylinders.md).
 //! Survival form on t_2 (bounded by the sampled length and the visible,
 //! in-medium part of segment 2, as for planes). Per root,
 //!
@@ -14,13 +14,13 @@
 //! x_1* → y_0* (x_2 → x_1* is visible by the bound on t_2).
 
 use super::Build;
-use super::mis::{self, PathKey, Spinning};
-use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
+use super::mis::{self, PathKey};
+use super::mis::{Density, ProxyPath};
+use super::{circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, cross, dot, length, map2, max, min, neg, scale, splat3, sub};
 use crate::math::{PI, safe_sqrt};
 use crate::medium::Medium;
-use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -143,36 +143,20 @@ pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, mu: L, w1: V3<L>, len1: L) -> V
     scale(sub(w1, scale(axis, mu)), len1)
 }
 
-impl Surface for CylinderPrim {
-    type Hit = f32;
-    type Hits = [Option<f32>; 2];
-
-    fn bounds(&self) -> Aabb {
-        self.bbox
-    }
-
-    #[inline]
-    fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
-        let h0 = self.len1 * self.mu;
-        let (h_min, h_max) = (self.t2_min + h0, self.t2_max + h0);
-        let (o, d) = (seg.ray.o, seg.ray.d);
-        roots(intersect(
-            self.base,
-            self.axis,
-            self.radius,
-            h_min,
-            h_max,
-            o,
-            d,
-            seg.s_min,
-            seg.s_max,
-        ))
-    }
-
-    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        self.shade_crossing(ctx, seg, s, rays)
-    }
-}
+super::spinning_surface!(CylinderPrim, |p, seg| {
+    let h0 = p.len1 * p.mu;
+    intersect(
+        p.base,
+        p.axis,
+        p.radius,
+        p.t2_min + h0,
+        p.t2_max + h0,
+        seg.ray.o,
+        seg.ray.d,
+        seg.s_min,
+        seg.s_max,
+    )
+});
 
 impl mis::Spinning for CylinderPrim {
     fn path_key(&self) -> PathKey {
@@ -258,4 +242,15 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<CylinderPrim>) {
             key: b.key(k),
         });
     }
+}
+
+/// The MIS terms of photon cylinders ([`super::Kind::mis_terms`]): |n · d|
+/// and the densities of t_2 and the azimuth at x_1.
+#[inline(always)]
+pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
+    let (w1, w2) = (z.dir(1), z.dir(2));
+    (
+        dot(scaled_normal_lanes(w2, dot(w2, w1), w1, z.len(1)), z.d()).abs(),
+        [Density::Distance(2), Density::Azimuth],
+    )
 }

@@ -1,7 +1,7 @@
 //! Photon disks: integrate the polar cosine μ_1 and the length t_1 of the
 //! segment leaving the last medium vertex x_1, keeping its azimuth φ_1; the
 //! merge vertex sweeps the meridian half-plane through x_1 that holds the
-//! axis ω_2 and the sampled ω_1 (estimators.md §3.4), cut to the half-disk of
+//! axis ω_2 and the sampled ω_1 (docs/math/disks.md), cut to the half-disk of
 //! radius t̂_1 (survival on t_1). Per root,
 //!
 //! ```text
@@ -14,13 +14,13 @@
 //! variance.
 
 use super::Build;
-use super::mis::{self, PathKey, Spinning};
-use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
+use super::mis::{self, PathKey};
+use super::mis::{Density, ProxyPath};
+use super::{circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, neg, scale, splat3, sub};
 use crate::math::PI;
 use crate::medium::Medium;
-use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -107,24 +107,11 @@ pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, w1: V3<L>, t1: L) -> V3<L> {
     scale(c, t1 / dot(c, c))
 }
 
-impl Surface for DiskPrim {
-    type Hit = f32;
-    type Hits = [Option<f32>; 2];
-
-    fn bounds(&self) -> Aabb {
-        self.bbox
-    }
-
-    #[inline]
-    fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
-        let s = intersect(self, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max);
-        [(!s.is_nan()).then_some(s), None]
-    }
-
-    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        self.shade_crossing(ctx, seg, s, rays)
-    }
-}
+// One crossing: a disk is flat.
+super::spinning_surface!(DiskPrim, |p, seg| [
+    intersect(p, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max),
+    f32::NAN
+]);
 
 impl mis::Spinning for DiskPrim {
     fn path_key(&self) -> PathKey {
@@ -196,4 +183,14 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<DiskPrim>) {
             key: b.key(k + 1),
         });
     }
+}
+
+/// The MIS terms of photon disks ([`super::Kind::mis_terms`]): |n · d| and
+/// the densities of the polar cosine at x_1 and t_1.
+#[inline(always)]
+pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
+    (
+        dot(scaled_normal_lanes(z.dir(2), z.dir(1), z.len(1)), z.d()).abs(),
+        [Density::Polar, Density::Distance(1)],
+    )
 }

@@ -3,7 +3,7 @@
 //! line (x_i, a_i = ω_{i+1}), and the length t_1 of the last segment; the
 //! merge vertex sweeps the surface of revolution of the segment
 //! x_1 + t ω_1, t ∈ (0, t̂_1] (survival on t_1), a one-sheet hyperboloid
-//! (estimators.md §3.6). Per root,
+//! (docs/math/hyperboloids.md). Per root,
 //!
 //! ```text
 //! C = W · S(t_1*) ρ(ω_1* · -d) T_cam(s) / J,   J = |((a × (y_0* - x_i)) × ω_1*) · d|,
@@ -19,6 +19,7 @@
 
 use super::Build;
 use super::mis::{self, PathKey};
+use super::mis::{Density, ProxyPath};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, map2, nan, scale, splat3, sub, vec3};
@@ -351,4 +352,13 @@ pub(super) fn build(b: &Build<'_>, i: usize, out: &mut Vec<HyperboloidPrim>) {
             key: b.key(k),
         });
     }
+}
+
+/// The MIS terms of photon hyperboloids spinning at x_i
+/// ([`super::Kind::mis_terms`]): |n · d| and the densities of the azimuth
+/// at x_i and t_1.
+#[inline(always)]
+pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize) -> (L, [Density; 2]) {
+    let n = scaled_normal_lanes(z.dir(i + 1), z.pos(i), z.x0(), z.dir(1));
+    (dot(n, z.d()).abs(), [Density::Azimuth, Density::Distance(1)])
 }

@@ -1,5 +1,5 @@
 //! Photon cones at the light vertex: single scattering from point, spot and
-//! area lights (estimators.md §4.1). The azimuth of the emitted direction
+//! area lights (docs/math/light-vertex.md). The azimuth of the emitted direction
 //! about the light's axis ([`Emitter::axis`]: the spot's direction, an area
 //! light's normal, [`super::light_vertex::POINT_AXIS`] for point lights) and
 //! the first flight's length are integrated; the merge vertex sweeps the
@@ -24,7 +24,8 @@ use super::Build;
 use super::cone::intersect;
 use super::light_vertex::Emitter;
 use super::mis::{self, PathKey, Spinning};
-use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, roots, usable};
+use super::mis::{Density, ProxyPath};
+use super::{EvalContext, Segment, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3};
 use crate::math::{PI, safe_sqrt};
@@ -55,26 +56,9 @@ pub struct LightConePrim {
     pub key: PathKey,
 }
 
-impl Surface for LightConePrim {
-    type Hit = f32;
-    type Hits = [Option<f32>; 2];
-
-    fn bounds(&self) -> Aabb {
-        self.bbox
-    }
-
-    #[inline]
-    fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
-        let (o, d) = (seg.ray.o, seg.ray.d);
-        roots(intersect(
-            self.apex, self.axis, self.mu, self.len, o, d, seg.s_min, seg.s_max,
-        ))
-    }
-
-    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        self.shade_crossing(ctx, seg, s, rays)
-    }
-}
+super::spinning_surface!(LightConePrim, |p, seg| intersect(
+    p.apex, p.axis, p.mu, p.len, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max
+));
 
 impl Spinning for LightConePrim {
     fn path_key(&self) -> PathKey {
@@ -120,7 +104,10 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightConePrim>) {
 /// The cone at a photon's first surface bounce (`surface-cones`): apex x_s,
 /// axis the normal on the photon's side (about which the Lambertian BSDF
 /// samples a uniform azimuth), the bounce's polar angle and flight.
-pub(super) fn build_surface(b: &Build<'_>, bounce: &crate::photon::Bounce, out: &mut Vec<LightConePrim>) {
+pub(super) fn build_surface(b: &Build<'_>, out: &mut Vec<LightConePrim>) {
+    let Some(bounce) = b.bounce else {
+        return;
+    };
     let emitter = Emitter::Surface { normal: bounce.normal };
     let key = b.bounce_key(bounce.after as usize);
     push(b, bounce.pos, bounce.dir, bounce.t_hat, bounce.beta, emitter, key, out);
@@ -160,4 +147,18 @@ fn push(
         bbox,
         key,
     });
+}
+
+/// The MIS terms of photon cones at lights and surfaces
+/// ([`super::Kind::mis_terms`]): |n · d| of the cone about the emitter's
+/// axis and the densities of the azimuth about it and t_1.
+#[inline(always)]
+pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
+    use crate::lanes::{dot, splat3};
+    let a = z.emitter().map_or(splat3(Vec3::ZERO), |t| t.axis);
+    let w1 = z.dir(1);
+    (
+        dot(super::cone::scaled_normal_lanes(a, dot(a, w1), w1, z.len(1)), z.d()).abs(),
+        [Density::Azimuth, Density::Distance(1)],
+    )
 }

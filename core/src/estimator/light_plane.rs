@@ -1,5 +1,5 @@
 //! Photon planes at quad lights: single scattering from a quad light inside
-//! the medium (estimators.md §4.2–4.4). The light point x_l = c + u e_u + v e_v
+//! the medium (docs/math/light-planes.md). The light point x_l = c + u e_u + v e_v
 //! (uniform over the quad), the cosine-sampled direction ω and the first
 //! flight t̂ of a photon path span one parallelogram per estimator:
 //!
@@ -54,6 +54,7 @@
 use super::Build;
 use super::light_vertex::{Emitter, QuadLight};
 use super::mis::{self, PathKey};
+use super::mis::{Density, ProxyPath};
 use super::plane::{self, PLANE_MIN_SIN, PlaneHit, PlaneHot};
 use super::{EvalContext, LightPlane, Segment, Surface, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
@@ -67,7 +68,7 @@ use alloc::vec::Vec;
 
 /// Deng et al.'s continuous-MIS Jacobian of the rotated planes: the mean
 /// over α ∈ [0, π) of |(e_α × ω)·d| for unit in-plane directions e_α, that is
-/// (2/π) R with R the norm of the in-plane part of ω × d (estimators.md §4.4).
+/// (2/π) R with R the norm of the in-plane part of ω × d (docs/math/light-planes.md#rotations).
 pub fn cmis_jacobian(q: &QuadLight, w: Vec3, d: Vec3) -> f32 {
     cmis_jacobian_lanes(q, splat3(w), splat3(d))
 }
@@ -271,4 +272,25 @@ pub(super) fn build(b: &Build<'_>, form: LightPlane, out: &mut Vec<LightPlanePri
         bbox,
         key: b.key(1),
     });
+}
+
+/// The MIS terms of a light plane ([`super::Kind::mis_terms`]): its
+/// [`jacobian`] at the emitter's quad (0 elsewhere; NaN for
+/// `ua-planes-smis` in lanes that do not form its exact mean) and the
+/// densities of what it integrates: the light parameters u, v ∈ [0, 1]
+/// (density 1) and t_1.
+#[inline(always)]
+pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z, form: LightPlane) -> (L, [Density; 2]) {
+    let jac = match z.emitter() {
+        Some(t) if t.has_quad => jacobian_lanes(form, &t.quad, z.dir(1), z.d())
+            .or_else(|| z.exact_rotation_mean(&t.quad))
+            .unwrap_or(L::splat(f32::NAN)),
+        _ => L::splat(0.0),
+    };
+    let dims = if form == LightPlane::Uv {
+        [Density::Unit, Density::Unit]
+    } else {
+        [Density::Unit, Density::Distance(1)]
+    };
+    (jac, dims)
 }

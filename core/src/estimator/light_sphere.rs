@@ -1,5 +1,5 @@
 //! Photon spheres at the light vertex: single scattering from point, spot
-//! and area lights (estimators.md §4.1). The emitted direction ω_l is
+//! and area lights (docs/math/light-vertex.md). The emitted direction ω_l is
 //! integrated; the merge vertex sweeps the sphere of centre x_l (the light,
 //! or the photon's point on an area light) and radius t̂_l, the photon's
 //! sampled first flight. Per root of the camera ray,
@@ -21,8 +21,9 @@
 use super::Build;
 use super::light_vertex::Emitter;
 use super::mis::{self, PathKey, Spinning};
+use super::mis::{Density, ProxyPath};
 use super::sphere::intersect;
-use super::{EvalContext, Segment, Surface, positive, roots, usable};
+use super::{EvalContext, Segment, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, neg};
 use crate::medium::Medium;
@@ -48,30 +49,9 @@ pub struct LightSpherePrim {
     pub key: PathKey,
 }
 
-impl Surface for LightSpherePrim {
-    type Hit = f32;
-    type Hits = [Option<f32>; 2];
-
-    fn bounds(&self) -> Aabb {
-        self.bbox
-    }
-
-    #[inline]
-    fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
-        roots(intersect(
-            self.center,
-            self.radius,
-            seg.ray.o,
-            seg.ray.d,
-            seg.s_min,
-            seg.s_max,
-        ))
-    }
-
-    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        self.shade_crossing(ctx, seg, s, rays)
-    }
-}
+super::spinning_surface!(LightSpherePrim, |p, seg| intersect(
+    p.center, p.radius, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max
+));
 
 impl Spinning for LightSpherePrim {
     fn path_key(&self) -> PathKey {
@@ -129,7 +109,10 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
 /// density about the normal in place of the emission density (the bounce's
 /// β⁺ holds the albedo, so f_s cos / p = β⁺ p_cos(ω*) as for a diffuse
 /// emitter); one shadow ray y_0* → x_s, stopping short of the surface.
-pub(super) fn build_surface(b: &Build<'_>, bounce: &crate::photon::Bounce, out: &mut Vec<LightSpherePrim>) {
+pub(super) fn build_surface(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
+    let Some(bounce) = b.bounce else {
+        return;
+    };
     let emitter = Emitter::Surface { normal: bounce.normal };
     let key = b.bounce_key(bounce.after as usize);
     push(
@@ -169,4 +152,15 @@ fn push(
         bbox,
         key,
     });
+}
+
+/// The MIS terms of photon spheres at lights and surfaces
+/// ([`super::Kind::mis_terms`]): the sphere's |n · d| and the density of
+/// the emitted direction (both its dimensions).
+#[inline(always)]
+pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
+    (
+        crate::lanes::dot(super::sphere::scaled_normal_lanes(z.len(1), z.dir(1)), z.d()).abs(),
+        [Density::Emission, Density::Unit],
+    )
 }

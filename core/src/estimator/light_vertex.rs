@@ -13,6 +13,7 @@
 //! the density at ω*: I(ω*)/p_light = β_l⁺ p(ω*) (0 where the light does not
 //! emit).
 
+use super::mis::Density;
 use crate::Vec3;
 use crate::geometry::Shape;
 use crate::lanes::{Lane, V3, dot, splat3};
@@ -143,7 +144,7 @@ impl QuadLight {
     /// (1/π) ∫_0^π L_α(x) |(e_α × ω) · d| dα: the mean over rotations of
     /// the chord length through the quad's point `x` times the Jacobian of
     /// the (u_α, t)-plane in direction e_α, for the emitted direction `w`
-    /// and the camera direction `d` (estimators.md §4.4, the exact
+    /// and the camera direction `d` (docs/math/light-planes.md#rotations, the exact
     /// balance heuristic over rotations with chord lengths). Closed form in
     /// f64: over the quad's edges as seen from x, the chord's far end lies
     /// on the edge at distance h / cos γ (h the distance from x to the edge's
@@ -239,6 +240,68 @@ pub fn weigh_at_emitter<G: crate::scene::SceneGeometry + ?Sized>(
         z.set_last(m.w1, m.t1);
         z.set_emitter(emitter, m.w1);
     })
+}
+
+/// The terms of an emitter that the MIS proxies at lights and surfaces read
+/// ([`super::mis::ProxyPath::emitter`]), formed once per path view (or
+/// packet) from the fields of the emitter's own variant only: every field
+/// is defined whatever the variant (zeros where it has none). Inlined into
+/// the packet weights' member loop, the compiler hoists the loop-invariant
+/// arithmetic of match arms and runs it whatever the variant; formed from
+/// the enum's payload it read the bytes of other variants (a point light
+/// has none), whose subnormal patterns cost a microcode assist per
+/// instruction on Intel cores.
+#[derive(Clone, Copy, Debug)]
+pub struct EmitterTerms<L: Lane> {
+    /// The cones' axis ([`Emitter::axis`]): per lane where a crossing moved
+    /// the light point over a sphere light (the uv-surfaces), else the
+    /// emitter's own.
+    pub axis: V3<L>,
+    /// The emitted direction's density ([`Emitter::pdf_lanes`] about that axis).
+    pub emission: L,
+    /// The uv-surface proxy's terms at this emitter
+    /// (`super::uv_surface::emitter_terms`).
+    pub uv: (L, [Density; 2]),
+    /// The quad of a quad light (zeros elsewhere).
+    pub quad: QuadLight,
+    /// Whether the emitter is a quad light.
+    pub has_quad: bool,
+}
+
+impl<L: Lane> EmitterTerms<L> {
+    /// The terms of emitter `e` for the emitted direction `w1` and the
+    /// camera direction `d`; `normal`: the moved sphere light's normal per
+    /// lane, where a uv-surface crossing moved it.
+    #[inline(always)]
+    pub fn new(e: Emitter, normal: Option<V3<L>>, w1: V3<L>, d: V3<L>) -> Self {
+        let zero3 = Vec3::ZERO;
+        let quad = e.quad();
+        let has_quad = quad.is_some();
+        let quad = quad.unwrap_or(QuadLight {
+            corner: zero3,
+            edge_u: zero3,
+            edge_v: zero3,
+            normal: zero3,
+        });
+        let (axis, emission) = match (normal, e) {
+            (Some(n), Emitter::Sphere { .. }) => (n, cosine_pdf_lanes(n, w1)),
+            _ => (splat3(e.axis()), e.pdf_lanes(w1)),
+        };
+        #[cfg(feature = "uv-surfaces")]
+        let uv = super::uv_surface::emitter_terms(e, axis, d);
+        #[cfg(not(feature = "uv-surfaces"))]
+        let uv = {
+            let _ = d;
+            (L::splat(0.0), [Density::Emission, Density::Unit])
+        };
+        EmitterTerms {
+            axis,
+            emission,
+            uv,
+            quad,
+            has_quad,
+        }
+    }
 }
 
 impl Emitter {

@@ -1,4 +1,4 @@
-//! MIS between the members of an estimator set (estimators.md §5).
+//! MIS between the members of an estimator set (docs/math/mis.md).
 //!
 //! Every unbiased estimator integrates two photon dimensions A_s analytically
 //! and divides by its Jacobian J_s, so its value on a path z is
@@ -16,6 +16,7 @@
 //! transmittances that underflow f32 (thousands of mean free paths) still
 //! give weights that sum to one.
 
+use super::light_vertex::{Emitter, EmitterTerms};
 use super::{Combine, EstimatorSet, EvalContext, Kind};
 use crate::lanes::{self, Lane, V3, neg, splat3, vec3};
 use crate::math::{PI, ln};
@@ -45,22 +46,10 @@ pub struct PathView {
     pub x0: Vec3,
     /// Camera ray direction.
     pub d: Vec3,
-    /// For single scattering: the density with which the light samples the
-    /// emitted direction (set by the light-vertex estimators, which know
-    /// the light; 0 otherwise).
-    pub emission_pdf: f32,
-    /// For single scattering: the axis of the light's cones
-    /// ([`super::light_vertex::Emitter::axis`]).
-    pub light_axis: Vec3,
-    /// For single scattering: the light at the path's light point (the
-    /// light-plane and uv-surface proxies move the point over it).
-    #[cfg(any(
-        feature = "light-spheres",
-        feature = "light-cones",
-        feature = "light-planes",
-        feature = "uv-surfaces"
-    ))]
-    pub emitter: Option<super::light_vertex::Emitter>,
+    /// For single scattering and paths through a surface vertex: the
+    /// emitter at x_1 (set by the estimators at lights and surfaces, which
+    /// know it), and the terms its proxies read.
+    pub emitter: Option<(Emitter, EmitterTerms<f32>)>,
 }
 
 impl PathView {
@@ -77,14 +66,6 @@ impl PathView {
             lens: [0.0; MAX_DEPTH + 1],
             x0,
             d,
-            emission_pdf: 0.0,
-            light_axis: Vec3::ZERO,
-            #[cfg(any(
-                feature = "light-spheres",
-                feature = "light-cones",
-                feature = "light-planes",
-                feature = "uv-surfaces"
-            ))]
             emitter: None,
         };
         for k in 1..=depth {
@@ -104,24 +85,7 @@ impl PathView {
     /// Whether the path's vertex before the merge vertex is a surface bounce.
     #[inline]
     pub fn through_surface(&self) -> bool {
-        #[cfg(any(
-            feature = "light-spheres",
-            feature = "light-cones",
-            feature = "light-planes",
-            feature = "uv-surfaces"
-        ))]
-        {
-            matches!(self.emitter, Some(super::light_vertex::Emitter::Surface { .. }))
-        }
-        #[cfg(not(any(
-            feature = "light-spheres",
-            feature = "light-cones",
-            feature = "light-planes",
-            feature = "uv-surfaces"
-        )))]
-        {
-            false
-        }
+        matches!(self.emitter, Some((Emitter::Surface { .. }, _)))
     }
 
     /// Sets the last segment (into the merge vertex) to direction `w1` and length `t1`.
@@ -132,18 +96,10 @@ impl PathView {
     }
 
     /// Records the light a light-vertex estimator moved the path from, for
-    /// the emitted direction `w`.
-    #[cfg(any(
-        feature = "light-spheres",
-        feature = "light-cones",
-        feature = "light-planes",
-        feature = "uv-surfaces"
-    ))]
+    /// the emitted direction `w` (after the camera direction is set).
     #[inline]
-    pub fn set_emitter(&mut self, e: &super::light_vertex::Emitter, w: Vec3) {
-        self.emission_pdf = e.pdf(w);
-        self.light_axis = e.axis();
-        self.emitter = Some(*e);
+    pub fn set_emitter(&mut self, e: &Emitter, w: Vec3) {
+        self.emitter = Some((*e, EmitterTerms::new(*e, None, splat3(w), splat3(self.d))));
     }
 
     /// The vertex x_k = x_0 - Σ_{k' ≤ k} t_k' ω_k', for k < n (a medium
@@ -158,9 +114,68 @@ impl PathView {
     }
 }
 
-/// A density of the photon tracer over one dimension of a path.
-#[derive(Clone, Copy, Debug)]
-enum Density {
+/// The path an estimator's MIS proxy reads ([`Kind::mis_terms`]), in lanes
+/// of `L`: the scalar weights read a [`PathView`], the packet weights of
+/// `psurf-simd` 8 moved paths at once.
+pub trait ProxyPath<L: Lane> {
+    /// The unit direction ω_k of segment k (k = 1 ends at x_0).
+    fn dir(&self, k: usize) -> V3<L>;
+    /// The in-medium length t_k of segment k.
+    fn len(&self, k: usize) -> L;
+    /// The vertex x_k = x_0 - Σ_{q ≤ k} t_q ω_q.
+    fn pos(&self, k: usize) -> V3<L>;
+    /// The merge vertex x_0.
+    fn x0(&self) -> V3<L>;
+    /// The camera ray direction.
+    fn d(&self) -> V3<L>;
+    /// The terms of the emitter at x_1, for the kinds at lights and surfaces.
+    fn emitter(&self) -> Option<&EmitterTerms<L>>;
+    /// The exact mean over rotations of a rotated light plane's proxy
+    /// (`ua-planes-smis`), where these lanes form it (the scalar path: a
+    /// closed form in f64); `None` elsewhere.
+    fn exact_rotation_mean(&self, q: &super::light_vertex::QuadLight) -> Option<L> {
+        let _ = q;
+        None
+    }
+}
+
+impl ProxyPath<f32> for PathView {
+    #[inline(always)]
+    fn dir(&self, k: usize) -> V3<f32> {
+        splat3(self.dirs[k])
+    }
+    #[inline(always)]
+    fn len(&self, k: usize) -> f32 {
+        self.lens[k]
+    }
+    #[inline(always)]
+    fn pos(&self, k: usize) -> V3<f32> {
+        splat3(PathView::pos(self, k))
+    }
+    #[inline(always)]
+    fn x0(&self) -> V3<f32> {
+        splat3(self.x0)
+    }
+    #[inline(always)]
+    fn d(&self) -> V3<f32> {
+        splat3(self.d)
+    }
+    #[inline(always)]
+    fn emitter(&self) -> Option<&EmitterTerms<f32>> {
+        self.emitter.as_ref().map(|(_, t)| t)
+    }
+    fn exact_rotation_mean(&self, q: &super::light_vertex::QuadLight) -> Option<f32> {
+        let xl = self.x0 - self.dirs[1] * self.lens[1];
+        Some(q.mean_chord_jacobian(xl, self.dirs[1], self.d))
+    }
+}
+
+/// A density of the photon tracer over one dimension of a path: what an
+/// estimator's proxy divides its Jacobian by ([`Kind::mis_terms`]); the
+/// scalar and the packet weights each evaluate it their own way (the packet
+/// forms each once for 8 lanes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Density {
     /// p(t_k): the free-flight pdf of the in-medium length of segment k.
     Distance(usize),
     /// p(μ_1) = 2π ρ(ω_2 · ω_1): the polar cosine of the phase sample at x_1.
@@ -181,7 +196,7 @@ impl Density {
             Density::Distance(k) => medium.distance_pdf(z.lens[k]),
             Density::Polar => 2.0 * PI * medium.phase.eval(z.dirs[2], z.dirs[1]),
             Density::Azimuth => 1.0 / (2.0 * PI),
-            Density::Emission => z.emission_pdf,
+            Density::Emission => z.emitter.as_ref().map_or(0.0, |(_, t)| t.emission),
             Density::Unit => 1.0,
         }
     }
@@ -212,22 +227,6 @@ impl Density {
 }
 
 impl Kind {
-    /// How many segments of a found path its proxy reads.
-    pub fn mis_depth(&self) -> usize {
-        match *self {
-            Kind::Plane { i, .. } => i as usize,
-            Kind::Sphere | Kind::Cone | Kind::Disk | Kind::Cylinder => 2,
-            Kind::Hyperboloid { i } | Kind::Toroid { i, .. } => i as usize + 1,
-            Kind::Beam | Kind::Point => 0,
-            Kind::LightSphere
-            | Kind::LightCone
-            | Kind::LightPlane(_)
-            | Kind::UvSurface
-            | Kind::SurfaceSphere
-            | Kind::SurfaceCone => 1,
-        }
-    }
-
     /// Whether it can produce a path with `n` scattering vertices.
     #[inline]
     pub fn applies(&self, n: usize) -> bool {
@@ -241,99 +240,10 @@ impl Kind {
         self.applies(z.n) && self.surface_vertex() == z.through_surface()
     }
 
-    /// The Jacobian J_s of the estimator on the path `z` (the same scaled
-    /// normals the kernels divide by), and the densities of the two
-    /// dimensions A_s it integrates.
-    fn jacobian_and_dims(&self, z: &PathView) -> (f32, [Density; 2]) {
-        use Density::{Azimuth, Distance, Emission, Polar, Unit};
-        let w = &z.dirs;
-        let on = |n: Vec3| n.dot(z.d).abs();
-        match *self {
-            Kind::Plane { i, j } => {
-                let (i, j) = (i as usize, j as usize);
-                (on(w[i].cross(w[j])), [Distance(i), Distance(j)])
-            }
-            #[cfg(feature = "spheres")]
-            Kind::Sphere => (on(super::sphere::scaled_normal(z.lens[1], w[1])), [Polar, Azimuth]),
-            #[cfg(feature = "cones")]
-            Kind::Cone => (
-                on(super::cone::scaled_normal(w[2], w[2].dot(w[1]), w[1], z.lens[1])),
-                [Azimuth, Distance(1)],
-            ),
-            #[cfg(feature = "disks")]
-            Kind::Disk => (
-                on(super::disk::scaled_normal(w[2], w[1], z.lens[1])),
-                [Polar, Distance(1)],
-            ),
-            #[cfg(feature = "cylinders")]
-            Kind::Cylinder => (
-                on(super::cylinder::scaled_normal(w[2], w[2].dot(w[1]), w[1], z.lens[1])),
-                [Distance(2), Azimuth],
-            ),
-            #[cfg(feature = "hyperboloids")]
-            Kind::Hyperboloid { i } => {
-                let i = i as usize;
-                let n = super::hyperboloid::scaled_normal(w[i + 1], z.pos(i), z.x0, w[1]);
-                (on(n), [Azimuth, Distance(1)])
-            }
-            #[cfg(feature = "toroids")]
-            Kind::Toroid { i, j } => {
-                let (i, j) = (i as usize, j as usize);
-                let n = super::toroid::scaled_normal(w[i + 1], z.pos(i), w[j + 1], z.pos(j), z.x0);
-                (on(n), [Azimuth, Azimuth])
-            }
-            #[cfg(feature = "light-spheres")]
-            Kind::LightSphere | Kind::SurfaceSphere => {
-                (on(super::sphere::scaled_normal(z.lens[1], w[1])), [Emission, Unit])
-            }
-            #[cfg(feature = "light-cones")]
-            Kind::LightCone | Kind::SurfaceCone => {
-                let a = z.light_axis;
-                (
-                    on(super::cone::scaled_normal(a, a.dot(w[1]), w[1], z.lens[1])),
-                    [Azimuth, Distance(1)],
-                )
-            }
-            // The light parameters u, v ∈ [0, 1] have density 1.
-            #[cfg(feature = "light-planes")]
-            Kind::LightPlane(p) => {
-                let jac = z.emitter.and_then(|e| e.quad()).map_or(0.0, |q| {
-                    let xl = z.x0 - w[1] * z.lens[1];
-                    super::light_plane::jacobian(p, &q, xl, w[1], z.d)
-                });
-                let dims = if p == super::LightPlane::Uv {
-                    [Unit, Unit]
-                } else {
-                    [Unit, Distance(1)]
-                };
-                (jac, dims)
-            }
-            // The kept direction has the marginal density 1/(4π) over the
-            // sphere, (π R² / cos θ) × the light's cos θ/π: r = R² |n·d| / p_e.
-            #[cfg(feature = "uv-surfaces")]
-            Kind::UvSurface => match z.emitter {
-                Some(super::light_vertex::Emitter::Sphere { radius, normal, .. }) => {
-                    (radius * radius * normal.dot(z.d).abs(), [Emission, Unit])
-                }
-                // A mesh light's triangle: the point integrated over it (density
-                // 1/A_i given the triangle), the direction's density the tracer's.
-                Some(super::light_vertex::Emitter::Triangle { p, normal }) => {
-                    let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
-                    (area * normal.dot(z.d).abs(), [Unit, Unit])
-                }
-                _ => (0.0, [Emission, Unit]),
-            },
-            // Beams and points have no proxy (they are never combined);
-            // members of families compiled out never reach here.
-            #[allow(unreachable_patterns)]
-            _ => (0.0, [Azimuth, Azimuth]),
-        }
-    }
-
     /// r_s(z) = J_s(z) / Π_{dims ∈ A_s} p(dim) (module docs); may be 0 or
     /// infinite where the densities underflow.
     pub fn proxy(&self, z: &PathView, medium: &Medium) -> f32 {
-        let (jac, [a, b]) = self.jacobian_and_dims(z);
+        let (jac, [a, b]) = self.mis_terms(z);
         jac / (a.eval(z, medium) * b.eval(z, medium))
     }
 
@@ -341,14 +251,14 @@ impl Kind {
     /// ([`Density::eval_cached`]).
     #[inline]
     fn proxy_cached(&self, z: &PathView, medium: &Medium, cache: &mut [f32; MAX_DEPTH + 1]) -> f32 {
-        let (jac, [a, b]) = self.jacobian_and_dims(z);
+        let (jac, [a, b]) = self.mis_terms(z);
         jac / (a.eval_cached(z, medium, cache) * b.eval_cached(z, medium, cache))
     }
 
     /// ln r_s(z), finite where [`Kind::proxy`] underflows or overflows;
     /// `-inf` where J_s vanishes.
     pub fn ln_proxy(&self, z: &PathView, medium: &Medium) -> f32 {
-        let (jac, [a, b]) = self.jacobian_and_dims(z);
+        let (jac, [a, b]) = self.mis_terms(z);
         ln(jac) - a.ln_eval(z, medium) - b.ln_eval(z, medium)
     }
 }

@@ -1,6 +1,6 @@
 //! (t_i, t_j)-planes: shift the lengths of photon segments i and j (i > j);
 //! the merge vertex sweeps the parallelogram x_i + Σ_{k≠i,j} t_k ω_k + a ω_i + b ω_j
-//! (estimators.md §3.1). (t_1, t_2) is the 0D photon plane of Bitterli & Jarosz 2017.
+//! (docs/math/planes.md). (t_1, t_2) is the 0D photon plane of Bitterli & Jarosz 2017.
 //!
 //! Survival form: a ∈ [0, min(t̂_i, t_vis)] (the sampled length bounds the
 //! transmittance, the visible part bounds occlusion from the unmoved x_i),
@@ -16,8 +16,10 @@
 
 use super::Build;
 use super::mis::PathKey;
-use super::{EvalContext, Kind, Segment, usable};
+use super::mis::{Density, ProxyPath};
+use super::{EvalContext, Kind, Segment, Surface, usable};
 use crate::geometry::Aabb;
+use crate::lanes::{Lane, cross, dot};
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -119,6 +121,31 @@ impl PlanePrim {
             self.o + self.e_a + self.e_b,
         ];
         c[1..].iter().fold(Aabb::new(c[0], c[0]), |b, p| b.with_point(*p))
+    }
+}
+
+impl Surface for PlanePrim {
+    type Hit = PlaneHit;
+    type Hits = [Option<PlaneHit>; 1];
+
+    fn bounds(&self) -> Aabb {
+        PlanePrim::bounds(self)
+    }
+
+    #[inline]
+    fn hits(&self, seg: &Segment) -> [Option<PlaneHit>; 1] {
+        [intersect(&self.hot(), &seg.ray, seg.s_min, seg.s_max)]
+    }
+
+    #[inline]
+    fn shade<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        seg: &Segment,
+        hit: PlaneHit,
+        rays: &mut u64,
+    ) -> Rgb {
+        shade(ctx, self, hit, seg, rays)
     }
 }
 
@@ -292,4 +319,14 @@ pub fn shade<G: SceneGeometry + ?Sized>(
         return Rgb::ZERO;
     }
     finish(ctx, p, ij, &sh, seg.ray.d)
+}
+
+/// The MIS terms of the (t_i, t_j)-plane ([`super::Kind::mis_terms`]): its
+/// Jacobian |(ω_i × ω_j) · d| and the free-flight densities of t_i and t_j.
+#[inline(always)]
+pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize, j: usize) -> (L, [Density; 2]) {
+    (
+        dot(cross(z.dir(i), z.dir(j)), z.d()).abs(),
+        [Density::Distance(i), Density::Distance(j)],
+    )
 }

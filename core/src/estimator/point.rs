@@ -1,5 +1,5 @@
 //! Photon points with the beam radiance estimate and a 3D box kernel of
-//! radius r (estimators.md §6), a biased baseline. A point is a real medium
+//! radius r (docs/math/baselines.md), a biased baseline. A point is a real medium
 //! vertex x_0 with its arriving weight β⁻; the camera ray collects it over
 //! the chord it cuts through the kernel ball, with the camera transmittance
 //! integrated exactly over that chord:
@@ -36,15 +36,6 @@ impl PointPrim {
     pub fn bounds(&self) -> Aabb {
         let r = Vec3::splat(self.radius);
         Aabb::new(self.pos - r, self.pos + r)
-    }
-
-    /// Contribution to the radiance along the camera segment.
-    #[inline]
-    pub fn eval(&self, medium: &Medium, seg: &Segment) -> Rgb {
-        match self.crossing(seg) {
-            Some(h) => self.shade_in(medium, seg, h),
-            None => Rgb::ZERO,
-        }
     }
 
     /// The chord the camera segment cuts through the kernel ball.

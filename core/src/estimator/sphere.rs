@@ -1,6 +1,6 @@
 //! Photon spheres: integrate the direction ω_1 leaving the last medium vertex
 //! x_1; the merge vertex sweeps the sphere of centre x_1 and radius t̂_1, the
-//! sampled length (estimators.md §3.2). Per root of the camera ray,
+//! sampled length (docs/math/spheres.md). Per root of the camera ray,
 //!
 //! ```text
 //! C = W · ρ(ω_2 · ω_1*) ρ(ω_1* · -d) T_cam(s) / J,   J = t̂_1² |ω_1* · d|,
@@ -12,12 +12,12 @@
 //! media give high variance (MIS partners: cones, cylinders).
 
 use super::Build;
-use super::mis::{self, PathKey, Spinning};
-use super::{EvalContext, Segment, Surface, last_medium_vertices, positive, roots, usable};
+use super::mis::{self, PathKey};
+use super::mis::{Density, ProxyPath};
+use super::{last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, cross, dot, length, map2, neg, scale, splat3, sub};
 use crate::medium::Medium;
-use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -95,30 +95,9 @@ pub fn scaled_normal_lanes<L: Lane>(radius: L, w1: V3<L>) -> V3<L> {
     scale(w1, radius * radius)
 }
 
-impl Surface for SpherePrim {
-    type Hit = f32;
-    type Hits = [Option<f32>; 2];
-
-    fn bounds(&self) -> Aabb {
-        self.bbox
-    }
-
-    #[inline]
-    fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
-        roots(intersect(
-            self.center,
-            self.radius,
-            seg.ray.o,
-            seg.ray.d,
-            seg.s_min,
-            seg.s_max,
-        ))
-    }
-
-    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
-        self.shade_crossing(ctx, seg, s, rays)
-    }
-}
+super::spinning_surface!(SpherePrim, |p, seg| intersect(
+    p.center, p.radius, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max
+));
 
 /// The crossing at distance `s` along `o + s d` of the sphere of centre
 /// `center` (x_1, which does not move) and radius `radius` (t_1): ω_1*
@@ -187,4 +166,15 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<SpherePrim>) {
             key: b.key(k + 1),
         });
     }
+}
+
+/// The MIS terms of photon spheres ([`super::Kind::mis_terms`]): |n · d|
+/// of the scaled normal t_1² ω_1 and the densities of the direction at x_1
+/// (polar cosine and azimuth).
+#[inline(always)]
+pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
+    (
+        dot(scaled_normal_lanes(z.len(1), z.dir(1)), z.d()).abs(),
+        [Density::Polar, Density::Azimuth],
+    )
 }

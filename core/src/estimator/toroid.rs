@@ -1,6 +1,6 @@
 //! Photon toroids: integrate two azimuths, φ_i at x_i and φ_j at x_j
 //! (i > j ≥ 1), each about its phase sample's axis a_k = ω_{k+1}
-//! (estimators.md §3.7). The spin at x_j moves the merge vertex on a circle
+//! (docs/math/toroids.md). The spin at x_j moves the merge vertex on a circle
 //! about the line (x_j, a_j); the spin at x_i then revolves that circle
 //! rigidly about the line (x_i, a_i), so the merge vertex sweeps a surface of
 //! revolution whose meridian is the circle's image. Per crossing,
@@ -29,6 +29,7 @@
 
 use super::Build;
 use super::mis::{self, PathKey};
+use super::mis::{Density, ProxyPath};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{
@@ -1207,4 +1208,12 @@ pub(super) fn build(b: &Build<'_>, i: usize, j: usize, out: &mut Vec<ToroidPrim>
             key: b.key(k),
         });
     }
+}
+
+/// The MIS terms of photon toroids spinning at x_i and x_j
+/// ([`super::Kind::mis_terms`]): |n · d| and the densities of the two azimuths.
+#[inline(always)]
+pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize, j: usize) -> (L, [Density; 2]) {
+    let n = scaled_normal_lanes(z.dir(i + 1), z.pos(i), z.dir(j + 1), z.pos(j), z.x0());
+    (dot(n, z.d()).abs(), [Density::Azimuth, Density::Azimuth])
 }

@@ -1,5 +1,5 @@
 //! uv-surfaces at sphere lights: single scattering from a sphere light inside
-//! the medium (estimators.md §4.5). The light point is integrated over the
+//! the medium (docs/math/uv-surfaces.md). The light point is integrated over the
 //! whole light: with the emitted direction ω and the first flight t̂ kept, the
 //! merge vertex sweeps the light's sphere translated by t̂ ω, and the camera
 //! ray's crossing y_0* gives x_l* = y_0* - t̂ ω with unit normal n* = (y_0* -
@@ -39,6 +39,7 @@
 use super::Build;
 use super::light_vertex::Emitter;
 use super::mis::{self, PathKey};
+use super::mis::{Density, ProxyPath};
 use super::sphere::{SPHERE_MIN_COS, intersect};
 use super::{EvalContext, Segment, Surface, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
@@ -291,4 +292,43 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<UvSurfacePrim>, triangles: &mut
         bbox,
         key: b.key(1),
     });
+}
+
+/// The MIS terms of uv-surfaces ([`super::Kind::mis_terms`]), formed with
+/// the emitter's terms ([`emitter_terms`]).
+#[inline(always)]
+pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
+    z.emitter()
+        .map_or((L::splat(0.0), [Density::Emission, Density::Unit]), |t| t.uv)
+}
+
+/// A uv-surface's Jacobian at emitter `e` of normal `normal` (per lane
+/// where the crossing moved a sphere light) for the camera direction `d`,
+/// and its densities. At a sphere light the kept direction has the marginal
+/// density 1/(4π) over the sphere, (π R² / cos θ) × the light's cos θ/π:
+/// r = R² |n·d| / p_e. At a mesh light's triangle the point is integrated
+/// over it (density 1/A given the triangle): A |n · d|, the direction's
+/// density the tracer's. Elsewhere 0.
+#[inline(always)]
+pub(crate) fn emitter_terms<L: Lane>(e: Emitter, normal: V3<L>, d: V3<L>) -> (L, [Density; 2]) {
+    let on = |n: V3<L>| crate::lanes::dot(n, d).abs();
+    // From the fields of the active variant only (`EmitterTerms`).
+    let zero3 = Vec3::ZERO;
+    let (radius, corners) = match e {
+        Emitter::Sphere { radius, .. } => (radius, [zero3; 3]),
+        Emitter::Triangle { p, .. } => (0.0, p),
+        _ => (0.0, [zero3; 3]),
+    };
+    match e {
+        Emitter::Sphere { .. } => (
+            L::splat(radius * radius) * on(normal),
+            [Density::Emission, Density::Unit],
+        ),
+        Emitter::Triangle { .. } => {
+            let [p0, p1, p2] = corners;
+            let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
+            (L::splat(area) * on(normal), [Density::Unit, Density::Unit])
+        }
+        _ => (L::splat(0.0), [Density::Emission, Density::Unit]),
+    }
 }
