@@ -363,7 +363,7 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     let suffix = if COHERENT { "_coherent" } else { "" };
     use psurf_core::estimator::{beam, cone, cylinder, disk, hyperboloid, point, sphere, toroid, uv_surface};
     use psurf_core::lanes::{Lane, splat3};
-    use psurf_simd::lanes8::{F8, v8};
+    use psurf_simd::lanes8::F8;
     use psurf_simd::packet::RayPacket8;
     use psurf_simd::surface8::toroid_hits8;
     const M: usize = 1 << 11;
@@ -632,10 +632,10 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                 n8(sphere::intersect_lanes(
                     splat3::<F8>(pts[i][0]),
                     F8::splat(0.5),
-                    v8(p.o),
-                    v8(p.d),
-                    F8(p.t_min),
-                    F8(p.t_max),
+                    p.o,
+                    p.d,
+                    p.t_min,
+                    p.t_max,
                 ))
             })
         })
@@ -649,10 +649,10 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                     splat3(d.normal),
                     splat3(d.e_phi),
                     F8::splat(d.radius),
-                    v8(p.o),
-                    v8(p.d),
-                    F8(p.t_min),
-                    F8(p.t_max),
+                    p.o,
+                    p.d,
+                    p.t_min,
+                    p.t_max,
                 );
                 n8([s, F8::splat(f32::NAN)])
             })
@@ -667,10 +667,10 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                     F8::splat(0.3),
                     F8::splat(0.0),
                     F8::splat(0.8),
-                    v8(p.o),
-                    v8(p.d),
-                    F8(p.t_min),
-                    F8(p.t_max),
+                    p.o,
+                    p.d,
+                    p.t_min,
+                    p.t_max,
                 ))
             })
         })
@@ -683,10 +683,10 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                     splat3(dirs[i][0]),
                     F8::splat(mu[i]),
                     F8::splat(0.7),
-                    v8(p.o),
-                    v8(p.d),
-                    F8(p.t_min),
-                    F8(p.t_max),
+                    p.o,
+                    p.d,
+                    p.t_min,
+                    p.t_max,
                 ))
             })
         })
@@ -700,10 +700,10 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                     splat3(pts[i][1]),
                     splat3(dirs[i][1]),
                     F8::splat(0.7),
-                    v8(p.o),
-                    v8(p.d),
-                    F8(p.t_min),
-                    F8(p.t_max),
+                    p.o,
+                    p.d,
+                    p.t_min,
+                    p.t_max,
                 );
                 n8([r[0][0], r[1][0]])
             })
@@ -734,7 +734,7 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     g.bench_function("toroid_zone", |b| {
         b.iter(|| {
             count_all8(&packets, M, |i, p| {
-                let h = toroid::zone_lanes(&zone_kernels[i], v8(p.o), v8(p.d), F8(p.t_min), F8(p.t_max));
+                let h = toroid::zone_lanes(&zone_kernels[i], p.o, p.d, p.t_min, p.t_max);
                 h.iter()
                     .map(|[s, _, _]| 8 - s.0.is_nan().to_bitmask().count_ones())
                     .sum::<u32>()
@@ -749,10 +749,10 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                     splat3(beams[i].dir),
                     F8::splat(beams[i].len),
                     F8::splat(beams[i].radius),
-                    v8(p.o),
-                    v8(p.d),
-                    F8(p.t_min),
-                    F8(p.t_max),
+                    p.o,
+                    p.d,
+                    p.t_min,
+                    p.t_max,
                 );
                 // One chord per lane: count its lanes (no second, all-NaN root).
                 8 - r[0].0.is_nan().to_bitmask().count_ones()
@@ -765,10 +765,10 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                 let r = point::chord_lanes(
                     splat3::<F8>(points[i].pos),
                     F8::splat(points[i].radius),
-                    v8(p.o),
-                    v8(p.d),
-                    F8(p.t_min),
-                    F8(p.t_max),
+                    p.o,
+                    p.d,
+                    p.t_min,
+                    p.t_max,
                 );
                 // One chord per lane: count its lanes (no second, all-NaN root).
                 8 - r[0].0.is_nan().to_bitmask().count_ones()
@@ -783,10 +783,10 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
                     splat3::<F8>(p0),
                     splat3(p1 - p0),
                     splat3(p2 - p0),
-                    v8(p.o),
-                    v8(p.d),
-                    F8(p.t_min),
-                    F8(p.t_max),
+                    p.o,
+                    p.d,
+                    p.t_min,
+                    p.t_max,
                 );
                 n8([s, F8::splat(f32::NAN)])
             })

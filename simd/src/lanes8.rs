@@ -217,12 +217,6 @@ impl Lane for F8 {
     }
 }
 
-/// A packet's 3-vector field as lanes.
-#[inline(always)]
-pub fn v8(v: [f32x8; 3]) -> V3<F8> {
-    [F8(v[0]), F8(v[1]), F8(v[2])]
-}
-
 /// Lane `l` of a 3-vector given as one array per component.
 #[inline(always)]
 pub fn lane3(v: &[[f32; 8]; 3], l: usize) -> psurf_core::Vec3 {

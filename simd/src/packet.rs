@@ -2,26 +2,28 @@
 //! intervals. Dead lanes carry the empty interval (+∞, -∞), so box tests
 //! need no separate mask and never report them.
 
+use crate::lanes8::F8;
 use crate::scene_bvh::inv_dir;
 use psurf_core::estimator::Segment;
+use psurf_core::lanes::V3;
 use wide::f32x8;
 
 /// Eight ray segments.
 #[derive(Clone, Copy, Debug)]
 pub struct RayPacket8 {
     /// Origins.
-    pub o: [f32x8; 3],
+    pub o: V3<F8>,
     /// Unit directions.
-    pub d: [f32x8; 3],
+    pub d: V3<F8>,
     /// Reciprocal directions, capped at ±1e18.
-    pub inv: [f32x8; 3],
+    pub inv: V3<F8>,
     /// Interval start per lane (+∞ in dead lanes).
-    pub t_min: f32x8,
+    pub t_min: F8,
     /// Interval end per lane (-∞ in dead lanes).
-    pub t_max: f32x8,
+    pub t_max: F8,
     /// Where each lane's segment enters the medium ([`Segment::s_enter`];
     /// 0 in dead lanes): the origin of its transmittance.
-    pub s_enter: f32x8,
+    pub s_enter: F8,
     /// Bit `l` set: lane `l` is live.
     pub live: u32,
     /// The live lanes without a NaN component (origin, direction or
@@ -58,7 +60,7 @@ impl RayPacket8 {
                 }
             }
         }
-        let v = |i: usize| f32x8::from(a[i]);
+        let v = |i: usize| F8(f32x8::from(a[i]));
         RayPacket8 {
             o: [v(0), v(1), v(2)],
             d: [v(3), v(4), v(5)],
@@ -81,11 +83,11 @@ impl RayPacket8 {
     /// 23-26% slower. Lanes with a NaN are left out whatever their slabs give.
     #[inline]
     pub fn hit_box(&self, min: [f32; 3], max: [f32; 3]) -> u32 {
-        let mut near = self.t_min;
-        let mut far = self.t_max;
+        let mut near = self.t_min.0;
+        let mut far = self.t_max.0;
         for c in 0..3 {
-            let ta = (f32x8::splat(min[c]) - self.o[c]) * self.inv[c];
-            let tb = (f32x8::splat(max[c]) - self.o[c]) * self.inv[c];
+            let ta = (f32x8::splat(min[c]) - self.o[c].0) * self.inv[c].0;
+            let tb = (f32x8::splat(max[c]) - self.o[c].0) * self.inv[c].0;
             near = near.fast_max(ta.fast_min(tb));
             far = far.fast_min(ta.fast_max(tb));
         }

@@ -131,10 +131,10 @@ impl PacketHits {
 pub fn intersect_packet(h: &PlaneHot, pkt: &crate::packet::RayPacket8) -> PacketHits {
     let sp = |v: Vec3| [f32x8::splat(v.x), f32x8::splat(v.y), f32x8::splat(v.z)];
     let (po, pa, pb) = (sp(h.o), sp(h.e_a), sp(h.e_b));
-    let d = pkt.d;
+    let (o, d) = (pkt.o.map(|x| x.0), pkt.d.map(|x| x.0));
     let pvec = cross(d, pb);
     let det = dot(pa, pvec);
-    let tvec = [pkt.o[0] - po[0], pkt.o[1] - po[1], pkt.o[2] - po[2]];
+    let tvec = [o[0] - po[0], o[1] - po[1], o[2] - po[2]];
     let qvec = cross(tvec, pa);
     let inv = f32x8::ONE / det;
     let u = dot(tvec, pvec) * inv;
@@ -146,8 +146,8 @@ pub fn intersect_packet(h: &PlaneHot, pkt: &crate::packet::RayPacket8) -> Packet
         & u.simd_le(one)
         & v.simd_ge(zero)
         & v.simd_le(one)
-        & s.simd_gt(pkt.t_min)
-        & s.simd_lt(pkt.t_max);
+        & s.simd_gt(pkt.t_min.0)
+        & s.simd_lt(pkt.t_max.0);
     PacketHits {
         mask: ok.to_bitmask() & pkt.live,
         u,

@@ -20,7 +20,7 @@
 //! which read the emitter, and at quad lights those of the light planes
 //! (whose packet shading, in `crate::surface8`, weighs with `weights` too).
 
-use crate::lanes8::{F8, arrays, lane3, lanes, v8};
+use crate::lanes8::{F8, arrays, lane3, lanes};
 use crate::packet::RayPacket8;
 use crate::surface8::for_lanes;
 use psurf_core::estimator::light_vertex::{Emitter, EmitterTerms};
@@ -71,8 +71,8 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
     if have == 0 {
         return;
     }
-    let (o, d) = (v8(pkt.o), v8(pkt.d));
-    let enter = F8(pkt.s_enter);
+    let (o, d) = (pkt.o, pkt.d);
+    let enter = pkt.s_enter;
     let mut local = [Rgb::ZERO; 8];
     let mut any = 0u32;
     for s in roots {

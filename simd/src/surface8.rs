@@ -14,7 +14,7 @@
 //! (light point, shadow-ray packet, contribution; the MIS weight lane by
 //! lane), beams and points.
 
-use crate::lanes8::{D8, F8, M8, arrays, lane3, lanes, mask64, narrow, v8, widen};
+use crate::lanes8::{D8, F8, M8, arrays, lane3, lanes, mask64, narrow, widen};
 use crate::packet::RayPacket8;
 use crate::plane8::intersect_packet;
 use crate::spin8::add_weighted;
@@ -164,10 +164,10 @@ fn sphere8(center: psurf_core::Vec3, radius: f32, pkt: &RayPacket8) -> [F8; 2] {
     sphere::intersect_lanes(
         splat3::<F8>(center),
         F8::splat(radius),
-        v8(pkt.o),
-        v8(pkt.d),
-        F8(pkt.t_min),
-        F8(pkt.t_max),
+        pkt.o,
+        pkt.d,
+        pkt.t_min,
+        pkt.t_max,
     )
 }
 
@@ -200,9 +200,9 @@ impl PacketSurface for UvSurfacePrim {
         if have == 0 {
             return;
         }
-        let (o, d) = (v8(pkt.o), v8(pkt.d));
+        let (o, d) = (pkt.o, pkt.d);
         let w = splat3::<F8>(self.dir);
-        let enter = F8(pkt.s_enter);
+        let enter = pkt.s_enter;
         let mut local = [Rgb::ZERO; 8];
         let mut any = 0u32;
         for s in sphere8(self.center(), self.radius, pkt) {
@@ -245,10 +245,10 @@ fn disk8(p: &DiskPrim, pkt: &RayPacket8) -> [F8; 2] {
         splat3(p.normal),
         splat3(p.e_phi),
         F8::splat(p.radius),
-        v8(pkt.o),
-        v8(pkt.d),
-        F8(pkt.t_min),
-        F8(pkt.t_max),
+        pkt.o,
+        pkt.d,
+        pkt.t_min,
+        pkt.t_max,
     );
     [s, F8::splat(f32::NAN)]
 }
@@ -266,10 +266,10 @@ fn cylinder8(p: &CylinderPrim, pkt: &RayPacket8) -> [F8; 2] {
         F8::splat(p.radius),
         F8::splat(h_min),
         F8::splat(h_max),
-        v8(pkt.o),
-        v8(pkt.d),
-        F8(pkt.t_min),
-        F8(pkt.t_max),
+        pkt.o,
+        pkt.d,
+        pkt.t_min,
+        pkt.t_max,
     )
 }
 
@@ -326,7 +326,7 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
     if have == 0 {
         return;
     }
-    let (o, d) = (v8(pkt.o), v8(pkt.d));
+    let (o, d) = (pkt.o, pkt.d);
     let (s, det) = (F8(hits.s), F8(hits.det));
     let y0 = lv::add(o, lv::scale(d, s));
     let w = splat3::<F8>(p.dir);
@@ -357,7 +357,7 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
     if live == 0 {
         return;
     }
-    let c = arrays(p.contribution(ctx.medium, w, d, denom, t, s - F8(pkt.s_enter)));
+    let c = arrays(p.contribution(ctx.medium, w, d, denom, t, s - pkt.s_enter));
     let emitter = Emitter::Quad(p.light);
     let mut local = [Rgb::ZERO; 8];
     weigh_lanes(
@@ -382,10 +382,10 @@ fn cone8(apex: Vec3, axis: Vec3, mu: f32, len: f32, pkt: &RayPacket8) -> [F8; 2]
         splat3(axis),
         F8::splat(mu),
         F8::splat(len),
-        v8(pkt.o),
-        v8(pkt.d),
-        F8(pkt.t_min),
-        F8(pkt.t_max),
+        pkt.o,
+        pkt.d,
+        pkt.t_min,
+        pkt.t_max,
     )
 }
 
@@ -401,10 +401,10 @@ fn hyperboloid8(p: &HyperboloidPrim, pkt: &RayPacket8) -> [[F8; 2]; 2] {
         splat3(p.x1),
         splat3(p.w1),
         F8::splat(p.len),
-        v8(pkt.o),
-        v8(pkt.d),
-        F8(pkt.t_min),
-        F8(pkt.t_max),
+        pkt.o,
+        pkt.d,
+        pkt.t_min,
+        pkt.t_max,
     )
 }
 
@@ -444,8 +444,8 @@ impl PacketSurface for HyperboloidPrim {
         if have == 0 {
             return;
         }
-        let (o, d) = (v8(pkt.o), v8(pkt.d));
-        let enter = F8(pkt.s_enter);
+        let (o, d) = (pkt.o, pkt.d);
+        let enter = pkt.s_enter;
         let (verts, m, i) = (ctx.vertices, self.key.vertex as usize, self.i as usize);
         let mut local = [Rgb::ZERO; 8];
         let mut any = 0u32;
@@ -502,10 +502,10 @@ fn triangle8(p: &UvTrianglePrim, pkt: &RayPacket8) -> F8 {
         splat3::<F8>(p.p[0]),
         splat3(p.p[1] - p.p[0]),
         splat3(p.p[2] - p.p[0]),
-        v8(pkt.o),
-        v8(pkt.d),
-        F8(pkt.t_min),
-        F8(pkt.t_max),
+        pkt.o,
+        pkt.d,
+        pkt.t_min,
+        pkt.t_max,
     )
 }
 
@@ -531,7 +531,7 @@ impl PacketSurface for UvTrianglePrim {
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
-        let (o, d) = (v8(pkt.o), v8(pkt.d));
+        let (o, d) = (pkt.o, pkt.d);
         let s = triangle8(self, pkt);
         let have = (!s.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
         if have == 0 {
@@ -544,7 +544,7 @@ impl PacketSurface for UvTrianglePrim {
         if live == 0 {
             return;
         }
-        let c = arrays(self.contribution(ctx.medium, d, jac, s - F8(pkt.s_enter)));
+        let c = arrays(self.contribution(ctx.medium, d, jac, s - pkt.s_enter));
         let emitter = self.emitter();
         let mut local = [Rgb::ZERO; 8];
         weigh_lanes(
@@ -641,10 +641,10 @@ fn beam8(p: &BeamPrim, pkt: &RayPacket8) -> [F8; 3] {
         splat3(p.dir),
         F8::splat(p.len),
         F8::splat(p.radius),
-        v8(pkt.o),
-        v8(pkt.d),
-        F8(pkt.t_min),
-        F8(pkt.t_max),
+        pkt.o,
+        pkt.d,
+        pkt.t_min,
+        pkt.t_max,
     )
 }
 
@@ -654,10 +654,10 @@ fn point8(p: &PointPrim, pkt: &RayPacket8) -> [F8; 2] {
     point::chord_lanes(
         splat3::<F8>(p.pos),
         F8::splat(p.radius),
-        v8(pkt.o),
-        v8(pkt.d),
-        F8(pkt.t_min),
-        F8(pkt.t_max),
+        pkt.o,
+        pkt.d,
+        pkt.t_min,
+        pkt.t_max,
     )
 }
 
@@ -701,7 +701,7 @@ macro_rules! kernel_packet {
                 let [$first $(, $rest)*] = $kernel(self, pkt);
                 let have = (!$first.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
                 if have != 0 {
-                    let ($p, $m, $d, $enter) = (self, ctx.medium, v8(pkt.d), F8(pkt.s_enter));
+                    let ($p, $m, $d, $enter) = (self, ctx.medium, pkt.d, pkt.s_enter);
                     add_lanes(have, &arrays($contribution), out);
                 }
             }
@@ -770,7 +770,7 @@ impl PacketSurface for ToroidPrim {
 /// interval ends before or starts after the ball); rank-1 ones lane by lane.
 #[inline(always)]
 pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], mask: u32) -> [[F8; 3]; 4] {
-    let (o, d, s_min, s_max) = (v8(pkt.o), v8(pkt.d), F8(pkt.t_min), F8(pkt.t_max));
+    let (o, d, s_min, s_max) = (pkt.o, pkt.d, pkt.t_min, pkt.t_max);
     if let Some(z) = t.meridian.zone() {
         return toroid::zone_lanes(z, o, d, s_min, s_max);
     }
@@ -872,8 +872,8 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
     if have == 0 {
         return;
     }
-    let (o, d) = (v8(pkt.o), v8(pkt.d));
-    let enter = F8(pkt.s_enter);
+    let (o, d) = (pkt.o, pkt.d);
+    let enter = pkt.s_enter;
     let (verts, m, i) = (ctx.vertices, p.key.vertex as usize, p.i as usize);
     let mut local = [Rgb::ZERO; 8];
     let mut any = 0u32;
@@ -993,11 +993,11 @@ fn reconnect8<G: SceneGeometry + ?Sized>(
 #[inline(always)]
 fn toroid_near8(t: &ToroidPrim, pkt: &RayPacket8) -> u32 {
     let (pivot, l) = t.meridian.ball();
-    let (o, d) = (v8(pkt.o), v8(pkt.d));
+    let (o, d) = (pkt.o, pkt.d);
     let op = lv::sub(o, splat3::<F8>(pivot));
     let s_c = -lv::dot(op, d);
     let q = lv::add(op, lv::scale(d, s_c));
     let reach = F8::splat(l) + F8::splat(TOROID_CULL_MARGIN) * (s_c.abs() + lv::length(op) + F8::splat(l));
-    let near = lv::dot(q, q).le(reach * reach) & (F8(pkt.t_min) - s_c).lt(reach) & (F8(pkt.t_max) - s_c).gt(-reach);
+    let near = lv::dot(q, q).le(reach * reach) & (pkt.t_min - s_c).lt(reach) & (pkt.t_max - s_c).gt(-reach);
     near.bits()
 }
