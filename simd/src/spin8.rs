@@ -94,7 +94,18 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
             continue;
         }
         let c = arrays(prim.contribution::<F8>(ctx.medium, &x, d, s - enter));
-        let w = lanes(weights(ctx, prim.path_key(), prim.emitter(), None, &[], &x, d, live));
+        let w = lanes(weights(
+            ctx,
+            &MovedPaths {
+                key: prim.path_key(),
+                emitter: prim.emitter(),
+                normal8: None,
+                turned: &[],
+                x: &x,
+                d,
+                live,
+            },
+        ));
         let (t1, t2) = (lanes(x.t1), x.t2.map(lanes));
         add_weighted(live, &c, &w, &mut local, |l, c| {
             let seg = segs[l].as_ref().expect("live lanes have segments");
@@ -115,8 +126,33 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
     for_lanes(any, |l| out[l] += local[l]);
 }
 
-/// Per lane in `live`, the MIS weight `mis::weighted` gives the crossing
-/// `x` of the camera rays `d`, or NaN where that lane takes `mis::weighted`
+/// The moved paths of one primitive's crossings in a packet, as the packet
+/// weights ([`weights`]) read them.
+#[derive(Clone, Copy)]
+pub(crate) struct MovedPaths<'a> {
+    /// The photon path the primitive came from.
+    pub key: mis::PathKey,
+    /// The emitter at x_1, for the kinds at lights and surfaces.
+    pub emitter: Option<Emitter>,
+    /// The emitter's normal per lane (a uv-surface's crossings of a moved
+    /// sphere light), read in place of the emitter's own by its proxies and
+    /// the emitted direction's density.
+    pub normal8: Option<V3<F8>>,
+    /// The moved ω_2, ω_3, … per lane, in order, where the crossing moves
+    /// more of the path than its last segment (a hyperboloid's or toroid's
+    /// spin at x_i turns ω_2 … ω_i); empty otherwise. The rest of the path
+    /// is the stored one.
+    pub turned: &'a [V3<F8>],
+    /// The crossings: merge vertices and the moved last segment.
+    pub x: &'a Crossing<F8>,
+    /// The camera directions.
+    pub d: V3<F8>,
+    /// The lanes to weigh.
+    pub live: u32,
+}
+
+/// Per lane in `q.live`, the MIS weight `mis::weighted` gives the crossing
+/// `q.x` of the camera rays `q.d`, or NaN where that lane takes `mis::weighted`
 /// itself: every lane where the set is not one [`weights`] covers (the
 /// average; more than [`SPIN_MIS_MAX`] members; a member that applies and
 /// is not, at medium vertices, one of the kinds at medium vertices (the
@@ -127,24 +163,9 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
 /// whose proxies underflow (the log-space branch). Other lanes are
 /// unspecified.
 ///
-/// `turned`: the moved ω_2, ω_3, … per lane, in order, where the crossing
-/// moves more of the path than its last segment (a hyperboloid's spin at
-/// x_i turns ω_2 … ω_i, a toroid's ω_2 … ω_i); empty otherwise. The rest of
-/// the path is the stored one. `normal8`: the emitter's normal per lane (a
-/// uv-surface's crossings of a moved sphere light), which its proxies and
-/// the emitted direction's density read in place of the emitter's own.
-#[allow(clippy::too_many_arguments)]
 #[inline]
-pub(crate) fn weights<G: SceneGeometry + ?Sized>(
-    ctx: &EvalContext<'_, G>,
-    key: mis::PathKey,
-    emitter: Option<Emitter>,
-    normal8: Option<V3<F8>>,
-    turned: &[V3<F8>],
-    x: &Crossing<F8>,
-    d: V3<F8>,
-    live: u32,
-) -> F8 {
+pub(crate) fn weights<G: SceneGeometry + ?Sized>(ctx: &EvalContext<'_, G>, q: &MovedPaths<'_>) -> F8 {
+    let (key, emitter) = (q.key, q.emitter);
     // One instance per side, so that the one at medium vertices holds no
     // code that reads an emitter. In a single instance the compiler hoisted
     // the emitter members' loop-invariant terms (a mesh triangle's area, the
@@ -160,17 +181,13 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(
     };
     match emitter {
         None => match members_of::<false>(ctx.set, key, None, &mut m) {
-            Cover::Lanes if m.deepest <= SHALLOW => {
-                weights_with::<G, false, { SHALLOW + 1 }>(ctx, key, None, normal8, turned, x, d, live, &m)
-            }
-            Cover::Lanes => {
-                weights_with::<G, false, { mis::MAX_DEPTH + 1 }>(ctx, key, None, normal8, turned, x, d, live, &m)
-            }
+            Cover::Lanes if m.deepest <= SHALLOW => weights_with::<G, false, { SHALLOW + 1 }>(ctx, q, &m),
+            Cover::Lanes => weights_with::<G, false, { mis::MAX_DEPTH + 1 }>(ctx, q, &m),
             Cover::One => F8::splat(1.0),
             Cover::Scalar => F8::splat(f32::NAN),
         },
         Some(_) => match members_of::<true>(ctx.set, key, emitter, &mut m) {
-            Cover::Lanes => weights_with::<G, true, 3>(ctx, key, emitter, normal8, turned, x, d, live, &m),
+            Cover::Lanes => weights_with::<G, true, 3>(ctx, q, &m),
             Cover::One => F8::splat(1.0),
             Cover::Scalar => F8::splat(f32::NAN),
         },
@@ -259,19 +276,21 @@ fn members_of<const AT_EMITTER: bool>(
 
 /// [`weights`] at an emitter (`AT_EMITTER`) or at medium vertices, for
 /// path views of at most `N - 1` segments.
-#[allow(clippy::too_many_arguments)]
 fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usize>(
     ctx: &EvalContext<'_, G>,
-    key: mis::PathKey,
-    emitter: Option<Emitter>,
-    normal8: Option<V3<F8>>,
-    turned: &[V3<F8>],
-    x: &Crossing<F8>,
-    d: V3<F8>,
-    live: u32,
+    q: &MovedPaths<'_>,
     members: &Members,
 ) -> F8 {
-    let emitter = if AT_EMITTER { emitter } else { None };
+    let MovedPaths {
+        key,
+        normal8,
+        turned,
+        x,
+        d,
+        live,
+        ..
+    } = *q;
+    let emitter = if AT_EMITTER { q.emitter } else { None };
     let set = ctx.set;
     let scalar = F8::splat(f32::NAN);
     let own = key.member as usize;

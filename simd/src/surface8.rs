@@ -17,7 +17,7 @@
 use crate::lanes8::{D8, F8, M8, arrays, lane3, lanes, mask64, narrow, widen};
 use crate::packet::RayPacket8;
 use crate::plane8::intersect_packet;
-use crate::spin8::add_weighted;
+use crate::spin8::{MovedPaths, add_weighted};
 use psurf_core::Rgb;
 use psurf_core::Vec3;
 use psurf_core::estimator::LightPlane;
@@ -471,13 +471,15 @@ impl PacketSurface for HyperboloidPrim {
             // The MIS weights in lanes (NaN: the lane takes the scalar weight).
             let w = lanes(crate::spin8::weights(
                 ctx,
-                self.key,
-                None,
-                None,
-                &turned[2..=i],
-                at,
-                d,
-                alive,
+                &MovedPaths {
+                    key: self.key,
+                    emitter: None,
+                    normal8: None,
+                    turned: &turned[2..=i],
+                    x: at,
+                    d,
+                    live: alive,
+                },
             ));
             let (w1, cos, sin, t) = (arrays(at.w1), lanes(x.cos), lanes(x.sin), lanes(t));
             add_weighted(alive, &c, &w, &mut local, |l, c| {
@@ -615,13 +617,15 @@ fn weigh_lanes<G: SceneGeometry + ?Sized>(
     };
     let wt = lanes(crate::spin8::weights(
         ctx,
-        key,
-        Some(emitter),
-        normal8,
-        &[],
-        &x,
-        d,
-        live,
+        &MovedPaths {
+            key,
+            emitter: Some(emitter),
+            normal8,
+            turned: &[],
+            x: &x,
+            d,
+            live,
+        },
     ));
     let (y0, d, t) = (arrays(y0), arrays(d), lanes(t));
     add_weighted(live, c, &wt, local, |l, cl| {
@@ -911,13 +915,15 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
         };
         let w = lanes(crate::spin8::weights(
             ctx,
-            p.key,
-            None,
-            None,
-            &dirs[2..=i],
-            &at,
-            d,
-            alive,
+            &MovedPaths {
+                key: p.key,
+                emitter: None,
+                normal8: None,
+                turned: &dirs[2..=i],
+                x: &at,
+                d,
+                live: alive,
+            },
         ));
         // Lanes the lane weights do not cover take the scalar weight, from
         // their own spun directions (taken out of the lanes only there).
