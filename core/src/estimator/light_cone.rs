@@ -25,13 +25,11 @@ use super::cone::intersect;
 use super::light_vertex::Emitter;
 use super::mis::{self, PathKey, Spinning};
 use super::mis::{Density, ProxyPath};
-use super::{EvalContext, Segment, circle_bounds, clip_bounds, positive, usable};
+use super::{circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3};
 use crate::math::{PI, safe_sqrt};
 use crate::medium::Medium;
-use crate::pt::SHADOW_END_EPS;
-use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -78,17 +76,6 @@ impl Spinning for LightConePrim {
     #[inline(always)]
     fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
         mis::moved_length_contribution(self.weight, medium, x, d, cam)
-    }
-
-    /// Short of the light, as the path tracer's shadow rays stop.
-    #[inline(always)]
-    fn shadow_len<L: Lane>(&self, x: &mis::Crossing<L>) -> L {
-        x.t1 * L::splat(1.0 - SHADOW_END_EPS)
-    }
-
-    #[inline]
-    fn weigh<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, m: mis::Moved) -> Rgb {
-        super::light_vertex::weigh_at_emitter(ctx, self.key, &self.emitter, seg, m)
     }
 }
 

@@ -23,12 +23,10 @@ use super::light_vertex::Emitter;
 use super::mis::{self, PathKey, Spinning};
 use super::mis::{Density, ProxyPath};
 use super::sphere::intersect;
-use super::{EvalContext, Segment, positive, usable};
+use super::{positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, neg};
 use crate::medium::Medium;
-use crate::pt::SHADOW_END_EPS;
-use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
 
@@ -80,18 +78,6 @@ impl Spinning for LightSpherePrim {
             cam,
             None,
         )
-    }
-
-    /// Short of the light, as the path tracer's shadow rays stop (a light
-    /// may sit on a surface, and an area light is one).
-    #[inline(always)]
-    fn shadow_len<L: Lane>(&self, x: &mis::Crossing<L>) -> L {
-        x.t1 * L::splat(1.0 - SHADOW_END_EPS)
-    }
-
-    #[inline]
-    fn weigh<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, m: mis::Moved) -> Rgb {
-        super::light_vertex::weigh_at_emitter(ctx, self.key, &self.emitter, seg, m)
     }
 }
 

@@ -346,16 +346,27 @@ pub trait Spinning {
     fn contribution<L: Lane>(&self, medium: &Medium, x: &Crossing<L>, d: V3<L>, cam: L) -> V3<L>;
 
     /// The shadow ray's length from the merge vertex back towards x_1: t_1,
-    /// or short of it where x_1 is on a light or a surface.
+    /// or, where x_1 is on a light or a surface (an emitter), short of it as
+    /// the path tracer's shadow rays stop (a light may sit on a surface, and
+    /// an area light is one).
     #[inline(always)]
     fn shadow_len<L: Lane>(&self, x: &Crossing<L>) -> L {
+        #[cfg(any(feature = "light-spheres", feature = "light-cones"))]
+        if self.emitter().is_some() {
+            return x.t1 * L::splat(1.0 - crate::pt::SHADOW_END_EPS);
+        }
         x.t1
     }
 
     /// The MIS-weighted contribution of the prepared crossing `m`:
-    /// [`weighted`] with what moved written by [`Moved::apply`].
+    /// [`weighted`] with what moved written by [`Moved::apply`], and the
+    /// emitted direction where x_1 is an emitter.
     #[inline]
     fn weigh<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &super::Segment, m: Moved) -> Rgb {
+        #[cfg(any(feature = "light-spheres", feature = "light-cones"))]
+        if let Some(e) = self.emitter() {
+            return super::light_vertex::weigh_at_emitter(ctx, self.path_key(), &e, seg, m);
+        }
         weighted(ctx, self.path_key(), m.c, m.y0, seg.ray.d, |z| m.apply(z))
     }
 
