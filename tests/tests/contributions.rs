@@ -1010,84 +1010,69 @@ fn toroid_case() -> Case {
     })
 }
 
-/// The toroid's bound is 1e-3, as the hyperboloid's: its quartic is formed
-/// in f64 from f32 inputs, and the spun directions carry the f32 rounding of
-/// the hit over the spin radii (both kept above 0.1 of the size here).
-#[test]
-fn toroid_contributions_match_f64() {
-    check_cases_within([("toroid (t_1, t_3)", toroid_case())], 1e-3);
-}
-
-#[test]
-fn hyperboloid_contributions_match_f64() {
-    check_cases_within([("hyperboloid", hyperboloid_case())], 1e-3);
-}
-
-#[test]
-fn disk_cylinder_plane_beam_and_point_contributions_match_f64() {
-    let cases: [(&str, Case); 5] = [
-        ("disk", disk_case()),
-        ("cylinder", cylinder_case()),
-        ("plane (t_1, t_2)", plane_case()),
-        ("beam", beam_case()),
-        ("point", point_case()),
-    ];
-    check_cases(cases);
-}
-
-#[test]
-fn sphere_and_cone_contributions_match_f64() {
-    let cases: [(&str, Case); 4] = [
-        ("sphere", sphere_case()),
-        ("light sphere (point)", light_sphere_case(false)),
-        ("light sphere (spot)", light_sphere_case(true)),
-        ("cone", cone_case()),
-    ];
-    check_cases(cases);
-}
-
-#[test]
-fn light_plane_and_uv_surface_contributions_match_f64() {
-    let cases: [(&str, Case); 7] = [
-        ("light cone", light_cone_case()),
-        ("ut-planes", light_plane_case(LightPlane::Ut)),
-        ("uv-planes", light_plane_case(LightPlane::Uv)),
-        ("ua-planes", light_plane_case(LightPlane::Ua)),
-        ("ua-planes-cmis", light_plane_case(LightPlane::UaCmis)),
-        ("ua-planes-smis", light_plane_case(LightPlane::UaSmis)),
-        ("uv-surfaces", uv_surface_case()),
-    ];
-    check_cases(cases);
-}
-
-fn check_cases<const N: usize>(cases: [(&str, Case); N]) {
-    check_cases_within(cases, 2e-4);
-}
-
-fn check_cases_within<const N: usize>(cases: [(&str, Case); N], bound: f64) {
-    let seed = 11;
-    for (name, case) in cases {
-        let mut rng = Rng::new(seed, 0);
-        let (mut worst, mut checked, mut nonzero) = (0.0f64, 0, 0);
-        for trial in 0..3000 {
-            let k = [1.0, 2f64.powi(-14), 2f64.powi(17)][trial % 3];
-            let Some((got, want)) = case(&mut rng, k) else {
-                continue;
-            };
-            checked += 1;
-            if want == 0.0 {
-                assert_eq!(got, 0.0, "{name} (seed {seed}, trial {trial}): f32 {got}, f64 0");
-                continue;
+/// One test per kind, `<kind>_contribution_matches_f64`, each checking its
+/// case with [`check_case`] within its bound (so `cargo test cone` runs the
+/// cone's).
+macro_rules! contribution_tests {
+    ($($test:ident: $name:literal => $case:expr, $bound:expr;)*) => {
+        $(
+            #[test]
+            fn $test() {
+                check_case($name, $case, $bound);
             }
-            nonzero += 1;
-            let rel = (got - want).abs() / want.abs();
-            worst = worst.max(rel);
-            assert!(
-                rel < bound,
-                "{name} (seed {seed}, trial {trial}, scale {k:e}): f32 {got:e}, f64 {want:e}, relative error {rel:e}"
-            );
+        )*
+    };
+}
+
+// The toroid's and hyperboloid's bound is 1e-3: the toroid's quartic is
+// formed in f64 from f32 inputs, and the spun directions carry the f32
+// rounding of the hit over the spin radii (both kept above 0.1 of the size
+// here); the others' 2e-4.
+contribution_tests! {
+    toroid_contribution_matches_f64: "toroid (t_1, t_3)" => toroid_case(), 1e-3;
+    hyperboloid_contribution_matches_f64: "hyperboloid" => hyperboloid_case(), 1e-3;
+    disk_contribution_matches_f64: "disk" => disk_case(), 2e-4;
+    cylinder_contribution_matches_f64: "cylinder" => cylinder_case(), 2e-4;
+    plane_contribution_matches_f64: "plane (t_1, t_2)" => plane_case(), 2e-4;
+    beam_contribution_matches_f64: "beam" => beam_case(), 2e-4;
+    point_contribution_matches_f64: "point" => point_case(), 2e-4;
+    sphere_contribution_matches_f64: "sphere" => sphere_case(), 2e-4;
+    light_sphere_point_contribution_matches_f64: "light sphere (point)" => light_sphere_case(false), 2e-4;
+    light_sphere_spot_contribution_matches_f64: "light sphere (spot)" => light_sphere_case(true), 2e-4;
+    cone_contribution_matches_f64: "cone" => cone_case(), 2e-4;
+    light_cone_contribution_matches_f64: "light cone" => light_cone_case(), 2e-4;
+    ut_planes_contribution_matches_f64: "ut-planes" => light_plane_case(LightPlane::Ut), 2e-4;
+    uv_planes_contribution_matches_f64: "uv-planes" => light_plane_case(LightPlane::Uv), 2e-4;
+    ua_planes_contribution_matches_f64: "ua-planes" => light_plane_case(LightPlane::Ua), 2e-4;
+    ua_planes_cmis_contribution_matches_f64: "ua-planes-cmis" => light_plane_case(LightPlane::UaCmis), 2e-4;
+    ua_planes_smis_contribution_matches_f64: "ua-planes-smis" => light_plane_case(LightPlane::UaSmis), 2e-4;
+    uv_surface_contribution_matches_f64: "uv-surfaces" => uv_surface_case(), 2e-4;
+}
+
+/// Checks one kind's f32 contributions against its f64 reference over 3000
+/// configurations at three scales, within the relative `bound`.
+fn check_case(name: &str, case: Case, bound: f64) {
+    let seed = 11;
+    let mut rng = Rng::new(seed, 0);
+    let (mut worst, mut checked, mut nonzero) = (0.0f64, 0, 0);
+    for trial in 0..3000 {
+        let k = [1.0, 2f64.powi(-14), 2f64.powi(17)][trial % 3];
+        let Some((got, want)) = case(&mut rng, k) else {
+            continue;
+        };
+        checked += 1;
+        if want == 0.0 {
+            assert_eq!(got, 0.0, "{name} (seed {seed}, trial {trial}): f32 {got}, f64 0");
+            continue;
         }
-        eprintln!("{name}: {checked} configurations ({nonzero} with hits), worst relative error {worst:.2e}");
-        assert!(nonzero > 500, "{name}: too few configurations with hits ({nonzero})");
+        nonzero += 1;
+        let rel = (got - want).abs() / want.abs();
+        worst = worst.max(rel);
+        assert!(
+            rel < bound,
+            "{name} (seed {seed}, trial {trial}, scale {k:e}): f32 {got:e}, f64 {want:e}, relative error {rel:e}"
+        );
     }
+    eprintln!("{name}: {checked} configurations ({nonzero} with hits), worst relative error {worst:.2e}");
+    assert!(nonzero > 500, "{name}: too few configurations with hits ({nonzero})");
 }

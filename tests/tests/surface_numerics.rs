@@ -83,48 +83,94 @@ fn check_normal(what: &str, seed: u64, k: usize, code: Vec3, fd: DVec3, scale: f
     err / tol
 }
 
-#[test]
-fn scaled_normals_match_finite_differences() {
+/// One random configuration of the spinning surfaces: axis, x_1, the polar
+/// cosine (near ±1 for every other one), azimuth and length.
+struct Config {
+    a: DVec3,
+    x1: DVec3,
+    mu: f64,
+    phi: f64,
+    t: f64,
+    w: DVec3,
+    hmu: f64,
+    sin: f64,
+}
+
+fn config(rng: &mut Rng, k: usize) -> Config {
+    let a = random_unit(rng);
+    let x1 = DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 4.0 - 2.0;
+    let mu = random_mu(rng, k);
+    let phi = 2.0 * std::f64::consts::PI * rng.uniform() as f64;
+    let t = 0.01 + 3.0 * rng.uniform() as f64;
+    // Exactly representable inputs, so the f32 code sees the same configuration.
+    let (a, x1) = (v64(v32(a)).normalize(), v64(v32(x1)));
+    Config {
+        a,
+        x1,
+        mu,
+        phi,
+        t,
+        w: dir(a, mu, phi),
+        hmu: 1.0e-3 * (1.0 - mu.abs()).min(1.0e-3),
+        sin: (1.0 - mu * mu).sqrt(),
+    }
+}
+
+/// Runs one kind's check over 400 configurations (seed 2024, a stream per
+/// kind); `check` returns (the code's scaled normal, the finite
+/// differences', the size of the tangents' product).
+fn normal_matches(name: &str, stream: u64, check: impl Fn(&mut Rng, &Config) -> (Vec3, DVec3, f64)) {
     let seed = 2024;
-    let mut rng = Rng::new(seed, 0);
-    let mut worst = [0.0f64; 5];
+    let mut rng = Rng::new(seed, stream);
+    let mut worst = 0.0f64;
     for k in 0..400 {
-        let a = random_unit(&mut rng);
-        let x1 = DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 4.0 - 2.0;
-        let mu = random_mu(&mut rng, k);
-        let phi = 2.0 * std::f64::consts::PI * rng.uniform() as f64;
-        let t = 0.01 + 3.0 * rng.uniform() as f64;
-        // Exactly representable inputs, so the f32 code sees the same configuration.
-        let (a, x1) = (v64(v32(a)).normalize(), v64(v32(x1)));
-        let w = dir(a, mu, phi);
-        let hmu = 1.0e-3 * (1.0 - mu.abs()).min(1.0e-3);
-        let sin = (1.0 - mu * mu).sqrt();
+        let cfg = config(&mut rng, k);
+        let (code, fd, scale) = check(&mut rng, &cfg);
+        worst = worst.max(check_normal(name, seed, k, code, fd, scale));
+    }
+    eprintln!("{name}: worst error / tolerance {worst:.3}");
+}
 
-        // Sphere: x_0(μ, φ) = x_1 + t ω(μ, φ).
-        let fd = fd_normal(|m, p| x1 + dir(a, m, p) * t, mu, phi, hmu, 1.0e-6);
-        let code = sphere::scaled_normal(t as f32, v32(w));
-        worst[0] = worst[0].max(check_normal("sphere", seed, k, code, fd, t * t));
+/// One test per kind, `<kind>_jacobian_matches_finite_differences`.
+macro_rules! jacobian_tests {
+    ($($test:ident: $name:literal => $check:expr;)*) => {
+        $(
+            #[test]
+            fn $test() {
+                normal_matches($name, line!() as u64, $check);
+            }
+        )*
+    };
+}
 
-        // Cone: x_0(φ, t) = x_1 + t ω(μ, φ).
-        let fd = fd_normal(|p, s| x1 + dir(a, mu, p) * s, phi, t, 1.0e-6, 1.0e-6);
-        let code = cone::scaled_normal(v32(a), mu as f32, v32(w), t as f32);
-        worst[1] = worst[1].max(check_normal("cone", seed, k, code, fd, t));
-
-        // Disk: x_0(μ, t) = x_1 + t ω(μ, φ).
-        let fd = fd_normal(|m, s| x1 + dir(a, m, phi) * s, mu, t, hmu, 1.0e-6);
-        let code = disk::scaled_normal(v32(a), v32(w), t as f32);
-        worst[2] = worst[2].max(check_normal("disk", seed, k, code, fd, t / (sin * sin)));
-
-        // Cylinder: x_0(t_2, φ) = x_2 + t_2 ω_2 + t̂_1 ω(μ, φ).
+jacobian_tests! {
+    // x_0(μ, φ) = x_1 + t ω(μ, φ).
+    sphere_jacobian_matches_finite_differences: "sphere" => |_, c| {
+        let fd = fd_normal(|m, p| c.x1 + dir(c.a, m, p) * c.t, c.mu, c.phi, c.hmu, 1.0e-6);
+        (sphere::scaled_normal(c.t as f32, v32(c.w)), fd, c.t * c.t)
+    };
+    // x_0(φ, t) = x_1 + t ω(μ, φ).
+    cone_jacobian_matches_finite_differences: "cone" => |_, c| {
+        let fd = fd_normal(|p, s| c.x1 + dir(c.a, c.mu, p) * s, c.phi, c.t, 1.0e-6, 1.0e-6);
+        (cone::scaled_normal(v32(c.a), c.mu as f32, v32(c.w), c.t as f32), fd, c.t)
+    };
+    // x_0(μ, t) = x_1 + t ω(μ, φ).
+    disk_jacobian_matches_finite_differences: "disk" => |_, c| {
+        let fd = fd_normal(|m, s| c.x1 + dir(c.a, m, c.phi) * s, c.mu, c.t, c.hmu, 1.0e-6);
+        (disk::scaled_normal(v32(c.a), v32(c.w), c.t as f32), fd, c.t / (c.sin * c.sin))
+    };
+    // x_0(t_2, φ) = x_2 + t_2 ω_2 + t̂_1 ω(μ, φ).
+    cylinder_jacobian_matches_finite_differences: "cylinder" => |rng, c| {
         let t2 = 0.5 + rng.uniform() as f64;
-        let fd = fd_normal(|s2, p| x1 + a * s2 + dir(a, mu, p) * t, t2, phi, 1.0e-6, 1.0e-6);
-        let code = cylinder::scaled_normal(v32(a), mu as f32, v32(w), t as f32);
-        worst[3] = worst[3].max(check_normal("cylinder", seed, k, code, fd, t));
-
-        // Hyperboloid: x_0(Δ, t) = p + R_Δ (x_1 - p) + t R_Δ ω_1; every
-        // fourth configuration puts x_0 within 1e-3 of the spin axis.
-        let p = x1 - w * t + random_unit(&mut rng) * 0.7;
-        let p = if k % 4 == 3 {
+        let fd = fd_normal(|s2, p| c.x1 + c.a * s2 + dir(c.a, c.mu, p) * c.t, t2, c.phi, 1.0e-6, 1.0e-6);
+        (cylinder::scaled_normal(v32(c.a), c.mu as f32, v32(c.w), c.t as f32), fd, c.t)
+    };
+    // x_0(Δ, t) = p + R_Δ (x_1 - p) + t R_Δ ω_1; every fourth configuration
+    // puts x_0 within 1e-3 of the spin axis.
+    hyperboloid_jacobian_matches_finite_differences: "hyperboloid" => |rng, c| {
+        let (a, x1, w, t) = (c.a, c.x1, c.w, c.t);
+        let p = x1 - w * t + random_unit(rng) * 0.7;
+        let p = if rng.next_u32() % 4 == 3 {
             let x0 = x1 + w * t;
             x0 - a * (x0 - p).dot(a) + a.cross(w).normalize_or_zero() * 1.0e-3 - a * 0.3
         } else {
@@ -136,10 +182,8 @@ fn scaled_normals_match_finite_differences() {
         let ang = 0.3;
         let fd = fd_normal(x0, ang, t, 1.0e-6, 1.0e-6);
         let code = hyperboloid::scaled_normal(v32(a), v32(p), v32(x0(ang, t)), v32(rot(a, ang, w1)));
-        let r = (x0(ang, t) - p).length();
-        worst[4] = worst[4].max(check_normal("hyperboloid", seed, k, code, fd, r));
-    }
-    eprintln!("worst error / tolerance: sphere, cone, disk, cylinder, hyperboloid = {worst:.3?}");
+        (code, fd, (x0(ang, t) - p).length())
+    };
 }
 
 /// f64 roots of a x² + b x + c = 0 by the textbook formula.

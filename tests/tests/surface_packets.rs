@@ -169,17 +169,59 @@ where
     crossings
 }
 
-#[test]
-fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
-    let seed = 37;
-    let mut rng = Rng::new(seed, 9);
-    let mut seen = [0usize; 15];
-    for _ in 0..60 {
-        let c = point(&mut rng, 2.0);
+/// The random configuration every kind's case builds its primitive from: a
+/// centre, a radius, an axis and a direction perpendicular to it.
+struct Config {
+    c: Vec3,
+    r: f32,
+    w: Vec3,
+    along: Vec3,
+}
+
+impl Config {
+    fn random(rng: &mut Rng) -> Self {
+        let c = point(rng, 2.0);
         let r = 0.2 + 1.5 * rng.uniform();
         let w = uniform_sphere(rng.uniform2());
-        let along = w.any_orthonormal_vector();
-        let segs = segments(&mut rng, c + w * r, along);
+        Config {
+            c,
+            r,
+            w,
+            along: w.any_orthonormal_vector(),
+        }
+    }
+}
+
+/// Runs one kind's `case` over 60 random configurations (seed 37, a stream
+/// per kind) and checks that its rays crossed it often enough for the
+/// comparison to mean something.
+fn lanes_equal_scalar(name: &str, stream: u64, case: impl Fn(&mut Rng, &Config) -> usize) {
+    let seed = 37;
+    let mut rng = Rng::new(seed, stream);
+    let mut seen = 0;
+    for _ in 0..60 {
+        let cfg = Config::random(&mut rng);
+        seen += case(&mut rng, &cfg);
+    }
+    assert!(seen > 200, "seed {seed}: {name}: too few crossings ({seen})");
+}
+
+/// One test per kind, `<kind>_lanes_equal_scalar`, each running its case
+/// through [`lanes_equal_scalar`] (so `cargo test cone` runs the cone's).
+macro_rules! lane_tests {
+    ($($test:ident: $name:literal => $case:expr;)*) => {
+        $(
+            #[test]
+            fn $test() {
+                lanes_equal_scalar($name, line!() as u64, $case);
+            }
+        )*
+    };
+}
+
+lane_tests! {
+    sphere_lanes_equal_scalar: "sphere" => |rng, &Config { c, r, w, along }| {
+        let segs = segments(rng, c + w * r, along);
         let sphere = SpherePrim {
             center: c,
             radius: r,
@@ -188,7 +230,10 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
             bbox: bbox(),
             key: KEY,
         };
-        seen[0] += check("sphere", &sphere, &segs);
+        check("sphere", &sphere, &segs)
+    };
+    light_sphere_lanes_equal_scalar: "light sphere" => |rng, &Config { c, r, w, along }| {
+        let segs = segments(rng, c + w * r, along);
         let light_sphere = LightSpherePrim {
             center: c,
             radius: r,
@@ -197,7 +242,10 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
             bbox: bbox(),
             key: KEY,
         };
-        seen[1] += check("light sphere", &light_sphere, &segs);
+        check("light sphere", &light_sphere, &segs)
+    };
+    uv_surface_lanes_equal_scalar: "uv-surface" => |rng, &Config { c, r, w, along }| {
+        let segs = segments(rng, c + w * r, along);
         let uv = UvSurfacePrim {
             light_center: c - w * 0.4,
             radius: r,
@@ -207,7 +255,9 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
             bbox: bbox(),
             key: KEY,
         };
-        seen[2] += check("uv-surface", &uv, &segs);
+        check("uv-surface", &uv, &segs)
+    };
+    disk_lanes_equal_scalar: "disk" => |rng, &Config { c, r, w, along }| {
         let e_phi = along;
         let disk = DiskPrim {
             center: c,
@@ -219,8 +269,10 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
             bbox: bbox(),
             key: KEY,
         };
-        let segs_d = segments(&mut rng, c + e_phi * (0.5 * r), along);
-        seen[3] += check("disk", &disk, &segs_d);
+        let segs = segments(rng, c + e_phi * (0.5 * r), along);
+        check("disk", &disk, &segs)
+    };
+    cylinder_lanes_equal_scalar: "cylinder" => |rng, &Config { c, w, along, .. }| {
         let mu = 2.0 * rng.uniform() - 1.0;
         let len1 = 0.3 + rng.uniform();
         let cyl = CylinderPrim {
@@ -235,8 +287,10 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
             bbox: bbox(),
             key: KEY,
         };
-        let segs_c = segments(&mut rng, c + w * (0.5 + len1 * mu) + along * cyl.radius, w);
-        seen[4] += check("cylinder", &cyl, &segs_c);
+        let segs = segments(rng, c + w * (0.5 + len1 * mu) + along * cyl.radius, w);
+        check("cylinder", &cyl, &segs)
+    };
+    light_plane_lanes_equal_scalar: "light plane" => |rng, &Config { c, r, w, along }| {
         let q = QuadLight::new(c, along * r, w.cross(along) * r);
         let (p1, e) = q.chord(c + q.edge_u * 0.5 + q.edge_v * 0.5, rng.uniform() * 3.0);
         let t_hat = 0.5 + rng.uniform();
@@ -256,49 +310,39 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
             bbox: bbox(),
             key: KEY,
         };
-        let segs_p = segments(&mut rng, p1 + e * 0.5 + q.normal * (0.5 * t_hat), e.normalize());
-        seen[5] += check("light plane", &lp, &segs_p);
-        // Cones: wide, narrow and needle ones (μ near ±1), with rays grazing
-        // along a generator and rays down the axis through the apex.
-        let mu = match rng.uniform() {
-            u if u < 0.2 => 1.0 - 1e-4 * rng.uniform(),
-            u if u < 0.3 => -1.0 + 1e-4 * rng.uniform(),
-            _ => 2.0 * rng.uniform() - 1.0,
-        };
-        let len = 0.5 + 2.0 * rng.uniform();
-        let generator = (w * mu + along * (1.0 - mu * mu).max(0.0).sqrt()).normalize();
-        let mut segs_k = segments(&mut rng, c + generator * (0.5 * len), generator);
-        segs_k.push(seg(c - w * 2.0, w, 0.0, 10.0));
-        let cone = ConePrim {
-            apex: c,
-            axis: w,
-            mu,
-            len,
-            weight: Rgb::ONE,
-            bbox: bbox(),
-            key: KEY,
-        };
-        seen[6] += check("cone", &cone, &segs_k);
+        let segs = segments(rng, p1 + e * 0.5 + q.normal * (0.5 * t_hat), e.normalize());
+        check("light plane", &lp, &segs)
+    };
+    // Cones: wide, narrow and needle ones (μ near ±1), with rays grazing
+    // along a generator and rays down the axis through the apex.
+    cone_lanes_equal_scalar: "cone" => |rng, cfg| {
+        let (cone, segs) = cone_and_rays(rng, cfg);
+        check("cone", &cone, &segs)
+    };
+    light_cone_lanes_equal_scalar: "light cone" => |rng, cfg| {
+        let (cone, segs) = cone_and_rays(rng, cfg);
         let light_cone = LightConePrim {
-            apex: c,
-            axis: w,
-            mu,
-            len,
+            apex: cone.apex,
+            axis: cone.axis,
+            mu: cone.mu,
+            len: cone.len,
             weight: Rgb::ONE,
             emitter: Emitter::Point,
             bbox: bbox(),
             key: KEY,
         };
-        seen[7] += check("light cone", &light_cone, &segs_k);
-        // Hyperboloids: a generator at a random angle to the axis, some
-        // perpendicular to it (a planar annulus), rays aimed at the
-        // generator, along it, and parallel to the axis.
+        check("light cone", &light_cone, &segs)
+    };
+    // Hyperboloids: a generator at a random angle to the axis, some
+    // perpendicular to it (a planar annulus), rays aimed at the generator,
+    // along it, and parallel to the axis.
+    hyperboloid_lanes_equal_scalar: "hyperboloid" => |rng, &Config { c, w, along, .. }| {
         let w1 = if rng.uniform() < 0.2 {
             along
         } else {
             uniform_sphere(rng.uniform2())
         };
-        let x1 = c + point(&mut rng, 1.0);
+        let x1 = c + point(rng, 1.0);
         let len = 0.5 + 2.0 * rng.uniform();
         let hyp = HyperboloidPrim {
             pivot: c,
@@ -311,11 +355,13 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
             i: 2,
             key: KEY,
         };
-        let mut segs_h = segments(&mut rng, x1 + w1 * (0.5 * len), w1);
-        segs_h.extend(segments(&mut rng, x1 + w1 * (0.3 * len), w).into_iter().step_by(3));
-        seen[8] += check("hyperboloid", &hyp, &segs_h);
-        // Moved triangles of mesh lights.
-        let (e1, e2) = (point(&mut rng, 1.0), point(&mut rng, 1.0));
+        let mut segs = segments(rng, x1 + w1 * (0.5 * len), w1);
+        segs.extend(segments(rng, x1 + w1 * (0.3 * len), w).into_iter().step_by(3));
+        check("hyperboloid", &hyp, &segs)
+    };
+    // Moved triangles of mesh lights.
+    uv_triangle_lanes_equal_scalar: "uv-triangle" => |rng, &Config { c, w, .. }| {
+        let (e1, e2) = (point(rng, 1.0), point(rng, 1.0));
         let tri = UvTrianglePrim {
             p: [c, c + e1, c + e2],
             normal: e1.cross(e2).normalize(),
@@ -325,48 +371,31 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
             bbox: bbox(),
             key: KEY,
         };
-        let segs_t = segments(&mut rng, c + (e1 + e2) * 0.3, e1.normalize());
-        seen[9] += check("uv-triangle", &tri, &segs_t);
-        // Toroids: a circle (normal a_j) revolved about (c, w), in f32 lanes
-        // where the meridian is well conditioned; the f64 form of the same
-        // toroid culls with an f32 ball test before the scalar f64 quartic.
-        let aj = uniform_sphere(rng.uniform2());
-        let e1 = aj.any_orthonormal_vector();
-        let center = c + point(&mut rng, 1.0);
-        let shape = Toroid {
-            pivot: c,
-            axis: w,
-            center,
-            e1,
-            e2: aj.cross(e1),
-            radius: 0.1 + rng.uniform(),
-            zone: false,
-        };
-        let toroid = ToroidPrim {
-            shape,
-            meridian: shape.meridian(),
-            xj: center,
-            axis_j: aj,
-            cos0: 1.0,
-            sin0: 0.0,
-            weight: Rgb::ONE,
-            bbox: bbox(),
-            i: 3,
-            j: 2,
-            key: KEY,
-        };
-        let segs_r = segments(&mut rng, center + e1 * shape.radius, aj.cross(e1));
-        let lanes = toroid.meridian.quartic().is_some();
-        seen[if lanes { 10 } else { 14 }] += check("toroid", &toroid, &segs_r);
+        let segs = segments(rng, c + (e1 + e2) * 0.3, e1.normalize());
+        check("uv-triangle", &tri, &segs)
+    };
+    // Toroids: a circle (normal a_j) revolved about (c, w), in f32 lanes
+    // where the meridian is well conditioned, and the f64 form of the same
+    // toroid, which culls with an f32 ball test before the scalar f64 quartic.
+    toroid_lanes_equal_scalar: "toroid" => |rng, cfg| {
+        let (toroid, segs) = toroid_and_rays(rng, cfg);
+        check("toroid", &toroid, &segs)
+    };
+    toroid_f64_lanes_equal_scalar: "toroid (f64)" => |rng, cfg| {
+        let (toroid, segs) = toroid_and_rays(rng, cfg);
         let f64_form = ToroidPrim {
-            meridian: shape.meridian_f64(),
+            meridian: toroid.shape.meridian_f64(),
             ..toroid
         };
-        seen[14] += check("toroid (f64)", &f64_form, &segs_r);
-        // A spherical zone (adjacent spins: the pivot on the circle's
-        // axis), which runs the zone kernel in lanes.
+        check("toroid (f64)", &f64_form, &segs)
+    };
+    // A spherical zone (adjacent spins: the pivot on the circle's axis),
+    // which runs the zone kernel in lanes.
+    toroid_zone_lanes_equal_scalar: "toroid zone" => |rng, cfg| {
+        let (toroid, _) = toroid_and_rays(rng, cfg);
+        let shape = toroid.shape;
         let zone_shape = Toroid {
-            pivot: center - aj * (0.2 + rng.uniform()),
+            pivot: shape.center - toroid.axis_j * (0.2 + rng.uniform()),
             zone: true,
             ..shape
         };
@@ -376,9 +405,11 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
             ..toroid
         };
         assert!(zone.meridian.zone().is_some());
-        let segs_z = segments(&mut rng, center + e1 * shape.radius, aj.cross(e1));
-        seen[13] += check("toroid zone", &zone, &segs_z);
-        // Beams and points (kernel radius r / 4): the rays aimed within it.
+        let segs = segments(rng, shape.center + shape.e1 * shape.radius, toroid.axis_j.cross(shape.e1));
+        check("toroid zone", &zone, &segs)
+    };
+    // Beams and points (kernel radius r / 4): the rays aimed within it.
+    beam_lanes_equal_scalar: "beam" => |rng, &Config { c, r, w, along }| {
         let beam = BeamPrim {
             p0: c,
             dir: w,
@@ -386,45 +417,80 @@ fn packet_crossings_equal_scalar_crossings_for_every_vectorized_surface() {
             radius: 0.25 * r,
             weight: Rgb::ONE,
         };
-        let segs_b = segments(&mut rng, c + w * r, along);
-        seen[11] += check("beam", &beam, &segs_b);
+        let segs = segments(rng, c + w * r, along);
+        check("beam", &beam, &segs)
+    };
+    point_lanes_equal_scalar: "point" => |rng, &Config { c, r, w, along }| {
         let pt = PointPrim {
             pos: c,
             dir_in: w,
             radius: 0.25 * r,
             weight: Rgb::ONE,
         };
-        let segs_q: Vec<Segment> = segments(&mut rng, c, along)
+        let segs: Vec<Segment> = segments(rng, c, along)
             .into_iter()
             .map(|mut sg| {
-                sg.ray.d = (c + point(&mut rng, 0.1 * r) - sg.ray.o).normalize();
+                sg.ray.d = (c + point(rng, 0.1 * r) - sg.ray.o).normalize();
                 sg
             })
             .collect();
-        seen[12] += check("point", &pt, &segs_q);
-    }
-    for (name, n) in [
-        "sphere",
-        "light sphere",
-        "uv-surface",
-        "disk",
-        "cylinder",
-        "light plane",
-        "cone",
-        "light cone",
-        "hyperboloid",
-        "uv-triangle",
-        "toroid",
-        "beam",
-        "point",
-        "toroid zone",
-        "toroid (f64)",
-    ]
-    .iter()
-    .zip(seen)
-    {
-        assert!(n > 200, "seed {seed}: {name}: too few crossings ({n})");
-    }
+        check("point", &pt, &segs)
+    };
+}
+
+/// A cone (wide, narrow or a needle: μ near ±1) and rays grazing along a
+/// generator and down the axis through the apex.
+fn cone_and_rays(rng: &mut Rng, &Config { c, w, along, .. }: &Config) -> (ConePrim, Vec<Segment>) {
+    let mu = match rng.uniform() {
+        u if u < 0.2 => 1.0 - 1e-4 * rng.uniform(),
+        u if u < 0.3 => -1.0 + 1e-4 * rng.uniform(),
+        _ => 2.0 * rng.uniform() - 1.0,
+    };
+    let len = 0.5 + 2.0 * rng.uniform();
+    let generator = (w * mu + along * (1.0 - mu * mu).max(0.0).sqrt()).normalize();
+    let mut segs = segments(rng, c + generator * (0.5 * len), generator);
+    segs.push(seg(c - w * 2.0, w, 0.0, 10.0));
+    let cone = ConePrim {
+        apex: c,
+        axis: w,
+        mu,
+        len,
+        weight: Rgb::ONE,
+        bbox: bbox(),
+        key: KEY,
+    };
+    (cone, segs)
+}
+
+/// A toroid of non-adjacent spins (i, j) = (3, 2) and rays aimed at its circle.
+fn toroid_and_rays(rng: &mut Rng, &Config { c, w, .. }: &Config) -> (ToroidPrim, Vec<Segment>) {
+    let aj = uniform_sphere(rng.uniform2());
+    let e1 = aj.any_orthonormal_vector();
+    let center = c + point(rng, 1.0);
+    let shape = Toroid {
+        pivot: c,
+        axis: w,
+        center,
+        e1,
+        e2: aj.cross(e1),
+        radius: 0.1 + rng.uniform(),
+        zone: false,
+    };
+    let toroid = ToroidPrim {
+        shape,
+        meridian: shape.meridian(),
+        xj: center,
+        axis_j: aj,
+        cos0: 1.0,
+        sin0: 0.0,
+        weight: Rgb::ONE,
+        bbox: bbox(),
+        i: 3,
+        j: 2,
+        key: KEY,
+    };
+    let segs = segments(rng, center + e1 * shape.radius, aj.cross(e1));
+    (toroid, segs)
 }
 
 /// The transmittances' `exp_lanes` and `exp_m1_lanes` over 8 lanes equal

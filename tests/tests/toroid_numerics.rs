@@ -143,7 +143,7 @@ fn random_config(rng: &mut Rng, kind: usize) -> Config {
 }
 
 #[test]
-fn toroid_scaled_normal_matches_finite_differences() {
+fn toroid_jacobian_matches_finite_differences() {
     let seed = 12;
     let mut rng = Rng::new(seed, 1);
     let mut worst = 0.0f64;
