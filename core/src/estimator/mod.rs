@@ -59,7 +59,7 @@ mod set;
 pub use eval::{EvalContext, Segment};
 pub(crate) use primitives::Build;
 pub use primitives::{Primitives, build_primitives, radiance_all};
-pub use registry::{Kind, LightPlane, NAMES, Name, PATTERNS, Pattern, names_list};
+pub use registry::{EstimatorError, Kind, LightPlane, NAMES, Name, PATTERNS, Pattern, names_list};
 pub(crate) use set::hash_uniform;
 pub use set::{Combine, EstimatorSet, MAX_MEMBERS, MAX_PLANE_INDEX};
 
@@ -244,10 +244,13 @@ mod tests {
             "planes@NaN",
         ] {
             let e = EstimatorSet::parse(bad, Combine::Mis, 0.1).unwrap_err();
-            assert!(e.contains("fraction F of photon paths in (0, 1]"), "{bad}: {e}");
+            assert!(matches!(e, EstimatorError::BadFraction { .. }), "{bad}: {e}");
         }
         let e = EstimatorSet::parse("planes@0.5+planes:1,2@0.4", Combine::Mis, 0.1).unwrap_err();
-        assert!(e.contains("two fractions"), "{e}");
+        assert!(
+            matches!(&e, EstimatorError::TwoFractions { member, .. } if member == "planes:1,2"),
+            "{e}"
+        );
     }
 
     /// A set of more than [`MAX_MEMBERS`] distinct members is refused.
@@ -283,7 +286,11 @@ mod tests {
         let spec = names.join("+");
         assert_eq!(EstimatorSet::parse(&spec, Combine::Mis, 0.1).unwrap().members.len(), 64);
         let e = EstimatorSet::parse(&alloc::format!("{spec}+ua-planes"), Combine::Mis, 0.1).unwrap_err();
-        assert!(e.contains("65 distinct members; a set holds at most 64"), "{e}");
+        assert!(matches!(e, EstimatorError::TooManyMembers { count: 65, .. }), "{e}");
+        assert!(
+            e.to_string().contains("65 distinct members; a set holds at most 64"),
+            "{e}"
+        );
     }
 
     /// A build parses exactly the families it compiles, and names the
@@ -312,7 +319,7 @@ mod tests {
             let kinds = match EstimatorSet::parse(name, Combine::Mis, 0.1) {
                 Ok(set) => set.members,
                 Err(e) => {
-                    assert!(e.contains("not compiled into this build"), "{name}: {e}");
+                    assert!(matches!(e, EstimatorError::NotCompiled { .. }), "{name}: {e}");
                     continue;
                 }
             };

@@ -398,7 +398,7 @@ pub struct Pattern {
     /// One line for `--help` and `psurf estimators`.
     pub help: &'static str,
     /// Parses the whole token (`tok`) from the text after the prefix.
-    pub parse: fn(tok: &str, rest: &str) -> Result<Kind, String>,
+    pub parse: fn(tok: &str, rest: &str) -> Result<Kind, EstimatorError>,
 }
 
 /// Every fixed name, in the order the help lists them.
@@ -537,7 +537,7 @@ pub const PATTERNS: &[Pattern] = &[
 ];
 
 /// The members one name (without `@F`) stands for.
-pub(crate) fn members_of(tok: &str) -> Result<Vec<Kind>, String> {
+pub(crate) fn members_of(tok: &str) -> Result<Vec<Kind>, EstimatorError> {
     if let Some(n) = NAMES.iter().find(|n| n.name == tok) {
         return Ok(n.members.to_vec());
     }
@@ -546,10 +546,7 @@ pub(crate) fn members_of(tok: &str) -> Result<Vec<Kind>, String> {
             return (p.parse)(tok, rest).map(|k| alloc::vec![k]);
         }
     }
-    Err(format!(
-        "unknown estimator \"{tok}\"; expected {}, or a combination a+b",
-        names_list()
-    ))
+    Err(EstimatorError::Unknown { name: tok.into() })
 }
 
 /// Every name `--estimator` takes, `pt` and the patterns included, joined by commas.
@@ -570,7 +567,7 @@ pub fn names_list() -> String {
 }
 
 /// `planes:I,J` from the text after the colon.
-fn parse_plane(tok: &str, rest: &str) -> Result<Kind, String> {
+fn parse_plane(tok: &str, rest: &str) -> Result<Kind, EstimatorError> {
     let nums: Option<Vec<u8>> = rest.split(',').map(|p| p.trim().parse::<u8>().ok()).collect();
     match nums.as_deref() {
         Some([a, b]) if a != b && (1..=MAX_PLANE_INDEX).contains(a) && (1..=MAX_PLANE_INDEX).contains(b) => {
@@ -579,34 +576,135 @@ fn parse_plane(tok: &str, rest: &str) -> Result<Kind, String> {
                 j: *a.min(b),
             })
         }
-        _ => Err(format!(
-            "\"{tok}\": expected planes:I,J with two different integers in 1..={MAX_PLANE_INDEX}"
-        )),
+        _ => Err(EstimatorError::BadParameters {
+            token: tok.into(),
+            expected: format!("planes:I,J with two different integers in 1..={MAX_PLANE_INDEX}"),
+        }),
     }
 }
 
 /// `hyperboloids:I` from the text after the colon.
-fn parse_hyperboloid(tok: &str, rest: &str) -> Result<Kind, String> {
+fn parse_hyperboloid(tok: &str, rest: &str) -> Result<Kind, EstimatorError> {
     match rest.trim().parse::<u8>() {
         Ok(i) if (2..MAX_PLANE_INDEX).contains(&i) => Ok(Kind::Hyperboloid { i }),
-        _ => Err(format!(
-            "\"{tok}\": expected hyperboloids:I with an integer I in 2..={}",
-            MAX_PLANE_INDEX - 1
-        )),
+        _ => Err(EstimatorError::BadParameters {
+            token: tok.into(),
+            expected: format!("hyperboloids:I with an integer I in 2..={}", MAX_PLANE_INDEX - 1),
+        }),
     }
 }
 
 /// `toroids:I,J` from the text after the colon.
-fn parse_toroid(tok: &str, rest: &str) -> Result<Kind, String> {
+fn parse_toroid(tok: &str, rest: &str) -> Result<Kind, EstimatorError> {
     let nums: Option<Vec<u8>> = rest.split(',').map(|p| p.trim().parse::<u8>().ok()).collect();
     match nums.as_deref() {
         Some([a, b]) if a != b && *a.min(b) >= 1 && *a.max(b) < MAX_PLANE_INDEX => Ok(Kind::Toroid {
             i: *a.max(b),
             j: *a.min(b),
         }),
-        _ => Err(format!(
-            "\"{tok}\": expected toroids:I,J with two different integers in 1..={}",
-            MAX_PLANE_INDEX - 1
-        )),
+        _ => Err(EstimatorError::BadParameters {
+            token: tok.into(),
+            expected: format!("toroids:I,J with two different integers in 1..={}", MAX_PLANE_INDEX - 1),
+        }),
+    }
+}
+
+/// Why an estimator set does not parse ([`super::EstimatorSet::parse`]);
+/// displayed as the message the command line prints.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EstimatorError {
+    /// A name no row of [`NAMES`] or [`PATTERNS`] has.
+    Unknown {
+        /// The name.
+        name: String,
+    },
+    /// A parameterised name whose parameters are out of range.
+    BadParameters {
+        /// The whole token.
+        token: String,
+        /// The form and range expected.
+        expected: String,
+    },
+    /// A member whose family this build compiles out.
+    NotCompiled {
+        /// The name.
+        name: String,
+        /// The psurf-core feature that compiles it.
+        feature: &'static str,
+    },
+    /// `NAME@F` with F not in (0, 1].
+    BadFraction {
+        /// The token.
+        token: String,
+        /// What followed the `@`.
+        found: String,
+    },
+    /// A member given twice with different fractions.
+    TwoFractions {
+        /// The whole set.
+        spec: String,
+        /// The member.
+        member: String,
+    },
+    /// More than [`super::MAX_MEMBERS`] distinct members.
+    TooManyMembers {
+        /// The whole set.
+        spec: String,
+        /// How many it has.
+        count: usize,
+    },
+    /// Beams or points in a combination.
+    BiasedInCombination {
+        /// The whole set.
+        spec: String,
+    },
+    /// A kernel radius that is not a positive number.
+    BadRadius {
+        /// The radius.
+        radius: f32,
+    },
+}
+
+impl core::fmt::Display for EstimatorError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            EstimatorError::Unknown { name } => write!(
+                f,
+                "unknown estimator \"{name}\"; expected {}, or a combination a+b",
+                names_list()
+            ),
+            EstimatorError::BadParameters { token, expected } => write!(f, "\"{token}\": expected {expected}"),
+            EstimatorError::NotCompiled { name, feature } => write!(
+                f,
+                "estimator \"{name}\" is not compiled into this build (psurf-core feature `{feature}`)"
+            ),
+            EstimatorError::BadFraction { token, found } => write!(
+                f,
+                "\"{token}\": expected NAME@F with a fraction F of photon paths in (0, 1], found \"{found}\""
+            ),
+            EstimatorError::TwoFractions { spec, member } => {
+                write!(f, "\"{spec}\": {member} appears with two fractions")
+            }
+            EstimatorError::TooManyMembers { spec, count } => write!(
+                f,
+                "\"{spec}\": {count} distinct members; a set holds at most {}",
+                super::MAX_MEMBERS
+            ),
+            EstimatorError::BiasedInCombination { spec } => write!(
+                f,
+                "\"{spec}\": beams and points are biased baselines and render alone, not in a combination"
+            ),
+            EstimatorError::BadRadius { radius } => {
+                write!(f, "--radius: expected a positive number, found {radius}")
+            }
+        }
+    }
+}
+
+impl core::error::Error for EstimatorError {}
+
+impl From<EstimatorError> for String {
+    fn from(e: EstimatorError) -> String {
+        alloc::string::ToString::to_string(&e)
     }
 }

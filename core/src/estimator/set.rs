@@ -1,7 +1,7 @@
 //! An estimator set: its members, their fractions of photon paths, how
 //! they combine, and the path lengths it computes.
 
-use super::registry::{Kind, members_of};
+use super::registry::{EstimatorError, Kind, members_of};
 use crate::Vec3;
 use crate::photon::PhotonVertex;
 use crate::pt::{LengthSet, PathClass};
@@ -52,7 +52,7 @@ impl EstimatorSet {
     /// `ua-planes-smis`, `uv-surfaces`, `surface-spheres`, `surface-cones`, `beams`, `points`, each optionally followed by
     /// `@f`, the fraction of photon paths that build it (see
     /// [`EstimatorSet::fractions`]). Biased estimators cannot be combined with others.
-    pub fn parse(spec: &str, combine: Combine, radius: f32) -> Result<Self, String> {
+    pub fn parse(spec: &str, combine: Combine, radius: f32) -> Result<Self, EstimatorError> {
         let mut members = Vec::new();
         let mut fractions = Vec::new();
         for tok in spec.split('+') {
@@ -61,20 +61,20 @@ impl EstimatorSet {
                 Some((name, f)) => match f.trim().parse::<f32>() {
                     Ok(f) if f > 0.0 && f <= 1.0 => (name.trim(), f),
                     _ => {
-                        return Err(format!(
-                            "\"{}\": expected NAME@F with a fraction F of photon paths in (0, 1], found \"{f}\"",
-                            tok.trim()
-                        ));
+                        return Err(EstimatorError::BadFraction {
+                            token: tok.trim().into(),
+                            found: f.into(),
+                        });
                     }
                 },
             };
             let add = members_of(tok)?;
             for k in add {
                 if !k.compiled() {
-                    return Err(format!(
-                        "estimator \"{tok}\" is not compiled into this build (psurf-core feature `{}`)",
-                        k.feature()
-                    ));
+                    return Err(EstimatorError::NotCompiled {
+                        name: tok.into(),
+                        feature: k.feature(),
+                    });
                 }
                 match members.iter().position(|m| *m == k) {
                     None => {
@@ -82,25 +82,26 @@ impl EstimatorSet {
                         fractions.push(fraction);
                     }
                     Some(i) if fractions[i] != fraction => {
-                        return Err(format!("\"{spec}\": {} appears with two fractions", k.name()));
+                        return Err(EstimatorError::TwoFractions {
+                            spec: spec.into(),
+                            member: k.name(),
+                        });
                     }
                     Some(_) => {}
                 }
             }
         }
         if members.len() > MAX_MEMBERS {
-            return Err(format!(
-                "\"{spec}\": {} distinct members; a set holds at most {MAX_MEMBERS}",
-                members.len()
-            ));
+            return Err(EstimatorError::TooManyMembers {
+                spec: spec.into(),
+                count: members.len(),
+            });
         }
         if members.len() > 1 && members.iter().any(|k| !k.unbiased()) {
-            return Err(format!(
-                "\"{spec}\": beams and points are biased baselines and render alone, not in a combination"
-            ));
+            return Err(EstimatorError::BiasedInCombination { spec: spec.into() });
         }
         if !(radius.is_finite() && radius > 0.0) {
-            return Err(format!("--radius: expected a positive number, found {radius}"));
+            return Err(EstimatorError::BadRadius { radius });
         }
         Ok(EstimatorSet {
             members,
