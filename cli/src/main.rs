@@ -19,6 +19,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+mod cmd;
+
 #[derive(Parser)]
 #[command(
     name = "psurf",
@@ -195,114 +197,14 @@ struct PhotonArgs {
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene file or a built-in scene (builtin:NAME).
-    Render {
-        /// Scene file or builtin:NAME.
-        #[arg(default_value = DEFAULT_SCENE)]
-        scene: String,
-        /// Estimator: auto, pt, a name `psurf estimators` lists, or a
-        /// combination a+b+c (e.g. cones+cylinders).
-        #[arg(long, default_value = "auto", long_help = psurf::select::estimator_help())]
-        estimator: String,
-        #[command(flatten)]
-        photon: PhotonArgs,
-        #[command(flatten)]
-        transport: Transport,
-        /// Number of passes (independent photon sets and camera samples);
-        /// without --passes or --time, a budget of 10 s.
-        #[arg(long, conflicts_with = "time")]
-        passes: Option<u32>,
-        /// A time budget in seconds, counted from the command's start to the
-        /// image written: pass sizes left free (--photons, --spp, --spp-pt)
-        /// are chosen by a pilot of at most 5% of it, and passes run until it
-        /// is spent. Not bit-reproducible (the sizes follow the clock); for
-        /// that, give --passes and the sizes.
-        #[arg(long, allow_negative_numbers = true)]
-        time: Option<f64>,
-        /// Index of the first pass: renders of disjoint pass ranges with the
-        /// same seed merge (`psurf merge`) into the image of one long run.
-        #[arg(long, default_value_t = 0)]
-        first_pass: u64,
-        /// Camera samples per pixel per pass (default: 16 for pt, 4 with photons;
-        /// chosen by the budget under --time).
-        #[arg(long)]
-        spp: Option<u32>,
-        /// Camera samples per pixel per pass of the path-traced complement of
-        /// a photon render (default: --spp; chosen by the budget under --time).
-        #[arg(long)]
-        spp_pt: Option<u32>,
-        #[command(flatten)]
-        output: OutputArgs,
-        /// Write a CSV line per pass: time, samples, mean and its standard
-        /// error, the image's own expected relMSE, and with --reference
-        /// relMSE, MSE and bias.
-        #[arg(long, value_name = "REPORT.csv")]
-        report: Option<PathBuf>,
-        /// A reference image (EXR of the same size): print the error against it.
-        #[arg(long, value_name = "REF.exr")]
-        reference: Option<PathBuf>,
-    },
+    Render(cmd::render::RenderArgs),
     /// Render a long path-traced reference (one sample per pixel per pass)
     /// and print its own error estimate.
-    Reference {
-        /// Scene file or builtin:NAME.
-        #[arg(default_value = DEFAULT_SCENE)]
-        scene: String,
-        /// Render for this many seconds.
-        #[arg(long)]
-        time: f64,
-        #[command(flatten)]
-        transport: Transport,
-        /// Camera samples per pixel per pass.
-        #[arg(long, default_value_t = 1)]
-        spp: u32,
-        /// Output OpenEXR file.
-        #[arg(long, default_value = "reference.exr")]
-        out: PathBuf,
-        /// Tone-mapped sRGB PNG preview (not written unless given).
-        #[arg(long)]
-        png: Option<PathBuf>,
-    },
+    Reference(cmd::reference::ReferenceArgs),
     /// Run estimators one after the other for the same wall time (or the same
     /// photon count) and write a table, a plot of relMSE against time and an
     /// image strip with false-colour errors.
-    Compare {
-        /// Scene file or builtin:NAME.
-        #[arg(default_value = DEFAULT_SCENE)]
-        scene: String,
-        /// Comma-separated estimators (pt, auto, or any `render --estimator`).
-        #[arg(long, default_value = "pt,beams,3-planes")]
-        estimators: String,
-        /// Seconds per estimator (with --equal time).
-        #[arg(long, default_value_t = 10.0)]
-        time: f64,
-        /// Equal wall time per estimator, or an equal photon count (the same
-        /// --passes of --photons each; pt then runs the same passes).
-        #[arg(long, value_enum, default_value = "time")]
-        equal: EqualArg,
-        /// Passes per estimator with --equal photons.
-        #[arg(long, default_value_t = 4)]
-        passes: u32,
-        /// Camera samples per pixel per pass.
-        #[arg(long)]
-        spp: Option<u32>,
-        #[command(flatten)]
-        photon: PhotonArgs,
-        #[command(flatten)]
-        transport: Transport,
-        /// Reference image; default: a path-traced reference rendered first for
-        /// --reference-time seconds (its own error is reported and subtracted).
-        #[arg(long, value_name = "REF.exr")]
-        reference: Option<PathBuf>,
-        /// Seconds for the reference when none is given (default 4 x --time).
-        #[arg(long)]
-        reference_time: Option<f64>,
-        /// Folder for the table, the CSV, the plot, the strip and the images.
-        #[arg(long, default_value = "compare")]
-        out_dir: PathBuf,
-        /// Exposure of the image strip in stops.
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-        exposure: f32,
-    },
+    Compare(cmd::compare::CompareArgs),
     /// Merge renders of the same scene and settings (e.g. pieces of one
     /// render run as array jobs) into the image one run would give.
     Merge {
@@ -317,30 +219,7 @@ enum Command {
     },
     /// List every estimator, whether it applies to a scene and path class,
     /// and why not; marks the set `--estimator auto` picks.
-    Estimators {
-        /// Scene file or builtin:NAME.
-        #[arg(default_value = DEFAULT_SCENE)]
-        scene: String,
-        /// Path class.
-        #[arg(long, value_enum, default_value = "all")]
-        paths: Paths,
-        /// Most scattering vertices per path.
-        #[arg(long, default_value_t = 16)]
-        max_bounces: u32,
-        /// Measure the candidates of `auto` (pilot passes of each for --time
-        /// seconds in all) and print their efficiency and the pick.
-        #[arg(long)]
-        measure: bool,
-        /// Seconds of pilot with --measure.
-        #[arg(long, default_value_t = 10.0)]
-        time: f64,
-        /// Random seed (with --measure).
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Worker threads (0 = one per core; with --measure).
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-    },
+    Estimators(cmd::estimators::EstimatorsArgs),
     /// Print the error of an image against a reference image (relMSE, MSE,
     /// bias of the mean, and the share of the relMSE in the top 0.1% of pixels).
     Error {
@@ -656,75 +535,6 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
             print!("{text}");
             Ok(())
         }
-        Command::Estimators {
-            scene,
-            paths,
-            max_bounces,
-            measure,
-            time,
-            seed,
-            threads,
-        } => {
-            if max_bounces > 127 {
-                return Err(bad(format!("--max-bounces: expected at most 127, found {max_bounces}")));
-            }
-            if measure && !(time.is_finite() && time > 0.0) {
-                return Err(bad(format!(
-                    "--time: expected a positive number of seconds, found {time}"
-                )));
-            }
-            let loaded = load_scene(&scene, approximate)?;
-            print!("{}", estimators_table(&loaded.scene, paths.class(), max_bounces));
-            if measure {
-                let transport = Transport {
-                    paths,
-                    max_bounces,
-                    min_bounces: 1,
-                    seed,
-                    threads,
-                    max_memory: None,
-                    equiangular: Toggle::On,
-                    roulette: Toggle::On,
-                };
-                let pt = pt_config(&transport)?;
-                let photon = PhotonArgs {
-                    combine: CombineArg::Mis,
-                    only: false,
-                    photons: None,
-                    radius: 0.02,
-                    no_simd: false,
-                };
-                let limit = memory_limit(&transport)?;
-                // The splits are planned for a render 20x the pilot (the pilot
-                // then being 5% of its budget).
-                let (table, pick) = measure_auto(
-                    &loaded,
-                    &pt,
-                    &photon,
-                    &transport,
-                    time,
-                    19.0 * time,
-                    limit,
-                    &stop_flag(),
-                )?;
-                println!(
-                    "measured: {time} s of pilot passes (splits planned for a {} s render)",
-                    20.0 * time
-                );
-                print!("{}", budget::measure_table(&table, pick));
-                match pick {
-                    Some(i) => {
-                        println!("measured pick = {}", table[i].label);
-                        match budget::store_pick(&budget::pick_key(&loaded, &pt), &table[i].label) {
-                            Ok(path) => println!("cached in {} for `render --estimator auto`", path.display()),
-                            Err(e) => eprintln!("warning: the measured pick is not cached: {e}"),
-                        }
-                    }
-                    None => println!("measured pick = none (no candidate could be measured)"),
-                }
-            }
-            Ok(())
-        }
         Command::Error { image, reference } => {
             let img = read_exr(&image).map_err(|e| bad(format!("IMAGE: {e}")))?;
             let r = read_image_of_size(
@@ -762,419 +572,31 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::Reference {
-            scene,
-            time,
-            transport,
-            spp,
-            out,
-            png,
-        } => {
-            let budget = pass_budget(None, Some(time))?;
-            if spp == 0 {
-                return Err(bad("--spp: expected a positive integer, found 0"));
-            }
-            let pt = pt_config(&transport)?;
-            let loaded = load_scene(&scene, approximate)?;
-            check_writable(&out)?;
-            if let Some(png) = &png {
-                check_writable(png)?;
-            }
-            let stop = stop_flag();
-            let settings = RenderSettings {
-                pt,
-                method: Method::Pt,
-                spp,
-                spp_pt: None,
-                passes: budget,
-                budget: Budget::default(),
-                seed: transport.seed,
-                first_pass: 0,
-                threads: transport.threads,
-                simd: true,
-                stop: Some(stop),
-            };
-            let bar = progress_bar(budget)?;
-            let (img, stats) = render_with_progress(&loaded, &settings, |p| show_progress(&bar, budget, p))
-                .map_err(|e| Failure(1, e))?;
-            bar.finish_and_clear();
-            println!("scene:      {}", loaded.name);
-            println!(
-                "reference:  pt, {} spp in {} passes, {:.3} s",
-                stats.spp,
-                stats.passes,
-                stats.elapsed.as_secs_f64()
-            );
-            match stats.self_rel_mse {
-                Some(e) => println!("own error:  relMSE {e:.4e} expected from the variance between passes"),
-                None => println!("own error:  unknown (one pass)"),
-            }
-            write_exr(&out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
-            println!("wrote:      {}", out.display());
-            if let Some(png) = png {
-                write_png(&png, &img, 0.0).map_err(|e| Failure(1, e))?;
-                println!("wrote:      {}", png.display());
-            }
-            interrupted(&stats)
-        }
-        Command::Compare {
-            scene,
-            estimators,
-            time,
-            equal,
-            passes,
-            spp,
-            photon,
-            transport,
-            reference,
-            reference_time,
-            out_dir,
-            exposure,
-        } => {
-            check_exposure(exposure)?;
-            if !(time.is_finite() && time > 0.0) {
-                return Err(bad(format!(
-                    "--time: expected a positive number of seconds, found {time}"
-                )));
-            }
-            if passes == 0 {
-                return Err(bad("--passes: expected a positive integer, found 0"));
-            }
-            if spp == Some(0) {
-                return Err(bad("--spp: expected a positive integer, found 0"));
-            }
-            let reference_time = reference_time.unwrap_or(4.0 * time);
-            if !(reference_time.is_finite() && reference_time > 0.0) {
-                return Err(bad(format!(
-                    "--reference-time: expected a positive number of seconds, found {reference_time}"
-                )));
-            }
-            let pt = pt_config(&transport)?;
-            let loaded = load_scene(&scene, approximate)?;
-            let names: Vec<&str> = estimators.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
-            if names.is_empty() {
-                return Err(bad("--estimators: expected a comma-separated list, found none"));
-            }
-            let budget = match equal {
-                EqualArg::Time => Passes::Time(Duration::from_secs_f64(time)),
-                EqualArg::Photons => Passes::Count(passes),
-            };
-            let stop = stop_flag();
-            let mut runs = Vec::new();
-            for name in &names {
-                let m = method(name, &photon, COMPARE_PHOTONS, &loaded, &pt)
-                    .map_err(|Failure(c, e)| Failure(c, format!("{name}: {e}")))?;
-                let spp_value = spp.unwrap_or(1);
-                let timed = matches!(equal, EqualArg::Time);
-                let limit = memory_limit(&transport)?;
-                runs.push(CompareRun {
-                    label: name.to_string(),
-                    // At equal time each run is budgeted like `render --time`:
-                    // the sizes not given are chosen by its pilot.
-                    settings: run_settings(
-                        pt,
-                        m,
-                        spp_value,
-                        budget,
-                        free_sizes(timed, photon.photons, spp, spp),
-                        &transport,
-                        &photon,
-                        &stop,
-                    ),
-                });
-                check_memory(&loaded, &mut runs.last_mut().expect("just pushed").settings, limit)
-                    .map_err(|Failure(c, e)| Failure(c, format!("{name}: {e}")))?;
-            }
-            // The folder is made and checked before the first render (the
-            // reference may take minutes).
-            std::fs::create_dir_all(&out_dir)
-                .map_err(|e| Failure(1, format!("cannot create {}: {e}", out_dir.display())))?;
-            check_writable(&out_dir.join("table.md"))?;
-            let reference = match &reference {
-                Some(p) => compare::Reference {
-                    image: read_reference(p, &loaded)?,
-                    own_rel_mse: None,
-                    source: p.display().to_string(),
-                },
-                None => {
-                    eprintln!(
-                        "rendering a path-traced reference for {reference_time} s (give --reference to reuse one)"
-                    );
-                    let settings = RenderSettings {
-                        pt,
-                        method: Method::Pt,
-                        spp: 1,
-                        spp_pt: None,
-                        passes: Passes::Time(Duration::from_secs_f64(reference_time)),
-                        budget: Budget::default(),
-                        seed: transport.seed ^ REFERENCE_SEED,
-                        first_pass: 0,
-                        threads: transport.threads,
-                        simd: true,
-                        stop: Some(stop.clone()),
-                    };
-                    let (image, stats) = psurf::render::render(&loaded, &settings).map_err(|e| Failure(1, e))?;
-                    let path = out_dir.join("reference.exr");
-                    write_exr(&path, &image, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
-                    compare::Reference {
-                        image,
-                        own_rel_mse: stats.self_rel_mse,
-                        source: format!("pt, {} s, {} spp ({})", reference_time, stats.spp, path.display()),
-                    }
-                }
-            };
-            let equal = match equal {
-                EqualArg::Time => Equal::Time,
-                EqualArg::Photons => Equal::Photons,
-            };
-            let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
-            let summary = compare::run(&loaded, &runs, &reference, equal, &out_dir, exposure, |label, p| {
-                if terminal {
-                    eprint!("\r{label}: {} passes, {:.1} s   ", p.passes, p.elapsed.as_secs_f64());
-                }
-            })
-            .map_err(|e| Failure(1, e))?;
-            if terminal {
-                eprintln!();
-            }
-            print!("{}", summary.table);
-            for f in &summary.files {
-                println!("wrote:      {}", f.display());
-            }
-            if stop.load(Ordering::Relaxed) {
-                return Err(Failure(
-                    130,
-                    "interrupted; the table and images of the finished runs were written".into(),
-                ));
-            }
-            Ok(())
-        }
-        Command::Render {
-            scene,
-            estimator,
-            photon,
-            mut transport,
-            passes,
-            time,
-            first_pass,
-            mut spp,
-            spp_pt,
-            output,
-            report,
-            reference,
-        } => {
-            let started = Instant::now();
-            let mut budget = pass_budget(passes, time)?;
-            check_exposure(output.exposure)?;
-            let mut pt = pt_config(&transport)?;
-            if estimator == "pt" && photon.only {
-                return Err(bad("--only: needs a photon estimator, not pt"));
-            }
-            if spp == Some(0) {
-                return Err(bad("--spp: expected a positive integer, found 0"));
-            }
-            if spp_pt == Some(0) {
-                return Err(bad("--spp-pt: expected a positive integer, found 0"));
-            }
-            // Estimator names are checked before the scene is read.
-            if estimator != "pt" && estimator != "auto" {
-                EstimatorSet::parse(&estimator, Combine::Mis, photon.radius)
-                    .map_err(|e| bad(format!("--estimator: {e}")))?;
-            }
-            let loaded = load_scene(&scene, approximate)?;
-            // What the scene file says about the render (a Mitsuba
-            // integrator's max_depth, a sampler's sample_count), where the
-            // command line says nothing.
-            let hints = loaded.render;
-            if let Some(b) = hints.max_bounces
-                && !given.iter().any(|g| g == "max_bounces")
-            {
-                transport.max_bounces = b;
-                pt = pt_config(&transport)?;
-            }
-            if let Some(n) = hints.spp
-                && passes.is_none()
-                && time.is_none()
-                && spp.is_none()
-            {
-                spp = Some(n);
-                budget = Passes::Count(1);
-            }
-            let limit = memory_limit(&transport)?;
-            let stop = stop_flag();
-            let reference = match &reference {
-                Some(p) => Some(read_reference(p, &loaded)?),
-                None => None,
-            };
-            check_writable(&output.out)?;
-            if !output.no_png {
-                check_writable(&output.png)?;
-            }
-            // `auto` under a budget long enough for a pilot: measured.
-            let mut measured = None;
-            let mut cached = None;
-            let mut spec = estimator.clone();
-            if estimator == "auto" && !photon.only {
-                let key = budget::pick_key(&loaded, &pt);
-                match budget {
-                    Passes::Time(t) if t.as_secs_f64() >= AUTO_MEASURE_SECS => {
-                        let total = t.as_secs_f64();
-                        let left = total - started.elapsed().as_secs_f64();
-                        let pilot = 0.05 * total;
-                        let (table, pick) =
-                            measure_auto(&loaded, &pt, &photon, &transport, pilot, left - pilot, limit, &stop)?;
-                        if let Some(i) = pick {
-                            spec = table[i].label.clone();
-                            if let Err(e) = budget::store_pick(&key, &spec) {
-                                eprintln!("warning: the measured pick is not cached: {e}");
-                            }
-                        }
-                        measured = Some((table, pick));
-                    }
-                    _ => {
-                        if let Some(p) = budget::cached_pick(&key) {
-                            spec = p.clone();
-                            cached = Some(p);
-                        }
-                    }
-                }
-            }
-            let method = method(&spec, &photon, RENDER_PHOTONS, &loaded, &pt)?;
-            let budgeted = matches!(budget, Passes::Time(_));
-            let spp_value = match (spp, &method, budget) {
-                (Some(n), _, _) => n,
-                (None, _, Passes::Time(_)) => 1,
-                (None, Method::Pt, _) => DEFAULT_SPP,
-                (None, Method::Photons { .. }, _) => 4,
-            };
-            let plan = measured
-                .as_ref()
-                .and_then(|(table, pick)| pick.map(|i| table[i].split.size));
-            let mut settings = RenderSettings {
-                spp_pt,
-                first_pass,
-                ..run_settings(
-                    pt,
-                    method,
-                    spp_value,
-                    budget,
-                    Budget {
-                        plan,
-                        started: Some(started),
-                        ..free_sizes(budgeted, photon.photons, spp, spp_pt)
-                    },
-                    &transport,
-                    &photon,
-                    &stop,
-                )
-            };
-            let memory = check_memory(&loaded, &mut settings, limit)?;
-            let planned = coverage(&settings).union(psurf::render::surface_coverage(&settings));
-            let bar = progress_bar(budget)?;
-            // The report is created now and gets one line per pass, appended
-            // and flushed as each pass ends, so an interrupted render keeps it.
-            let mut report_file = match &report {
-                Some(path) => Some(psurf::output::ReportFile::create(path).map_err(|e| Failure(1, e))?),
-                None => None,
-            };
-            let mut report_error = None;
-            let (img, stats) = render_with_progress(&loaded, &settings, |p| {
-                show_progress(&bar, budget, p);
-                if let Some(Err(e)) = report_file
-                    .as_mut()
-                    .map(|f| f.append(&psurf::output::report_line(p, reference.as_ref())))
-                {
-                    report_error.get_or_insert(e);
-                }
-            })
-            .map_err(|e| Failure(1, e))?;
-            bar.finish_and_clear();
-            if let Some(e) = report_error {
-                return Err(Failure(1, e));
-            }
-            if let Some((table, pick)) = &measured {
-                print!(
-                    "auto:       measured pilot, relMSE x seconds per candidate:\n{}",
-                    indent(&budget::measure_table(table, *pick))
-                );
-                if pick.is_none() {
-                    println!("            (no candidate could be measured: the path tracer renders)");
-                }
-            } else if let Some(p) = &cached {
-                println!(
-                    "auto:       {p}, measured earlier for this scene and path class (cached in {})",
-                    budget::pick_cache_path()
-                        .map(|p| p.display().to_string())
-                        .unwrap_or_default()
-                );
-            } else if estimator == "auto" {
-                println!(
-                    "auto:       picked by rules (a measured pick needs --time of at least {AUTO_MEASURE_SECS} s, \
-                     or one cached by `psurf estimators --measure`)"
-                );
-            }
-            print_summary(&loaded, &settings, &stats, planned, &transport, estimator == "auto");
-            println!("memory:     about {} estimated peak", format_bytes(memory));
-            if let Some(r) = &reference {
-                let e = psurf::output::error_against(&img, r);
-                println!(
-                    "error:      relMSE {:.4e}, MSE {:.4e}, mean {:.6} vs reference {:.6} (bias {:+.3}%); \
-                     top 0.1% of pixels {:.1}% of the relMSE",
-                    e.rel_mse,
-                    e.mse,
-                    e.mean,
-                    e.reference_mean,
-                    100.0 * (e.mean / e.reference_mean - 1.0),
-                    100.0 * e.top_share
-                );
-            }
-            write_exr(&output.out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
-            println!("wrote:      {}", output.out.display());
-            if !output.no_png {
-                write_png(&output.png, &img, output.exposure).map_err(|e| Failure(1, e))?;
-                println!("wrote:      {}", output.png.display());
-            }
-            if let Passes::Time(t) = budget {
-                println!(
-                    "budget:     {:.3} s of {:.3} s spent, from the command's start to the image written",
-                    started.elapsed().as_secs_f64(),
-                    t.as_secs_f64()
-                );
-            }
-            if let Some(note) = &stats.budget_note {
-                eprintln!("warning: {note}");
-            }
-            interrupted(&stats)
-        }
+        Command::Estimators(args) => cmd::estimators::run(args, approximate),
+        Command::Reference(args) => cmd::reference::run(args, approximate),
+        Command::Compare(args) => cmd::compare::run(args, approximate),
+        Command::Render(args) => cmd::render::run(args, approximate, given),
     }
 }
 
-/// The settings of a render of `method` with the command's transport and
-/// photon options (seed, threads, packets, the stop flag), from pass 0 and
-/// with the complement's samples equal to `spp`.
-#[allow(clippy::too_many_arguments)]
-fn run_settings(
+/// The settings of a render of `method` with the command's transport options
+/// (seed, threads), packets on or off (`simd`) and the stop flag, from pass 0,
+/// every size as given and the complement's samples equal to `spp`.
+fn command_settings(
     pt: PtConfig,
     method: Method,
     spp: u32,
     passes: Passes,
-    budget: Budget,
     transport: &Transport,
-    photon: &PhotonArgs,
+    simd: bool,
     stop: &Arc<AtomicBool>,
 ) -> RenderSettings {
     RenderSettings {
-        pt,
-        method,
-        spp,
-        spp_pt: None,
-        passes,
-        budget,
         seed: transport.seed,
-        first_pass: 0,
         threads: transport.threads,
-        simd: !photon.no_simd,
+        simd,
         stop: Some(stop.clone()),
+        ..RenderSettings::new(pt, method, spp, passes)
     }
 }
 
@@ -1213,16 +635,11 @@ fn measure_auto(
     let mut runs = Vec::new();
     for c in auto_candidates(&loaded.scene, pt.class, pt.max_bounces) {
         let m = method(&c, photon, RENDER_PHOTONS, loaded, pt)?;
-        let mut s = run_settings(
-            *pt,
-            m,
-            1,
-            Passes::Time(budget::duration(image_secs)),
-            free_sizes(true, None, None, None),
-            transport,
-            photon,
-            stop,
-        );
+        let time = Passes::Time(budget::duration(image_secs));
+        let mut s = RenderSettings {
+            budget: free_sizes(true, None, None, None),
+            ..command_settings(*pt, m, 1, time, transport, !photon.no_simd, stop)
+        };
         // A candidate that does not fit in memory is left out.
         if check_memory(loaded, &mut s, limit).is_ok() {
             runs.push((c, s));

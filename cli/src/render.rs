@@ -179,20 +179,31 @@ const TASK_W: usize = 32;
 const LANES: usize = TILE_W * TILE_H;
 
 impl RenderSettings {
-    /// Path-tracer settings with `spp` samples in one pass.
-    pub fn pt(pt: PtConfig, spp: u32, seed: u64) -> Self {
+    /// A render of `method` with `spp` camera samples per pass (the
+    /// complement's too) for `passes`: every size as given, seed 0 from pass
+    /// 0, one thread per core, packets on, no stop flag. Callers change the
+    /// rest with struct update syntax.
+    pub fn new(pt: PtConfig, method: Method, spp: u32, passes: Passes) -> Self {
         RenderSettings {
             pt,
-            method: Method::Pt,
+            method,
             spp,
             spp_pt: None,
-            passes: Passes::Count(1),
+            passes,
             budget: Budget::default(),
-            seed,
+            seed: 0,
             first_pass: 0,
             threads: 0,
             simd: true,
             stop: None,
+        }
+    }
+
+    /// Path-tracer settings with `spp` samples in one pass.
+    pub fn pt(pt: PtConfig, spp: u32, seed: u64) -> Self {
+        RenderSettings {
+            seed,
+            ..RenderSettings::new(pt, Method::Pt, spp, Passes::Count(1))
         }
     }
 }

@@ -352,21 +352,30 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
         d,
         terms: terms.as_ref(),
     };
-    let mut polar = None;
-    let mut eval_dim = |dim: Density| match dim {
+    // The densities the members divide by, each formed once for all of
+    // them (`Kind::mis_densities` does not depend on the path): p(μ_1) =
+    // 2π ρ(ω_2 · ω_1) only where a member reads it.
+    let polar = if members.iter().any(|(_, k)| k.mis_densities().contains(&Density::Polar)) {
+        F8::splat(2.0 * PI) * medium.phase.eval_lanes(w2, w1)
+    } else {
+        F8::splat(f32::NAN)
+    };
+    let zero = F8::splat(0.0);
+    let (emission, uv) = terms.as_ref().map_or((zero, zero), |t| (t.emission, t.uv.1));
+    let one = F8::splat(1.0);
+    let eval_dim = |dim: Density| match dim {
         Density::Distance(k) => pdfs[k],
-        // p(μ_1) = 2π ρ(ω_2 · ω_1), formed where a member first reads it.
-        Density::Polar => *polar.get_or_insert_with(|| F8::splat(2.0 * PI) * medium.phase.eval_lanes(w2, w1)),
+        Density::Polar => polar,
         Density::Azimuth => azimuth,
-        Density::Emission => terms.as_ref().map_or(F8::splat(0.0), |t| t.emission),
-        Density::Unit => F8::splat(1.0),
+        Density::Emission => emission,
+        Density::UvEmitter => uv,
+        Density::Unit => one,
     };
     let mut own_p = F8::splat(0.0);
     let mut sum = F8::splat(0.0);
     for &(m, k) in members {
-        let (jac, [a, b]) = k.mis_terms(&view);
-        let (pa, pb) = (eval_dim(a), eval_dim(b));
-        let p = F8::splat(set.fractions[m]) * (jac / (pa * pb));
+        let [a, b] = k.mis_densities();
+        let p = F8::splat(set.fractions[m]) * (k.mis_jacobian(&view) / (eval_dim(a) * eval_dim(b)));
         sum = sum + p;
         if m == own {
             own_p = p;

@@ -12,8 +12,8 @@
 //! (ρ(μ_1)/p(μ_1) = 1/(2π) under phase sampling), one shadow ray x_1 → y_0*.
 
 use super::Build;
+use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
-use super::mis::{Density, ProxyPath};
 use super::{circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, dot, length, map2, nan, scale, splat3, sub};
@@ -289,13 +289,10 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<ConePrim>) {
     }
 }
 
-/// The MIS terms of photon cones ([`super::Kind::mis_terms`]): |n · d| of
-/// the cone about ω_2 and the densities of the azimuth at x_1 and t_1.
+/// The Jacobian of photon cones on the path `z`: |n · d| of the cone about
+/// ω_2 (docs/math/cones.md#mis-terms).
 #[inline(always)]
-pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
+pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
     let (w1, w2) = (z.dir(1), z.dir(2));
-    (
-        dot(scaled_normal_lanes(w2, dot(w2, w1), w1, z.len(1)), z.d()).abs(),
-        [Density::Azimuth, Density::Distance(1)],
-    )
+    dot(scaled_normal_lanes(w2, dot(w2, w1), w1, z.len(1)), z.d()).abs()
 }

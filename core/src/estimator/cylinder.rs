@@ -14,8 +14,8 @@
 //! x_1* → y_0* (x_2 → x_1* is visible by the bound on t_2).
 
 use super::Build;
+use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
-use super::mis::{Density, ProxyPath};
 use super::{circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, cross, dot, length, map2, max, min, neg, scale, splat3, sub};
@@ -244,13 +244,10 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<CylinderPrim>) {
     }
 }
 
-/// The MIS terms of photon cylinders ([`super::Kind::mis_terms`]): |n · d|
-/// and the densities of t_2 and the azimuth at x_1.
+/// The Jacobian of photon cylinders on the path `z`
+/// (docs/math/cylinders.md#mis-terms).
 #[inline(always)]
-pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
+pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
     let (w1, w2) = (z.dir(1), z.dir(2));
-    (
-        dot(scaled_normal_lanes(w2, dot(w2, w1), w1, z.len(1)), z.d()).abs(),
-        [Density::Distance(2), Density::Azimuth],
-    )
+    dot(scaled_normal_lanes(w2, dot(w2, w1), w1, z.len(1)), z.d()).abs()
 }

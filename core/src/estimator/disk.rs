@@ -14,8 +14,8 @@
 //! variance.
 
 use super::Build;
+use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
-use super::mis::{Density, ProxyPath};
 use super::{circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, neg, scale, splat3, sub};
@@ -185,12 +185,8 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<DiskPrim>) {
     }
 }
 
-/// The MIS terms of photon disks ([`super::Kind::mis_terms`]): |n · d| and
-/// the densities of the polar cosine at x_1 and t_1.
+/// The Jacobian of photon disks on the path `z` (docs/math/disks.md#mis-terms).
 #[inline(always)]
-pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
-    (
-        dot(scaled_normal_lanes(z.dir(2), z.dir(1), z.len(1)), z.d()).abs(),
-        [Density::Polar, Density::Distance(1)],
-    )
+pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
+    dot(scaled_normal_lanes(z.dir(2), z.dir(1), z.len(1)), z.d()).abs()
 }

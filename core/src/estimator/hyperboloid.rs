@@ -18,8 +18,8 @@
 //! ray and every rotated vertex must lie in the medium.
 
 use super::Build;
+use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
-use super::mis::{Density, ProxyPath};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, map2, nan, scale, splat3, sub, vec3};
@@ -354,11 +354,9 @@ pub(super) fn build(b: &Build<'_>, i: usize, out: &mut Vec<HyperboloidPrim>) {
     }
 }
 
-/// The MIS terms of photon hyperboloids spinning at x_i
-/// ([`super::Kind::mis_terms`]): |n · d| and the densities of the azimuth
-/// at x_i and t_1.
+/// The Jacobian of photon hyperboloids spinning at x_i on the path `z`
+/// (docs/math/hyperboloids.md#mis-terms).
 #[inline(always)]
-pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize) -> (L, [Density; 2]) {
-    let n = scaled_normal_lanes(z.dir(i + 1), z.pos(i), z.x0(), z.dir(1));
-    (dot(n, z.d()).abs(), [Density::Azimuth, Density::Distance(1)])
+pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize) -> L {
+    dot(scaled_normal_lanes(z.dir(i + 1), z.pos(i), z.x0(), z.dir(1)), z.d()).abs()
 }

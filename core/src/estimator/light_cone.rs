@@ -23,8 +23,8 @@
 use super::Build;
 use super::cone::intersect;
 use super::light_vertex::Emitter;
+use super::mis::ProxyPath;
 use super::mis::{self, PathKey, Spinning};
-use super::mis::{Density, ProxyPath};
 use super::{circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3};
@@ -136,16 +136,12 @@ fn push(
     });
 }
 
-/// The MIS terms of photon cones at lights and surfaces
-/// ([`super::Kind::mis_terms`]): |n · d| of the cone about the emitter's
-/// axis and the densities of the azimuth about it and t_1.
+/// The Jacobian of photon cones at lights and surfaces on the path `z`: the
+/// cone about the emitter's axis (docs/math/light-vertex.md#mis-terms).
 #[inline(always)]
-pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
+pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
     use crate::lanes::{dot, splat3};
     let a = z.emitter().map_or(splat3(Vec3::ZERO), |t| t.axis);
     let w1 = z.dir(1);
-    (
-        dot(super::cone::scaled_normal_lanes(a, dot(a, w1), w1, z.len(1)), z.d()).abs(),
-        [Density::Azimuth, Density::Distance(1)],
-    )
+    dot(super::cone::scaled_normal_lanes(a, dot(a, w1), w1, z.len(1)), z.d()).abs()
 }

@@ -54,7 +54,7 @@
 use super::Build;
 use super::light_vertex::{Emitter, QuadLight};
 use super::mis::{self, PathKey};
-use super::mis::{Density, ProxyPath};
+use super::mis::ProxyPath;
 use super::plane::{self, PLANE_MIN_SIN, PlaneHit, PlaneHot};
 use super::{EvalContext, LightPlane, Segment, Surface, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
@@ -274,23 +274,15 @@ pub(super) fn build(b: &Build<'_>, form: LightPlane, out: &mut Vec<LightPlanePri
     });
 }
 
-/// The MIS terms of a light plane ([`super::Kind::mis_terms`]): its
-/// [`jacobian`] at the emitter's quad (0 elsewhere; NaN for
-/// `ua-planes-smis` in lanes that do not form its exact mean) and the
-/// densities of what it integrates: the light parameters u, v ∈ [0, 1]
-/// (density 1) and t_1.
+/// The Jacobian of a light plane on the path `z` ([`jacobian`] at the
+/// emitter's quad; 0 elsewhere; NaN for `ua-planes-smis` in lanes that do
+/// not form its exact mean), docs/math/light-planes.md#mis-terms.
 #[inline(always)]
-pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z, form: LightPlane) -> (L, [Density; 2]) {
-    let jac = match z.emitter() {
+pub(crate) fn jacobian_of<L: Lane, Z: ProxyPath<L>>(z: &Z, form: LightPlane) -> L {
+    match z.emitter() {
         Some(t) if t.has_quad => jacobian_lanes(form, &t.quad, z.dir(1), z.d())
             .or_else(|| z.exact_rotation_mean(&t.quad))
             .unwrap_or(L::splat(f32::NAN)),
         _ => L::splat(0.0),
-    };
-    let dims = if form == LightPlane::Uv {
-        [Density::Unit, Density::Unit]
-    } else {
-        [Density::Unit, Density::Distance(1)]
-    };
-    (jac, dims)
+    }
 }

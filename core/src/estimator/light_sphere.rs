@@ -20,8 +20,8 @@
 
 use super::Build;
 use super::light_vertex::Emitter;
+use super::mis::ProxyPath;
 use super::mis::{self, PathKey, Spinning};
-use super::mis::{Density, ProxyPath};
 use super::sphere::intersect;
 use super::{positive, usable};
 use crate::geometry::Aabb;
@@ -140,13 +140,9 @@ fn push(
     });
 }
 
-/// The MIS terms of photon spheres at lights and surfaces
-/// ([`super::Kind::mis_terms`]): the sphere's |n · d| and the density of
-/// the emitted direction (both its dimensions).
+/// The Jacobian of photon spheres at lights and surfaces on the path `z`
+/// (docs/math/light-vertex.md#mis-terms).
 #[inline(always)]
-pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
-    (
-        crate::lanes::dot(super::sphere::scaled_normal_lanes(z.len(1), z.dir(1)), z.d()).abs(),
-        [Density::Emission, Density::Unit],
-    )
+pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
+    crate::lanes::dot(super::sphere::scaled_normal_lanes(z.len(1), z.dir(1)), z.d()).abs()
 }

@@ -13,7 +13,6 @@
 //! the density at ω*: I(ω*)/p_light = β_l⁺ p(ω*) (0 where the light does not
 //! emit).
 
-use super::mis::Density;
 use crate::Vec3;
 use crate::geometry::Shape;
 use crate::lanes::{Lane, V3, dot, splat3};
@@ -259,9 +258,9 @@ pub struct EmitterTerms<L: Lane> {
     pub axis: V3<L>,
     /// The emitted direction's density ([`Emitter::pdf_lanes`] about that axis).
     pub emission: L,
-    /// The uv-surface proxy's terms at this emitter
-    /// (`super::uv_surface::emitter_terms`).
-    pub uv: (L, [Density; 2]),
+    /// The uv-surface proxy's Jacobian at this emitter and the density it
+    /// divides by (`super::uv_surface::emitter_terms`).
+    pub uv: (L, L),
     /// The quad of a quad light (zeros elsewhere).
     pub quad: QuadLight,
     /// Whether the emitter is a quad light.
@@ -288,11 +287,11 @@ impl<L: Lane> EmitterTerms<L> {
             _ => (splat3(e.axis()), e.pdf_lanes(w1)),
         };
         #[cfg(feature = "uv-surfaces")]
-        let uv = super::uv_surface::emitter_terms(e, axis, d);
+        let uv = super::uv_surface::emitter_terms(e, axis, emission, d);
         #[cfg(not(feature = "uv-surfaces"))]
         let uv = {
             let _ = d;
-            (L::splat(0.0), [Density::Emission, Density::Unit])
+            (L::splat(0.0), emission)
         };
         EmitterTerms {
             axis,

@@ -185,8 +185,13 @@ pub enum Density {
     /// The solid-angle density of the emitted direction at the light (both
     /// dimensions of the direction).
     Emission,
-    /// 1: a placeholder for a density already counted (with `Emission`).
+    /// 1: a placeholder for a density already counted (with `Emission`), or
+    /// of a light's parameters.
     Unit,
+    /// What a uv-surface's proxy divides by: the emitted direction's density
+    /// at a sphere light, 1 at a mesh light's triangle
+    /// ([`super::light_vertex::EmitterTerms::uv`]).
+    UvEmitter,
 }
 
 impl Density {
@@ -197,6 +202,7 @@ impl Density {
             Density::Polar => 2.0 * PI * medium.phase.eval(z.dirs[2], z.dirs[1]),
             Density::Azimuth => 1.0 / (2.0 * PI),
             Density::Emission => z.emitter.as_ref().map_or(0.0, |(_, t)| t.emission),
+            Density::UvEmitter => z.emitter.as_ref().map_or(0.0, |(_, t)| t.uv.1),
             Density::Unit => 1.0,
         }
     }

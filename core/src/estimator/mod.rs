@@ -20,7 +20,7 @@
 //! [`EstimatorSet::parse`] refuses members of a family compiled out.
 
 // In a build with only some families, helpers shared by the others are unused.
-#![cfg_attr(not(feature = "all-estimators"), allow(dead_code, unused_imports))]
+#![cfg_attr(not(feature = "all-estimators"), allow(dead_code, unused_imports, unused_macros))]
 
 #[cfg(feature = "beams")]
 pub mod beam;
@@ -105,7 +105,6 @@ pub trait Surface: Copy + Send + Sync {
 /// `Surface` for the kernel-radius baselines (beams, points): one crossing
 /// (`crossing`), shaded by `shade_in` with the medium alone, bounded by the
 /// inherent `bounds`.
-#[cfg(any(feature = "beams", feature = "points"))]
 macro_rules! kernel_surface {
     ($prim:ty, $hit:ty) => {
         impl $crate::estimator::Surface for $prim {
@@ -134,14 +133,12 @@ macro_rules! kernel_surface {
         }
     };
 }
-#[cfg(any(feature = "beams", feature = "points"))]
 pub(crate) use kernel_surface;
 
 /// `Surface` for a [`mis::Spinning`] kind: its crossings are the two
 /// NaN-coded roots `$roots` (an expression of the primitive `$p` and the
 /// segment `$seg`), each shaded by [`mis::Spinning::shade_crossing`]; its
 /// bounds are its `bbox`.
-#[cfg(any(feature = "spheres", feature = "cones", feature = "disks", feature = "cylinders"))]
 macro_rules! spinning_surface {
     ($prim:ty, |$p:ident, $seg:ident| $roots:expr) => {
         impl $crate::estimator::Surface for $prim {
@@ -170,7 +167,6 @@ macro_rules! spinning_surface {
         }
     };
 }
-#[cfg(any(feature = "spheres", feature = "cones", feature = "disks", feature = "cylinders"))]
 pub(crate) use spinning_surface;
 
 /// NaN-coded roots (as the intersection kernels return them) as options.

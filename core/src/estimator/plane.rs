@@ -16,7 +16,7 @@
 
 use super::Build;
 use super::mis::PathKey;
-use super::mis::{Density, ProxyPath};
+use super::mis::ProxyPath;
 use super::{EvalContext, Kind, Segment, Surface, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, cross, dot};
@@ -321,12 +321,9 @@ pub fn shade<G: SceneGeometry + ?Sized>(
     finish(ctx, p, ij, &sh, seg.ray.d)
 }
 
-/// The MIS terms of the (t_i, t_j)-plane ([`super::Kind::mis_terms`]): its
-/// Jacobian |(ω_i × ω_j) · d| and the free-flight densities of t_i and t_j.
+/// The Jacobian of the (t_i, t_j)-plane on the path `z`, |(ω_i × ω_j) · d|
+/// (its MIS proxy's, docs/math/planes.md#mis-terms).
 #[inline(always)]
-pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize, j: usize) -> (L, [Density; 2]) {
-    (
-        dot(cross(z.dir(i), z.dir(j)), z.d()).abs(),
-        [Density::Distance(i), Density::Distance(j)],
-    )
+pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize, j: usize) -> L {
+    dot(cross(z.dir(i), z.dir(j)), z.d()).abs()
 }

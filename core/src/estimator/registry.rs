@@ -6,7 +6,7 @@
 //! Adding an estimator kind: a variant of [`Kind`], a row of the `kinds!`
 //! table below, a row of [`NAMES`] (or [`PATTERNS`]), a field of
 //! [`super::primitives`]' table and the estimator's own file with its
-//! `build` and `mis_terms`. A kind without a row does not compile (every
+//! `build` and `jacobian`. A kind without a row does not compile (every
 //! function the table generates is an exhaustive match); a kind whose
 //! feature is compiled out still parses to a refusal that names the
 //! feature ([`super::EstimatorSet::parse`]).
@@ -87,7 +87,8 @@ macro_rules! kinds {
             surface_vertex: $sv:expr,
             unbiased: $ub:expr,
             build: |$b:ident, $p:ident| $build:expr,
-            mis: |$z:ident| $mis:expr $(,)?
+            jacobian: |$z:ident| $jacobian:expr,
+            densities: $densities:expr $(,)?
         }
     )*) => {
         #[allow(unused_variables)]
@@ -155,22 +156,35 @@ macro_rules! kinds {
             }
 
             /// Its Jacobian J_s on the path `z` (the scaled normal its kernels
-            /// divide by) and the densities of the two dimensions it
-            /// integrates: the terms of its MIS proxy ([`super::mis`]), in
-            /// lanes of `L`, for the scalar and the packet weights alike.
+            /// divide by), in lanes of `L`, for the scalar and the packet
+            /// weights alike: with [`Kind::mis_densities`], the terms of its MIS
+            /// proxy ([`super::mis`]).
             #[inline(always)]
-            pub fn mis_terms<L: Lane, Z: ProxyPath<L>>(&self, z: &Z) -> (L, [Density; 2]) {
+            pub fn mis_jacobian<L: Lane, Z: ProxyPath<L>>(&self, z: &Z) -> L {
                 match *self {
                     $(
                         #[cfg(feature = $feature)]
                         $pat => {
                             let $z = z;
-                            $mis
+                            $jacobian
                         }
                         #[cfg(not(feature = $feature))]
-                        $pat => (L::splat(0.0), [Density::Unit; 2]),
+                        $pat => L::splat(0.0),
                     )*
                 }
+            }
+
+            /// The densities of the two photon dimensions it integrates
+            /// (which do not depend on the path).
+            #[inline(always)]
+            pub fn mis_densities(&self) -> [Density; 2] {
+                match *self { $($pat => $densities,)* }
+            }
+
+            /// [`Kind::mis_jacobian`] and [`Kind::mis_densities`].
+            #[inline(always)]
+            pub fn mis_terms<L: Lane, Z: ProxyPath<L>>(&self, z: &Z) -> (L, [Density; 2]) {
+                (self.mis_jacobian(z), self.mis_densities())
             }
         }
     };
@@ -185,7 +199,8 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::plane::build(b, i as usize, j as usize, &mut p.planes),
-        mis: |z| super::plane::mis_terms(z, i as usize, j as usize),
+        jacobian: |z| super::plane::jacobian(z, i as usize, j as usize),
+        densities: [Density::Distance(i as usize), Density::Distance(j as usize)],
     }
     Kind::Sphere in "spheres" {
         name: "spheres".into(),
@@ -195,7 +210,8 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::sphere::build(b, &mut p.spheres),
-        mis: |z| super::sphere::mis_terms(z),
+        jacobian: |z| super::sphere::jacobian(z),
+        densities: [Density::Polar, Density::Azimuth],
     }
     Kind::Cone in "cones" {
         name: "cones".into(),
@@ -205,7 +221,8 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::cone::build(b, &mut p.cones),
-        mis: |z| super::cone::mis_terms(z),
+        jacobian: |z| super::cone::jacobian(z),
+        densities: [Density::Azimuth, Density::Distance(1)],
     }
     Kind::Disk in "disks" {
         name: "disks".into(),
@@ -215,7 +232,8 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::disk::build(b, &mut p.disks),
-        mis: |z| super::disk::mis_terms(z),
+        jacobian: |z| super::disk::jacobian(z),
+        densities: [Density::Polar, Density::Distance(1)],
     }
     Kind::Cylinder in "cylinders" {
         name: "cylinders".into(),
@@ -225,7 +243,8 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::cylinder::build(b, &mut p.cylinders),
-        mis: |z| super::cylinder::mis_terms(z),
+        jacobian: |z| super::cylinder::jacobian(z),
+        densities: [Density::Distance(2), Density::Azimuth],
     }
     Kind::Hyperboloid { i } in "hyperboloids" {
         name: if i == 2 { "hyperboloids".into() } else { format!("hyperboloids:{i}") },
@@ -235,7 +254,8 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::hyperboloid::build(b, i as usize, &mut p.hyperboloids),
-        mis: |z| super::hyperboloid::mis_terms(z, i as usize),
+        jacobian: |z| super::hyperboloid::jacobian(z, i as usize),
+        densities: [Density::Azimuth, Density::Distance(1)],
     }
     Kind::Toroid { i, j } in "toroids" {
         name: if (i, j) == (2, 1) { "toroids".into() } else { format!("toroids:{j},{i}") },
@@ -245,7 +265,8 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::toroid::build(b, i as usize, j as usize, &mut p.toroids),
-        mis: |z| super::toroid::mis_terms(z, i as usize, j as usize),
+        jacobian: |z| super::toroid::jacobian(z, i as usize, j as usize),
+        densities: [Density::Azimuth, Density::Azimuth],
     }
     Kind::LightSphere in "light-spheres" {
         name: "light-spheres".into(),
@@ -255,7 +276,8 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::light_sphere::build(b, &mut p.light_spheres),
-        mis: |z| super::light_sphere::mis_terms(z),
+        jacobian: |z| super::light_sphere::jacobian(z),
+        densities: [Density::Emission, Density::Unit],
     }
     Kind::SurfaceSphere in "light-spheres" {
         name: "surface-spheres".into(),
@@ -265,7 +287,8 @@ kinds! {
         surface_vertex: true,
         unbiased: true,
         build: |b, p| super::light_sphere::build_surface(b, &mut p.light_spheres),
-        mis: |z| super::light_sphere::mis_terms(z),
+        jacobian: |z| super::light_sphere::jacobian(z),
+        densities: [Density::Emission, Density::Unit],
     }
     Kind::LightCone in "light-cones" {
         name: "light-cones".into(),
@@ -275,7 +298,8 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::light_cone::build(b, &mut p.light_cones),
-        mis: |z| super::light_cone::mis_terms(z),
+        jacobian: |z| super::light_cone::jacobian(z),
+        densities: [Density::Azimuth, Density::Distance(1)],
     }
     Kind::SurfaceCone in "light-cones" {
         name: "surface-cones".into(),
@@ -285,7 +309,8 @@ kinds! {
         surface_vertex: true,
         unbiased: true,
         build: |b, p| super::light_cone::build_surface(b, &mut p.light_cones),
-        mis: |z| super::light_cone::mis_terms(z),
+        jacobian: |z| super::light_cone::jacobian(z),
+        densities: [Density::Azimuth, Density::Distance(1)],
     }
     Kind::LightPlane(form) in "light-planes" {
         name: form.name().into(),
@@ -295,7 +320,13 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::light_plane::build(b, form, &mut p.light_planes),
-        mis: |z| super::light_plane::mis_terms(z, form),
+        jacobian: |z| super::light_plane::jacobian_of(z, form),
+        // The light parameters u, v ∈ [0, 1] have density 1.
+        densities: if form == LightPlane::Uv {
+            [Density::Unit, Density::Unit]
+        } else {
+            [Density::Unit, Density::Distance(1)]
+        },
     }
     Kind::UvSurface in "uv-surfaces" {
         name: "uv-surfaces".into(),
@@ -305,7 +336,8 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::uv_surface::build(b, &mut p.uv_surfaces, &mut p.uv_triangles),
-        mis: |z| super::uv_surface::mis_terms(z),
+        jacobian: |z| super::uv_surface::jacobian(z),
+        densities: [Density::UvEmitter, Density::Unit],
     }
     Kind::Beam in "beams" {
         name: "beams".into(),
@@ -316,7 +348,8 @@ kinds! {
         unbiased: false,
         build: |b, p| super::beam::build(b, b.radius, &mut p.beams),
         // Beams and points are never combined (no proxy).
-        mis: |z| (L::splat(0.0), [Density::Unit; 2]),
+        jacobian: |z| L::splat(0.0),
+        densities: [Density::Unit; 2],
     }
     Kind::Point in "points" {
         name: "points".into(),
@@ -326,7 +359,8 @@ kinds! {
         surface_vertex: false,
         unbiased: false,
         build: |b, p| super::point::build(b, b.radius, &mut p.points),
-        mis: |z| (L::splat(0.0), [Density::Unit; 2]),
+        jacobian: |z| L::splat(0.0),
+        densities: [Density::Unit; 2],
     }
 }
 

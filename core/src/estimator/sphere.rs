@@ -12,8 +12,8 @@
 //! media give high variance (MIS partners: cones, cylinders).
 
 use super::Build;
+use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
-use super::mis::{Density, ProxyPath};
 use super::{last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, add, cross, dot, length, map2, neg, scale, splat3, sub};
@@ -168,13 +168,9 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<SpherePrim>) {
     }
 }
 
-/// The MIS terms of photon spheres ([`super::Kind::mis_terms`]): |n · d|
-/// of the scaled normal t_1² ω_1 and the densities of the direction at x_1
-/// (polar cosine and azimuth).
+/// The Jacobian of photon spheres on the path `z`, |t_1² ω_1 · d|
+/// (docs/math/spheres.md#mis-terms).
 #[inline(always)]
-pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
-    (
-        dot(scaled_normal_lanes(z.len(1), z.dir(1)), z.d()).abs(),
-        [Density::Polar, Density::Azimuth],
-    )
+pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
+    dot(scaled_normal_lanes(z.len(1), z.dir(1)), z.d()).abs()
 }

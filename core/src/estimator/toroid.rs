@@ -28,8 +28,8 @@
 //! (a_i ∥ a_j) as the rank-1 case of the quartic's formulation.
 
 use super::Build;
+use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
-use super::mis::{Density, ProxyPath};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{
@@ -1210,10 +1210,10 @@ pub(super) fn build(b: &Build<'_>, i: usize, j: usize, out: &mut Vec<ToroidPrim>
     }
 }
 
-/// The MIS terms of photon toroids spinning at x_i and x_j
-/// ([`super::Kind::mis_terms`]): |n · d| and the densities of the two azimuths.
+/// The Jacobian of photon toroids spinning at x_i and x_j on the path `z`
+/// (docs/math/toroids.md#mis-terms).
 #[inline(always)]
-pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize, j: usize) -> (L, [Density; 2]) {
+pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize, j: usize) -> L {
     let n = scaled_normal_lanes(z.dir(i + 1), z.pos(i), z.dir(j + 1), z.pos(j), z.x0());
-    (dot(n, z.d()).abs(), [Density::Azimuth, Density::Azimuth])
+    dot(n, z.d()).abs()
 }

@@ -38,8 +38,8 @@
 
 use super::Build;
 use super::light_vertex::Emitter;
+use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
-use super::mis::{Density, ProxyPath};
 use super::sphere::{SPHERE_MIN_COS, intersect};
 use super::{EvalContext, Segment, Surface, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
@@ -294,23 +294,24 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<UvSurfacePrim>, triangles: &mut
     });
 }
 
-/// The MIS terms of uv-surfaces ([`super::Kind::mis_terms`]), formed with
-/// the emitter's terms ([`emitter_terms`]).
+/// The Jacobian of uv-surfaces on the path `z`, from the emitter's terms
+/// ([`emitter_terms`]), docs/math/uv-surfaces.md#mis-terms.
 #[inline(always)]
-pub(crate) fn mis_terms<L: Lane, Z: ProxyPath<L>>(z: &Z) -> (L, [Density; 2]) {
-    z.emitter()
-        .map_or((L::splat(0.0), [Density::Emission, Density::Unit]), |t| t.uv)
+pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
+    z.emitter().map_or(L::splat(0.0), |t| t.uv.0)
 }
 
 /// A uv-surface's Jacobian at emitter `e` of normal `normal` (per lane
 /// where the crossing moved a sphere light) for the camera direction `d`,
-/// and its densities. At a sphere light the kept direction has the marginal
-/// density 1/(4π) over the sphere, (π R² / cos θ) × the light's cos θ/π:
-/// r = R² |n·d| / p_e. At a mesh light's triangle the point is integrated
-/// over it (density 1/A given the triangle): A |n · d|, the direction's
-/// density the tracer's. Elsewhere 0.
+/// and the density its proxy divides by ([`super::mis::Density::UvEmitter`]),
+/// given the emitted direction's density `emission`. At a sphere light the
+/// kept direction has the marginal density 1/(4π) over the sphere,
+/// (π R² / cos θ) × the light's cos θ/π: r = R² |n·d| / p_e. At a mesh
+/// light's triangle the point is integrated over it (density 1/A given the
+/// triangle): A |n · d| over 1, the direction's density the tracer's.
+/// Elsewhere 0.
 #[inline(always)]
-pub(crate) fn emitter_terms<L: Lane>(e: Emitter, normal: V3<L>, d: V3<L>) -> (L, [Density; 2]) {
+pub(crate) fn emitter_terms<L: Lane>(e: Emitter, normal: V3<L>, emission: L, d: V3<L>) -> (L, L) {
     let on = |n: V3<L>| crate::lanes::dot(n, d).abs();
     // From the fields of the active variant only (`EmitterTerms`).
     let zero3 = Vec3::ZERO;
@@ -320,15 +321,12 @@ pub(crate) fn emitter_terms<L: Lane>(e: Emitter, normal: V3<L>, d: V3<L>) -> (L,
         _ => (0.0, [zero3; 3]),
     };
     match e {
-        Emitter::Sphere { .. } => (
-            L::splat(radius * radius) * on(normal),
-            [Density::Emission, Density::Unit],
-        ),
+        Emitter::Sphere { .. } => (L::splat(radius * radius) * on(normal), emission),
         Emitter::Triangle { .. } => {
             let [p0, p1, p2] = corners;
             let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
-            (L::splat(area) * on(normal), [Density::Unit, Density::Unit])
+            (L::splat(area) * on(normal), L::splat(1.0))
         }
-        _ => (L::splat(0.0), [Density::Emission, Density::Unit]),
+        _ => (L::splat(0.0), emission),
     }
 }
