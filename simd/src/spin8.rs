@@ -178,6 +178,7 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(ctx: &EvalContext<'_, G>, q: &M
         list: [(0usize, Kind::Cone); SPIN_MIS_MAX],
         count: 0,
         deepest: 0,
+        polar: false,
     };
     match emitter {
         None => match members_of::<false>(ctx.set, key, None, &mut m) {
@@ -220,6 +221,8 @@ struct Members {
     list: [(usize, Kind); SPIN_MIS_MAX],
     count: usize,
     deepest: usize,
+    /// Whether a member's proxy reads the polar density at x_1.
+    polar: bool,
 }
 
 /// The members of `set` that apply to the path of `key` (`Kind::applies_to`:
@@ -270,6 +273,7 @@ fn members_of<const AT_EMITTER: bool>(
         m.list[m.count] = (i, *k);
         m.count += 1;
         m.deepest = m.deepest.max(k.mis_depth().min(n));
+        m.polar |= k.mis_densities().contains(&Density::Polar);
     }
     if m.count <= 1 { Cover::One } else { Cover::Lanes }
 }
@@ -294,7 +298,7 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
     let set = ctx.set;
     let scalar = F8::splat(f32::NAN);
     let own = key.member as usize;
-    let (deepest, members) = (members.deepest, &members.list[..members.count]);
+    let deepest = members.deepest;
     let medium = ctx.medium;
     // The path as `mis::weighted` reads it, one direction and length per
     // segment: the stored path (at medium vertices, n ≥ 2) with the
@@ -343,8 +347,14 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
         pdfs[k] = density(lens[k]);
     }
     let azimuth = F8::splat(1.0 / (2.0 * PI));
-    // The emitter's terms, from the fields of its own variant only.
-    let terms = emitter.map(|e| EmitterTerms::new(e, normal8, w1, d));
+    // The emitter's terms, from the fields of its own variant only; known
+    // to be there in the instance at an emitter (whose callers have one),
+    // so the proxies' checks of them fold away.
+    let terms = if AT_EMITTER {
+        Some(EmitterTerms::new(emitter.unwrap_or(Emitter::Point), normal8, w1, d))
+    } else {
+        None
+    };
     let view = LaneView {
         dirs: &dirs,
         lens: &lens,
@@ -355,7 +365,7 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
     // The densities the members divide by, each formed once for all of
     // them (`Kind::mis_densities` does not depend on the path): p(μ_1) =
     // 2π ρ(ω_2 · ω_1) only where a member reads it.
-    let polar = if members.iter().any(|(_, k)| k.mis_densities().contains(&Density::Polar)) {
+    let polar = if members.polar {
         F8::splat(2.0 * PI) * medium.phase.eval_lanes(w2, w1)
     } else {
         F8::splat(f32::NAN)
@@ -373,9 +383,9 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
     };
     let mut own_p = F8::splat(0.0);
     let mut sum = F8::splat(0.0);
-    for &(m, k) in members {
-        let [a, b] = k.mis_densities();
-        let p = F8::splat(set.fractions[m]) * (k.mis_jacobian(&view) / (eval_dim(a) * eval_dim(b)));
+    for &(m, k) in &members.list[..members.count] {
+        let (jac, [a, b]) = k.mis_terms(&view);
+        let p = F8::splat(set.fractions[m]) * (jac / (eval_dim(a) * eval_dim(b)));
         sum = sum + p;
         if m == own {
             own_p = p;

@@ -53,8 +53,8 @@
 
 use super::Build;
 use super::light_vertex::{Emitter, QuadLight};
-use super::mis::{self, PathKey};
 use super::mis::ProxyPath;
+use super::mis::{self, PathKey};
 use super::plane::{self, PLANE_MIN_SIN, PlaneHit, PlaneHot};
 use super::{EvalContext, LightPlane, Segment, Surface, clip_bounds, positive, usable};
 use crate::geometry::Aabb;

@@ -246,10 +246,18 @@ impl Kind {
         self.applies(z.n) && self.surface_vertex() == z.through_surface()
     }
 
+    /// [`Kind::mis_terms`] on a scalar path view: one out-of-line instance
+    /// (inlined into the member loop of [`weight`], every kind's Jacobian
+    /// made that loop 40% more instructions on `3-planes+spheres`).
+    #[inline(never)]
+    fn scalar_terms(&self, z: &PathView) -> (f32, [Density; 2]) {
+        self.mis_terms(z)
+    }
+
     /// r_s(z) = J_s(z) / Π_{dims ∈ A_s} p(dim) (module docs); may be 0 or
     /// infinite where the densities underflow.
     pub fn proxy(&self, z: &PathView, medium: &Medium) -> f32 {
-        let (jac, [a, b]) = self.mis_terms(z);
+        let (jac, [a, b]) = self.scalar_terms(z);
         jac / (a.eval(z, medium) * b.eval(z, medium))
     }
 
@@ -257,14 +265,14 @@ impl Kind {
     /// ([`Density::eval_cached`]).
     #[inline]
     fn proxy_cached(&self, z: &PathView, medium: &Medium, cache: &mut [f32; MAX_DEPTH + 1]) -> f32 {
-        let (jac, [a, b]) = self.mis_terms(z);
+        let (jac, [a, b]) = self.scalar_terms(z);
         jac / (a.eval_cached(z, medium, cache) * b.eval_cached(z, medium, cache))
     }
 
     /// ln r_s(z), finite where [`Kind::proxy`] underflows or overflows;
     /// `-inf` where J_s vanishes.
     pub fn ln_proxy(&self, z: &PathView, medium: &Medium) -> f32 {
-        let (jac, [a, b]) = self.mis_terms(z);
+        let (jac, [a, b]) = self.scalar_terms(z);
         ln(jac) - a.ln_eval(z, medium) - b.ln_eval(z, medium)
     }
 }

@@ -94,11 +94,13 @@ macro_rules! kinds {
         #[allow(unused_variables)]
         impl Kind {
             /// The cargo feature of psurf-core that compiles this estimator's family.
+            #[inline]
             pub fn feature(&self) -> &'static str {
                 match *self { $($pat => $feature,)* }
             }
 
             /// Whether this build has its family (see [`Kind::feature`]).
+            #[inline]
             pub fn compiled(&self) -> bool {
                 match *self { $($pat => cfg!(feature = $feature),)* }
             }
@@ -109,32 +111,38 @@ macro_rules! kinds {
             }
 
             /// The shortest path it computes.
+            #[inline]
             pub fn min_length(&self) -> u32 {
                 match *self { $($pat => $min,)* }
             }
 
             /// The longest path it computes (before `--max-bounces`).
+            #[inline]
             pub fn max_length(&self) -> u32 {
                 match *self { $($pat => $max,)* }
             }
 
             /// How many virtual vertices past the end of the real photon path it uses.
+            #[inline]
             pub fn virtual_depth(&self) -> u32 {
                 match *self { $($pat => $vd,)* }
             }
 
             /// How many segments of a found path its MIS proxy reads.
+            #[inline]
             pub fn mis_depth(&self) -> usize {
                 match *self { $($pat => $md,)* }
             }
 
             /// Whether it computes paths through a surface vertex (the vertex
             /// before the merge vertex) rather than all-medium paths.
+            #[inline]
             pub fn surface_vertex(&self) -> bool {
                 match *self { $($pat => $sv,)* }
             }
 
             /// Whether the estimator is unbiased.
+            #[inline]
             pub fn unbiased(&self) -> bool {
                 match *self { $($pat => $ub,)* }
             }
@@ -181,10 +189,20 @@ macro_rules! kinds {
                 match *self { $($pat => $densities,)* }
             }
 
-            /// [`Kind::mis_jacobian`] and [`Kind::mis_densities`].
+            /// [`Kind::mis_jacobian`] and [`Kind::mis_densities`], in one match.
             #[inline(always)]
             pub fn mis_terms<L: Lane, Z: ProxyPath<L>>(&self, z: &Z) -> (L, [Density; 2]) {
-                (self.mis_jacobian(z), self.mis_densities())
+                match *self {
+                    $(
+                        #[cfg(feature = $feature)]
+                        $pat => {
+                            let $z = z;
+                            ($jacobian, $densities)
+                        }
+                        #[cfg(not(feature = $feature))]
+                        $pat => (L::splat(0.0), $densities),
+                    )*
+                }
             }
         }
     };
