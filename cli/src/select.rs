@@ -49,7 +49,7 @@ const EXAMPLES: [(&str, &str); 7] = [
 ];
 
 /// Every estimator `psurf estimators` lists, in order, with a description:
-/// each of psurf-core's names, then [`EXAMPLES`].
+/// each of psurf-core's names, then members of the parameterised families and combinations.
 pub fn catalogue() -> Vec<(&'static str, &'static str)> {
     psurf_core::estimator::NAMES
         .iter()

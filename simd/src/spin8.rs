@@ -167,13 +167,9 @@ pub(crate) struct MovedPaths<'a> {
 pub(crate) fn weights<G: SceneGeometry + ?Sized>(ctx: &EvalContext<'_, G>, q: &MovedPaths<'_>) -> F8 {
     let (key, emitter) = (q.key, q.emitter);
     // One instance per side, so that the one at medium vertices holds no
-    // code that reads an emitter. In a single instance the compiler hoisted
-    // the emitter members' loop-invariant terms (a mesh triangle's area, the
-    // emitter normal's |n · d|) out of the member loop and ran them on every
-    // call, on the bytes of an absent emitter: subnormal operands there cost
-    // a microcode assist per instruction on Intel cores, which made these
-    // weights 5.7 s of a 13.6 s `cones+cylinders` render (0.9 s with the
-    // denormals-are-zero mode; AMD cores take no such assists).
+    // code that reads an emitter: in a single one the compiler hoisted the
+    // emitter members' terms out of the member loop and ran them on an
+    // absent emitter's bytes, whose subnormals stall Intel cores.
     let mut m = Members {
         list: [(0usize, Kind::Cone); SPIN_MIS_MAX],
         count: 0,
@@ -199,9 +195,7 @@ pub(crate) fn weights<G: SceneGeometry + ?Sized>(ctx: &EvalContext<'_, G>, q: &M
 /// vertices (planes over segments 1 to 3, spheres, cones, disks,
 /// cylinders, hyperboloids at x_2). The deeper sets (planes of later
 /// segments, hyperboloids at x_3 on, toroids) take one as deep as any set
-/// reads. A first form (arrays that deep for every set, the depth from
-/// `EstimatorSet::mis_depth`, the densities formed on first use) measured
-/// 7-13% slower on `cones+cylinders`.
+/// reads (arrays that deep for every set were slower on `cones+cylinders`).
 const SHALLOW: usize = 3;
 
 /// Which members [`weights`] weighs in lanes (the members themselves are

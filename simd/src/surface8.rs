@@ -786,13 +786,8 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
         }
         // The lanes are refined in 8 f64 lanes, two halves of four side by
         // side (`D8`: their chains interleave), and narrowed back to f32
-        // lanes: no lane is handled on its own. Measured: 15% faster on
-        // random rays and 19% on coherent ones than gathering a sparse
-        // packet's lanes into one batch of four, taking lone lanes at one
-        // lane and forming each lane's crossing as a scalar option (that
-        // per-lane work cost more than the f64 lanes it saved); the halves
-        // side by side 2–9% faster than one after the other, which in turn
-        // gained nothing from skipping a half without roots.
+        // lanes: no lane is handled on its own (gathering a sparse packet's
+        // lanes cost more per lane than the f64 lanes it saved).
         let keep = mask64(with);
         let ray = ray64_8(t, o, d);
         let r = t
@@ -802,9 +797,8 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
     }
     if let Some(e) = t.meridian.ellipse() {
         // Thin meridians: the lanes the ball test keeps, in 8 f64 lanes
-        // (`Meridian::ellipse_lanes`, the scalar kernel's formula; the two
-        // halves side by side measured 6–35% faster than one after the
-        // other), narrowed back to f32 lanes.
+        // (`Meridian::ellipse_lanes`, the scalar kernel's formula, the two
+        // halves side by side), narrowed back to f32 lanes.
         let near = mask & pkt.live & toroid_near8(t, pkt);
         if near == 0 {
             return [[F8::splat(f32::NAN); 3]; 4];
