@@ -491,13 +491,13 @@ pub fn weighted<G: SceneGeometry + ?Sized>(
 impl EstimatorSet {
     /// The path depth the proxies of the members that apply at length `n` read.
     pub fn mis_depth(&self, n: usize) -> usize {
-        self.members
-            .iter()
-            .filter(|k| k.applies(n))
-            .map(Kind::mis_depth)
-            .max()
-            .unwrap_or(0)
-            .min(n)
+        let mut depth = 0;
+        for k in &self.members {
+            if k.applies(n) {
+                depth = depth.max(k.mis_depth());
+            }
+        }
+        depth.min(n)
     }
 }
 
