@@ -16,7 +16,7 @@ use psurf_core::pt::{PathClass, PathTracer, PtConfig};
 use psurf_core::rng::Rng;
 use psurf_core::sampling::uniform_sphere;
 use psurf_simd::photon_bvh::{PHOTON_BUILD, PrimBvh};
-use psurf_simd::plane8::{PlaneBlock, intersect8};
+use psurf_simd::plane_packets::{PlaneBlock, intersect8};
 use psurf_simd::scene_bvh::SceneBvh;
 use std::hint::black_box;
 
@@ -249,7 +249,9 @@ fn planes(c: &mut Criterion) {
             let mut hits = 0u32;
             for p in &packets {
                 for h in &hot {
-                    hits += psurf_simd::plane8::intersect_packet(black_box(h), p).mask.count_ones();
+                    hits += psurf_simd::plane_packets::intersect_packet(black_box(h), p)
+                        .mask
+                        .count_ones();
                 }
             }
             hits
@@ -363,9 +365,9 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     let suffix = if COHERENT { "_coherent" } else { "" };
     use psurf_core::estimator::{beam, cone, cylinder, disk, hyperboloid, point, sphere, toroid, uv_surface};
     use psurf_core::lanes::{Lane, splat3};
-    use psurf_simd::lanes8::F8;
     use psurf_simd::packet::RayPacket8;
-    use psurf_simd::surface8::toroid_hits8;
+    use psurf_simd::surface_packets::toroid_hits8;
+    use psurf_simd::wide_lanes::F8;
     const M: usize = 1 << 11;
     let mut rng = Rng::new(6, 0);
     let mut p3 = || Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5;
@@ -814,13 +816,13 @@ struct LeafCase {
 /// `--no-simd` runs), or the primitive against the packet
 /// (`PacketSurface::count8`: the 8-lane test `eval8` runs). Both count the
 /// crossings, and must agree.
-fn leaf_case<P: psurf_simd::surface8::PacketSurface + 'static>(
+fn leaf_case<P: psurf_simd::surface_packets::PacketSurface + 'static>(
     name: String,
     prims: Vec<P>,
     segs: &std::rc::Rc<Vec<[Option<psurf_core::estimator::Segment>; 8]>>,
     pkts: &std::rc::Rc<Vec<psurf_simd::packet::RayPacket8>>,
 ) -> LeafCase {
-    use psurf_simd::surface8::for_lanes;
+    use psurf_simd::surface_packets::for_lanes;
     let bvh = std::rc::Rc::new(PrimBvh::surfaces(prims));
     let mut pairs = Vec::new();
     for (k, pkt) in pkts.iter().enumerate() {

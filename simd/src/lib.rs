@@ -5,12 +5,16 @@
 //! packets and the BVH over photon-surface bounds live here as well.
 #![warn(missing_docs)]
 
-pub mod lanes8;
-pub mod occluders;
+// Rays in 8-wide packets and the lanes they are computed in.
 pub mod packet;
-pub mod photon_bvh;
-pub mod plane8;
+pub mod wide_lanes;
+// Scene intersection: flat 8-wide for small scenes, BVHs above, and the
+// occlusion tests of shadow rays.
+pub mod occluders;
 pub mod scene_bvh;
 pub mod scene_flat;
-pub mod spin8;
-pub mod surface8;
+// Photon primitives: their BVHs and the packet kernels, per family.
+pub mod photon_bvh;
+pub mod plane_packets;
+pub mod spin_packets;
+pub mod surface_packets;

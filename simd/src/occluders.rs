@@ -5,9 +5,9 @@
 //! `wide::f32x8` Möller–Trumbore each; spheres are tested one by one. Larger
 //! sets go through the BVH ([`Occluders::new`] decides).
 
-use crate::lanes8::lane3;
 use crate::scene_bvh::{INV_DIR_CAP, SceneBvh, inv_dir};
-use crate::surface8::for_lanes;
+use crate::surface_packets::for_lanes;
+use crate::wide_lanes::lane3;
 use psurf_core::Vec3;
 use psurf_core::geometry::{Ray, Shape};
 use psurf_core::scene::{Primitive, SceneGeometry, SurfaceHit};

@@ -2,8 +2,8 @@
 //! intervals. Dead lanes carry the empty interval (+∞, -∞), so box tests
 //! need no separate mask and never report them.
 
-use crate::lanes8::F8;
 use crate::scene_bvh::inv_dir;
+use crate::wide_lanes::F8;
 use psurf_core::estimator::Segment;
 use psurf_core::lanes::V3;
 use wide::f32x8;

@@ -3,9 +3,9 @@
 //! primitive sits in exactly one leaf, so a crossing is reported once.
 
 use crate::packet::RayPacket8;
-use crate::plane8::{PacketHits, PlaneBlock, intersect_packet, intersect8, shade_packet};
+use crate::plane_packets::{PacketHits, PlaneBlock, intersect_packet, intersect8, shade_packet};
 use crate::scene_bvh::inv_dir;
-use crate::surface8::PacketSurface;
+use crate::surface_packets::PacketSurface;
 use glam::Vec3A;
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb as OAabb;
@@ -435,7 +435,7 @@ impl PhotonBvh {
     /// The radiance arriving along each live segment of a packet, lane by
     /// lane equal to [`PhotonBvh::radiance`] of that segment alone (same hits,
     /// same order). Every primitive type is traversed by the packet and
-    /// tested 8 rays at a time ([`crate::surface8`]; toroids cull 8 lanes at
+    /// tested 8 rays at a time ([`crate::surface_packets`]; toroids cull 8 lanes at
     /// a time and solve per remaining lane).
     pub fn radiance8<G: SceneGeometry + ?Sized>(
         &self,
@@ -526,7 +526,7 @@ impl PhotonBvh {
 
     /// The radiance arriving along a camera segment from every primitive,
     /// one ray at a time (planes tested 8 per instruction,
-    /// [`crate::plane8::intersect8`]: the single-ray path for incoherent rays).
+    /// [`crate::plane_packets::intersect8`]: the single-ray path for incoherent rays).
     pub fn radiance<G: SceneGeometry + ?Sized>(
         &self,
         ctx: &EvalContext<'_, G>,

@@ -9,7 +9,7 @@
 //! branch each. [`crate::scene_bvh::SceneBvh`] takes this layout up to
 //! [`FLAT_MAX_PRIMITIVES`] primitives.
 
-use crate::lanes8::{F8, M8, lanes};
+use crate::wide_lanes::{F8, M8, lanes};
 use psurf_core::Vec3;
 use psurf_core::geometry::{Ray, Shape, mt_hit_lanes, mt_lanes};
 use psurf_core::lanes::{Lane, V3, splat3};

@@ -44,7 +44,7 @@ fn packets_and_single_rays_give_the_same_image() {
         ("cones+hyperboloids:3", PathClass::Medium),
         ("cones+toroids", PathClass::Medium),
         ("toroids:1,3+spheres+planes:2,3", PathClass::Medium),
-        // Weighed in lanes (psurf_simd::spin8), with plane members and fractions.
+        // Weighed in lanes (psurf_simd::spin_packets), with plane members and fractions.
         ("cones+cylinders+planes", PathClass::Medium),
         ("cones@0.5+cylinders", PathClass::Medium),
         ("spheres+cones+planes", PathClass::Medium),

@@ -14,7 +14,7 @@ use psurf_core::phase::Phase;
 use psurf_core::rng::Rng;
 use psurf_core::sampling::uniform_sphere;
 use psurf_simd::photon_bvh::{PHOTON_BUILD, PlaneBvh, PrimBvh};
-use psurf_simd::plane8::{PlaneBlock, intersect8};
+use psurf_simd::plane_packets::{PlaneBlock, intersect8};
 
 fn random_view(rng: &mut Rng, n: usize) -> PathView {
     let mut z = PathView {
@@ -797,7 +797,7 @@ fn occluders_match_scalar_occlusion_on_exact_boundaries() {
 #[test]
 fn plane_packet_lanes_match_scalar_and_dead_lanes_stay_dead() {
     use psurf_simd::packet::RayPacket8;
-    use psurf_simd::plane8::intersect_packet;
+    use psurf_simd::plane_packets::intersect_packet;
     let seed = 99;
     let mut rng = Rng::new(seed, 6);
     let planes: Vec<PlanePrim> = (0..200).map(|_| random_plane(&mut rng)).collect();

@@ -34,7 +34,7 @@ use psurf_core::rng::Rng;
 use psurf_core::sampling::uniform_sphere;
 use psurf_core::{Rgb, Vec3};
 use psurf_simd::packet::RayPacket8;
-use psurf_simd::surface8::PacketSurface;
+use psurf_simd::surface_packets::PacketSurface;
 
 const KEY: PathKey = PathKey {
     vertex: 0,
@@ -501,7 +501,7 @@ fn toroid_and_rays(rng: &mut Rng, &Config { c, w, .. }: &Config) -> (ToroidPrim,
 #[test]
 fn exp_lanes_equal_the_scalar_exp_bit_for_bit() {
     use psurf_core::math::{exp_lanes, exp_m1_lanes};
-    use psurf_simd::lanes8::{F8, lanes};
+    use psurf_simd::wide_lanes::{F8, lanes};
     let mut rng = Rng::new(47, 0);
     let special = [
         0.0,
@@ -565,7 +565,7 @@ const SPECIAL: [f32; 14] = [
 #[test]
 fn lane_max_min_and_safe_sqrt_equal_the_scalar_selects_bit_for_bit() {
     use psurf_core::lanes::{Lane, max, min};
-    use psurf_simd::lanes8::{F8, lanes};
+    use psurf_simd::wide_lanes::{F8, lanes};
     let values = SPECIAL;
     let pairs: Vec<(f32, f32)> = values
         .iter()
@@ -599,7 +599,7 @@ fn lane_max_min_and_safe_sqrt_equal_the_scalar_selects_bit_for_bit() {
 #[test]
 fn lane_interval_tests_equal_the_scalar_select() {
     use psurf_core::lanes::Lane;
-    use psurf_simd::lanes8::{F8, lanes};
+    use psurf_simd::wide_lanes::{F8, lanes};
     let values = SPECIAL;
     let n = values.len();
     let triples: Vec<[f32; 3]> = (0..n * n * n)
@@ -629,7 +629,7 @@ fn lane_interval_tests_equal_the_scalar_select() {
 }
 
 /// The f64 lanes of the toroid's thin meridians and refinement
-/// (`lanes8::D4`, `wide::f64x4`: `vdivpd`, `vsqrtpd` at x86-64-v3, two SSE2
+/// (`wide_lanes::D4`, `wide::f64x4`: `vdivpd`, `vsqrtpd` at x86-64-v3, two SSE2
 /// halves at the baseline) give the scalar `f64` lane's results bit for
 /// bit, over every ordered pair of special values (widened, with f64's own
 /// extremes and a subnormal) and, for the three-operand forms, a third
@@ -644,7 +644,7 @@ fn lane_interval_tests_equal_the_scalar_select() {
 fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
     use psurf_core::lanes::Pair;
     use psurf_core::lanes::Real;
-    use psurf_simd::lanes8::{D4, half_mask, half64, mask64, narrow, widen};
+    use psurf_simd::wide_lanes::{D4, half_mask, half64, mask64, narrow, widen};
     let mut values: Vec<f64> = SPECIAL.iter().map(|&x| x as f64).collect();
     values.extend([
         f64::MAX,

@@ -346,7 +346,7 @@ impl Emitter {
     /// a loop, the compiler may hoist an arm's arithmetic and run it
     /// whatever the variant, and on the bytes of another variant (a point
     /// light has none) subnormal patterns cost a microcode assist per
-    /// instruction on Intel cores (`psurf_simd::spin8`'s weights).
+    /// instruction on Intel cores (`psurf_simd::spin_packets`'s weights).
     #[inline(always)]
     pub fn pdf_lanes<L: Lane>(&self, w: V3<L>) -> L {
         let zero = L::splat(0.0);

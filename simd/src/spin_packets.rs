@@ -18,11 +18,11 @@
 //! ([`Spinning::weigh`]). For the spheres and cones at lights and surfaces
 //! the covered proxies are those of the light and surface spheres and cones,
 //! which read the emitter, and at quad lights those of the light planes
-//! (whose packet shading, in `crate::surface8`, weighs with `weights` too).
+//! (whose packet shading, in `crate::surface_packets`, weighs with `weights` too).
 
-use crate::lanes8::{F8, arrays, lane3, lanes};
 use crate::packet::RayPacket8;
-use crate::surface8::for_lanes;
+use crate::surface_packets::for_lanes;
+use crate::wide_lanes::{F8, arrays, lane3, lanes};
 use psurf_core::estimator::light_vertex::{Emitter, EmitterTerms};
 use psurf_core::estimator::mis::{self, Crossing, Density, Moved, PathView, ProxyPath, Spinning};
 use psurf_core::estimator::{Combine, EstimatorSet, EvalContext, Kind, LightPlane, Segment};

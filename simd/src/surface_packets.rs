@@ -9,15 +9,15 @@
 //! lanes and refine them in 8 f64 lanes (thin meridians: an 8-lane culling
 //! test, then the f64 isolation in 8 f64 lanes).
 //! [`PacketSurface::eval8`] shades every kind's crossings in lanes too:
-//! the spinning kinds in [`crate::spin8`] and here (hyperboloids,
+//! the spinning kinds in [`crate::spin_packets`] and here (hyperboloids,
 //! toroids), the quad-light planes, the uv-surfaces and moved triangles
 //! (light point, shadow-ray packet, contribution; the MIS weight lane by
 //! lane), beams and points.
 
-use crate::lanes8::{D8, F8, M8, arrays, lane3, lanes, mask64, narrow, widen};
 use crate::packet::RayPacket8;
-use crate::plane8::intersect_packet;
-use crate::spin8::{MovedPaths, add_weighted};
+use crate::plane_packets::intersect_packet;
+use crate::spin_packets::{MovedPaths, add_weighted};
+use crate::wide_lanes::{D8, F8, M8, arrays, lane3, lanes, mask64, narrow, widen};
 use psurf_core::Rgb;
 use psurf_core::Vec3;
 use psurf_core::estimator::LightPlane;
@@ -95,7 +95,7 @@ pub trait PacketSurface: Surface<Hits: Default> {
     }
 }
 
-/// The [`PacketSurface`] of the kinds [`crate::spin8`] shades in lanes
+/// The [`PacketSurface`] of the kinds [`crate::spin_packets`] shades in lanes
 /// (spheres, cones, disks, cylinders: two roots per lane from `$roots`).
 macro_rules! spin_packet {
     ($prim:ty, |$p:ident, $pkt:ident| $roots:expr) => {
@@ -123,7 +123,7 @@ macro_rules! spin_packet {
                 rays: &mut u64,
             ) {
                 let ($p, $pkt) = (self, pkt);
-                crate::spin8::shade_spin(self, ctx, pkt, segs, $roots, lanes, out, rays);
+                crate::spin_packets::shade_spin(self, ctx, pkt, segs, $roots, lanes, out, rays);
             }
         }
     };
@@ -309,7 +309,7 @@ impl PacketSurface for LightPlanePrim {
 /// steps of `LightPlanePrim::shade` over 8 lanes (the light point, the
 /// Jacobian, one packet of shadow rays to the light point,
 /// `LightPlanePrim::contribution`), then the MIS weight in lanes
-/// ([`crate::spin8`]'s, which covers the light planes but `ua-planes-smis`
+/// ([`crate::spin_packets`]'s, which covers the light planes but `ua-planes-smis`
 /// and the light spheres and cones), lane by lane where it does not.
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -317,7 +317,7 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
     p: &LightPlanePrim,
     ctx: &EvalContext<'_, G>,
     pkt: &RayPacket8,
-    hits: &crate::plane8::PacketHits,
+    hits: &crate::plane_packets::PacketHits,
     lanes_mask: u32,
     out: &mut [Rgb; 8],
     rays: &mut u64,
@@ -428,7 +428,7 @@ impl PacketSurface for HyperboloidPrim {
     }
 
     /// The crossings, their spins and the spun chains' shadow rays in lanes
-    /// (one packet per segment); the MIS weight in lanes ([`crate::spin8`]'s,
+    /// (one packet per segment); the MIS weight in lanes ([`crate::spin_packets`]'s,
     /// with ω_2 … ω_i as the spin turns them).
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
@@ -469,7 +469,7 @@ impl PacketSurface for HyperboloidPrim {
             let y0 = arrays(at.y0);
             let c = arrays(self.contribution::<F8>(ctx.medium, &x, d, s - enter));
             // The MIS weights in lanes (NaN: the lane takes the scalar weight).
-            let w = lanes(crate::spin8::weights(
+            let w = lanes(crate::spin_packets::weights(
                 ctx,
                 &MovedPaths {
                     key: self.key,
@@ -590,7 +590,7 @@ fn to_light8<G: SceneGeometry + ?Sized>(
 /// light vertex to `t` back along the emitted direction `w` (the light
 /// planes, uv-surfaces and moved triangles), times its MIS weight, over
 /// `emitter`, whose normal is `normal8` per lane where given (a sphere
-/// light). The weights come from [`crate::spin8`]'s lanes, or where they do
+/// light). The weights come from [`crate::spin_packets`]'s lanes, or where they do
 /// not cover a lane from `mis::weighted`, with `emitter_of(l)` the lane's
 /// own emitter.
 #[allow(clippy::too_many_arguments)]
@@ -615,7 +615,7 @@ fn weigh_lanes<G: SceneGeometry + ?Sized>(
         jac: F8::splat(0.0),
         ok: t.gt(F8::splat(0.0)),
     };
-    let wt = lanes(crate::spin8::weights(
+    let wt = lanes(crate::spin_packets::weights(
         ctx,
         &MovedPaths {
             key,
@@ -852,7 +852,7 @@ fn narrowed(h: [[D8; 3]; 4], s_min: F8, s_max: F8) -> [[F8; 3]; 4] {
 /// The radiance of a toroid's crossings `hits` (per crossing, lanes of s,
 /// cos β, sin β; s NaN: none), each lane's in order: `Surface::shade`'s
 /// steps over 8 lanes, the spun chain as one packet of shadow rays per
-/// segment, the MIS weight in lanes (`spin8::weights`, with ω_2 … ω_i as
+/// segment, the MIS weight in lanes (`spin_packets::weights`, with ω_2 … ω_i as
 /// the spins turn them).
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -907,7 +907,7 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
             jac: x.jac,
             ok: x.ok,
         };
-        let w = lanes(crate::spin8::weights(
+        let w = lanes(crate::spin_packets::weights(
             ctx,
             &MovedPaths {
                 key: p.key,

@@ -3,8 +3,8 @@
 //! [`psurf_core::estimator::plane::intersect`] with the same operations in
 //! the same order. Padding lanes have an infinite `min_det`, so they never hit.
 
-use crate::lanes8::{F8, lanes as lanes8};
-use crate::surface8::for_lanes;
+use crate::surface_packets::for_lanes;
+use crate::wide_lanes::{F8, lanes as wide_lanes};
 use psurf_core::estimator::mis::{MAX_DEPTH, PathView};
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim, PlaneShading};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
@@ -309,7 +309,7 @@ fn plane_mis<G: SceneGeometry + ?Sized>(
             (ti[l], tj[l]) = (s.a - p.a0, s.b);
         }
     });
-    let pdf8 = |t: [f32; 8]| lanes8(medium.distance_pdf_lanes(F8(t.into())));
+    let pdf8 = |t: [f32; 8]| wide_lanes(medium.distance_pdf_lanes(F8(t.into())));
     let (pi8, pj8) = (pdf8(ti), pdf8(tj));
     for_lanes(lanes, |l| {
         let (Some(s), Some(seg)) = (&sh[l], &segs[l]) else {
