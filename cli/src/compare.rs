@@ -382,7 +382,7 @@ fn plot_curves(path: &Path, results: &[RunResult], reference: &Reference) -> Res
             .map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))?;
     }
-    write_png_rgb8(path, W, H, &buf)
+    Ok(write_png_rgb8(path, W, H, &buf)?)
 }
 
 /// An inferno-like ramp: `v` in [0, 1] to sRGB.
@@ -478,5 +478,5 @@ fn image_strip(path: &Path, results: &[RunResult], reference: &Reference, exposu
         }
         root.present().map_err(|e| err(&e))?;
     }
-    write_png_rgb8(path, w as u32, h as u32, &buf)
+    Ok(write_png_rgb8(path, w as u32, h as u32, &buf)?)
 }

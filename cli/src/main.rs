@@ -518,7 +518,7 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
                 )));
             }
             let loaded = load_scene(&scene, approximate)?;
-            let files = psurf::convert::write(&loaded, &out).map_err(|e| Failure(1, e))?;
+            let files = psurf::convert::write(&loaded, &out).map_err(|e| Failure(1, e.to_string()))?;
             for f in files {
                 println!("wrote:      {}", f.display());
             }
@@ -557,7 +557,7 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
                 read.push((p.clone(), img, rec));
             }
             let (img, rec) = merge(&read).map_err(bad)?;
-            write_exr(&out, &img, Some(&rec)).map_err(|e| Failure(1, e))?;
+            write_exr(&out, &img, Some(&rec)).map_err(|e| Failure(1, e.to_string()))?;
             println!(
                 "merged:     {} inputs, {} passes, {} spp, {} photon paths",
                 inputs.len(),
@@ -567,7 +567,7 @@ fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
             );
             println!("wrote:      {}", out.display());
             if let Some(png) = png {
-                write_png(&png, &img, 0.0).map_err(|e| Failure(1, e))?;
+                write_png(&png, &img, 0.0).map_err(|e| Failure(1, e.to_string()))?;
                 println!("wrote:      {}", png.display());
             }
             Ok(())
@@ -645,15 +645,15 @@ fn measure_auto(
             runs.push((c, s));
         }
     }
-    let measured =
-        budget::measure(loaded, &runs, pilot_secs, image_secs, transport.threads).map_err(|e| Failure(1, e))?;
+    let measured = budget::measure(loaded, &runs, pilot_secs, image_secs, transport.threads)
+        .map_err(|e| Failure(1, e.to_string()))?;
     let pick = budget::pick(&measured);
     Ok((measured, pick))
 }
 
 /// [`psurf::output::check_writable`], as the commands' failure (exit 1).
 fn check_writable(path: &std::path::Path) -> Result<(), Failure> {
-    psurf::output::check_writable(path).map_err(|e| Failure(1, e))
+    psurf::output::check_writable(path).map_err(|e| Failure(1, e.to_string()))
 }
 
 fn interrupted(stats: &RenderStats) -> Result<(), Failure> {

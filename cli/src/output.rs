@@ -4,6 +4,154 @@
 use crate::render::Image;
 use std::path::{Path, PathBuf};
 
+/// Why an image, a report or a merge could not be written or read;
+/// displayed as the message the command line prints.
+#[derive(Debug)]
+pub enum OutputError {
+    /// A file could not be written (`why`: the system's or encoder's message).
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        why: String,
+    },
+    /// The output path is a folder.
+    IsFolder {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The image could not be written at its path but was at `fallback`.
+    WrittenElsewhere {
+        /// Why its path failed.
+        error: Box<OutputError>,
+        /// Where it was written instead.
+        fallback: PathBuf,
+    },
+    /// A file is not a readable OpenEXR image.
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The decoder's message.
+        why: String,
+    },
+    /// A psurf header attribute is missing or malformed.
+    BadRecord {
+        /// The file.
+        path: PathBuf,
+        /// The attribute.
+        attribute: String,
+    },
+    /// `merge` without inputs.
+    NoInputs,
+    /// A merge input without psurf's render record.
+    NotPsurf {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A merge input rendered with other settings than the first.
+    OtherSettings {
+        /// The file.
+        path: PathBuf,
+        /// The first input.
+        first: PathBuf,
+        /// Its settings.
+        settings: String,
+        /// The first input's.
+        first_settings: String,
+    },
+    /// A merge input of another size than the first.
+    OtherSize {
+        /// The file.
+        path: PathBuf,
+        /// Its size.
+        size: (u32, u32),
+        /// The first input.
+        first: PathBuf,
+        /// The first input's size.
+        first_size: (u32, u32),
+    },
+    /// Merge inputs holding the same passes.
+    Overlap {
+        /// The first pass in more than one input.
+        first: u64,
+        /// The end of the overlap.
+        end: u64,
+        /// The seed.
+        seed: u64,
+    },
+}
+
+impl OutputError {
+    fn write(path: &Path, e: impl std::fmt::Display) -> Self {
+        OutputError::Write {
+            path: path.to_path_buf(),
+            why: e.to_string(),
+        }
+    }
+}
+
+impl std::fmt::Display for OutputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OutputError::Write { path, why } => write!(f, "cannot write {}: {why}", path.display()),
+            OutputError::IsFolder { path } => write!(f, "cannot write {}: it is a folder", path.display()),
+            OutputError::WrittenElsewhere { error, fallback } => {
+                write!(f, "{error}; the image was written to {} instead", fallback.display())
+            }
+            OutputError::Read { path, why } => write!(f, "cannot read {} as an OpenEXR image: {why}", path.display()),
+            OutputError::BadRecord { path, attribute } => write!(
+                f,
+                "{}: header attribute {attribute} is missing or malformed",
+                path.display()
+            ),
+            OutputError::NoInputs => write!(f, "no inputs to merge"),
+            OutputError::NotPsurf { path } => write!(
+                f,
+                "{}: not written by psurf (no {KEY_SETTINGS} header attribute)",
+                path.display()
+            ),
+            OutputError::OtherSettings {
+                path,
+                first,
+                settings,
+                first_settings,
+            } => write!(
+                f,
+                "{}: rendered with other settings than {}:\n  {settings}\n  {first_settings}",
+                path.display(),
+                first.display()
+            ),
+            OutputError::OtherSize {
+                path,
+                size,
+                first,
+                first_size,
+            } => write!(
+                f,
+                "{}: the image is {}x{}, {} is {}x{}",
+                path.display(),
+                size.0,
+                size.1,
+                first.display(),
+                first_size.0,
+                first_size.1
+            ),
+            OutputError::Overlap { first, end, seed } => write!(
+                f,
+                "the inputs overlap: passes {first}..{end} of seed {seed} are in more than one input"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for OutputError {}
+
+impl From<OutputError> for String {
+    fn from(e: OutputError) -> String {
+        e.to_string()
+    }
+}
+
 fn temp_path(path: &Path) -> PathBuf {
     let name = path
         .file_name()
@@ -15,17 +163,20 @@ fn temp_path(path: &Path) -> PathBuf {
 /// Writes to a temporary file with `write`, then renames it onto `path`.
 /// Writes `text` to `path` through a temporary file and a rename, so the
 /// file is whole or absent.
-pub fn write_text(path: &Path, text: &str) -> Result<(), String> {
+pub fn write_text(path: &Path, text: &str) -> Result<(), OutputError> {
     atomically(path, |tmp| std::fs::write(tmp, text).map_err(|e| e.to_string()))
 }
 
-fn atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
+fn atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), OutputError> {
     let tmp = temp_path(path);
     match write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| e.to_string())) {
         Ok(()) => Ok(()),
-        Err(e) => {
+        Err(why) => {
             let _ = std::fs::remove_file(&tmp);
-            Err(format!("cannot write {}: {e}", path.display()))
+            Err(OutputError::Write {
+                path: path.to_path_buf(),
+                why,
+            })
         }
     }
 }
@@ -35,12 +186,14 @@ fn atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> R
 /// temporary file they would create next to it. A render whose output
 /// folder is missing or read-only then fails at once, not after its
 /// render time has been spent.
-pub fn check_writable(path: &Path) -> Result<(), String> {
+pub fn check_writable(path: &Path) -> Result<(), OutputError> {
     if path.is_dir() {
-        return Err(format!("cannot write {}: it is a folder", path.display()));
+        return Err(OutputError::IsFolder {
+            path: path.to_path_buf(),
+        });
     }
     let tmp = temp_path(path);
-    std::fs::File::create(&tmp).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    std::fs::File::create(&tmp).map_err(|e| OutputError::write(path, e))?;
     let _ = std::fs::remove_file(&tmp);
     Ok(())
 }
@@ -54,9 +207,9 @@ pub struct ReportFile {
 
 impl ReportFile {
     /// Creates (or truncates) the file and writes the header.
-    pub fn create(path: &Path) -> Result<Self, String> {
+    pub fn create(path: &Path) -> Result<Self, OutputError> {
         let mut r = ReportFile {
-            file: std::fs::File::create(path).map_err(|e| format!("cannot write {}: {e}", path.display()))?,
+            file: std::fs::File::create(path).map_err(|e| OutputError::write(path, e))?,
             path: path.to_path_buf(),
         };
         r.append(REPORT_HEADER)?;
@@ -64,13 +217,13 @@ impl ReportFile {
     }
 
     /// Appends one line.
-    pub fn append(&mut self, line: &str) -> Result<(), String> {
+    pub fn append(&mut self, line: &str) -> Result<(), OutputError> {
         use std::io::Write;
         let text = format!("{line}\n");
         self.file
             .write_all(text.as_bytes())
             .and_then(|_| self.file.flush())
-            .map_err(|e| format!("cannot write {}: {e}", self.path.display()))
+            .map_err(|e| OutputError::write(&self.path, e))
     }
 }
 
@@ -155,7 +308,7 @@ fn exr_text(s: &str) -> exr::meta::attribute::Text {
 /// (a full disk, or the folder removed after [`check_writable`]), the image
 /// is written to the system's temporary folder as `psurf-PID-NAME` instead,
 /// so its render time is not lost, and the error names both paths.
-pub fn write_exr(path: &Path, img: &Image, record: Option<&RenderRecord>) -> Result<(), String> {
+pub fn write_exr(path: &Path, img: &Image, record: Option<&RenderRecord>) -> Result<(), OutputError> {
     let Err(e) = write_exr_at(path, img, record) else {
         return Ok(());
     };
@@ -165,13 +318,16 @@ pub fn write_exr(path: &Path, img: &Image, record: Option<&RenderRecord>) -> Res
         .unwrap_or_default();
     let fallback = std::env::temp_dir().join(format!("psurf-{}-{name}", std::process::id()));
     match write_exr_at(&fallback, img, record) {
-        Ok(()) => Err(format!("{e}; the image was written to {} instead", fallback.display())),
+        Ok(()) => Err(OutputError::WrittenElsewhere {
+            error: Box::new(e),
+            fallback,
+        }),
         Err(_) => Err(e),
     }
 }
 
 /// [`write_exr`] at `path` alone.
-fn write_exr_at(path: &Path, img: &Image, record: Option<&RenderRecord>) -> Result<(), String> {
+fn write_exr_at(path: &Path, img: &Image, record: Option<&RenderRecord>) -> Result<(), OutputError> {
     use exr::meta::attribute::AttributeValue;
     use exr::prelude::*;
     atomically(path, |tmp| {
@@ -205,13 +361,13 @@ fn write_exr_at(path: &Path, img: &Image, record: Option<&RenderRecord>) -> Resu
 }
 
 /// Reads the first RGB(A) layer of an EXR file.
-pub fn read_exr(path: &Path) -> Result<Image, String> {
+pub fn read_exr(path: &Path) -> Result<Image, OutputError> {
     read_exr_with_record(path).map(|(img, _)| img)
 }
 
 /// Reads the first RGB(A) layer of an EXR file and, if psurf wrote it, the
 /// record of its render (an error if that record is malformed).
-pub fn read_exr_with_record(path: &Path) -> Result<(Image, Option<RenderRecord>), String> {
+pub fn read_exr_with_record(path: &Path) -> Result<(Image, Option<RenderRecord>), OutputError> {
     use exr::meta::attribute::AttributeValue;
     use exr::prelude::*;
     let img = read_first_rgba_layer_from_file(
@@ -219,7 +375,10 @@ pub fn read_exr_with_record(path: &Path) -> Result<(Image, Option<RenderRecord>)
         |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
         |(w, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = [r, g, b],
     )
-    .map_err(|e| format!("cannot read {} as an OpenEXR image: {e}", path.display()))?;
+    .map_err(|e| OutputError::Read {
+        path: path.to_path_buf(),
+        why: e.to_string(),
+    })?;
     // A single-part file has one header: unknown attributes are read back
     // into the layer's attributes, whichever side wrote them.
     let get = |k: &str| {
@@ -237,7 +396,10 @@ pub fn read_exr_with_record(path: &Path) -> Result<(Image, Option<RenderRecord>)
     let record = match get(KEY_SETTINGS) {
         None => None,
         Some(settings) => {
-            let bad = |k: &str| format!("{}: header attribute {k} is missing or malformed", path.display());
+            let bad = |k: &str| OutputError::BadRecord {
+                path: path.to_path_buf(),
+                attribute: k.to_owned(),
+            };
             let passes = get(KEY_PASSES)
                 .and_then(|t| parse_passes(&t))
                 .ok_or_else(|| bad(KEY_PASSES))?;
@@ -268,14 +430,11 @@ pub fn read_exr_with_record(path: &Path) -> Result<(Image, Option<RenderRecord>)
 /// of different sizes. Refuses (naming the file)
 /// inputs without a psurf record, of other settings or size, or whose
 /// passes overlap (the same samples twice).
-pub fn merge(inputs: &[(PathBuf, Image, Option<RenderRecord>)]) -> Result<(Image, RenderRecord), String> {
+pub fn merge(inputs: &[(PathBuf, Image, Option<RenderRecord>)]) -> Result<(Image, RenderRecord), OutputError> {
     let Some((first_path, first, Some(first_rec))) = inputs.first() else {
         return Err(match inputs.first() {
-            None => "no inputs to merge".to_owned(),
-            Some((p, _, _)) => format!(
-                "{}: not written by psurf (no {KEY_SETTINGS} header attribute)",
-                p.display()
-            ),
+            None => OutputError::NoInputs,
+            Some((p, _, _)) => OutputError::NotPsurf { path: p.clone() },
         });
     };
     let mut ranges = Vec::new();
@@ -286,31 +445,24 @@ pub fn merge(inputs: &[(PathBuf, Image, Option<RenderRecord>)]) -> Result<(Image
         .all(|(_, _, r)| r.as_ref().is_some_and(|r| r.photon_paths > 0));
     let mut total_weight = 0.0;
     for (path, img, rec) in inputs {
-        let rec = rec.as_ref().ok_or_else(|| {
-            format!(
-                "{}: not written by psurf (no {KEY_SETTINGS} header attribute)",
-                path.display()
-            )
-        })?;
+        let rec = rec
+            .as_ref()
+            .ok_or_else(|| OutputError::NotPsurf { path: path.clone() })?;
         if rec.settings != first_rec.settings {
-            return Err(format!(
-                "{}: rendered with other settings than {}:\n  {}\n  {}",
-                path.display(),
-                first_path.display(),
-                rec.settings,
-                first_rec.settings
-            ));
+            return Err(OutputError::OtherSettings {
+                path: path.clone(),
+                first: first_path.clone(),
+                settings: rec.settings.clone(),
+                first_settings: first_rec.settings.clone(),
+            });
         }
         if (img.width, img.height) != (first.width, first.height) {
-            return Err(format!(
-                "{}: the image is {}x{}, {} is {}x{}",
-                path.display(),
-                img.width,
-                img.height,
-                first_path.display(),
-                first.width,
-                first.height
-            ));
+            return Err(OutputError::OtherSize {
+                path: path.clone(),
+                size: (img.width, img.height),
+                first: first_path.clone(),
+                first_size: (first.width, first.height),
+            });
         }
         let n = if by_photons {
             rec.photon_paths as f64
@@ -333,12 +485,11 @@ pub fn merge(inputs: &[(PathBuf, Image, Option<RenderRecord>)]) -> Result<(Image
     for r in ranges {
         match merged.last_mut() {
             Some(last) if last.seed == r.seed && r.first < last.first + last.count => {
-                return Err(format!(
-                    "the inputs overlap: passes {}..{} of seed {} are in more than one input",
-                    r.first,
-                    (last.first + last.count).min(r.first + r.count),
-                    r.seed
-                ));
+                return Err(OutputError::Overlap {
+                    first: r.first,
+                    end: (last.first + last.count).min(r.first + r.count),
+                    seed: r.seed,
+                });
             }
             Some(last) if last.seed == r.seed && r.first == last.first + last.count => last.count += r.count,
             _ => merged.push(r),
@@ -373,14 +524,14 @@ pub fn srgb8(v: f32) -> u8 {
 }
 
 /// Writes an 8-bit sRGB PNG preview, scaled by 2^`exposure`.
-pub fn write_png(path: &Path, img: &Image, exposure: f32) -> Result<(), String> {
+pub fn write_png(path: &Path, img: &Image, exposure: f32) -> Result<(), OutputError> {
     let scale = 2f32.powf(exposure);
     let data: Vec<u8> = img.pixels.iter().flat_map(|p| p.map(|c| srgb8(c * scale))).collect();
     write_png_rgb8(path, img.width, img.height, &data)
 }
 
 /// Writes 8-bit sRGB pixels (row-major RGB triples) as a PNG.
-pub fn write_png_rgb8(path: &Path, width: u32, height: u32, data: &[u8]) -> Result<(), String> {
+pub fn write_png_rgb8(path: &Path, width: u32, height: u32, data: &[u8]) -> Result<(), OutputError> {
     atomically(path, |tmp| {
         let file = std::fs::File::create(tmp).map_err(|e| e.to_string())?;
         let mut enc = png::Encoder::new(std::io::BufWriter::new(file), width, height);
@@ -486,4 +637,80 @@ pub fn report_line(report: &crate::render::PassReport, reference: Option<&Image>
         report.size.spp,
         report.size.spp_pt,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn image(w: u32, h: u32) -> Image {
+        Image {
+            width: w,
+            height: h,
+            pixels: vec![[0.5; 3]; (w * h) as usize],
+        }
+    }
+
+    fn record(settings: &str, first: u64) -> RenderRecord {
+        RenderRecord {
+            settings: settings.into(),
+            passes: vec![PassRange {
+                seed: 1,
+                first,
+                count: 2,
+            }],
+            photon_paths: 0,
+            spp: 4,
+            spp_pt: 0,
+            split: String::new(),
+        }
+    }
+
+    /// Each refusal of `merge` and of the output checks is its own variant,
+    /// and displays the message the command line prints.
+    #[test]
+    fn output_errors_are_variants_with_the_messages_of_the_cli() {
+        assert!(matches!(merge(&[]), Err(OutputError::NoInputs)));
+        let a = PathBuf::from("a.exr");
+        let b = PathBuf::from("b.exr");
+        let e = merge(&[(a.clone(), image(2, 2), None)]).unwrap_err();
+        assert!(matches!(&e, OutputError::NotPsurf { path } if *path == a), "{e}");
+        assert!(e.to_string().contains("not written by psurf"), "{e}");
+        let e = merge(&[
+            (a.clone(), image(2, 2), Some(record("x", 0))),
+            (b.clone(), image(2, 2), Some(record("y", 2))),
+        ])
+        .unwrap_err();
+        assert!(
+            matches!(&e, OutputError::OtherSettings { path, .. } if *path == b),
+            "{e}"
+        );
+        let e = merge(&[
+            (a.clone(), image(2, 2), Some(record("x", 0))),
+            (b.clone(), image(3, 2), Some(record("x", 2))),
+        ])
+        .unwrap_err();
+        assert!(matches!(e, OutputError::OtherSize { size: (3, 2), .. }), "{e}");
+        let e = merge(&[
+            (a.clone(), image(2, 2), Some(record("x", 0))),
+            (b, image(2, 2), Some(record("x", 1))),
+        ])
+        .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                OutputError::Overlap {
+                    first: 1,
+                    end: 2,
+                    seed: 1
+                }
+            ),
+            "{e}"
+        );
+        assert!(merge(&[(a, image(2, 2), Some(record("x", 0)))]).is_ok());
+        let dir = std::env::temp_dir();
+        let e = check_writable(&dir).unwrap_err();
+        assert!(matches!(e, OutputError::IsFolder { .. }), "{e}");
+        assert!(e.to_string().ends_with("it is a folder"), "{e}");
+    }
 }

@@ -124,9 +124,10 @@ pub fn run(args: CompareArgs, approximate: bool) -> Result<(), Failure> {
                 seed: transport.seed ^ REFERENCE_SEED,
                 ..command_settings(pt, Method::Pt, 1, time, &transport, true, &stop)
             };
-            let (image, stats) = psurf::render::render(&loaded, &settings).map_err(|e| Failure(1, e))?;
+            let (image, stats) = psurf::render::render(&loaded, &settings).map_err(|e| Failure(1, e.to_string()))?;
             let path = out_dir.join("reference.exr");
-            write_exr(&path, &image, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
+            write_exr(&path, &image, Some(&record(&loaded, &settings, &stats)))
+                .map_err(|e| Failure(1, e.to_string()))?;
             compare::Reference {
                 image,
                 own_rel_mse: stats.self_rel_mse,
@@ -144,7 +145,7 @@ pub fn run(args: CompareArgs, approximate: bool) -> Result<(), Failure> {
             eprint!("\r{label}: {} passes, {:.1} s   ", p.passes, p.elapsed.as_secs_f64());
         }
     })
-    .map_err(|e| Failure(1, e))?;
+    .map_err(|e| Failure(1, e.to_string()))?;
     if terminal {
         eprintln!();
     }

@@ -47,8 +47,8 @@ pub fn run(args: ReferenceArgs, approximate: bool) -> Result<(), Failure> {
     let stop = stop_flag();
     let settings = command_settings(pt, Method::Pt, spp, budget, &transport, true, &stop);
     let bar = progress_bar(budget)?;
-    let (img, stats) =
-        render_with_progress(&loaded, &settings, |p| show_progress(&bar, budget, p)).map_err(|e| Failure(1, e))?;
+    let (img, stats) = render_with_progress(&loaded, &settings, |p| show_progress(&bar, budget, p))
+        .map_err(|e| Failure(1, e.to_string()))?;
     bar.finish_and_clear();
     println!("scene:      {}", loaded.name);
     println!(
@@ -61,10 +61,10 @@ pub fn run(args: ReferenceArgs, approximate: bool) -> Result<(), Failure> {
         Some(e) => println!("own error:  relMSE {e:.4e} expected from the variance between passes"),
         None => println!("own error:  unknown (one pass)"),
     }
-    write_exr(&out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
+    write_exr(&out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e.to_string()))?;
     println!("wrote:      {}", out.display());
     if let Some(png) = png {
-        write_png(&png, &img, 0.0).map_err(|e| Failure(1, e))?;
+        write_png(&png, &img, 0.0).map_err(|e| Failure(1, e.to_string()))?;
         println!("wrote:      {}", png.display());
     }
     interrupted(&stats)

@@ -147,7 +147,7 @@ pub fn run(args: RenderArgs, approximate: bool, given: &[String]) -> Result<(), 
     // The report is created now and gets one line per pass, appended
     // and flushed as each pass ends, so an interrupted render keeps it.
     let mut report_file = match &report {
-        Some(path) => Some(psurf::output::ReportFile::create(path).map_err(|e| Failure(1, e))?),
+        Some(path) => Some(psurf::output::ReportFile::create(path).map_err(|e| Failure(1, e.to_string()))?),
         None => None,
     };
     let mut report_error = None;
@@ -160,10 +160,10 @@ pub fn run(args: RenderArgs, approximate: bool, given: &[String]) -> Result<(), 
             report_error.get_or_insert(e);
         }
     })
-    .map_err(|e| Failure(1, e))?;
+    .map_err(|e| Failure(1, e.to_string()))?;
     bar.finish_and_clear();
     if let Some(e) = report_error {
-        return Err(Failure(1, e));
+        return Err(Failure(1, e.to_string()));
     }
     if estimator == "auto" {
         auto.print();
@@ -183,10 +183,10 @@ pub fn run(args: RenderArgs, approximate: bool, given: &[String]) -> Result<(), 
             100.0 * e.top_share
         );
     }
-    write_exr(&output.out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e))?;
+    write_exr(&output.out, &img, Some(&record(&loaded, &settings, &stats))).map_err(|e| Failure(1, e.to_string()))?;
     println!("wrote:      {}", output.out.display());
     if !output.no_png {
-        write_png(&output.png, &img, output.exposure).map_err(|e| Failure(1, e))?;
+        write_png(&output.png, &img, output.exposure).map_err(|e| Failure(1, e.to_string()))?;
         println!("wrote:      {}", output.png.display());
     }
     if let Passes::Time(t) = budget {
