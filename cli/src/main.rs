@@ -493,85 +493,10 @@ fn show_progress(bar: &indicatif::ProgressBar, budget: Passes, p: &psurf::render
 fn run(cli: Cli, given: &[String]) -> Result<(), Failure> {
     let approximate = cli.approximate;
     match cli.command {
-        Command::Scenes { dump: None } => {
-            for (name, about, _) in BUILTIN {
-                println!("builtin:{name:<13} {about}");
-            }
-            println!(
-                "builtin:{:<13} {} (generated: `psurf convert` writes it out)",
-                psurf::furnished::NAME,
-                psurf::furnished::ABOUT
-            );
-            Ok(())
-        }
-        Command::Convert { scene, out } => {
-            if !matches!(
-                out.extension()
-                    .and_then(|e| e.to_str())
-                    .map(str::to_ascii_lowercase)
-                    .as_deref(),
-                Some("json" | "xml")
-            ) {
-                return Err(bad(format!(
-                    "--out: expected a file name ending in .json or .xml, found {}",
-                    out.display()
-                )));
-            }
-            let loaded = load_scene(&scene, approximate)?;
-            let files = psurf::convert::write(&loaded, &out).map_err(|e| Failure(1, e.to_string()))?;
-            for f in files {
-                println!("wrote:      {}", f.display());
-            }
-            Ok(())
-        }
-        Command::Scenes { dump: Some(name) } => {
-            let name = name.strip_prefix("builtin:").unwrap_or(&name);
-            let text = scene_file::builtin_text(name).ok_or_else(|| {
-                bad(format!(
-                    "no built-in scene named \"{name}\"; expected one of {}",
-                    BUILTIN.iter().map(|(n, _, _)| *n).collect::<Vec<_>>().join(", ")
-                ))
-            })?;
-            print!("{text}");
-            Ok(())
-        }
-        Command::Error { image, reference } => {
-            let img = read_exr(&image).map_err(|e| bad(format!("IMAGE: {e}")))?;
-            let r = read_image_of_size(
-                &reference,
-                "REFERENCE",
-                (img.width, img.height),
-                &format!("{} is", image.display()),
-            )?;
-            let e = psurf::output::error_against(&img, &r);
-            println!(
-                "relMSE {:.6e} MSE {:.6e} mean {:.6} reference {:.6} top0.1% {:.4}",
-                e.rel_mse, e.mse, e.mean, e.reference_mean, e.top_share
-            );
-            Ok(())
-        }
-        Command::Merge { out, inputs, png } => {
-            let mut read = Vec::new();
-            for p in &inputs {
-                let (img, rec) = read_exr_with_record(p).map_err(bad)?;
-                read.push((p.clone(), img, rec));
-            }
-            let (img, rec) = merge(&read).map_err(bad)?;
-            write_exr(&out, &img, Some(&rec)).map_err(|e| Failure(1, e.to_string()))?;
-            println!(
-                "merged:     {} inputs, {} passes, {} spp, {} photon paths",
-                inputs.len(),
-                rec.pass_count(),
-                rec.spp,
-                rec.photon_paths
-            );
-            println!("wrote:      {}", out.display());
-            if let Some(png) = png {
-                write_png(&png, &img, 0.0).map_err(|e| Failure(1, e.to_string()))?;
-                println!("wrote:      {}", png.display());
-            }
-            Ok(())
-        }
+        Command::Scenes { dump } => cmd::files::scenes(dump),
+        Command::Convert { scene, out } => cmd::files::convert(&scene, &out, approximate),
+        Command::Error { image, reference } => cmd::files::error(&image, &reference),
+        Command::Merge { out, inputs, png } => cmd::files::merge_renders(&out, &inputs, png),
         Command::Estimators(args) => cmd::estimators::run(args, approximate),
         Command::Reference(args) => cmd::reference::run(args, approximate),
         Command::Compare(args) => cmd::compare::run(args, approximate),
