@@ -245,9 +245,9 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
     let auto_has = |m: &str| auto.as_deref().is_some_and(|a| a.split('+').any(|x| x == m));
     for (spec, about) in catalogue() {
         let applies = applies(scene, spec, class, max_bounces);
+        // (`planes` is `planes:1,2`, one of auto's planes.)
         let in_auto = (AUTO_MEMBERS.contains(&spec)
             || spec == "planes"
-            || spec == "3-planes"
             || spec == "light-spheres"
             || spec == "light-cones"
             || (spec == "spheres" && auto_has("spheres"))

@@ -293,3 +293,12 @@ pub fn with_light(t: &str, json: &str) -> String {
     let end = start + t[start..].find('}').unwrap() + 1;
     format!("{}{json}{}", &t[..start], &t[end..])
 }
+
+/// A random stream index from a test's name (FNV-1a), so that the tests a
+/// macro generates per kind each draw their own numbers, fixed whatever
+/// else the file holds.
+pub fn name_stream(name: &str) -> u64 {
+    name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}

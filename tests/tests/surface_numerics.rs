@@ -116,9 +116,10 @@ fn config(rng: &mut Rng, k: usize) -> Config {
     }
 }
 
-/// Runs one kind's check over 400 configurations (seed 2024, a stream per
-/// kind); `check` returns (the code's scaled normal, the finite
-/// differences', the size of the tangents' product).
+/// Runs one kind's check over 400 configurations (seed 2024, the stream
+/// from its name: `psurf_tests::name_stream`); `check` returns (the code's
+/// scaled normal, the finite differences', the size of the tangents'
+/// product).
 fn normal_matches(name: &str, stream: u64, check: impl Fn(&mut Rng, &Config) -> (Vec3, DVec3, f64)) {
     let seed = 2024;
     let mut rng = Rng::new(seed, stream);
@@ -137,7 +138,7 @@ macro_rules! jacobian_tests {
         $(
             #[test]
             fn $test() {
-                normal_matches($name, line!() as u64, $check);
+                normal_matches($name, psurf_tests::name_stream($name), $check);
             }
         )*
     };

@@ -192,9 +192,9 @@ impl Config {
     }
 }
 
-/// Runs one kind's `case` over 60 random configurations (seed 37, a stream
-/// per kind) and checks that its rays crossed it often enough for the
-/// comparison to mean something.
+/// Runs one kind's `case` over 60 random configurations (seed 37, the
+/// stream from its name: `psurf_tests::name_stream`) and checks that its
+/// rays crossed it often enough for the comparison to mean something.
 fn lanes_equal_scalar(name: &str, stream: u64, case: impl Fn(&mut Rng, &Config) -> usize) {
     let seed = 37;
     let mut rng = Rng::new(seed, stream);
@@ -203,7 +203,10 @@ fn lanes_equal_scalar(name: &str, stream: u64, case: impl Fn(&mut Rng, &Config) 
         let cfg = Config::random(&mut rng);
         seen += case(&mut rng, &cfg);
     }
-    assert!(seen > 200, "seed {seed}: {name}: too few crossings ({seen})");
+    assert!(
+        seen > 200,
+        "seed {seed}, stream {stream}: {name}: too few crossings ({seen})"
+    );
 }
 
 /// One test per kind, `<kind>_lanes_equal_scalar`, each running its case
@@ -213,7 +216,7 @@ macro_rules! lane_tests {
         $(
             #[test]
             fn $test() {
-                lanes_equal_scalar($name, line!() as u64, $case);
+                lanes_equal_scalar($name, psurf_tests::name_stream($name), $case);
             }
         )*
     };

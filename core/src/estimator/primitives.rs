@@ -187,16 +187,24 @@ pub fn build_primitives<'p>(
             bounce,
         })
     };
+    // The surface-vertex kinds build from each path's surface bounce, the
+    // others from the whole path.
+    let members = |surface: bool| {
+        set.members
+            .iter()
+            .enumerate()
+            .filter(move |(_, k)| k.surface_vertex() == surface)
+    };
     for bounce in &paths.bounces {
-        for (member, kind) in set.members.iter().enumerate() {
-            if let Some(b) = build(bounce.path as usize, member, Some(bounce)).filter(|_| kind.surface_vertex()) {
+        for (member, kind) in members(true) {
+            if let Some(b) = build(bounce.path as usize, member, Some(bounce)) {
                 kind.build(&b, &mut prims);
             }
         }
     }
     for p in 0..paths.len() {
-        for (member, kind) in set.members.iter().enumerate() {
-            if let Some(b) = build(p, member, None).filter(|_| !kind.surface_vertex()) {
+        for (member, kind) in members(false) {
+            if let Some(b) = build(p, member, None) {
                 kind.build(&b, &mut prims);
             }
         }

@@ -163,25 +163,6 @@ macro_rules! kinds {
                 }
             }
 
-            /// Its Jacobian J_s on the path `z` (the scaled normal its kernels
-            /// divide by), in lanes of `L`, for the scalar and the packet
-            /// weights alike: with [`Kind::mis_densities`], the terms of its MIS
-            /// proxy ([`super::mis`]).
-            #[inline(always)]
-            pub fn mis_jacobian<L: Lane, Z: ProxyPath<L>>(&self, z: &Z) -> L {
-                match *self {
-                    $(
-                        #[cfg(feature = $feature)]
-                        $pat => {
-                            let $z = z;
-                            $jacobian
-                        }
-                        #[cfg(not(feature = $feature))]
-                        $pat => L::splat(0.0),
-                    )*
-                }
-            }
-
             /// The densities of the two photon dimensions it integrates
             /// (which do not depend on the path).
             #[inline(always)]
@@ -189,7 +170,10 @@ macro_rules! kinds {
                 match *self { $($pat => $densities,)* }
             }
 
-            /// [`Kind::mis_jacobian`] and [`Kind::mis_densities`], in one match.
+            /// Its Jacobian J_s on the path `z` (the scaled normal its kernels
+            /// divide by) and [`Kind::mis_densities`]: the terms of its MIS
+            /// proxy ([`super::mis`]), in lanes of `L`, for the scalar and the
+            /// packet weights alike.
             #[inline(always)]
             pub fn mis_terms<L: Lane, Z: ProxyPath<L>>(&self, z: &Z) -> (L, [Density; 2]) {
                 match *self {
