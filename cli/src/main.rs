@@ -324,6 +324,7 @@ fn pt_config(t: &Transport) -> Result<PtConfig, Failure> {
                 all_medium: LengthSet::range(t.min_bounces, t.max_bounces),
                 surface_first: LengthSet::EMPTY,
                 other: false,
+                surface_first_min: 0.0,
             }
         } else {
             PathFilter::ALL

@@ -24,7 +24,7 @@ use psurf_core::geometry::Ray;
 use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path_with};
 use psurf_core::pt::{LengthSet, PathFilter, PathTracer, PtConfig};
 use psurf_core::rng::{Rng, mix64};
-use psurf_core::scene::{SceneGeometry, SurfaceHit};
+use psurf_core::scene::{Scene, SceneGeometry, SurfaceHit};
 use psurf_simd::occluders::Occluders;
 use psurf_simd::photon_bvh::{EvalCounters, PhotonBvh};
 use psurf_simd::scene_bvh::SceneBvh;
@@ -285,6 +285,29 @@ pub fn coverage(settings: &RenderSettings) -> LengthSet {
         Method::Photons { set, .. } => set
             .coverage(settings.pt.class, settings.pt.max_bounces)
             .intersect(settings.pt.filter.all_medium),
+    }
+}
+
+/// The path tracer's filter of exactly the paths the method computes on
+/// `scene` (what a split render is checked against): the estimators'
+/// all-medium lengths, their surface-vertex lengths from
+/// [`psurf_core::estimator::surface_first_min`] on, and nothing else.
+pub fn computed_paths(settings: &RenderSettings, scene: &Scene) -> PathFilter {
+    let surface_first = surface_coverage(settings);
+    PathFilter {
+        all_medium: coverage(settings),
+        surface_first,
+        other: false,
+        surface_first_min: surface_first_min(surface_first, scene.medium.as_ref()),
+    }
+}
+
+/// Where the set computes paths through a surface vertex (`surface`), the
+/// shortest bounce-to-merge segment it computes; 0 elsewhere.
+fn surface_first_min(surface: LengthSet, medium: Option<&psurf_core::medium::Medium>) -> f32 {
+    match medium {
+        Some(m) if !surface.is_empty() => psurf_core::estimator::surface_first_min(m),
+        _ => 0.0,
     }
 }
 
@@ -687,6 +710,9 @@ impl<'a> Renderer<'a> {
                 all_medium: cov.complement().intersect(settings.pt.filter.all_medium),
                 surface_first: surface.complement().intersect(settings.pt.filter.surface_first),
                 other: settings.pt.filter.other,
+                // The surface-vertex estimators leave the paths whose bounce
+                // is nearest the merge vertex to the path tracer.
+                surface_first_min: surface_first_min(surface, medium),
             };
         }
         let run_pt = !(complement_empty(&pt_cfg) || only && set.is_some());

@@ -75,7 +75,7 @@
 //! let t_surf = geometry.intersect(&ray, f32::INFINITY).map_or(f32::INFINITY, |h| h.t);
 //! let mut l = Segment::in_medium(medium, ray, t_surf)
 //!     .map_or(Rgb::ZERO, |seg| radiance_all(&ctx, &prims, &seg, &mut rays));
-//! let filter = PathFilter { all_medium: coverage.complement(), surface_first: LengthSet::ALL, other: true };
+//! let filter = PathFilter { all_medium: coverage.complement(), surface_first: LengthSet::ALL, other: true, surface_first_min: 0.0 };
 //! let pt = PathTracer::new(&scene, geometry, PtConfig { filter, ..PtConfig::new(PathClass::Medium, max_bounces) });
 //! l += pt.radiance(ray, &mut Rng::new(7, 1 << 40), &mut rays);
 //! assert!(l.is_finite() && l.max_element() > 0.0);

@@ -146,7 +146,7 @@ impl LengthSet {
 /// Which paths of the class the path tracer adds: the photon estimators
 /// compute some all-medium paths and the path tracer the rest, so that no
 /// path is counted twice or missed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PathFilter {
     /// Paths whose scattering vertices are all medium vertices, by length.
     pub all_medium: LengthSet,
@@ -157,6 +157,13 @@ pub struct PathFilter {
     pub surface_first: LengthSet,
     /// Every other path (with a surface vertex, or an emitter seen directly).
     pub other: bool,
+    /// The shortest segment between the first medium vertex and the surface
+    /// of a `surface_first` path: a path whose surface lies nearer counts
+    /// among the `other` paths. The surface-vertex estimators leave those
+    /// paths out ([`crate::estimator::surface_first_min`]: their proxies
+    /// vanish together at the bounce), so the complement that takes them
+    /// sets this to the estimators' value; 0 keeps every such path.
+    pub surface_first_min: f32,
 }
 
 impl PathFilter {
@@ -165,6 +172,7 @@ impl PathFilter {
         all_medium: LengthSet::ALL,
         surface_first: LengthSet::ALL,
         other: true,
+        surface_first_min: 0.0,
     };
 
     /// Whether a path of `n` scattering vertices and shape `shape` is included.
@@ -204,7 +212,7 @@ impl PathShape {
 }
 
 /// Path tracer settings.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PtConfig {
     /// The path class to compute.
     pub class: PathClass,
@@ -469,6 +477,11 @@ impl<'a, G: SceneGeometry + ?Sized> PathTracer<'a, G> {
                     }
                     vertices += 1;
                     shape = shape.then(true, vertices);
+                    // (The ray left the first medium vertex with a unit
+                    // direction, so `h.t` is that segment's length.)
+                    if shape == PathShape::SurfaceFirst && h.t < cfg.filter.surface_first_min {
+                        shape = PathShape::Other;
+                    }
                     if vertices > cfg.max_bounces {
                         break;
                     }

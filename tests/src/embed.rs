@@ -209,6 +209,7 @@ pub fn render_pass(
                 all_medium: coverage.complement(),
                 surface_first: psurf_core::pt::LengthSet::ALL,
                 other: true,
+                surface_first_min: 0.0,
             },
             ..PtConfig::new(class, max_bounces)
         },

@@ -2,10 +2,10 @@
 //! restricted to the same path lengths, shared by the estimator tests.
 
 use crate::{PassStats, assert_regions_agree, photon_settings, render_passes_with};
-use psurf::render::{RenderSettings, coverage, surface_coverage};
+use psurf::render::{RenderSettings, coverage};
 use psurf::scene_file::{LoadedScene, builtin_text, load_str};
 use psurf_core::estimator::Combine;
-use psurf_core::pt::{PathClass, PathFilter, PtConfig};
+use psurf_core::pt::{PathClass, PtConfig};
 use std::path::Path;
 
 /// The most scattering vertices of the checked paths.
@@ -56,11 +56,7 @@ pub fn pair_rel_mse(stats: &PassStats, reference: &PassStats) -> f64 {
 /// The path tracer restricted to the paths `settings`' estimators compute.
 pub fn restricted_pt(scene: &LoadedScene, settings: &RenderSettings, spp: u32, passes: u32, seed: u64) -> PassStats {
     let mut pt = settings.pt;
-    pt.filter = PathFilter {
-        all_medium: coverage(settings),
-        surface_first: surface_coverage(settings),
-        other: false,
-    };
+    pt.filter = psurf::render::computed_paths(settings, &scene.scene);
     render_passes_with(scene, &RenderSettings::pt(pt, spp, 0), passes, seed)
 }
 

@@ -46,6 +46,7 @@ fn check(estimator: &str, radii: [f32; 2], seed: u64) {
         all_medium: coverage(&settings(radii[0])),
         surface_first: psurf_core::pt::LengthSet::EMPTY,
         other: false,
+        surface_first_min: 0.0,
     };
     let reference = render_passes_with(&scene, &RenderSettings::pt(pt_ref, 256, 0), 128, seed + 1000);
     let b: Vec<(f64, f64)> = radii

@@ -302,6 +302,7 @@ fn light_cone_case() -> Case {
             axis: axis.as_vec3(),
             mu: mu as f32,
             len: len as f32,
+            near: 0.0,
             weight: Rgb::ONE,
             emitter: Emitter::Point,
             bbox: Aabb::new(Vec3::splat(-1e30), Vec3::splat(1e30)),

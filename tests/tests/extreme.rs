@@ -27,10 +27,9 @@
 //! `PSURF_MATRIX_CASE` (a case's exact name) and `PSURF_MATRIX_ESTIMATOR`
 //! narrow it and `PSURF_MATRIX_PASSES` multiplies its passes.
 
-use psurf::render::coverage;
 use psurf::scene_file::{LoadedScene, load_str};
 use psurf_core::estimator::Combine;
-use psurf_core::pt::{PathClass, PathFilter, PtConfig};
+use psurf_core::pt::{PathClass, PtConfig};
 use psurf_tests::{PassStats, photon_settings, render_passes_with};
 use std::path::Path;
 
@@ -410,11 +409,7 @@ fn run_with(case: &Case, est: &str, seed: u64, factor: u32) -> Outcome {
         scene
     };
     let mut pt = settings.pt;
-    pt.filter = PathFilter {
-        all_medium: coverage(&settings),
-        surface_first: psurf::render::surface_coverage(&settings),
-        other: false,
-    };
+    pt.filter = psurf::render::computed_paths(&settings, &ref_scene.scene);
     let reference = render_passes_with(
         &ref_scene,
         &psurf::render::RenderSettings::pt(pt, REFERENCE_SPP, 0),

@@ -182,3 +182,117 @@ fn surface_vertex_estimators_match_the_path_tracer() {
     let full = psurf_tests::render_passes(&scene, pt, 64, 128, 1400);
     assert_regions_agree(&both, &full, "surface-spheres+surface-cones + pt complement vs pt");
 }
+
+/// The surface-vertex estimators compute no crossing nearer a photon's
+/// bounce than `surface_first_min` (where both their proxies vanish and a
+/// crossing weighs about 1 / t*): on fog-room's photon paths every surface
+/// cone carries that bound and rejects a point on itself just inside it
+/// and accepts one just outside, and no surface sphere is smaller.
+#[test]
+fn surface_vertex_estimators_stop_short_of_the_bounce() {
+    use psurf_core::estimator::mis::Spinning;
+    use psurf_core::estimator::{EstimatorSet, build_primitives, surface_first_min};
+    use psurf_core::lanes::Lane;
+    use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path_with};
+    use psurf_core::pt::LengthSet;
+    use psurf_core::rng::Rng;
+    let scene = small("fog-room", "[16, 16]");
+    let s = &scene.scene;
+    let medium = s.medium.as_ref().unwrap();
+    let near = surface_first_min(medium);
+    // 2% of the 2-unit box (fog-room's mean free path is 2 too).
+    assert!((near - 0.04).abs() < 1e-6, "surface_first_min {near}");
+    let set = EstimatorSet::parse("surface-spheres+surface-cones", Combine::Mis, 0.1).unwrap();
+    let cfg = PhotonConfig {
+        max_vertices: 4,
+        virtual_depth: set.virtual_depth(),
+        surface_bounces: true,
+    };
+    let mut paths = PhotonPaths::new();
+    let (mut buf, mut bounce, mut rays) = (Vec::new(), None, 0u64);
+    for p in 0..4000u64 {
+        let mut rng = Rng::new(91, p);
+        trace_path_with(s, &*scene.setup().bvh, &cfg, &mut rng, &mut buf, &mut bounce, &mut rays);
+        paths.push_path_with(&buf, bounce);
+    }
+    let prims = build_primitives(&set, &paths, &s.lights, medium, LengthSet::range(2, 4));
+    assert!(prims.light_cones.len() > 100 && prims.light_spheres.len() > 100);
+    assert!(prims.light_spheres.iter().all(|p| p.radius >= near));
+    let mut checked = 0;
+    for c in &prims.light_cones {
+        assert_eq!(c.near, near);
+        // A point of the cone at distance t from the apex, seen along a ray
+        // across the cone's surface (perpendicular to the generator).
+        let u = c.axis.any_orthonormal_vector();
+        let sin = (1.0 - c.mu * c.mu).max(0.0).sqrt();
+        let g = c.axis * c.mu + u * sin;
+        if sin < 0.2 || c.len < 2.0 * near {
+            continue;
+        }
+        let normal = (c.axis - g * c.mu).normalize();
+        for (t, want) in [(0.5 * near, false), (1.5 * near, true)] {
+            let y = c.apex + g * t;
+            let o = y - normal * 0.5;
+            let x = c.crossing::<f32>([o.x, o.y, o.z], [normal.x, normal.y, normal.z], 0.5);
+            assert_eq!(<f32 as Lane>::any(x.ok), want, "t = {t}, near = {near}, cone {c:?}");
+        }
+        checked += 1;
+    }
+    assert!(checked > 50, "{checked} cones checked");
+}
+
+/// The path tracer's `surface_first_min` moves the surface-first paths whose
+/// bounce lies nearer their first medium vertex among the other paths, and
+/// nothing else: with the same seed, the surface-first part and the rest
+/// add up to the unfiltered render sample by sample, whatever the bound
+/// (the filter draws the same random numbers), the surface-first part
+/// shrinks as the bound grows, and an unbounded one leaves it nothing.
+#[test]
+fn surface_first_min_moves_near_bounces_to_the_other_paths() {
+    use psurf_core::pt::{LengthSet, PathClass, PathFilter, PtConfig};
+    use psurf_tests::render_passes;
+    let scene = small("fog-room", "[8, 8]");
+    let pt = PtConfig::new(PathClass::All, 4);
+    let with = |filter| {
+        render_passes(&scene, PtConfig { filter, ..pt }, 16, 1, 61)
+            .images
+            .remove(0)
+    };
+    let sum = |im: &psurf::render::Image| im.pixels.iter().flatten().map(|&v| v as f64).sum::<f64>();
+    let full = with(PathFilter::ALL);
+    let mut last = f64::INFINITY;
+    for min in [0.0, 0.1, 0.4, f32::INFINITY] {
+        let first = with(PathFilter {
+            all_medium: LengthSet::EMPTY,
+            surface_first: LengthSet::ALL,
+            other: false,
+            surface_first_min: min,
+        });
+        let rest = with(PathFilter {
+            all_medium: LengthSet::ALL,
+            surface_first: LengthSet::EMPTY,
+            other: true,
+            surface_first_min: min,
+        });
+        for ((a, b), f) in first.pixels.iter().zip(&rest.pixels).zip(&full.pixels) {
+            for c in 0..3 {
+                let want = f[c] as f64;
+                assert!(
+                    (a[c] as f64 + b[c] as f64 - want).abs() <= 1e-5 * want.abs().max(1e-3),
+                    "min {min}: {} + {} against {want} (seed 61)",
+                    a[c],
+                    b[c]
+                );
+            }
+        }
+        let s = sum(&first);
+        assert!(
+            s < last,
+            "min {min}: surface-first part {s}, {last} at the smaller bound"
+        );
+        if min.is_infinite() {
+            assert_eq!(s, 0.0);
+        }
+        last = s;
+    }
+}

@@ -329,6 +329,9 @@ lane_tests! {
             axis: cone.axis,
             mu: cone.mu,
             len: cone.len,
+            // Half of them with a shortest crossing (as at a surface bounce),
+            // so that lanes on both sides of it are compared.
+            near: if rng.uniform() < 0.5 { 0.0 } else { cone.len * rng.uniform() },
             weight: Rgb::ONE,
             emitter: Emitter::Point,
             bbox: bbox(),

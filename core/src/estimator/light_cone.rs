@@ -44,6 +44,9 @@ pub struct LightConePrim {
     pub mu: f32,
     /// Slant length bound t̂_l.
     pub len: f32,
+    /// The shortest t* it computes ([`super::surface_first_min`] at a
+    /// surface bounce, 0 at a light).
+    pub near: f32,
     /// Ray-independent weight W.
     pub weight: Rgb,
     /// The light at x_l (for the MIS proxies).
@@ -70,7 +73,9 @@ impl Spinning for LightConePrim {
     /// x_0 on the cone: ω* towards x_0 from the apex, t* = |x_0 - x_l|.
     #[inline(always)]
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
-        super::cone::crossing_lanes(self.apex, self.axis, self.mu, o, d, s)
+        let mut x = super::cone::crossing_lanes(self.apex, self.axis, self.mu, o, d, s);
+        x.ok = x.ok & x.t1.ge(L::splat(self.near));
+        x
     }
 
     #[inline(always)]
@@ -85,19 +90,31 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightConePrim>) {
     let Some((xl, emitter)) = super::light_vertex::light_vertex(b) else {
         return;
     };
-    push(b, xl.pos, xl.dir, xl.t_hat, xl.beta, emitter, b.key(1), out);
+    push(b, xl.pos, xl.dir, xl.t_hat, xl.beta, emitter, b.key(1), 0.0, out);
 }
 
 /// The cone at a photon's first surface bounce (`surface-cones`): apex x_s,
 /// axis the normal on the photon's side (about which the Lambertian BSDF
-/// samples a uniform azimuth), the bounce's polar angle and flight.
+/// samples a uniform azimuth), the bounce's polar angle and flight; no
+/// crossing nearer the bounce than [`super::surface_first_min`].
 pub(super) fn build_surface(b: &Build<'_>, out: &mut Vec<LightConePrim>) {
     let Some(bounce) = b.bounce else {
         return;
     };
     let emitter = Emitter::Surface { normal: bounce.normal };
     let key = b.bounce_key(bounce.after as usize);
-    push(b, bounce.pos, bounce.dir, bounce.t_hat, bounce.beta, emitter, key, out);
+    let near = super::surface_first_min(b.medium);
+    push(
+        b,
+        bounce.pos,
+        bounce.dir,
+        bounce.t_hat,
+        bounce.beta,
+        emitter,
+        key,
+        near,
+        out,
+    );
 }
 
 /// The cone of apex `apex` about `emitter`'s axis through the direction
@@ -111,12 +128,13 @@ fn push(
     beta: Rgb,
     emitter: Emitter,
     key: PathKey,
+    near: f32,
     out: &mut Vec<LightConePrim>,
 ) {
     let axis = emitter.axis();
     let mu = axis.dot(dir).clamp(-1.0, 1.0);
     let weight = beta * b.medium.sigma_s * (b.inv_n / (2.0 * PI));
-    if !(positive(len) && usable(weight)) {
+    if !(positive(len) && len >= near && usable(weight)) {
         return;
     }
     let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
@@ -129,6 +147,7 @@ fn push(
         axis,
         mu,
         len,
+        near,
         weight,
         emitter,
         bbox,

@@ -99,6 +99,11 @@ pub(super) fn build_surface(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
     let Some(bounce) = b.bounce else {
         return;
     };
+    // Every crossing lies t̂ from the bounce: none of a sphere smaller than
+    // the shortest segment the surface-vertex kinds compute.
+    if bounce.t_hat < super::surface_first_min(b.medium) {
+        return;
+    }
     let emitter = Emitter::Surface { normal: bounce.normal };
     let key = b.bounce_key(bounce.after as usize);
     push(

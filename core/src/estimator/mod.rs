@@ -175,6 +175,39 @@ pub(crate) fn roots(r: [f32; 2]) -> [Option<f32>; 2] {
     r.map(|s| (!s.is_nan()).then_some(s))
 }
 
+/// The fraction of the medium's length scale below which
+/// [`surface_first_min`] leaves paths to the path tracer.
+pub const SURFACE_FIRST_MIN_FRACTION: f32 = 0.02;
+
+/// The shortest segment from a photon's surface bounce to the merge vertex
+/// that the surface-vertex estimators (`surface-spheres`, `surface-cones`)
+/// compute: 2% of the shorter of the mean free path (of the densest
+/// channel) and the medium box's shortest side. Shorter segments are left to
+/// the path tracer ([`crate::pt::PathFilter::surface_first_min`]).
+///
+/// Why: both proxies vanish at the bounce (a cone's J = t* |(a - μ ω*) · d|,
+/// a sphere's J = t̂² |ω* · d|), so MIS between them cannot keep a crossing
+/// at t* from the bounce from weighing about 1 / t*, while the transport
+/// there is bounded (a diffuse surface). A camera ray passes within t* of
+/// a bounce with a probability of order t*², so the second moment grows as
+/// ln(1 / t*): a tail of rare fireflies (fog-room `all`: one crossing at
+/// t* = 3e-5 gave 96% of a 30-s render's relMSE). The path tracer samples
+/// those paths with bounded weights, at no extra cost, since it traces them
+/// anyway (docs/math/light-vertex.md#singular-cases).
+pub fn surface_first_min(medium: &Medium) -> f32 {
+    let mfp = 1.0 / medium.sigma_t.max_element();
+    let side = medium.bounds.map_or(f32::INFINITY, |b| {
+        let e = b.max - b.min;
+        e.min_element()
+    });
+    let scale = mfp.min(side);
+    if scale.is_finite() {
+        SURFACE_FIRST_MIN_FRACTION * scale
+    } else {
+        0.0
+    }
+}
+
 /// `b` cut to the medium's box (all of `b` in an unbounded medium); `None` if
 /// they do not overlap or `b` is not finite.
 pub(crate) fn clip_bounds(b: Aabb, medium: &Medium) -> Option<Aabb> {
