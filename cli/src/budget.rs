@@ -75,6 +75,10 @@ pub struct Split {
     pub parts: Option<[f64; 3]>,
     /// relMSE × seconds of the split (J), when measured.
     pub rel_mse_seconds: Option<f64>,
+    /// relMSE × seconds of the path-traced part alone, given all the time
+    /// (V_t c_t): what no cost of the photon part can go below. For the
+    /// path tracer, its own J (less the per-pass overhead).
+    pub complement_floor: Option<f64>,
 }
 
 impl Split {
@@ -97,6 +101,8 @@ pub struct Pilot {
     pub var: Vec<[[f64; 3]; 3]>,
     /// Per pixel: whether the pilot rendered it (sparse pilots).
     pub rendered: Vec<bool>,
+    /// The image's width in pixels.
+    pub width: usize,
     /// The cost model.
     pub cost: Cost,
     /// Seconds the pilot took.
@@ -146,12 +152,22 @@ pub struct Variances {
 
 impl Pilot {
     /// The variances normalised by `m² + 0.01` with the pixel means `mean`
-    /// (the pilot's own when `None`).
+    /// (the pilot's own when `None`), each first averaged over the rendered
+    /// pixels within [`NORMALISER_RADIUS`] ([`smoothed`]).
+    ///
+    /// Why smoothed: a pixel's variance and its own mean come from the same
+    /// few samples, and a bright sample raises both, so dividing one by the
+    /// other caps what a rare large sample can add (with 8 samples at most
+    /// about 8 times the mean squared). With heavy-tailed samples the
+    /// relMSE came out about half of what the render then had (fog-room
+    /// `all`, a planes set: 5.6e-4 expected, 1.32e-3 measured; normalised
+    /// by a 480-s reference instead, the same pilot expected 1.04e-3). The
+    /// mean of a neighbourhood depends on each pixel's samples little.
     pub fn variances(&self, mean: Option<&[[f64; 3]]>) -> Variances {
-        let mean = mean.unwrap_or(&self.mean);
+        let mean = smoothed(mean.unwrap_or(&self.mean), &self.rendered, self.width);
         let mut v = [0.0f64; 3];
         let mut count = 0usize;
-        for ((var, m), _) in self.var.iter().zip(mean).zip(&self.rendered).filter(|(_, r)| **r) {
+        for ((var, m), _) in self.var.iter().zip(&mean).zip(&self.rendered).filter(|(_, r)| **r) {
             count += 1;
             for c in 0..3 {
                 let d = 1.0 / (m[c] * m[c] + 0.01);
@@ -168,6 +184,43 @@ impl Pilot {
             photons: self.size.photons,
         }
     }
+}
+
+/// Half the side of the window over which [`smoothed`] averages a pilot's
+/// pixel means: 9×9 pixels (about 18 rendered ones in a sparse pilot's
+/// bands of two rows, 81 in a dense one).
+pub const NORMALISER_RADIUS: usize = 4;
+
+/// Per rendered pixel, the mean of `mean` over the rendered pixels within
+/// [`NORMALISER_RADIUS`] (the others keep theirs); `width` 0: `mean` as it is.
+pub fn smoothed(mean: &[[f64; 3]], rendered: &[bool], width: usize) -> Vec<[f64; 3]> {
+    if width == 0 || mean.len() != rendered.len() {
+        return mean.to_vec();
+    }
+    let height = mean.len() / width;
+    let r = NORMALISER_RADIUS;
+    (0..mean.len())
+        .map(|i| {
+            if !rendered[i] {
+                return mean[i];
+            }
+            let (x, y) = (i % width, i / width);
+            let mut sum = [0.0; 3];
+            let mut n = 0.0;
+            for yy in y.saturating_sub(r)..(y + r + 1).min(height) {
+                for xx in x.saturating_sub(r)..(x + r + 1).min(width) {
+                    let j = yy * width + xx;
+                    if rendered[j] {
+                        for c in 0..3 {
+                            sum[c] += mean[j][c];
+                        }
+                        n += 1.0;
+                    }
+                }
+            }
+            sum.map(|v| v / n)
+        })
+        .collect()
 }
 
 /// What a renderer's passes have: a photon part, a path-traced part.
@@ -352,6 +405,7 @@ pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bo
         })
         .collect();
     let w = r.width();
+    pilot.width = w;
     pilot.rendered = (0..pixels)
         .map(|i| crate::render::in_sparse(i % w, i / w, sparse))
         .collect();
@@ -590,6 +644,7 @@ pub fn split_from(
         pass_secs: pilot.cost.pass(size),
         parts: v.map(|v| parts(&v, &pilot.cost, size, secs)),
         rel_mse_seconds: j,
+        complement_floor: v.filter(|_| r.runs_pt()).map(|v| v.pt * pilot.cost.per_pt),
     }
 }
 
@@ -703,22 +758,27 @@ pub fn measure_table(measured: &[Measured], picked: Option<usize>) -> String {
         .iter()
         .find(|m| m.label == "pt")
         .and_then(Measured::rel_mse_seconds);
+    let pt_floor = measured
+        .iter()
+        .find(|m| m.label == "pt")
+        .and_then(|m| m.split.complement_floor);
     let mut out = format!(
-        "{:<34} {:>7} {:>13} {:>10}  {}\n",
-        "candidate", "passes", "relMSE x s", "vs pt", "pass (photons / spp / pt spp)"
+        "{:<34} {:>7} {:>13} {:>10} {:>9}  {}\n",
+        "candidate", "passes", "relMSE x s", "vs pt", "at most", "pass (photons / spp / pt spp)"
     );
+    let ratio = |p: Option<f64>, j: Option<f64>| match (p, j) {
+        (Some(p), Some(j)) if j > 0.0 => format!("{:.2}x", p / j),
+        _ => "-".to_owned(),
+    };
     for (i, m) in measured.iter().enumerate() {
         let j = m.rel_mse_seconds();
-        let eff = match (pt, j) {
-            (Some(p), Some(j)) if j > 0.0 => format!("{:.2}x", p / j),
-            _ => "-".to_owned(),
-        };
         out += &format!(
-            "{:<34} {:>7} {:>13} {:>10}  {} / {} / {}{}\n",
+            "{:<34} {:>7} {:>13} {:>10} {:>9}  {} / {} / {}{}\n",
             m.label,
             m.split.pilot_passes,
             j.map_or("unmeasured".to_owned(), |j| format!("{j:.3e}")),
-            eff,
+            ratio(pt, j),
+            ratio(pt_floor, m.split.complement_floor),
             m.split.size.photons,
             m.split.size.spp,
             m.split.size.spp_pt,
@@ -779,6 +839,44 @@ pub fn store_pick(key: &str, pick: &str) -> Result<std::path::PathBuf, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A pilot of heavy-tailed path-traced samples (mean 1, relative
+    /// variance 9: 10 with probability 0.1, else 0; four passes of two
+    /// samples per pixel on a 64×64 image) measures V_t within 10% of
+    /// 9 / (1 + 0.01). Normalised by each pixel's own mean it read less than
+    /// half of that (a pixel's bright samples raise its mean with its
+    /// variance).
+    #[test]
+    fn the_pilot_normalises_by_means_its_own_samples_barely_move() {
+        let (w, passes) = (64usize, 4u32);
+        let mut rng = psurf_core::rng::Rng::new(0x5eed, 7);
+        let mut pilot = Pilot {
+            passes,
+            width: w,
+            rendered: vec![true; w * w],
+            ..Pilot::default()
+        };
+        for _ in 0..w * w {
+            let (mut sum, mut within) = (0.0, 0.0);
+            for _ in 0..passes {
+                let x: [f64; 2] = core::array::from_fn(|_| if rng.uniform() < 0.1 { 10.0 } else { 0.0 });
+                sum += x[0] + x[1];
+                within += (x[0] - x[1]).powi(2) / 2.0;
+            }
+            let m = sum / (2 * passes) as f64;
+            let vt = within / passes as f64;
+            pilot.mean.push([m; 3]);
+            pilot.var.push([[0.0; 3], [0.0; 3], [vt; 3]]);
+        }
+        let want = 9.0 / 1.01;
+        let got = pilot.variances(None).pt;
+        assert!((got / want - 1.0).abs() < 0.1, "V_t {got}, expected {want}");
+        let own = Pilot { width: 0, ..pilot }.variances(None).pt;
+        assert!(
+            own < 0.5 * want,
+            "own-mean normalisation {own} (the bias the smoothing removes)"
+        );
+    }
 
     /// V_p = 1 and V_t = 4 at N = 100, no camera-sample variance; a photon
     /// path costs 1 ms and a path-traced sample per pixel 0.1 s. Everything
