@@ -223,7 +223,10 @@ pub fn auto_candidates(scene: &Scene, class: PathClass, max_bounces: u32) -> Vec
         "planes:1,2+spheres+surface-spheres+surface-cones",
         "3-planes+spheres+surface-spheres+surface-cones",
     ] {
-        if applies(scene, spec, class, max_bounces).is_ok() && !out.iter().any(|o| o == spec) {
+        // (Outside `all` the surface-vertex members compute nothing: such a
+        // set would be its plane set again.)
+        let surface_only_in_all = class == PathClass::All || !spec.contains("surface-");
+        if surface_only_in_all && applies(scene, spec, class, max_bounces).is_ok() && !out.iter().any(|o| o == spec) {
             out.push(spec.to_owned());
         }
     }
@@ -268,4 +271,26 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
         }
     );
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The measured `auto`'s candidates on fog-room: the surface-vertex
+    /// members only in `all` (elsewhere they would repeat a plane set), and
+    /// each candidate once.
+    #[test]
+    fn candidates_have_surface_members_only_in_all() {
+        let loaded = crate::scene_file::load("builtin:fog-room").unwrap();
+        for class in [PathClass::Single, PathClass::Medium, PathClass::All] {
+            let c = auto_candidates(&loaded.scene, class, 8);
+            let surface = c.iter().filter(|s| s.contains("surface-")).count();
+            assert_eq!(surface > 0, class == PathClass::All, "{class:?}: {c:?}");
+            for (i, s) in c.iter().enumerate() {
+                assert!(!c[i + 1..].contains(s), "{class:?}: {s} twice in {c:?}");
+            }
+            assert_eq!(c[0], "pt");
+        }
+    }
 }
