@@ -69,3 +69,84 @@ fn budgeted_renders_agree_with_the_path_tracer() {
         "3-planes under a 0.3 s budget (seeds 3000..3011) vs pt",
     );
 }
+
+/// Where fog-room's `all` variance is (docs/budget.md, "Where fog-room's
+/// `all` variance is"): the path tracer restricted to path shapes, each
+/// shape's variance per camera sample as relMSE of the whole image's mean.
+/// A diagnostic run by hand (`cargo test --release -p psurf-tests --test
+/// budget -- --ignored --nocapture variance_by_path_shape`); it checks that
+/// the complement of a set and what the set computes add up to the whole,
+/// in the mean and (the shapes' samples being sums of disjoint paths'
+/// contributions, positively correlated at most) in the variance.
+#[test]
+#[ignore]
+fn variance_by_path_shape() {
+    use psurf_core::pt::{LengthSet, PathFilter};
+    let scene = small("fog-room", "[64, 64]");
+    let pt = PtConfig::new(PathClass::All, 8);
+    let (spp, passes) = (4u32, 48u32);
+    let render = |filter| render_passes(&scene, PtConfig { filter, ..pt }, spp, passes, 5);
+    let full = render(PathFilter::ALL);
+    let per_sample = |st: &psurf_tests::PassStats| {
+        let mut acc = 0.0;
+        for (se, m) in st.se.iter().zip(&full.mean) {
+            for c in 0..3 {
+                acc += se[c] * se[c] * (passes * spp) as f64 / (m[c] * m[c] + 0.01);
+            }
+        }
+        acc / (3 * st.se.len()) as f64
+    };
+    let settings = photon_settings(pt, "3-planes+spheres+surface-spheres+surface-cones", Combine::Mis, 1, 1);
+    let computed = psurf::render::computed_paths(&settings, &scene.scene);
+    let complement = PathFilter {
+        all_medium: computed.all_medium.complement(),
+        surface_first: computed.surface_first.complement(),
+        other: true,
+        ..computed
+    };
+    let shapes = [
+        ("complement of 3-planes+spheres+surface-*", complement),
+        ("what that set computes", computed),
+        (
+            "single scattering",
+            PathFilter {
+                all_medium: LengthSet::range(1, 1),
+                surface_first: LengthSet::EMPTY,
+                other: false,
+                surface_first_min: 0.0,
+            },
+        ),
+        (
+            "no estimator's shape",
+            PathFilter {
+                all_medium: LengthSet::EMPTY,
+                surface_first: LengthSet::EMPTY,
+                other: true,
+                surface_first_min: 0.0,
+            },
+        ),
+    ];
+    let v_full = per_sample(&full);
+    println!(
+        "every path: variance per sample {v_full:.4e}, image mean {:.5}",
+        full.image_mean().0
+    );
+    let mut parts = Vec::new();
+    for (name, f) in shapes {
+        let st = render(f);
+        let v = per_sample(&st);
+        println!(
+            "{name:45} {v:.4e} ({:.0}% of every path's), image mean {:.5}",
+            100.0 * v / v_full,
+            st.image_mean().0
+        );
+        parts.push((st.image_mean().0, v));
+    }
+    let ((m_c, v_c), (m_k, v_k)) = (parts[0], parts[1]);
+    let m = full.image_mean().0;
+    assert!((m_c + m_k - m).abs() < 1e-5 * m, "means {m_c} + {m_k} against {m}");
+    assert!(
+        v_c + v_k <= 1.05 * v_full && v_c < v_full,
+        "variances {v_c} + {v_k} against {v_full}"
+    );
+}
