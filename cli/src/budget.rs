@@ -702,11 +702,8 @@ pub fn measure(
     pilot_secs: f64,
     image_secs: f64,
     threads: usize,
-) -> Result<Vec<Measured>, String> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
+) -> Result<Vec<Measured>, crate::render::RenderError> {
+    let pool = crate::render::thread_pool(threads)?;
     pool.install(|| {
         let setup = loaded.setup();
         let share = pilot_secs / runs.len().max(1) as f64;

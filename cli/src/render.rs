@@ -538,8 +538,47 @@ pub fn settings_key(scene: &LoadedScene, settings: &RenderSettings) -> String {
     )
 }
 
+/// Why a render (or a measurement of pilots) could not run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RenderError {
+    /// The pool of worker threads did not start.
+    Threads {
+        /// The threads asked for (0: one per core).
+        threads: usize,
+        /// What the system said.
+        message: String,
+    },
+}
+
+impl core::fmt::Display for RenderError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            RenderError::Threads { threads, message } => write!(f, "cannot start {threads} threads: {message}"),
+        }
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+impl From<RenderError> for String {
+    fn from(e: RenderError) -> String {
+        e.to_string()
+    }
+}
+
+/// A rayon pool of `threads` workers (0: one per core).
+pub fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, RenderError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| RenderError::Threads {
+            threads,
+            message: e.to_string(),
+        })
+}
+
 /// Renders an image.
-pub fn render(scene: &LoadedScene, settings: &RenderSettings) -> Result<(Image, RenderStats), String> {
+pub fn render(scene: &LoadedScene, settings: &RenderSettings) -> Result<(Image, RenderStats), RenderError> {
     render_with_progress(scene, settings, |_| {})
 }
 
@@ -578,12 +617,8 @@ pub fn render_with_progress(
     scene: &LoadedScene,
     settings: &RenderSettings,
     on_pass: impl FnMut(&PassReport) + Send,
-) -> Result<(Image, RenderStats), String> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(settings.threads)
-        .build()
-        .map_err(|e| format!("cannot start {} threads: {e}", settings.threads))?;
-    pool.install(|| render_in_pool(scene, settings, on_pass))
+) -> Result<(Image, RenderStats), RenderError> {
+    Ok(thread_pool(settings.threads)?.install(|| render_in_pool(scene, settings, on_pass)))
 }
 
 /// The samples of one pixel in one pass: the sums of the photon estimators'
@@ -1159,7 +1194,7 @@ fn render_in_pool(
     loaded: &LoadedScene,
     settings: &RenderSettings,
     mut on_pass: impl FnMut(&PassReport),
-) -> Result<(Image, RenderStats), String> {
+) -> (Image, RenderStats) {
     let started = settings.budget.started.unwrap_or_else(Instant::now);
     let setup = loaded.setup();
     let r = Renderer::new(loaded, settings, setup);
@@ -1246,5 +1281,5 @@ fn render_in_pool(
     stats.rays = r.rays.into_inner();
     stats.prim_tests = r.tests.into_inner();
     stats.non_finite = r.non_finite.into_inner();
-    Ok((acc.image(size, cam.width, cam.height), stats))
+    (acc.image(size, cam.width, cam.height), stats)
 }
