@@ -225,8 +225,12 @@ pub fn auto_candidates(scene: &Scene, class: PathClass, max_bounces: u32) -> Vec
     ] {
         // (Outside `all` the surface-vertex members compute nothing: such a
         // set would be its plane set again.)
-        let surface_only_in_all = class == PathClass::All || !spec.contains("surface-");
-        if surface_only_in_all && applies(scene, spec, class, max_bounces).is_ok() && !out.iter().any(|o| o == spec) {
+        let has_surface_members =
+            EstimatorSet::parse(spec, Combine::Mis, 1.0).is_ok_and(|set| set.members.iter().any(Kind::surface_vertex));
+        if (class == PathClass::All || !has_surface_members)
+            && applies(scene, spec, class, max_bounces).is_ok()
+            && !out.iter().any(|o| o == spec)
+        {
             out.push(spec.to_owned());
         }
     }

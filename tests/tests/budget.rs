@@ -75,9 +75,11 @@ fn budgeted_renders_agree_with_the_path_tracer() {
 /// shape's variance per camera sample as relMSE of the whole image's mean.
 /// A diagnostic run by hand (`cargo test --release -p psurf-tests --test
 /// budget -- --ignored --nocapture variance_by_path_shape`); it checks that
-/// the complement of a set and what the set computes add up to the whole,
-/// in the mean and (the shapes' samples being sums of disjoint paths'
-/// contributions, positively correlated at most) in the variance.
+/// the complement of a set and what the set computes add up to the whole in
+/// the mean (to rounding: the same samples split by shape), and loosely in
+/// the variance (the two parts of one sample are correlated, of either
+/// sign, so their variances sum to the whole's only within a few percent:
+/// 1.015 against 1.023 here).
 #[test]
 #[ignore]
 fn variance_by_path_shape() {
