@@ -271,88 +271,27 @@ fn pilot_sparsity(width: usize, pixels: usize) -> usize {
     }
 }
 
-/// Runs the pilot of `r` for about `secs` seconds (at least one costing
-/// pass; variance passes only when `measure` and three of them fit) with
-/// the pilot streams of `seed`.
-pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bool, max_photons: u32) -> Pilot {
-    let stopped = || {
-        settings
-            .stop
-            .as_ref()
-            .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
-    };
-    let t0 = Instant::now();
-    let pixels = r.pixels();
-    let mut buf = vec![PixelAcc::default(); pixels];
-    let seed = settings.seed ^ PILOT_SEED;
-    let sparse = pilot_sparsity(r.width(), pixels);
-    let photons = |n: u32| {
-        if r.has_photons() {
-            n.clamp(1, max_photons.max(1))
-        } else {
-            0
+/// The per-pixel sums of a pilot's variance passes (two samples of each
+/// part per pixel and pass): the photon part's pass mean and its square,
+/// its samples' variance within the pass, the path-traced part's mean and
+/// its samples' variance.
+struct VarianceSums {
+    sums: Vec<[[f64; 3]; 5]>,
+    passes: u32,
+}
+
+impl VarianceSums {
+    fn new(pixels: usize) -> Self {
+        VarianceSums {
+            sums: vec![[[0.0f64; 3]; 5]; pixels],
+            passes: 0,
         }
-    };
-    // The costing pass: one sample of each part, few photons.
-    let first = r.effective(PassSize {
-        photons: photons(FIRST_PHOTONS),
-        spp: 1,
-        spp_pt: 1,
-    });
-    let mut scratch = RenderStats::default();
-    let t_first = r.pass(seed, 0, first, sparse, &mut buf, &mut scratch);
-    let mut cost = cost_from(&[t_first]);
-    // What a pass of the pilot itself takes: the camera part at its sparsity.
-    let scale = t_first.scale.max(1.0);
-    let actual = |c: &Cost, s: PassSize| {
-        let fixed = c.overhead + c.per_photon * s.photons as f64;
-        fixed + (c.pass(s) - fixed) / scale
-    };
-    let mut pilot = Pilot {
-        size: first,
-        cost,
-        ..Pilot::default()
-    };
-    let left = secs - t0.elapsed().as_secs_f64();
-    if !measure || left <= 0.0 || stopped() {
-        pilot.secs = t0.elapsed().as_secs_f64();
-        return pilot;
     }
-    // Variance passes: two samples of each part, N sized so that the
-    // passes fill the pilot's time.
-    let per = left / (MIN_PILOT_PASSES as f64 + 1.0);
-    let mut size = r.effective(PassSize {
-        photons: first.photons,
-        spp: 2,
-        spp_pt: 2,
-    });
-    if r.has_photons() {
-        let fixed = cost.overhead + (2.0 * cost.eval0 + 2.0 * cost.per_pt) / scale;
-        let per_n = cost.per_photon + 2.0 * cost.eval1 / scale;
-        let n = if per_n > 0.0 {
-            (per - fixed) / per_n
-        } else {
-            f64::INFINITY
-        };
-        size.photons = photons(n.clamp(1.0, 1.0e6) as u32);
-    }
-    // Three variance passes must fit in twice what is left, else the sizes
-    // come from the cost alone.
-    if actual(&cost, size) * MIN_PILOT_PASSES as f64 > left * 2.0 {
-        pilot.secs = t0.elapsed().as_secs_f64();
-        return pilot;
-    }
-    let mut sums = vec![[[0.0f64; 3]; 5]; pixels];
-    let mut times = vec![t_first];
-    let mut k = 0u32;
-    let (sp, st) = (size.spp.max(1) as f64, size.spp_pt.max(1) as f64);
-    while k < MAX_PILOT_PASSES
-        && !stopped()
-        && (k < MIN_PILOT_PASSES || t0.elapsed().as_secs_f64() + actual(&cost, size) < secs)
-    {
-        let t = r.pass(seed, 1 + k as u64, size, sparse, &mut buf, &mut scratch);
-        times.push(t);
-        for (s, p) in sums.iter_mut().zip(&buf) {
+
+    /// Adds one pass of `size` whose accumulators are `buf`.
+    fn add(&mut self, buf: &[PixelAcc], size: PassSize) {
+        let (sp, st) = (size.spp.max(1) as f64, size.spp_pt.max(1) as f64);
+        for (s, p) in self.sums.iter_mut().zip(buf) {
             #[allow(clippy::needless_range_loop)]
             for c in 0..3 {
                 let a = p.photon[c] / sp;
@@ -374,46 +313,223 @@ pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bo
                 s[4][c] += wb;
             }
         }
-        k += 1;
+        self.passes += 1;
+    }
+
+    /// Writes the means and the variances V_p, V_c, V_t of passes of `size`
+    /// into `pilot`, with which pixels a pass of sparsity `sparse` renders.
+    fn finish(&self, pilot: &mut Pilot, size: PassSize, sparse: usize, width: usize) {
+        let k = self.passes;
+        let kf = k.max(1) as f64;
+        let sp = size.spp.max(1) as f64;
+        pilot.mean = self
+            .sums
+            .iter()
+            .map(|s| core::array::from_fn(|c| (s[0][c] + s[3][c]) / kf))
+            .collect();
+        pilot.var = self
+            .sums
+            .iter()
+            .map(|s| {
+                let mut v = [[0.0; 3]; 3];
+                for c in 0..3 {
+                    let ma = s[0][c] / kf;
+                    let between = if k > 1 {
+                        ((s[1][c] - kf * ma * ma) / (kf - 1.0)).max(0.0)
+                    } else {
+                        0.0
+                    };
+                    let within = s[2][c] / kf;
+                    // Between-pass variance of a pass mean of s_p samples, less
+                    // the camera samples' share; may be negative per pixel
+                    // (noise), and is clamped only after the sum over pixels.
+                    v[0][c] = between - within / sp;
+                    v[1][c] = within;
+                    v[2][c] = s[4][c] / kf;
+                }
+                v
+            })
+            .collect();
+        pilot.width = width;
+        pilot.rendered = (0..self.sums.len())
+            .map(|i| crate::render::in_sparse(i % width, i / width, sparse))
+            .collect();
+        pilot.passes = k;
+        pilot.size = size;
+    }
+}
+
+/// A pilot's costing pass: one sample of each part per pixel and few
+/// photons, at the pilot streams of pass 0. Returns its timings.
+fn costing_pass(
+    r: &Renderer,
+    seed: u64,
+    max_photons: u32,
+    sparse: usize,
+    buf: &mut [PixelAcc],
+) -> crate::render::PassTimes {
+    let first = r.effective(PassSize {
+        photons: if r.has_photons() {
+            FIRST_PHOTONS.clamp(1, max_photons.max(1))
+        } else {
+            0
+        },
+        spp: 1,
+        spp_pt: 1,
+    });
+    let mut scratch = RenderStats::default();
+    r.pass(seed, 0, first, sparse, buf, &mut scratch)
+}
+
+/// What a pass of `s` takes in a pilot, whose camera part renders one pixel
+/// in `scale` of the image.
+fn pilot_pass_secs(c: &Cost, s: PassSize, scale: f64) -> f64 {
+    let fixed = c.overhead + c.per_photon * s.photons as f64;
+    fixed + (c.pass(s) - fixed) / scale
+}
+
+/// The size of a variance pass (two samples of each part) of `r` that takes
+/// about `per` seconds by the cost model `cost`.
+fn variance_size(r: &Renderer, cost: &Cost, scale: f64, per: f64, first_photons: u32, max_photons: u32) -> PassSize {
+    let mut size = r.effective(PassSize {
+        photons: first_photons,
+        spp: 2,
+        spp_pt: 2,
+    });
+    if r.has_photons() {
+        let fixed = cost.overhead + (2.0 * cost.eval0 + 2.0 * cost.per_pt) / scale;
+        let per_n = cost.per_photon + 2.0 * cost.eval1 / scale;
+        let n = if per_n > 0.0 {
+            (per - fixed) / per_n
+        } else {
+            f64::INFINITY
+        };
+        size.photons = (n.clamp(1.0, 1.0e6) as u32).clamp(1, max_photons.max(1));
+    }
+    size
+}
+
+fn stopped(settings: &RenderSettings) -> bool {
+    settings
+        .stop
+        .as_ref()
+        .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+}
+
+/// Runs the pilot of `r` for about `secs` seconds (at least one costing
+/// pass; variance passes only when `measure` and three of them fit) with
+/// the pilot streams of `seed`.
+pub fn run_pilot(r: &Renderer, settings: &RenderSettings, secs: f64, measure: bool, max_photons: u32) -> Pilot {
+    let t0 = Instant::now();
+    let pixels = r.pixels();
+    let mut buf = vec![PixelAcc::default(); pixels];
+    let seed = settings.seed ^ PILOT_SEED;
+    let sparse = pilot_sparsity(r.width(), pixels);
+    let t_first = costing_pass(r, seed, max_photons, sparse, &mut buf);
+    let mut cost = cost_from(&[t_first]);
+    let scale = t_first.scale.max(1.0);
+    let mut pilot = Pilot {
+        size: t_first.size,
+        cost,
+        ..Pilot::default()
+    };
+    let left = secs - t0.elapsed().as_secs_f64();
+    if !measure || left <= 0.0 || stopped(settings) {
+        pilot.secs = t0.elapsed().as_secs_f64();
+        return pilot;
+    }
+    // Variance passes: N sized so that the passes fill the pilot's time.
+    let per = left / (MIN_PILOT_PASSES as f64 + 1.0);
+    let size = variance_size(r, &cost, scale, per, t_first.size.photons, max_photons);
+    // Three variance passes must fit in twice what is left, else the sizes
+    // come from the cost alone.
+    if pilot_pass_secs(&cost, size, scale) * MIN_PILOT_PASSES as f64 > left * 2.0 {
+        pilot.secs = t0.elapsed().as_secs_f64();
+        return pilot;
+    }
+    let mut sums = VarianceSums::new(pixels);
+    let mut times = vec![t_first];
+    let mut scratch = RenderStats::default();
+    while sums.passes < MAX_PILOT_PASSES
+        && !stopped(settings)
+        && (sums.passes < MIN_PILOT_PASSES || t0.elapsed().as_secs_f64() + pilot_pass_secs(&cost, size, scale) < secs)
+    {
+        let t = r.pass(seed, 1 + sums.passes as u64, size, sparse, &mut buf, &mut scratch);
+        times.push(t);
+        sums.add(&buf, size);
         cost = cost_from(&times);
     }
-    let kf = k as f64;
-    pilot.mean = sums
-        .iter()
-        .map(|s| core::array::from_fn(|c| (s[0][c] + s[3][c]) / kf))
-        .collect();
-    pilot.var = sums
-        .iter()
-        .map(|s| {
-            let mut v = [[0.0; 3]; 3];
-            for c in 0..3 {
-                let ma = s[0][c] / kf;
-                let between = if k > 1 {
-                    ((s[1][c] - kf * ma * ma) / (kf - 1.0)).max(0.0)
-                } else {
-                    0.0
-                };
-                let within = s[2][c] / kf;
-                // Between-pass variance of a pass mean of s_p samples, less
-                // the camera samples' share; may be negative per pixel
-                // (noise), and is clamped only after the sum over pixels.
-                v[0][c] = between - within / sp;
-                v[1][c] = within;
-                v[2][c] = s[4][c] / kf;
-            }
-            v
-        })
-        .collect();
-    let w = r.width();
-    pilot.width = w;
-    pilot.rendered = (0..pixels)
-        .map(|i| crate::render::in_sparse(i % w, i / w, sparse))
-        .collect();
-    pilot.passes = k;
-    pilot.size = size;
+    sums.finish(&mut pilot, size, sparse, r.width());
     pilot.cost = cost;
     pilot.secs = t0.elapsed().as_secs_f64();
     pilot
+}
+
+/// Paired pilots of renderers that differ only in which photon paths build
+/// which primitives (one set at different member fractions): every pilot
+/// takes the same pass sizes, the same pass count and the same random
+/// streams (common random numbers), with their passes interleaved, so that
+/// the differences between their variances and costs are measured more
+/// finely than each alone. The sizes are the first renderer's, for about
+/// `secs` seconds in all. `settings` gives the seed and the stop flag.
+pub fn run_paired_pilots(rs: &[Renderer], settings: &RenderSettings, secs: f64, max_photons: u32) -> Vec<Pilot> {
+    let t0 = Instant::now();
+    let Some(base) = rs.first() else {
+        return Vec::new();
+    };
+    let pixels = base.pixels();
+    let mut buf = vec![PixelAcc::default(); pixels];
+    let seed = settings.seed ^ PILOT_SEED;
+    let sparse = pilot_sparsity(base.width(), pixels);
+    let mut times: Vec<Vec<crate::render::PassTimes>> = rs
+        .iter()
+        .map(|r| vec![costing_pass(r, seed, max_photons, sparse, &mut buf)])
+        .collect();
+    let costs = |times: &[Vec<crate::render::PassTimes>]| times.iter().map(|t| cost_from(t)).collect::<Vec<_>>();
+    let mut cost = costs(&times);
+    let scale = times[0][0].scale.max(1.0);
+    let mut pilots: Vec<Pilot> = times
+        .iter()
+        .zip(&cost)
+        .map(|(t, c)| Pilot {
+            size: t[0].size,
+            cost: *c,
+            ..Pilot::default()
+        })
+        .collect();
+    let n = rs.len() as f64;
+    let left = secs - t0.elapsed().as_secs_f64();
+    let per = left / (n * (MIN_PILOT_PASSES as f64 + 1.0));
+    let size = variance_size(base, &cost[0], scale, per, times[0][0].size.photons, max_photons);
+    let round = |c: &[Cost]| c.iter().map(|c| pilot_pass_secs(c, size, scale)).sum::<f64>();
+    if left <= 0.0 || stopped(settings) || round(&cost) * MIN_PILOT_PASSES as f64 > left * 2.0 {
+        for p in &mut pilots {
+            p.secs = t0.elapsed().as_secs_f64();
+        }
+        return pilots;
+    }
+    let mut sums: Vec<VarianceSums> = rs.iter().map(|_| VarianceSums::new(pixels)).collect();
+    let mut scratch = RenderStats::default();
+    let mut k = 0u32;
+    while k < MAX_PILOT_PASSES
+        && !stopped(settings)
+        && (k < MIN_PILOT_PASSES || t0.elapsed().as_secs_f64() + round(&cost) < secs)
+    {
+        for ((r, s), t) in rs.iter().zip(&mut sums).zip(&mut times) {
+            t.push(r.pass(seed, 1 + k as u64, size, sparse, &mut buf, &mut scratch));
+            s.add(&buf, size);
+        }
+        k += 1;
+        cost = costs(&times);
+    }
+    for ((p, s), c) in pilots.iter_mut().zip(&sums).zip(&cost) {
+        s.finish(p, size, sparse, base.width());
+        p.cost = *c;
+    }
+    for (p, t) in pilots.iter_mut().zip(&times) {
+        p.secs = t.iter().map(|t| t.wall).sum();
+    }
+    pilots
 }
 
 /// The cost model from pass timings: the first pass (few photons) and the
@@ -682,6 +798,8 @@ pub struct Measured {
     pub label: String,
     /// Its split for the image's time, from its pilot.
     pub split: Split,
+    /// The round that measured it.
+    pub round: Round,
 }
 
 impl Measured {
@@ -689,6 +807,25 @@ impl Measured {
     pub fn rel_mse_seconds(&self) -> Option<f64> {
         self.split.rel_mse_seconds
     }
+}
+
+/// Which round of a measured pick a row comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Round {
+    /// The candidates, each with its own pilot.
+    Candidates,
+    /// The picked set at other member fractions, in paired pilots.
+    Fractions,
+}
+
+/// The rows of a measurement and the pixel means their relMSE is
+/// normalised by.
+#[derive(Clone, Debug)]
+pub struct Measurement {
+    /// One row per candidate.
+    pub rows: Vec<Measured>,
+    /// The mean of the measured pilots' pixel means (`None`: none measured).
+    pub mean: Option<Vec<[f64; 3]>>,
 }
 
 /// Runs the pilots of `runs` (label and settings, each with its budget's
@@ -702,9 +839,9 @@ pub fn measure(
     pilot_secs: f64,
     image_secs: f64,
     threads: usize,
-) -> Result<Vec<Measured>, crate::render::RenderError> {
+) -> Result<Measurement, crate::render::RenderError> {
     let pool = crate::render::thread_pool(threads)?;
-    pool.install(|| {
+    Ok(pool.install(|| {
         let setup = loaded.setup();
         let share = pilot_secs / runs.len().max(1) as f64;
         let pilots: Vec<Pilot> = runs
@@ -714,27 +851,76 @@ pub fn measure(
                 run_pilot(&r, s, share, true, s.budget.max_photons)
             })
             .collect();
-        // The pixel means of every measured pilot, averaged.
-        let measured: Vec<&Pilot> = pilots.iter().filter(|p| p.passes >= 2).collect();
-        let pool_mean: Option<Vec<[f64; 3]>> = (!measured.is_empty()).then(|| {
-            let k = measured.len() as f64;
-            (0..measured[0].mean.len())
-                .map(|i| core::array::from_fn(|c| measured.iter().map(|p| p.mean[i][c]).sum::<f64>() / k))
-                .collect()
-        });
-        Ok(runs
-            .iter()
-            .zip(&pilots)
-            .map(|((label, s), pilot)| {
-                let r = Renderer::new(loaded, s, setup);
-                let v = (pilot.passes >= 2).then(|| pilot.variances(pool_mean.as_deref()));
-                Measured {
-                    label: label.clone(),
-                    split: split_from(&r, s, pilot, v, image_secs, s.budget.max_photons),
-                }
-            })
-            .collect())
+        let mean = pool_mean(&pilots);
+        let rows = rows_of(loaded, runs, &pilots, mean.as_deref(), image_secs, Round::Candidates);
+        Measurement { rows, mean }
+    }))
+}
+
+/// [`measure`] for the same set at different member fractions: paired
+/// pilots ([`run_paired_pilots`]), normalised by `mean` (an earlier
+/// round's, so that both rounds share one scale) or by their own.
+pub fn measure_paired(
+    loaded: &crate::scene_file::LoadedScene,
+    runs: &[(String, RenderSettings)],
+    pilot_secs: f64,
+    image_secs: f64,
+    threads: usize,
+    mean: Option<&[[f64; 3]]>,
+) -> Result<Vec<Measured>, crate::render::RenderError> {
+    let pool = crate::render::thread_pool(threads)?;
+    Ok(pool.install(|| {
+        let Some((_, first)) = runs.first() else {
+            return Vec::new();
+        };
+        let setup = loaded.setup();
+        let rs: Vec<Renderer> = runs.iter().map(|(_, s)| Renderer::new(loaded, s, setup)).collect();
+        let max_photons = runs.iter().map(|(_, s)| s.budget.max_photons).min().unwrap_or(1);
+        let pilots = run_paired_pilots(&rs, first, pilot_secs, max_photons);
+        let own = pool_mean(&pilots);
+        rows_of(
+            loaded,
+            runs,
+            &pilots,
+            mean.or(own.as_deref()),
+            image_secs,
+            Round::Fractions,
+        )
+    }))
+}
+
+/// The pixel means of the pilots that measured variance, averaged.
+fn pool_mean(pilots: &[Pilot]) -> Option<Vec<[f64; 3]>> {
+    let measured: Vec<&Pilot> = pilots.iter().filter(|p| p.passes >= 2).collect();
+    (!measured.is_empty()).then(|| {
+        let k = measured.len() as f64;
+        (0..measured[0].mean.len())
+            .map(|i| core::array::from_fn(|c| measured.iter().map(|p| p.mean[i][c]).sum::<f64>() / k))
+            .collect()
     })
+}
+
+fn rows_of(
+    loaded: &crate::scene_file::LoadedScene,
+    runs: &[(String, RenderSettings)],
+    pilots: &[Pilot],
+    mean: Option<&[[f64; 3]]>,
+    image_secs: f64,
+    round: Round,
+) -> Vec<Measured> {
+    let setup = loaded.setup();
+    runs.iter()
+        .zip(pilots)
+        .map(|((label, s), pilot)| {
+            let r = Renderer::new(loaded, s, setup);
+            let v = (pilot.passes >= 2).then(|| pilot.variances(mean));
+            Measured {
+                label: label.clone(),
+                split: split_from(&r, s, pilot, v, image_secs, s.budget.max_photons),
+                round,
+            }
+        })
+        .collect()
 }
 
 /// The index of the most efficient measured candidate (lowest relMSE ×
@@ -748,6 +934,28 @@ pub fn pick(measured: &[Measured]) -> Option<usize> {
         .map(|(i, _)| i)
 }
 
+/// The share of a measured pick's pilot that its first round (the
+/// candidates) takes; the rest measures the pick's member fractions.
+pub const CANDIDATES_SHARE: f64 = 0.7;
+
+/// How much lower a variant's relMSE × seconds must measure than its set's
+/// at full fractions, in the same paired pilot, to be picked instead.
+/// Picking the lowest of several noisy estimates favours whichever pilot
+/// read low; the margin keeps the full fractions unless a variant's
+/// advantage stands out.
+pub const FRACTION_MARGIN: f64 = 0.05;
+
+/// The pick of a fractions round (`rows[0]` the set at its fractions, the
+/// rest its variants): the lowest relMSE × seconds, where it is below
+/// `rows[0]`'s by [`FRACTION_MARGIN`], else `rows[0]`; `None` when `rows[0]`
+/// was not measured.
+pub fn pick_fraction(rows: &[Measured]) -> Option<usize> {
+    let base = rows.first()?.rel_mse_seconds().filter(|j| j.is_finite())?;
+    let best = pick(rows)?;
+    let j = rows[best].rel_mse_seconds()?;
+    Some(if j < base * (1.0 - FRACTION_MARGIN) { best } else { 0 })
+}
+
 /// The table of a measurement: candidate, pilot passes, relMSE × seconds,
 /// efficiency relative to pt, the chosen pass sizes; the pick marked.
 pub fn measure_table(measured: &[Measured], picked: Option<usize>) -> String {
@@ -759,8 +967,9 @@ pub fn measure_table(measured: &[Measured], picked: Option<usize>) -> String {
         .iter()
         .find(|m| m.label == "pt")
         .and_then(|m| m.split.complement_floor);
+    let w = measured.iter().map(|m| m.label.len()).max().unwrap_or(0).max(34);
     let mut out = format!(
-        "{:<34} {:>7} {:>13} {:>10} {:>9}  {}\n",
+        "{:<w$} {:>7} {:>13} {:>10} {:>9}  {}\n",
         "candidate", "passes", "relMSE x s", "vs pt", "at most", "pass (photons / spp / pt spp)"
     );
     let ratio = |p: Option<f64>, j: Option<f64>| match (p, j) {
@@ -768,9 +977,12 @@ pub fn measure_table(measured: &[Measured], picked: Option<usize>) -> String {
         _ => "-".to_owned(),
     };
     for (i, m) in measured.iter().enumerate() {
+        if m.round == Round::Fractions && (i == 0 || measured[i - 1].round != Round::Fractions) {
+            out += "member fractions of the pick (paired pilots: the same photons and camera samples):\n";
+        }
         let j = m.rel_mse_seconds();
         out += &format!(
-            "{:<34} {:>7} {:>13} {:>10} {:>9}  {} / {} / {}{}\n",
+            "{:<w$} {:>7} {:>13} {:>10} {:>9}  {} / {} / {}{}\n",
             m.label,
             m.split.pilot_passes,
             j.map_or("unmeasured".to_owned(), |j| format!("{j:.3e}")),
@@ -961,6 +1173,35 @@ mod tests {
 
     /// The cost model separates the estimators' fixed and per-path parts
     /// from passes at two photon counts.
+    /// A fractions round keeps the set at its fractions unless a variant
+    /// measures lower by the margin; unmeasured rows are never picked.
+    #[test]
+    fn a_variant_must_beat_its_set_by_the_margin() {
+        let row = |j: Option<f64>| Measured {
+            label: String::new(),
+            split: Split {
+                size: PassSize::default(),
+                pilot_passes: 4,
+                pilot_secs: 0.1,
+                pass_secs: 0.1,
+                parts: None,
+                rel_mse_seconds: j,
+                complement_floor: None,
+            },
+            round: Round::Fractions,
+        };
+        let just_below = 1.0 - FRACTION_MARGIN * 0.5;
+        let clearly_below = 1.0 - FRACTION_MARGIN * 2.0;
+        assert_eq!(pick_fraction(&[row(Some(1.0)), row(Some(just_below))]), Some(0));
+        assert_eq!(
+            pick_fraction(&[row(Some(1.0)), row(Some(1.2)), row(Some(clearly_below))]),
+            Some(2)
+        );
+        assert_eq!(pick_fraction(&[row(Some(1.0)), row(None)]), Some(0));
+        assert_eq!(pick_fraction(&[row(None), row(Some(0.5))]), None);
+        assert_eq!(pick_fraction(&[]), None);
+    }
+
     #[test]
     fn cost_model_from_two_photon_counts() {
         let t = |n: u32, eval: f64| crate::render::PassTimes {

@@ -10,7 +10,7 @@ use psurf::render::{
     render_with_progress, settings_key,
 };
 use psurf::scene_file::{self, BUILTIN, DEFAULT_SCENE, LoadedScene};
-use psurf::select::{auto_candidates, auto_estimators, estimators_table};
+use psurf::select::{auto_candidates, auto_estimators, estimators_table, fraction_variants};
 use psurf_core::estimator::{Combine, EstimatorSet};
 use psurf_core::pt::{LengthSet, PathClass, PathFilter, PtConfig};
 use std::path::PathBuf;
@@ -545,8 +545,13 @@ fn indent(text: &str) -> String {
     text.lines().map(|l| format!("            {l}\n")).collect()
 }
 
-/// Runs the pilots of `auto`'s candidates for `pilot_secs` seconds in all
-/// and gives their measurements (for `image_secs` seconds of image) and the pick.
+/// Runs the pilots of `auto`'s candidates (or of `candidates`) for
+/// `pilot_secs` seconds in all and gives their measurements (for
+/// `image_secs` seconds of image) and the pick: the candidates in a first
+/// round ([`budget::CANDIDATES_SHARE`] of the time); then, where the pick
+/// is a set of several families, the pick and its [`fraction_variants`] in
+/// paired pilots, and the pick becomes the variant that measures better by
+/// a margin ([`budget::pick_fraction`]).
 #[allow(clippy::too_many_arguments)]
 fn measure_auto(
     loaded: &LoadedScene,
@@ -557,24 +562,66 @@ fn measure_auto(
     image_secs: f64,
     limit: u64,
     stop: &Arc<AtomicBool>,
+    candidates: Option<&[String]>,
 ) -> Result<(Vec<budget::Measured>, Option<usize>), Failure> {
-    let mut runs = Vec::new();
-    for c in auto_candidates(&loaded.scene, pt.class, pt.max_bounces) {
-        let m = method(&c, photon, RENDER_PHOTONS, loaded, pt)?;
-        let time = Passes::Time(budget::duration(image_secs));
-        let mut s = RenderSettings {
-            budget: free_sizes(true, None, None, None),
-            ..command_settings(*pt, m, 1, time, transport, !photon.no_simd, stop)
-        };
-        // A candidate that does not fit in memory is left out.
-        if check_memory(loaded, &mut s, limit).is_ok() {
-            runs.push((c, s));
+    let runs_of = |labels: &[String]| -> Result<Vec<(String, RenderSettings)>, Failure> {
+        let mut runs = Vec::new();
+        for c in labels {
+            let m = method(c, photon, RENDER_PHOTONS, loaded, pt)?;
+            let time = Passes::Time(budget::duration(image_secs));
+            let mut s = RenderSettings {
+                budget: free_sizes(true, None, None, None),
+                ..command_settings(*pt, m, 1, time, transport, !photon.no_simd, stop)
+            };
+            // A candidate that does not fit in memory is left out.
+            if check_memory(loaded, &mut s, limit).is_ok() {
+                runs.push((c.clone(), s));
+            }
         }
+        Ok(runs)
+    };
+    let listed = match candidates {
+        Some(c) => c.to_vec(),
+        None => auto_candidates(&loaded.scene, pt.class, pt.max_bounces),
+    };
+    let runs = runs_of(&listed)?;
+    let failed = |e: psurf::render::RenderError| Failure(1, e.to_string());
+    let first = budget::measure(
+        loaded,
+        &runs,
+        pilot_secs * budget::CANDIDATES_SHARE,
+        image_secs,
+        transport.threads,
+    )
+    .map_err(failed)?;
+    let mut rows = first.rows;
+    let Some(i) = budget::pick(&rows) else {
+        return Ok((rows, None));
+    };
+    // The second round: the pick at other member fractions, in paired pilots.
+    let variants = fraction_variants(&rows[i].label);
+    if variants.is_empty() || stop.load(Ordering::Relaxed) {
+        return Ok((rows, Some(i)));
     }
-    let measured = budget::measure(loaded, &runs, pilot_secs, image_secs, transport.threads)
-        .map_err(|e| Failure(1, e.to_string()))?;
-    let pick = budget::pick(&measured);
-    Ok((measured, pick))
+    let mut labels = vec![rows[i].label.clone()];
+    labels.extend(variants);
+    let runs = runs_of(&labels)?;
+    if runs.len() < 2 || runs[0].0 != labels[0] {
+        return Ok((rows, Some(i)));
+    }
+    let second = budget::measure_paired(
+        loaded,
+        &runs,
+        pilot_secs * (1.0 - budget::CANDIDATES_SHARE),
+        image_secs,
+        transport.threads,
+        first.mean.as_deref(),
+    )
+    .map_err(failed)?;
+    let offset = rows.len();
+    let pick = budget::pick_fraction(&second).map_or(i, |j| offset + j);
+    rows.extend(second);
+    Ok((rows, Some(pick)))
 }
 
 /// [`psurf::output::check_writable`], as the commands' failure (exit 1).

@@ -237,6 +237,48 @@ pub fn auto_candidates(scene: &Scene, class: PathClass, max_bounces: u32) -> Vec
     out
 }
 
+/// How much a round of [`fraction_variants`] scales a family's fractions by.
+pub const FRACTION_STEP: f32 = 0.5;
+
+/// The variants of `spec` that a measured `auto` tries after picking it:
+/// for each estimator family in the set (the (t_i, t_j)-planes are one
+/// family, the hyperboloids and the toroids one each, every other kind its
+/// own), the set with that family's members at [`FRACTION_STEP`] times
+/// their fraction, so that they build primitives on fewer photon paths and
+/// the others on relatively more. None for a set of one family (scaling
+/// every fraction alike is what the split's photon count already chooses),
+/// nor for the path tracer. Fractions below 1/64 are not tried.
+pub fn fraction_variants(spec: &str) -> Vec<String> {
+    let Ok(set) = EstimatorSet::parse(spec, Combine::Mis, 1.0) else {
+        return Vec::new();
+    };
+    let family = |k: &Kind| core::mem::discriminant(k);
+    let mut families = Vec::new();
+    for k in &set.members {
+        if !families.contains(&family(k)) {
+            families.push(family(k));
+        }
+    }
+    if families.len() < 2 {
+        return Vec::new();
+    }
+    families
+        .iter()
+        .filter_map(|f| {
+            let mut v = set.clone();
+            for (k, frac) in v.members.iter().zip(v.fractions.iter_mut()) {
+                if family(k) == *f {
+                    *frac *= FRACTION_STEP;
+                    if *frac < 1.0 / 64.0 {
+                        return None;
+                    }
+                }
+            }
+            Some(v.name())
+        })
+        .collect()
+}
+
 /// The table `psurf estimators` prints.
 pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> String {
     let auto = auto_estimators(scene, class, max_bounces);
@@ -284,6 +326,34 @@ mod tests {
     /// The measured `auto`'s candidates on fog-room: the surface-vertex
     /// members only in `all` (elsewhere they would repeat a plane set), and
     /// each candidate once.
+    #[test]
+    fn fraction_variants_halve_one_family_each() {
+        assert_eq!(
+            fraction_variants("3-planes+spheres"),
+            [
+                "planes:1,2@0.5+planes:1,3@0.5+planes:2,3@0.5+spheres",
+                "planes:1,2+planes:1,3+planes:2,3+spheres@0.5"
+            ]
+        );
+        assert_eq!(
+            fraction_variants("light-spheres+light-cones@0.5"),
+            ["light-spheres@0.5+light-cones@0.5", "light-spheres+light-cones@0.25"]
+        );
+        // One family: nothing to trade; and the path tracer, and bad names.
+        assert!(fraction_variants("3-planes").is_empty());
+        assert!(fraction_variants("pt").is_empty());
+        assert!(fraction_variants("nonsense+spheres").is_empty());
+        // Each variant parses back to the same members.
+        for v in fraction_variants("light-spheres+light-cones+3-planes+spheres") {
+            let set = EstimatorSet::parse(&v, Combine::Mis, 1.0).unwrap();
+            assert_eq!(set.members.len(), 6, "{v}");
+        }
+        assert_eq!(
+            fraction_variants("ut-planes+spheres@0.02"),
+            ["ut-planes@0.5+spheres@0.02"]
+        );
+    }
+
     #[test]
     fn candidates_have_surface_members_only_in_all() {
         let loaded = crate::scene_file::load("builtin:fog-room").unwrap();

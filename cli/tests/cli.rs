@@ -1171,8 +1171,14 @@ fn measured_pick_where_one_candidate_must_win() {
             .find_map(|l| l.strip_prefix("measured pick = "))
             .unwrap_or_else(|| panic!("{scene}: no measured pick:\n{stdout}"))
             .to_owned();
+        // (The pick may carry member fractions from the second round.)
+        let members = |spec: &str| {
+            spec.split('+')
+                .map(|m| m.split('@').next().unwrap_or(m).to_owned())
+                .collect::<Vec<_>>()
+        };
         assert!(
-            wants.contains(&want.as_str()),
+            wants.iter().any(|w| members(w) == members(&want)),
             "{scene} (seed 3): expected a pick among {wants:?}, found {want}:\n{stdout}"
         );
         // A short `auto` render takes the cached pick.

@@ -70,6 +70,52 @@ fn budgeted_renders_agree_with_the_path_tracer() {
     );
 }
 
+/// The paired pilots of `auto`'s fractions round: one set at three member
+/// fractions takes the same pass sizes, pass count and streams, so the
+/// path-traced complement's samples (the same paths: its lengths do not
+/// depend on fractions) are the same to the bit, and only the photon part
+/// differs, where the fractions change which photon paths build what.
+#[test]
+fn paired_pilots_share_their_samples() {
+    use psurf::budget::run_paired_pilots;
+    use psurf::render::Renderer;
+    let scene = small("fog-room", "[32, 32]");
+    let settings: Vec<RenderSettings> = [
+        "3-planes+spheres",
+        "planes:1,2@0.5+planes:1,3@0.5+planes:2,3@0.5+spheres",
+        "3-planes+spheres@0.5",
+    ]
+    .iter()
+    .map(|spec| {
+        let mut s = photon_settings(PtConfig::new(PathClass::Medium, 6), spec, Combine::Mis, 100, 1);
+        if let Method::Photons { only, .. } = &mut s.method {
+            *only = false;
+        }
+        s.seed = 41;
+        s
+    })
+    .collect();
+    let setup = scene.setup();
+    let rs: Vec<Renderer> = settings.iter().map(|s| Renderer::new(&scene, s, setup)).collect();
+    let pilots = run_paired_pilots(&rs, &settings[0], 0.6, 4096);
+    assert_eq!(pilots.len(), 3);
+    let base = &pilots[0];
+    assert!(base.passes >= 3, "seed 41: {} variance passes", base.passes);
+    for (i, p) in pilots.iter().enumerate().skip(1) {
+        assert_eq!((p.size, p.passes), (base.size, base.passes), "pilot {i} (seed 41)");
+        let pt_part = |p: &psurf::budget::Pilot| p.var.iter().map(|v| v[2]).collect::<Vec<_>>();
+        assert!(
+            pt_part(p) == pt_part(base),
+            "pilot {i}: the complement's samples differ (seed 41)"
+        );
+        let photon_part = |p: &psurf::budget::Pilot| p.var.iter().map(|v| v[1]).collect::<Vec<_>>();
+        assert!(
+            photon_part(p) != photon_part(base),
+            "pilot {i}: the photon part did not change (seed 41)"
+        );
+    }
+}
+
 /// Where fog-room's `all` variance is (docs/budget.md, "Where fog-room's
 /// `all` variance is"): the path tracer restricted to path shapes, each
 /// shape's variance per camera sample as relMSE of the whole image's mean.

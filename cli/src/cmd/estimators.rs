@@ -27,6 +27,10 @@ pub struct EstimatorsArgs {
     /// Worker threads (0 = one per core; with --measure).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// With --measure: measure this `--estimator` string instead of auto's
+    /// candidates (repeat for several; `pt` is the path tracer).
+    #[arg(long = "candidate", value_name = "SET")]
+    pub candidates: Vec<String>,
 }
 
 /// Runs the command.
@@ -39,7 +43,11 @@ pub fn run(args: EstimatorsArgs, approximate: bool) -> Result<(), Failure> {
         time,
         seed,
         threads,
+        candidates,
     } = args;
+    if !measure && !candidates.is_empty() {
+        return Err(bad("--candidate: only with --measure"));
+    }
     if max_bounces > 127 {
         return Err(bad(format!("--max-bounces: expected at most 127, found {max_bounces}")));
     }
@@ -81,6 +89,7 @@ pub fn run(args: EstimatorsArgs, approximate: bool) -> Result<(), Failure> {
             19.0 * time,
             limit,
             &stop_flag(),
+            (!candidates.is_empty()).then_some(candidates.as_slice()),
         )?;
         println!(
             "measured: {time} s of pilot passes (splits planned for a {} s render)",

@@ -270,7 +270,7 @@ fn resolve_auto(
             let total = t.as_secs_f64();
             let left = total - started.elapsed().as_secs_f64();
             let pilot = 0.05 * total;
-            let (table, pick) = measure_auto(loaded, pt, photon, transport, pilot, left - pilot, limit, stop)?;
+            let (table, pick) = measure_auto(loaded, pt, photon, transport, pilot, left - pilot, limit, stop, None)?;
             if let Some(i) = pick
                 && let Err(e) = budget::store_pick(&key, &table[i].label)
             {
