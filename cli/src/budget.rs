@@ -1030,18 +1030,19 @@ pub fn cached_pick(key: &str) -> Option<String> {
 
 /// Records `pick` as the measured pick for `key` (appended; the last line
 /// for a key wins). Returns the cache's path, or why it could not be written.
-pub fn store_pick(key: &str, pick: &str) -> Result<std::path::PathBuf, String> {
+pub fn store_pick(key: &str, pick: &str) -> Result<std::path::PathBuf, crate::output::OutputError> {
+    use crate::output::OutputError;
     use std::io::Write;
-    let path = pick_cache_path().ok_or("no cache folder (set PSURF_CACHE_DIR or HOME)")?;
+    let path = pick_cache_path().ok_or(OutputError::NoCacheFolder)?;
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|e| OutputError::write(dir, e))?;
     }
     let mut f = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(&path)
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-    writeln!(f, "{key}\t{pick}").map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        .map_err(|e| OutputError::write(&path, e))?;
+    writeln!(f, "{key}\t{pick}").map_err(|e| OutputError::write(&path, e))?;
     Ok(path)
 }
 

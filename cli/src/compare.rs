@@ -3,8 +3,8 @@
 //! a table, the per-pass error curves (CSV), a log-log plot of relMSE
 //! against time and an image strip with false-colour error images.
 
-use crate::output::{error_against, pass_mean_se, write_exr, write_png, write_png_rgb8};
-use crate::render::{Image, Method, PassReport, RenderSettings, render_with_progress};
+use crate::output::{OutputError, error_against, pass_mean_se, write_exr, write_png, write_png_rgb8};
+use crate::render::{Image, Method, PassReport, RenderError, RenderSettings, render_with_progress};
 use crate::scene_file::LoadedScene;
 use std::path::{Path, PathBuf};
 
@@ -94,6 +94,38 @@ pub fn file_stem(label: &str) -> String {
         .collect()
 }
 
+/// Why a comparison failed: a render, or an output.
+#[derive(Debug)]
+pub enum CompareError {
+    /// A run's render failed.
+    Render(RenderError),
+    /// A file could not be written or drawn.
+    Output(OutputError),
+}
+
+impl std::fmt::Display for CompareError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CompareError::Render(e) => write!(f, "{e}"),
+            CompareError::Output(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for CompareError {}
+
+impl From<RenderError> for CompareError {
+    fn from(e: RenderError) -> Self {
+        CompareError::Render(e)
+    }
+}
+
+impl From<OutputError> for CompareError {
+    fn from(e: OutputError) -> Self {
+        CompareError::Output(e)
+    }
+}
+
 /// Runs every estimator of `runs` in turn and writes, into `out_dir`:
 /// `table.md` and `table.csv` (final error, passes, time, throughput),
 /// `curves.csv` (the error after every pass: the data of the plot),
@@ -109,8 +141,8 @@ pub fn run(
     out_dir: &Path,
     exposure: f32,
     mut progress: impl FnMut(&str, &PassReport) + Send,
-) -> Result<Summary, String> {
-    std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
+) -> Result<Summary, CompareError> {
+    std::fs::create_dir_all(out_dir).map_err(|e| OutputError::write(out_dir, e))?;
     let mut results = Vec::new();
     let mut files = Vec::new();
     for r in runs {
@@ -144,13 +176,13 @@ pub fn run(
     }
     let table = table(&results, runs, reference, equal);
     let md = out_dir.join("table.md");
-    std::fs::write(&md, &table).map_err(|e| format!("cannot write {}: {e}", md.display()))?;
+    std::fs::write(&md, &table).map_err(|e| OutputError::write(&md, e))?;
     files.push(md);
     let csv = out_dir.join("table.csv");
-    std::fs::write(&csv, table_csv(&results, reference)).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
+    std::fs::write(&csv, table_csv(&results, reference)).map_err(|e| OutputError::write(&csv, e))?;
     files.push(csv);
     let curves = out_dir.join("curves.csv");
-    std::fs::write(&curves, curves_csv(&results)).map_err(|e| format!("cannot write {}: {e}", curves.display()))?;
+    std::fs::write(&curves, curves_csv(&results)).map_err(|e| OutputError::write(&curves, e))?;
     files.push(curves);
     let plot = out_dir.join("relmse.png");
     plot_curves(&plot, &results, reference)?;
@@ -296,7 +328,7 @@ fn line_colour(i: usize) -> plotters::style::RGBColor {
 
 /// relMSE against time, log-log, one line per run (and the reference's own
 /// error as a dashed level when known).
-fn plot_curves(path: &Path, results: &[RunResult], reference: &Reference) -> Result<(), String> {
+fn plot_curves(path: &Path, results: &[RunResult], reference: &Reference) -> Result<(), OutputError> {
     use plotters::prelude::*;
     register_font();
     const W: u32 = 800;
@@ -325,7 +357,10 @@ fn plot_curves(path: &Path, results: &[RunResult], reference: &Reference) -> Res
     let (e0, e1) = (e0 / 2.0, e1 * 2.0);
     let mut buf = vec![255u8; (W * H * 3) as usize];
     {
-        let err = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
+        let err = |e: &dyn std::fmt::Display| OutputError::Draw {
+            path: path.to_path_buf(),
+            why: e.to_string(),
+        };
         let root = BitMapBackend::with_buffer(&mut buf, (W, H)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let mut chart = ChartBuilder::on(&root)
@@ -382,7 +417,7 @@ fn plot_curves(path: &Path, results: &[RunResult], reference: &Reference) -> Res
             .map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))?;
     }
-    Ok(write_png_rgb8(path, W, H, &buf)?)
+    write_png_rgb8(path, W, H, &buf)
 }
 
 /// An inferno-like ramp: `v` in [0, 1] to sRGB.
@@ -408,7 +443,7 @@ const ERR_LOG_MAX: f32 = 0.0;
 /// Reference and runs side by side: tone-mapped images on top, per-pixel
 /// relative squared error (x - r)²/(r² + 0.01), mean over channels, in false
 /// colour (log scale) below; the reference's column shows the colour scale.
-fn image_strip(path: &Path, results: &[RunResult], reference: &Reference, exposure: f32) -> Result<(), String> {
+fn image_strip(path: &Path, results: &[RunResult], reference: &Reference, exposure: f32) -> Result<(), OutputError> {
     use plotters::prelude::*;
     register_font();
     let (iw, ih) = (reference.image.width as usize, reference.image.height as usize);
@@ -453,7 +488,10 @@ fn image_strip(path: &Path, results: &[RunResult], reference: &Reference, exposu
         }
     }
     {
-        let err = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
+        let err = |e: &dyn std::fmt::Display| OutputError::Draw {
+            path: path.to_path_buf(),
+            why: e.to_string(),
+        };
         let root = BitMapBackend::with_buffer(&mut buf, (w as u32, h as u32)).into_drawing_area();
         let font = ("sans-serif", 15).into_font().color(&WHITE);
         for col in 0..cols {
@@ -478,5 +516,5 @@ fn image_strip(path: &Path, results: &[RunResult], reference: &Reference, exposu
         }
         root.present().map_err(|e| err(&e))?;
     }
-    Ok(write_png_rgb8(path, w as u32, h as u32, &buf)?)
+    write_png_rgb8(path, w as u32, h as u32, &buf)
 }

@@ -3,7 +3,7 @@
 //! the output, one per light and one per surface albedo; numbers are
 //! written in their shortest form that reads back to the same f32.
 
-use crate::output::write_text;
+use crate::output::{OutputError, write_text};
 use crate::scene_file::LoadedScene;
 use glam::Vec3;
 use psurf_core::geometry::Shape;
@@ -18,8 +18,53 @@ use std::path::{Path, PathBuf};
 /// medium instead of coinciding with its boundary.
 pub const XML_BOX_MARGIN: f32 = 1e-4;
 
+/// Why a scene could not be converted.
+#[derive(Debug)]
+pub enum ConvertError {
+    /// `--out` names neither a `.json` nor an `.xml` file.
+    Extension {
+        /// The path given.
+        path: PathBuf,
+    },
+    /// An area light made of spheres and other shapes, which neither format
+    /// can state as one light.
+    MixedLight {
+        /// The light's index.
+        light: usize,
+        /// The format (`JSON`, `XML`).
+        format: &'static str,
+    },
+    /// A file could not be written.
+    Output(OutputError),
+}
+
+impl std::fmt::Display for ConvertError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ConvertError::Extension { path } => write!(
+                f,
+                "--out: expected a file name ending in .json or .xml, found {}",
+                path.display()
+            ),
+            ConvertError::MixedLight { light, format } => write!(
+                f,
+                "light {light}: an area light of spheres and other shapes has no {format} form"
+            ),
+            ConvertError::Output(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for ConvertError {}
+
+impl From<OutputError> for ConvertError {
+    fn from(e: OutputError) -> Self {
+        ConvertError::Output(e)
+    }
+}
+
 /// Writes `loaded` to `out` (`.json` or `.xml`); returns every file written.
-pub fn write(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn write(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, ConvertError> {
     match out
         .extension()
         .and_then(|e| e.to_str())
@@ -28,10 +73,9 @@ pub fn write(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, String> {
     {
         Some("json") => to_json(loaded, out),
         Some("xml") => to_xml(loaded, out),
-        _ => Err(format!(
-            "--out: expected a file name ending in .json or .xml, found {}",
-            out.display()
-        )),
+        _ => Err(ConvertError::Extension {
+            path: out.to_path_buf(),
+        }),
     }
 }
 
@@ -91,7 +135,7 @@ fn triangles(shapes: &[Shape]) -> Option<Vec<[Vec3; 3]>> {
 
 /// Writes an OBJ of `tris` next to `out`, named `out`'s stem + `suffix`;
 /// returns its file name (relative to `out`'s folder) and path.
-fn write_obj(out: &Path, suffix: &str, tris: &[[Vec3; 3]]) -> Result<(String, PathBuf), String> {
+fn write_obj(out: &Path, suffix: &str, tris: &[[Vec3; 3]]) -> Result<(String, PathBuf), OutputError> {
     let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("scene");
     let name = format!("{stem}.{suffix}.obj");
     let path = out.with_file_name(&name);
@@ -122,7 +166,7 @@ fn triangle_groups(loaded: &LoadedScene) -> Vec<(Vec3, Vec<[Vec3; 3]>)> {
     groups
 }
 
-fn to_json(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, String> {
+fn to_json(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, ConvertError> {
     let s = &loaded.scene;
     let mut files = Vec::new();
     let mut j = String::from("{\n  \"version\": 1,\n");
@@ -204,8 +248,9 @@ fn to_json(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, String> {
                     v3(a.radiance)
                 ),
                 shapes => {
-                    let tris = triangles(shapes).ok_or_else(|| {
-                        format!("light {i}: an area light of spheres and other shapes has no JSON form")
+                    let tris = triangles(shapes).ok_or(ConvertError::MixedLight {
+                        light: i,
+                        format: "JSON",
                     })?;
                     let (name, path) = write_obj(out, &format!("light{i}"), &tris)?;
                     files.push(path);
@@ -298,7 +343,7 @@ fn obj_xml(name: &str) -> String {
     format!("<string name=\"filename\" value=\"{name}\"/>\n        <boolean name=\"face_normals\" value=\"true\"/>")
 }
 
-fn to_xml(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, String> {
+fn to_xml(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, ConvertError> {
     let s = &loaded.scene;
     let mut files = Vec::new();
     let mut x = String::from("<?xml version=\"1.0\" encoding=\"utf-8\"?>\n");
@@ -421,8 +466,9 @@ fn to_xml(loaded: &LoadedScene, out: &Path) -> Result<Vec<PathBuf>, String> {
                         x += &xml_shape("sphere", &sphere_xml(*center, *radius), &inner);
                     }
                     shapes => {
-                        let tris = triangles(shapes).ok_or_else(|| {
-                            format!("light {i}: an area light of spheres and other shapes has no XML form")
+                        let tris = triangles(shapes).ok_or(ConvertError::MixedLight {
+                            light: i,
+                            format: "XML",
                         })?;
                         let (name, path) = write_obj(out, &format!("light{i}"), &tris)?;
                         files.push(path);

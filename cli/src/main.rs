@@ -784,14 +784,13 @@ fn print_summary(
 
 /// A binary built for x86-64-v3 (see `.cargo/config.toml`) would fault on a
 /// CPU without AVX2/FMA; say so instead.
-fn check_cpu() -> Result<(), String> {
+fn check_cpu() -> Result<(), &'static str> {
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     {
         if !(std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")) {
             return Err(
                 "this psurf was built for x86-64-v3 (AVX2 + FMA), which this CPU lacks; \
-                 rebuild it for the baseline: RUSTFLAGS=\"-C target-cpu=x86-64\" cargo build --release -p psurf"
-                    .to_owned(),
+                 rebuild it for the baseline: RUSTFLAGS=\"-C target-cpu=x86-64\" cargo build --release -p psurf",
             );
         }
     }

@@ -48,6 +48,22 @@ pub enum OutputError {
         /// The file.
         path: PathBuf,
     },
+    /// A file is not a readable PNG image.
+    ReadPng {
+        /// The file.
+        path: PathBuf,
+        /// The decoder's message.
+        why: String,
+    },
+    /// No folder to cache measured picks in.
+    NoCacheFolder,
+    /// A chart or strip could not be drawn.
+    Draw {
+        /// The file it was for.
+        path: PathBuf,
+        /// The plotting library's message.
+        why: String,
+    },
     /// A merge input rendered with other settings than the first.
     OtherSettings {
         /// The file.
@@ -82,7 +98,8 @@ pub enum OutputError {
 }
 
 impl OutputError {
-    fn write(path: &Path, e: impl std::fmt::Display) -> Self {
+    /// [`OutputError::Write`] of `path` with `e`'s message.
+    pub fn write(path: &Path, e: impl std::fmt::Display) -> Self {
         OutputError::Write {
             path: path.to_path_buf(),
             why: e.to_string(),
@@ -105,6 +122,9 @@ impl std::fmt::Display for OutputError {
                 path.display()
             ),
             OutputError::NoInputs => write!(f, "no inputs to merge"),
+            OutputError::ReadPng { path, why } => write!(f, "cannot read {} as a PNG image: {why}", path.display()),
+            OutputError::NoCacheFolder => write!(f, "no cache folder (set PSURF_CACHE_DIR or HOME)"),
+            OutputError::Draw { path, why } => write!(f, "cannot draw {}: {why}", path.display()),
             OutputError::NotPsurf { path } => write!(
                 f,
                 "{}: not written by psurf (no {KEY_SETTINGS} header attribute)",

@@ -27,7 +27,7 @@
 
 use psurf_core::Vec3;
 use psurf_core::estimator::light_vertex;
-use psurf_core::estimator::{Combine, EstimatorSet, Kind};
+use psurf_core::estimator::{Combine, EstimatorError, EstimatorSet, Kind};
 use psurf_core::light::Light;
 use psurf_core::pt::PathClass;
 use psurf_core::scene::Scene;
@@ -79,20 +79,92 @@ pub fn estimator_help() -> String {
 /// The planes `auto` combines.
 const AUTO_MEMBERS: [&str; 3] = ["planes:1,2", "planes:1,3", "planes:2,3"];
 
+/// Why an estimator does not apply to a scene and path class.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NotApplicable {
+    /// The scene has no medium.
+    NoMedium,
+    /// The medium does not scatter.
+    NotScattering,
+    /// The estimator string does not parse.
+    Estimator(EstimatorError),
+    /// A quad-light plane without a quad light inside the medium.
+    NoQuadLight,
+    /// A uv-surface without a sphere or mesh light inside the medium.
+    NoSphereOrMeshLight,
+    /// A light sphere or cone without a light inside the medium.
+    NoLightInside,
+    /// Surface-vertex estimators with `--max-bounces` below 2.
+    SurfaceBelowTwoBounces,
+    /// Surface-vertex estimators outside the `all` class.
+    SurfaceOutsideAll,
+    /// Every member's paths are longer than the class allows.
+    TooShort {
+        /// The fewest scattering vertices a member computes.
+        shortest: u32,
+        /// The path class.
+        class: PathClass,
+        /// The bounce limit.
+        max_bounces: u32,
+    },
+}
+
+impl core::fmt::Display for NotApplicable {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            NotApplicable::NoMedium => write!(f, "the scene has no medium"),
+            NotApplicable::NotScattering => write!(f, "the medium does not scatter (sigma_s = 0)"),
+            NotApplicable::Estimator(e) => write!(f, "{e}"),
+            NotApplicable::NoQuadLight => write!(f, "needs a quad light wholly inside the medium"),
+            NotApplicable::NoSphereOrMeshLight => write!(f, "needs a sphere or mesh light wholly inside the medium"),
+            NotApplicable::NoLightInside => write!(f, "needs a light wholly inside the medium"),
+            NotApplicable::SurfaceBelowTwoBounces => write!(
+                f,
+                "computes paths through a surface and a medium vertex; --max-bounces is below 2"
+            ),
+            NotApplicable::SurfaceOutsideAll => {
+                write!(f, "computes paths through a surface vertex: only in the `all` class")
+            }
+            NotApplicable::TooShort {
+                shortest,
+                class: PathClass::Single,
+                ..
+            } => write!(
+                f,
+                "computes paths of at least {shortest} scattering vertices; single scattering has one"
+            ),
+            NotApplicable::TooShort {
+                shortest, max_bounces, ..
+            } => write!(
+                f,
+                "computes paths of at least {shortest} scattering vertices; --max-bounces is {max_bounces}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for NotApplicable {}
+
+impl From<EstimatorError> for NotApplicable {
+    fn from(e: EstimatorError) -> Self {
+        NotApplicable::Estimator(e)
+    }
+}
+
 /// Why no photon estimator applies to the scene at all, if so.
-fn no_medium(scene: &Scene) -> Option<&'static str> {
+fn no_medium(scene: &Scene) -> Option<NotApplicable> {
     match &scene.medium {
-        None => Some("the scene has no medium"),
-        Some(m) if m.sigma_s.max_element() <= 0.0 => Some("the medium does not scatter (sigma_s = 0)"),
+        None => Some(NotApplicable::NoMedium),
+        Some(m) if m.sigma_s.max_element() <= 0.0 => Some(NotApplicable::NotScattering),
         Some(_) => None,
     }
 }
 
 /// Whether estimator `spec` applies to `scene` for `class` and
 /// `max_bounces`: `Ok(())`, or why not.
-pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) -> Result<(), String> {
+pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) -> Result<(), NotApplicable> {
     if let Some(why) = no_medium(scene) {
-        return Err(why.to_owned());
+        return Err(why);
     }
     let set = EstimatorSet::parse(spec, Combine::Mis, 1.0)?;
     // Whether some light wholly inside the medium has an emitter that `want` accepts.
@@ -109,7 +181,7 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
         })
     };
     if set.members.iter().any(|k| matches!(k, Kind::LightPlane(_))) && !has(|e| e.quad().is_some()) {
-        return Err("needs a quad light wholly inside the medium".to_owned());
+        return Err(NotApplicable::NoQuadLight);
     }
     if set.members.contains(&Kind::UvSurface)
         && !has(|e| {
@@ -119,7 +191,7 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
             )
         })
     {
-        return Err("needs a sphere or mesh light wholly inside the medium".to_owned());
+        return Err(NotApplicable::NoSphereOrMeshLight);
     }
     if set
         .members
@@ -131,16 +203,14 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
             .as_ref()
             .is_some_and(|m| scene.lights.iter().any(|l| light_vertex::inside(l, m)));
         if !has {
-            return Err("needs a light wholly inside the medium".to_owned());
+            return Err(NotApplicable::NoLightInside);
         }
     }
     if set.members.iter().all(Kind::surface_vertex) {
         return if set.surface_coverage(class, max_bounces).is_empty() {
             Err(match class {
-                PathClass::All => {
-                    "computes paths through a surface and a medium vertex; --max-bounces is below 2".to_owned()
-                }
-                _ => "computes paths through a surface vertex: only in the `all` class".to_owned(),
+                PathClass::All => NotApplicable::SurfaceBelowTwoBounces,
+                _ => NotApplicable::SurfaceOutsideAll,
             })
         } else {
             Ok(())
@@ -148,11 +218,10 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
     }
     if set.coverage(class, max_bounces).is_empty() {
         let shortest = set.members.iter().map(|k| k.min_length()).min().unwrap_or(1);
-        return Err(match class {
-            PathClass::Single => {
-                format!("computes paths of at least {shortest} scattering vertices; single scattering has one")
-            }
-            _ => format!("computes paths of at least {shortest} scattering vertices; --max-bounces is {max_bounces}"),
+        return Err(NotApplicable::TooShort {
+            shortest,
+            class,
+            max_bounces,
         });
     }
     Ok(())
@@ -305,7 +374,7 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
         let (yes, note) = match applies {
             Ok(()) if in_auto => ("yes", format!("{about}; in auto")),
             Ok(()) => ("yes", about.to_owned()),
-            Err(why) => ("no", why),
+            Err(why) => ("no", why.to_string()),
         };
         out += &format!("{spec:<30} {yes:<8} {note}\n");
     }

@@ -246,7 +246,7 @@ fn render_small(loaded: &mut psurf::scene_file::LoadedScene) -> Result<(), Strin
         RenderSettings::pt(pt, 1, 0),
         photon_settings(PtConfig::new(PathClass::Medium, 4), "planes", Combine::Mis, 20, 1),
     ] {
-        let (img, _) = render(loaded, &settings)?;
+        let (img, _) = render(loaded, &settings).map_err(|e| e.to_string())?;
         if let Some(p) = img.pixels.iter().flatten().find(|v| !v.is_finite()) {
             return Err(format!("non-finite pixel {p}"));
         }

@@ -140,7 +140,11 @@ pub(super) fn texture_mean(cx: &FileCtx, node: Node) -> Result<DVec3, SceneError
 }
 
 /// The mean linear colour of a PNG (sRGB-encoded) or EXR image.
-pub(super) fn image_mean(path: &Path) -> Result<DVec3, String> {
+pub(super) fn image_mean(path: &Path) -> Result<DVec3, crate::output::OutputError> {
+    let read = |e: &dyn std::fmt::Display| crate::output::OutputError::ReadPng {
+        path: path.to_path_buf(),
+        why: e.to_string(),
+    };
     if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
         let img = crate::output::read_exr(path)?;
         let n = img.pixels.len().max(1) as f64;
@@ -150,12 +154,12 @@ pub(super) fn image_mean(path: &Path) -> Result<DVec3, String> {
             .fold(DVec3::ZERO, |s, p| s + Vec3::from(*p).as_dvec3());
         return Ok(sum / n);
     }
-    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let file = std::fs::File::open(path).map_err(|e| read(&e))?;
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
     decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-    let mut reader = decoder.read_info().map_err(|e| e.to_string())?;
-    let mut buf = vec![0; reader.output_buffer_size().ok_or("image too large")?];
-    let info = reader.next_frame(&mut buf).map_err(|e| e.to_string())?;
+    let mut reader = decoder.read_info().map_err(|e| read(&e))?;
+    let mut buf = vec![0; reader.output_buffer_size().ok_or_else(|| read(&"image too large"))?];
+    let info = reader.next_frame(&mut buf).map_err(|e| read(&e))?;
     let channels = info.color_type.samples();
     let linear = |v: u8| {
         let c = v as f64 / 255.0;
