@@ -243,23 +243,23 @@ fn members_of<const AT_EMITTER: bool>(
         if !k.applies(n) || k.surface_vertex() != through {
             continue;
         }
-        let covered = match (*k, emitter.is_some()) {
-            (
-                Kind::Sphere
-                | Kind::Cone
-                | Kind::Disk
-                | Kind::Cylinder
-                | Kind::Plane { .. }
-                | Kind::Hyperboloid { .. }
-                | Kind::Toroid { .. },
-                false,
-            ) => true,
-            (Kind::LightSphere | Kind::SurfaceSphere | Kind::LightCone | Kind::SurfaceCone, true) => true,
+        // Every kind named (no wildcard): a new kind must say whether its
+        // proxy has a lane form here.
+        let covered = match *k {
+            Kind::Sphere
+            | Kind::Cone
+            | Kind::Disk
+            | Kind::Cylinder
+            | Kind::Plane { .. }
+            | Kind::Hyperboloid { .. }
+            | Kind::Toroid { .. } => emitter.is_none(),
+            Kind::LightSphere | Kind::SurfaceSphere | Kind::LightCone | Kind::SurfaceCone => emitter.is_some(),
             // At quad lights, every light plane but the exact rotation mean.
-            (Kind::LightPlane(p), true) => p != LightPlane::UaSmis && emitter.and_then(|e| e.quad()).is_some(),
+            Kind::LightPlane(p) => p != LightPlane::UaSmis && emitter.and_then(|e| e.quad()).is_some(),
             // At sphere and mesh lights.
-            (Kind::UvSurface, true) => matches!(emitter, Some(Emitter::Sphere { .. } | Emitter::Triangle { .. })),
-            _ => false,
+            Kind::UvSurface => matches!(emitter, Some(Emitter::Sphere { .. } | Emitter::Triangle { .. })),
+            // The biased kernels never combine (one member: `Cover::One` above).
+            Kind::Beam | Kind::Point => false,
         };
         if !covered || m.count == SPIN_MIS_MAX {
             return Cover::Scalar;
