@@ -344,3 +344,45 @@ fn plane_mis<G: SceneGeometry + ?Sized>(
     });
     true
 }
+
+/// The photon planes through the same 8-ray interface as every other kind:
+/// one plane against 8 rays ([`intersect_packet`]), shaded by
+/// [`shade_packet`]. The photon BVH keeps planes in their own block layout
+/// ([`crate::photon_bvh::PlaneBvh`]: one ray against 8 planes, the planes'
+/// test precomputed), which calls the same two functions per plane.
+impl crate::surface_packets::PacketSurface for PlanePrim {
+    #[inline]
+    fn hits8(
+        &self,
+        pkt: &crate::packet::RayPacket8,
+        _: &[Option<Segment>; 8],
+        lanes: u32,
+    ) -> [[Option<PlaneHit>; 1]; 8] {
+        let hits = intersect_packet(&self.hot(), pkt);
+        let mut out = [[None]; 8];
+        for_lanes(hits.mask & lanes, |l| out[l] = [Some(hits.lane(l))]);
+        out
+    }
+
+    #[inline]
+    fn count8(&self, pkt: &crate::packet::RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+        (intersect_packet(&self.hot(), pkt).mask & lanes & pkt.live).count_ones()
+    }
+
+    #[inline]
+    fn eval8<G: SceneGeometry + ?Sized>(
+        &self,
+        ctx: &EvalContext<'_, G>,
+        pkt: &crate::packet::RayPacket8,
+        segs: &[Option<Segment>; 8],
+        lanes: u32,
+        out: &mut [Rgb; 8],
+        rays: &mut u64,
+    ) {
+        let hits = intersect_packet(&self.hot(), pkt);
+        let mask = hits.mask & lanes;
+        if mask != 0 {
+            shade_packet(ctx, self, &hits, mask, segs, out, rays);
+        }
+    }
+}

@@ -21,7 +21,7 @@
 //! (whose packet shading, in `crate::surface_packets`, weighs with `weights` too).
 
 use crate::packet::RayPacket8;
-use crate::surface_packets::for_lanes;
+use crate::surface_packets::{for_lanes, shade_roots};
 use crate::wide_lanes::{F8, arrays, lane3, lanes};
 use psurf_core::estimator::light_vertex::{Emitter, EmitterTerms};
 use psurf_core::estimator::mis::{self, Crossing, Density, Moved, PathView, ProxyPath, Spinning};
@@ -67,23 +67,13 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
     out: &mut [Rgb; 8],
     rays: &mut u64,
 ) {
-    let have = lanes_mask & pkt.live;
-    if have == 0 {
-        return;
-    }
     let (o, d) = (pkt.o, pkt.d);
     let enter = pkt.s_enter;
-    let mut local = [Rgb::ZERO; 8];
-    let mut any = 0u32;
-    for s in roots {
-        let has = (!s.0.is_nan()).to_bitmask() & have;
-        if has == 0 {
-            continue;
-        }
+    shade_roots(pkt, lanes_mask, roots, out, |s, has, local| {
         let x = prim.crossing::<F8>(o, d, s);
         let cand = x.ok.bits() & has;
         if cand == 0 {
-            continue;
+            return 0;
         }
         // The re-connections to x_1, traced back from the merge vertices.
         *rays += cand.count_ones() as u64;
@@ -91,7 +81,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
         let len = lanes(prim.shadow_len(&x));
         let live = cand & !ctx.geometry.occluded_lanes(&y0, &arrays(neg(x.w1)), &len, cand);
         if live == 0 {
-            continue;
+            return 0;
         }
         let c = arrays(prim.contribution::<F8>(ctx.medium, &x, d, s - enter));
         let w = lanes(weights(
@@ -107,7 +97,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
             },
         ));
         let (t1, t2) = (lanes(x.t1), x.t2.map(lanes));
-        add_weighted(live, &c, &w, &mut local, |l, c| {
+        add_weighted(live, &c, &w, local, |l, c| {
             let seg = segs[l].as_ref().expect("live lanes have segments");
             let m = Moved {
                 c,
@@ -118,12 +108,8 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
             };
             prim.weigh(ctx, seg, m)
         });
-        any |= live;
-    }
-    // A crossing that adds nothing adds exactly +0, which leaves a sum
-    // that starts at +0 unchanged: only the lanes with a contribution are
-    // added.
-    for_lanes(any, |l| out[l] += local[l]);
+        live
+    });
 }
 
 /// The moved paths of one primitive's crossings in a packet, as the packet

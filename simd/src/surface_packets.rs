@@ -196,23 +196,18 @@ impl PacketSurface for UvSurfacePrim {
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
-        let have = lanes_mask & pkt.live;
-        if have == 0 {
-            return;
-        }
         let (o, d) = (pkt.o, pkt.d);
         let w = splat3::<F8>(self.dir);
         let enter = pkt.s_enter;
-        let mut local = [Rgb::ZERO; 8];
-        let mut any = 0u32;
-        for s in sphere8(self.center(), self.radius, pkt) {
+        let roots = sphere8(self.center(), self.radius, pkt);
+        shade_roots(pkt, lanes_mask, roots, out, |s, has, local| {
             let y0 = lv::add(o, lv::scale(d, s));
             let n = self.normal(y0);
             let (cos, jac) = (lv::dot(n, w), lv::dot(n, d).abs());
-            let cand = (cos.gt(F8::splat(0.0)) & jac.gt(F8::splat(SPHERE_MIN_COS))).bits() & have;
+            let cand = (cos.gt(F8::splat(0.0)) & jac.gt(F8::splat(SPHERE_MIN_COS))).bits() & has;
             let live = to_light8(ctx, y0, self.dir, F8::splat(self.t_hat), cand, rays);
             if live == 0 {
-                continue;
+                return 0;
             }
             let c = arrays(self.contribution(ctx.medium, d, cos, jac, s - enter));
             let (center, radius, na) = (self.light_center, self.radius, arrays(n));
@@ -228,12 +223,11 @@ impl PacketSurface for UvSurfacePrim {
                 emitter,
                 live,
                 &c,
-                &mut local,
+                local,
                 |l| sphere(lane3(&na, l)),
             );
-            any |= live;
-        }
-        for_lanes(any, |l| out[l] += local[l]);
+            live
+        });
     }
 }
 
@@ -440,60 +434,56 @@ impl PacketSurface for HyperboloidPrim {
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
-        let have = lanes_mask & pkt.live;
-        if have == 0 {
-            return;
-        }
         let (o, d) = (pkt.o, pkt.d);
         let enter = pkt.s_enter;
         let (verts, m, i) = (ctx.vertices, self.key.vertex as usize, self.i as usize);
-        let mut local = [Rgb::ZERO; 8];
-        let mut any = 0u32;
-        for [s, t] in hyperboloid8(self, pkt) {
-            let has = (!s.0.is_nan()).to_bitmask() & have;
-            if has == 0 {
-                continue;
-            }
-            let x = self.crossing::<F8>(o, d, s, t);
-            // ω_2 … ω_i as the spin at x_i turns them.
-            let mut turned = [splat3::<F8>(Vec3::ZERO); mis::MAX_DEPTH + 1];
-            for (k, w) in turned.iter_mut().enumerate().take(i + 1).skip(2) {
-                *w = self.spun_lanes(&x, verts[m - k].dir);
-            }
-            let chain = (2..=i).rev().map(|k| (turned[k], verts[m - k].t_hat));
-            let at = &x.at;
-            let alive = reconnect8(ctx, self.pivot, chain, at.y0, at.w1, t, at.ok.bits() & has, rays);
-            if alive == 0 {
-                continue;
-            }
-            let y0 = arrays(at.y0);
-            let c = arrays(self.contribution::<F8>(ctx.medium, &x, d, s - enter));
-            // The MIS weights in lanes (NaN: the lane takes the scalar weight).
-            let w = lanes(crate::spin_packets::weights(
-                ctx,
-                &MovedPaths {
-                    key: self.key,
-                    emitter: None,
-                    normal8: None,
-                    turned: &turned[2..=i],
-                    x: at,
-                    d,
-                    live: alive,
-                },
-            ));
-            let (w1, cos, sin, t) = (arrays(at.w1), lanes(x.cos), lanes(x.sin), lanes(t));
-            add_weighted(alive, &c, &w, &mut local, |l, c| {
-                let seg = segs[l].as_ref().expect("live lanes have segments");
-                let spin = psurf_core::math::Spin {
-                    axis: self.axis,
-                    cos: cos[l],
-                    sin: sin[l],
-                };
-                self.weigh(ctx, seg, c, lane3(&y0, l), spin, lane3(&w1, l), t[l])
-            });
-            any |= alive;
-        }
-        for_lanes(any, |l| out[l] += local[l]);
+        shade_crossings(
+            pkt,
+            lanes_mask,
+            hyperboloid8(self, pkt),
+            |r| r[0],
+            out,
+            |[s, t], has, local| {
+                let x = self.crossing::<F8>(o, d, s, t);
+                // ω_2 … ω_i as the spin at x_i turns them.
+                let mut turned = [splat3::<F8>(Vec3::ZERO); mis::MAX_DEPTH + 1];
+                for (k, w) in turned.iter_mut().enumerate().take(i + 1).skip(2) {
+                    *w = self.spun_lanes(&x, verts[m - k].dir);
+                }
+                let chain = (2..=i).rev().map(|k| (turned[k], verts[m - k].t_hat));
+                let at = &x.at;
+                let alive = reconnect8(ctx, self.pivot, chain, at.y0, at.w1, t, at.ok.bits() & has, rays);
+                if alive == 0 {
+                    return 0;
+                }
+                let y0 = arrays(at.y0);
+                let c = arrays(self.contribution::<F8>(ctx.medium, &x, d, s - enter));
+                // The MIS weights in lanes (NaN: the lane takes the scalar weight).
+                let w = lanes(crate::spin_packets::weights(
+                    ctx,
+                    &MovedPaths {
+                        key: self.key,
+                        emitter: None,
+                        normal8: None,
+                        turned: &turned[2..=i],
+                        x: at,
+                        d,
+                        live: alive,
+                    },
+                ));
+                let (w1, cos, sin, t) = (arrays(at.w1), lanes(x.cos), lanes(x.sin), lanes(t));
+                add_weighted(alive, &c, &w, local, |l, c| {
+                    let seg = segs[l].as_ref().expect("live lanes have segments");
+                    let spin = psurf_core::math::Spin {
+                        axis: self.axis,
+                        cos: cos[l],
+                        sin: sin[l],
+                    };
+                    self.weigh(ctx, seg, c, lane3(&y0, l), spin, lane3(&w1, l), t[l])
+                });
+                alive
+            },
+        );
     }
 }
 
@@ -866,72 +856,112 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
     out: &mut [Rgb; 8],
     rays: &mut u64,
 ) {
-    let have = lanes_mask & pkt.live;
-    if have == 0 {
-        return;
-    }
     let (o, d) = (pkt.o, pkt.d);
     let enter = pkt.s_enter;
     let (verts, m, i) = (ctx.vertices, p.key.vertex as usize, p.i as usize);
+    shade_crossings(
+        pkt,
+        lanes_mask,
+        hits,
+        |h| h[0],
+        out,
+        |[s, cos, sin], has, local| {
+            let x = p.crossing::<F8>(o, d, s, cos, sin);
+            let alive = x.ok.bits() & has;
+            if alive == 0 {
+                return 0;
+            }
+            let mut dirs = [splat3::<F8>(Vec3::ZERO); mis::MAX_DEPTH + 1];
+            for (k, w) in dirs.iter_mut().enumerate().take(i + 1).skip(1) {
+                *w = p.spun_lanes(&x, k, verts[m - k].dir);
+            }
+            let chain = (2..=i).rev().map(|k| (dirs[k], verts[m - k].t_hat));
+            let len1 = F8::splat(verts[m - 1].t_hat);
+            let alive = reconnect8(ctx, p.shape.pivot, chain, x.y0, dirs[1], len1, alive, rays);
+            if alive == 0 {
+                return 0;
+            }
+            let y0 = arrays(x.y0);
+            let c = arrays(p.contribution::<F8>(ctx.medium, &x, dirs[1], d, s - enter));
+            // The MIS weights in lanes (NaN: the lane takes the scalar weight):
+            // the spins turn ω_1 … ω_i and move no length.
+            let at = mis::Crossing {
+                y0: x.y0,
+                w1: dirs[1],
+                t1: F8::splat(mis::PathView::stored_segment(verts, m, 1).1),
+                t2: None,
+                jac: x.jac,
+                ok: x.ok,
+            };
+            let w = lanes(crate::spin_packets::weights(
+                ctx,
+                &MovedPaths {
+                    key: p.key,
+                    emitter: None,
+                    normal8: None,
+                    turned: &dirs[2..=i],
+                    x: &at,
+                    d,
+                    live: alive,
+                },
+            ));
+            // Lanes the lane weights do not cover take the scalar weight, from
+            // their own spun directions (taken out of the lanes only there).
+            add_weighted(alive, &c, &w, local, |l, c| {
+                let seg = segs[l].as_ref().expect("live lanes have segments");
+                let mut dirs_l = [Vec3::ZERO; mis::MAX_DEPTH + 1];
+                for k in 1..=i {
+                    dirs_l[k] = lane3(&arrays(dirs[k]), l);
+                }
+                p.weigh(ctx, seg, c, lane3(&y0, l), &dirs_l)
+            });
+            alive
+        },
+    );
+}
+
+/// The loop of every kind's packet shading with several crossings per
+/// ray: for each crossing slot of `roots` (its lanes' s from `s_of`, NaN:
+/// none) with a lane in `lanes & pkt.live`, `shade(root, has, local)` adds
+/// that crossing's radiance to `local` in the lanes `has` it keeps and
+/// returns them; the lanes' sums are then added to `out`. A crossing that
+/// adds nothing adds exactly +0, which leaves a sum that starts at +0
+/// unchanged, so only the lanes with a contribution are added: per lane
+/// the sum [`Surface::eval`] forms, in the same order.
+#[inline(always)]
+pub(crate) fn shade_crossings<R: Copy, const K: usize>(
+    pkt: &RayPacket8,
+    lanes: u32,
+    roots: [R; K],
+    s_of: impl Fn(&R) -> F8,
+    out: &mut [Rgb; 8],
+    mut shade: impl FnMut(R, u32, &mut [Rgb; 8]) -> u32,
+) {
+    let have = lanes & pkt.live;
+    if have == 0 {
+        return;
+    }
     let mut local = [Rgb::ZERO; 8];
     let mut any = 0u32;
-    for [s, cos, sin] in hits {
-        let has = (!s.0.is_nan()).to_bitmask() & have;
-        if has == 0 {
-            continue;
+    for r in roots {
+        let has = (!s_of(&r).0.is_nan()).to_bitmask() & have;
+        if has != 0 {
+            any |= shade(r, has, &mut local);
         }
-        let x = p.crossing::<F8>(o, d, s, cos, sin);
-        let alive = x.ok.bits() & has;
-        if alive == 0 {
-            continue;
-        }
-        let mut dirs = [splat3::<F8>(Vec3::ZERO); mis::MAX_DEPTH + 1];
-        for (k, w) in dirs.iter_mut().enumerate().take(i + 1).skip(1) {
-            *w = p.spun_lanes(&x, k, verts[m - k].dir);
-        }
-        let chain = (2..=i).rev().map(|k| (dirs[k], verts[m - k].t_hat));
-        let len1 = F8::splat(verts[m - 1].t_hat);
-        let alive = reconnect8(ctx, p.shape.pivot, chain, x.y0, dirs[1], len1, alive, rays);
-        if alive == 0 {
-            continue;
-        }
-        let y0 = arrays(x.y0);
-        let c = arrays(p.contribution::<F8>(ctx.medium, &x, dirs[1], d, s - enter));
-        // The MIS weights in lanes (NaN: the lane takes the scalar weight):
-        // the spins turn ω_1 … ω_i and move no length.
-        let at = mis::Crossing {
-            y0: x.y0,
-            w1: dirs[1],
-            t1: F8::splat(mis::PathView::stored_segment(verts, m, 1).1),
-            t2: None,
-            jac: x.jac,
-            ok: x.ok,
-        };
-        let w = lanes(crate::spin_packets::weights(
-            ctx,
-            &MovedPaths {
-                key: p.key,
-                emitter: None,
-                normal8: None,
-                turned: &dirs[2..=i],
-                x: &at,
-                d,
-                live: alive,
-            },
-        ));
-        // Lanes the lane weights do not cover take the scalar weight, from
-        // their own spun directions (taken out of the lanes only there).
-        add_weighted(alive, &c, &w, &mut local, |l, c| {
-            let seg = segs[l].as_ref().expect("live lanes have segments");
-            let mut dirs_l = [Vec3::ZERO; mis::MAX_DEPTH + 1];
-            for k in 1..=i {
-                dirs_l[k] = lane3(&arrays(dirs[k]), l);
-            }
-            p.weigh(ctx, seg, c, lane3(&y0, l), &dirs_l)
-        });
-        any |= alive;
     }
     for_lanes(any, |l| out[l] += local[l]);
+}
+
+/// [`shade_crossings`] of crossings given by their s alone.
+#[inline(always)]
+pub(crate) fn shade_roots<const K: usize>(
+    pkt: &RayPacket8,
+    lanes: u32,
+    roots: [F8; K],
+    out: &mut [Rgb; 8],
+    shade: impl FnMut(F8, u32, &mut [Rgb; 8]) -> u32,
+) {
+    shade_crossings(pkt, lanes, roots, |s| *s, out, shade)
 }
 
 /// Adds lane `l` of `c` (one array per channel) to `out[l]` for each lane of `have`.

@@ -23,7 +23,7 @@ use psurf_core::estimator::light_plane::LightPlanePrim;
 use psurf_core::estimator::light_sphere::LightSpherePrim;
 use psurf_core::estimator::light_vertex::{Emitter, QuadLight};
 use psurf_core::estimator::mis::PathKey;
-use psurf_core::estimator::plane::{PLANE_MIN_SIN, PlaneHot};
+use psurf_core::estimator::plane::{PLANE_MIN_SIN, PlaneHot, PlanePrim};
 use psurf_core::estimator::point::PointPrim;
 use psurf_core::estimator::sphere::SpherePrim;
 use psurf_core::estimator::toroid::{Toroid, ToroidPrim};
@@ -292,6 +292,23 @@ lane_tests! {
         };
         let segs = segments(rng, c + w * (0.5 + len1 * mu) + along * cyl.radius, w);
         check("cylinder", &cyl, &segs)
+    };
+    // The photon planes through the packet interface the others have (the
+    // BVH's block layout calls the same kernel per plane).
+    plane_lanes_equal_scalar: "plane" => |rng, &Config { c, r, w, along }| {
+        let (e_a, e_b) = (along * r, w * (0.3 + rng.uniform()));
+        let plane = PlanePrim {
+            o: c,
+            e_a,
+            e_b,
+            a0: 0.0,
+            len_a: e_a.length(),
+            len_b: e_b.length(),
+            weight: Rgb::ONE,
+            key: KEY,
+        };
+        let segs = segments(rng, c + e_a * 0.5 + e_b * 0.5, e_a.normalize());
+        check("plane", &plane, &segs)
     };
     light_plane_lanes_equal_scalar: "light plane" => |rng, &Config { c, r, w, along }| {
         let q = QuadLight::new(c, along * r, w.cross(along) * r);
