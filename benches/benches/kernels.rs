@@ -358,134 +358,207 @@ fn surfaces(c: &mut Criterion) {
     surfaces_with::<true>(c);
 }
 
+/// Primitives of each kind [`surfaces`] tests.
+const SURFACE_PRIMS: usize = 1 << 11;
+
+/// What [`surfaces`] tests: [`SURFACE_PRIMS`] random primitives of each
+/// kind (from shared random points, directions and cone angles) and 64 rays.
+struct SurfaceInputs {
+    pts: Vec<[Vec3; 3]>,
+    dirs: Vec<[Vec3; 2]>,
+    mu: Vec<f32>,
+    rays: Vec<Ray>,
+    disks: Vec<psurf_core::estimator::disk::DiskPrim>,
+    /// The toroids' meridians in f32 and in f64 (the scalar kernels)...
+    toroids: Vec<psurf_core::estimator::toroid::Meridian>,
+    toroids64: Vec<psurf_core::estimator::toroid::Meridian>,
+    /// ... and as primitives (the packet kernels).
+    toroid_prims: Vec<psurf_core::estimator::toroid::ToroidPrim>,
+    toroid_prims64: Vec<psurf_core::estimator::toroid::ToroidPrim>,
+    zone_kernels: Vec<psurf_core::estimator::toroid::Zone>,
+    beams: Vec<psurf_core::estimator::beam::BeamPrim>,
+    points: Vec<psurf_core::estimator::point::PointPrim>,
+}
+
+impl SurfaceInputs {
+    /// Random rays through the unit cube, or (`coherent`) 8-ray packets of
+    /// nearby rays.
+    fn new(coherent: bool) -> Self {
+        use psurf_core::estimator::{beam, disk, point, toroid};
+        const M: usize = SURFACE_PRIMS;
+        let mut rng = Rng::new(6, 0);
+        let mut p3 = || Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5;
+        let pts: Vec<[Vec3; 3]> = (0..M).map(|_| [p3(), p3(), p3()]).collect();
+        let mut rng = Rng::new(7, 0);
+        let dirs: Vec<[Vec3; 2]> = (0..M)
+            .map(|_| [uniform_sphere(rng.uniform2()), uniform_sphere(rng.uniform2())])
+            .collect();
+        let mu: Vec<f32> = (0..M).map(|_| 2.0 * rng.uniform() - 1.0).collect();
+        let rays = unit_cube_rays(&mut rng, 64);
+        let rays = if coherent {
+            coherent_rays(&mut Rng::new(8, 0), 64)
+        } else {
+            rays
+        };
+        let disks: Vec<disk::DiskPrim> = (0..M)
+            .map(|i| {
+                let [a, w] = dirs[i];
+                let normal = a.cross(w).normalize();
+                disk::DiskPrim {
+                    center: pts[i][0],
+                    axis: a,
+                    e_phi: normal.cross(a),
+                    normal,
+                    radius: 0.5,
+                    weight: Vec3::ONE,
+                    bbox: psurf_core::geometry::Aabb::new(Vec3::ZERO, Vec3::ZERO),
+                    key: psurf_core::estimator::mis::PathKey {
+                        vertex: 0,
+                        member: 0,
+                        length: 2,
+                    },
+                }
+            })
+            .collect();
+        // Toroids of non-adjacent spins (the quartic) and of adjacent ones (zones).
+        let toroids: Vec<toroid::Toroid> = (0..M)
+            .map(|i| {
+                let [a, aj] = dirs[i];
+                let center = pts[i][1];
+                let a_in = a - aj * a.dot(aj);
+                let e1 = a_in.normalize();
+                toroid::Toroid {
+                    pivot: pts[i][0],
+                    axis: a,
+                    center,
+                    e1,
+                    e2: aj.cross(e1),
+                    radius: 0.3,
+                    zone: false,
+                }
+            })
+            .collect();
+        let zones: Vec<toroid::Toroid> = toroids
+            .iter()
+            .map(|t| {
+                // Put the pivot on the circle's axis.
+                let aj = t.e1.cross(t.e2);
+                toroid::Toroid {
+                    pivot: t.center - aj * 0.4,
+                    zone: true,
+                    ..*t
+                }
+            })
+            .collect();
+        let toroid_prims: Vec<toroid::ToroidPrim> = toroids
+            .iter()
+            .map(|t| toroid::ToroidPrim {
+                shape: *t,
+                meridian: t.meridian(),
+                xj: t.center,
+                axis_j: t.e1.cross(t.e2),
+                cos0: 1.0,
+                sin0: 0.0,
+                weight: Vec3::ONE,
+                bbox: psurf_core::geometry::Aabb::new(Vec3::ZERO, Vec3::ZERO),
+                i: 3,
+                j: 2,
+                key: psurf_core::estimator::mis::PathKey {
+                    vertex: 0,
+                    member: 0,
+                    length: 3,
+                },
+            })
+            .collect();
+        // The same toroids solved in f64 throughout (the kernel of thin meridians).
+        let toroid_prims64: Vec<toroid::ToroidPrim> = toroid_prims
+            .iter()
+            .map(|t| toroid::ToroidPrim {
+                meridian: t.shape.meridian_f64(),
+                ..*t
+            })
+            .collect();
+        let toroids64: Vec<toroid::Meridian> = toroids.iter().map(toroid::Toroid::meridian_f64).collect();
+        let toroids: Vec<toroid::Meridian> = toroids.iter().map(toroid::Toroid::meridian).collect();
+        // `toroid` measures the f32 lanes: most of these meridians are well conditioned.
+        assert!(toroids.iter().filter(|m| m.quartic().is_some()).count() >= M * 3 / 4);
+        // Beams (kernel radius 0.05) and points (0.1).
+        let beams: Vec<beam::BeamPrim> = (0..M)
+            .map(|i| beam::BeamPrim {
+                p0: pts[i][0],
+                dir: dirs[i][0],
+                len: 0.7,
+                radius: 0.05,
+                weight: Vec3::ONE,
+            })
+            .collect();
+        let points: Vec<point::PointPrim> = (0..M)
+            .map(|i| point::PointPrim {
+                pos: pts[i][0],
+                dir_in: dirs[i][0],
+                radius: 0.1,
+                weight: Vec3::ONE,
+            })
+            .collect();
+        let zones: Vec<toroid::Meridian> = zones.iter().map(toroid::Toroid::meridian).collect();
+        let zone_kernels: Vec<toroid::Zone> = zones.iter().filter_map(|m| m.zone().copied()).collect();
+        assert_eq!(zone_kernels.len(), M);
+        SurfaceInputs {
+            pts,
+            dirs,
+            mu,
+            rays,
+            disks,
+            toroids,
+            toroids64,
+            toroid_prims,
+            toroid_prims64,
+            zone_kernels,
+            beams,
+            points,
+        }
+    }
+}
+
+/// The segment of `r` over [0, 4] that [`surfaces`] tests.
+fn full_segment(r: &Ray) -> psurf_core::estimator::Segment {
+    psurf_core::estimator::Segment {
+        ray: *r,
+        s_min: 0.0,
+        s_max: 4.0,
+        s_enter: 0.0,
+    }
+}
+
 /// [`surfaces`] for one kind of ray set; the groups are named
 /// `surface_intersect_{scalar,packet}` (random rays) and
 /// `surface_intersect_{scalar,packet}_coherent`.
 fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     let suffix = if COHERENT { "_coherent" } else { "" };
-    use psurf_core::estimator::{beam, cone, cylinder, disk, hyperboloid, point, sphere, toroid, uv_surface};
-    use psurf_core::lanes::{Lane, splat3};
-    use psurf_simd::packet::RayPacket8;
-    use psurf_simd::surface_packets::toroid_hits8;
-    use psurf_simd::wide_lanes::F8;
-    const M: usize = 1 << 11;
-    let mut rng = Rng::new(6, 0);
-    let mut p3 = || Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5;
-    let pts: Vec<[Vec3; 3]> = (0..M).map(|_| [p3(), p3(), p3()]).collect();
-    let mut rng = Rng::new(7, 0);
-    let dirs: Vec<[Vec3; 2]> = (0..M)
-        .map(|_| [uniform_sphere(rng.uniform2()), uniform_sphere(rng.uniform2())])
-        .collect();
-    let mu: Vec<f32> = (0..M).map(|_| 2.0 * rng.uniform() - 1.0).collect();
-    let rays = unit_cube_rays(&mut rng, 64);
-    let rays = if COHERENT {
-        coherent_rays(&mut Rng::new(8, 0), 64)
-    } else {
-        rays
-    };
-    let disks: Vec<disk::DiskPrim> = (0..M)
-        .map(|i| {
-            let [a, w] = dirs[i];
-            let normal = a.cross(w).normalize();
-            disk::DiskPrim {
-                center: pts[i][0],
-                axis: a,
-                e_phi: normal.cross(a),
-                normal,
-                radius: 0.5,
-                weight: Vec3::ONE,
-                bbox: psurf_core::geometry::Aabb::new(Vec3::ZERO, Vec3::ZERO),
-                key: psurf_core::estimator::mis::PathKey {
-                    vertex: 0,
-                    member: 0,
-                    length: 2,
-                },
-            }
-        })
-        .collect();
-    // Toroids of non-adjacent spins (the quartic) and of adjacent ones (zones).
-    let toroids: Vec<toroid::Toroid> = (0..M)
-        .map(|i| {
-            let [a, aj] = dirs[i];
-            let center = pts[i][1];
-            let a_in = a - aj * a.dot(aj);
-            let e1 = a_in.normalize();
-            toroid::Toroid {
-                pivot: pts[i][0],
-                axis: a,
-                center,
-                e1,
-                e2: aj.cross(e1),
-                radius: 0.3,
-                zone: false,
-            }
-        })
-        .collect();
-    let zones: Vec<toroid::Toroid> = toroids
-        .iter()
-        .map(|t| {
-            // Put the pivot on the circle's axis.
-            let aj = t.e1.cross(t.e2);
-            toroid::Toroid {
-                pivot: t.center - aj * 0.4,
-                zone: true,
-                ..*t
-            }
-        })
-        .collect();
-    let toroid_prims: Vec<toroid::ToroidPrim> = toroids
-        .iter()
-        .map(|t| toroid::ToroidPrim {
-            shape: *t,
-            meridian: t.meridian(),
-            xj: t.center,
-            axis_j: t.e1.cross(t.e2),
-            cos0: 1.0,
-            sin0: 0.0,
-            weight: Vec3::ONE,
-            bbox: psurf_core::geometry::Aabb::new(Vec3::ZERO, Vec3::ZERO),
-            i: 3,
-            j: 2,
-            key: psurf_core::estimator::mis::PathKey {
-                vertex: 0,
-                member: 0,
-                length: 3,
-            },
-        })
-        .collect();
-    // The same toroids solved in f64 throughout (the kernel of thin meridians).
-    let toroid_prims64: Vec<toroid::ToroidPrim> = toroid_prims
-        .iter()
-        .map(|t| toroid::ToroidPrim {
-            meridian: t.shape.meridian_f64(),
-            ..*t
-        })
-        .collect();
-    let toroids64: Vec<toroid::Meridian> = toroids.iter().map(toroid::Toroid::meridian_f64).collect();
-    let toroids: Vec<toroid::Meridian> = toroids.iter().map(toroid::Toroid::meridian).collect();
-    // `toroid` measures the f32 lanes: most of these meridians are well conditioned.
-    assert!(toroids.iter().filter(|m| m.quartic().is_some()).count() >= M * 3 / 4);
-    // Beams (kernel radius 0.05) and points (0.1).
-    let beams: Vec<beam::BeamPrim> = (0..M)
-        .map(|i| beam::BeamPrim {
-            p0: pts[i][0],
-            dir: dirs[i][0],
-            len: 0.7,
-            radius: 0.05,
-            weight: Vec3::ONE,
-        })
-        .collect();
-    let points: Vec<point::PointPrim> = (0..M)
-        .map(|i| point::PointPrim {
-            pos: pts[i][0],
-            dir_in: dirs[i][0],
-            radius: 0.1,
-            weight: Vec3::ONE,
-        })
-        .collect();
-    let zones: Vec<toroid::Meridian> = zones.iter().map(toroid::Toroid::meridian).collect();
-    let zone_kernels: Vec<toroid::Zone> = zones.iter().filter_map(|m| m.zone().copied()).collect();
-    assert_eq!(zone_kernels.len(), M);
+    let inputs = SurfaceInputs::new(COHERENT);
+    scalar_surfaces(c, &inputs, suffix);
+    packet_surfaces(c, &inputs, suffix);
+}
+
+/// The `surface_intersect_scalar` group: psurf-core's scalar kernels, one
+/// ray against one primitive per call.
+fn scalar_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
+    use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere, toroid, uv_surface};
+    use psurf_core::lanes::splat3;
+    const M: usize = SURFACE_PRIMS;
+    let SurfaceInputs {
+        pts,
+        dirs,
+        mu,
+        rays,
+        disks,
+        toroids,
+        toroids64,
+        zone_kernels,
+        beams,
+        points,
+        ..
+    } = inputs;
     let mut g = c.benchmark_group(format!("surface_intersect_scalar{suffix}"));
     g.throughput(Throughput::Elements((M * rays.len()) as u64));
     // Monomorphized per kernel (no indirect call per test).
@@ -506,29 +579,25 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     }
     let n = |r: [f32; 2]| r.iter().filter(|s| !s.is_nan()).count() as u32;
     g.bench_function("sphere", |b| {
-        b.iter(|| {
-            count_all(&rays, M, |i, r| {
-                n(sphere::intersect(pts[i][0], 0.5, r.o, r.d, 0.0, 4.0))
-            })
-        })
+        b.iter(|| count_all(rays, M, |i, r| n(sphere::intersect(pts[i][0], 0.5, r.o, r.d, 0.0, 4.0))))
     });
     g.bench_function("cone", |b| {
         b.iter(|| {
-            count_all(&rays, M, |i, r| {
+            count_all(rays, M, |i, r| {
                 n(cone::intersect(pts[i][0], dirs[i][0], mu[i], 0.7, r.o, r.d, 0.0, 4.0))
             })
         })
     });
     g.bench_function("disk", |b| {
         b.iter(|| {
-            count_all(&rays, M, |i, r| {
+            count_all(rays, M, |i, r| {
                 (!disk::intersect(&disks[i], r.o, r.d, 0.0, 4.0).is_nan()) as u32
             })
         })
     });
     g.bench_function("cylinder", |b| {
         b.iter(|| {
-            count_all(&rays, M, |i, r| {
+            count_all(rays, M, |i, r| {
                 n(cylinder::intersect(
                     pts[i][0], dirs[i][0], 0.3, 0.0, 0.8, r.o, r.d, 0.0, 4.0,
                 ))
@@ -537,7 +606,7 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     });
     g.bench_function("hyperboloid", |b| {
         b.iter(|| {
-            count_all(&rays, M, |i, r| {
+            count_all(rays, M, |i, r| {
                 let h = hyperboloid::intersect(pts[i][0], dirs[i][0], pts[i][1], dirs[i][1], 0.7, r.o, r.d, 0.0, 4.0);
                 h.iter().flatten().count() as u32
             })
@@ -545,7 +614,7 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     });
     g.bench_function("toroid", |b| {
         b.iter(|| {
-            count_all(&rays, M, |i, r| {
+            count_all(rays, M, |i, r| {
                 let h = toroid::intersect(&toroids[i], r.o, r.d, 0.0, 4.0);
                 h.iter().flatten().count() as u32
             })
@@ -553,7 +622,7 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     });
     g.bench_function("toroid_f64", |b| {
         b.iter(|| {
-            count_all(&rays, M, |i, r| {
+            count_all(rays, M, |i, r| {
                 let h = toroid::intersect(&toroids64[i], r.o, r.d, 0.0, 4.0);
                 h.iter().flatten().count() as u32
             })
@@ -561,27 +630,21 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     });
     g.bench_function("toroid_zone", |b| {
         b.iter(|| {
-            count_all(&rays, M, |i, r| {
+            count_all(rays, M, |i, r| {
                 let h = toroid::zone_lanes(&zone_kernels[i], splat3(r.o), splat3(r.d), 0.0, 4.0);
                 h.iter().filter(|[s, _, _]| !s.is_nan()).count() as u32
             })
         })
     });
-    let seg = |r: &Ray| psurf_core::estimator::Segment {
-        ray: *r,
-        s_min: 0.0,
-        s_max: 4.0,
-        s_enter: 0.0,
-    };
     g.bench_function("beam", |b| {
-        b.iter(|| count_all(&rays, M, |i, r| beams[i].crossing(&seg(r)).is_some() as u32))
+        b.iter(|| count_all(rays, M, |i, r| beams[i].crossing(&full_segment(r)).is_some() as u32))
     });
     g.bench_function("point", |b| {
-        b.iter(|| count_all(&rays, M, |i, r| points[i].crossing(&seg(r)).is_some() as u32))
+        b.iter(|| count_all(rays, M, |i, r| points[i].crossing(&full_segment(r)).is_some() as u32))
     });
     g.bench_function("uv_triangle", |b| {
         b.iter(|| {
-            count_all(&rays, M, |i, r| {
+            count_all(rays, M, |i, r| {
                 let [p0, p1, p2] = pts[i];
                 let s = uv_surface::triangle_lanes(
                     splat3(p0),
@@ -597,15 +660,38 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
         })
     });
     g.finish();
+}
 
-    // The same kernels over 8-ray packets (psurf-core's formulas in F8
-    // lanes): one primitive against 8 rays per call.
+/// The `surface_intersect_packet` group: the same kernels over 8-ray
+/// packets (psurf-core's formulas in F8 lanes), one primitive against 8
+/// rays per call.
+fn packet_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
+    use psurf_core::estimator::{beam, cone, cylinder, disk, hyperboloid, point, sphere, toroid, uv_surface};
+    use psurf_core::lanes::{Lane, splat3};
+    use psurf_simd::packet::RayPacket8;
+    use psurf_simd::surface_packets::toroid_hits8;
+    use psurf_simd::wide_lanes::F8;
+    const M: usize = SURFACE_PRIMS;
+    let SurfaceInputs {
+        pts,
+        dirs,
+        mu,
+        rays,
+        disks,
+        toroid_prims,
+        toroid_prims64,
+        zone_kernels,
+        beams,
+        points,
+        ..
+    } = inputs;
+
     let seg_packets: Vec<[Option<psurf_core::estimator::Segment>; 8]> = rays
         .chunks(8)
         .map(|c| {
             let mut segs = [None; 8];
             for (l, r) in c.iter().enumerate() {
-                segs[l] = Some(seg(r));
+                segs[l] = Some(full_segment(r));
             }
             segs
         })
@@ -715,7 +801,7 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
     // in f32 lanes and refined in 8 f64 lanes, the two halves side by side
     // (well-conditioned meridians), or the 8-lane ball test, then the f64
     // isolation in 8 f64 lanes (`toroid_f64`: the same toroids in f64).
-    for (name, prims) in [("toroid", &toroid_prims), ("toroid_f64", &toroid_prims64)] {
+    for (name, prims) in [("toroid", toroid_prims), ("toroid_f64", toroid_prims64)] {
         g.bench_function(name, |b| {
             b.iter(|| {
                 let mut hits = 0u32;
