@@ -924,12 +924,17 @@ fn rows_of(
 }
 
 /// The index of the most efficient measured candidate (lowest relMSE ×
-/// seconds); `None` when none was measured.
+/// seconds, above 0); `None` when none was measured.
 pub fn pick(measured: &[Measured]) -> Option<usize> {
     measured
         .iter()
         .enumerate()
-        .filter_map(|(i, m)| m.rel_mse_seconds().filter(|j| j.is_finite()).map(|j| (i, j)))
+        // (A relMSE of exactly 0 is an image of nothing, not a win.)
+        .filter_map(|(i, m)| {
+            m.rel_mse_seconds()
+                .filter(|j| j.is_finite() && *j > 0.0)
+                .map(|j| (i, j))
+        })
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(i, _)| i)
 }
@@ -1175,7 +1180,8 @@ mod tests {
     /// The cost model separates the estimators' fixed and per-path parts
     /// from passes at two photon counts.
     /// A fractions round keeps the set at its fractions unless a variant
-    /// measures lower by the margin; unmeasured rows are never picked.
+    /// measures lower by the margin; unmeasured rows, and rows of relMSE 0,
+    /// are never picked.
     #[test]
     fn a_variant_must_beat_its_set_by_the_margin() {
         let row = |j: Option<f64>| Measured {
@@ -1201,6 +1207,9 @@ mod tests {
         assert_eq!(pick_fraction(&[row(Some(1.0)), row(None)]), Some(0));
         assert_eq!(pick_fraction(&[row(None), row(Some(0.5))]), None);
         assert_eq!(pick_fraction(&[]), None);
+        // A relMSE of 0 (an image of nothing) is not picked.
+        assert_eq!(pick(&[row(Some(0.0)), row(Some(2.0))]), Some(1));
+        assert_eq!(pick(&[row(Some(0.0))]), None);
     }
 
     #[test]

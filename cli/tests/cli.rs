@@ -1201,6 +1201,38 @@ fn measured_pick_where_one_candidate_must_win() {
     assert!(dir.join("cache").join("auto-picks.tsv").exists());
 }
 
+/// `psurf estimators --measure --candidate`: a candidate that does not
+/// parse, or computes nothing of the class (it would measure no variance
+/// and be picked), is refused before anything runs, naming the flag; and
+/// `--candidate` needs `--measure`.
+#[test]
+fn measure_refuses_candidates_that_compute_nothing() {
+    let dir = temp_dir("candidates");
+    for (args, want) in [
+        (
+            &["--paths", "single", "--measure", "--candidate", "ut-planes"][..],
+            "--candidate ut-planes: needs a quad light wholly inside the medium",
+        ),
+        (
+            &["--measure", "--candidate", "nonsense"][..],
+            "--candidate nonsense: unknown estimator",
+        ),
+        (&["--candidate", "pt"][..], "--candidate: only with --measure"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_psurf"))
+            .args(["estimators", "builtin:fog-spot", "--time", "1"])
+            .args(args)
+            .env("PSURF_CACHE_DIR", dir.join("cache"))
+            .output()
+            .expect("run psurf");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(want), "{args:?}: {stderr}");
+        assert!(out.stdout.is_empty(), "{args:?}: printed before refusing");
+    }
+    assert!(!dir.join("cache").exists(), "a refused measurement cached a pick");
+}
+
 /// Pieces with passes of different sizes merge, weighted by their photon
 /// paths: the unbiased combination that one run over their photons gives.
 #[test]

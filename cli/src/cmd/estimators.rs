@@ -57,6 +57,13 @@ pub fn run(args: EstimatorsArgs, approximate: bool) -> Result<(), Failure> {
         )));
     }
     let loaded = load_scene(&scene, approximate)?;
+    // A given candidate must parse and compute something of the class: a
+    // set that computes nothing would measure a photon part of no variance
+    // beside an empty complement, and be picked.
+    for c in candidates.iter().filter(|c| c.as_str() != "pt") {
+        psurf::select::applies(&loaded.scene, c, paths.class(), max_bounces)
+            .map_err(|why| bad(format!("--candidate {c}: {why}")))?;
+    }
     print!("{}", estimators_table(&loaded.scene, paths.class(), max_bounces));
     if measure {
         let transport = Transport {
