@@ -526,3 +526,53 @@ fn extreme_matrix() {
         failures.join("\n")
     );
 }
+
+/// The photon BVH (obvhs's BVH2 build, not the CWBVH conversion that
+/// failed on the scene BVH for boxes of non-finite area) over primitive
+/// boxes at huge scales up to `f32::MAX` and one infinite box: it builds,
+/// and its leaves hold every primitive exactly once.
+#[test]
+fn photon_bvh_builds_over_extreme_boxes() {
+    use psurf_core::Vec3;
+    use psurf_core::geometry::Aabb;
+    use psurf_simd::photon_bvh::{PLANE_BUILD, PrimBvh};
+    let leaves_hold_each_once = |bvh: &PrimBvh<u32>, n: usize, what: &str| {
+        let mut seen = vec![0u32; n];
+        for node in bvh.nodes().iter().filter(|node| node.prim_count > 0) {
+            for p in &bvh.prims[node.first_index as usize..(node.first_index + node.prim_count) as usize] {
+                seen[*p as usize] += 1;
+            }
+        }
+        assert!(seen.iter().all(|&c| c == 1), "{what}: leaves hold {seen:?}");
+    };
+    for scale in [1e30f32, 3e38, f32::MAX] {
+        let bvh = PrimBvh::new(
+            (0..200).collect(),
+            |&i| {
+                let c = Vec3::new(i as f32 / 200.0, -(i as f32) / 200.0, 0.5) * scale;
+                Aabb {
+                    min: c - Vec3::splat(scale * 0.01),
+                    max: c + Vec3::splat(scale * 0.01),
+                }
+            },
+            PLANE_BUILD,
+        );
+        leaves_hold_each_once(&bvh, 200, &format!("scale {scale:e}"));
+    }
+    let bvh = PrimBvh::new(
+        (0..50).collect(),
+        |&i| {
+            let (lo, hi) = if i == 3 {
+                (f32::NEG_INFINITY, f32::INFINITY)
+            } else {
+                (i as f32, i as f32 + 1.0)
+            };
+            Aabb {
+                min: Vec3::splat(lo),
+                max: Vec3::splat(hi),
+            }
+        },
+        PLANE_BUILD,
+    );
+    leaves_hold_each_once(&bvh, 50, "an infinite box");
+}
