@@ -502,10 +502,14 @@ pub fn run_paired_pilots(rs: &[Renderer], settings: &RenderSettings, secs: f64, 
     let per = left / (n * (MIN_PILOT_PASSES as f64 + 1.0));
     let size = variance_size(base, &cost[0], scale, per, times[0][0].size.photons, max_photons);
     let round = |c: &[Cost]| c.iter().map(|c| pilot_pass_secs(c, size, scale)).sum::<f64>();
-    if left <= 0.0 || stopped(settings) || round(&cost) * MIN_PILOT_PASSES as f64 > left * 2.0 {
-        for p in &mut pilots {
-            p.secs = t0.elapsed().as_secs_f64();
+    // Each pilot's seconds: its own passes' wall time.
+    let own_secs = |pilots: &mut [Pilot], times: &[Vec<crate::render::PassTimes>]| {
+        for (p, t) in pilots.iter_mut().zip(times) {
+            p.secs = t.iter().map(|t| t.wall).sum();
         }
+    };
+    if left <= 0.0 || stopped(settings) || round(&cost) * MIN_PILOT_PASSES as f64 > left * 2.0 {
+        own_secs(&mut pilots, &times);
         return pilots;
     }
     let mut sums: Vec<VarianceSums> = rs.iter().map(|_| VarianceSums::new(pixels)).collect();
@@ -526,9 +530,7 @@ pub fn run_paired_pilots(rs: &[Renderer], settings: &RenderSettings, secs: f64, 
         s.finish(p, size, sparse, base.width());
         p.cost = *c;
     }
-    for (p, t) in pilots.iter_mut().zip(&times) {
-        p.secs = t.iter().map(|t| t.wall).sum();
-    }
+    own_secs(&mut pilots, &times);
     pilots
 }
 
@@ -964,14 +966,9 @@ pub fn pick_fraction(rows: &[Measured]) -> Option<usize> {
 /// The table of a measurement: candidate, pilot passes, relMSE × seconds,
 /// efficiency relative to pt, the chosen pass sizes; the pick marked.
 pub fn measure_table(measured: &[Measured], picked: Option<usize>) -> String {
-    let pt = measured
-        .iter()
-        .find(|m| m.label == "pt")
-        .and_then(Measured::rel_mse_seconds);
-    let pt_floor = measured
-        .iter()
-        .find(|m| m.label == "pt")
-        .and_then(|m| m.split.complement_floor);
+    let pt_row = measured.iter().find(|m| m.label == "pt");
+    let pt = pt_row.and_then(Measured::rel_mse_seconds);
+    let pt_floor = pt_row.and_then(|m| m.split.complement_floor);
     let w = measured.iter().map(|m| m.label.len()).max().unwrap_or(0).max(34);
     let mut out = format!(
         "{:<w$} {:>7} {:>13} {:>10} {:>9}  {}\n",
@@ -1177,8 +1174,6 @@ mod tests {
         assert_eq!((size.photons, size.spp, size.spp_pt), (0, 0, 10));
     }
 
-    /// The cost model separates the estimators' fixed and per-path parts
-    /// from passes at two photon counts.
     /// A fractions round keeps the set at its fractions unless a variant
     /// measures lower by the margin; unmeasured rows, and rows of relMSE 0,
     /// are never picked.
@@ -1212,6 +1207,8 @@ mod tests {
         assert_eq!(pick(&[row(Some(0.0))]), None);
     }
 
+    /// The cost model separates the estimators' fixed and per-path parts
+    /// from passes at two photon counts.
     #[test]
     fn cost_model_from_two_photon_counts() {
         let t = |n: u32, eval: f64| crate::render::PassTimes {

@@ -606,6 +606,7 @@ fn measure_auto(
     let mut labels = vec![rows[i].label.clone()];
     labels.extend(variants);
     let runs = runs_of(&labels)?;
+    // (Paired pilots need the pick itself first, and a variant beside it.)
     if runs.len() < 2 || runs[0].0 != labels[0] {
         return Ok((rows, Some(i)));
     }

@@ -392,9 +392,9 @@ pub fn estimators_table(scene: &Scene, class: PathClass, max_bounces: u32) -> St
 mod tests {
     use super::*;
 
-    /// The measured `auto`'s candidates on fog-room: the surface-vertex
-    /// members only in `all` (elsewhere they would repeat a plane set), and
-    /// each candidate once.
+    /// Each family of a set at half its fraction, one variant per family;
+    /// none for one family, the path tracer or a name that does not parse;
+    /// none below a fraction of 1/64.
     #[test]
     fn fraction_variants_halve_one_family_each() {
         assert_eq!(
@@ -423,6 +423,9 @@ mod tests {
         );
     }
 
+    /// The measured `auto`'s candidates on fog-room: the surface-vertex
+    /// members only in `all` (elsewhere they would repeat a plane set), and
+    /// each candidate once.
     #[test]
     fn candidates_have_surface_members_only_in_all() {
         let loaded = crate::scene_file::load("builtin:fog-room").unwrap();
