@@ -224,7 +224,7 @@ fn planes(c: &mut Criterion) {
             let mut hits = 0u32;
             for r in &rays {
                 for blk in &blocks {
-                    hits += intersect8(black_box(blk), r, 0.0, 4.0).mask.count_ones();
+                    hits += intersect8(black_box(blk), r, 0.0, 4.0).mask.count();
                 }
             }
             hits
@@ -251,7 +251,7 @@ fn planes(c: &mut Criterion) {
                 for h in &hot {
                     hits += psurf_simd::plane_packets::intersect_packet(black_box(h), p)
                         .mask
-                        .count_ones();
+                        .count();
                 }
             }
             hits
@@ -321,9 +321,7 @@ fn traversal(c: &mut Criterion) {
             b.iter(|| {
                 let mut visits = 0u64;
                 for p in &pkts {
-                    bvh.for_each_leaf8(black_box(p), |_, n, lanes| {
-                        visits += n as u64 * lanes.count_ones() as u64
-                    });
+                    bvh.for_each_leaf8(black_box(p), |_, n, lanes| visits += n as u64 * lanes.count() as u64);
                 }
                 visits
             })
@@ -908,7 +906,6 @@ fn leaf_case<P: psurf_simd::surface_packets::PacketSurface + 'static>(
     segs: &std::rc::Rc<Vec<[Option<psurf_core::estimator::Segment>; 8]>>,
     pkts: &std::rc::Rc<Vec<psurf_simd::packet::RayPacket8>>,
 ) -> LeafCase {
-    use psurf_simd::surface_packets::for_lanes;
     let bvh = std::rc::Rc::new(PrimBvh::surfaces(prims));
     let mut pairs = Vec::new();
     for (k, pkt) in pkts.iter().enumerate() {
@@ -916,7 +913,7 @@ fn leaf_case<P: psurf_simd::surface_packets::PacketSurface + 'static>(
             pairs.extend((first..first + count).map(|i| (i, k as u32, lanes)));
         });
     }
-    let tests = pairs.iter().map(|p| p.2.count_ones() as u64).sum();
+    let tests = pairs.iter().map(|p| p.2.count() as u64).sum();
     println!(
         "render_leaves: {name}: {} primitives, {} primitive-packet tests, {tests} ray-primitive tests",
         bvh.len(),
@@ -928,7 +925,7 @@ fn leaf_case<P: psurf_simd::surface_packets::PacketSurface + 'static>(
         let mut n = 0;
         for &(i, k, lanes) in black_box(&p).iter() {
             let prim = &b.prims[i as usize];
-            for_lanes(lanes, |l| {
+            lanes.for_each(|l| {
                 if let Some(seg) = &s[k as usize][l] {
                     n += prim.hits(seg).into_iter().flatten().count();
                 }

@@ -675,3 +675,166 @@ impl<T: Real> Real for Pair<T> {
 pub fn dot64<L: Real>(a: [L; 3], b: [L; 3]) -> L {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
+
+/// Which of a packet's 8 lanes a step covers: bit `l` set, lane `l` in the
+/// set. The lanes' own masks ([`Lane::Mask`]) are lane vectors; this is
+/// their summary, what a packet kernel hands on (live lanes, lanes with a
+/// crossing, lanes whose shadow ray is blocked).
+#[derive(Clone, Copy, Default, PartialEq, Eq)]
+#[repr(transparent)]
+pub struct LaneSet(u8);
+
+impl LaneSet {
+    /// No lane.
+    pub const NONE: LaneSet = LaneSet(0);
+    /// All 8 lanes.
+    pub const ALL: LaneSet = LaneSet(0xff);
+
+    /// The lanes of bits 0..8 of `bits` (a SIMD compare's bitmask); higher
+    /// bits are dropped.
+    #[inline(always)]
+    pub const fn from_bits(bits: u32) -> LaneSet {
+        LaneSet(bits as u8)
+    }
+
+    /// Lane `l` alone (`l` < 8).
+    #[inline(always)]
+    pub const fn lane(l: usize) -> LaneSet {
+        LaneSet(1 << l)
+    }
+
+    /// Bit `l` set where lane `l` is in the set.
+    #[inline(always)]
+    pub const fn bits(self) -> u32 {
+        self.0 as u32
+    }
+
+    /// Whether no lane is in the set.
+    #[inline(always)]
+    pub const fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// Whether some lane is in the set.
+    #[inline(always)]
+    pub const fn any(self) -> bool {
+        self.0 != 0
+    }
+
+    /// How many lanes are in the set.
+    #[inline(always)]
+    pub const fn count(self) -> u32 {
+        self.0.count_ones()
+    }
+
+    /// Whether lane `l` is in the set.
+    #[inline(always)]
+    pub const fn contains(self, l: usize) -> bool {
+        self.0 >> l & 1 != 0
+    }
+
+    /// The lowest lane in the set.
+    #[inline(always)]
+    pub const fn lowest(self) -> Option<usize> {
+        if self.0 == 0 {
+            None
+        } else {
+            Some(self.0.trailing_zeros() as usize)
+        }
+    }
+
+    /// Adds lane `l`.
+    #[inline(always)]
+    pub fn insert(&mut self, l: usize) {
+        self.0 |= 1 << l;
+    }
+
+    /// Takes lane `l` out.
+    #[inline(always)]
+    pub fn remove(&mut self, l: usize) {
+        self.0 &= !(1 << l);
+    }
+
+    /// Calls `f` for every lane in the set, lowest first.
+    #[inline(always)]
+    pub fn for_each(self, mut f: impl FnMut(usize)) {
+        let mut m = self.0;
+        while m != 0 {
+            let l = m.trailing_zeros() as usize;
+            m &= m - 1;
+            f(l);
+        }
+    }
+}
+
+impl core::fmt::Debug for LaneSet {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "LaneSet({:#010b})", self.0)
+    }
+}
+
+/// The lanes of a set, lowest first.
+#[derive(Clone, Copy, Debug)]
+pub struct LaneIter(u8);
+
+impl Iterator for LaneIter {
+    type Item = usize;
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<usize> {
+        if self.0 == 0 {
+            return None;
+        }
+        let l = self.0.trailing_zeros() as usize;
+        self.0 &= self.0 - 1;
+        Some(l)
+    }
+}
+
+impl IntoIterator for LaneSet {
+    type Item = usize;
+    type IntoIter = LaneIter;
+
+    #[inline(always)]
+    fn into_iter(self) -> LaneIter {
+        LaneIter(self.0)
+    }
+}
+
+impl BitAnd for LaneSet {
+    type Output = LaneSet;
+    #[inline(always)]
+    fn bitand(self, o: LaneSet) -> LaneSet {
+        LaneSet(self.0 & o.0)
+    }
+}
+
+impl BitOr for LaneSet {
+    type Output = LaneSet;
+    #[inline(always)]
+    fn bitor(self, o: LaneSet) -> LaneSet {
+        LaneSet(self.0 | o.0)
+    }
+}
+
+impl Not for LaneSet {
+    type Output = LaneSet;
+    #[inline(always)]
+    fn not(self) -> LaneSet {
+        LaneSet(!self.0)
+    }
+}
+
+impl core::ops::BitAndAssign for LaneSet {
+    #[inline(always)]
+    fn bitand_assign(&mut self, o: LaneSet) {
+        self.0 &= o.0;
+    }
+}
+
+impl core::ops::BitOrAssign for LaneSet {
+    #[inline(always)]
+    fn bitor_assign(&mut self, o: LaneSet) {
+        self.0 |= o.0;
+    }
+}

@@ -2,6 +2,7 @@
 
 use crate::camera::Camera;
 use crate::geometry::{Ray, Shape, ShapeHit};
+use crate::lanes::LaneSet;
 use crate::light::Light;
 use crate::medium::Medium;
 use crate::sampling::Discrete;
@@ -54,18 +55,15 @@ pub trait SceneGeometry: Sync {
     }
     /// Up to 8 shadow rays with one direction: for each lane `l` set in
     /// `lanes`, whether the segment from `o[l]` along the unit `d` of length
-    /// `tmax[l]` is occluded (lane `l`'s bit of the result). Must agree with
+    /// `tmax[l]` is occluded (lane `l` in the result). Must agree with
     /// [`SceneGeometry::occluded`] lane by lane; the default calls it.
-    fn occluded_shared(&self, o: &[Vec3; 8], d: Vec3, tmax: &[f32; 8], lanes: u32) -> u32 {
-        let mut occ = 0;
-        let mut mask = lanes;
-        while mask != 0 {
-            let l = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
+    fn occluded_shared(&self, o: &[Vec3; 8], d: Vec3, tmax: &[f32; 8], lanes: LaneSet) -> LaneSet {
+        let mut occ = LaneSet::NONE;
+        lanes.for_each(|l| {
             if self.occluded(&Ray::new(o[l], d), tmax[l]) {
-                occ |= 1 << l;
+                occ.insert(l);
             }
-        }
+        });
         occ
     }
 
@@ -74,17 +72,14 @@ pub trait SceneGeometry: Sync {
     /// `tmax[l]` is occluded (lane `l`'s bit of the result; the vectors are
     /// given component by component). Must agree with
     /// [`SceneGeometry::occluded`] lane by lane; the default calls it.
-    fn occluded_lanes(&self, o: &[[f32; 8]; 3], d: &[[f32; 8]; 3], tmax: &[f32; 8], lanes: u32) -> u32 {
-        let mut occ = 0;
-        let mut mask = lanes;
-        while mask != 0 {
-            let l = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
+    fn occluded_lanes(&self, o: &[[f32; 8]; 3], d: &[[f32; 8]; 3], tmax: &[f32; 8], lanes: LaneSet) -> LaneSet {
+        let mut occ = LaneSet::NONE;
+        lanes.for_each(|l| {
             let at = |v: &[[f32; 8]; 3]| Vec3::new(v[0][l], v[1][l], v[2][l]);
             if self.occluded(&Ray::new(at(o), at(d)), tmax[l]) {
-                occ |= 1 << l;
+                occ.insert(l);
             }
-        }
+        });
         occ
     }
 }

@@ -6,10 +6,10 @@
 //! sets go through the BVH ([`Occluders::new`] decides).
 
 use crate::scene_bvh::{INV_DIR_CAP, SceneBvh, inv_dir};
-use crate::surface_packets::for_lanes;
 use crate::wide_lanes::lane3;
 use psurf_core::Vec3;
 use psurf_core::geometry::{Ray, Shape};
+use psurf_core::lanes::LaneSet;
 use psurf_core::scene::{Primitive, SceneGeometry, SurfaceHit};
 use wide::f32x8;
 
@@ -94,7 +94,7 @@ fn segment_meets(ray: &Ray, inv: Vec3, tmax: f32, g: &Group) -> bool {
 
 /// The second half of Möller–Trumbore on 8 ray–shape pairs, given
 /// `pvec = d × e2` and `inv = 1 / det` (formed by the caller, per lane or once
-/// where the lanes share them): the bits of the pairs that hit with
+/// where the lanes share them): the lanes whose pairs hit with
 /// 0 < t < `tmax` (parallelograms: u, v ≤ 1; triangles, where `tri` is set:
 /// u + v ≤ 1), in the operation order of `Shape::intersect`.
 #[inline(always)]
@@ -109,7 +109,7 @@ fn mt_hits(
     pvec: [f32x8; 3],
     inv: f32x8,
     tmax: f32x8,
-) -> u32 {
+) -> LaneSet {
     let (zero, one) = (f32x8::ZERO, f32x8::ONE);
     let tvec = [o[0] - p0[0], o[1] - p0[1], o[2] - p0[2]];
     let u = dot(tvec, pvec) * inv;
@@ -119,16 +119,16 @@ fn mt_hits(
     let tri = tri.simd_gt(zero);
     let inside =
         u.simd_ge(zero) & v.simd_ge(zero) & ((tri & (u + v).simd_le(one)) | (!tri & u.simd_le(one) & v.simd_le(one)));
-    (inside & t.simd_gt(zero) & t.simd_lt(tmax)).to_bitmask()
+    LaneSet::from_bits((inside & t.simd_gt(zero) & t.simd_lt(tmax)).to_bitmask())
 }
 
 /// The lanes in `open` whose open segments `(0, tmax)` (origins `o`,
 /// reciprocal directions `inv`) meet the group's bounds. The slabs take
 /// `minps`/`maxps` (as `RayPacket8::hit_box`): a lane without NaN gets the
-/// single-ray test's bits, and a lane with one, whatever it gets here, is
+/// single-ray test's answer, and a lane with one, whatever it gets here, is
 /// blocked by no flat shape (its Möller–Trumbore test fails).
 #[inline(always)]
-fn group_lanes(g: &Group, o: &[f32x8; 3], inv: &[f32x8; 3], tmax: f32x8, open: u32) -> u32 {
+fn group_lanes(g: &Group, o: &[f32x8; 3], inv: &[f32x8; 3], tmax: f32x8, open: LaneSet) -> LaneSet {
     let mut near = f32x8::ZERO;
     let mut far = tmax;
     for c in 0..3 {
@@ -137,7 +137,7 @@ fn group_lanes(g: &Group, o: &[f32x8; 3], inv: &[f32x8; 3], tmax: f32x8, open: u
         near = near.fast_max(ta.fast_min(tb));
         far = far.fast_min(ta.fast_max(tb));
     }
-    near.simd_le(far).to_bitmask() & open
+    LaneSet::from_bits(near.simd_le(far).to_bitmask()) & open
 }
 
 /// Every lane the same vector.
@@ -291,8 +291,8 @@ impl SceneGeometry for Occluders {
             // Möller–Trumbore against the group's 8 shapes at once.
             let pvec = cross(d, b.e2);
             let det = dot(b.e1, pvec);
-            let real = (b.live.simd_gt(zero) & det.simd_ne(zero)).to_bitmask();
-            if mt_hits(b.p0, b.e1, b.e2, b.tri, o, d, pvec, f32x8::ONE / det, tmax8) & real != 0 {
+            let real = LaneSet::from_bits((b.live.simd_gt(zero) & det.simd_ne(zero)).to_bitmask());
+            if (mt_hits(b.p0, b.e1, b.e2, b.tri, o, d, pvec, f32x8::ONE / det, tmax8) & real).any() {
                 return true;
             }
         }
@@ -303,7 +303,7 @@ impl SceneGeometry for Occluders {
     /// direction's products with the shape's edges are shared), the
     /// operations of [`Occluders::occluded`] per ray–shape pair.
     #[inline]
-    fn occluded_shared(&self, o: &[Vec3; 8], d: Vec3, tmax: &[f32; 8], lanes: u32) -> u32 {
+    fn occluded_shared(&self, o: &[Vec3; 8], d: Vec3, tmax: &[f32; 8], lanes: LaneSet) -> LaneSet {
         if let Repr::Many(bvh) = &self.0 {
             return bvh.occluded_shared(o, d, tmax, lanes);
         }
@@ -321,7 +321,7 @@ impl SceneGeometry for Occluders {
                 let pvec = d.cross(e2);
                 let det = e1.dot(pvec);
                 if det == 0.0 {
-                    return 0;
+                    return LaneSet::NONE;
                 }
                 let (p0, e1, e2) = (splat8(p0), splat8(e1), splat8(e2));
                 let inv = f32x8::splat(1.0 / det);
@@ -334,7 +334,7 @@ impl SceneGeometry for Occluders {
     /// lane, the operations of [`Occluders::occluded`] per pair); the groups'
     /// bounds are tested for the 8 segments at once.
     #[inline]
-    fn occluded_lanes(&self, o: &[[f32; 8]; 3], d: &[[f32; 8]; 3], tmax: &[f32; 8], lanes: u32) -> u32 {
+    fn occluded_lanes(&self, o: &[[f32; 8]; 3], d: &[[f32; 8]; 3], tmax: &[f32; 8], lanes: LaneSet) -> LaneSet {
         if let Repr::Many(bvh) = &self.0 {
             return bvh.occluded_lanes(o, d, tmax, lanes);
         }
@@ -354,7 +354,7 @@ impl SceneGeometry for Occluders {
             let pvec = cross(d8, e2_8);
             let e1_8 = splat8(e1);
             let det = dot(e1_8, pvec);
-            let real = det.simd_ne(f32x8::ZERO).to_bitmask();
+            let real = LaneSet::from_bits(det.simd_ne(f32x8::ZERO).to_bitmask());
             mt_hits(
                 splat8(p0),
                 e1_8,
@@ -383,36 +383,36 @@ impl Occluders {
         o: &[f32x8; 3],
         inv: &[f32x8; 3],
         tmax: f32x8,
-        lanes: u32,
+        lanes: LaneSet,
         ray: impl Fn(usize) -> Ray,
-        flat_hits: impl Fn(&Flat) -> u32,
-    ) -> u32 {
+        flat_hits: impl Fn(&Flat) -> LaneSet,
+    ) -> LaneSet {
         let Repr::Few {
             groups, flats, spheres, ..
         } = &self.0
         else {
             unreachable!("the BVH representation answers on its own");
         };
-        if lanes == 0 {
-            return 0;
+        if lanes.is_empty() {
+            return LaneSet::NONE;
         }
         let mut open = lanes;
         for g in groups {
             let meets = group_lanes(g, o, inv, tmax, open);
-            if meets == 0 {
+            if meets.is_empty() {
                 continue;
             }
             for f in &flats[g.first..g.first + g.count] {
                 open &= !(flat_hits(f) & meets);
-                if open == 0 {
+                if open.is_empty() {
                     return lanes;
                 }
             }
         }
         let (still, tmax) = (open, tmax.to_array());
-        for_lanes(still, |l| {
+        still.for_each(|l| {
             if spheres_block(spheres, &ray(l), tmax[l]) {
-                open &= !(1 << l);
+                open.remove(l);
             }
         });
         lanes & !open

@@ -5,7 +5,7 @@
 use crate::scene_bvh::inv_dir;
 use crate::wide_lanes::F8;
 use psurf_core::estimator::Segment;
-use psurf_core::lanes::V3;
+use psurf_core::lanes::{LaneSet, V3};
 use wide::f32x8;
 
 /// Eight ray segments.
@@ -24,24 +24,24 @@ pub struct RayPacket8 {
     /// Where each lane's segment enters the medium ([`Segment::s_enter`];
     /// 0 in dead lanes): the origin of its transmittance.
     pub s_enter: F8,
-    /// Bit `l` set: lane `l` is live.
-    pub live: u32,
+    /// The live lanes.
+    pub live: LaneSet,
     /// The live lanes without a NaN component (origin, direction or
     /// interval end): those [`RayPacket8::hit_box`] reports, as the
     /// single-ray traversal visits nothing for a segment with a NaN.
-    pub traversable: u32,
+    pub traversable: LaneSet,
 }
 
 impl RayPacket8 {
     /// A packet from up to 8 segments; `None` entries are dead lanes.
     pub fn new(segs: &[Option<Segment>; 8]) -> Self {
         let mut a = [[0.0f32; 8]; 12];
-        let (mut live, mut traversable) = (0, 0);
+        let (mut live, mut traversable) = (LaneSet::NONE, LaneSet::NONE);
         for (l, s) in segs.iter().enumerate() {
             match s {
                 Some(s) => {
                     if !s.has_nan() {
-                        traversable |= 1 << l;
+                        traversable.insert(l);
                     }
                     let inv = inv_dir(s.ray.d);
                     for c in 0..3 {
@@ -52,7 +52,7 @@ impl RayPacket8 {
                     a[9][l] = s.s_min;
                     a[10][l] = s.s_max;
                     a[11][l] = s.s_enter;
-                    live |= 1 << l;
+                    live.insert(l);
                 }
                 None => {
                     a[9][l] = f32::INFINITY;
@@ -78,11 +78,11 @@ impl RayPacket8 {
     ///
     /// The slabs take `minps`/`maxps`. For a finite box and a lane without
     /// NaN components every slab distance is a number, and they give that
-    /// lane's single-ray test's bits; `wide`'s NaN-skipping `min` and `max`
+    /// lane's single-ray test's answer; `wide`'s NaN-skipping `min` and `max`
     /// (a compare and a blend besides each) made the packet traversal bench
     /// 23-26% slower. Lanes with a NaN are left out whatever their slabs give.
     #[inline]
-    pub fn hit_box(&self, min: [f32; 3], max: [f32; 3]) -> u32 {
+    pub fn hit_box(&self, min: [f32; 3], max: [f32; 3]) -> LaneSet {
         let mut near = self.t_min.0;
         let mut far = self.t_max.0;
         for c in 0..3 {
@@ -91,7 +91,7 @@ impl RayPacket8 {
             near = near.fast_max(ta.fast_min(tb));
             far = far.fast_min(ta.fast_max(tb));
         }
-        near.simd_le(far).to_bitmask() & self.traversable
+        LaneSet::from_bits(near.simd_le(far).to_bitmask()) & self.traversable
     }
 }
 

@@ -16,6 +16,7 @@ use psurf_core::Rgb;
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim};
 use psurf_core::estimator::{EvalContext, Primitives, Segment, Surface};
 use psurf_core::geometry::Aabb;
+use psurf_core::lanes::LaneSet;
 use psurf_core::math::max_abs;
 use psurf_core::scene::SceneGeometry;
 
@@ -142,18 +143,18 @@ impl<P: Copy> PrimBvh<P> {
     }
 
     /// Calls `f(first, count, lanes)` for every leaf whose box some live lane
-    /// of the packet overlaps; `lanes` has a bit per such lane. Leaves come
+    /// of the packet overlaps; `lanes` are those lanes. Leaves come
     /// in the same order as [`PrimBvh::for_each_leaf`] visits them for each
     /// lane alone.
     #[inline]
-    pub fn for_each_leaf8(&self, pkt: &RayPacket8, f: impl FnMut(u32, u32, u32)) {
-        if pkt.live == 0 {
+    pub fn for_each_leaf8(&self, pkt: &RayPacket8, f: impl FnMut(u32, u32, LaneSet)) {
+        if pkt.live.is_empty() {
             return;
         }
         self.traverse(
             |n| {
                 let lanes = pkt.hit_box(n.aabb.min.to_array(), n.aabb.max.to_array());
-                (lanes != 0).then_some(lanes)
+                lanes.any().then_some(lanes)
             },
             f,
         );
@@ -245,10 +246,7 @@ impl PlaneBvh {
             for b in first..first + count {
                 *tests += 8;
                 let hits = intersect8(&self.blocks[b as usize], &seg.ray, seg.s_min, seg.s_max);
-                let mut mask = hits.mask;
-                while mask != 0 {
-                    let l = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
+                for l in hits.mask {
                     f(&self.tree.prims[8 * b as usize + l], hits.lane(l));
                 }
             }
@@ -280,17 +278,22 @@ impl PlaneBvh {
     /// packet crosses (`lanes`: those that do), in the order
     /// [`PlaneBvh::for_each_hit`] finds them for each lane alone.
     #[inline]
-    pub fn for_each_plane8(&self, pkt: &RayPacket8, tests: &mut u64, mut f: impl FnMut(&PlanePrim, &PacketHits, u32)) {
+    pub fn for_each_plane8(
+        &self,
+        pkt: &RayPacket8,
+        tests: &mut u64,
+        mut f: impl FnMut(&PlanePrim, &PacketHits, LaneSet),
+    ) {
         self.tree.for_each_leaf8(pkt, |first, count, lanes| {
             for i in 8 * first as usize..8 * (first + count) as usize {
                 let h = &self.hot[i];
                 if h.min_det == f32::INFINITY {
                     continue;
                 }
-                *tests += lanes.count_ones() as u64;
+                *tests += lanes.count() as u64;
                 let hits = intersect_packet(h, pkt);
                 let mask = hits.mask & lanes;
-                if mask != 0 {
+                if mask.any() {
                     f(&self.tree.prims[i], &hits, mask);
                 }
             }
@@ -384,7 +387,7 @@ impl<P: PacketSurface> PrimBvh<P> {
         let (mut tests, mut rays) = (0u64, 0u64);
         self.for_each_leaf8(pkt, |first, count, lanes| {
             for p in &self.prims[first as usize..(first + count) as usize] {
-                tests += lanes.count_ones() as u64;
+                tests += lanes.count() as u64;
                 p.eval8(ctx, pkt, segs, lanes, &mut l, &mut rays);
             }
         });

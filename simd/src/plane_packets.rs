@@ -3,12 +3,12 @@
 //! [`psurf_core::estimator::plane::intersect`] with the same operations in
 //! the same order. Padding lanes have an infinite `min_det`, so they never hit.
 
-use crate::surface_packets::for_lanes;
 use crate::wide_lanes::{F8, lanes as wide_lanes};
 use psurf_core::estimator::mis::{MAX_DEPTH, PathView};
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim, PlaneShading};
 use psurf_core::estimator::{Combine, EvalContext, Kind, Segment};
 use psurf_core::geometry::Ray;
+use psurf_core::lanes::LaneSet;
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
 use wide::f32x8;
@@ -25,8 +25,8 @@ pub struct PlaneBlock {
 /// Per-lane results of [`intersect8`].
 #[derive(Clone, Copy, Debug)]
 pub struct Hits8 {
-    /// Bit `l` set: lane `l` hits.
-    pub mask: u32,
+    /// The lanes that hit.
+    pub mask: LaneSet,
     u: [f32; 8],
     v: [f32; 8],
     s: [f32; 8],
@@ -34,7 +34,7 @@ pub struct Hits8 {
 }
 
 impl Hits8 {
-    /// The hit of lane `l` (meaningful where `mask` has bit `l`).
+    /// The hit of lane `l` (meaningful where `mask` holds lane `l`).
     #[inline]
     pub fn lane(&self, l: usize) -> PlaneHit {
         PlaneHit {
@@ -92,7 +92,7 @@ pub fn intersect8(blk: &PlaneBlock, ray: &Ray, s_min: f32, s_max: f32) -> Hits8 
         & s.simd_gt(f32x8::splat(s_min))
         & s.simd_lt(f32x8::splat(s_max));
     Hits8 {
-        mask: ok.to_bitmask(),
+        mask: LaneSet::from_bits(ok.to_bitmask()),
         u: u.to_array(),
         v: v.to_array(),
         s: s.to_array(),
@@ -104,8 +104,8 @@ pub fn intersect8(blk: &PlaneBlock, ray: &Ray, s_min: f32, s_max: f32) -> Hits8 
 /// (kept in registers; most tests hit no lane).
 #[derive(Clone, Copy, Debug)]
 pub struct PacketHits {
-    /// Bit `l` set: lane `l` hits.
-    pub mask: u32,
+    /// The lanes that hit.
+    pub mask: LaneSet,
     u: f32x8,
     pub(crate) v: f32x8,
     pub(crate) s: f32x8,
@@ -113,7 +113,7 @@ pub struct PacketHits {
 }
 
 impl PacketHits {
-    /// The hit of lane `l` (meaningful where `mask` has bit `l`).
+    /// The hit of lane `l` (meaningful where `mask` holds lane `l`).
     #[inline]
     pub fn lane(&self, l: usize) -> PlaneHit {
         PlaneHit {
@@ -149,7 +149,7 @@ pub fn intersect_packet(h: &PlaneHot, pkt: &crate::packet::RayPacket8) -> Packet
         & s.simd_gt(pkt.t_min.0)
         & s.simd_lt(pkt.t_max.0);
     PacketHits {
-        mask: ok.to_bitmask() & pkt.live,
+        mask: LaneSet::from_bits(ok.to_bitmask()) & pkt.live,
         u,
         v,
         s,
@@ -168,7 +168,7 @@ pub fn shade_packet<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     p: &PlanePrim,
     hits: &PacketHits,
-    lanes: u32,
+    lanes: LaneSet,
     segs: &[Option<Segment>; 8],
     out: &mut [Rgb; 8],
     rays: &mut u64,
@@ -177,13 +177,13 @@ pub fn shade_packet<G: SceneGeometry + ?Sized>(
         return;
     };
     let mut sh: [Option<PlaneShading>; 8] = [None; 8];
-    let mut alive = 0u32;
+    let mut alive = LaneSet::NONE;
     let mut x = [Vec3::ZERO; 8];
-    for_lanes(lanes, |l| {
+    lanes.for_each(|l| {
         if let Some(seg) = &segs[l] {
             let s = plane::prepare(ctx, p, (i, j), hits.lane(l), seg);
             if ctx.medium.contains(s.start) {
-                alive |= 1 << l;
+                alive.insert(l);
                 x[l] = s.start;
             }
             sh[l] = Some(s);
@@ -197,35 +197,35 @@ pub fn shade_packet<G: SceneGeometry + ?Sized>(
         let dir = ctx.vertices[p.key.vertex as usize - k].dir;
         let mut len = [0.0f32; 8];
         let mut next = [Vec3::ZERO; 8];
-        for_lanes(alive, |l| {
+        alive.for_each(|l| {
             len[l] = plane::moved_length(ctx.vertices, p, k, j, b(l));
             next[l] = x[l] + dir * len[l];
             if !ctx.medium.contains(next[l]) {
-                alive &= !(1 << l);
+                alive.remove(l);
             }
         });
-        *rays += alive.count_ones() as u64;
+        *rays += alive.count() as u64;
         alive &= !ctx.geometry.occluded_shared(&x, dir, &len, alive);
         x = next;
     }
-    if alive == 0 {
+    if alive.is_empty() {
         return;
     }
     let mut len = [0.0f32; 8];
     let mut y0 = [Vec3::ZERO; 8];
     let mut w1 = Vec3::ZERO;
-    for_lanes(alive, |l| {
+    alive.for_each(|l| {
         let s = sh[l].as_ref().expect("alive lanes are prepared");
         len[l] = plane::moved_length(ctx.vertices, p, 1, j, s.b);
         y0[l] = s.y0;
         w1 = s.w1;
     });
-    *rays += alive.count_ones() as u64;
+    *rays += alive.count() as u64;
     alive &= !ctx.geometry.occluded_shared(&y0, -w1, &len, alive);
     if ctx.set.members.len() > 1 && plane_mis(ctx, p, (i, j), &sh, alive, segs, out) {
         return;
     }
-    for_lanes(alive, |l| {
+    alive.for_each(|l| {
         if let (Some(s), Some(seg)) = (&sh[l], &segs[l]) {
             out[l] += plane::finish(ctx, p, (i, j), s, seg.ray.d);
         }
@@ -250,7 +250,7 @@ fn plane_mis<G: SceneGeometry + ?Sized>(
     p: &PlanePrim,
     (i, j): (usize, usize),
     sh: &[Option<PlaneShading>; 8],
-    lanes: u32,
+    lanes: LaneSet,
     segs: &[Option<Segment>; 8],
     out: &mut [Rgb; 8],
 ) -> bool {
@@ -279,7 +279,7 @@ fn plane_mis<G: SceneGeometry + ?Sized>(
     }
     let own = p.key.member as usize;
     if count <= 1 {
-        for_lanes(lanes, |l| {
+        lanes.for_each(|l| {
             if let Some(s) = &sh[l] {
                 out[l] += s.c;
             }
@@ -304,14 +304,14 @@ fn plane_mis<G: SceneGeometry + ?Sized>(
     // The densities of t_i and t_j, 8 lanes at a time (each lane equals
     // `Medium::distance_pdf` of its own length).
     let (mut ti, mut tj) = ([0.0f32; 8], [0.0f32; 8]);
-    for_lanes(lanes, |l| {
+    lanes.for_each(|l| {
         if let Some(s) = &sh[l] {
             (ti[l], tj[l]) = (s.a - p.a0, s.b);
         }
     });
     let pdf8 = |t: [f32; 8]| wide_lanes(medium.distance_pdf_lanes(F8(t.into())));
     let (pi8, pj8) = (pdf8(ti), pdf8(tj));
-    for_lanes(lanes, |l| {
+    lanes.for_each(|l| {
         let (Some(s), Some(seg)) = (&sh[l], &segs[l]) else {
             return;
         };
@@ -356,17 +356,17 @@ impl crate::surface_packets::PacketSurface for PlanePrim {
         &self,
         pkt: &crate::packet::RayPacket8,
         _: &[Option<Segment>; 8],
-        lanes: u32,
+        lanes: LaneSet,
     ) -> [[Option<PlaneHit>; 1]; 8] {
         let hits = intersect_packet(&self.hot(), pkt);
         let mut out = [[None]; 8];
-        for_lanes(hits.mask & lanes, |l| out[l] = [Some(hits.lane(l))]);
+        (hits.mask & lanes).for_each(|l| out[l] = [Some(hits.lane(l))]);
         out
     }
 
     #[inline]
-    fn count8(&self, pkt: &crate::packet::RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
-        (intersect_packet(&self.hot(), pkt).mask & lanes & pkt.live).count_ones()
+    fn count8(&self, pkt: &crate::packet::RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
+        (intersect_packet(&self.hot(), pkt).mask & lanes & pkt.live).count()
     }
 
     #[inline]
@@ -375,13 +375,13 @@ impl crate::surface_packets::PacketSurface for PlanePrim {
         ctx: &EvalContext<'_, G>,
         pkt: &crate::packet::RayPacket8,
         segs: &[Option<Segment>; 8],
-        lanes: u32,
+        lanes: LaneSet,
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
         let hits = intersect_packet(&self.hot(), pkt);
         let mask = hits.mask & lanes;
-        if mask != 0 {
+        if mask.any() {
             shade_packet(ctx, self, &hits, mask, segs, out, rays);
         }
     }

@@ -104,15 +104,12 @@ impl FlatScene {
         for (g, grp) in self.groups.iter().enumerate() {
             let (det, t, a, b) = mt_lanes(o, d, grp.p0, grp.e1, grp.e2);
             let hit = mt_hit_lanes(det, t, a, b, grp.triangle, zero, F8::splat(best_t));
-            let bits = hit.bits();
-            if bits == 0 {
+            let hits = hit.bits();
+            if hits.is_empty() {
                 continue;
             }
             let ts = lanes(t);
-            let mut m = bits;
-            while m != 0 {
-                let l = m.trailing_zeros() as usize;
-                m &= m - 1;
+            for l in hits {
                 if ts[l] < best_t {
                     best_t = ts[l];
                     best = Some(self.lane_prim[8 * g + l]);

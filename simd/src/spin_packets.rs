@@ -21,12 +21,12 @@
 //! (whose packet shading, in `crate::surface_packets`, weighs with `weights` too).
 
 use crate::packet::RayPacket8;
-use crate::surface_packets::{for_lanes, shade_roots};
+use crate::surface_packets::shade_roots;
 use crate::wide_lanes::{F8, arrays, lane3, lanes};
 use psurf_core::estimator::light_vertex::{Emitter, EmitterTerms};
 use psurf_core::estimator::mis::{self, Crossing, Density, Moved, PathView, ProxyPath, Spinning};
 use psurf_core::estimator::{Combine, EstimatorSet, EvalContext, Kind, LightPlane, Segment};
-use psurf_core::lanes::{Lane, V3, is_finite, neg, scale, splat3, sub};
+use psurf_core::lanes::{Lane, LaneSet, V3, is_finite, neg, scale, splat3, sub};
 use psurf_core::math::PI;
 use psurf_core::scene::SceneGeometry;
 use psurf_core::{Rgb, Vec3};
@@ -40,13 +40,13 @@ const SPIN_MIS_MAX: usize = 16;
 /// kind's own scalar MIS weighting, gives.
 #[inline(always)]
 pub(crate) fn add_weighted(
-    live: u32,
+    live: LaneSet,
     c: &[[f32; 8]; 3],
     w: &[f32; 8],
     local: &mut [Rgb; 8],
     mut scalar: impl FnMut(usize, Rgb) -> Rgb,
 ) {
-    for_lanes(live, |l| {
+    live.for_each(|l| {
         let cl = lane3(c, l);
         local[l] += if w[l].is_nan() { scalar(l, cl) } else { cl * w[l] };
     });
@@ -63,7 +63,7 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
     pkt: &RayPacket8,
     segs: &[Option<Segment>; 8],
     roots: [F8; 2],
-    lanes_mask: u32,
+    lanes_mask: LaneSet,
     out: &mut [Rgb; 8],
     rays: &mut u64,
 ) {
@@ -72,16 +72,16 @@ pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
     shade_roots(pkt, lanes_mask, roots, out, |s, has, local| {
         let x = prim.crossing::<F8>(o, d, s);
         let cand = x.ok.bits() & has;
-        if cand == 0 {
-            return 0;
+        if cand.is_empty() {
+            return LaneSet::NONE;
         }
         // The re-connections to x_1, traced back from the merge vertices.
-        *rays += cand.count_ones() as u64;
+        *rays += cand.count() as u64;
         let (y0, w1) = (arrays(x.y0), arrays(x.w1));
         let len = lanes(prim.shadow_len(&x));
         let live = cand & !ctx.geometry.occluded_lanes(&y0, &arrays(neg(x.w1)), &len, cand);
-        if live == 0 {
-            return 0;
+        if live.is_empty() {
+            return LaneSet::NONE;
         }
         let c = arrays(prim.contribution::<F8>(ctx.medium, &x, d, s - enter));
         let w = lanes(weights(
@@ -134,7 +134,7 @@ pub(crate) struct MovedPaths<'a> {
     /// The camera directions.
     pub d: V3<F8>,
     /// The lanes to weigh.
-    pub live: u32,
+    pub live: LaneSet,
 }
 
 /// Per lane in `q.live`, the MIS weight `mis::weighted` gives the crossing
@@ -313,9 +313,9 @@ fn weights_with<G: SceneGeometry + ?Sized, const AT_EMITTER: bool, const N: usiz
     // segment), as `mis::weight` caches them.
     let density = |tk: F8| {
         let tl = lanes(tk);
-        let first = tl[live.trailing_zeros() as usize];
+        let first = tl[live.lowest().unwrap_or(0)];
         let mut same = true;
-        for_lanes(live, |l| same &= tl[l].to_bits() == first.to_bits());
+        live.for_each(|l| same &= tl[l].to_bits() == first.to_bits());
         if same {
             F8::splat(medium.distance_pdf(first))
         } else {

@@ -37,7 +37,7 @@ use psurf_core::estimator::sphere::{self, SPHERE_MIN_COS, SpherePrim};
 use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{EvalContext, Segment, Surface, mis};
-use psurf_core::lanes::{self as lv, Lane, V3, splat3};
+use psurf_core::lanes::{self as lv, Lane, LaneSet, V3, splat3};
 use psurf_core::pt::SHADOW_END_EPS;
 use psurf_core::scene::SceneGeometry;
 
@@ -45,10 +45,10 @@ use psurf_core::scene::SceneGeometry;
 pub trait PacketSurface: Surface<Hits: Default> {
     /// Per lane in `lanes` (live lanes of `pkt`, whose segments are `segs`),
     /// the crossings of that lane's segment; other lanes are left empty.
-    fn hits8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: u32) -> [Self::Hits; 8] {
+    fn hits8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: LaneSet) -> [Self::Hits; 8] {
         let _ = pkt;
         let mut out: [Self::Hits; 8] = Default::default();
-        for_lanes(lanes, |l| {
+        lanes.for_each(|l| {
             if let Some(seg) = &segs[l] {
                 out[l] = self.hits(seg);
             }
@@ -62,7 +62,7 @@ pub trait PacketSurface: Surface<Hits: Default> {
     /// lanes. The `render_leaves` benchmark times it against `hits`. The
     /// default counts [`PacketSurface::hits8`]; every kind of psurf-core
     /// overrides it with its lanes' test.
-    fn count8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: u32) -> u32 {
+    fn count8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
         let hits = self.hits8(pkt, segs, lanes & pkt.live);
         hits.into_iter().map(|h| h.into_iter().flatten().count() as u32).sum()
     }
@@ -79,12 +79,12 @@ pub trait PacketSurface: Surface<Hits: Default> {
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
         segs: &[Option<Segment>; 8],
-        lanes: u32,
+        lanes: LaneSet,
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
         let mut hits = self.hits8(pkt, segs, lanes);
-        for_lanes(lanes, |lane| {
+        lanes.for_each(|lane| {
             let Some(seg) = &segs[lane] else { return };
             let mut local = Rgb::ZERO;
             for h in core::mem::take(&mut hits[lane]).into_iter().flatten() {
@@ -101,13 +101,13 @@ macro_rules! spin_packet {
     ($prim:ty, |$p:ident, $pkt:ident| $roots:expr) => {
         impl PacketSurface for $prim {
             #[inline]
-            fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
+            fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> [[Option<f32>; 2]; 8] {
                 let ($p, $pkt) = (self, pkt);
                 roots8($roots, lanes)
             }
 
             #[inline]
-            fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+            fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
                 let ($p, $pkt) = (self, pkt);
                 count_lanes($roots, lanes & pkt.live)
             }
@@ -118,7 +118,7 @@ macro_rules! spin_packet {
                 ctx: &EvalContext<'_, G>,
                 pkt: &RayPacket8,
                 segs: &[Option<Segment>; 8],
-                lanes: u32,
+                lanes: LaneSet,
                 out: &mut [Rgb; 8],
                 rays: &mut u64,
             ) {
@@ -129,30 +129,18 @@ macro_rules! spin_packet {
     };
 }
 
-/// Calls `f` for every set bit of `mask`, lowest first.
-#[inline(always)]
-pub fn for_lanes(mut mask: u32, mut f: impl FnMut(usize)) {
-    while mask != 0 {
-        let l = mask.trailing_zeros() as usize;
-        mask &= mask - 1;
-        f(l);
-    }
-}
-
 /// The roots (NaN: none) in the lanes of `mask`.
 #[inline(always)]
-fn count_lanes<const K: usize>(r: [F8; K], mask: u32) -> u32 {
-    r.iter()
-        .map(|s| ((!s.0.is_nan()).to_bitmask() & mask).count_ones())
-        .sum()
+fn count_lanes<const K: usize>(r: [F8; K], mask: LaneSet) -> u32 {
+    r.iter().map(|s| (s.numbers() & mask).count()).sum()
 }
 
 /// Two roots per lane (NaN: none) as the scalar kernels' options.
 #[inline(always)]
-fn roots8(r: [F8; 2], lanes_mask: u32) -> [[Option<f32>; 2]; 8] {
+fn roots8(r: [F8; 2], lanes_mask: LaneSet) -> [[Option<f32>; 2]; 8] {
     let (a, b) = (lanes(r[0]), lanes(r[1]));
     let mut out = [[None; 2]; 8];
-    for_lanes(lanes_mask, |l| {
+    lanes_mask.for_each(|l| {
         out[l] = [a[l], b[l]].map(|s| (!s.is_nan()).then_some(s));
     });
     out
@@ -177,12 +165,12 @@ spin_packet!(LightSpherePrim, |p, pkt| sphere8(p.center, p.radius, pkt));
 
 impl PacketSurface for UvSurfacePrim {
     #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> [[Option<f32>; 2]; 8] {
+    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> [[Option<f32>; 2]; 8] {
         roots8(sphere8(self.center(), self.radius, pkt), lanes)
     }
 
     #[inline]
-    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
         count_lanes(sphere8(self.center(), self.radius, pkt), lanes & pkt.live)
     }
 
@@ -192,7 +180,7 @@ impl PacketSurface for UvSurfacePrim {
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
         _segs: &[Option<Segment>; 8],
-        lanes_mask: u32,
+        lanes_mask: LaneSet,
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
@@ -206,8 +194,8 @@ impl PacketSurface for UvSurfacePrim {
             let (cos, jac) = (lv::dot(n, w), lv::dot(n, d).abs());
             let cand = (cos.gt(F8::splat(0.0)) & jac.gt(F8::splat(SPHERE_MIN_COS))).bits() & has;
             let live = to_light8(ctx, y0, self.dir, F8::splat(self.t_hat), cand, rays);
-            if live == 0 {
-                return 0;
+            if live.is_empty() {
+                return LaneSet::NONE;
             }
             let c = arrays(self.contribution(ctx.medium, d, cos, jac, s - enter));
             let (center, radius, na) = (self.light_center, self.radius, arrays(n));
@@ -271,16 +259,16 @@ spin_packet!(CylinderPrim, |p, pkt| cylinder8(p, pkt));
 
 impl PacketSurface for LightPlanePrim {
     #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<PlaneHit>; 1]; 8] {
+    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: LaneSet) -> [[Option<PlaneHit>; 1]; 8] {
         let hits = intersect_packet(&self.hot, pkt);
         let mut out = [[None]; 8];
-        for_lanes(hits.mask & lanes_mask, |l| out[l] = [Some(hits.lane(l))]);
+        (hits.mask & lanes_mask).for_each(|l| out[l] = [Some(hits.lane(l))]);
         out
     }
 
     #[inline]
-    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
-        (intersect_packet(&self.hot, pkt).mask & lanes & pkt.live).count_ones()
+    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
+        (intersect_packet(&self.hot, pkt).mask & lanes & pkt.live).count()
     }
 
     #[inline]
@@ -289,7 +277,7 @@ impl PacketSurface for LightPlanePrim {
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
         _segs: &[Option<Segment>; 8],
-        lanes_mask: u32,
+        lanes_mask: LaneSet,
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
@@ -312,12 +300,12 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     pkt: &RayPacket8,
     hits: &crate::plane_packets::PacketHits,
-    lanes_mask: u32,
+    lanes_mask: LaneSet,
     out: &mut [Rgb; 8],
     rays: &mut u64,
 ) {
     let have = hits.mask & lanes_mask & pkt.live;
-    if have == 0 {
+    if have.is_empty() {
         return;
     }
     let (o, d) = (pkt.o, pkt.d);
@@ -338,7 +326,7 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
             // The closed-form mean over rotations, in f64 per lane.
             let (y0l, tl, dl) = (arrays(y0), lanes(t), arrays(d));
             let mut j = [0.0f32; 8];
-            for_lanes(have, |l| {
+            have.for_each(|l| {
                 let xl = lane3(&y0l, l) - p.dir * tl[l];
                 j[l] = p.light.mean_chord_jacobian(xl, p.dir, lane3(&dl, l));
             });
@@ -348,7 +336,7 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
     let zero = F8::splat(0.0);
     let cand = (t.gt(zero) & denom.gt(zero)).bits() & have;
     let live = to_light8(ctx, y0, p.dir, t, cand, rays);
-    if live == 0 {
+    if live.is_empty() {
         return;
     }
     let c = arrays(p.contribution(ctx.medium, w, d, denom, t, s - pkt.s_enter));
@@ -365,7 +353,7 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
         &mut local,
         |_| emitter,
     );
-    for_lanes(live, |l| out[l] += local[l]);
+    live.for_each(|l| out[l] += local[l]);
 }
 
 /// The cone kernel of psurf-core over 8 lanes.
@@ -404,10 +392,15 @@ fn hyperboloid8(p: &HyperboloidPrim, pkt: &RayPacket8) -> [[F8; 2]; 2] {
 
 impl PacketSurface for HyperboloidPrim {
     #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<HyperboloidHit>; 2]; 8] {
+    fn hits8(
+        &self,
+        pkt: &RayPacket8,
+        _: &[Option<Segment>; 8],
+        lanes_mask: LaneSet,
+    ) -> [[Option<HyperboloidHit>; 2]; 8] {
         let r = hyperboloid8(self, pkt).map(|[s, t]| [lanes(s), lanes(t)]);
         let mut out = [[None; 2]; 8];
-        for_lanes(lanes_mask, |l| {
+        lanes_mask.for_each(|l| {
             out[l] = [0, 1].map(|k| {
                 let (s, t) = (r[k][0][l], r[k][1][l]);
                 (!s.is_nan()).then_some(HyperboloidHit { s, t })
@@ -417,7 +410,7 @@ impl PacketSurface for HyperboloidPrim {
     }
 
     #[inline]
-    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
         count_lanes(hyperboloid8(self, pkt).map(|[s, _]| s), lanes & pkt.live)
     }
 
@@ -430,7 +423,7 @@ impl PacketSurface for HyperboloidPrim {
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
         segs: &[Option<Segment>; 8],
-        lanes_mask: u32,
+        lanes_mask: LaneSet,
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
@@ -453,8 +446,8 @@ impl PacketSurface for HyperboloidPrim {
                 let chain = (2..=i).rev().map(|k| (turned[k], verts[m - k].t_hat));
                 let at = &x.at;
                 let alive = reconnect8(ctx, self.pivot, chain, at.y0, at.w1, t, at.ok.bits() & has, rays);
-                if alive == 0 {
-                    return 0;
+                if alive.is_empty() {
+                    return LaneSet::NONE;
                 }
                 let y0 = arrays(at.y0);
                 let c = arrays(self.contribution::<F8>(ctx.medium, &x, d, s - enter));
@@ -503,13 +496,13 @@ fn triangle8(p: &UvTrianglePrim, pkt: &RayPacket8) -> F8 {
 
 impl PacketSurface for UvTrianglePrim {
     #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<f32>; 1]; 8] {
+    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: LaneSet) -> [[Option<f32>; 1]; 8] {
         let s = triangle8(self, pkt);
         roots8([s, F8::splat(f32::NAN)], lanes_mask).map(|[r, _]| [r])
     }
 
     #[inline]
-    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
         count_lanes([triangle8(self, pkt)], lanes & pkt.live)
     }
 
@@ -519,21 +512,21 @@ impl PacketSurface for UvTrianglePrim {
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
         _segs: &[Option<Segment>; 8],
-        lanes_mask: u32,
+        lanes_mask: LaneSet,
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
         let (o, d) = (pkt.o, pkt.d);
         let s = triangle8(self, pkt);
-        let have = (!s.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
-        if have == 0 {
+        let have = s.numbers() & lanes_mask & pkt.live;
+        if have.is_empty() {
             return;
         }
         let jac = lv::dot(splat3(self.normal), d).abs();
         let y0 = lv::add(o, lv::scale(d, s));
         let cand = jac.gt(F8::splat(SPHERE_MIN_COS)).bits() & have;
         let live = to_light8(ctx, y0, self.dir, F8::splat(self.t_hat), cand, rays);
-        if live == 0 {
+        if live.is_empty() {
             return;
         }
         let c = arrays(self.contribution(ctx.medium, d, jac, s - pkt.s_enter));
@@ -550,7 +543,7 @@ impl PacketSurface for UvTrianglePrim {
             &mut local,
             |_| emitter,
         );
-        for_lanes(live, |l| out[l] += local[l]);
+        live.for_each(|l| out[l] += local[l]);
     }
 }
 
@@ -563,13 +556,13 @@ fn to_light8<G: SceneGeometry + ?Sized>(
     y0: V3<F8>,
     dir: Vec3,
     t: F8,
-    cand: u32,
+    cand: LaneSet,
     rays: &mut u64,
-) -> u32 {
-    if cand == 0 {
-        return 0;
+) -> LaneSet {
+    if cand.is_empty() {
+        return LaneSet::NONE;
     }
-    *rays += cand.count_ones() as u64;
+    *rays += cand.count() as u64;
     let len = lanes(t * F8::splat(1.0 - SHADOW_END_EPS));
     let back = arrays(splat3(-dir));
     cand & !ctx.geometry.occluded_lanes(&arrays(y0), &back, &len, cand)
@@ -591,7 +584,7 @@ fn weigh_lanes<G: SceneGeometry + ?Sized>(
     (w, t): (Vec3, F8),
     (y0, d): (V3<F8>, V3<F8>),
     (emitter, normal8): (Emitter, Option<V3<F8>>),
-    live: u32,
+    live: LaneSet,
     c: &[[f32; 8]; 3],
     local: &mut [Rgb; 8],
     emitter_of: impl Fn(usize) -> Emitter,
@@ -665,10 +658,10 @@ macro_rules! kernel_packet {
      |$p:ident, $m:ident, $d:ident, $enter:ident| $contribution:expr) => {
         impl PacketSurface for $prim {
             #[inline]
-            fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<$hit>; 1]; 8] {
+            fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: LaneSet) -> [[Option<$hit>; 1]; 8] {
                 let [$first $(, $rest)*] = $kernel(self, pkt).map(lanes);
                 let mut out = [[None]; 8];
-                for_lanes(lanes_mask, |l| {
+                lanes_mask.for_each(|l| {
                     out[l] = [(!$first[l].is_nan()).then_some($hit {
                         $first: $first[l],
                         $($rest: $rest[l],)*
@@ -678,7 +671,7 @@ macro_rules! kernel_packet {
             }
 
             #[inline]
-            fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: u32) -> u32 {
+            fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
                 count_lanes([$kernel(self, pkt)[0]], lanes & pkt.live)
             }
 
@@ -688,13 +681,13 @@ macro_rules! kernel_packet {
                 ctx: &EvalContext<'_, G>,
                 pkt: &RayPacket8,
                 _segs: &[Option<Segment>; 8],
-                lanes_mask: u32,
+                lanes_mask: LaneSet,
                 out: &mut [Rgb; 8],
                 _: &mut u64,
             ) {
                 let [$first $(, $rest)*] = $kernel(self, pkt);
-                let have = (!$first.0.is_nan()).to_bitmask() & lanes_mask & pkt.live;
-                if have != 0 {
+                let have = $first.numbers() & lanes_mask & pkt.live;
+                if have.any() {
                     let ($p, $m, $d, $enter) = (self, ctx.medium, pkt.d, pkt.s_enter);
                     add_lanes(have, &arrays($contribution), out);
                 }
@@ -716,10 +709,10 @@ const TOROID_CULL_MARGIN: f32 = 1.0e-4;
 impl PacketSurface for ToroidPrim {
     /// The crossings of `toroid_hits8` (zone or f32 quartic lanes, or the f64 quartic lane by lane), as options.
     #[inline]
-    fn hits8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes_mask: u32) -> [[Option<ToroidHit>; 4]; 8] {
+    fn hits8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes_mask: LaneSet) -> [[Option<ToroidHit>; 4]; 8] {
         let h = toroid_hits8(self, pkt, segs, lanes_mask).map(|hit| hit.map(lanes));
         let mut out = [[None; 4]; 8];
-        for_lanes(lanes_mask, |l| {
+        lanes_mask.for_each(|l| {
             out[l] = h.map(|[s, cos, sin]| {
                 (!s[l].is_nan()).then(|| ToroidHit {
                     s: s[l],
@@ -732,7 +725,7 @@ impl PacketSurface for ToroidPrim {
     }
 
     #[inline]
-    fn count8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: u32) -> u32 {
+    fn count8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
         count_lanes(toroid_hits8(self, pkt, segs, lanes).map(|h| h[0]), lanes & pkt.live)
     }
 
@@ -744,7 +737,7 @@ impl PacketSurface for ToroidPrim {
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
         segs: &[Option<Segment>; 8],
-        lanes: u32,
+        lanes: LaneSet,
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
@@ -763,15 +756,15 @@ impl PacketSurface for ToroidPrim {
 /// most lanes (the ray misses the ball of radius L about the pivot, or its
 /// interval ends before or starts after the ball); rank-1 ones lane by lane.
 #[inline(always)]
-pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], mask: u32) -> [[F8; 3]; 4] {
+pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], mask: LaneSet) -> [[F8; 3]; 4] {
     let (o, d, s_min, s_max) = (pkt.o, pkt.d, pkt.t_min, pkt.t_max);
     if let Some(z) = t.meridian.zone() {
         return toroid::zone_lanes(z, o, d, s_min, s_max);
     }
     if let Some(q) = t.meridian.quartic() {
         let x = toroid::quartic_lanes(q, o, d, s_min, s_max);
-        let with = x.iter().fold(0, |m, x| m | (!x.0.is_nan()).to_bitmask()) & mask & pkt.live;
-        if with == 0 {
+        let with = x.iter().fold(LaneSet::NONE, |m, x| m | x.numbers()) & mask & pkt.live;
+        if with.is_empty() {
             return [[F8::splat(f32::NAN); 3]; 4];
         }
         // The lanes are refined in 8 f64 lanes, two halves of four side by
@@ -790,7 +783,7 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
         // (`Meridian::ellipse_lanes`, the scalar kernel's formula, the two
         // halves side by side), narrowed back to f32 lanes.
         let near = mask & pkt.live & toroid_near8(t, pkt);
-        if near == 0 {
+        if near.is_empty() {
             return [[F8::splat(f32::NAN); 3]; 4];
         }
         let keep = mask64(near);
@@ -805,7 +798,7 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
         );
     }
     let mut h = [[[f32::NAN; 8]; 3]; 4];
-    for_lanes(mask & toroid_near8(t, pkt), |l| {
+    (mask & toroid_near8(t, pkt)).for_each(|l| {
         if let Some(seg) = &segs[l] {
             for (k, hit) in t.hits(seg).into_iter().enumerate() {
                 if let Some(hit) = hit {
@@ -852,7 +845,7 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
     pkt: &RayPacket8,
     segs: &[Option<Segment>; 8],
     hits: [[F8; 3]; 4],
-    lanes_mask: u32,
+    lanes_mask: LaneSet,
     out: &mut [Rgb; 8],
     rays: &mut u64,
 ) {
@@ -868,8 +861,8 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
         |[s, cos, sin], has, local| {
             let x = p.crossing::<F8>(o, d, s, cos, sin);
             let alive = x.ok.bits() & has;
-            if alive == 0 {
-                return 0;
+            if alive.is_empty() {
+                return LaneSet::NONE;
             }
             let mut dirs = [splat3::<F8>(Vec3::ZERO); mis::MAX_DEPTH + 1];
             for (k, w) in dirs.iter_mut().enumerate().take(i + 1).skip(1) {
@@ -878,8 +871,8 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
             let chain = (2..=i).rev().map(|k| (dirs[k], verts[m - k].t_hat));
             let len1 = F8::splat(verts[m - 1].t_hat);
             let alive = reconnect8(ctx, p.shape.pivot, chain, x.y0, dirs[1], len1, alive, rays);
-            if alive == 0 {
-                return 0;
+            if alive.is_empty() {
+                return LaneSet::NONE;
             }
             let y0 = arrays(x.y0);
             let c = arrays(p.contribution::<F8>(ctx.medium, &x, dirs[1], d, s - enter));
@@ -931,43 +924,43 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
 #[inline(always)]
 pub(crate) fn shade_crossings<R: Copy, const K: usize>(
     pkt: &RayPacket8,
-    lanes: u32,
+    lanes: LaneSet,
     roots: [R; K],
     s_of: impl Fn(&R) -> F8,
     out: &mut [Rgb; 8],
-    mut shade: impl FnMut(R, u32, &mut [Rgb; 8]) -> u32,
+    mut shade: impl FnMut(R, LaneSet, &mut [Rgb; 8]) -> LaneSet,
 ) {
     let have = lanes & pkt.live;
-    if have == 0 {
+    if have.is_empty() {
         return;
     }
     let mut local = [Rgb::ZERO; 8];
-    let mut any = 0u32;
+    let mut any = LaneSet::NONE;
     for r in roots {
-        let has = (!s_of(&r).0.is_nan()).to_bitmask() & have;
-        if has != 0 {
+        let has = s_of(&r).numbers() & have;
+        if has.any() {
             any |= shade(r, has, &mut local);
         }
     }
-    for_lanes(any, |l| out[l] += local[l]);
+    any.for_each(|l| out[l] += local[l]);
 }
 
 /// [`shade_crossings`] of crossings given by their s alone.
 #[inline(always)]
 pub(crate) fn shade_roots<const K: usize>(
     pkt: &RayPacket8,
-    lanes: u32,
+    lanes: LaneSet,
     roots: [F8; K],
     out: &mut [Rgb; 8],
-    shade: impl FnMut(F8, u32, &mut [Rgb; 8]) -> u32,
+    shade: impl FnMut(F8, LaneSet, &mut [Rgb; 8]) -> LaneSet,
 ) {
     shade_crossings(pkt, lanes, roots, |s| *s, out, shade)
 }
 
 /// Adds lane `l` of `c` (one array per channel) to `out[l]` for each lane of `have`.
 #[inline(always)]
-fn add_lanes(have: u32, c: &[[f32; 8]; 3], out: &mut [Rgb; 8]) {
-    for_lanes(have, |l| out[l] += lane3(c, l));
+fn add_lanes(have: LaneSet, c: &[[f32; 8]; 3], out: &mut [Rgb; 8]) {
+    have.for_each(|l| out[l] += lane3(c, l));
 }
 
 /// `EvalContext::reconnect` over 8 lanes: of the lanes in `alive`, those
@@ -986,32 +979,32 @@ fn reconnect8<G: SceneGeometry + ?Sized>(
     y0: lv::V3<F8>,
     w1: lv::V3<F8>,
     len1: F8,
-    mut alive: u32,
+    mut alive: LaneSet,
     rays: &mut u64,
-) -> u32 {
-    if alive == 0 || !ctx.medium.contains(start) {
-        return 0;
+) -> LaneSet {
+    if alive.is_empty() || !ctx.medium.contains(start) {
+        return LaneSet::NONE;
     }
     let mut at = splat3::<F8>(start);
     for (w, len) in chain {
-        if alive == 0 {
-            return 0;
+        if alive.is_empty() {
+            return LaneSet::NONE;
         }
         let next = lv::add(at, lv::scale(w, F8::splat(len)));
         let na = arrays(next);
-        for_lanes(alive, |l| {
+        alive.for_each(|l| {
             if !ctx.medium.contains(lane3(&na, l)) {
-                alive &= !(1 << l);
+                alive.remove(l);
             }
         });
-        *rays += alive.count_ones() as u64;
+        *rays += alive.count() as u64;
         alive &= !ctx.geometry.occluded_lanes(&arrays(at), &arrays(w), &[len; 8], alive);
         at = next;
     }
-    if alive == 0 {
-        return 0;
+    if alive.is_empty() {
+        return LaneSet::NONE;
     }
-    *rays += alive.count_ones() as u64;
+    *rays += alive.count() as u64;
     alive
         & !ctx
             .geometry
@@ -1021,7 +1014,7 @@ fn reconnect8<G: SceneGeometry + ?Sized>(
 /// The lanes of `pkt` that reach the ball of radius L about the toroid's
 /// pivot within their intervals (with [`TOROID_CULL_MARGIN`]).
 #[inline(always)]
-fn toroid_near8(t: &ToroidPrim, pkt: &RayPacket8) -> u32 {
+fn toroid_near8(t: &ToroidPrim, pkt: &RayPacket8) -> LaneSet {
     let (pivot, l) = t.meridian.ball();
     let (o, d) = (pkt.o, pkt.d);
     let op = lv::sub(o, splat3::<F8>(pivot));

@@ -4,7 +4,7 @@
 //! (lanes equal the scalar results bit for bit; tested).
 
 use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
-use psurf_core::lanes::{Lane, Pair, V3};
+use psurf_core::lanes::{Lane, LaneSet, Pair, V3};
 use wide::{f32x8, f64x4, i32x8};
 
 /// Eight f32 lanes.
@@ -42,13 +42,6 @@ macro_rules! lane_newtype_ops {
                 $m(!self.0)
             }
         }
-        impl $m {
-            /// Bit `l` set where lane `l` is true.
-            #[inline(always)]
-            pub fn bits(self) -> u32 {
-                self.0.to_bitmask()
-            }
-        }
         lane_newtype_ops!(@bin $t, Add, add, +);
         lane_newtype_ops!(@bin $t, Sub, sub, -);
         lane_newtype_ops!(@bin $t, Mul, mul, *);
@@ -72,6 +65,22 @@ macro_rules! lane_newtype_ops {
     };
 }
 lane_newtype_ops!(F8, M8);
+
+impl M8 {
+    /// The lanes that are true.
+    #[inline(always)]
+    pub fn bits(self) -> LaneSet {
+        LaneSet::from_bits(self.0.to_bitmask())
+    }
+}
+
+impl F8 {
+    /// The lanes that hold a number (not NaN): where a kernel's root exists.
+    #[inline(always)]
+    pub fn numbers(self) -> LaneSet {
+        LaneSet::from_bits((!self.0.is_nan()).to_bitmask())
+    }
+}
 
 /// The comparisons and selects of a lane newtype `$t` over `wide`'s type,
 /// with mask newtype `$m` ([`Lane`] for [`F8`], `Real` for [`D4`]): the
@@ -249,6 +258,14 @@ pub struct MD4(pub f64x4);
 
 lane_newtype_ops!(D4, MD4);
 
+impl MD4 {
+    /// Bit `l` set where lane `l` (of 4) is true.
+    #[inline(always)]
+    pub fn bits(self) -> u32 {
+        self.0.to_bitmask()
+    }
+}
+
 impl psurf_core::lanes::Real for D4 {
     type Mask = MD4;
     const EPSILON: f64 = f64::EPSILON;
@@ -336,10 +353,10 @@ pub fn widen(a: &[f32; 8]) -> D8 {
     Pair(half64(a, 0), half64(a, 1))
 }
 
-/// Bits 0..8 of `bits` as a mask of 8 f64 lanes.
+/// The lanes `set` as a mask of 8 f64 lanes.
 #[inline(always)]
-pub fn mask64(bits: u32) -> Pair<MD4> {
-    Pair(half_mask(bits, 0), half_mask(bits, 1))
+pub fn mask64(set: LaneSet) -> Pair<MD4> {
+    Pair(half_mask(set.bits(), 0), half_mask(set.bits(), 1))
 }
 
 /// The 8 lanes of `x`, each rounded to f32 (`vcvtpd2ps`; NaN stays NaN).

@@ -9,6 +9,7 @@ use psurf_core::estimator::mis::{self, PathView};
 use psurf_core::estimator::plane::{self, PlanePrim};
 use psurf_core::estimator::{Combine, EstimatorSet, Segment};
 use psurf_core::geometry::Ray;
+use psurf_core::lanes::LaneSet;
 use psurf_core::medium::Medium;
 use psurf_core::phase::Phase;
 use psurf_core::rng::Rng;
@@ -446,7 +447,7 @@ fn packet_traversal_visits_the_leaves_of_single_ray_traversal() {
         let mut got: [Vec<(u32, u32)>; 8] = Default::default();
         bvh.for_each_leaf8(&pkt, |first, count, lanes| {
             for (l, g) in got.iter_mut().enumerate() {
-                if lanes >> l & 1 == 1 {
+                if lanes.contains(l) {
                     g.push((first, count));
                 }
             }
@@ -481,7 +482,7 @@ fn plane8_lanes_match_scalar() {
             let h8 = intersect8(&blk, ray, *s0, *s1);
             for l in 0..8 {
                 let scalar = hot.get(l).and_then(|h| plane::intersect(h, ray, *s0, *s1));
-                let lane = (h8.mask >> l) & 1 == 1;
+                let lane = h8.mask.contains(l);
                 assert_eq!(
                     lane,
                     scalar.is_some(),
@@ -498,7 +499,7 @@ fn plane8_lanes_match_scalar() {
                     );
                 }
             }
-            assert_eq!(h8.mask >> hot.len(), 0, "padding lanes must never hit");
+            assert_eq!(h8.mask.bits() >> hot.len(), 0, "padding lanes must never hit");
         }
     }
     assert!(hits > 50, "too few hits ({hits}) for the test to mean much");
@@ -623,12 +624,12 @@ fn occluders_match_scalar_occlusion() {
             };
             let o: [Vec3; 8] = core::array::from_fn(|_| v());
             let len: [f32; 8] = core::array::from_fn(|l| 0.1 + 3.0 * ((r + l) % 7) as f32 / 7.0);
-            let mask = 0xff & !(1 << 5);
+            let mask = !LaneSet::lane(5);
             let got = occ.occluded_shared(&o, d, &len, mask);
             for l in 0..8 {
-                let want = mask >> l & 1 == 1 && prims[..].occluded(&Ray::new(o[l], d), len[l]);
+                let want = mask.contains(l) && prims[..].occluded(&Ray::new(o[l], d), len[l]);
                 assert_eq!(
-                    got >> l & 1 == 1,
+                    got.contains(l),
                     want,
                     "seed {seed}, {count} occluders, packet {r}, lane {l}"
                 );
@@ -680,17 +681,17 @@ fn occluders_match_scalar_occlusion() {
                 len[l] = ll;
                 rays[l] = Ray::new(ol, dl);
             }
-            let mask = 0xff & !(1 << 2);
+            let mask = !LaneSet::lane(2);
             let got = occ.occluded_lanes(&o, &d, &len, mask);
             for l in 0..8 {
-                let want = mask >> l & 1 == 1 && prims[..].occluded(&rays[l], len[l]);
+                let want = mask.contains(l) && prims[..].occluded(&rays[l], len[l]);
                 assert_eq!(
-                    got >> l & 1 == 1,
+                    got.contains(l),
                     want,
                     "seed {seed}, {count} occluders, per-lane packet {r}, lane {l}"
                 );
-                if mask >> l & 1 == 1 {
-                    assert_eq!(got >> l & 1 == 1, occ.occluded(&rays[l], len[l]));
+                if mask.contains(l) {
+                    assert_eq!(got.contains(l), occ.occluded(&rays[l], len[l]));
                 }
                 blocked += want as u32;
             }
@@ -761,7 +762,7 @@ fn occluders_match_scalar_occlusion_on_exact_boundaries() {
             let mut o = [[0.0f32; 8]; 3];
             let mut d = [[0.0f32; 8]; 3];
             let mut len = [0.0f32; 8];
-            let mut want = 0u32;
+            let mut want = LaneSet::NONE;
             for (l, &(ol, dl, ll)) in chunk.iter().enumerate() {
                 for c in 0..3 {
                     o[c][l] = ol[c];
@@ -771,10 +772,12 @@ fn occluders_match_scalar_occlusion_on_exact_boundaries() {
                 let ray = Ray::new(ol, dl);
                 let a = prims[..].occluded(&ray, ll);
                 assert_eq!(occ.occluded(&ray, ll), a, "{count} occluders, ray {ol} length {ll}");
-                want |= (a as u32) << l;
+                if a {
+                    want.insert(l);
+                }
                 (blocked, open) = (blocked + a as u32, open + !a as u32);
             }
-            let mask = (1u32 << chunk.len()) - 1;
+            let mask = LaneSet::from_bits((1u32 << chunk.len()) - 1);
             assert_eq!(
                 occ.occluded_lanes(&o, &d, &len, mask),
                 want,
@@ -821,7 +824,7 @@ fn plane_packet_lanes_match_scalar_and_dead_lanes_stay_dead() {
             let pkt = RayPacket8::new(&segs);
             let got = intersect_packet(&h, &pkt);
             for l in 0..8 {
-                let lane_hit = (got.mask >> l) & 1 == 1;
+                let lane_hit = got.mask.contains(l);
                 match &segs[l] {
                     None => assert!(!lane_hit, "seed {seed}: dead lane {l} reported a hit"),
                     Some(s) => {

@@ -30,6 +30,7 @@ use psurf_core::estimator::toroid::{Toroid, ToroidPrim};
 use psurf_core::estimator::uv_surface::{UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{LightPlane, Segment};
 use psurf_core::geometry::{Aabb, Ray};
+use psurf_core::lanes::LaneSet;
 use psurf_core::rng::Rng;
 use psurf_core::sampling::uniform_sphere;
 use psurf_core::{Rgb, Vec3};
@@ -149,13 +150,13 @@ where
             }
         }
         let pkt = RayPacket8::new(&lanes);
-        let mask = pkt.live & 0x7f;
+        let mask = pkt.live & !LaneSet::lane(7);
         let got = prim.hits8(&pkt, &lanes, mask);
         let before = crossings;
         for l in 0..8 {
             let got: Vec<Option<P::Hit>> = got[l].clone().into_iter().collect();
             let want: Vec<Option<P::Hit>> = match &lanes[l] {
-                Some(s) if mask >> l & 1 == 1 => prim.hits(s).into_iter().collect(),
+                Some(s) if mask.contains(l) => prim.hits(s).into_iter().collect(),
                 _ => got.iter().map(|_| None).collect(),
             };
             assert_eq!(got, want, "{name}: chunk {ci}, lane {l}");
@@ -791,7 +792,7 @@ fn f64_lanes_equal_the_scalar_f64_lane_bit_for_bit() {
         for h in 0..2 {
             assert_eq!(half_mask(m, h).bits(), m >> (4 * h) & 0xf, "half_mask({m:#x}, {h})");
         }
-        let m8 = mask64(m);
+        let m8 = mask64(LaneSet::from_bits(m));
         assert_eq!(m8.0.bits() | m8.1.bits() << 4, m, "mask64({m:#x})");
     }
     for m in 0..16u32 {
