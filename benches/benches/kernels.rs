@@ -542,7 +542,7 @@ fn surfaces_with<const COHERENT: bool>(c: &mut Criterion) {
 /// ray against one primitive per call.
 fn scalar_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
     use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere, toroid, uv_surface};
-    use psurf_core::lanes::splat3;
+    use psurf_core::lanes::{RayLanes, splat3};
     const M: usize = SURFACE_PRIMS;
     let SurfaceInputs {
         pts,
@@ -629,7 +629,7 @@ fn scalar_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
     g.bench_function("toroid_zone", |b| {
         b.iter(|| {
             count_all(rays, M, |i, r| {
-                let h = toroid::zone_lanes(&zone_kernels[i], splat3(r.o), splat3(r.d), 0.0, 4.0);
+                let h = toroid::zone_lanes(&zone_kernels[i], RayLanes::one(r.o, r.d, 0.0, 4.0));
                 h.iter().filter(|[s, _, _]| !s.is_nan()).count() as u32
             })
         })
@@ -648,10 +648,7 @@ fn scalar_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
                     splat3(p0),
                     splat3(p1 - p0),
                     splat3(p2 - p0),
-                    splat3(r.o),
-                    splat3(r.d),
-                    0.0f32,
-                    4.0,
+                    RayLanes::one(r.o, r.d, 0.0, 4.0),
                 );
                 (!s.is_nan()) as u32
             })
@@ -718,10 +715,7 @@ fn packet_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
                 n8(sphere::intersect_lanes(
                     splat3::<F8>(pts[i][0]),
                     F8::splat(0.5),
-                    p.o,
-                    p.d,
-                    p.t_min,
-                    p.t_max,
+                    p.lanes(),
                 ))
             })
         })
@@ -735,10 +729,7 @@ fn packet_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
                     splat3(d.normal),
                     splat3(d.e_phi),
                     F8::splat(d.radius),
-                    p.o,
-                    p.d,
-                    p.t_min,
-                    p.t_max,
+                    p.lanes(),
                 );
                 n8([s, F8::splat(f32::NAN)])
             })
@@ -753,10 +744,7 @@ fn packet_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
                     F8::splat(0.3),
                     F8::splat(0.0),
                     F8::splat(0.8),
-                    p.o,
-                    p.d,
-                    p.t_min,
-                    p.t_max,
+                    p.lanes(),
                 ))
             })
         })
@@ -769,10 +757,7 @@ fn packet_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
                     splat3(dirs[i][0]),
                     F8::splat(mu[i]),
                     F8::splat(0.7),
-                    p.o,
-                    p.d,
-                    p.t_min,
-                    p.t_max,
+                    p.lanes(),
                 ))
             })
         })
@@ -786,10 +771,7 @@ fn packet_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
                     splat3(pts[i][1]),
                     splat3(dirs[i][1]),
                     F8::splat(0.7),
-                    p.o,
-                    p.d,
-                    p.t_min,
-                    p.t_max,
+                    p.lanes(),
                 );
                 n8([r[0][0], r[1][0]])
             })
@@ -820,7 +802,7 @@ fn packet_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
     g.bench_function("toroid_zone", |b| {
         b.iter(|| {
             count_all8(&packets, M, |i, p| {
-                let h = toroid::zone_lanes(&zone_kernels[i], p.o, p.d, p.t_min, p.t_max);
+                let h = toroid::zone_lanes(&zone_kernels[i], p.lanes());
                 h.iter()
                     .map(|[s, _, _]| 8 - s.0.is_nan().to_bitmask().count_ones())
                     .sum::<u32>()
@@ -835,10 +817,7 @@ fn packet_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
                     splat3(beams[i].dir),
                     F8::splat(beams[i].len),
                     F8::splat(beams[i].radius),
-                    p.o,
-                    p.d,
-                    p.t_min,
-                    p.t_max,
+                    p.lanes(),
                 );
                 // One chord per lane: count its lanes (no second, all-NaN root).
                 8 - r[0].0.is_nan().to_bitmask().count_ones()
@@ -848,14 +827,7 @@ fn packet_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
     g.bench_function("point", |b| {
         b.iter(|| {
             count_all8(&packets, M, |i, p| {
-                let r = point::chord_lanes(
-                    splat3::<F8>(points[i].pos),
-                    F8::splat(points[i].radius),
-                    p.o,
-                    p.d,
-                    p.t_min,
-                    p.t_max,
-                );
+                let r = point::chord_lanes(splat3::<F8>(points[i].pos), F8::splat(points[i].radius), p.lanes());
                 // One chord per lane: count its lanes (no second, all-NaN root).
                 8 - r[0].0.is_nan().to_bitmask().count_ones()
             })
@@ -865,15 +837,7 @@ fn packet_surfaces(c: &mut Criterion, inputs: &SurfaceInputs, suffix: &str) {
         b.iter(|| {
             count_all8(&packets, M, |i, p| {
                 let [p0, p1, p2] = pts[i];
-                let s = uv_surface::triangle_lanes(
-                    splat3::<F8>(p0),
-                    splat3(p1 - p0),
-                    splat3(p2 - p0),
-                    p.o,
-                    p.d,
-                    p.t_min,
-                    p.t_max,
-                );
+                let s = uv_surface::triangle_lanes(splat3::<F8>(p0), splat3(p1 - p0), splat3(p2 - p0), p.lanes());
                 n8([s, F8::splat(f32::NAN)])
             })
         })

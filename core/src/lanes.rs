@@ -253,6 +253,41 @@ pub fn cross<L: Lane>(a: V3<L>, b: V3<L>) -> V3<L> {
     ]
 }
 
+/// A ray segment in lanes of `L`, the input of every intersection kernel:
+/// `o + s d` (unit `d`) for `s` in the open interval (`s_min`, `s_max`).
+#[derive(Clone, Copy, Debug)]
+pub struct RayLanes<L> {
+    /// Origins.
+    pub o: V3<L>,
+    /// Unit directions.
+    pub d: V3<L>,
+    /// Interval starts.
+    pub s_min: L,
+    /// Interval ends.
+    pub s_max: L,
+}
+
+impl<L: Lane> RayLanes<L> {
+    /// One ray in every lane.
+    #[inline(always)]
+    pub fn splat(o: crate::Vec3, d: crate::Vec3, s_min: f32, s_max: f32) -> Self {
+        RayLanes {
+            o: splat3(o),
+            d: splat3(d),
+            s_min: L::splat(s_min),
+            s_max: L::splat(s_max),
+        }
+    }
+}
+
+impl RayLanes<f32> {
+    /// The scalar kernels' ray: one lane.
+    #[inline(always)]
+    pub fn one(o: crate::Vec3, d: crate::Vec3, s_min: f32, s_max: f32) -> Self {
+        RayLanes::splat(o, d, s_min, s_max)
+    }
+}
+
 /// A glam vector as lanes of `L` (every lane the same).
 #[inline(always)]
 pub fn splat3<L: Lane>(v: crate::Vec3) -> V3<L> {
@@ -836,5 +871,50 @@ impl core::ops::BitOrAssign for LaneSet {
     #[inline(always)]
     fn bitor_assign(&mut self, o: LaneSet) {
         self.0 |= o.0;
+    }
+}
+
+#[cfg(test)]
+mod lane_set_tests {
+    use super::LaneSet;
+
+    #[test]
+    fn lane_sets_visit_their_lanes_in_order() {
+        for bits in 0..256u32 {
+            let set = LaneSet::from_bits(bits | 0x300);
+            let want: alloc::vec::Vec<usize> = (0..8).filter(|l| bits >> l & 1 == 1).collect();
+            let got: alloc::vec::Vec<usize> = set.into_iter().collect();
+            assert_eq!(got, want, "{bits:#x}: iterated");
+            let mut each = alloc::vec::Vec::new();
+            set.for_each(|l| each.push(l));
+            assert_eq!(each, want, "{bits:#x}: for_each");
+            assert_eq!(set.bits(), bits, "{bits:#x}: bits 8 and up are dropped");
+            assert_eq!(set.count() as usize, want.len());
+            assert_eq!(set.lowest(), want.first().copied());
+            assert_eq!(set.is_empty(), want.is_empty());
+            assert_eq!(
+                (!set).bits(),
+                !bits & 0xff,
+                "{bits:#x}: the complement stays within 8 lanes"
+            );
+            for l in 0..8 {
+                assert_eq!(set.contains(l), want.contains(&l));
+                let mut s = set;
+                s.remove(l);
+                assert!(!s.contains(l));
+                s.insert(l);
+                assert!(s.contains(l));
+                assert_eq!(s, set | LaneSet::lane(l));
+                assert_eq!(
+                    set & LaneSet::lane(l),
+                    if set.contains(l) {
+                        LaneSet::lane(l)
+                    } else {
+                        LaneSet::NONE
+                    }
+                );
+            }
+        }
+        assert_eq!(!LaneSet::NONE, LaneSet::ALL);
     }
 }

@@ -5,7 +5,7 @@
 use crate::scene_bvh::inv_dir;
 use crate::wide_lanes::F8;
 use psurf_core::estimator::Segment;
-use psurf_core::lanes::{LaneSet, V3};
+use psurf_core::lanes::{LaneSet, RayLanes, V3};
 use wide::f32x8;
 
 /// Eight ray segments.
@@ -70,6 +70,17 @@ impl RayPacket8 {
             s_enter: v(11),
             live,
             traversable,
+        }
+    }
+
+    /// The segments as the intersection kernels take them.
+    #[inline(always)]
+    pub fn lanes(&self) -> RayLanes<F8> {
+        RayLanes {
+            o: self.o,
+            d: self.d,
+            s_min: self.t_min,
+            s_max: self.t_max,
         }
     }
 

@@ -149,14 +149,7 @@ fn roots8(r: [F8; 2], lanes_mask: LaneSet) -> [[Option<f32>; 2]; 8] {
 /// The sphere kernel of psurf-core over 8 lanes.
 #[inline(always)]
 fn sphere8(center: psurf_core::Vec3, radius: f32, pkt: &RayPacket8) -> [F8; 2] {
-    sphere::intersect_lanes(
-        splat3::<F8>(center),
-        F8::splat(radius),
-        pkt.o,
-        pkt.d,
-        pkt.t_min,
-        pkt.t_max,
-    )
+    sphere::intersect_lanes(splat3::<F8>(center), F8::splat(radius), pkt.lanes())
 }
 
 spin_packet!(SpherePrim, |p, pkt| sphere8(p.center, p.radius, pkt));
@@ -227,10 +220,7 @@ fn disk8(p: &DiskPrim, pkt: &RayPacket8) -> [F8; 2] {
         splat3(p.normal),
         splat3(p.e_phi),
         F8::splat(p.radius),
-        pkt.o,
-        pkt.d,
-        pkt.t_min,
-        pkt.t_max,
+        pkt.lanes(),
     );
     [s, F8::splat(f32::NAN)]
 }
@@ -248,10 +238,7 @@ fn cylinder8(p: &CylinderPrim, pkt: &RayPacket8) -> [F8; 2] {
         F8::splat(p.radius),
         F8::splat(h_min),
         F8::splat(h_max),
-        pkt.o,
-        pkt.d,
-        pkt.t_min,
-        pkt.t_max,
+        pkt.lanes(),
     )
 }
 
@@ -364,10 +351,7 @@ fn cone8(apex: Vec3, axis: Vec3, mu: f32, len: f32, pkt: &RayPacket8) -> [F8; 2]
         splat3(axis),
         F8::splat(mu),
         F8::splat(len),
-        pkt.o,
-        pkt.d,
-        pkt.t_min,
-        pkt.t_max,
+        pkt.lanes(),
     )
 }
 
@@ -383,10 +367,7 @@ fn hyperboloid8(p: &HyperboloidPrim, pkt: &RayPacket8) -> [[F8; 2]; 2] {
         splat3(p.x1),
         splat3(p.w1),
         F8::splat(p.len),
-        pkt.o,
-        pkt.d,
-        pkt.t_min,
-        pkt.t_max,
+        pkt.lanes(),
     )
 }
 
@@ -487,10 +468,7 @@ fn triangle8(p: &UvTrianglePrim, pkt: &RayPacket8) -> F8 {
         splat3::<F8>(p.p[0]),
         splat3(p.p[1] - p.p[0]),
         splat3(p.p[2] - p.p[0]),
-        pkt.o,
-        pkt.d,
-        pkt.t_min,
-        pkt.t_max,
+        pkt.lanes(),
     )
 }
 
@@ -589,15 +567,8 @@ fn weigh_lanes<G: SceneGeometry + ?Sized>(
     local: &mut [Rgb; 8],
     emitter_of: impl Fn(usize) -> Emitter,
 ) {
-    let x = Crossing {
-        y0,
-        w1: splat3(w),
-        t1: t,
-        t2: None,
-        // Not read by the weights.
-        jac: F8::splat(0.0),
-        ok: t.gt(F8::splat(0.0)),
-    };
+    // The Jacobian is not read by the weights.
+    let x = Crossing::last_moved(y0, (splat3(w), t), F8::splat(0.0), t.gt(F8::splat(0.0)));
     let wt = lanes(crate::spin_packets::weights(
         ctx,
         &MovedPaths {
@@ -628,24 +599,14 @@ fn beam8(p: &BeamPrim, pkt: &RayPacket8) -> [F8; 3] {
         splat3(p.dir),
         F8::splat(p.len),
         F8::splat(p.radius),
-        pkt.o,
-        pkt.d,
-        pkt.t_min,
-        pkt.t_max,
+        pkt.lanes(),
     )
 }
 
 /// The point kernel of psurf-core over 8 lanes: the chord [sa, sb].
 #[inline(always)]
 fn point8(p: &PointPrim, pkt: &RayPacket8) -> [F8; 2] {
-    point::chord_lanes(
-        splat3::<F8>(p.pos),
-        F8::splat(p.radius),
-        pkt.o,
-        pkt.d,
-        pkt.t_min,
-        pkt.t_max,
-    )
+    point::chord_lanes(splat3::<F8>(p.pos), F8::splat(p.radius), pkt.lanes())
 }
 
 /// The [`PacketSurface`] of the kernel-radius baselines: one crossing per
@@ -759,10 +720,10 @@ impl PacketSurface for ToroidPrim {
 pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], mask: LaneSet) -> [[F8; 3]; 4] {
     let (o, d, s_min, s_max) = (pkt.o, pkt.d, pkt.t_min, pkt.t_max);
     if let Some(z) = t.meridian.zone() {
-        return toroid::zone_lanes(z, o, d, s_min, s_max);
+        return toroid::zone_lanes(z, pkt.lanes());
     }
     if let Some(q) = t.meridian.quartic() {
-        let x = toroid::quartic_lanes(q, o, d, s_min, s_max);
+        let x = toroid::quartic_lanes(q, pkt.lanes());
         let with = x.iter().fold(LaneSet::NONE, |m, x| m | x.numbers()) & mask & pkt.live;
         if with.is_empty() {
             return [[F8::splat(f32::NAN); 3]; 4];
@@ -878,14 +839,8 @@ fn shade_toroid8<G: SceneGeometry + ?Sized>(
             let c = arrays(p.contribution::<F8>(ctx.medium, &x, dirs[1], d, s - enter));
             // The MIS weights in lanes (NaN: the lane takes the scalar weight):
             // the spins turn ω_1 … ω_i and move no length.
-            let at = mis::Crossing {
-                y0: x.y0,
-                w1: dirs[1],
-                t1: F8::splat(mis::PathView::stored_segment(verts, m, 1).1),
-                t2: None,
-                jac: x.jac,
-                ok: x.ok,
-            };
+            let t1 = F8::splat(mis::PathView::stored_segment(verts, m, 1).1);
+            let at = mis::Crossing::last_moved(x.y0, (dirs[1], t1), x.jac, x.ok);
             let w = lanes(crate::spin_packets::weights(
                 ctx,
                 &MovedPaths {

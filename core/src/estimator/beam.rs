@@ -12,7 +12,7 @@
 use super::Build;
 use super::{Segment, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, length_squared, neg, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, length_squared, neg, scale, splat3, sub, vec3};
 use crate::medium::Medium;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -53,10 +53,7 @@ impl BeamPrim {
             splat3(self.dir),
             self.len,
             self.radius,
-            splat3(seg.ray.o),
-            splat3(seg.ray.d),
-            seg.s_min,
-            seg.s_max,
+            RayLanes::one(seg.ray.o, seg.ray.d, seg.s_min, seg.s_max),
         );
         (!s.is_nan()).then_some(BeamHit { s, v, sin2 })
     }
@@ -94,17 +91,8 @@ pub struct BeamHit {
 /// `radius` there, s ∈ (s_min, s_max) and sin²θ > [`BEAM_MIN_SIN2`]; in lanes
 /// of `L` (one formula for the scalar and the packet kernels).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn closest_lanes<L: Lane>(
-    p0: V3<L>,
-    dir: V3<L>,
-    len: L,
-    radius: L,
-    o: V3<L>,
-    d: V3<L>,
-    s_min: L,
-    s_max: L,
-) -> [L; 3] {
+pub fn closest_lanes<L: Lane>(p0: V3<L>, dir: V3<L>, len: L, radius: L, ray: RayLanes<L>) -> [L; 3] {
+    let RayLanes { o, d, s_min, s_max } = ray;
     let zero = L::splat(0.0);
     let cos = dot(d, dir);
     let sin2 = length_squared(cross(d, dir));

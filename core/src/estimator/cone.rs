@@ -16,7 +16,7 @@ use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
 use super::{circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, dot, length, map2, nan, scale, splat3, sub};
+use crate::lanes::{Lane, RayLanes, V3, add, dot, length, map2, nan, scale, splat3, sub};
 use crate::math::{PI, quadratic_roots_lanes, safe_sqrt};
 use crate::medium::Medium;
 use crate::{Rgb, Vec3};
@@ -83,23 +83,14 @@ pub struct ConePrim {
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn intersect(apex: Vec3, axis: Vec3, mu: f32, len: f32, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [f32; 2] {
-    intersect_lanes(splat3(apex), splat3(axis), mu, len, splat3(o), splat3(d), s_min, s_max)
+    intersect_lanes(splat3(apex), splat3(axis), mu, len, RayLanes::one(o, d, s_min, s_max))
 }
 
 /// [`intersect`] in lanes of `L` (the packet kernels' form; one formula).
 /// Lanes whose roots all fail the range and nappe tests skip the polishing.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn intersect_lanes<L: Lane>(
-    apex: V3<L>,
-    axis: V3<L>,
-    mu: L,
-    len: L,
-    o: V3<L>,
-    d: V3<L>,
-    s_min: L,
-    s_max: L,
-) -> [L; 2] {
+pub fn intersect_lanes<L: Lane>(apex: V3<L>, axis: V3<L>, mu: L, len: L, ray: RayLanes<L>) -> [L; 2] {
+    let RayLanes { o, d, s_min, s_max } = ray;
     let zero = L::splat(0.0);
     // Solve from the ray's point nearest the apex: the coefficients then
     // involve only the (small) offset of the line from the apex, so a ray
@@ -228,25 +219,12 @@ super::spinning_surface!(ConePrim, |p, seg| intersect(
 #[inline(always)]
 pub fn crossing_lanes<L: Lane>(apex: Vec3, axis: Vec3, mu: f32, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
     let y0 = add(o, scale(d, s));
-    let x = sub(y0, splat3(apex));
-    let t1 = length(x);
-    let w1 = [x[0] / t1, x[1] / t1, x[2] / t1];
+    let (w1, t1) = mis::Crossing::from_pivot(apex, y0);
     let jac = dot(scaled_normal_lanes(splat3(axis), L::splat(mu), w1, t1), d).abs();
-    mis::Crossing {
-        y0,
-        w1,
-        t1,
-        t2: None,
-        jac,
-        ok: jac.gt(L::splat(CONE_MIN_SIN) * t1),
-    }
+    mis::Crossing::last_moved(y0, (w1, t1), jac, jac.gt(L::splat(CONE_MIN_SIN) * t1))
 }
 
 impl mis::Spinning for ConePrim {
-    fn path_key(&self) -> PathKey {
-        self.key
-    }
-
     /// x_0 on the cone: ω_1* towards x_0 from the apex, t_1* = |x_0 - x_1|.
     #[inline(always)]
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {

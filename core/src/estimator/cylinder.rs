@@ -18,7 +18,7 @@ use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
 use super::{circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, length, map2, max, min, neg, scale, splat3, sub};
+use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, length, map2, max, min, neg, scale, splat3, sub};
 use crate::math::{PI, safe_sqrt};
 use crate::medium::Medium;
 use crate::{Rgb, Vec3};
@@ -77,33 +77,13 @@ pub fn intersect(
     s_min: f32,
     s_max: f32,
 ) -> [f32; 2] {
-    intersect_lanes(
-        splat3(p),
-        splat3(a),
-        r,
-        h_min,
-        h_max,
-        splat3(o),
-        splat3(d),
-        s_min,
-        s_max,
-    )
+    intersect_lanes(splat3(p), splat3(a), r, h_min, h_max, RayLanes::one(o, d, s_min, s_max))
 }
 
 /// [`intersect`] in lanes of `L` (the packet kernels' form; one formula).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn intersect_lanes<L: Lane>(
-    p: V3<L>,
-    a: V3<L>,
-    r: L,
-    h_min: L,
-    h_max: L,
-    o: V3<L>,
-    d: V3<L>,
-    s_min: L,
-    s_max: L,
-) -> [L; 2] {
+pub fn intersect_lanes<L: Lane>(p: V3<L>, a: V3<L>, r: L, h_min: L, h_max: L, ray: RayLanes<L>) -> [L; 2] {
+    let RayLanes { o, d, s_min, s_max } = ray;
     let dp = sub(d, scale(a, dot(d, a)));
     let qa = dot(dp, dp);
     // Work from the ray's point nearest the axis line, where the linear
@@ -159,10 +139,6 @@ super::spinning_surface!(CylinderPrim, |p, seg| {
 });
 
 impl mis::Spinning for CylinderPrim {
-    fn path_key(&self) -> PathKey {
-        self.key
-    }
-
     /// x_0 on the cylinder: t_2* along the axis to the circle through x_0,
     /// x_1 = x_2 + t_2* ω_2, ω_1* towards x_0; t_1 does not move.
     #[inline(always)]

@@ -18,7 +18,7 @@ use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
 use super::{circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, neg, scale, splat3, sub};
+use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, is_finite, neg, scale, splat3, sub};
 use crate::math::PI;
 use crate::medium::Medium;
 use crate::{Rgb, Vec3};
@@ -65,26 +65,14 @@ pub fn intersect(p: &DiskPrim, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> f32 
         splat3(p.normal),
         splat3(p.e_phi),
         p.radius,
-        splat3(o),
-        splat3(d),
-        s_min,
-        s_max,
+        RayLanes::one(o, d, s_min, s_max),
     )
 }
 
 /// [`intersect`] in lanes of `L` (the packet kernels' form; one formula).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn intersect_lanes<L: Lane>(
-    center: V3<L>,
-    normal: V3<L>,
-    e_phi: V3<L>,
-    radius: L,
-    o: V3<L>,
-    d: V3<L>,
-    s_min: L,
-    s_max: L,
-) -> L {
+pub fn intersect_lanes<L: Lane>(center: V3<L>, normal: V3<L>, e_phi: V3<L>, radius: L, ray: RayLanes<L>) -> L {
+    let RayLanes { o, d, s_min, s_max } = ray;
     let dn = dot(d, normal);
     let s = dot(sub(center, o), normal) / dn;
     let x = sub(add(o, scale(d, s)), center);
@@ -114,29 +102,16 @@ super::spinning_surface!(DiskPrim, |p, seg| [
 ]);
 
 impl mis::Spinning for DiskPrim {
-    fn path_key(&self) -> PathKey {
-        self.key
-    }
-
     /// x_0 on the half-disk: ω_1* towards x_0 from the centre, t_1* = |x_0 - x_1|.
     #[inline(always)]
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
         let y0 = add(o, scale(d, s));
-        let x = sub(y0, splat3(self.center));
-        let t1 = length(x);
-        let w1 = [x[0] / t1, x[1] / t1, x[2] / t1];
+        let (w1, t1) = mis::Crossing::from_pivot(self.center, y0);
         // Infinite (then NaN) on the axis, where the meridian has no polar
         // cosine.
         let jac = dot(scaled_normal_lanes(splat3(self.axis), w1, t1), d).abs();
         let facing = dot(splat3(self.normal), d).abs().gt(L::splat(DISK_MIN_COS));
-        mis::Crossing {
-            y0,
-            w1,
-            t1,
-            t2: None,
-            jac,
-            ok: facing & is_finite(jac),
-        }
+        mis::Crossing::last_moved(y0, (w1, t1), jac, facing & is_finite(jac))
     }
 
     #[inline(always)]

@@ -22,7 +22,7 @@ use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, is_finite, length, map2, nan, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, is_finite, length, map2, nan, scale, splat3, sub, vec3};
 use crate::math::{PI, Spin, quadratic_roots_lanes, safe_sqrt, spin_apply_lanes, spin_between_lanes};
 use crate::medium::Medium;
 use crate::photon::VertexKind;
@@ -109,10 +109,7 @@ pub fn intersect(
         splat3(x1),
         splat3(w1),
         len,
-        splat3(o),
-        splat3(d),
-        s_min,
-        s_max,
+        RayLanes::one(o, d, s_min, s_max),
     );
     r.map(|[s, t]| (!s.is_nan()).then_some(HyperboloidHit { s, t }))
 }
@@ -120,18 +117,8 @@ pub fn intersect(
 /// [`intersect`] in lanes of `L` (the packet kernels' form; one formula):
 /// per root `[s, t]`, with s NaN where there is none.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn intersect_lanes<L: Lane>(
-    pivot: V3<L>,
-    a: V3<L>,
-    x1: V3<L>,
-    w1: V3<L>,
-    len: L,
-    o: V3<L>,
-    d: V3<L>,
-    s_min: L,
-    s_max: L,
-) -> [[L; 2]; 2] {
+pub fn intersect_lanes<L: Lane>(pivot: V3<L>, a: V3<L>, x1: V3<L>, w1: V3<L>, len: L, ray: RayLanes<L>) -> [[L; 2]; 2] {
+    let RayLanes { o, d, s_min, s_max } = ray;
     let zero = L::splat(0.0);
     // Work from the ray's point nearest the pivot (no cancellation for rays from afar).
     let op = sub(o, pivot);
@@ -212,14 +199,7 @@ impl HyperboloidPrim {
         let jac = dot(scaled_normal_lanes(splat3(self.axis), pivot, y0, w1), d).abs();
         let radius = length(cross(splat3(self.axis), to));
         HyperboloidCrossing {
-            at: mis::Crossing {
-                y0,
-                w1,
-                t1: t,
-                t2: None,
-                jac,
-                ok: spun & jac.gt(L::splat(HYPERBOLOID_MIN_SIN) * radius),
-            },
+            at: mis::Crossing::last_moved(y0, (w1, t), jac, spun & jac.gt(L::splat(HYPERBOLOID_MIN_SIN) * radius)),
             cos,
             sin,
         }

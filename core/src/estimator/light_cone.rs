@@ -57,19 +57,11 @@ pub struct LightConePrim {
     pub key: PathKey,
 }
 
-super::spinning_surface!(LightConePrim, |p, seg| intersect(
+super::spinning_surface!(LightConePrim, at_emitter, |p, seg| intersect(
     p.apex, p.axis, p.mu, p.len, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max
 ));
 
 impl Spinning for LightConePrim {
-    fn path_key(&self) -> PathKey {
-        self.key
-    }
-
-    fn emitter(&self) -> Option<Emitter> {
-        Some(self.emitter)
-    }
-
     /// x_0 on the cone: ω* towards x_0 from the apex, t* = |x_0 - x_l|.
     #[inline(always)]
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {

@@ -47,19 +47,11 @@ pub struct LightSpherePrim {
     pub key: PathKey,
 }
 
-super::spinning_surface!(LightSpherePrim, |p, seg| intersect(
+super::spinning_surface!(LightSpherePrim, at_emitter, |p, seg| intersect(
     p.center, p.radius, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max
 ));
 
 impl Spinning for LightSpherePrim {
-    fn path_key(&self) -> PathKey {
-        self.key
-    }
-
-    fn emitter(&self) -> Option<Emitter> {
-        Some(self.emitter)
-    }
-
     /// x_0 on the sphere: ω* towards x_0 from x_l; t̂_l does not move.
     #[inline(always)]
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {

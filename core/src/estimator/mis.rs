@@ -18,7 +18,7 @@
 
 use super::light_vertex::{Emitter, EmitterTerms};
 use super::{Combine, EstimatorSet, EvalContext, Kind};
-use crate::lanes::{self, Lane, V3, neg, splat3, vec3};
+use crate::lanes::{self, Lane, V3, length, neg, splat3, sub, vec3};
 use crate::math::{PI, ln};
 use crate::medium::Medium;
 use crate::photon::PhotonVertex;
@@ -336,22 +336,54 @@ pub struct Crossing<L: Lane> {
     pub ok: L::Mask,
 }
 
+impl<L: Lane> Crossing<L> {
+    /// A crossing at x_0 = `y0` that moves only the last segment (to `w1`,
+    /// `t1`), with its Jacobian `jac` and the lanes `ok` it keeps.
+    #[inline(always)]
+    pub fn last_moved(y0: V3<L>, (w1, t1): (V3<L>, L), jac: L, ok: L::Mask) -> Self {
+        Crossing {
+            y0,
+            w1,
+            t1,
+            t2: None,
+            jac,
+            ok,
+        }
+    }
+
+    /// ω_1* and t_1* of a crossing at `y0` of a surface whose last segment
+    /// pivots about x_1 = `pivot` (cones, disks): the unit direction from the
+    /// pivot towards x_0 and their distance.
+    #[inline(always)]
+    pub fn from_pivot(pivot: Vec3, y0: V3<L>) -> (V3<L>, L) {
+        let x = sub(y0, splat3(pivot));
+        let t1 = length(x);
+        ([x[0] / t1, x[1] / t1, x[2] / t1], t1)
+    }
+}
+
+/// Where a spinning primitive's photon path starts: its key, and for the
+/// kinds at lights and surfaces the emitter at x_1 (their proxies read it).
+/// `spinning_surface!` implements it from the primitive's `key` and
+/// `emitter` fields.
+pub trait PathOrigin {
+    /// The photon path the primitive came from.
+    fn path_key(&self) -> PathKey;
+    /// The emitter at x_1; `None` for the kinds at medium vertices.
+    #[cfg(any(feature = "light-spheres", feature = "light-cones"))]
+    #[inline(always)]
+    fn emitter(&self) -> Option<super::light_vertex::Emitter> {
+        None
+    }
+}
+
 /// The shading of the spinning kinds that move only the last one or two
 /// segments (spheres, cones, disks, cylinders, and the spheres and cones at
 /// lights and surfaces), written once over [`Lane`]: the scalar
 /// `Surface::shade` is [`Spinning::shade_crossing`] ([`Spinning::prepare`],
 /// then [`Spinning::weigh`]); the packet shading of `psurf-simd` runs the
 /// same steps in 8 lanes.
-pub trait Spinning {
-    /// The photon path the primitive came from.
-    fn path_key(&self) -> PathKey;
-    /// The emitter at x_1, for the kinds at lights and surfaces (their
-    /// proxies read it); `None` for the kinds at medium vertices.
-    #[cfg(any(feature = "light-spheres", feature = "light-cones"))]
-    #[inline(always)]
-    fn emitter(&self) -> Option<super::light_vertex::Emitter> {
-        None
-    }
+pub trait Spinning: PathOrigin {
     /// The crossing at distance `s` along the camera ray `o + s d`.
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> Crossing<L>;
     /// The contribution before MIS of the crossing `x` of the camera ray of

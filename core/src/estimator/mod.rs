@@ -138,9 +138,30 @@ pub(crate) use kernel_surface;
 /// `Surface` for a [`mis::Spinning`] kind: its crossings are the two
 /// NaN-coded roots `$roots` (an expression of the primitive `$p` and the
 /// segment `$seg`), each shaded by [`mis::Spinning::shade_crossing`]; its
-/// bounds are its `bbox`.
+/// bounds are its `bbox`; [`mis::PathOrigin`] is its `key` (and with
+/// `at_emitter`, its `emitter`).
 macro_rules! spinning_surface {
     ($prim:ty, |$p:ident, $seg:ident| $roots:expr) => {
+        impl $crate::estimator::mis::PathOrigin for $prim {
+            fn path_key(&self) -> $crate::estimator::mis::PathKey {
+                self.key
+            }
+        }
+        $crate::estimator::spinning_surface!(@surface $prim, |$p, $seg| $roots);
+    };
+    ($prim:ty, at_emitter, |$p:ident, $seg:ident| $roots:expr) => {
+        impl $crate::estimator::mis::PathOrigin for $prim {
+            fn path_key(&self) -> $crate::estimator::mis::PathKey {
+                self.key
+            }
+
+            fn emitter(&self) -> Option<$crate::estimator::light_vertex::Emitter> {
+                Some(self.emitter)
+            }
+        }
+        $crate::estimator::spinning_surface!(@surface $prim, |$p, $seg| $roots);
+    };
+    (@surface $prim:ty, |$p:ident, $seg:ident| $roots:expr) => {
         impl $crate::estimator::Surface for $prim {
             type Hit = f32;
             type Hits = [Option<f32>; 2];

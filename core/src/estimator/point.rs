@@ -11,7 +11,7 @@
 use super::Build;
 use super::{Segment, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, dot, length_squared, max, min, neg, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, RayLanes, V3, dot, length_squared, max, min, neg, scale, splat3, sub, vec3};
 use crate::math::{PI, exp_lanes, exp_m1_lanes};
 use crate::medium::Medium;
 use crate::photon::VertexKind;
@@ -44,10 +44,7 @@ impl PointPrim {
         let [sa, sb] = chord_lanes(
             splat3(self.pos),
             self.radius,
-            splat3(seg.ray.o),
-            splat3(seg.ray.d),
-            seg.s_min,
-            seg.s_max,
+            RayLanes::one(seg.ray.o, seg.ray.d, seg.s_min, seg.s_max),
         );
         (!sa.is_nan()).then_some(PointHit { sa, sb })
     }
@@ -93,7 +90,8 @@ pub struct PointHit {
 /// `pos` and radius `radius`, cut to `[s_min, s_max]`, with sa NaN where it
 /// is empty; in lanes of `L` (one formula for the scalar and the packet kernels).
 #[inline(always)]
-pub fn chord_lanes<L: Lane>(pos: V3<L>, radius: L, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> [L; 2] {
+pub fn chord_lanes<L: Lane>(pos: V3<L>, radius: L, ray: RayLanes<L>) -> [L; 2] {
+    let RayLanes { o, d, s_min, s_max } = ray;
     let w0 = sub(pos, o);
     let sm = dot(w0, d);
     let h2 = length_squared(sub(w0, scale(d, sm)));

@@ -16,7 +16,7 @@ use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
 use super::{last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, add, cross, dot, length, map2, neg, scale, splat3, sub};
+use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, length, map2, neg, scale, splat3, sub};
 use crate::medium::Medium;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -66,12 +66,13 @@ pub struct SpherePrim {
 /// it against f64 roots.
 #[inline]
 pub fn intersect(center: Vec3, radius: f32, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [f32; 2] {
-    intersect_lanes(splat3(center), radius, splat3(o), splat3(d), s_min, s_max)
+    intersect_lanes(splat3(center), radius, RayLanes::one(o, d, s_min, s_max))
 }
 
 /// [`intersect`] in lanes of `L` (the packet kernels' form; one formula).
 #[inline(always)]
-pub fn intersect_lanes<L: Lane>(center: V3<L>, radius: L, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> [L; 2] {
+pub fn intersect_lanes<L: Lane>(center: V3<L>, radius: L, ray: RayLanes<L>) -> [L; 2] {
+    let RayLanes { o, d, s_min, s_max } = ray;
     let v = sub(center, o);
     let b = dot(d, v);
     let f = cross(v, d);
@@ -109,21 +110,11 @@ pub fn crossing_lanes<L: Lane>(center: Vec3, radius: f32, o: V3<L>, d: V3<L>, s:
     let v = sub(y0, splat3(center));
     let w1 = scale(v, L::splat(1.0) / length(v));
     let jac = dot(scaled_normal_lanes(L::splat(radius), w1), d).abs();
-    mis::Crossing {
-        y0,
-        w1,
-        t1: L::splat(radius),
-        t2: None,
-        jac,
-        ok: jac.gt(L::splat(SPHERE_MIN_COS * radius * radius)),
-    }
+    let ok = jac.gt(L::splat(SPHERE_MIN_COS * radius * radius));
+    mis::Crossing::last_moved(y0, (w1, L::splat(radius)), jac, ok)
 }
 
 impl mis::Spinning for SpherePrim {
-    fn path_key(&self) -> PathKey {
-        self.key
-    }
-
     /// x_0 on the sphere: ω_1* towards x_0 from the centre; t_1 does not move.
     #[inline(always)]
     fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {

@@ -33,7 +33,7 @@ use super::mis::{self, PathKey};
 use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{
-    Lane, Real, V3, add, cross, dot, dot64, length, map2, max, min, nan, neg, scale, splat3, sub, vec3,
+    Lane, RayLanes, Real, V3, add, cross, dot, dot64, length, map2, max, min, nan, neg, scale, splat3, sub, vec3,
 };
 use crate::math::{
     PI, orthonormal_basis, quadratic_roots_lanes, quadratic_roots64, safe_sqrt, spin_apply_lanes, spin_between_lanes,
@@ -382,7 +382,7 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
     let mut out = [None; 4];
     match &t.form {
         Form::Zone(z) => {
-            let h = zone_lanes(z, splat3(o), splat3(d), s_min, s_max);
+            let h = zone_lanes(z, RayLanes::one(o, d, s_min, s_max));
             for (o, [s, cos, sin]) in out.iter_mut().zip(h) {
                 if !s.is_nan() {
                     *o = Some(ToroidHit { s, cos, sin });
@@ -391,7 +391,7 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
             return out;
         }
         Form::Quartic(q) => {
-            let x = quartic_lanes(q, splat3(o), splat3(d), s_min, s_max);
+            let x = quartic_lanes(q, RayLanes::one(o, d, s_min, s_max));
             if x.iter().any(|x| !x.is_nan()) {
                 out = t.refine(o, d, s_min, s_max, x);
             }
@@ -494,7 +494,8 @@ pub fn intersect(t: &Meridian, o: Vec3, d: Vec3, s_min: f32, s_max: f32) -> [Opt
 /// Error: a few ε / cos in x (ε L / cos along the ray) from the rounding
 /// of (u, v); each of the refinement's Newton steps squares it.
 #[inline(always)]
-pub fn quartic_lanes<L: Lane>(q: &Quartic, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> [L; 4] {
+pub fn quartic_lanes<L: Lane>(q: &Quartic, ray: RayLanes<L>) -> [L; 4] {
+    let RayLanes { o, d, s_min, s_max } = ray;
     let one = L::splat(1.0);
     let op = sub(o, splat3(q.pivot));
     let dd = dot(d, d);
@@ -933,8 +934,9 @@ fn bracketed_lanes<L: Real, const K: usize>(
 /// (|τ| → 1, where the two spin tangents are parallel and
 /// [`TOROID_MIN_SIN`] drops the crossing).
 #[inline(always)]
-pub fn zone_lanes<L: Lane>(z: &Zone, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> [[L; 3]; 4] {
-    let roots = super::sphere::intersect_lanes(splat3(z.pivot), L::splat(z.radius), o, d, s_min, s_max);
+pub fn zone_lanes<L: Lane>(z: &Zone, ray: RayLanes<L>) -> [[L; 3]; 4] {
+    let (o, d) = (ray.o, ray.d);
+    let roots = super::sphere::intersect_lanes(splat3(z.pivot), L::splat(z.radius), ray);
     let v = sub(o, splat3(z.pivot));
     let (m0, m1) = (L::splat(z.m[0]), L::splat(z.m[1]));
     let one = L::splat(1.0);

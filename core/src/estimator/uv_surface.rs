@@ -43,7 +43,7 @@ use super::mis::{self, PathKey};
 use super::sphere::{SPHERE_MIN_COS, intersect};
 use super::{EvalContext, Segment, Surface, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, V3, length, neg, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, RayLanes, V3, length, neg, scale, splat3, sub, vec3};
 use crate::math::PI;
 use crate::medium::Medium;
 use crate::pt::SHADOW_END_EPS;
@@ -185,7 +185,8 @@ pub struct UvTrianglePrim {
 /// Möller–Trumbore in the operation order of [`crate::geometry::Shape::intersect`], in lanes
 /// of `L` (one formula for the scalar and the packet kernels).
 #[inline(always)]
-pub fn triangle_lanes<L: Lane>(p0: V3<L>, e1: V3<L>, e2: V3<L>, o: V3<L>, d: V3<L>, s_min: L, s_max: L) -> L {
+pub fn triangle_lanes<L: Lane>(p0: V3<L>, e1: V3<L>, e2: V3<L>, ray: RayLanes<L>) -> L {
+    let RayLanes { o, d, s_min, s_max } = ray;
     let zero = L::splat(0.0);
     let (det, t, a, b) = crate::geometry::mt_lanes(o, d, p0, e1, e2);
     // Every lane a triangle (a ≤ 1 then follows from b ≥ 0, a + b ≤ 1).
@@ -207,10 +208,7 @@ impl Surface for UvTrianglePrim {
             splat3(self.p[0]),
             splat3(self.p[1] - self.p[0]),
             splat3(self.p[2] - self.p[0]),
-            splat3(seg.ray.o),
-            splat3(seg.ray.d),
-            seg.s_min,
-            seg.s_max,
+            RayLanes::one(seg.ray.o, seg.ray.d, seg.s_min, seg.s_max),
         );
         [(!s.is_nan()).then_some(s)]
     }
