@@ -265,7 +265,14 @@ fn planes(c: &mut Criterion) {
         let prims = random_planes(n, 5);
         g.throughput(Throughput::Elements(n as u64));
         g.bench_function(format!("build_planes_{n}"), |b| {
-            b.iter(|| PrimBvh::new(black_box(prims.clone()), PlanePrim::bounds, PHOTON_BUILD).len())
+            b.iter(|| {
+                PrimBvh::new(
+                    black_box(prims.clone()),
+                    psurf_core::estimator::Bounded::bounds,
+                    PHOTON_BUILD,
+                )
+                .len()
+            })
         });
     }
     g.finish();
@@ -278,7 +285,11 @@ fn planes(c: &mut Criterion) {
 fn traversal(c: &mut Criterion) {
     use psurf_core::estimator::Segment;
     use psurf_simd::packet::RayPacket8;
-    let bvh = PrimBvh::new(random_planes(100_000, 9), PlanePrim::bounds, PHOTON_BUILD);
+    let bvh = PrimBvh::new(
+        random_planes(100_000, 9),
+        psurf_core::estimator::Bounded::bounds,
+        PHOTON_BUILD,
+    );
     let seg = |r: Ray| Segment {
         ray: r,
         s_min: 0.0,

@@ -714,10 +714,11 @@ pub fn dot64<L: Real>(a: [L; 3], b: [L; 3]) -> L {
 /// Which of a packet's 8 lanes a step covers: bit `l` set, lane `l` in the
 /// set. The lanes' own masks ([`Lane::Mask`]) are lane vectors; this is
 /// their summary, what a packet kernel hands on (live lanes, lanes with a
-/// crossing, lanes whose shadow ray is blocked).
+/// crossing, lanes whose shadow ray is blocked). Bits 8 and up are always
+/// clear (held in a `u32`, the width of a SIMD compare's bitmask).
 #[derive(Clone, Copy, Default, PartialEq, Eq)]
 #[repr(transparent)]
-pub struct LaneSet(u8);
+pub struct LaneSet(u32);
 
 impl LaneSet {
     /// No lane.
@@ -729,7 +730,7 @@ impl LaneSet {
     /// bits are dropped.
     #[inline(always)]
     pub const fn from_bits(bits: u32) -> LaneSet {
-        LaneSet(bits as u8)
+        LaneSet(bits & 0xff)
     }
 
     /// Lane `l` alone (`l` < 8).
@@ -741,7 +742,7 @@ impl LaneSet {
     /// Bit `l` set where lane `l` is in the set.
     #[inline(always)]
     pub const fn bits(self) -> u32 {
-        self.0 as u32
+        self.0
     }
 
     /// Whether no lane is in the set.
@@ -810,7 +811,7 @@ impl core::fmt::Debug for LaneSet {
 
 /// The lanes of a set, lowest first.
 #[derive(Clone, Copy, Debug)]
-pub struct LaneIter(u8);
+pub struct LaneIter(u32);
 
 impl Iterator for LaneIter {
     type Item = usize;
@@ -856,7 +857,7 @@ impl Not for LaneSet {
     type Output = LaneSet;
     #[inline(always)]
     fn not(self) -> LaneSet {
-        LaneSet(!self.0)
+        LaneSet(!self.0 & 0xff)
     }
 }
 

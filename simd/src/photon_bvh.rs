@@ -14,7 +14,7 @@ use obvhs::bvh2::builder::build_bvh2;
 use obvhs::bvh2::node::Bvh2Node;
 use psurf_core::Rgb;
 use psurf_core::estimator::plane::{self, PlaneHit, PlaneHot, PlanePrim};
-use psurf_core::estimator::{EvalContext, Primitives, Segment, Surface};
+use psurf_core::estimator::{Bounded, EvalContext, Primitives, Segment, Surface};
 use psurf_core::geometry::Aabb;
 use psurf_core::lanes::LaneSet;
 use psurf_core::math::max_abs;
@@ -199,7 +199,7 @@ impl PlaneBvh {
     /// data of lane `l` of block `b` is `prims()[8 b + l]` (padding lanes
     /// repeat a real plane and never hit).
     pub fn new(prims: Vec<PlanePrim>) -> Self {
-        let mut tree = PrimBvh::new(prims, PlanePrim::bounds, PLANE_BUILD);
+        let mut tree = PrimBvh::new(prims, Bounded::bounds, PLANE_BUILD);
         let mut blocks = Vec::new();
         let mut cold = Vec::new();
         let mut hots = Vec::new();

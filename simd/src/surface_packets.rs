@@ -36,7 +36,7 @@ use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SPHERE_MIN_COS, SpherePrim};
 use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
-use psurf_core::estimator::{EvalContext, Segment, Surface, mis};
+use psurf_core::estimator::{EvalContext, Segment, Shading, Surface, mis};
 use psurf_core::lanes::{self as lv, Lane, LaneSet, V3, splat3};
 use psurf_core::pt::SHADOW_END_EPS;
 use psurf_core::scene::SceneGeometry;
@@ -87,8 +87,9 @@ pub trait PacketSurface: Surface<Hits: Default> {
         lanes.for_each(|lane| {
             let Some(seg) = &segs[lane] else { return };
             let mut local = Rgb::ZERO;
+            let mut at = Shading { ctx, seg, rays };
             for h in core::mem::take(&mut hits[lane]).into_iter().flatten() {
-                local += self.shade(ctx, seg, h, rays);
+                local += self.shade(&mut at, h);
             }
             out[lane] += local;
         });

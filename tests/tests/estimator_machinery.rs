@@ -320,7 +320,7 @@ fn photon_bvh_finds_every_crossing_exactly_once() {
     let mut rng = Rng::new(seed, 1);
     for &count in &[1usize, 7, 500, 20_000] {
         let prims: Vec<PlanePrim> = (0..count).map(|_| random_plane(&mut rng)).collect();
-        let bvh = PrimBvh::new(prims.clone(), PlanePrim::bounds, PHOTON_BUILD);
+        let bvh = PrimBvh::new(prims.clone(), psurf_core::estimator::Bounded::bounds, PHOTON_BUILD);
         assert_eq!(bvh.len(), count);
         let hot: Vec<_> = bvh.prims.iter().map(PlanePrim::hot).collect();
         let brute_hot: Vec<_> = prims.iter().map(PlanePrim::hot).collect();
@@ -401,7 +401,7 @@ fn packet_traversal_visits_the_leaves_of_single_ray_traversal() {
     let seed = 93;
     let mut rng = Rng::new(seed, 3);
     let prims: Vec<PlanePrim> = (0..3000).map(|_| random_plane(&mut rng)).collect();
-    let bvh = PrimBvh::new(prims, PlanePrim::bounds, PHOTON_BUILD);
+    let bvh = PrimBvh::new(prims, psurf_core::estimator::Bounded::bounds, PHOTON_BUILD);
     let special = special_rays(&mut rng, &bvh.prims[..64]);
     let (mut nan_lanes, mut visits) = (0, 0usize);
     for k in 0..600 {

@@ -37,14 +37,16 @@ pub struct BeamPrim {
     pub weight: Rgb,
 }
 
-impl BeamPrim {
-    /// Bounding box of the segment padded by the radius.
-    pub fn bounds(&self) -> Aabb {
+/// The segment's box padded by the radius.
+impl super::Bounded for BeamPrim {
+    fn bounds(&self) -> Aabb {
         let p1 = self.p0 + self.dir * self.len;
         let r = Vec3::splat(self.radius);
         Aabb::new(self.p0.min(p1) - r, self.p0.max(p1) + r)
     }
+}
 
+impl BeamPrim {
     /// Where the camera segment passes the beam within the kernel radius.
     #[inline]
     pub fn crossing(&self, seg: &Segment) -> Option<BeamHit> {

@@ -21,6 +21,17 @@ pub struct EvalContext<'a, G: SceneGeometry + ?Sized> {
     pub geometry: &'a G,
 }
 
+/// One camera segment being shaded: what [`super::Surface::shade`] reads of
+/// it (the context and the segment) and the count of shadow rays it adds to.
+pub struct Shading<'a, G: SceneGeometry + ?Sized> {
+    /// The evaluation context.
+    pub ctx: &'a EvalContext<'a, G>,
+    /// The camera segment.
+    pub seg: &'a Segment,
+    /// Shadow rays traced so far.
+    pub rays: &'a mut u64,
+}
+
 /// A camera-ray segment in the medium: `ray.o + s ray.d`, `s ∈ (s_min, s_max)`;
 /// the medium starts at `s_enter` along the ray (for transmittance).
 #[derive(Clone, Copy, Debug)]

@@ -20,7 +20,7 @@
 use super::Build;
 use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
-use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
+use super::{EvalContext, Segment, Shading, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, is_finite, length, map2, nan, scale, splat3, sub, vec3};
 use crate::math::{PI, Spin, quadratic_roots_lanes, safe_sqrt, spin_apply_lanes, spin_between_lanes};
@@ -243,13 +243,11 @@ impl HyperboloidPrim {
     }
 }
 
+super::bounded_by_bbox!(HyperboloidPrim);
+
 impl Surface for HyperboloidPrim {
     type Hit = HyperboloidHit;
     type Hits = [Option<HyperboloidHit>; 2];
-
-    fn bounds(&self) -> Aabb {
-        self.bbox
-    }
 
     #[inline]
     fn hits(&self, seg: &Segment) -> [Option<HyperboloidHit>; 2] {
@@ -259,13 +257,8 @@ impl Surface for HyperboloidPrim {
         )
     }
 
-    fn shade<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        hit: HyperboloidHit,
-        rays: &mut u64,
-    ) -> Rgb {
+    fn shade<G: SceneGeometry + ?Sized>(&self, at: &mut Shading<'_, G>, hit: Self::Hit) -> Rgb {
+        let (ctx, seg, rays) = (at.ctx, at.seg, &mut *at.rays);
         let d = splat3(seg.ray.d);
         let x = self.crossing::<f32>(splat3(seg.ray.o), d, hit.s, hit.t);
         if !x.at.ok {

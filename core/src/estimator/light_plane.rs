@@ -56,7 +56,7 @@ use super::light_vertex::{Emitter, QuadLight};
 use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
 use super::plane::{self, PLANE_MIN_SIN, PlaneHit, PlaneHot};
-use super::{EvalContext, LightPlane, Segment, Surface, clip_bounds, positive, usable};
+use super::{LightPlane, Segment, Shading, Surface, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3, cross, dot, length_squared, neg, scale, splat3, sub, vec3};
 use crate::math::{INV_PI, PI};
@@ -155,26 +155,19 @@ pub struct LightPlanePrim {
     pub key: PathKey,
 }
 
+super::bounded_by_bbox!(LightPlanePrim);
+
 impl Surface for LightPlanePrim {
     type Hit = PlaneHit;
     type Hits = [Option<PlaneHit>; 1];
-
-    fn bounds(&self) -> Aabb {
-        self.bbox
-    }
 
     #[inline]
     fn hits(&self, seg: &Segment) -> [Option<PlaneHit>; 1] {
         [plane::intersect(&self.hot, &seg.ray, seg.s_min, seg.s_max)]
     }
 
-    fn shade<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        hit: PlaneHit,
-        rays: &mut u64,
-    ) -> Rgb {
+    fn shade<G: SceneGeometry + ?Sized>(&self, at: &mut Shading<'_, G>, hit: Self::Hit) -> Rgb {
+        let (ctx, seg, rays) = (at.ctx, at.seg, &mut *at.rays);
         let d = seg.ray.d;
         let y0 = seg.ray.at(hit.s);
         let w = self.dir;

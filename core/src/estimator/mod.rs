@@ -56,7 +56,7 @@ mod primitives;
 mod registry;
 mod set;
 
-pub use eval::{EvalContext, Segment};
+pub use eval::{EvalContext, Segment, Shading};
 pub(crate) use primitives::Build;
 pub use primitives::{Primitives, build_primitives, radiance_all};
 pub use registry::{EstimatorError, Kind, LightPlane, NAMES, Name, PATTERNS, Pattern, names_list};
@@ -71,49 +71,59 @@ use crate::pt::LengthSet;
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 
+/// A primitive's bounding box (within the medium), what the photon BVH is
+/// built over. Most kinds store it (`bounded_by_bbox!`).
+pub trait Bounded {
+    /// The box.
+    fn bounds(&self) -> Aabb;
+}
+
+/// [`Bounded`] for primitives that store their box in a `bbox` field.
+macro_rules! bounded_by_bbox {
+    ($($prim:ty),+) => {
+        $(impl $crate::estimator::Bounded for $prim {
+            #[inline]
+            fn bounds(&self) -> $crate::geometry::Aabb {
+                self.bbox
+            }
+        })+
+    };
+}
+pub(crate) use bounded_by_bbox;
+
 /// A photon surface primitive: its bounds, its crossings with a camera
 /// segment, and the contribution of each (shadow rays, MIS weight).
-pub trait Surface: Copy + Send + Sync {
+pub trait Surface: Bounded + Copy + Send + Sync {
     /// What a crossing carries from the intersection test to shading.
     type Hit: Copy;
     /// The crossings of one segment: a fixed array of options (two for the
     /// quadrics, four for the quartic toroids).
     type Hits: IntoIterator<Item = Option<Self::Hit>>;
-    /// Bounding box (within the medium).
-    fn bounds(&self) -> Aabb;
     /// The crossings of the segment's open interval.
     fn hits(&self, seg: &Segment) -> Self::Hits;
-    /// The radiance one crossing adds; `rays` counts shadow rays.
-    fn shade<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        hit: Self::Hit,
-        rays: &mut u64,
-    ) -> Rgb;
+    /// The radiance one crossing of the segment `at` shades adds (its shadow
+    /// rays counted in `at.rays`).
+    fn shade<G: SceneGeometry + ?Sized>(&self, at: &mut Shading<'_, G>, hit: Self::Hit) -> Rgb;
     /// The radiance all crossings add.
     #[inline]
     fn eval<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, rays: &mut u64) -> Rgb {
         let mut l = Rgb::ZERO;
+        let mut at = Shading { ctx, seg, rays };
         for h in self.hits(seg).into_iter().flatten() {
-            l += self.shade(ctx, seg, h, rays);
+            l += self.shade(&mut at, h);
         }
         l
     }
 }
 
 /// `Surface` for the kernel-radius baselines (beams, points): one crossing
-/// (`crossing`), shaded by `shade_in` with the medium alone, bounded by the
-/// inherent `bounds`.
+/// (`crossing`), shaded by `shade_in` with the medium alone (their
+/// [`Bounded`] impls compute their boxes).
 macro_rules! kernel_surface {
     ($prim:ty, $hit:ty) => {
         impl $crate::estimator::Surface for $prim {
             type Hit = $hit;
             type Hits = [Option<$hit>; 1];
-
-            fn bounds(&self) -> $crate::geometry::Aabb {
-                <$prim>::bounds(self)
-            }
 
             #[inline]
             fn hits(&self, seg: &$crate::estimator::Segment) -> [Option<$hit>; 1] {
@@ -123,12 +133,10 @@ macro_rules! kernel_surface {
             #[inline]
             fn shade<G: $crate::scene::SceneGeometry + ?Sized>(
                 &self,
-                ctx: &$crate::estimator::EvalContext<'_, G>,
-                seg: &$crate::estimator::Segment,
+                at: &mut $crate::estimator::Shading<'_, G>,
                 h: $hit,
-                _: &mut u64,
             ) -> $crate::Rgb {
-                self.shade_in(ctx.medium, seg, h)
+                self.shade_in(at.ctx.medium, at.seg, h)
             }
         }
     };
@@ -162,13 +170,11 @@ macro_rules! spinning_surface {
         $crate::estimator::spinning_surface!(@surface $prim, |$p, $seg| $roots);
     };
     (@surface $prim:ty, |$p:ident, $seg:ident| $roots:expr) => {
+        $crate::estimator::bounded_by_bbox!($prim);
+
         impl $crate::estimator::Surface for $prim {
             type Hit = f32;
             type Hits = [Option<f32>; 2];
-
-            fn bounds(&self) -> $crate::geometry::Aabb {
-                self.bbox
-            }
 
             #[inline]
             fn hits(&self, $seg: &$crate::estimator::Segment) -> [Option<f32>; 2] {
@@ -178,12 +184,10 @@ macro_rules! spinning_surface {
 
             fn shade<G: $crate::scene::SceneGeometry + ?Sized>(
                 &self,
-                ctx: &$crate::estimator::EvalContext<'_, G>,
-                seg: &$crate::estimator::Segment,
+                at: &mut $crate::estimator::Shading<'_, G>,
                 s: f32,
-                rays: &mut u64,
             ) -> $crate::Rgb {
-                $crate::estimator::mis::Spinning::shade_crossing(self, ctx, seg, s, rays)
+                $crate::estimator::mis::Spinning::shade_crossing(self, at.ctx, at.seg, s, at.rays)
             }
         }
     };

@@ -17,7 +17,7 @@
 use super::Build;
 use super::mis::PathKey;
 use super::mis::ProxyPath;
-use super::{EvalContext, Kind, Segment, Surface, usable};
+use super::{EvalContext, Kind, Segment, Shading, Surface, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, cross, dot};
 use crate::scene::SceneGeometry;
@@ -111,9 +111,11 @@ impl PlanePrim {
             min_det: PLANE_MIN_SIN * self.len_a * self.len_b,
         }
     }
+}
 
-    /// Bounding box of the parallelogram.
-    pub fn bounds(&self) -> Aabb {
+/// The parallelogram's box.
+impl super::Bounded for PlanePrim {
+    fn bounds(&self) -> Aabb {
         let c = [
             self.o,
             self.o + self.e_a,
@@ -128,23 +130,14 @@ impl Surface for PlanePrim {
     type Hit = PlaneHit;
     type Hits = [Option<PlaneHit>; 1];
 
-    fn bounds(&self) -> Aabb {
-        PlanePrim::bounds(self)
-    }
-
     #[inline]
     fn hits(&self, seg: &Segment) -> [Option<PlaneHit>; 1] {
         [intersect(&self.hot(), &seg.ray, seg.s_min, seg.s_max)]
     }
 
     #[inline]
-    fn shade<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        hit: PlaneHit,
-        rays: &mut u64,
-    ) -> Rgb {
+    fn shade<G: SceneGeometry + ?Sized>(&self, at: &mut Shading<'_, G>, hit: Self::Hit) -> Rgb {
+        let (ctx, seg, rays) = (at.ctx, at.seg, &mut *at.rays);
         shade(ctx, self, hit, seg, rays)
     }
 }

@@ -31,13 +31,15 @@ pub struct PointPrim {
     pub weight: Rgb,
 }
 
-impl PointPrim {
-    /// Bounding box of the kernel ball.
-    pub fn bounds(&self) -> Aabb {
+/// The kernel ball's box.
+impl super::Bounded for PointPrim {
+    fn bounds(&self) -> Aabb {
         let r = Vec3::splat(self.radius);
         Aabb::new(self.pos - r, self.pos + r)
     }
+}
 
+impl PointPrim {
     /// The chord the camera segment cuts through the kernel ball.
     #[inline]
     pub fn crossing(&self, seg: &Segment) -> Option<PointHit> {

@@ -30,7 +30,7 @@
 use super::Build;
 use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
-use super::{EvalContext, Segment, Surface, circle_bounds, clip_bounds, positive, usable};
+use super::{EvalContext, Segment, Shading, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{
     Lane, RayLanes, Real, V3, add, cross, dot, dot64, length, map2, max, min, nan, neg, scale, splat3, sub, vec3,
@@ -1101,26 +1101,19 @@ pub struct ToroidPrim {
     pub key: PathKey,
 }
 
+super::bounded_by_bbox!(ToroidPrim);
+
 impl Surface for ToroidPrim {
     type Hit = ToroidHit;
     type Hits = [Option<ToroidHit>; 4];
-
-    fn bounds(&self) -> Aabb {
-        self.bbox
-    }
 
     #[inline]
     fn hits(&self, seg: &Segment) -> [Option<ToroidHit>; 4] {
         intersect(&self.meridian, seg.ray.o, seg.ray.d, seg.s_min, seg.s_max)
     }
 
-    fn shade<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        hit: ToroidHit,
-        rays: &mut u64,
-    ) -> Rgb {
+    fn shade<G: SceneGeometry + ?Sized>(&self, at: &mut Shading<'_, G>, hit: Self::Hit) -> Rgb {
+        let (ctx, seg, rays) = (at.ctx, at.seg, &mut *at.rays);
         let d = splat3(seg.ray.d);
         let x = self.crossing::<f32>(splat3(seg.ray.o), d, hit.s, hit.cos, hit.sin);
         if !x.ok {

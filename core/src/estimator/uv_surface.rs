@@ -41,7 +41,7 @@ use super::light_vertex::Emitter;
 use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
 use super::sphere::{SPHERE_MIN_COS, intersect};
-use super::{EvalContext, Segment, Surface, clip_bounds, positive, roots, usable};
+use super::{Segment, Shading, Surface, clip_bounds, positive, roots, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, RayLanes, V3, length, neg, scale, splat3, sub, vec3};
 use crate::math::PI;
@@ -118,13 +118,11 @@ impl UvTrianglePrim {
     }
 }
 
+super::bounded_by_bbox!(UvSurfacePrim);
+
 impl Surface for UvSurfacePrim {
     type Hit = f32;
     type Hits = [Option<f32>; 2];
-
-    fn bounds(&self) -> Aabb {
-        self.bbox
-    }
 
     #[inline]
     fn hits(&self, seg: &Segment) -> [Option<f32>; 2] {
@@ -138,7 +136,8 @@ impl Surface for UvSurfacePrim {
         ))
     }
 
-    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
+    fn shade<G: SceneGeometry + ?Sized>(&self, at: &mut Shading<'_, G>, s: Self::Hit) -> Rgb {
+        let (ctx, seg, rays) = (at.ctx, at.seg, &mut *at.rays);
         let d = seg.ray.d;
         let y0 = seg.ray.at(s);
         let w = self.dir;
@@ -194,13 +193,11 @@ pub fn triangle_lanes<L: Lane>(p0: V3<L>, e1: V3<L>, e2: V3<L>, ray: RayLanes<L>
     t.or_nan(crate::geometry::mt_hit_lanes(det, t, a, b, triangle, s_min, s_max))
 }
 
+super::bounded_by_bbox!(UvTrianglePrim);
+
 impl Surface for UvTrianglePrim {
     type Hit = f32;
     type Hits = [Option<f32>; 1];
-
-    fn bounds(&self) -> Aabb {
-        self.bbox
-    }
 
     #[inline]
     fn hits(&self, seg: &Segment) -> [Option<f32>; 1] {
@@ -213,7 +210,8 @@ impl Surface for UvTrianglePrim {
         [(!s.is_nan()).then_some(s)]
     }
 
-    fn shade<G: SceneGeometry + ?Sized>(&self, ctx: &EvalContext<'_, G>, seg: &Segment, s: f32, rays: &mut u64) -> Rgb {
+    fn shade<G: SceneGeometry + ?Sized>(&self, at: &mut Shading<'_, G>, s: Self::Hit) -> Rgb {
+        let (ctx, seg, rays) = (at.ctx, at.seg, &mut *at.rays);
         let d = seg.ray.d;
         let y0 = seg.ray.at(s);
         let w = self.dir;
