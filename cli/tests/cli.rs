@@ -1,6 +1,6 @@
 //! End-to-end tests of the `psurf` binary.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn psurf(args: &[&str], dir: &Path) -> Output {
@@ -13,11 +13,26 @@ fn psurf(args: &[&str], dir: &Path) -> Output {
         .expect("run psurf")
 }
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("psurf-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A scratch folder `psurf-cli-TAG-…`, removed with its files when the
+/// value is dropped; it reads as the folder's path.
+struct Scratch(tempfile::TempDir);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+fn temp_dir(tag: &str) -> Scratch {
+    let d = tempfile::Builder::new().prefix(&format!("psurf-cli-{tag}-")).tempdir();
+    Scratch(d.expect("create a scratch folder"))
 }
 
 /// The names in `dir`, sorted.

@@ -302,3 +302,32 @@ pub fn name_stream(name: &str) -> u64 {
         (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
     })
 }
+
+/// A scratch folder for a test's files, `psurf-TAG-…` in the system's
+/// temporary folder, removed with everything in it when the value is
+/// dropped (when the test ends, passing or failing). It reads as the
+/// folder's path.
+pub struct Scratch(tempfile::TempDir);
+
+/// A new [`Scratch`] folder.
+pub fn scratch(tag: &str) -> Scratch {
+    Scratch(
+        tempfile::Builder::new()
+            .prefix(&format!("psurf-{tag}-"))
+            .tempdir()
+            .expect("create a scratch folder"),
+    )
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        self.0.path()
+    }
+}

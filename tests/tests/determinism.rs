@@ -177,8 +177,7 @@ fn fog_room_lit_by(light: &str) -> String {
 /// single rays, at a sphere light and at a mesh light in the fog.
 #[test]
 fn packets_and_single_rays_agree_at_sphere_and_mesh_lights() {
-    let dir = std::env::temp_dir().join(format!("psurf-determinism-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = psurf_tests::scratch("determinism");
     let obj = dir.join("lamp.obj");
     // The lower half of an octahedron: four triangles facing out and down.
     std::fs::write(

@@ -320,8 +320,7 @@ fn fuzz_loop(
 #[test]
 fn scene_loader_and_obj_survive_mutations() {
     let (secs, seed) = fuzz_settings();
-    let dir = std::env::temp_dir().join(format!("psurf-fuzz-{}-{seed}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = psurf_tests::scratch(&format!("fuzz-{seed}"));
     let mut seeds: Vec<&str> = BUILTIN.iter().map(|b| b.2).collect();
     seeds.push(MESH_SCENE);
     let mut rng = Rng::new(seed, 0);
@@ -470,8 +469,7 @@ fn mutate_xml(rng: &mut Rng, text: &str) -> String {
 #[test]
 fn xml_and_ply_loaders_survive_mutations() {
     let (secs, seed) = fuzz_settings();
-    let dir = std::env::temp_dir().join(format!("psurf-fuzz-xml-{}-{seed}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = psurf_tests::scratch(&format!("fuzz-xml-{seed}"));
     std::fs::write(dir.join("m.obj"), OBJ).unwrap();
     let mut ply_binary = b"ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar uint vertex_indices\nend_header\n".to_vec();
     for v in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.5]] {

@@ -78,8 +78,7 @@ fn mis_matches_direction_sampling_mesh_light() {
     // An octahedron, counter-clockwise seen from outside, so it emits outward,
     // plus a triangle under the ceiling facing up (its emitting side is away
     // from everything, so it only blocks).
-    let dir = std::env::temp_dir().join(format!("psurf-strategies-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = psurf_tests::scratch("strategies");
     let obj = "v 0.4 1.2 0\nv -0.4 1.2 0\nv 0 1.6 0\nv 0 0.8 0\nv 0 1.2 0.4\nv 0 1.2 -0.4\n\
                f 1 3 5\nf 5 3 2\nf 2 3 6\nf 6 3 1\nf 5 4 1\nf 2 4 5\nf 6 4 2\nf 1 4 6\n\
                v -1 1.9 -1\nv 0 1.9 1\nv 1 1.9 -1\nf 7 8 9\n";

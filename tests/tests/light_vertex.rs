@@ -78,8 +78,7 @@ fn light_vertex_estimators_at_a_sphere_light() {
 /// (per triangle) and their combinations against the restricted path tracer.
 #[test]
 fn light_vertex_estimators_at_a_mesh_light() {
-    let dir = std::env::temp_dir().join(format!("psurf-mesh-light-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = psurf_tests::scratch("mesh-light");
     let obj = dir.join("lamp.obj");
     let (cx, cy, cz, r) = (0.2, 1.5, -0.2, 0.2);
     std::fs::write(

@@ -7,7 +7,7 @@ use psurf::scene_file::LoadedScene;
 use psurf_core::geometry::Shape;
 use psurf_core::light::Light;
 use psurf_core::pt::{PathClass, PtConfig};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// fog-spot (cli/scenes/fog-spot.json) at 32x32, written as Mitsuba's
 /// documentation writes scenes: defaults and `$` substitution, a BSDF and a
@@ -180,10 +180,8 @@ fn xml_scene_matches_its_json_twin() {
     assert!((ma - mb).abs() <= 1e-3 * mb, "image means: XML {ma}, JSON {mb}");
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("psurf-mitsuba-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn temp_dir(name: &str) -> psurf_tests::Scratch {
+    psurf_tests::scratch(&format!("mitsuba-{name}"))
 }
 
 /// Rectangles and cubes as area lights and surfaces, an OBJ and a disk

@@ -2,7 +2,7 @@
 //! path of the field, what was found and what was expected.
 
 use psurf::scene_file::{load, load_str};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 const BASE: &str = r#"{
   "camera": {"position": [0, 1, 0.9], "look_at": [0, 1, -1], "up": [0, 1, 0], "fov_deg": 60, "resolution": [16, 16]},
@@ -260,10 +260,8 @@ fn unknown_builtin() {
 }
 
 /// A fresh folder for files of one test.
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("psurf-test-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn temp_dir(tag: &str) -> psurf_tests::Scratch {
+    psurf_tests::scratch(tag)
 }
 
 fn mesh_scene(dir: &Path, obj: Option<&str>) -> String {
