@@ -80,7 +80,8 @@ fn path_tracer(c: &mut Criterion) {
 }
 
 /// Closest-hit and occlusion queries of the scene intersector, flat against
-/// BVH2 and CWBVH: on fog-room's 19 quads and on the same room furnished
+/// BVH2 and CWBVH (and for large scenes the hybrid layout, the walls flat
+/// and the rest in the CWBVH): on fog-room's 19 quads and on the same room furnished
 /// with 201k triangles (`builtin:fog-furnished`; the same rays, from inside
 /// the room), on
 /// random quads in the unit cube (16 to 128 of them), to place
@@ -156,7 +157,11 @@ fn scene_intersect(c: &mut Criterion) {
     for (name, prims, rays) in &cases {
         g.throughput(Throughput::Elements(rays.len() as u64));
         let layouts: &[(SceneLayout, &str)] = if prims.len() > 1000 {
-            &[(SceneLayout::Bvh2, "bvh2"), (SceneLayout::CwBvh, "cwbvh")]
+            &[
+                (SceneLayout::Bvh2, "bvh2"),
+                (SceneLayout::CwBvh, "cwbvh"),
+                (SceneLayout::Hybrid, "hybrid"),
+            ]
         } else {
             &[
                 (SceneLayout::Flat, "flat"),

@@ -10,7 +10,7 @@ use obvhs::bvh2::builder::build_bvh2;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::builder::build_cwbvh;
 use obvhs::ray::{Ray as ORay, RayHit};
-use psurf_core::geometry::Ray;
+use psurf_core::geometry::{Ray, Shape};
 use psurf_core::math::max_abs;
 use psurf_core::scene::{Primitive, SceneGeometry, SurfaceHit};
 
@@ -40,15 +40,23 @@ enum Accel {
     Flat(FlatScene),
     Bvh2(Bvh2),
     Wide(CwBvh),
+    /// The first `big` primitives flat, the others in the CWBVH (slot `i`
+    /// is primitive `big + i`).
+    Hybrid {
+        flat: FlatScene,
+        big: usize,
+        rest: CwBvh,
+    },
 }
 
 /// How [`SceneBvh`] lays out the primitives.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SceneLayout {
-    /// Flat up to [`FLAT_MAX_PRIMITIVES`] primitives, else the CWBVH
-    /// (`scene_intersect` in `benches/benches/kernels.rs`: 1.8x the BVH2's
-    /// closest-hit rate on a 205k-triangle mesh, 2.9x on 128 quads; the
-    /// same occlusion rate on the mesh).
+    /// Flat up to [`FLAT_MAX_PRIMITIVES`] primitives, else
+    /// [`SceneLayout::Hybrid`] (`scene_intersect` in
+    /// `benches/benches/kernels.rs`: the CWBVH has 1.8x the BVH2's
+    /// closest-hit rate on a 205k-triangle mesh, 2.9x on 128 quads; the same
+    /// occlusion rate on the mesh).
     Auto,
     /// Always a BVH2.
     Bvh2,
@@ -56,6 +64,48 @@ pub enum SceneLayout {
     Flat,
     /// obvhs's 8-wide compressed BVH (CWBVH, built by its PLOC builder).
     CwBvh,
+    /// The largest quads and triangles (the walls of a room: boxes of at
+    /// least [`BIG_AREA_FRACTION`] of the scene's, at most
+    /// [`BIG_MAX_PRIMITIVES`]) in the flat layout, tested first, the others
+    /// in a CWBVH (the CWBVH alone where there are none). A wall's box
+    /// overlaps every node beside it, so the hierarchy's rays visit it from
+    /// everywhere; tested flat, 8 at a time, it is one group per ray, and
+    /// the distance it gives shortens the walk through the rest.
+    Hybrid,
+}
+
+/// A quad or triangle whose box has at least this fraction of the scene's
+/// box area goes into the flat part of [`SceneLayout::Hybrid`].
+pub const BIG_AREA_FRACTION: f32 = 1.0 / 64.0;
+
+/// The flat part of [`SceneLayout::Hybrid`] holds at most this many
+/// primitives (four groups of 8).
+pub const BIG_MAX_PRIMITIVES: usize = 32;
+
+/// Half the surface area of a box.
+fn half_area(b: &OAabb) -> f32 {
+    let e = b.max - b.min;
+    e.x * e.y + e.y * e.z + e.z * e.x
+}
+
+/// The indices of the primitives [`SceneLayout::Hybrid`] tests flat: the
+/// largest quads and triangles, by box area, down to [`BIG_AREA_FRACTION`]
+/// of the scene's and at most [`BIG_MAX_PRIMITIVES`], in the given order.
+fn big_primitives(prims: &[Primitive]) -> Vec<usize> {
+    let scene = prims.iter().fold(OAabb::empty(), |a, p| a.union(&to_oaabb(p)));
+    let floor = BIG_AREA_FRACTION * half_area(&scene);
+    let mut big: Vec<(f32, usize)> = prims
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| !matches!(p.shape, Shape::Sphere { .. }))
+        .map(|(i, p)| (half_area(&to_oaabb(p)), i))
+        .filter(|&(a, _)| a >= floor)
+        .collect();
+    big.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    big.truncate(BIG_MAX_PRIMITIVES);
+    let mut big: Vec<usize> = big.into_iter().map(|(_, i)| i).collect();
+    big.sort_unstable();
+    big
 }
 
 /// Whether the scene's bounding box has a finite surface area in f32: the
@@ -124,7 +174,7 @@ impl SceneBvh {
         }
         let layout = match layout {
             SceneLayout::Auto if prims.len() <= FLAT_MAX_PRIMITIVES || !sah_finite(prims) => SceneLayout::Flat,
-            SceneLayout::Auto => SceneLayout::CwBvh,
+            SceneLayout::Auto => SceneLayout::Hybrid,
             l => l,
         };
         let boxes = || prims.iter().map(to_oaabb).collect::<Vec<OAabb>>();
@@ -141,6 +191,31 @@ impl SceneBvh {
                 SceneBvh {
                     prims: reorder(&wide.primitive_indices),
                     accel: Accel::Wide(wide),
+                }
+            }
+            SceneLayout::Hybrid => {
+                let big = big_primitives(prims);
+                if big.is_empty() || big.len() == prims.len() {
+                    return Self::with_layout(prims, SceneLayout::CwBvh);
+                }
+                // The others by index (not copied: a million primitives are
+                // 50 MB), their boxes, and the CWBVH over them.
+                let mut is_big = vec![false; prims.len()];
+                big.iter().for_each(|&i| is_big[i] = true);
+                let rest: Vec<u32> = (0..prims.len() as u32).filter(|&i| !is_big[i as usize]).collect();
+                let boxes: Vec<OAabb> = rest.iter().map(|&i| to_oaabb(&prims[i as usize])).collect();
+                let wide = build_cwbvh(&boxes, BvhBuildParams::medium_build(), &mut time);
+                drop(boxes);
+                let mut ordered: Vec<Primitive> = Vec::with_capacity(big.len() + wide.primitive_indices.len());
+                ordered.extend(big.iter().map(|&i| prims[i]));
+                ordered.extend(wide.primitive_indices.iter().map(|&i| prims[rest[i as usize] as usize]));
+                SceneBvh {
+                    accel: Accel::Hybrid {
+                        flat: FlatScene::new(&ordered[..big.len()]),
+                        big: big.len(),
+                        rest: wide,
+                    },
+                    prims: ordered,
                 }
             }
             SceneLayout::Bvh2 => {
@@ -181,8 +256,13 @@ impl SceneGeometry for SceneBvh {
     fn intersect(&self, ray: &Ray, tmax: f32) -> Option<SurfaceHit> {
         let mut best: Option<SurfaceHit> = None;
         let mut hit = RayHit::none();
+        let (mut tmax, mut first) = (tmax, 0);
+        if let Accel::Hybrid { flat, big, .. } = &self.accel {
+            best = flat.intersect(&self.prims[..*big], ray, tmax);
+            (tmax, first) = (best.map_or(tmax, |h| h.t), *big);
+        }
         let mut test = |r: &ORay, slot: usize| {
-            let p = &self.prims[slot];
+            let p = &self.prims[first + slot];
             match p.shape.intersect(ray, 0.0, r.tmax) {
                 Some(h) => {
                     best = Some(SurfaceHit {
@@ -199,14 +279,23 @@ impl SceneGeometry for SceneBvh {
             Accel::Empty => return None,
             Accel::Flat(f) => return f.intersect(&self.prims, ray, tmax),
             Accel::Bvh2(b) => b.ray_traverse(obvhs_ray(ray, tmax), &mut hit, &mut test),
-            Accel::Wide(w) => w.ray_traverse(obvhs_ray(ray, tmax), &mut hit, &mut test),
+            Accel::Wide(w) | Accel::Hybrid { rest: w, .. } => w.ray_traverse(obvhs_ray(ray, tmax), &mut hit, &mut test),
         };
         best
     }
 
     fn occluded(&self, ray: &Ray, tmax: f32) -> bool {
+        let first = match &self.accel {
+            Accel::Hybrid { flat, big, .. } => {
+                if flat.occluded(&self.prims[..*big], ray, tmax) {
+                    return true;
+                }
+                *big
+            }
+            _ => 0,
+        };
         let test = |r: &ORay, slot: usize| {
-            self.prims[slot]
+            self.prims[first + slot]
                 .shape
                 .intersect(ray, 0.0, r.tmax)
                 .map_or(f32::INFINITY, |h| h.t)
@@ -215,7 +304,7 @@ impl SceneGeometry for SceneBvh {
             Accel::Empty => false,
             Accel::Flat(f) => f.occluded(&self.prims, ray, tmax),
             Accel::Bvh2(b) => !b.ray_traverse_miss(obvhs_ray(ray, tmax), test),
-            Accel::Wide(w) => !w.ray_traverse_miss(obvhs_ray(ray, tmax), test),
+            Accel::Wide(w) | Accel::Hybrid { rest: w, .. } => !w.ray_traverse_miss(obvhs_ray(ray, tmax), test),
         }
     }
 }
@@ -229,9 +318,10 @@ mod tests {
     use psurf_core::scene::Material;
     use psurf_core::{Rgb, Vec3};
 
-    /// The three layouts give the same nearest distance and normal (bit for
+    /// The layouts give the same nearest distance and normal (bit for
     /// bit: every layout ends in the same primitive tests) and the same
-    /// occlusion, on 300 random quads, triangles and spheres.
+    /// occlusion, on 300 random quads, triangles and spheres inside the six
+    /// walls of a box (which the hybrid layout tests flat).
     #[test]
     fn layouts_agree() {
         let mut rng = Rng::new(5, 0);
@@ -258,8 +348,43 @@ mod tests {
                 material: Material::Diffuse(Rgb::splat(i as f32)),
             })
             .collect();
-        let layouts =
-            [SceneLayout::Flat, SceneLayout::Bvh2, SceneLayout::CwBvh].map(|l| SceneBvh::with_layout(&prims, l));
+        let mut prims = prims;
+        for (k, (corner, u, v)) in [
+            (Vec3::splat(-3.0), Vec3::X * 6.0, Vec3::Z * 6.0),
+            (Vec3::splat(-3.0), Vec3::Y * 6.0, Vec3::X * 6.0),
+            (Vec3::splat(-3.0), Vec3::Z * 6.0, Vec3::Y * 6.0),
+            (Vec3::splat(3.0), Vec3::X * -6.0, Vec3::Y * -6.0),
+            (Vec3::splat(3.0), Vec3::Y * -6.0, Vec3::Z * -6.0),
+            (Vec3::splat(3.0), Vec3::Z * -6.0, Vec3::X * -6.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            prims.insert(
+                40 * k,
+                Primitive {
+                    shape: Shape::Quad {
+                        corner,
+                        edge_u: u,
+                        edge_v: v,
+                    },
+                    material: Material::Diffuse(Rgb::splat(-(k as f32))),
+                },
+            );
+        }
+        assert_eq!(
+            big_primitives(&prims),
+            [0, 40, 80, 120, 160, 200],
+            "the walls are the big ones"
+        );
+        let layouts = [
+            SceneLayout::Flat,
+            SceneLayout::Bvh2,
+            SceneLayout::CwBvh,
+            SceneLayout::Hybrid,
+        ]
+        .map(|l| SceneBvh::with_layout(&prims, l));
+        assert!(matches!(layouts[3].accel, Accel::Hybrid { big: 6, .. }));
         let mut rng = Rng::new(6, 0);
         let mut hits = 0;
         for k in 0..5000 {
@@ -271,15 +396,16 @@ mod tests {
                 .map(|g| g.intersect(&ray, tmax).map(|h| (h.t.to_bits(), h.n)))
                 .collect();
             assert!(
-                h[1] == h[0] && h[2] == h[0],
-                "ray {k}: flat {:?}, bvh2 {:?}, cwbvh {:?}",
+                h.iter().all(|x| *x == h[0]),
+                "ray {k}: flat {:?}, bvh2 {:?}, cwbvh {:?}, hybrid {:?}",
                 h[0],
                 h[1],
-                h[2]
+                h[2],
+                h[3]
             );
             hits += h[0].is_some() as u32;
             let occ: Vec<bool> = layouts.iter().map(|g| g.occluded(&ray, tmax)).collect();
-            assert!(occ[1] == occ[0] && occ[2] == occ[0], "ray {k}: occlusion {occ:?}");
+            assert!(occ.iter().all(|&o| o == occ[0]), "ray {k}: occlusion {occ:?}");
             assert_eq!(occ[0], h[0].is_some(), "ray {k}");
         }
         assert!(hits > 400, "only {hits} hits");
