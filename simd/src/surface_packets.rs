@@ -34,6 +34,7 @@ use psurf_core::estimator::mis::Crossing;
 use psurf_core::estimator::plane::PlaneHit;
 use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SPHERE_MIN_COS, SpherePrim};
+use psurf_core::estimator::spun_chain::{self, SpunChain};
 use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
 use psurf_core::estimator::{EvalContext, Segment, Shading, Surface, mis};
@@ -396,69 +397,18 @@ impl PacketSurface for HyperboloidPrim {
         count_lanes(hyperboloid8(self, pkt).map(|[s, _]| s), lanes & pkt.live)
     }
 
-    /// The crossings, their spins and the spun chains' shadow rays in lanes
-    /// (one packet per segment); the MIS weight in lanes ([`crate::spin_packets`]'s,
-    /// with ω_2 … ω_i as the spin turns them).
+    /// The crossings in lanes, shaded by [`shade_spun8`].
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
         &self,
         ctx: &EvalContext<'_, G>,
         pkt: &RayPacket8,
-        segs: &[Option<Segment>; 8],
+        _: &[Option<Segment>; 8],
         lanes_mask: LaneSet,
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
-        let (o, d) = (pkt.o, pkt.d);
-        let enter = pkt.s_enter;
-        let (verts, m, i) = (ctx.vertices, self.key.vertex as usize, self.i as usize);
-        shade_crossings(
-            pkt,
-            lanes_mask,
-            hyperboloid8(self, pkt),
-            |r| r[0],
-            out,
-            |[s, t], has, local| {
-                let x = self.crossing::<F8>(o, d, s, t);
-                // ω_2 … ω_i as the spin at x_i turns them.
-                let mut turned = [splat3::<F8>(Vec3::ZERO); mis::MAX_DEPTH + 1];
-                for (k, w) in turned.iter_mut().enumerate().take(i + 1).skip(2) {
-                    *w = self.spun_lanes(&x, verts[m - k].dir);
-                }
-                let chain = (2..=i).rev().map(|k| (turned[k], verts[m - k].t_hat));
-                let at = &x.at;
-                let alive = reconnect8(ctx, self.pivot, chain, at.y0, at.w1, t, at.ok.bits() & has, rays);
-                if alive.is_empty() {
-                    return LaneSet::NONE;
-                }
-                let y0 = arrays(at.y0);
-                let c = arrays(self.contribution::<F8>(ctx.medium, &x, d, s - enter));
-                // The MIS weights in lanes (NaN: the lane takes the scalar weight).
-                let w = lanes(crate::spin_packets::weights(
-                    ctx,
-                    &MovedPaths {
-                        key: self.key,
-                        emitter: None,
-                        normal8: None,
-                        turned: &turned[2..=i],
-                        x: at,
-                        d,
-                        live: alive,
-                    },
-                ));
-                let (w1, cos, sin, t) = (arrays(at.w1), lanes(x.cos), lanes(x.sin), lanes(t));
-                add_weighted(alive, &c, &w, local, |l, c| {
-                    let seg = segs[l].as_ref().expect("live lanes have segments");
-                    let spin = psurf_core::math::Spin {
-                        axis: self.axis,
-                        cos: cos[l],
-                        sin: sin[l],
-                    };
-                    self.weigh(ctx, seg, c, lane3(&y0, l), spin, lane3(&w1, l), t[l])
-                });
-                alive
-            },
-        );
+        shade_spun8(self, ctx, pkt, hyperboloid8(self, pkt), |r| r[0], lanes_mask, out, rays);
     }
 }
 
@@ -691,8 +641,7 @@ impl PacketSurface for ToroidPrim {
         count_lanes(toroid_hits8(self, pkt, segs, lanes).map(|h| h[0]), lanes & pkt.live)
     }
 
-    /// The crossings (`toroid_hits8`), then their spins, spun chains and
-    /// shadow rays in lanes, the MIS weight lane by lane.
+    /// The crossings (`toroid_hits8`), shaded by [`shade_spun8`].
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
         &self,
@@ -704,7 +653,7 @@ impl PacketSurface for ToroidPrim {
         rays: &mut u64,
     ) {
         let hits = toroid_hits8(self, pkt, segs, lanes);
-        shade_toroid8(self, ctx, pkt, segs, hits, lanes, out, rays);
+        shade_spun8(self, ctx, pkt, hits, |h| h[0], lanes, out, rays);
     }
 }
 
@@ -794,79 +743,71 @@ fn narrowed(h: [[D8; 3]; 4], s_min: F8, s_max: F8) -> [[F8; 3]; 4] {
     })
 }
 
-/// The radiance of a toroid's crossings `hits` (per crossing, lanes of s,
-/// cos β, sin β; s NaN: none), each lane's in order: `Surface::shade`'s
-/// steps over 8 lanes, the spun chain as one packet of shadow rays per
-/// segment, the MIS weight in lanes (`spin_packets::weights`, with ω_2 … ω_i as
-/// the spins turn them).
+/// The packet shading of the spun-chain kinds (hyperboloids, toroids),
+/// [`spun_chain::shade`]'s steps over 8 lanes: per crossing slot of `roots`
+/// (`s_of` gives their lanes' s; NaN: none) in the lanes `lanes`, the
+/// crossing and its spins, the spun chain as one packet of shadow rays per
+/// segment, the contribution, and the MIS weight in lanes
+/// (`spin_packets::weights`, with ω_2* … ω_i* as the spins turn them); a
+/// lane the lane weights do not cover takes [`spun_chain::weigh`].
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn shade_toroid8<G: SceneGeometry + ?Sized>(
-    p: &ToroidPrim,
+fn shade_spun8<P: SpunChain, G: SceneGeometry + ?Sized, const K: usize>(
+    p: &P,
     ctx: &EvalContext<'_, G>,
     pkt: &RayPacket8,
-    segs: &[Option<Segment>; 8],
-    hits: [[F8; 3]; 4],
+    roots: [P::Roots<F8>; K],
+    s_of: impl Fn(&P::Roots<F8>) -> F8,
     lanes_mask: LaneSet,
     out: &mut [Rgb; 8],
     rays: &mut u64,
 ) {
-    let (o, d) = (pkt.o, pkt.d);
-    let enter = pkt.s_enter;
-    let (verts, m, i) = (ctx.vertices, p.key.vertex as usize, p.i as usize);
-    shade_crossings(
-        pkt,
-        lanes_mask,
-        hits,
-        |h| h[0],
-        out,
-        |[s, cos, sin], has, local| {
-            let x = p.crossing::<F8>(o, d, s, cos, sin);
-            let alive = x.ok.bits() & has;
-            if alive.is_empty() {
-                return LaneSet::NONE;
+    let (o, d, enter) = (pkt.o, pkt.d, pkt.s_enter);
+    let (verts, key, i) = (ctx.vertices, p.path_key(), p.spin_index());
+    let m = key.vertex as usize;
+    shade_crossings(pkt, lanes_mask, roots, &s_of, out, |r, has, local| {
+        let s = s_of(&r);
+        let x = p.crossing::<F8>(o, d, r);
+        let at = p.moved(&x, verts);
+        let alive = at.ok.bits() & has;
+        if alive.is_empty() {
+            return LaneSet::NONE;
+        }
+        let mut turned = [splat3::<F8>(Vec3::ZERO); mis::MAX_DEPTH + 1];
+        for (k, w) in turned.iter_mut().enumerate().take(i + 1).skip(2) {
+            *w = p.spun(&x, k, verts[m - k].dir);
+        }
+        let chain = (2..=i).rev().map(|k| (turned[k], verts[m - k].t_hat));
+        let alive = reconnect8(ctx, p.pivot(), chain, at.y0, at.w1, p.last_len(&at, verts), alive, rays);
+        if alive.is_empty() {
+            return LaneSet::NONE;
+        }
+        let c = arrays(p.contribution::<F8>(ctx.medium, &x, &at, d, s - enter));
+        // The MIS weights in lanes (NaN: the lane takes the scalar weight).
+        let w = lanes(crate::spin_packets::weights(
+            ctx,
+            &MovedPaths {
+                key,
+                emitter: None,
+                normal8: None,
+                turned: &turned[2..=i],
+                x: &at,
+                d,
+                live: alive,
+            },
+        ));
+        let (y0, w1, t1, dl) = (arrays(at.y0), arrays(at.w1), lanes(at.t1), arrays(d));
+        add_weighted(alive, &c, &w, local, |l, c| {
+            // The lane's own spun directions, taken out of the lanes only here.
+            let mut dirs = [Vec3::ZERO; mis::MAX_DEPTH + 1];
+            for k in 2..=i {
+                dirs[k] = lane3(&arrays(turned[k]), l);
             }
-            let mut dirs = [splat3::<F8>(Vec3::ZERO); mis::MAX_DEPTH + 1];
-            for (k, w) in dirs.iter_mut().enumerate().take(i + 1).skip(1) {
-                *w = p.spun_lanes(&x, k, verts[m - k].dir);
-            }
-            let chain = (2..=i).rev().map(|k| (dirs[k], verts[m - k].t_hat));
-            let len1 = F8::splat(verts[m - 1].t_hat);
-            let alive = reconnect8(ctx, p.shape.pivot, chain, x.y0, dirs[1], len1, alive, rays);
-            if alive.is_empty() {
-                return LaneSet::NONE;
-            }
-            let y0 = arrays(x.y0);
-            let c = arrays(p.contribution::<F8>(ctx.medium, &x, dirs[1], d, s - enter));
-            // The MIS weights in lanes (NaN: the lane takes the scalar weight):
-            // the spins turn ω_1 … ω_i and move no length.
-            let t1 = F8::splat(mis::PathView::stored_segment(verts, m, 1).1);
-            let at = mis::Crossing::last_moved(x.y0, (dirs[1], t1), x.jac, x.ok);
-            let w = lanes(crate::spin_packets::weights(
-                ctx,
-                &MovedPaths {
-                    key: p.key,
-                    emitter: None,
-                    normal8: None,
-                    turned: &dirs[2..=i],
-                    x: &at,
-                    d,
-                    live: alive,
-                },
-            ));
-            // Lanes the lane weights do not cover take the scalar weight, from
-            // their own spun directions (taken out of the lanes only there).
-            add_weighted(alive, &c, &w, local, |l, c| {
-                let seg = segs[l].as_ref().expect("live lanes have segments");
-                let mut dirs_l = [Vec3::ZERO; mis::MAX_DEPTH + 1];
-                for k in 1..=i {
-                    dirs_l[k] = lane3(&arrays(dirs[k]), l);
-                }
-                p.weigh(ctx, seg, c, lane3(&y0, l), &dirs_l)
-            });
-            alive
-        },
-    );
+            let (y0, d) = (lane3(&y0, l), lane3(&dl, l));
+            spun_chain::weigh(ctx, key, c, (y0, d), &dirs[2..=i], (lane3(&w1, l), t1[l]))
+        });
+        alive
+    });
 }
 
 /// The loop of every kind's packet shading with several crossings per

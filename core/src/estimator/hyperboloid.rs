@@ -20,12 +20,13 @@
 use super::Build;
 use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
-use super::{EvalContext, Segment, Shading, Surface, circle_bounds, clip_bounds, positive, usable};
+use super::spun_chain::{self, SpunChain};
+use super::{Segment, Shading, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, is_finite, length, map2, nan, scale, splat3, sub, vec3};
-use crate::math::{PI, Spin, quadratic_roots_lanes, safe_sqrt, spin_apply_lanes, spin_between_lanes};
+use crate::math::{PI, quadratic_roots_lanes, safe_sqrt, spin_apply_lanes, spin_between_lanes};
 use crate::medium::Medium;
-use crate::photon::VertexKind;
+use crate::photon::{PhotonVertex, VertexKind};
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -184,11 +185,25 @@ pub struct HyperboloidCrossing<L: Lane> {
     pub sin: L,
 }
 
-impl HyperboloidPrim {
-    /// The crossing `(s, t)` of the camera ray `o + s d`, one formula for
-    /// the scalar shading and the packets.
+impl SpunChain for HyperboloidPrim {
+    type Roots<L: Lane> = [L; 2];
+    type Crossing<L: Lane> = HyperboloidCrossing<L>;
+
+    fn path_key(&self) -> PathKey {
+        self.key
+    }
+
+    fn spin_index(&self) -> usize {
+        self.i as usize
+    }
+
+    fn pivot(&self) -> Vec3 {
+        self.pivot
+    }
+
+    /// The crossing `(s, t)` of the camera ray `o + s d`.
     #[inline(always)]
-    pub fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L, t: L) -> HyperboloidCrossing<L> {
+    fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, [s, t]: [L; 2]) -> HyperboloidCrossing<L> {
         let y0 = add(o, scale(d, s));
         let pivot = splat3(self.pivot);
         let from = sub(add(splat3(self.x1), scale(splat3(self.w1), t)), pivot);
@@ -205,41 +220,34 @@ impl HyperboloidPrim {
         }
     }
 
-    /// The contribution before MIS of the crossing `x`, for the camera
-    /// direction `d` and the camera segment's medium length `cam`.
+    /// The spun ω_1* and the moved t_1* = t.
     #[inline(always)]
-    pub fn contribution<L: Lane>(&self, medium: &Medium, x: &HyperboloidCrossing<L>, d: V3<L>, cam: L) -> V3<L> {
-        let x = &x.at;
-        mis::moved_length_contribution(self.weight, medium, x, d, cam)
+    fn moved<L: Lane>(&self, x: &HyperboloidCrossing<L>, _: &[PhotonVertex]) -> mis::Crossing<L> {
+        x.at
     }
 
-    /// The spun direction ω_k* of the stored path (2 ≤ k ≤ i), in lanes.
+    /// t_1*: the shadow ray runs the whole moved segment.
     #[inline(always)]
-    pub fn spun_lanes<L: Lane>(&self, x: &HyperboloidCrossing<L>, dir: Vec3) -> V3<L> {
-        spin_apply_lanes(self.axis, x.cos, x.sin, splat3(dir))
+    fn last_len<L: Lane>(&self, m: &mis::Crossing<L>, _: &[PhotonVertex]) -> L {
+        m.t1
     }
 
-    /// The MIS-weighted contribution `c` of a re-connected crossing (merge
-    /// vertex `y0`, spin `spin`, spun ω_1* `w1`, segment parameter `t`).
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
-    pub fn weigh<G: SceneGeometry + ?Sized>(
+    /// The spin about a_i applied to `v`.
+    #[inline(always)]
+    fn spun<L: Lane>(&self, x: &HyperboloidCrossing<L>, _: usize, v: Vec3) -> V3<L> {
+        spin_apply_lanes(self.axis, x.cos, x.sin, splat3(v))
+    }
+
+    #[inline(always)]
+    fn contribution<L: Lane>(
         &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        c: Rgb,
-        y0: Vec3,
-        spin: Spin,
-        w1: Vec3,
-        t: f32,
-    ) -> Rgb {
-        let i = self.i as usize;
-        mis::weighted(ctx, self.key, c, y0, seg.ray.d, |z| {
-            for k in 2..=i {
-                z.dirs[k] = spin.apply(z.dirs[k]);
-            }
-            z.set_last(w1, t);
-        })
+        medium: &Medium,
+        _: &HyperboloidCrossing<L>,
+        m: &mis::Crossing<L>,
+        d: V3<L>,
+        cam: L,
+    ) -> V3<L> {
+        mis::moved_length_contribution(self.weight, medium, m, d, cam)
     }
 }
 
@@ -258,29 +266,7 @@ impl Surface for HyperboloidPrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, at: &mut Shading<'_, G>, hit: Self::Hit) -> Rgb {
-        let (ctx, seg, rays) = (at.ctx, at.seg, &mut *at.rays);
-        let d = splat3(seg.ray.d);
-        let x = self.crossing::<f32>(splat3(seg.ray.o), d, hit.s, hit.t);
-        if !x.at.ok {
-            return Rgb::ZERO;
-        }
-        let (y0, w1) = (vec3(x.at.y0), vec3(x.at.w1));
-        // Re-connect the spun chain x_i → x_{i-1}^Δ → … → x_1^Δ → y_0*.
-        let verts = ctx.vertices;
-        let (m, i) = (self.key.vertex as usize, self.i as usize);
-        let spun = (2..=i)
-            .rev()
-            .map(|k| (vec3(self.spun_lanes(&x, verts[m - k].dir)), verts[m - k].t_hat));
-        if !ctx.reconnect(self.pivot, spun, y0, w1, hit.t, rays) {
-            return Rgb::ZERO;
-        }
-        let c = vec3(self.contribution(ctx.medium, &x, d, hit.s - seg.s_enter));
-        let spin = Spin {
-            axis: self.axis,
-            cos: x.cos,
-            sin: x.sin,
-        };
-        self.weigh(ctx, seg, c, y0, spin, w1, hit.t)
+        spun_chain::shade(self, at, [hit.s, hit.t], hit.s)
     }
 }
 

@@ -46,6 +46,8 @@ pub mod plane;
 pub mod point;
 #[cfg(feature = "spheres")]
 pub mod sphere;
+#[cfg(any(feature = "hyperboloids", feature = "toroids"))]
+pub mod spun_chain;
 #[cfg(feature = "toroids")]
 pub mod toroid;
 #[cfg(feature = "uv-surfaces")]

@@ -30,7 +30,8 @@
 use super::Build;
 use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
-use super::{EvalContext, Segment, Shading, Surface, circle_bounds, clip_bounds, positive, usable};
+use super::spun_chain::{self, SpunChain};
+use super::{Segment, Shading, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{
     Lane, RayLanes, Real, V3, add, cross, dot, dot64, length, map2, max, min, nan, neg, scale, splat3, sub, vec3,
@@ -40,7 +41,7 @@ use crate::math::{
     sqrt64,
 };
 use crate::medium::Medium;
-use crate::photon::VertexKind;
+use crate::photon::{PhotonVertex, VertexKind};
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -991,10 +992,41 @@ pub struct ToroidCrossing<L: Lane> {
 }
 
 impl ToroidPrim {
-    /// The crossing at camera-ray distance `s` whose circle point is
-    /// (`cos`, `sin`) β, one formula for the scalar shading and the packets.
+    /// The spun direction ω_k* (1 ≤ k ≤ i) of the stored direction `v`:
+    /// the inner spin for k ≤ j, then the outer one, normalized.
     #[inline(always)]
-    pub fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, s: L, cos: L, sin: L) -> ToroidCrossing<L> {
+    pub fn spun_lanes<L: Lane>(&self, x: &ToroidCrossing<L>, k: usize, v: Vec3) -> V3<L> {
+        let v = splat3(v);
+        let v = if k <= self.j as usize {
+            spin_apply_lanes(self.axis_j, x.inner[0], x.inner[1], v)
+        } else {
+            v
+        };
+        let w = spin_apply_lanes(self.shape.axis, x.outer[0], x.outer[1], v);
+        scale(w, L::splat(1.0) / length(w))
+    }
+}
+
+impl SpunChain for ToroidPrim {
+    type Roots<L: Lane> = [L; 3];
+    type Crossing<L: Lane> = ToroidCrossing<L>;
+
+    fn path_key(&self) -> PathKey {
+        self.key
+    }
+
+    fn spin_index(&self) -> usize {
+        self.i as usize
+    }
+
+    fn pivot(&self) -> Vec3 {
+        self.shape.pivot
+    }
+
+    /// The crossing at camera-ray distance `s` whose circle point is
+    /// (`cos`, `sin`) β.
+    #[inline(always)]
+    fn crossing<L: Lane>(&self, o: V3<L>, d: V3<L>, [s, cos, sin]: [L; 3]) -> ToroidCrossing<L> {
         let t = &self.shape;
         let y0 = add(o, scale(d, s));
         let pivot = splat3(t.pivot);
@@ -1025,48 +1057,43 @@ impl ToroidPrim {
         }
     }
 
-    /// The spun direction ω_k* (1 ≤ k ≤ i) of the stored direction `v`:
-    /// the inner spin for k ≤ j, then the outer one, normalized.
+    /// The spun ω_1*; t_1 does not move (the MIS weights read its stored
+    /// length in the medium).
     #[inline(always)]
-    pub fn spun_lanes<L: Lane>(&self, x: &ToroidCrossing<L>, k: usize, v: Vec3) -> V3<L> {
-        let v = splat3(v);
-        let v = if k <= self.j as usize {
-            spin_apply_lanes(self.axis_j, x.inner[0], x.inner[1], v)
-        } else {
-            v
-        };
-        let w = spin_apply_lanes(self.shape.axis, x.outer[0], x.outer[1], v);
-        scale(w, L::splat(1.0) / length(w))
+    fn moved<L: Lane>(&self, x: &ToroidCrossing<L>, verts: &[PhotonVertex]) -> mis::Crossing<L> {
+        let m = self.key.vertex as usize;
+        let w1 = self.spun_lanes(x, 1, verts[m - 1].dir);
+        let t1 = L::splat(mis::PathView::stored_segment(verts, m, 1).1);
+        mis::Crossing::last_moved(x.y0, (w1, t1), x.jac, x.ok)
     }
 
-    /// The contribution before MIS of the crossing `x` with spun ω_1* `w1`,
-    /// for the camera direction `d` and the camera segment's medium length `cam`.
+    /// The stored t̂_1: the shadow ray runs back to x_1*.
     #[inline(always)]
-    pub fn contribution<L: Lane>(&self, medium: &Medium, x: &ToroidCrossing<L>, w1: V3<L>, d: V3<L>, cam: L) -> V3<L> {
+    fn last_len<L: Lane>(&self, _: &mis::Crossing<L>, verts: &[PhotonVertex]) -> L {
+        L::splat(verts[self.key.vertex as usize - 1].t_hat)
+    }
+
+    #[inline(always)]
+    fn spun<L: Lane>(&self, x: &ToroidCrossing<L>, k: usize, v: Vec3) -> V3<L> {
+        self.spun_lanes(x, k, v)
+    }
+
+    #[inline(always)]
+    fn contribution<L: Lane>(
+        &self,
+        medium: &Medium,
+        x: &ToroidCrossing<L>,
+        m: &mis::Crossing<L>,
+        d: V3<L>,
+        cam: L,
+    ) -> V3<L> {
         mis::crossing_contribution(
             self.weight,
-            medium.phase.eval_lanes(w1, neg(d)) / x.jac,
+            medium.phase.eval_lanes(m.w1, neg(d)) / x.jac,
             medium,
             cam,
             None,
         )
-    }
-
-    /// The MIS-weighted contribution `c` of a re-connected crossing with
-    /// merge vertex `y0` and spun directions `dirs[1..=i]`.
-    #[inline]
-    pub fn weigh<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        seg: &Segment,
-        c: Rgb,
-        y0: Vec3,
-        dirs: &[Vec3; mis::MAX_DEPTH + 1],
-    ) -> Rgb {
-        let i = self.i as usize;
-        mis::weighted(ctx, self.key, c, y0, seg.ray.d, |z| {
-            z.dirs[1..=i].copy_from_slice(&dirs[1..=i])
-        })
     }
 }
 
@@ -1113,26 +1140,7 @@ impl Surface for ToroidPrim {
     }
 
     fn shade<G: SceneGeometry + ?Sized>(&self, at: &mut Shading<'_, G>, hit: Self::Hit) -> Rgb {
-        let (ctx, seg, rays) = (at.ctx, at.seg, &mut *at.rays);
-        let d = splat3(seg.ray.d);
-        let x = self.crossing::<f32>(splat3(seg.ray.o), d, hit.s, hit.cos, hit.sin);
-        if !x.ok {
-            return Rgb::ZERO;
-        }
-        let verts = ctx.vertices;
-        let (m, i) = (self.key.vertex as usize, self.i as usize);
-        // The spun directions ω_i* … ω_1*, once for the shadow rays and MIS.
-        let mut dirs = [Vec3::ZERO; mis::MAX_DEPTH + 1];
-        for (k, w) in dirs.iter_mut().enumerate().take(i + 1).skip(1) {
-            *w = vec3(self.spun_lanes(&x, k, verts[m - k].dir));
-        }
-        let (y0, w1) = (vec3(x.y0), dirs[1]);
-        let chain = (2..=i).rev().map(|k| (dirs[k], verts[m - k].t_hat));
-        if !ctx.reconnect(self.shape.pivot, chain, y0, w1, verts[m - 1].t_hat, rays) {
-            return Rgb::ZERO;
-        }
-        let c = vec3(self.contribution(ctx.medium, &x, splat3(w1), d, hit.s - seg.s_enter));
-        self.weigh(ctx, seg, c, y0, &dirs)
+        spun_chain::shade(self, at, [hit.s, hit.cos, hit.sin], hit.s)
     }
 }
 
