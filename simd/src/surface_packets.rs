@@ -397,7 +397,7 @@ impl PacketSurface for HyperboloidPrim {
         count_lanes(hyperboloid8(self, pkt).map(|[s, _]| s), lanes & pkt.live)
     }
 
-    /// The crossings in lanes, shaded by [`shade_spun8`].
+    /// The crossings in lanes, shaded by `shade_spun8` (`spun_chain::shade` in lanes).
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
         &self,
@@ -641,7 +641,7 @@ impl PacketSurface for ToroidPrim {
         count_lanes(toroid_hits8(self, pkt, segs, lanes).map(|h| h[0]), lanes & pkt.live)
     }
 
-    /// The crossings (`toroid_hits8`), shaded by [`shade_spun8`].
+    /// The crossings (`toroid_hits8`), shaded by `shade_spun8` (`spun_chain::shade` in lanes).
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
         &self,
