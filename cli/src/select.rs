@@ -180,7 +180,7 @@ pub fn applies(scene: &Scene, spec: &str, class: PathClass, max_bounces: u32) ->
             })
         })
     };
-    if set.members.iter().any(|k| matches!(k, Kind::LightPlane(_))) && !has(|e| e.quad().is_some()) {
+    if set.members.iter().any(|k| matches!(k, Kind::LightPlane { .. })) && !has(|e| e.quad().is_some()) {
         return Err(NotApplicable::NoQuadLight);
     }
     if set.members.contains(&Kind::UvSurface)

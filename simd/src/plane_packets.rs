@@ -125,6 +125,18 @@ impl PacketHits {
     }
 }
 
+impl crate::surface_packets::LaneCrossings<[Option<PlaneHit>; 1]> for PacketHits {
+    #[inline]
+    fn lane(&self, l: usize) -> [Option<PlaneHit>; 1] {
+        [self.mask.contains(l).then(|| PacketHits::lane(self, l))]
+    }
+
+    #[inline]
+    fn count(&self, lanes: LaneSet) -> u32 {
+        (self.mask & lanes).count()
+    }
+}
+
 /// Intersects one plane with the 8 rays of a packet (lane = ray), the same
 /// operations in the same order as the scalar test.
 #[inline]
@@ -351,38 +363,22 @@ fn plane_mis<G: SceneGeometry + ?Sized>(
 /// ([`crate::photon_bvh::PlaneBvh`]: one ray against 8 planes, the planes'
 /// test precomputed), which calls the same two functions per plane.
 impl crate::surface_packets::PacketSurface for PlanePrim {
-    #[inline]
-    fn hits8(
-        &self,
-        pkt: &crate::packet::RayPacket8,
-        _: &[Option<Segment>; 8],
-        lanes: LaneSet,
-    ) -> [[Option<PlaneHit>; 1]; 8] {
-        let hits = intersect_packet(&self.hot(), pkt);
-        let mut out = [[None]; 8];
-        (hits.mask & lanes).for_each(|l| out[l] = [Some(hits.lane(l))]);
-        out
+    type Lanes = PacketHits;
+
+    #[inline(always)]
+    fn crossings8(&self, pkt: &crate::packet::RayPacket8, _: &[Option<Segment>; 8], _: LaneSet) -> PacketHits {
+        intersect_packet(&self.hot(), pkt)
     }
 
     #[inline]
-    fn count8(&self, pkt: &crate::packet::RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
-        (intersect_packet(&self.hot(), pkt).mask & lanes & pkt.live).count()
-    }
-
-    #[inline]
-    fn eval8<G: SceneGeometry + ?Sized>(
+    fn shade8<G: SceneGeometry + ?Sized>(
         &self,
-        ctx: &EvalContext<'_, G>,
-        pkt: &crate::packet::RayPacket8,
-        segs: &[Option<Segment>; 8],
-        lanes: LaneSet,
-        out: &mut [Rgb; 8],
-        rays: &mut u64,
+        at: &mut crate::surface_packets::PacketShading<'_, G>,
+        hits: PacketHits,
     ) {
-        let hits = intersect_packet(&self.hot(), pkt);
-        let mask = hits.mask & lanes;
+        let mask = hits.mask & at.lanes;
         if mask.any() {
-            shade_packet(ctx, self, &hits, mask, segs, out, rays);
+            shade_packet(at.ctx, self, &hits, mask, at.segs, at.out, at.rays);
         }
     }
 }

@@ -20,12 +20,11 @@
 //! which read the emitter, and at quad lights those of the light planes
 //! (whose packet shading, in `crate::surface_packets`, weighs with `weights` too).
 
-use crate::packet::RayPacket8;
-use crate::surface_packets::shade_roots;
+use crate::surface_packets::{PacketShading, shade_roots};
 use crate::wide_lanes::{F8, arrays, lane3, lanes};
 use psurf_core::estimator::light_vertex::{Emitter, EmitterTerms};
 use psurf_core::estimator::mis::{self, Crossing, Density, Moved, PathView, ProxyPath, Spinning};
-use psurf_core::estimator::{Combine, EstimatorSet, EvalContext, Kind, LightPlane, Segment};
+use psurf_core::estimator::{Combine, EstimatorSet, EvalContext, Kind, LightPlane};
 use psurf_core::lanes::{Lane, LaneSet, V3, is_finite, neg, scale, splat3, sub};
 use psurf_core::math::PI;
 use psurf_core::scene::SceneGeometry;
@@ -53,23 +52,14 @@ pub(crate) fn add_weighted(
 }
 
 /// The radiance the crossings `roots` (per lane, NaN: none) of one sphere,
-/// cone, disk or cylinder `prim` add to the lanes `lanes` of `out`: per lane
+/// cone, disk or cylinder `prim` add to the lanes `at.lanes` of `at.out`: per lane
 /// the sum `Surface::eval` forms, in the same order.
 #[inline]
-#[allow(clippy::too_many_arguments)]
-pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(
-    prim: &P,
-    ctx: &EvalContext<'_, G>,
-    pkt: &RayPacket8,
-    segs: &[Option<Segment>; 8],
-    roots: [F8; 2],
-    lanes_mask: LaneSet,
-    out: &mut [Rgb; 8],
-    rays: &mut u64,
-) {
+pub fn shade_spin<G: SceneGeometry + ?Sized, P: Spinning>(prim: &P, at: &mut PacketShading<'_, G>, roots: [F8; 2]) {
+    let (ctx, pkt, segs, rays) = (at.ctx, at.pkt, at.segs, &mut *at.rays);
     let (o, d) = (pkt.o, pkt.d);
     let enter = pkt.s_enter;
-    shade_roots(pkt, lanes_mask, roots, out, |s, has, local| {
+    shade_roots(pkt, at.lanes, roots, at.out, |s, has, local| {
         let x = prim.crossing::<F8>(o, d, s);
         let cand = x.ok.bits() & has;
         if cand.is_empty() {
@@ -241,7 +231,7 @@ fn members_of<const AT_EMITTER: bool>(
             | Kind::Toroid { .. } => emitter.is_none(),
             Kind::LightSphere | Kind::SurfaceSphere | Kind::LightCone | Kind::SurfaceCone => emitter.is_some(),
             // At quad lights, every light plane but the exact rotation mean.
-            Kind::LightPlane(p) => p != LightPlane::UaSmis && emitter.and_then(|e| e.quad()).is_some(),
+            Kind::LightPlane { form: p } => p != LightPlane::UaSmis && emitter.and_then(|e| e.quad()).is_some(),
             // At sphere and mesh lights.
             Kind::UvSurface => matches!(emitter, Some(Emitter::Sphere { .. } | Emitter::Triangle { .. })),
             // The biased kernels never combine (one member: `Cover::One` above).

@@ -15,7 +15,7 @@
 //! lane), beams and points.
 
 use crate::packet::RayPacket8;
-use crate::plane_packets::intersect_packet;
+use crate::plane_packets::{PacketHits, intersect_packet};
 use crate::spin_packets::{MovedPaths, add_weighted};
 use crate::wide_lanes::{D8, F8, M8, arrays, lane3, lanes, mask64, narrow, widen};
 use psurf_core::Rgb;
@@ -31,49 +31,101 @@ use psurf_core::estimator::light_plane::{self, LightPlanePrim};
 use psurf_core::estimator::light_sphere::LightSpherePrim;
 use psurf_core::estimator::light_vertex::Emitter;
 use psurf_core::estimator::mis::Crossing;
-use psurf_core::estimator::plane::PlaneHit;
 use psurf_core::estimator::point::{self, PointHit, PointPrim};
 use psurf_core::estimator::sphere::{self, SPHERE_MIN_COS, SpherePrim};
 use psurf_core::estimator::spun_chain::{self, SpunChain};
 use psurf_core::estimator::toroid::{self, ToroidHit, ToroidPrim};
 use psurf_core::estimator::uv_surface::{self, UvSurfacePrim, UvTrianglePrim};
-use psurf_core::estimator::{EvalContext, Segment, Shading, Surface, mis};
+use psurf_core::estimator::{EvalContext, Segment, Surface, mis};
 use psurf_core::lanes::{self as lv, Lane, LaneSet, V3, splat3};
 use psurf_core::pt::SHADOW_END_EPS;
 use psurf_core::scene::SceneGeometry;
 
-/// A photon surface with an 8-ray crossing test.
+/// What one shading call of [`PacketSurface::shade8`] reads and adds to:
+/// the packet's segments (`segs`, one per live lane of `pkt`), the lanes to
+/// shade, and the sums and shadow-ray count it adds to.
+pub struct PacketShading<'a, G: SceneGeometry + ?Sized> {
+    /// The photon pass and the scene.
+    pub ctx: &'a EvalContext<'a, G>,
+    /// The camera segments as lanes.
+    pub pkt: &'a RayPacket8,
+    /// The same segments lane by lane (for the scalar fall-backs).
+    pub segs: &'a [Option<Segment>; 8],
+    /// The lanes to shade.
+    pub lanes: LaneSet,
+    /// Per lane, the radiance so far.
+    pub out: &'a mut [Rgb; 8],
+    /// Shadow rays traced.
+    pub rays: &'a mut u64,
+}
+
+/// A kind's crossings of 8 rays as lanes (per crossing slot, its lanes'
+/// distances, NaN: none): what [`PacketSurface::crossings8`] finds, read
+/// back lane by lane as [`Surface::hits`] gives them (`Hits`).
+pub trait LaneCrossings<Hits>: Copy {
+    /// The crossings of lane `l`.
+    fn lane(&self, l: usize) -> Hits;
+
+    /// How many crossings the lanes `lanes` have.
+    fn count(&self, lanes: LaneSet) -> u32;
+}
+
+/// Roots given by their distances alone.
+impl<const K: usize> LaneCrossings<[Option<f32>; K]> for [F8; K] {
+    #[inline(always)]
+    fn lane(&self, l: usize) -> [Option<f32>; K] {
+        self.map(|s| {
+            let s = lanes(s)[l];
+            (!s.is_nan()).then_some(s)
+        })
+    }
+
+    #[inline(always)]
+    fn count(&self, lanes: LaneSet) -> u32 {
+        count_lanes(*self, lanes)
+    }
+}
+
+/// A photon surface with an 8-ray crossing test and shading in lanes: each
+/// kind gives [`PacketSurface::crossings8`] and [`PacketSurface::shade8`];
+/// the photon BVH calls [`PacketSurface::eval8`], the tests and benchmarks
+/// [`PacketSurface::hits8`] and [`PacketSurface::count8`], all three made of
+/// those two.
 pub trait PacketSurface: Surface<Hits: Default> {
-    /// Per lane in `lanes` (live lanes of `pkt`, whose segments are `segs`),
-    /// the crossings of that lane's segment; other lanes are left empty.
+    /// The crossings of 8 rays as lanes.
+    type Lanes: LaneCrossings<Self::Hits>;
+
+    /// The crossings of the live lanes of `pkt` (those in `lanes` at least;
+    /// `segs` are the same segments lane by lane).
+    fn crossings8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: LaneSet) -> Self::Lanes;
+
+    /// Adds to `at.out[l]`, for every lane `l` of `at.lanes` with a
+    /// segment, the radiance of its crossings `x` (from
+    /// [`PacketSurface::crossings8`]): the sum [`Surface::eval`] forms for
+    /// that lane, in the same order.
+    fn shade8<G: SceneGeometry + ?Sized>(&self, at: &mut PacketShading<'_, G>, x: Self::Lanes);
+
+    /// Per lane in `lanes`, the crossings of that lane's segment; other
+    /// lanes are left empty.
+    #[inline]
     fn hits8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: LaneSet) -> [Self::Hits; 8] {
-        let _ = pkt;
+        let x = self.crossings8(pkt, segs, lanes);
         let mut out: [Self::Hits; 8] = Default::default();
-        lanes.for_each(|l| {
-            if let Some(seg) = &segs[l] {
-                out[l] = self.hits(seg);
-            }
-        });
+        lanes.for_each(|l| out[l] = x.lane(l));
         out
     }
 
     /// The number of crossings in the lanes `lanes` of `pkt` (those with a
     /// segment): the 8-lane test [`PacketSurface::eval8`] runs, without its
     /// shading, equal to the crossings [`Surface::hits`] finds in those
-    /// lanes. The `render_leaves` benchmark times it against `hits`. The
-    /// default counts [`PacketSurface::hits8`]; every kind of psurf-core
-    /// overrides it with its lanes' test.
+    /// lanes. The `render_leaves` benchmark times it against `hits`.
+    #[inline]
     fn count8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
-        let hits = self.hits8(pkt, segs, lanes & pkt.live);
-        hits.into_iter().map(|h| h.into_iter().flatten().count() as u32).sum()
+        self.crossings8(pkt, segs, lanes).count(lanes & pkt.live)
     }
 
-    /// What the packet traversal runs per primitive: adds to `out[l]`, for
-    /// every lane `l` in `lanes` with a segment, the radiance of its
-    /// crossings, the sum [`Surface::eval`] forms for that lane in the same
-    /// order (`rays` counts shadow rays). The default shades the crossings
-    /// of [`PacketSurface::hits8`] lane by lane; every kind of psurf-core
-    /// overrides it to shade in lanes.
+    /// What the packet traversal runs per primitive: the crossings, shaded
+    /// ([`PacketSurface::shade8`]).
     #[inline]
     fn eval8<G: SceneGeometry + ?Sized>(
         &self,
@@ -84,16 +136,18 @@ pub trait PacketSurface: Surface<Hits: Default> {
         out: &mut [Rgb; 8],
         rays: &mut u64,
     ) {
-        let mut hits = self.hits8(pkt, segs, lanes);
-        lanes.for_each(|lane| {
-            let Some(seg) = &segs[lane] else { return };
-            let mut local = Rgb::ZERO;
-            let mut at = Shading { ctx, seg, rays };
-            for h in core::mem::take(&mut hits[lane]).into_iter().flatten() {
-                local += self.shade(&mut at, h);
-            }
-            out[lane] += local;
-        });
+        let x = self.crossings8(pkt, segs, lanes);
+        self.shade8(
+            &mut PacketShading {
+                ctx,
+                pkt,
+                segs,
+                lanes,
+                out,
+                rays,
+            },
+            x,
+        );
     }
 }
 
@@ -102,30 +156,17 @@ pub trait PacketSurface: Surface<Hits: Default> {
 macro_rules! spin_packet {
     ($prim:ty, |$p:ident, $pkt:ident| $roots:expr) => {
         impl PacketSurface for $prim {
-            #[inline]
-            fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> [[Option<f32>; 2]; 8] {
+            type Lanes = [F8; 2];
+
+            #[inline(always)]
+            fn crossings8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], _: LaneSet) -> [F8; 2] {
                 let ($p, $pkt) = (self, pkt);
-                roots8($roots, lanes)
+                $roots
             }
 
             #[inline]
-            fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
-                let ($p, $pkt) = (self, pkt);
-                count_lanes($roots, lanes & pkt.live)
-            }
-
-            #[inline]
-            fn eval8<G: SceneGeometry + ?Sized>(
-                &self,
-                ctx: &EvalContext<'_, G>,
-                pkt: &RayPacket8,
-                segs: &[Option<Segment>; 8],
-                lanes: LaneSet,
-                out: &mut [Rgb; 8],
-                rays: &mut u64,
-            ) {
-                let ($p, $pkt) = (self, pkt);
-                crate::spin_packets::shade_spin(self, ctx, pkt, segs, $roots, lanes, out, rays);
+            fn shade8<G: SceneGeometry + ?Sized>(&self, at: &mut PacketShading<'_, G>, roots: [F8; 2]) {
+                crate::spin_packets::shade_spin(self, at, roots);
             }
         }
     };
@@ -135,17 +176,6 @@ macro_rules! spin_packet {
 #[inline(always)]
 fn count_lanes<const K: usize>(r: [F8; K], mask: LaneSet) -> u32 {
     r.iter().map(|s| (s.numbers() & mask).count()).sum()
-}
-
-/// Two roots per lane (NaN: none) as the scalar kernels' options.
-#[inline(always)]
-fn roots8(r: [F8; 2], lanes_mask: LaneSet) -> [[Option<f32>; 2]; 8] {
-    let (a, b) = (lanes(r[0]), lanes(r[1]));
-    let mut out = [[None; 2]; 8];
-    lanes_mask.for_each(|l| {
-        out[l] = [a[l], b[l]].map(|s| (!s.is_nan()).then_some(s));
-    });
-    out
 }
 
 /// The sphere kernel of psurf-core over 8 lanes.
@@ -159,31 +189,20 @@ spin_packet!(SpherePrim, |p, pkt| sphere8(p.center, p.radius, pkt));
 spin_packet!(LightSpherePrim, |p, pkt| sphere8(p.center, p.radius, pkt));
 
 impl PacketSurface for UvSurfacePrim {
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> [[Option<f32>; 2]; 8] {
-        roots8(sphere8(self.center(), self.radius, pkt), lanes)
+    type Lanes = [F8; 2];
+
+    #[inline(always)]
+    fn crossings8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], _: LaneSet) -> [F8; 2] {
+        sphere8(self.center(), self.radius, pkt)
     }
 
     #[inline]
-    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
-        count_lanes(sphere8(self.center(), self.radius, pkt), lanes & pkt.live)
-    }
-
-    #[inline]
-    fn eval8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        pkt: &RayPacket8,
-        _segs: &[Option<Segment>; 8],
-        lanes_mask: LaneSet,
-        out: &mut [Rgb; 8],
-        rays: &mut u64,
-    ) {
+    fn shade8<G: SceneGeometry + ?Sized>(&self, at: &mut PacketShading<'_, G>, roots: [F8; 2]) {
+        let (ctx, pkt, rays) = (at.ctx, at.pkt, &mut *at.rays);
         let (o, d) = (pkt.o, pkt.d);
         let w = splat3::<F8>(self.dir);
         let enter = pkt.s_enter;
-        let roots = sphere8(self.center(), self.radius, pkt);
-        shade_roots(pkt, lanes_mask, roots, out, |s, has, local| {
+        shade_roots(pkt, at.lanes, roots, at.out, |s, has, local| {
             let y0 = lv::add(o, lv::scale(d, s));
             let n = self.normal(y0);
             let (cos, jac) = (lv::dot(n, w), lv::dot(n, d).abs());
@@ -247,53 +266,30 @@ fn cylinder8(p: &CylinderPrim, pkt: &RayPacket8) -> [F8; 2] {
 spin_packet!(CylinderPrim, |p, pkt| cylinder8(p, pkt));
 
 impl PacketSurface for LightPlanePrim {
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: LaneSet) -> [[Option<PlaneHit>; 1]; 8] {
-        let hits = intersect_packet(&self.hot, pkt);
-        let mut out = [[None]; 8];
-        (hits.mask & lanes_mask).for_each(|l| out[l] = [Some(hits.lane(l))]);
-        out
+    type Lanes = PacketHits;
+
+    #[inline(always)]
+    fn crossings8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], _: LaneSet) -> PacketHits {
+        intersect_packet(&self.hot, pkt)
     }
 
     #[inline]
-    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
-        (intersect_packet(&self.hot, pkt).mask & lanes & pkt.live).count()
-    }
-
-    #[inline]
-    fn eval8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        pkt: &RayPacket8,
-        _segs: &[Option<Segment>; 8],
-        lanes_mask: LaneSet,
-        out: &mut [Rgb; 8],
-        rays: &mut u64,
-    ) {
-        let hits = intersect_packet(&self.hot, pkt);
-        shade_light_plane8(self, ctx, pkt, &hits, lanes_mask, out, rays);
+    fn shade8<G: SceneGeometry + ?Sized>(&self, at: &mut PacketShading<'_, G>, hits: PacketHits) {
+        shade_light_plane8(self, at, &hits);
     }
 }
 
 /// The radiance of a quad-light plane's crossings `hits` (from
-/// [`intersect_packet`]) in the lanes `lanes_mask`, added to `out`: the
+/// [`intersect_packet`]) in the lanes `at.lanes`, added to `at.out`: the
 /// steps of `LightPlanePrim::shade` over 8 lanes (the light point, the
 /// Jacobian, one packet of shadow rays to the light point,
 /// `LightPlanePrim::contribution`), then the MIS weight in lanes
 /// ([`crate::spin_packets`]'s, which covers the light planes but `ua-planes-smis`
 /// and the light spheres and cones), lane by lane where it does not.
-#[allow(clippy::too_many_arguments)]
 #[inline]
-fn shade_light_plane8<G: SceneGeometry + ?Sized>(
-    p: &LightPlanePrim,
-    ctx: &EvalContext<'_, G>,
-    pkt: &RayPacket8,
-    hits: &crate::plane_packets::PacketHits,
-    lanes_mask: LaneSet,
-    out: &mut [Rgb; 8],
-    rays: &mut u64,
-) {
-    let have = hits.mask & lanes_mask & pkt.live;
+fn shade_light_plane8<G: SceneGeometry + ?Sized>(p: &LightPlanePrim, at: &mut PacketShading<'_, G>, hits: &PacketHits) {
+    let (ctx, pkt) = (at.ctx, at.pkt);
+    let have = hits.mask & at.lanes & pkt.live;
     if have.is_empty() {
         return;
     }
@@ -324,25 +320,13 @@ fn shade_light_plane8<G: SceneGeometry + ?Sized>(
     };
     let zero = F8::splat(0.0);
     let cand = (t.gt(zero) & denom.gt(zero)).bits() & have;
-    let live = to_light8(ctx, y0, p.dir, t, cand, rays);
+    let live = to_light8(ctx, y0, p.dir, t, cand, at.rays);
     if live.is_empty() {
         return;
     }
     let c = arrays(p.contribution(ctx.medium, w, d, denom, t, s - pkt.s_enter));
-    let emitter = Emitter::Quad(p.light);
-    let mut local = [Rgb::ZERO; 8];
-    weigh_lanes(
-        ctx,
-        p.key,
-        (p.dir, t),
-        (y0, d),
-        (emitter, None),
-        live,
-        &c,
-        &mut local,
-        |_| emitter,
-    );
-    live.for_each(|l| out[l] += local[l]);
+    let moved = (p.key, (p.dir, t), (y0, d));
+    weigh_at(ctx, moved, Emitter::Quad(p.light), live, &c, at.out);
 }
 
 /// The cone kernel of psurf-core over 8 lanes.
@@ -373,42 +357,34 @@ fn hyperboloid8(p: &HyperboloidPrim, pkt: &RayPacket8) -> [[F8; 2]; 2] {
     )
 }
 
-impl PacketSurface for HyperboloidPrim {
+/// A hyperboloid's crossings: per root, (s, t).
+impl LaneCrossings<[Option<HyperboloidHit>; 2]> for [[F8; 2]; 2] {
     #[inline]
-    fn hits8(
-        &self,
-        pkt: &RayPacket8,
-        _: &[Option<Segment>; 8],
-        lanes_mask: LaneSet,
-    ) -> [[Option<HyperboloidHit>; 2]; 8] {
-        let r = hyperboloid8(self, pkt).map(|[s, t]| [lanes(s), lanes(t)]);
-        let mut out = [[None; 2]; 8];
-        lanes_mask.for_each(|l| {
-            out[l] = [0, 1].map(|k| {
-                let (s, t) = (r[k][0][l], r[k][1][l]);
-                (!s.is_nan()).then_some(HyperboloidHit { s, t })
-            });
-        });
-        out
+    fn lane(&self, l: usize) -> [Option<HyperboloidHit>; 2] {
+        self.map(|[s, t]| {
+            let (s, t) = (lanes(s)[l], lanes(t)[l]);
+            (!s.is_nan()).then_some(HyperboloidHit { s, t })
+        })
     }
 
     #[inline]
-    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
-        count_lanes(hyperboloid8(self, pkt).map(|[s, _]| s), lanes & pkt.live)
+    fn count(&self, lanes: LaneSet) -> u32 {
+        count_lanes(self.map(|[s, _]| s), lanes)
+    }
+}
+
+impl PacketSurface for HyperboloidPrim {
+    type Lanes = [[F8; 2]; 2];
+
+    #[inline(always)]
+    fn crossings8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], _: LaneSet) -> [[F8; 2]; 2] {
+        hyperboloid8(self, pkt)
     }
 
     /// The crossings in lanes, shaded by `shade_spun8` (`spun_chain::shade` in lanes).
     #[inline]
-    fn eval8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        pkt: &RayPacket8,
-        _: &[Option<Segment>; 8],
-        lanes_mask: LaneSet,
-        out: &mut [Rgb; 8],
-        rays: &mut u64,
-    ) {
-        shade_spun8(self, ctx, pkt, hyperboloid8(self, pkt), |r| r[0], lanes_mask, out, rays);
+    fn shade8<G: SceneGeometry + ?Sized>(&self, at: &mut PacketShading<'_, G>, roots: [[F8; 2]; 2]) {
+        shade_spun8(self, at, roots, |r| r[0]);
     }
 }
 
@@ -424,55 +400,31 @@ fn triangle8(p: &UvTrianglePrim, pkt: &RayPacket8) -> F8 {
 }
 
 impl PacketSurface for UvTrianglePrim {
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: LaneSet) -> [[Option<f32>; 1]; 8] {
-        let s = triangle8(self, pkt);
-        roots8([s, F8::splat(f32::NAN)], lanes_mask).map(|[r, _]| [r])
+    type Lanes = [F8; 1];
+
+    #[inline(always)]
+    fn crossings8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], _: LaneSet) -> [F8; 1] {
+        [triangle8(self, pkt)]
     }
 
     #[inline]
-    fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
-        count_lanes([triangle8(self, pkt)], lanes & pkt.live)
-    }
-
-    #[inline]
-    fn eval8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        pkt: &RayPacket8,
-        _segs: &[Option<Segment>; 8],
-        lanes_mask: LaneSet,
-        out: &mut [Rgb; 8],
-        rays: &mut u64,
-    ) {
+    fn shade8<G: SceneGeometry + ?Sized>(&self, at: &mut PacketShading<'_, G>, [s]: [F8; 1]) {
+        let (ctx, pkt) = (at.ctx, at.pkt);
         let (o, d) = (pkt.o, pkt.d);
-        let s = triangle8(self, pkt);
-        let have = s.numbers() & lanes_mask & pkt.live;
+        let have = s.numbers() & at.lanes & pkt.live;
         if have.is_empty() {
             return;
         }
         let jac = lv::dot(splat3(self.normal), d).abs();
         let y0 = lv::add(o, lv::scale(d, s));
         let cand = jac.gt(F8::splat(SPHERE_MIN_COS)).bits() & have;
-        let live = to_light8(ctx, y0, self.dir, F8::splat(self.t_hat), cand, rays);
+        let live = to_light8(ctx, y0, self.dir, F8::splat(self.t_hat), cand, at.rays);
         if live.is_empty() {
             return;
         }
         let c = arrays(self.contribution(ctx.medium, d, jac, s - pkt.s_enter));
-        let emitter = self.emitter();
-        let mut local = [Rgb::ZERO; 8];
-        weigh_lanes(
-            ctx,
-            self.key,
-            (self.dir, F8::splat(self.t_hat)),
-            (y0, d),
-            (emitter, None),
-            live,
-            &c,
-            &mut local,
-            |_| emitter,
-        );
-        live.for_each(|l| out[l] += local[l]);
+        let moved = (self.key, (self.dir, F8::splat(self.t_hat)), (y0, d));
+        weigh_at(ctx, moved, self.emitter(), live, &c, at.out);
     }
 }
 
@@ -497,6 +449,29 @@ fn to_light8<G: SceneGeometry + ?Sized>(
     cand & !ctx.geometry.occluded_lanes(&arrays(y0), &back, &len, cand)
 }
 
+/// A moved light vertex as [`weigh_lanes`] reads it: the photon path, the
+/// emitted direction and the flight back to the light point per lane, and
+/// the crossings with their camera directions.
+type MovedLight = (mis::PathKey, (Vec3, F8), (V3<F8>, V3<F8>));
+
+/// [`weigh_lanes`] over one `emitter` for every lane (the quad-light planes,
+/// the moved triangles), added to `out`.
+#[inline(always)]
+fn weigh_at<G: SceneGeometry + ?Sized>(
+    ctx: &EvalContext<'_, G>,
+    (key, light, camera): MovedLight,
+    emitter: Emitter,
+    live: LaneSet,
+    c: &[[f32; 8]; 3],
+    out: &mut [Rgb; 8],
+) {
+    let mut local = [Rgb::ZERO; 8];
+    weigh_lanes(ctx, key, light, camera, (emitter, None), live, c, &mut local, |_| {
+        emitter
+    });
+    live.for_each(|l| out[l] += local[l]);
+}
+
 /// Adds to `local[l]`, per lane of `live`, the contribution `c` (one array
 /// per channel) of a crossing at `y0` of the camera rays `d` that moved the
 /// light vertex to `t` back along the emitted direction `w` (the light
@@ -506,7 +481,7 @@ fn to_light8<G: SceneGeometry + ?Sized>(
 /// not cover a lane from `mis::weighted`, with `emitter_of(l)` the lane's
 /// own emitter.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 fn weigh_lanes<G: SceneGeometry + ?Sized>(
     ctx: &EvalContext<'_, G>,
     key: mis::PathKey,
@@ -566,51 +541,45 @@ fn point8(p: &PointPrim, pkt: &RayPacket8) -> [F8; 2] {
 /// medium `$m`, the camera directions `$d`, the medium entries `$enter` and
 /// the fields.
 macro_rules! kernel_packet {
-    ($prim:ty, $kernel:ident, $hit:ident { $first:ident $(, $rest:ident)* },
+    ($prim:ty, $kernel:ident, $hit:ident { $first:ident $(, $rest:ident)* } in $k:literal,
      |$p:ident, $m:ident, $d:ident, $enter:ident| $contribution:expr) => {
+        impl LaneCrossings<[Option<$hit>; 1]> for [F8; $k] {
+            #[inline]
+            fn lane(&self, l: usize) -> [Option<$hit>; 1] {
+                let [$first $(, $rest)*] = self.map(|c| lanes(c)[l]);
+                [(!$first.is_nan()).then_some($hit { $first $(, $rest)* })]
+            }
+
+            #[inline]
+            fn count(&self, lanes: LaneSet) -> u32 {
+                count_lanes([self[0]], lanes)
+            }
+        }
+
         impl PacketSurface for $prim {
-            #[inline]
-            fn hits8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes_mask: LaneSet) -> [[Option<$hit>; 1]; 8] {
-                let [$first $(, $rest)*] = $kernel(self, pkt).map(lanes);
-                let mut out = [[None]; 8];
-                lanes_mask.for_each(|l| {
-                    out[l] = [(!$first[l].is_nan()).then_some($hit {
-                        $first: $first[l],
-                        $($rest: $rest[l],)*
-                    })];
-                });
-                out
+            type Lanes = [F8; $k];
+
+            #[inline(always)]
+            fn crossings8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], _: LaneSet) -> [F8; $k] {
+                $kernel(self, pkt)
             }
 
             #[inline]
-            fn count8(&self, pkt: &RayPacket8, _: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
-                count_lanes([$kernel(self, pkt)[0]], lanes & pkt.live)
-            }
-
-            #[inline]
-            fn eval8<G: SceneGeometry + ?Sized>(
-                &self,
-                ctx: &EvalContext<'_, G>,
-                pkt: &RayPacket8,
-                _segs: &[Option<Segment>; 8],
-                lanes_mask: LaneSet,
-                out: &mut [Rgb; 8],
-                _: &mut u64,
-            ) {
-                let [$first $(, $rest)*] = $kernel(self, pkt);
-                let have = $first.numbers() & lanes_mask & pkt.live;
+            fn shade8<G: SceneGeometry + ?Sized>(&self, at: &mut PacketShading<'_, G>, x: [F8; $k]) {
+                let [$first $(, $rest)*] = x;
+                let have = $first.numbers() & at.lanes & at.pkt.live;
                 if have.any() {
-                    let ($p, $m, $d, $enter) = (self, ctx.medium, pkt.d, pkt.s_enter);
-                    add_lanes(have, &arrays($contribution), out);
+                    let ($p, $m, $d, $enter) = (self, at.ctx.medium, at.pkt.d, at.pkt.s_enter);
+                    add_lanes(have, &arrays($contribution), at.out);
                 }
             }
         }
     };
 }
 
-kernel_packet!(BeamPrim, beam8, BeamHit { s, v, sin2 }, |p, medium, d, enter| p
+kernel_packet!(BeamPrim, beam8, BeamHit { s, v, sin2 } in 3, |p, medium, d, enter| p
     .contribution(medium, d, s - enter, v, sin2));
-kernel_packet!(PointPrim, point8, PointHit { sa, sb }, |p, medium, d, enter| p
+kernel_packet!(PointPrim, point8, PointHit { sa, sb } in 2, |p, medium, d, enter| p
     .contribution(medium, d, sa, sb, enter));
 
 /// Relative margin of the toroids' 8-lane ball test: f32 rounding of the
@@ -618,42 +587,35 @@ kernel_packet!(PointPrim, point8, PointHit { sa, sb }, |p, medium, d, enter| p
 /// it culls is one the f64 kernel rejects too.
 const TOROID_CULL_MARGIN: f32 = 1.0e-4;
 
+/// A toroid's crossings: per crossing, (s, cos β, sin β).
+impl LaneCrossings<[Option<ToroidHit>; 4]> for [[F8; 3]; 4] {
+    #[inline]
+    fn lane(&self, l: usize) -> [Option<ToroidHit>; 4] {
+        self.map(|[s, cos, sin]| {
+            let [s, cos, sin] = [s, cos, sin].map(|c| lanes(c)[l]);
+            (!s.is_nan()).then_some(ToroidHit { s, cos, sin })
+        })
+    }
+
+    #[inline]
+    fn count(&self, lanes: LaneSet) -> u32 {
+        count_lanes(self.map(|h| h[0]), lanes)
+    }
+}
+
 impl PacketSurface for ToroidPrim {
-    /// The crossings of `toroid_hits8` (zone or f32 quartic lanes, or the f64 quartic lane by lane), as options.
-    #[inline]
-    fn hits8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes_mask: LaneSet) -> [[Option<ToroidHit>; 4]; 8] {
-        let h = toroid_hits8(self, pkt, segs, lanes_mask).map(|hit| hit.map(lanes));
-        let mut out = [[None; 4]; 8];
-        lanes_mask.for_each(|l| {
-            out[l] = h.map(|[s, cos, sin]| {
-                (!s[l].is_nan()).then(|| ToroidHit {
-                    s: s[l],
-                    cos: cos[l],
-                    sin: sin[l],
-                })
-            })
-        });
-        out
+    type Lanes = [[F8; 3]; 4];
+
+    /// The crossings of `toroid_hits8` (zone or f32 quartic lanes, or the f64 quartic lane by lane).
+    #[inline(always)]
+    fn crossings8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: LaneSet) -> [[F8; 3]; 4] {
+        toroid_hits8(self, pkt, segs, lanes)
     }
 
+    /// The crossings, shaded by `shade_spun8` (`spun_chain::shade` in lanes).
     #[inline]
-    fn count8(&self, pkt: &RayPacket8, segs: &[Option<Segment>; 8], lanes: LaneSet) -> u32 {
-        count_lanes(toroid_hits8(self, pkt, segs, lanes).map(|h| h[0]), lanes & pkt.live)
-    }
-
-    /// The crossings (`toroid_hits8`), shaded by `shade_spun8` (`spun_chain::shade` in lanes).
-    #[inline]
-    fn eval8<G: SceneGeometry + ?Sized>(
-        &self,
-        ctx: &EvalContext<'_, G>,
-        pkt: &RayPacket8,
-        segs: &[Option<Segment>; 8],
-        lanes: LaneSet,
-        out: &mut [Rgb; 8],
-        rays: &mut u64,
-    ) {
-        let hits = toroid_hits8(self, pkt, segs, lanes);
-        shade_spun8(self, ctx, pkt, hits, |h| h[0], lanes, out, rays);
+    fn shade8<G: SceneGeometry + ?Sized>(&self, at: &mut PacketShading<'_, G>, hits: [[F8; 3]; 4]) {
+        shade_spun8(self, at, hits, |h| h[0]);
     }
 }
 
@@ -672,42 +634,42 @@ pub fn toroid_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8
     if let Some(z) = t.meridian.zone() {
         return toroid::zone_lanes(z, pkt.lanes());
     }
-    if let Some(q) = t.meridian.quartic() {
+    let none = [[F8::splat(f32::NAN); 3]; 4];
+    let r = if let Some(q) = t.meridian.quartic() {
         let x = toroid::quartic_lanes(q, pkt.lanes());
         let with = x.iter().fold(LaneSet::NONE, |m, x| m | x.numbers()) & mask & pkt.live;
         if with.is_empty() {
-            return [[F8::splat(f32::NAN); 3]; 4];
+            return none;
         }
         // The lanes are refined in 8 f64 lanes, two halves of four side by
         // side (`D8`: their chains interleave), and narrowed back to f32
         // lanes: no lane is handled on its own (gathering a sparse packet's
         // lanes cost more per lane than the f64 lanes it saved).
         let keep = mask64(with);
-        let ray = ray64_8(t, o, d);
-        let r = t
-            .meridian
-            .refine_lanes(q, &ray, x.map(|x| lv::Real::or_nan(widen(&lanes(x)), keep)));
-        return narrowed(r.map(|r| [lv::Real::or_nan(r.s, r.ok), r.cos, r.sin]), s_min, s_max);
-    }
-    if let Some(e) = t.meridian.ellipse() {
+        let roots = x.map(|x| lv::Real::or_nan(widen(&lanes(x)), keep));
+        let r = t.meridian.refine_lanes(q, &ray64_8(t, o, d), roots);
+        r.map(|r| [lv::Real::or_nan(r.s, r.ok), r.cos, r.sin])
+    } else if let Some(e) = t.meridian.ellipse() {
         // Thin meridians: the lanes the ball test keeps, in 8 f64 lanes
         // (`Meridian::ellipse_lanes`, the scalar kernel's formula, the two
         // halves side by side), narrowed back to f32 lanes.
         let near = mask & pkt.live & toroid_near8(t, pkt);
         if near.is_empty() {
-            return [[F8::splat(f32::NAN); 3]; 4];
+            return none;
         }
-        let keep = mask64(near);
-        let ray = ray64_8(t, o, d);
-        let r = t
-            .meridian
-            .ellipse_lanes(e, &ray, widen(&lanes(s_min)), widen(&lanes(s_max)));
-        return narrowed(
-            r.map(|[s, cos, sin]| [lv::Real::or_nan(s, keep), cos, sin]),
-            s_min,
-            s_max,
-        );
-    }
+        let (keep, span) = (mask64(near), (widen(&lanes(s_min)), widen(&lanes(s_max))));
+        let r = t.meridian.ellipse_lanes(e, &ray64_8(t, o, d), span.0, span.1);
+        r.map(|[s, cos, sin]| [lv::Real::or_nan(s, keep), cos, sin])
+    } else {
+        return toroid_rank1_hits8(t, pkt, segs, mask);
+    };
+    narrowed(r, s_min, s_max)
+}
+
+/// The crossings of a toroid of rank-1 meridian, lane by lane
+/// ([`Surface::hits`]) in the lanes of `mask` that reach its ball.
+#[inline]
+fn toroid_rank1_hits8(t: &ToroidPrim, pkt: &RayPacket8, segs: &[Option<Segment>; 8], mask: LaneSet) -> [[F8; 3]; 4] {
     let mut h = [[[f32::NAN; 8]; 3]; 4];
     (mask & toroid_near8(t, pkt)).for_each(|l| {
         if let Some(seg) = &segs[l] {
@@ -745,27 +707,23 @@ fn narrowed(h: [[D8; 3]; 4], s_min: F8, s_max: F8) -> [[F8; 3]; 4] {
 
 /// The packet shading of the spun-chain kinds (hyperboloids, toroids),
 /// [`spun_chain::shade`]'s steps over 8 lanes: per crossing slot of `roots`
-/// (`s_of` gives their lanes' s; NaN: none) in the lanes `lanes`, the
+/// (`s_of` gives their lanes' s; NaN: none) in the lanes `sh.lanes`, the
 /// crossing and its spins, the spun chain as one packet of shadow rays per
 /// segment, the contribution, and the MIS weight in lanes
 /// (`spin_packets::weights`, with ω_2* … ω_i* as the spins turn them); a
 /// lane the lane weights do not cover takes [`spun_chain::weigh`].
-#[allow(clippy::too_many_arguments)]
 #[inline]
 fn shade_spun8<P: SpunChain, G: SceneGeometry + ?Sized, const K: usize>(
     p: &P,
-    ctx: &EvalContext<'_, G>,
-    pkt: &RayPacket8,
+    sh: &mut PacketShading<'_, G>,
     roots: [P::Roots<F8>; K],
     s_of: impl Fn(&P::Roots<F8>) -> F8,
-    lanes_mask: LaneSet,
-    out: &mut [Rgb; 8],
-    rays: &mut u64,
 ) {
+    let (ctx, pkt, rays) = (sh.ctx, sh.pkt, &mut *sh.rays);
     let (o, d, enter) = (pkt.o, pkt.d, pkt.s_enter);
     let (verts, key, i) = (ctx.vertices, p.path_key(), p.spin_index());
     let m = key.vertex as usize;
-    shade_crossings(pkt, lanes_mask, roots, &s_of, out, |r, has, local| {
+    shade_crossings(pkt, sh.lanes, roots, &s_of, sh.out, |r, has, local| {
         let s = s_of(&r);
         let x = p.crossing::<F8>(o, d, r);
         let at = p.moved(&x, verts);

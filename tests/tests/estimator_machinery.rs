@@ -9,7 +9,7 @@ use psurf_core::estimator::mis::{self, PathView};
 use psurf_core::estimator::plane::{self, PlanePrim};
 use psurf_core::estimator::{Combine, EstimatorSet, Segment};
 use psurf_core::geometry::Ray;
-use psurf_core::lanes::LaneSet;
+use psurf_core::lanes::{LaneSet, splat3, vec3};
 use psurf_core::medium::Medium;
 use psurf_core::phase::Phase;
 use psurf_core::rng::Rng;
@@ -262,33 +262,46 @@ fn mis_weight_vanishes_where_a_surface_is_singular() {
     for trial in 0..trials {
         let mut z = random_view(&mut rng, 4);
         let (w, t1) = (z.dirs, z.lens[1]);
+        let v = splat3::<f32>;
         let normals = [
-            ("spheres", "planes:1,2", sphere::scaled_normal(t1, w[1])),
+            ("spheres", "planes:1,2", vec3(sphere::scaled_normal(t1, v(w[1])))),
             (
                 "cones",
                 "planes:1,2",
-                cone::scaled_normal(w[2], w[2].dot(w[1]), w[1], t1),
+                vec3(cone::scaled_normal(v(w[2]), w[2].dot(w[1]), v(w[1]), t1)),
             ),
-            ("disks", "spheres", disk::scaled_normal(w[2], w[1], t1)),
+            ("disks", "spheres", vec3(disk::scaled_normal(v(w[2]), v(w[1]), t1))),
             (
                 "cylinders",
                 "planes:1,2",
-                cylinder::scaled_normal(w[2], w[2].dot(w[1]), w[1], t1),
+                vec3(cylinder::scaled_normal(v(w[2]), w[2].dot(w[1]), v(w[1]), t1)),
             ),
             (
                 "hyperboloids",
                 "planes:1,2",
-                hyperboloid::scaled_normal(w[3], z.pos(2), z.x0, w[1]),
+                vec3(hyperboloid::scaled_normal(v(w[3]), v(z.pos(2)), v(z.x0), v(w[1]))),
             ),
             (
                 "toroids",
                 "planes:1,2",
-                toroid::scaled_normal(w[3], z.pos(2), w[2], z.pos(1), z.x0),
+                vec3(toroid::scaled_normal(
+                    v(w[3]),
+                    v(z.pos(2)),
+                    v(w[2]),
+                    v(z.pos(1)),
+                    v(z.x0),
+                )),
             ),
             (
                 "toroids:1,3",
                 "planes:1,2",
-                toroid::scaled_normal(w[4], z.pos(3), w[2], z.pos(1), z.x0),
+                vec3(toroid::scaled_normal(
+                    v(w[4]),
+                    v(z.pos(3)),
+                    v(w[2]),
+                    v(z.pos(1)),
+                    v(z.x0),
+                )),
             ),
         ];
         for (name, partner, n) in normals {

@@ -20,6 +20,7 @@
 use glam::DVec3;
 use psurf_core::Vec3;
 use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere};
+use psurf_core::lanes::{V3, splat3, vec3};
 use psurf_core::rng::Rng;
 use psurf_core::sampling::uniform_sphere;
 
@@ -31,6 +32,11 @@ fn v64(v: Vec3) -> DVec3 {
 
 fn v32(v: DVec3) -> Vec3 {
     v.as_vec3()
+}
+
+/// `v` rounded to f32, as one lane.
+fn l32(v: DVec3) -> V3<f32> {
+    splat3(v32(v))
 }
 
 fn basis(n: DVec3) -> (DVec3, DVec3) {
@@ -148,23 +154,23 @@ jacobian_tests! {
     // x_0(μ, φ) = x_1 + t ω(μ, φ).
     sphere_jacobian_matches_finite_differences: "sphere" => |_, c| {
         let fd = fd_normal(|m, p| c.x1 + dir(c.a, m, p) * c.t, c.mu, c.phi, c.hmu, 1.0e-6);
-        (sphere::scaled_normal(c.t as f32, v32(c.w)), fd, c.t * c.t)
+        (vec3(sphere::scaled_normal(c.t as f32, l32(c.w))), fd, c.t * c.t)
     };
     // x_0(φ, t) = x_1 + t ω(μ, φ).
     cone_jacobian_matches_finite_differences: "cone" => |_, c| {
         let fd = fd_normal(|p, s| c.x1 + dir(c.a, c.mu, p) * s, c.phi, c.t, 1.0e-6, 1.0e-6);
-        (cone::scaled_normal(v32(c.a), c.mu as f32, v32(c.w), c.t as f32), fd, c.t)
+        (vec3(cone::scaled_normal(l32(c.a), c.mu as f32, l32(c.w), c.t as f32)), fd, c.t)
     };
     // x_0(μ, t) = x_1 + t ω(μ, φ).
     disk_jacobian_matches_finite_differences: "disk" => |_, c| {
         let fd = fd_normal(|m, s| c.x1 + dir(c.a, m, c.phi) * s, c.mu, c.t, c.hmu, 1.0e-6);
-        (disk::scaled_normal(v32(c.a), v32(c.w), c.t as f32), fd, c.t / (c.sin * c.sin))
+        (vec3(disk::scaled_normal(l32(c.a), l32(c.w), c.t as f32)), fd, c.t / (c.sin * c.sin))
     };
     // x_0(t_2, φ) = x_2 + t_2 ω_2 + t̂_1 ω(μ, φ).
     cylinder_jacobian_matches_finite_differences: "cylinder" => |rng, c| {
         let t2 = 0.5 + rng.uniform() as f64;
         let fd = fd_normal(|s2, p| c.x1 + c.a * s2 + dir(c.a, c.mu, p) * c.t, t2, c.phi, 1.0e-6, 1.0e-6);
-        (cylinder::scaled_normal(v32(c.a), c.mu as f32, v32(c.w), c.t as f32), fd, c.t)
+        (vec3(cylinder::scaled_normal(l32(c.a), c.mu as f32, l32(c.w), c.t as f32)), fd, c.t)
     };
     // x_0(Δ, t) = p + R_Δ (x_1 - p) + t R_Δ ω_1; every fourth configuration
     // puts x_0 within 1e-3 of the spin axis.
@@ -182,7 +188,7 @@ jacobian_tests! {
         let x0 = |ang: f64, s: f64| p + rot(a, ang, x1 - p) + rot(a, ang, w1) * s;
         let ang = 0.3;
         let fd = fd_normal(x0, ang, t, 1.0e-6, 1.0e-6);
-        let code = hyperboloid::scaled_normal(v32(a), v32(p), v32(x0(ang, t)), v32(rot(a, ang, w1)));
+        let code = vec3(hyperboloid::scaled_normal(l32(a), l32(p), l32(x0(ang, t)), l32(rot(a, ang, w1))));
         (code, fd, (x0(ang, t) - p).length())
     };
 }

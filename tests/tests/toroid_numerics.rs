@@ -30,6 +30,7 @@
 use glam::DVec3;
 use psurf_core::estimator::toroid::TOROID_LANE_SIGMA;
 use psurf_core::estimator::toroid::{self, TOROID_RANK_TOL, Toroid, ToroidHit};
+use psurf_core::lanes::{splat3, vec3};
 use psurf_core::rng::Rng;
 use psurf_core::sampling::uniform_sphere;
 
@@ -157,14 +158,8 @@ fn toroid_jacobian_matches_finite_differences() {
         let y = cfg.at(alpha, beta);
         let aj = rot(cfg.a, alpha, cfg.aj);
         let xj = cfg.xi + rot(cfg.a, alpha, cfg.xj - cfg.xi);
-        let code = toroid::scaled_normal(
-            cfg.a.as_vec3(),
-            cfg.xi.as_vec3(),
-            aj.as_vec3(),
-            xj.as_vec3(),
-            y.as_vec3(),
-        )
-        .as_dvec3();
+        let l32 = |v: DVec3| splat3::<f32>(v.as_vec3());
+        let code = vec3(toroid::scaled_normal(l32(cfg.a), l32(cfg.xi), l32(aj), l32(xj), l32(y))).as_dvec3();
         let size = dp.length() * dq.length();
         let err = (code - fd).length().min((code + fd).length());
         // f32 rounding of the points moves each lever arm by ε times the

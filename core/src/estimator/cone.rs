@@ -197,14 +197,9 @@ pub fn intersect_lanes<L: Lane>(apex: V3<L>, axis: V3<L>, mu: L, len: L, ray: Ra
 /// The scaled normal ∂x_0/∂φ_1 × ∂x_0/∂t_1 = t_1 (ω_2 - μ_1 ω_1) (up to
 /// sign; length t_1 sin θ_1) of the cone of axis `axis` and cosine `mu` at
 /// the point at distance `t1` from the apex in direction `w1`.
-#[inline]
-pub fn scaled_normal(axis: Vec3, mu: f32, w1: Vec3, t1: f32) -> Vec3 {
-    crate::lanes::vec3(scaled_normal_lanes(splat3(axis), mu, splat3(w1), t1))
-}
-
-/// [`scaled_normal`] in lanes of `L`.
+/// Over lanes of `L` (one formula, two widths).
 #[inline(always)]
-pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, mu: L, w1: V3<L>, t1: L) -> V3<L> {
+pub fn scaled_normal<L: Lane>(axis: V3<L>, mu: L, w1: V3<L>, t1: L) -> V3<L> {
     scale(sub(axis, scale(w1, mu)), t1)
 }
 
@@ -220,7 +215,7 @@ super::spinning_surface!(ConePrim, |p, seg| intersect(
 pub fn crossing_lanes<L: Lane>(apex: Vec3, axis: Vec3, mu: f32, o: V3<L>, d: V3<L>, s: L) -> mis::Crossing<L> {
     let y0 = add(o, scale(d, s));
     let (w1, t1) = mis::Crossing::from_pivot(apex, y0);
-    let jac = dot(scaled_normal_lanes(splat3(axis), L::splat(mu), w1, t1), d).abs();
+    let jac = dot(scaled_normal(splat3(axis), L::splat(mu), w1, t1), d).abs();
     mis::Crossing::last_moved(y0, (w1, t1), jac, jac.gt(L::splat(CONE_MIN_SIN) * t1))
 }
 
@@ -272,5 +267,5 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<ConePrim>) {
 #[inline(always)]
 pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
     let (w1, w2) = (z.dir(1), z.dir(2));
-    dot(scaled_normal_lanes(w2, dot(w2, w1), w1, z.len(1)), z.d()).abs()
+    dot(scaled_normal(w2, dot(w2, w1), w1, z.len(1)), z.d()).abs()
 }

@@ -112,14 +112,9 @@ pub fn intersect_lanes<L: Lane>(p: V3<L>, a: V3<L>, r: L, h_min: L, h_max: L, ra
 
 /// The scaled normal ∂x_0/∂t_2 × ∂x_0/∂φ_1 = t̂_1 (ω_1 - μ_1 ω_2) (up to
 /// sign; length t̂_1 sin θ_1 = the radius) at the point reached along `w1`.
-#[inline]
-pub fn scaled_normal(axis: Vec3, mu: f32, w1: Vec3, len1: f32) -> Vec3 {
-    crate::lanes::vec3(scaled_normal_lanes(splat3(axis), mu, splat3(w1), len1))
-}
-
-/// [`scaled_normal`] in lanes of `L`.
+/// Over lanes of `L` (one formula, two widths).
 #[inline(always)]
-pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, mu: L, w1: V3<L>, len1: L) -> V3<L> {
+pub fn scaled_normal<L: Lane>(axis: V3<L>, mu: L, w1: V3<L>, len1: L) -> V3<L> {
     scale(sub(w1, scale(axis, mu)), len1)
 }
 
@@ -152,7 +147,7 @@ impl mis::Spinning for CylinderPrim {
         let t2 = min(L::splat(self.t2_max), max(L::splat(self.t2_min), t2));
         let v = sub(y0, add(base, scale(axis, t2)));
         let w1 = scale(v, L::splat(1.0) / length(v));
-        let jac = dot(scaled_normal_lanes(axis, mu, w1, len1), d).abs();
+        let jac = dot(scaled_normal(axis, mu, w1, len1), d).abs();
         mis::Crossing {
             y0,
             w1,
@@ -225,5 +220,5 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<CylinderPrim>) {
 #[inline(always)]
 pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
     let (w1, w2) = (z.dir(1), z.dir(2));
-    dot(scaled_normal_lanes(w2, dot(w2, w1), w1, z.len(1)), z.d()).abs()
+    dot(scaled_normal(w2, dot(w2, w1), w1, z.len(1)), z.d()).abs()
 }

@@ -18,7 +18,7 @@ use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
 use super::{circle_bounds, clip_bounds, last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, is_finite, neg, scale, splat3, sub};
+use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, is_finite, scale, splat3, sub};
 use crate::math::PI;
 use crate::medium::Medium;
 use crate::{Rgb, Vec3};
@@ -83,14 +83,9 @@ pub fn intersect_lanes<L: Lane>(center: V3<L>, normal: V3<L>, e_phi: V3<L>, radi
 /// The scaled normal ∂x_0/∂μ_1 × ∂x_0/∂t_1 = t_1 (ω_2 × ω_1) / sin² θ_1
 /// (up to sign; length t_1 / sin θ_1) at the point at distance `t1` in
 /// direction `w1` from the centre.
-#[inline]
-pub fn scaled_normal(axis: Vec3, w1: Vec3, t1: f32) -> Vec3 {
-    crate::lanes::vec3(scaled_normal_lanes(splat3(axis), splat3(w1), t1))
-}
-
-/// [`scaled_normal`] in lanes of `L`.
+/// Over lanes of `L` (one formula, two widths).
 #[inline(always)]
-pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, w1: V3<L>, t1: L) -> V3<L> {
+pub fn scaled_normal<L: Lane>(axis: V3<L>, w1: V3<L>, t1: L) -> V3<L> {
     let c = cross(axis, w1);
     scale(c, t1 / dot(c, c))
 }
@@ -109,21 +104,14 @@ impl mis::Spinning for DiskPrim {
         let (w1, t1) = mis::Crossing::from_pivot(self.center, y0);
         // Infinite (then NaN) on the axis, where the meridian has no polar
         // cosine.
-        let jac = dot(scaled_normal_lanes(splat3(self.axis), w1, t1), d).abs();
+        let jac = dot(scaled_normal(splat3(self.axis), w1, t1), d).abs();
         let facing = dot(splat3(self.normal), d).abs().gt(L::splat(DISK_MIN_COS));
         mis::Crossing::last_moved(y0, (w1, t1), jac, facing & is_finite(jac))
     }
 
     #[inline(always)]
     fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
-        let phase = &medium.phase;
-        mis::crossing_contribution(
-            self.weight,
-            phase.eval_lanes(splat3(self.axis), x.w1) * phase.eval_lanes(x.w1, neg(d)) / x.jac,
-            medium,
-            cam,
-            Some(x.t1),
-        )
+        mis::turned_contribution(self.weight, medium, self.axis, (x, d), cam, Some(x.t1))
     }
 }
 
@@ -163,5 +151,5 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<DiskPrim>) {
 /// The Jacobian of photon disks on the path `z` (docs/math/disks.md#mis-terms).
 #[inline(always)]
 pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
-    dot(scaled_normal_lanes(z.dir(2), z.dir(1), z.len(1)), z.d()).abs()
+    dot(scaled_normal(z.dir(2), z.dir(1), z.len(1)), z.d()).abs()
 }

@@ -23,7 +23,7 @@ use super::mis::{self, PathKey};
 use super::spun_chain::{self, SpunChain};
 use super::{Segment, Shading, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, is_finite, length, map2, nan, scale, splat3, sub, vec3};
+use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, is_finite, length, map2, nan, scale, splat3, sub};
 use crate::math::{PI, quadratic_roots_lanes, safe_sqrt, spin_apply_lanes, spin_between_lanes};
 use crate::medium::Medium;
 use crate::photon::{PhotonVertex, VertexKind};
@@ -161,14 +161,9 @@ pub fn intersect_lanes<L: Lane>(pivot: V3<L>, a: V3<L>, x1: V3<L>, w1: V3<L>, le
 
 /// The scaled normal ∂x_0/∂φ_i × ∂x_0/∂t_1 = (a × (x_0 - x_i)) × ω_1 at
 /// the merge vertex `x0` reached along the spun direction `w1`.
-#[inline]
-pub fn scaled_normal(axis: Vec3, pivot: Vec3, x0: Vec3, w1: Vec3) -> Vec3 {
-    vec3(scaled_normal_lanes(splat3(axis), splat3(pivot), splat3(x0), splat3(w1)))
-}
-
-/// [`scaled_normal`] in lanes of `L`.
+/// Over lanes of `L` (one formula, two widths).
 #[inline(always)]
-pub fn scaled_normal_lanes<L: Lane>(axis: V3<L>, pivot: V3<L>, x0: V3<L>, w1: V3<L>) -> V3<L> {
+pub fn scaled_normal<L: Lane>(axis: V3<L>, pivot: V3<L>, x0: V3<L>, w1: V3<L>) -> V3<L> {
     cross(cross(axis, sub(x0, pivot)), w1)
 }
 
@@ -211,7 +206,7 @@ impl SpunChain for HyperboloidPrim {
         let (cos, sin, spun) = spin_between_lanes(self.axis, from, to);
         let w = spin_apply_lanes(self.axis, cos, sin, splat3(self.w1));
         let w1 = scale(w, L::splat(1.0) / length(w));
-        let jac = dot(scaled_normal_lanes(splat3(self.axis), pivot, y0, w1), d).abs();
+        let jac = dot(scaled_normal(splat3(self.axis), pivot, y0, w1), d).abs();
         let radius = length(cross(splat3(self.axis), to));
         HyperboloidCrossing {
             at: mis::Crossing::last_moved(y0, (w1, t), jac, spun & jac.gt(L::splat(HYPERBOLOID_MIN_SIN) * radius)),
@@ -317,5 +312,5 @@ pub(super) fn build(b: &Build<'_>, i: usize, out: &mut Vec<HyperboloidPrim>) {
 /// (docs/math/hyperboloids.md#mis-terms).
 #[inline(always)]
 pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize) -> L {
-    dot(scaled_normal_lanes(z.dir(i + 1), z.pos(i), z.x0(), z.dir(1)), z.d()).abs()
+    dot(scaled_normal(z.dir(i + 1), z.pos(i), z.x0(), z.dir(1)), z.d()).abs()
 }

@@ -22,7 +22,7 @@
 
 use super::Build;
 use super::cone::intersect;
-use super::light_vertex::Emitter;
+use super::light_vertex::{Emitter, SpinOrigin};
 use super::mis::ProxyPath;
 use super::mis::{self, PathKey, Spinning};
 use super::{circle_bounds, clip_bounds, positive, usable};
@@ -79,10 +79,9 @@ impl Spinning for LightConePrim {
 /// The cone of one photon path at its light, if the light is inside the
 /// medium and single scattering is in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightConePrim>) {
-    let Some((xl, emitter)) = super::light_vertex::light_vertex(b) else {
-        return;
-    };
-    push(b, xl.pos, xl.dir, xl.t_hat, xl.beta, emitter, b.key(1), 0.0, out);
+    if let Some(v) = SpinOrigin::of(b, false) {
+        push(b, &v, 0.0, out);
+    }
 }
 
 /// The cone at a photon's first surface bounce (`surface-cones`): apex x_s,
@@ -90,42 +89,19 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightConePrim>) {
 /// samples a uniform azimuth), the bounce's polar angle and flight; no
 /// crossing nearer the bounce than [`super::surface_first_min`].
 pub(super) fn build_surface(b: &Build<'_>, out: &mut Vec<LightConePrim>) {
-    let Some(bounce) = b.bounce else {
-        return;
-    };
-    let emitter = Emitter::Surface { normal: bounce.normal };
-    let key = b.bounce_key(bounce.after as usize);
-    let near = super::surface_first_min(b.medium);
-    push(
-        b,
-        bounce.pos,
-        bounce.dir,
-        bounce.t_hat,
-        bounce.beta,
-        emitter,
-        key,
-        near,
-        out,
-    );
+    if let Some(v) = SpinOrigin::of(b, true) {
+        push(b, &v, super::surface_first_min(b.medium), out);
+    }
 }
 
-/// The cone of apex `apex` about `emitter`'s axis through the direction
-/// `dir` up to `len`, for a vertex of weight β⁺ = `beta`, if it can contribute.
-#[allow(clippy::too_many_arguments)]
-fn push(
-    b: &Build<'_>,
-    apex: Vec3,
-    dir: Vec3,
-    len: f32,
-    beta: Rgb,
-    emitter: Emitter,
-    key: PathKey,
-    near: f32,
-    out: &mut Vec<LightConePrim>,
-) {
+/// The cone of apex `v` about its emitter's axis through the direction it
+/// leaves in, up to its flight t̂, for a vertex of weight β⁺, if it can
+/// contribute; no crossing nearer the apex than `near`.
+fn push(b: &Build<'_>, v: &SpinOrigin, near: f32, out: &mut Vec<LightConePrim>) {
+    let (apex, len, emitter) = (v.pos, v.t_hat, v.emitter);
     let axis = emitter.axis();
-    let mu = axis.dot(dir).clamp(-1.0, 1.0);
-    let weight = beta * b.medium.sigma_s * (b.inv_n / (2.0 * PI));
+    let mu = axis.dot(v.dir).clamp(-1.0, 1.0);
+    let weight = v.beta.0 * b.medium.sigma_s * (b.inv_n / (2.0 * PI));
     if !(positive(len) && len >= near && usable(weight)) {
         return;
     }
@@ -134,6 +110,7 @@ fn push(
     let Some(bbox) = clip_bounds(bbox, b.medium) else {
         return;
     };
+    let key = v.key;
     out.push(LightConePrim {
         apex,
         axis,
@@ -154,5 +131,5 @@ pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
     use crate::lanes::{dot, splat3};
     let a = z.emitter().map_or(splat3(Vec3::ZERO), |t| t.axis);
     let w1 = z.dir(1);
-    dot(super::cone::scaled_normal_lanes(a, dot(a, w1), w1, z.len(1)), z.d()).abs()
+    dot(super::cone::scaled_normal(a, dot(a, w1), w1, z.len(1)), z.d()).abs()
 }

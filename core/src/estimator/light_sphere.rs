@@ -17,10 +17,13 @@
 //! (or in unbounded media) get spheres: there the flight starts at the light
 //! in every direction and its density is the free-flight pdf. Lights outside
 //! a medium box are left to the other estimators.
+//!
+//! J is the Jacobian of the spheres at medium vertices, about x_l: the
+//! registry's MIS proxy of `light-spheres` is [`super::sphere::jacobian`]
+//! (docs/math/light-vertex.md#mis-terms).
 
 use super::Build;
-use super::light_vertex::Emitter;
-use super::mis::ProxyPath;
+use super::light_vertex::{Emitter, SpinOrigin};
 use super::mis::{self, PathKey, Spinning};
 use super::sphere::intersect;
 use super::{positive, usable};
@@ -76,10 +79,9 @@ impl Spinning for LightSpherePrim {
 /// The sphere of one photon path about its light, if the light is inside
 /// the medium and single scattering is in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
-    let Some((xl, emitter)) = super::light_vertex::light_vertex(b) else {
-        return;
-    };
-    push(b, xl.pos, xl.t_hat, xl.beta * xl.seg_weight, emitter, b.key(1), out);
+    if let Some(v) = SpinOrigin::of(b, false) {
+        push(b, &v, out);
+    }
 }
 
 /// The sphere about a photon's first surface bounce (`surface-spheres`):
@@ -88,45 +90,26 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
 /// β⁺ holds the albedo, so f_s cos / p = β⁺ p_cos(ω*) as for a diffuse
 /// emitter); one shadow ray y_0* → x_s, stopping short of the surface.
 pub(super) fn build_surface(b: &Build<'_>, out: &mut Vec<LightSpherePrim>) {
-    let Some(bounce) = b.bounce else {
-        return;
-    };
     // Every crossing lies t̂ from the bounce: none of a sphere smaller than
     // the shortest segment the surface-vertex kinds compute.
-    if bounce.t_hat < super::surface_first_min(b.medium) {
-        return;
+    let min = super::surface_first_min(b.medium);
+    if let Some(v) = SpinOrigin::of(b, true).filter(|v| v.t_hat >= min) {
+        push(b, &v, out);
     }
-    let emitter = Emitter::Surface { normal: bounce.normal };
-    let key = b.bounce_key(bounce.after as usize);
-    push(
-        b,
-        bounce.pos,
-        bounce.t_hat,
-        bounce.beta * bounce.seg_weight,
-        emitter,
-        key,
-        out,
-    );
 }
 
-/// The sphere of centre `center` and radius `r` for a vertex of weight
-/// β⁺ [T/p](r) = `beta`, if it can contribute.
-fn push(
-    b: &Build<'_>,
-    center: Vec3,
-    r: f32,
-    beta: Rgb,
-    emitter: Emitter,
-    key: PathKey,
-    out: &mut Vec<LightSpherePrim>,
-) {
-    let weight = beta * (b.inv_n * b.medium.sigma_s);
+/// The sphere about `v` of radius its flight t̂, for a vertex of weight
+/// β⁺ [T/p](t̂), if it can contribute.
+fn push(b: &Build<'_>, v: &SpinOrigin, out: &mut Vec<LightSpherePrim>) {
+    let (center, r) = (v.pos, v.t_hat);
+    let weight = (v.beta.0 * v.beta.1) * (b.inv_n * b.medium.sigma_s);
     if !(positive(r) && usable(weight)) {
         return;
     }
     let Some(bbox) = super::clip_bounds(Aabb::new(center - r, center + r), b.medium) else {
         return;
     };
+    let (emitter, key) = (v.emitter, v.key);
     out.push(LightSpherePrim {
         center,
         radius: r,
@@ -135,11 +118,4 @@ fn push(
         bbox,
         key,
     });
-}
-
-/// The Jacobian of photon spheres at lights and surfaces on the path `z`
-/// (docs/math/light-vertex.md#mis-terms).
-#[inline(always)]
-pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
-    crate::lanes::dot(super::sphere::scaled_normal_lanes(z.len(1), z.dir(1)), z.d()).abs()
 }

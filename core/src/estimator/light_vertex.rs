@@ -13,6 +13,8 @@
 //! the density at ω*: I(ω*)/p_light = β_l⁺ p(ω*) (0 where the light does not
 //! emit).
 
+use super::mis::PathKey;
+use crate::Rgb;
 use crate::Vec3;
 use crate::geometry::Shape;
 use crate::lanes::{Lane, V3, dot, splat3};
@@ -420,6 +422,55 @@ pub fn inside(light: &Light, medium: &Medium) -> bool {
                 .iter()
                 .all(|a| medium.contains(center + *a * radius) && medium.contains(center - *a * radius)),
         }),
+    }
+}
+
+/// The vertex that the kinds at lights and surfaces (`light-spheres`,
+/// `light-cones`, `surface-spheres`, `surface-cones`) build their primitive
+/// about: the path's light vertex or its first surface bounce, with the
+/// flight leaving it.
+#[derive(Clone, Copy)]
+pub(super) struct SpinOrigin {
+    /// The vertex.
+    pub pos: Vec3,
+    /// The direction leaving it.
+    pub dir: Vec3,
+    /// The flight leaving it.
+    pub t_hat: f32,
+    /// β⁺ at the vertex and [T/p] of the flight, apart.
+    pub beta: (Rgb, Rgb),
+    /// What emits at the vertex (the light, or the bounce's Lambertian BSDF).
+    pub emitter: Emitter,
+    /// The photon path and vertex it was built from.
+    pub key: PathKey,
+}
+
+impl SpinOrigin {
+    /// The light vertex ([`light_vertex`]), or with `surface` the first
+    /// surface bounce (`b.bounce`), whose BSDF's cosine density about the
+    /// normal stands in for the emission density.
+    pub(super) fn of(b: &super::Build<'_>, surface: bool) -> Option<SpinOrigin> {
+        let (v, emitter, key) = if surface {
+            let v = b.bounce?;
+            let at = (v.pos, v.dir, v.t_hat, (v.beta, v.seg_weight));
+            (
+                at,
+                Emitter::Surface { normal: v.normal },
+                b.bounce_key(v.after as usize),
+            )
+        } else {
+            let (v, emitter) = light_vertex(b)?;
+            ((v.pos, v.dir, v.t_hat, (v.beta, v.seg_weight)), emitter, b.key(1))
+        };
+        let (pos, dir, t_hat, beta) = v;
+        Some(SpinOrigin {
+            pos,
+            dir,
+            t_hat,
+            beta,
+            emitter,
+            key,
+        })
     }
 }
 

@@ -492,6 +492,24 @@ pub fn moved_length_contribution<L: Lane>(weight: Rgb, medium: &Medium, x: &Cros
     )
 }
 
+/// [`crossing_contribution`] of the kinds that turn the direction leaving
+/// x_1 (spheres, disks): the density ratio is the phase function at x_1,
+/// from the arriving direction `w_in` into ω_1*, times the one at the moved
+/// vertex, over the Jacobian; `t` as in [`crossing_contribution`].
+#[inline(always)]
+pub fn turned_contribution<L: Lane>(
+    weight: Rgb,
+    medium: &Medium,
+    w_in: Vec3,
+    (x, d): (&Crossing<L>, V3<L>),
+    cam: L,
+    t: Option<L>,
+) -> V3<L> {
+    let phase = &medium.phase;
+    let q = phase.eval_lanes(splat3(w_in), x.w1) * phase.eval_lanes(x.w1, neg(d)) / x.jac;
+    crossing_contribution(weight, q, medium, cam, t)
+}
+
 /// `c` times the MIS weight of the primitive `key` for the path it found,
 /// with merge vertex `x0` and camera direction `d`; `moved` writes into the
 /// path view what the estimator moved. Nothing is computed for a one-member set.

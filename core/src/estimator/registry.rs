@@ -3,11 +3,12 @@
 //! MIS proxy ([`kinds!`]); and the names `--estimator` parses, with their
 //! help ([`NAMES`], [`PATTERNS`]).
 //!
-//! Adding an estimator kind: a variant of [`Kind`], a row of the `kinds!`
-//! table below, a row of [`NAMES`] (or [`PATTERNS`]), a field of
-//! [`super::primitives`]' table and the estimator's own file with its
-//! `build` and `jacobian`. A kind without a row does not compile (every
-//! function the table generates is an exhaustive match); a kind whose
+//! Adding an estimator kind: a row of the `kinds!` table below (which
+//! declares its [`Kind`] variant too), a row of [`NAMES`] (or
+//! [`PATTERNS`]), a field of [`super::primitives`]' table where it has a
+//! primitive type of its own, and the estimator's own file with its `build`
+//! and `jacobian`. Every function the table generates is an exhaustive
+//! match, and psurf-simd's packet weights name every kind; a kind whose
 //! feature is compiled out still parses to a refusal that names the
 //! feature ([`super::EstimatorSet::parse`]).
 
@@ -19,67 +20,14 @@ use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
 
-/// One estimator.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Kind {
-    /// The (t_i, t_j)-plane, i > j ≥ 1; (2, 1) is the 0D photon plane of Bitterli & Jarosz 2017.
-    Plane {
-        /// Deeper integrated segment.
-        i: u8,
-        /// Shallower integrated segment.
-        j: u8,
-    },
-    /// Photon spheres: integrate the direction leaving the last medium vertex.
-    Sphere,
-    /// Photon spheres at a light: integrate the emitted direction (single
-    /// scattering).
-    LightSphere,
-    /// Photon cones at a light: integrate the emitted direction's azimuth
-    /// about the light's axis and the first flight's length (single
-    /// scattering).
-    LightCone,
-    /// Photon planes at a quad light (single scattering).
-    LightPlane(LightPlane),
-    /// A sphere light moved by the photon's first flight (single scattering).
-    UvSurface,
-    /// Photon spheres at a photon's first diffuse bounce off a surface: the
-    /// direction leaving the surface is integrated (paths whose vertex
-    /// before the merge vertex is that surface, `--paths all`).
-    SurfaceSphere,
-    /// Photon cones at a photon's first diffuse bounce: the azimuth about the
-    /// surface normal and the flight are integrated.
-    SurfaceCone,
-    /// Photon cones: integrate the azimuth and length of the last segment.
-    Cone,
-    /// Photon disks: integrate the polar cosine and length of the last segment.
-    Disk,
-    /// Photon cylinders: integrate the length of segment 2 and the azimuth at x_1.
-    Cylinder,
-    /// Photon hyperboloids: integrate the azimuth at x_i (i ≥ 2) and the length of the last segment.
-    Hyperboloid {
-        /// The spin vertex.
-        i: u8,
-    },
-    /// Photon toroids: integrate the azimuths at x_i and x_j (i > j ≥ 1).
-    Toroid {
-        /// Outer spin vertex.
-        i: u8,
-        /// Inner spin vertex.
-        j: u8,
-    },
-    /// Photon beams with a 1D box kernel of the set's radius (biased).
-    Beam,
-    /// Photon points, beam radiance estimate with a 3D box kernel of the set's radius (biased).
-    Point,
-}
-
-/// The `impl Kind` of the registry: one row per kind, each an arm of every
-/// generated function. `build` and `mis` are compiled only with the row's
+/// [`Kind`] and its `impl` from the registry: one row per kind, its variant
+/// (with its documentation) and an arm of every generated function. `build` and `mis` are compiled only with the row's
 /// feature; without it the arm is empty (such a kind is refused by
 /// [`super::EstimatorSet::parse`] and never reaches them).
 macro_rules! kinds {
     ($(
-        $pat:pat in $feature:literal {
+        $(#[doc = $doc:literal])*
+        $variant:ident $({ $($(#[doc = $fdoc:literal])* $field:ident: $fty:ty),* $(,)? })? in $feature:literal {
             name: $name:expr,
             lengths: $min:expr, $max:expr;
             virtual_depth: $vd:expr,
@@ -91,60 +39,69 @@ macro_rules! kinds {
             densities: $densities:expr $(,)?
         }
     )*) => {
+        /// One estimator.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum Kind {
+            $(
+                $(#[doc = $doc])*
+                $variant $({ $($(#[doc = $fdoc])* $field: $fty),* })?,
+            )*
+        }
+
         #[allow(unused_variables)]
         impl Kind {
             /// The cargo feature of psurf-core that compiles this estimator's family.
             #[inline]
             pub fn feature(&self) -> &'static str {
-                match *self { $($pat => $feature,)* }
+                match *self { $(Kind::$variant $({ $($field),* })? => $feature,)* }
             }
 
             /// Whether this build has its family (see [`Kind::feature`]).
             #[inline]
             pub fn compiled(&self) -> bool {
-                match *self { $($pat => cfg!(feature = $feature),)* }
+                match *self { $(Kind::$variant $({ $($field),* })? => cfg!(feature = $feature),)* }
             }
 
             /// The name `--estimator` takes for it.
             pub fn name(&self) -> String {
-                match *self { $($pat => $name,)* }
+                match *self { $(Kind::$variant $({ $($field),* })? => $name,)* }
             }
 
             /// The shortest path it computes.
             #[inline]
             pub fn min_length(&self) -> u32 {
-                match *self { $($pat => $min,)* }
+                match *self { $(Kind::$variant $({ $($field),* })? => $min,)* }
             }
 
             /// The longest path it computes (before `--max-bounces`).
             #[inline]
             pub fn max_length(&self) -> u32 {
-                match *self { $($pat => $max,)* }
+                match *self { $(Kind::$variant $({ $($field),* })? => $max,)* }
             }
 
             /// How many virtual vertices past the end of the real photon path it uses.
             #[inline]
             pub fn virtual_depth(&self) -> u32 {
-                match *self { $($pat => $vd,)* }
+                match *self { $(Kind::$variant $({ $($field),* })? => $vd,)* }
             }
 
             /// How many segments of a found path its MIS proxy reads.
             #[inline]
             pub fn mis_depth(&self) -> usize {
-                match *self { $($pat => $md,)* }
+                match *self { $(Kind::$variant $({ $($field),* })? => $md,)* }
             }
 
             /// Whether it computes paths through a surface vertex (the vertex
             /// before the merge vertex) rather than all-medium paths.
             #[inline]
             pub fn surface_vertex(&self) -> bool {
-                match *self { $($pat => $sv,)* }
+                match *self { $(Kind::$variant $({ $($field),* })? => $sv,)* }
             }
 
             /// Whether the estimator is unbiased.
             #[inline]
             pub fn unbiased(&self) -> bool {
-                match *self { $($pat => $ub,)* }
+                match *self { $(Kind::$variant $({ $($field),* })? => $ub,)* }
             }
 
             /// Builds its primitives from one photon path (or, for the
@@ -153,12 +110,12 @@ macro_rules! kinds {
                 match *self {
                     $(
                         #[cfg(feature = $feature)]
-                        $pat => {
+                        Kind::$variant $({ $($field),* })? => {
                             let ($b, $p) = (b, &mut *prims);
                             $build;
                         }
                         #[cfg(not(feature = $feature))]
-                        $pat => {}
+                        Kind::$variant $({ $($field),* })? => {}
                     )*
                 }
             }
@@ -167,7 +124,7 @@ macro_rules! kinds {
             /// (which do not depend on the path).
             #[inline(always)]
             pub fn mis_densities(&self) -> [Density; 2] {
-                match *self { $($pat => $densities,)* }
+                match *self { $(Kind::$variant $({ $($field),* })? => $densities,)* }
             }
 
             /// Its Jacobian J_s on the path `z` (the scaled normal its kernels
@@ -179,12 +136,12 @@ macro_rules! kinds {
                 match *self {
                     $(
                         #[cfg(feature = $feature)]
-                        $pat => {
+                        Kind::$variant $({ $($field),* })? => {
                             let $z = z;
                             ($jacobian, $densities)
                         }
                         #[cfg(not(feature = $feature))]
-                        $pat => (L::splat(0.0), $densities),
+                        Kind::$variant $({ $($field),* })? => (L::splat(0.0), $densities),
                     )*
                 }
             }
@@ -193,7 +150,13 @@ macro_rules! kinds {
 }
 
 kinds! {
-    Kind::Plane { i, j } in "planes" {
+    /// The (t_i, t_j)-plane, i > j ≥ 1; (2, 1) is the 0D photon plane of Bitterli & Jarosz 2017.
+    Plane {
+        /// Deeper integrated segment.
+        i: u8,
+        /// Shallower integrated segment.
+        j: u8,
+    } in "planes" {
         name: format!("planes:{j},{i}"),
         lengths: i as u32, u32::MAX;
         virtual_depth: i as u32,
@@ -204,7 +167,8 @@ kinds! {
         jacobian: |z| super::plane::jacobian(z, i as usize, j as usize),
         densities: [Density::Distance(i as usize), Density::Distance(j as usize)],
     }
-    Kind::Sphere in "spheres" {
+    /// Photon spheres: integrate the direction leaving the last medium vertex.
+    Sphere in "spheres" {
         name: "spheres".into(),
         lengths: 2, u32::MAX;
         virtual_depth: 0,
@@ -215,7 +179,8 @@ kinds! {
         jacobian: |z| super::sphere::jacobian(z),
         densities: [Density::Polar, Density::Azimuth],
     }
-    Kind::Cone in "cones" {
+    /// Photon cones: integrate the azimuth and length of the last segment.
+    Cone in "cones" {
         name: "cones".into(),
         lengths: 2, u32::MAX;
         virtual_depth: 0,
@@ -226,7 +191,8 @@ kinds! {
         jacobian: |z| super::cone::jacobian(z),
         densities: [Density::Azimuth, Density::Distance(1)],
     }
-    Kind::Disk in "disks" {
+    /// Photon disks: integrate the polar cosine and length of the last segment.
+    Disk in "disks" {
         name: "disks".into(),
         lengths: 2, u32::MAX;
         virtual_depth: 0,
@@ -237,7 +203,8 @@ kinds! {
         jacobian: |z| super::disk::jacobian(z),
         densities: [Density::Polar, Density::Distance(1)],
     }
-    Kind::Cylinder in "cylinders" {
+    /// Photon cylinders: integrate the length of segment 2 and the azimuth at x_1.
+    Cylinder in "cylinders" {
         name: "cylinders".into(),
         lengths: 2, u32::MAX;
         virtual_depth: 1,
@@ -248,7 +215,11 @@ kinds! {
         jacobian: |z| super::cylinder::jacobian(z),
         densities: [Density::Distance(2), Density::Azimuth],
     }
-    Kind::Hyperboloid { i } in "hyperboloids" {
+    /// Photon hyperboloids: integrate the azimuth at x_i (i ≥ 2) and the length of the last segment.
+    Hyperboloid {
+        /// The spin vertex.
+        i: u8,
+    } in "hyperboloids" {
         name: if i == 2 { "hyperboloids".into() } else { format!("hyperboloids:{i}") },
         lengths: i as u32 + 1, u32::MAX;
         virtual_depth: i as u32 - 1,
@@ -259,7 +230,13 @@ kinds! {
         jacobian: |z| super::hyperboloid::jacobian(z, i as usize),
         densities: [Density::Azimuth, Density::Distance(1)],
     }
-    Kind::Toroid { i, j } in "toroids" {
+    /// Photon toroids: integrate the azimuths at x_i and x_j (i > j ≥ 1).
+    Toroid {
+        /// Outer spin vertex.
+        i: u8,
+        /// Inner spin vertex.
+        j: u8,
+    } in "toroids" {
         name: if (i, j) == (2, 1) { "toroids".into() } else { format!("toroids:{j},{i}") },
         lengths: i as u32 + 1, u32::MAX;
         virtual_depth: i as u32 - 1,
@@ -270,7 +247,9 @@ kinds! {
         jacobian: |z| super::toroid::jacobian(z, i as usize, j as usize),
         densities: [Density::Azimuth, Density::Azimuth],
     }
-    Kind::LightSphere in "light-spheres" {
+    /// Photon spheres at a light: integrate the emitted direction (single
+    /// scattering).
+    LightSphere in "light-spheres" {
         name: "light-spheres".into(),
         lengths: 1, 1;
         virtual_depth: 0,
@@ -278,10 +257,14 @@ kinds! {
         surface_vertex: false,
         unbiased: true,
         build: |b, p| super::light_sphere::build(b, &mut p.light_spheres),
-        jacobian: |z| super::light_sphere::jacobian(z),
+        // The sphere's Jacobian |t̂_1² ω_1 · d|, about the light (x_1 = x_l).
+        jacobian: |z| super::sphere::jacobian(z),
         densities: [Density::Emission, Density::Unit],
     }
-    Kind::SurfaceSphere in "light-spheres" {
+    /// Photon spheres at a photon's first diffuse bounce off a surface: the
+    /// direction leaving the surface is integrated (paths whose vertex
+    /// before the merge vertex is that surface, `--paths all`).
+    SurfaceSphere in "light-spheres" {
         name: "surface-spheres".into(),
         lengths: 2, u32::MAX;
         virtual_depth: 0,
@@ -289,10 +272,14 @@ kinds! {
         surface_vertex: true,
         unbiased: true,
         build: |b, p| super::light_sphere::build_surface(b, &mut p.light_spheres),
-        jacobian: |z| super::light_sphere::jacobian(z),
+        // About the bounce (x_1 = x_s).
+        jacobian: |z| super::sphere::jacobian(z),
         densities: [Density::Emission, Density::Unit],
     }
-    Kind::LightCone in "light-cones" {
+    /// Photon cones at a light: integrate the emitted direction's azimuth
+    /// about the light's axis and the first flight's length (single
+    /// scattering).
+    LightCone in "light-cones" {
         name: "light-cones".into(),
         lengths: 1, 1;
         virtual_depth: 0,
@@ -303,7 +290,9 @@ kinds! {
         jacobian: |z| super::light_cone::jacobian(z),
         densities: [Density::Azimuth, Density::Distance(1)],
     }
-    Kind::SurfaceCone in "light-cones" {
+    /// Photon cones at a photon's first diffuse bounce: the azimuth about the
+    /// surface normal and the flight are integrated.
+    SurfaceCone in "light-cones" {
         name: "surface-cones".into(),
         lengths: 2, u32::MAX;
         virtual_depth: 0,
@@ -314,7 +303,11 @@ kinds! {
         jacobian: |z| super::light_cone::jacobian(z),
         densities: [Density::Azimuth, Density::Distance(1)],
     }
-    Kind::LightPlane(form) in "light-planes" {
+    /// Photon planes at a quad light (single scattering).
+    LightPlane {
+        /// Which plane.
+        form: LightPlane,
+    } in "light-planes" {
         name: form.name().into(),
         lengths: 1, 1;
         virtual_depth: 0,
@@ -330,7 +323,8 @@ kinds! {
             [Density::Unit, Density::Distance(1)]
         },
     }
-    Kind::UvSurface in "uv-surfaces" {
+    /// A sphere light moved by the photon's first flight (single scattering).
+    UvSurface in "uv-surfaces" {
         name: "uv-surfaces".into(),
         lengths: 1, 1;
         virtual_depth: 0,
@@ -341,7 +335,8 @@ kinds! {
         jacobian: |z| super::uv_surface::jacobian(z),
         densities: [Density::UvEmitter, Density::Unit],
     }
-    Kind::Beam in "beams" {
+    /// Photon beams with a 1D box kernel of the set's radius (biased).
+    Beam in "beams" {
         name: "beams".into(),
         lengths: 1, u32::MAX;
         virtual_depth: 0,
@@ -353,7 +348,8 @@ kinds! {
         jacobian: |z| L::splat(0.0),
         densities: [Density::Unit; 2],
     }
-    Kind::Point in "points" {
+    /// Photon points, beam radiance estimate with a 3D box kernel of the set's radius (biased).
+    Point in "points" {
         name: "points".into(),
         lengths: 1, u32::MAX;
         virtual_depth: 0,
@@ -495,32 +491,36 @@ pub const NAMES: &[Name] = &[
     },
     Name {
         name: "ut-planes",
-        members: &[Kind::LightPlane(LightPlane::Ut)],
+        members: &[Kind::LightPlane { form: LightPlane::Ut }],
         help: "(u,t)-planes at quad lights (single scattering)",
     },
     Name {
         name: "vt-planes",
-        members: &[Kind::LightPlane(LightPlane::Vt)],
+        members: &[Kind::LightPlane { form: LightPlane::Vt }],
         help: "(v,t)-planes at quad lights (single scattering)",
     },
     Name {
         name: "uv-planes",
-        members: &[Kind::LightPlane(LightPlane::Uv)],
+        members: &[Kind::LightPlane { form: LightPlane::Uv }],
         help: "(u,v)-planes at quad lights (single scattering)",
     },
     Name {
         name: "ua-planes",
-        members: &[Kind::LightPlane(LightPlane::Ua)],
+        members: &[Kind::LightPlane { form: LightPlane::Ua }],
         help: "randomly rotated (u_a,t)-planes at quad lights",
     },
     Name {
         name: "ua-planes-cmis",
-        members: &[Kind::LightPlane(LightPlane::UaCmis)],
+        members: &[Kind::LightPlane {
+            form: LightPlane::UaCmis,
+        }],
         help: "(u_a,t)-planes, continuous MIS over rotations (Deng et al.)",
     },
     Name {
         name: "ua-planes-smis",
-        members: &[Kind::LightPlane(LightPlane::UaSmis)],
+        members: &[Kind::LightPlane {
+            form: LightPlane::UaSmis,
+        }],
         help: "(u_a,t)-planes, balance heuristic over rotations with chord lengths",
     },
     Name {

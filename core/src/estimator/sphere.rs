@@ -16,7 +16,7 @@ use super::mis::ProxyPath;
 use super::mis::{self, PathKey};
 use super::{last_medium_vertices, positive, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, length, map2, neg, scale, splat3, sub};
+use crate::lanes::{Lane, RayLanes, V3, add, cross, dot, length, map2, scale, splat3, sub};
 use crate::medium::Medium;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -85,14 +85,9 @@ pub fn intersect_lanes<L: Lane>(center: V3<L>, radius: L, ray: RayLanes<L>) -> [
 
 /// The scaled normal ∂x_0/∂μ_1 × ∂x_0/∂φ_1 = t̂_1² ω_1 (up to sign) of the
 /// sphere of radius `radius` at the point in direction `w1` from the centre.
-#[inline]
-pub fn scaled_normal(radius: f32, w1: Vec3) -> Vec3 {
-    crate::lanes::vec3(scaled_normal_lanes(radius, splat3(w1)))
-}
-
-/// [`scaled_normal`] in lanes of `L`.
+/// Over lanes of `L` (one formula, two widths).
 #[inline(always)]
-pub fn scaled_normal_lanes<L: Lane>(radius: L, w1: V3<L>) -> V3<L> {
+pub fn scaled_normal<L: Lane>(radius: L, w1: V3<L>) -> V3<L> {
     scale(w1, radius * radius)
 }
 
@@ -109,7 +104,7 @@ pub fn crossing_lanes<L: Lane>(center: Vec3, radius: f32, o: V3<L>, d: V3<L>, s:
     let y0 = add(o, scale(d, s));
     let v = sub(y0, splat3(center));
     let w1 = scale(v, L::splat(1.0) / length(v));
-    let jac = dot(scaled_normal_lanes(L::splat(radius), w1), d).abs();
+    let jac = dot(scaled_normal(L::splat(radius), w1), d).abs();
     let ok = jac.gt(L::splat(SPHERE_MIN_COS * radius * radius));
     mis::Crossing::last_moved(y0, (w1, L::splat(radius)), jac, ok)
 }
@@ -123,14 +118,7 @@ impl mis::Spinning for SpherePrim {
 
     #[inline(always)]
     fn contribution<L: Lane>(&self, medium: &Medium, x: &mis::Crossing<L>, d: V3<L>, cam: L) -> V3<L> {
-        let phase = &medium.phase;
-        mis::crossing_contribution(
-            self.weight,
-            phase.eval_lanes(splat3(self.w2), x.w1) * phase.eval_lanes(x.w1, neg(d)) / x.jac,
-            medium,
-            cam,
-            None,
-        )
+        mis::turned_contribution(self.weight, medium, self.w2, (x, d), cam, None)
     }
 }
 
@@ -163,5 +151,5 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<SpherePrim>) {
 /// (docs/math/spheres.md#mis-terms).
 #[inline(always)]
 pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z) -> L {
-    dot(scaled_normal_lanes(z.len(1), z.dir(1)), z.d()).abs()
+    dot(scaled_normal(z.len(1), z.dir(1)), z.d()).abs()
 }

@@ -34,7 +34,7 @@ use super::spun_chain::{self, SpunChain};
 use super::{Segment, Shading, Surface, circle_bounds, clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{
-    Lane, RayLanes, Real, V3, add, cross, dot, dot64, length, map2, max, min, nan, neg, scale, splat3, sub, vec3,
+    Lane, RayLanes, Real, V3, add, cross, dot, dot64, length, map2, max, min, nan, neg, scale, splat3, sub,
 };
 use crate::math::{
     PI, orthonormal_basis, quadratic_roots_lanes, quadratic_roots64, safe_sqrt, spin_apply_lanes, spin_between_lanes,
@@ -957,20 +957,9 @@ pub fn zone_lanes<L: Lane>(z: &Zone, ray: RayLanes<L>) -> [[L; 3]; 4] {
 
 /// The scaled normal ∂x_0/∂φ_i × ∂x_0/∂φ_j = (a_i × (x_0 - x_i)) × (a_j × (x_0 - x_j))
 /// at the merge vertex `x0`, with the axis a_j and the vertex x_j as spun.
-#[inline]
-pub fn scaled_normal(axis_i: Vec3, xi: Vec3, axis_j: Vec3, xj: Vec3, x0: Vec3) -> Vec3 {
-    vec3(scaled_normal_lanes(
-        splat3(axis_i),
-        splat3(xi),
-        splat3(axis_j),
-        splat3(xj),
-        splat3(x0),
-    ))
-}
-
-/// [`scaled_normal`] in lanes of `L`.
+/// Over lanes of `L` (one formula, two widths).
 #[inline(always)]
-pub fn scaled_normal_lanes<L: Lane>(axis_i: V3<L>, xi: V3<L>, axis_j: V3<L>, xj: V3<L>, x0: V3<L>) -> V3<L> {
+pub fn scaled_normal<L: Lane>(axis_i: V3<L>, xi: V3<L>, axis_j: V3<L>, xj: V3<L>, x0: V3<L>) -> V3<L> {
     cross(cross(axis_i, sub(x0, xi)), cross(axis_j, sub(x0, xj)))
 }
 
@@ -1046,7 +1035,7 @@ impl SpunChain for ToroidPrim {
         let on = length(moved).le(L::splat(TOROID_REACH_TOL) * reach);
         let axis_j = spin_apply_lanes(t.axis, oc, os, splat3(self.axis_j));
         let xj = add(pivot, spin_apply_lanes(t.axis, oc, os, splat3(self.xj - t.pivot)));
-        let jac = dot(scaled_normal_lanes(splat3(t.axis), splat3(t.pivot), axis_j, xj, y0), d).abs();
+        let jac = dot(scaled_normal(splat3(t.axis), splat3(t.pivot), axis_j, xj, y0), d).abs();
         let radii = length(cross(splat3(t.axis), to)) * length(cross(axis_j, sub(y0, xj)));
         ToroidCrossing {
             y0,
@@ -1217,6 +1206,6 @@ pub(super) fn build(b: &Build<'_>, i: usize, j: usize, out: &mut Vec<ToroidPrim>
 /// (docs/math/toroids.md#mis-terms).
 #[inline(always)]
 pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize, j: usize) -> L {
-    let n = scaled_normal_lanes(z.dir(i + 1), z.pos(i), z.dir(j + 1), z.pos(j), z.x0());
+    let n = scaled_normal(z.dir(i + 1), z.pos(i), z.dir(j + 1), z.pos(j), z.x0());
     dot(n, z.d()).abs()
 }
