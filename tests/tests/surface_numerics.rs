@@ -19,7 +19,7 @@
 
 use glam::DVec3;
 use psurf_core::Vec3;
-use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, sphere};
+use psurf_core::estimator::{cone, cylinder, disk, hyperboloid, plane, sphere};
 use psurf_core::lanes::{V3, splat3, vec3};
 use psurf_core::rng::Rng;
 use psurf_core::sampling::uniform_sphere;
@@ -151,6 +151,13 @@ macro_rules! jacobian_tests {
 }
 
 jacobian_tests! {
+    // x_0(t_i, t_j) = x_1 + t_i ω_i + t_j ω_j, the two directions nearly
+    // parallel in every other configuration.
+    plane_jacobian_matches_finite_differences: "plane" => |rng, c| {
+        let tj = 0.5 + rng.uniform() as f64;
+        let fd = fd_normal(|ti, tj| c.x1 + c.a * ti + c.w * tj, c.t, tj, 1.0e-6, 1.0e-6);
+        (vec3(plane::scaled_normal(l32(c.a), l32(c.w))), fd, 1.0)
+    };
     // x_0(μ, φ) = x_1 + t ω(μ, φ).
     sphere_jacobian_matches_finite_differences: "sphere" => |_, c| {
         let fd = fd_normal(|m, p| c.x1 + dir(c.a, m, p) * c.t, c.mu, c.phi, c.hmu, 1.0e-6);

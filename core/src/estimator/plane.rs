@@ -19,7 +19,7 @@ use super::mis::PathKey;
 use super::mis::ProxyPath;
 use super::{EvalContext, Kind, Segment, Shading, Surface, usable};
 use crate::geometry::Aabb;
-use crate::lanes::{Lane, cross, dot};
+use crate::lanes::{Lane, V3, cross, dot};
 use crate::scene::SceneGeometry;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -314,9 +314,16 @@ pub fn shade<G: SceneGeometry + ?Sized>(
     finish(ctx, p, ij, &sh, seg.ray.d)
 }
 
+/// The scaled normal ∂x_0/∂t_i × ∂x_0/∂t_j = ω_i × ω_j of the
+/// (t_i, t_j)-plane through the directions `wi` and `wj`, over lanes of `L`.
+#[inline(always)]
+pub fn scaled_normal<L: Lane>(wi: V3<L>, wj: V3<L>) -> V3<L> {
+    cross(wi, wj)
+}
+
 /// The Jacobian of the (t_i, t_j)-plane on the path `z`, |(ω_i × ω_j) · d|
 /// (its MIS proxy's, docs/math/planes.md#mis-terms).
 #[inline(always)]
 pub(crate) fn jacobian<L: Lane, Z: ProxyPath<L>>(z: &Z, i: usize, j: usize) -> L {
-    dot(cross(z.dir(i), z.dir(j)), z.d()).abs()
+    dot(scaled_normal(z.dir(i), z.dir(j)), z.d()).abs()
 }
