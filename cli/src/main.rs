@@ -189,7 +189,7 @@ struct PhotonArgs {
     /// Kernel radius of beams and points.
     #[arg(long, default_value_t = 0.02)]
     radius: f32,
-    /// Evaluate photon estimators with the scalar kernels, one ray and one primitive at a time, instead of in 8-ray packets (for comparison).
+    /// Evaluate photon estimators with the scalar kernels, one ray and one primitive at a time, and trace the camera rays one by one, instead of in 8-ray packets (for comparison).
     #[arg(long)]
     no_simd: bool,
 }

@@ -21,6 +21,7 @@ use crate::scene_file::LoadedScene;
 use psurf_core::Rgb;
 use psurf_core::estimator::{EstimatorSet, EvalContext, Segment, build_primitives};
 use psurf_core::geometry::Ray;
+use psurf_core::lanes::LaneSet;
 use psurf_core::photon::{PhotonConfig, PhotonPaths, trace_path_with};
 use psurf_core::pt::{LengthSet, PathFilter, PathTracer, PtConfig};
 use psurf_core::rng::{Rng, mix64};
@@ -918,6 +919,21 @@ impl<'a> Renderer<'a> {
         }
     }
 
+    /// The first hits of the tile's camera rays (the first `n` lanes): in
+    /// one 8-ray packet ([`SceneGeometry::intersect_lanes`]), or with
+    /// `--no-simd` ray by ray; the same hits either way.
+    fn first_hits(&self, rays: &[Ray; LANES], n: usize) -> [Option<SurfaceHit>; LANES] {
+        let bvh = &self.setup.bvh;
+        let lanes = LaneSet::from_bits((1u32 << n) - 1);
+        if self.settings.simd {
+            bvh.intersect_lanes(rays, f32::INFINITY, lanes)
+        } else {
+            let mut hits = [None; LANES];
+            lanes.for_each(|k| hits[k] = bvh.intersect(&rays[k], f32::INFINITY));
+            hits
+        }
+    }
+
     /// One task: the rows `y0 .. y0 + TILE_H` (cut at the image's edge) and
     /// columns `xa .. xb` of a camera pass, into `part` (row-major). Returns
     /// the thread time of the photon estimators and of the path tracer, in ns.
@@ -935,7 +951,6 @@ impl<'a> Renderer<'a> {
     ) -> (u64, u64) {
         let cam = &self.loaded.scene.camera;
         let w = cam.width as usize;
-        let bvh = &self.setup.bvh;
         let mut counters = EvalCounters::default();
         let mut local_rays = 0u64;
         let mut local_bad = 0u64;
@@ -988,10 +1003,9 @@ impl<'a> Renderer<'a> {
                     let t0 = Instant::now();
                     let mut l = [Rgb::ZERO; LANES];
                     let mut segs = [None; LANES];
-                    let mut hits = [None; LANES];
+                    let hits = self.first_hits(&cam_rays, n);
+                    local_rays += n as u64;
                     for k in 0..n {
-                        local_rays += 1;
-                        hits[k] = bvh.intersect(&cam_rays[k], f32::INFINITY);
                         let t_surf = hits[k].map_or(f32::INFINITY, |h| h.t);
                         segs[k] = Segment::in_medium(ctx.medium, cam_rays[k], t_surf);
                     }
@@ -1014,6 +1028,10 @@ impl<'a> Renderer<'a> {
                 }
                 if j < size.spp_pt as u64 {
                     let t0 = Instant::now();
+                    if first_hits.is_none() && self.settings.simd {
+                        first_hits = Some(self.first_hits(&cam_rays, n));
+                        local_rays += n as u64;
+                    }
                     for (k, rng) in rngs.iter_mut().enumerate().take(n) {
                         let (x, y) = pixel(k);
                         let lk = match &first_hits {

@@ -53,6 +53,14 @@ pub trait SceneGeometry: Sync {
     fn occluded(&self, ray: &Ray, tmax: f32) -> bool {
         self.intersect(ray, tmax).is_some()
     }
+    /// The nearest hits with `0 < t < tmax` of up to 8 rays, `rays[l]` for
+    /// each lane `l` set in `lanes` (the other lanes `None`). Must agree
+    /// with [`SceneGeometry::intersect`] lane by lane; the default calls it.
+    fn intersect_lanes(&self, rays: &[Ray; 8], tmax: f32, lanes: LaneSet) -> [Option<SurfaceHit>; 8] {
+        let mut out = [None; 8];
+        lanes.for_each(|l| out[l] = self.intersect(&rays[l], tmax));
+        out
+    }
     /// Up to 8 shadow rays with one direction: for each lane `l` set in
     /// `lanes`, whether the segment from `o[l]` along the unit `d` of length
     /// `tmax[l]` is occluded (lane `l` in the result). Must agree with

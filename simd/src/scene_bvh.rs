@@ -11,6 +11,7 @@ use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::builder::build_cwbvh;
 use obvhs::ray::{Ray as ORay, RayHit};
 use psurf_core::geometry::{Ray, Shape};
+use psurf_core::lanes::LaneSet;
 use psurf_core::math::max_abs;
 use psurf_core::scene::{Primitive, SceneGeometry, SurfaceHit};
 
@@ -252,15 +253,17 @@ impl SceneBvh {
     }
 }
 
-impl SceneGeometry for SceneBvh {
-    fn intersect(&self, ray: &Ray, tmax: f32) -> Option<SurfaceHit> {
-        let mut best: Option<SurfaceHit> = None;
+impl SceneBvh {
+    /// The nearest of `best` (the flat walls' hit of a hybrid layout, or
+    /// `None`) and the hierarchy's hits in `(0, tmax)`, `tmax` already
+    /// shortened to `best`'s distance.
+    #[inline]
+    fn hierarchy_hit(&self, ray: &Ray, tmax: f32, mut best: Option<SurfaceHit>) -> Option<SurfaceHit> {
+        let first = match &self.accel {
+            Accel::Hybrid { big, .. } => *big,
+            _ => 0,
+        };
         let mut hit = RayHit::none();
-        let (mut tmax, mut first) = (tmax, 0);
-        if let Accel::Hybrid { flat, big, .. } = &self.accel {
-            best = flat.intersect(&self.prims[..*big], ray, tmax);
-            (tmax, first) = (best.map_or(tmax, |h| h.t), *big);
-        }
         let mut test = |r: &ORay, slot: usize| {
             let p = &self.prims[first + slot];
             match p.shape.intersect(ray, 0.0, r.tmax) {
@@ -276,12 +279,45 @@ impl SceneGeometry for SceneBvh {
             }
         };
         match &self.accel {
-            Accel::Empty => return None,
-            Accel::Flat(f) => return f.intersect(&self.prims, ray, tmax),
-            Accel::Bvh2(b) => b.ray_traverse(obvhs_ray(ray, tmax), &mut hit, &mut test),
-            Accel::Wide(w) | Accel::Hybrid { rest: w, .. } => w.ray_traverse(obvhs_ray(ray, tmax), &mut hit, &mut test),
-        };
+            Accel::Empty | Accel::Flat(_) => {}
+            Accel::Bvh2(b) => {
+                b.ray_traverse(obvhs_ray(ray, tmax), &mut hit, &mut test);
+            }
+            Accel::Wide(w) | Accel::Hybrid { rest: w, .. } => {
+                w.ray_traverse(obvhs_ray(ray, tmax), &mut hit, &mut test);
+            }
+        }
         best
+    }
+}
+
+impl SceneGeometry for SceneBvh {
+    fn intersect(&self, ray: &Ray, tmax: f32) -> Option<SurfaceHit> {
+        match &self.accel {
+            Accel::Empty => None,
+            Accel::Flat(f) => f.intersect(&self.prims, ray, tmax),
+            Accel::Hybrid { flat, big, .. } => {
+                let best = flat.intersect(&self.prims[..*big], ray, tmax);
+                self.hierarchy_hit(ray, best.map_or(tmax, |h| h.t), best)
+            }
+            Accel::Bvh2(_) | Accel::Wide(_) => self.hierarchy_hit(ray, tmax, None),
+        }
+    }
+
+    /// The flat layout tests the 8 rays against one primitive at a time
+    /// ([`FlatScene::intersect_lanes`]); the others trace ray by ray. On
+    /// the hybrid layout the walls' packet test and the hierarchy ray by
+    /// ray took 0.6% more instructions per path-traced sample of
+    /// fog-furnished than rays one by one; flat, fog-room's took 1.2% fewer.
+    fn intersect_lanes(&self, rays: &[Ray; 8], tmax: f32, lanes: LaneSet) -> [Option<SurfaceHit>; 8] {
+        match &self.accel {
+            Accel::Flat(f) => f.intersect_lanes(&self.prims, rays, tmax, lanes),
+            _ => {
+                let mut out = [None; 8];
+                lanes.for_each(|l| out[l] = self.intersect(&rays[l], tmax));
+                out
+            }
+        }
     }
 
     fn occluded(&self, ray: &Ray, tmax: f32) -> bool {
@@ -318,12 +354,9 @@ mod tests {
     use psurf_core::scene::Material;
     use psurf_core::{Rgb, Vec3};
 
-    /// The layouts give the same nearest distance and normal (bit for
-    /// bit: every layout ends in the same primitive tests) and the same
-    /// occlusion, on 300 random quads, triangles and spheres inside the six
-    /// walls of a box (which the hybrid layout tests flat).
-    #[test]
-    fn layouts_agree() {
+    /// 300 random quads, triangles and spheres (of distinct materials)
+    /// inside the six walls of a box.
+    fn walled_scene() -> Vec<Primitive> {
         let mut rng = Rng::new(5, 0);
         let mut p = |k: f32| (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5) * k;
         let prims: Vec<Primitive> = (0..300)
@@ -372,6 +405,16 @@ mod tests {
                 },
             );
         }
+        prims
+    }
+
+    /// The layouts give the same nearest distance and normal (bit for
+    /// bit: every layout ends in the same primitive tests) and the same
+    /// occlusion, on 300 random quads, triangles and spheres inside the six
+    /// walls of a box (which the hybrid layout tests flat).
+    #[test]
+    fn layouts_agree() {
+        let prims = walled_scene();
         assert_eq!(
             big_primitives(&prims),
             [0, 40, 80, 120, 160, 200],
@@ -409,6 +452,70 @@ mod tests {
             assert_eq!(occ[0], h[0].is_some(), "ray {k}");
         }
         assert!(hits > 400, "only {hits} hits");
+    }
+
+    /// Every layout's 8-ray closest hits equal its one-ray hits lane by
+    /// lane, bit for bit (distance, normal, material), in the lanes asked
+    /// for, and nothing in the others: packets of camera-like rays from one
+    /// point in a narrow cone (neighbours hit the same primitive) and of
+    /// random rays, with random lane masks and both finite and infinite
+    /// `tmax`.
+    #[test]
+    fn packet_hits_equal_ray_hits() {
+        let prims = walled_scene();
+        let layouts = [
+            SceneLayout::Flat,
+            SceneLayout::Bvh2,
+            SceneLayout::CwBvh,
+            SceneLayout::Hybrid,
+        ]
+        .map(|l| SceneBvh::with_layout(&prims, l));
+        let seed = 7;
+        let mut rng = Rng::new(seed, 0);
+        let mut hits = 0;
+        for k in 0..1500 {
+            let o = (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5) * 4.0;
+            let axis = uniform_sphere(rng.uniform2());
+            let rays: [Ray; 8] = core::array::from_fn(|_| {
+                let d = if k % 2 == 0 {
+                    (axis + uniform_sphere(rng.uniform2()) * 0.02).normalize()
+                } else {
+                    uniform_sphere(rng.uniform2())
+                };
+                let o = if k % 4 == 3 {
+                    (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5) * 4.0
+                } else {
+                    o
+                };
+                Ray::new(o, d)
+            });
+            let mask = if k % 3 == 0 {
+                LaneSet::ALL
+            } else {
+                LaneSet::from_bits(rng.next_u32() & 0xff)
+            };
+            let tmax = if k % 5 == 4 { 1.0 } else { f32::INFINITY };
+            for (g, layout) in layouts.iter().enumerate() {
+                let packet = layout.intersect_lanes(&rays, tmax, mask);
+                for l in 0..8 {
+                    let want = if mask.contains(l) {
+                        layout.intersect(&rays[l], tmax)
+                    } else {
+                        None
+                    };
+                    let key = |h: Option<SurfaceHit>| {
+                        h.map(|h| (h.t.to_bits(), h.n.to_array().map(f32::to_bits), h.material))
+                    };
+                    assert_eq!(
+                        key(packet[l]),
+                        key(want),
+                        "seed {seed}, packet {k}, layout {g}, lane {l}"
+                    );
+                    hits += want.is_some() as u32;
+                }
+            }
+        }
+        assert!(hits > 10_000, "only {hits} hits");
     }
 
     /// A scene too large for f32 bounding-box areas (a triangle at 1e38,

@@ -12,7 +12,7 @@
 use crate::wide_lanes::{F8, M8, lanes};
 use psurf_core::Vec3;
 use psurf_core::geometry::{Ray, Shape, mt_hit_lanes, mt_lanes};
-use psurf_core::lanes::{Lane, V3, splat3};
+use psurf_core::lanes::{Lane, LaneSet, V3, splat3};
 use psurf_core::scene::{Primitive, SurfaceHit};
 use wide::f32x8;
 
@@ -31,9 +31,23 @@ struct Group8 {
     triangle: M8,
 }
 
+/// One parallelogram or triangle, `p0 + a e1 + b e2`, for the packet test.
+#[derive(Clone, Copy)]
+struct Planar {
+    /// The primitive's index.
+    index: u32,
+    p0: Vec3,
+    e1: Vec3,
+    e2: Vec3,
+    /// All lanes set for a triangle.
+    triangle: M8,
+}
+
 /// The flat layout of a scene.
 pub struct FlatScene {
     groups: Vec<Group8>,
+    /// The same quads and triangles one by one, in the groups' order.
+    planar: Vec<Planar>,
     /// For lane `8 g + l` of the groups, the primitive's index.
     lane_prim: Vec<u32>,
     /// The spheres' indices.
@@ -86,8 +100,19 @@ impl FlatScene {
             });
             lane_prim.extend((0..8).map(|l| at(l).0));
         }
+        let planar = planar
+            .iter()
+            .map(|&(index, p0, e1, e2, triangle)| Planar {
+                index,
+                p0,
+                e1,
+                e2,
+                triangle: mask_of([triangle; 8]),
+            })
+            .collect();
         FlatScene {
             groups,
+            planar,
             lane_prim,
             spheres,
             normals,
@@ -116,11 +141,62 @@ impl FlatScene {
                 }
             }
         }
-        let mut hit = best.map(|i| SurfaceHit {
-            t: best_t,
+        let hit = best.map(|i| self.planar_hit(prims, i, best_t));
+        self.spheres_after(prims, ray, tmax, hit)
+    }
+
+    /// The nearest hits in `(0, tmax)` of the rays `rays` in the lanes
+    /// `mask` (the others `None`), equal lane by lane to
+    /// [`FlatScene::intersect`]'s: the same Möller–Trumbore arithmetic with
+    /// the rays in lanes, one quad or triangle at a time in the groups'
+    /// order, a later one kept only where it is strictly nearer (so ties go
+    /// to the same primitive), then the spheres ray by ray.
+    pub fn intersect_lanes(
+        &self,
+        prims: &[Primitive],
+        rays: &[Ray; 8],
+        tmax: f32,
+        mask: LaneSet,
+    ) -> [Option<SurfaceHit>; 8] {
+        let (o, d) = (lanes_of(rays.map(|r| r.o)), lanes_of(rays.map(|r| r.d)));
+        let zero = F8::splat(0.0);
+        let (mut best_t, mut best_i) = (F8::splat(tmax), F8::splat(-1.0));
+        for p in &self.planar {
+            let (det, t, a, b) = mt_lanes(o, d, splat3(p.p0), splat3(p.e1), splat3(p.e2));
+            // `t < best_t` strictly, as the scalar scan's update.
+            let hit = mt_hit_lanes(det, t, a, b, p.triangle, zero, best_t);
+            best_t = F8::select(hit, t, best_t);
+            best_i = F8::select(hit, F8::splat(p.index as f32), best_i);
+        }
+        let (ts, is) = (lanes(best_t), lanes(best_i));
+        let mut out = [None; 8];
+        mask.for_each(|l| {
+            let hit = (is[l] >= 0.0).then(|| self.planar_hit(prims, is[l] as u32, ts[l]));
+            out[l] = self.spheres_after(prims, &rays[l], tmax, hit);
+        });
+        out
+    }
+
+    /// The hit of quad or triangle `i` at `t`.
+    #[inline(always)]
+    fn planar_hit(&self, prims: &[Primitive], i: u32, t: f32) -> SurfaceHit {
+        SurfaceHit {
+            t,
             n: self.normals[i as usize],
             material: prims[i as usize].material,
-        });
+        }
+    }
+
+    /// The nearest of `hit` (of the quads and triangles) and the spheres'
+    /// hits, in `(0, tmax)`.
+    #[inline(always)]
+    fn spheres_after(
+        &self,
+        prims: &[Primitive],
+        ray: &Ray,
+        tmax: f32,
+        mut hit: Option<SurfaceHit>,
+    ) -> Option<SurfaceHit> {
         for &i in &self.spheres {
             let p = &prims[i as usize];
             let tmax = hit.map_or(tmax, |h| h.t);

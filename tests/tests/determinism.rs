@@ -70,6 +70,43 @@ fn packets_and_single_rays_give_the_same_image() {
     }
 }
 
+/// The path tracer's images with the camera rays' first hits traced in
+/// 8-ray packets and ray by ray (`--no-simd`) are the same, in every path
+/// class, at a quad light (with a partial tile at the right edge), point
+/// and spot lights (equiangular sampling) and a sphere light (the flat
+/// layout's spheres ray by ray), with and without roulette.
+#[test]
+fn path_tracer_packets_and_single_rays_give_the_same_image() {
+    let mut scenes = vec![("fog-room", small_builtin("fog-room"))];
+    for name in ["fog-point", "fog-spot"] {
+        scenes.push((name, small_builtin(name)));
+    }
+    let sphere = fog_room_lit_by(r#"{"type": "sphere", "center": [0.3, 1.5, -0.2], "radius": 0.15, "radiance": 8}"#);
+    scenes.push(("sphere light", sphere));
+    for (name, text) in &scenes {
+        let scene = load_str(name, text, Path::new(".")).unwrap();
+        for class in [PathClass::All, PathClass::Medium, PathClass::Single] {
+            for roulette in [true, false] {
+                let img = |simd| {
+                    let mut pt = PtConfig::new(class, 6);
+                    pt.roulette = roulette;
+                    let s = RenderSettings {
+                        simd,
+                        ..RenderSettings::pt(pt, 3, 11)
+                    };
+                    render(&scene, &s).unwrap().0
+                };
+                let (a, b) = (img(true), img(false));
+                assert!(a.mean() > 0.0, "{name} {class:?}: black image");
+                assert_eq!(
+                    a, b,
+                    "{name}, {class:?}, roulette {roulette}: packet and single-ray images differ"
+                );
+            }
+        }
+    }
+}
+
 /// The built-in scene `name` at 18×10 (tiles of 4×2 with partial tiles at
 /// the right edge).
 fn small_builtin(name: &str) -> String {

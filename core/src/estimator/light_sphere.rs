@@ -19,7 +19,7 @@
 //! a medium box are left to the other estimators.
 //!
 //! J is the Jacobian of the spheres at medium vertices, about x_l: the
-//! registry's MIS proxy of `light-spheres` is [`super::sphere::jacobian`]
+//! registry's MIS proxy of `light-spheres` is `sphere::jacobian`
 //! (docs/math/light-vertex.md#mis-terms).
 
 use super::Build;
