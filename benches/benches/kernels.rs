@@ -185,6 +185,38 @@ fn scene_intersect(c: &mut Criterion) {
             });
         }
     }
+    // Fog-room's camera rays in the render's 4×2 tiles (128 tiles spread
+    // over the image), to their first hit one at a time and as packets
+    // (`intersect_lanes`, what a render runs).
+    let loaded = load("builtin:fog-room").unwrap();
+    let cam = &loaded.scene.camera;
+    let tiles: Vec<[Ray; 8]> = (0..128usize)
+        .map(|i| {
+            let (x0, y0) = (16 * (i % 16), 32 * (i / 16));
+            core::array::from_fn(|k| cam.ray((x0 + k % 4) as f32 + 0.5, (y0 + k / 4) as f32 + 0.5))
+        })
+        .collect();
+    let geo = SceneBvh::new(&loaded.scene.primitives());
+    g.throughput(Throughput::Elements(8 * tiles.len() as u64));
+    g.bench_function("fog-room/camera_rays_one_by_one", |b| {
+        b.iter(|| {
+            let mut acc = 0.0f32;
+            for r in tiles.iter().flatten() {
+                acc += geo.intersect(black_box(r), f32::INFINITY).map_or(0.0, |h| h.t);
+            }
+            acc
+        })
+    });
+    g.bench_function("fog-room/camera_rays_packets", |b| {
+        b.iter(|| {
+            let mut acc = 0.0f32;
+            for t in &tiles {
+                let hits = geo.intersect_lanes(black_box(t), f32::INFINITY, psurf_core::lanes::LaneSet::ALL);
+                acc += hits.iter().map(|h| h.map_or(0.0, |h| h.t)).sum::<f32>();
+            }
+            acc
+        })
+    });
     g.finish();
 }
 
