@@ -232,6 +232,13 @@ impl mis::Spinning for ConePrim {
     }
 }
 
+/// The box of the cone of apex `apex` about `axis` with cosine `mu` and
+/// generators of length `len`: its apex and its rim.
+pub(super) fn bounds(apex: Vec3, axis: Vec3, mu: f32, len: f32) -> Aabb {
+    let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
+    circle_bounds(apex + axis * (len * mu), axis, len * sin).with_point(apex)
+}
+
 /// Cones with apex at every real medium vertex x_1 = `path[k]` of one photon
 /// path, for merge lengths k + 1 in `coverage`.
 pub(super) fn build(b: &Build<'_>, out: &mut Vec<ConePrim>) {
@@ -245,9 +252,7 @@ pub(super) fn build(b: &Build<'_>, out: &mut Vec<ConePrim>) {
         if !(positive(len) && usable(weight)) {
             continue;
         }
-        let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
-        let bbox = circle_bounds(x1.pos + axis * (len * mu), axis, len * sin).with_point(x1.pos);
-        let Some(bbox) = clip_bounds(bbox, medium) else {
+        let Some(bbox) = clip_bounds(bounds(x1.pos, axis, mu, len), medium) else {
             continue;
         };
         out.push(ConePrim {

@@ -25,10 +25,10 @@ use super::cone::intersect;
 use super::light_vertex::{Emitter, SpinOrigin};
 use super::mis::ProxyPath;
 use super::mis::{self, PathKey, Spinning};
-use super::{circle_bounds, clip_bounds, positive, usable};
+use super::{clip_bounds, positive, usable};
 use crate::geometry::Aabb;
 use crate::lanes::{Lane, V3};
-use crate::math::{PI, safe_sqrt};
+use crate::math::PI;
 use crate::medium::Medium;
 use crate::{Rgb, Vec3};
 use alloc::vec::Vec;
@@ -105,9 +105,7 @@ fn push(b: &Build<'_>, v: &SpinOrigin, near: f32, out: &mut Vec<LightConePrim>) 
     if !(positive(len) && len >= near && usable(weight)) {
         return;
     }
-    let sin = safe_sqrt((1.0 - mu) * (1.0 + mu));
-    let bbox = circle_bounds(apex + axis * (len * mu), axis, len * sin).with_point(apex);
-    let Some(bbox) = clip_bounds(bbox, b.medium) else {
+    let Some(bbox) = clip_bounds(super::cone::bounds(apex, axis, mu, len), b.medium) else {
         return;
     };
     let key = v.key;
