@@ -354,6 +354,17 @@ mod tests {
     use psurf_core::scene::Material;
     use psurf_core::{Rgb, Vec3};
 
+    /// `prims` in the flat, BVH2, CWBVH and hybrid layouts.
+    fn every_layout(prims: &[Primitive]) -> [SceneBvh; 4] {
+        [
+            SceneLayout::Flat,
+            SceneLayout::Bvh2,
+            SceneLayout::CwBvh,
+            SceneLayout::Hybrid,
+        ]
+        .map(|l| SceneBvh::with_layout(prims, l))
+    }
+
     /// 300 random quads, triangles and spheres (of distinct materials)
     /// inside the six walls of a box.
     fn walled_scene() -> Vec<Primitive> {
@@ -420,13 +431,7 @@ mod tests {
             [0, 40, 80, 120, 160, 200],
             "the walls are the big ones"
         );
-        let layouts = [
-            SceneLayout::Flat,
-            SceneLayout::Bvh2,
-            SceneLayout::CwBvh,
-            SceneLayout::Hybrid,
-        ]
-        .map(|l| SceneBvh::with_layout(&prims, l));
+        let layouts = every_layout(&prims);
         assert!(matches!(layouts[3].accel, Accel::Hybrid { big: 6, .. }));
         let mut rng = Rng::new(6, 0);
         let mut hits = 0;
@@ -463,13 +468,7 @@ mod tests {
     #[test]
     fn packet_hits_equal_ray_hits() {
         let prims = walled_scene();
-        let layouts = [
-            SceneLayout::Flat,
-            SceneLayout::Bvh2,
-            SceneLayout::CwBvh,
-            SceneLayout::Hybrid,
-        ]
-        .map(|l| SceneBvh::with_layout(&prims, l));
+        let layouts = every_layout(&prims);
         let seed = 7;
         let mut rng = Rng::new(seed, 0);
         let mut hits = 0;

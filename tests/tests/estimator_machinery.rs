@@ -263,6 +263,16 @@ fn mis_weight_vanishes_where_a_surface_is_singular() {
         let mut z = random_view(&mut rng, 4);
         let (w, t1) = (z.dirs, z.lens[1]);
         let v = splat3::<f32>;
+        // The toroid spinning at x_i and x_1.
+        let toroid_at = |i: usize| {
+            vec3(toroid::scaled_normal(
+                v(w[i + 1]),
+                v(z.pos(i)),
+                v(w[2]),
+                v(z.pos(1)),
+                v(z.x0),
+            ))
+        };
         let normals = [
             ("spheres", "planes:1,2", vec3(sphere::scaled_normal(t1, v(w[1])))),
             (
@@ -281,28 +291,8 @@ fn mis_weight_vanishes_where_a_surface_is_singular() {
                 "planes:1,2",
                 vec3(hyperboloid::scaled_normal(v(w[3]), v(z.pos(2)), v(z.x0), v(w[1]))),
             ),
-            (
-                "toroids",
-                "planes:1,2",
-                vec3(toroid::scaled_normal(
-                    v(w[3]),
-                    v(z.pos(2)),
-                    v(w[2]),
-                    v(z.pos(1)),
-                    v(z.x0),
-                )),
-            ),
-            (
-                "toroids:1,3",
-                "planes:1,2",
-                vec3(toroid::scaled_normal(
-                    v(w[4]),
-                    v(z.pos(3)),
-                    v(w[2]),
-                    v(z.pos(1)),
-                    v(z.x0),
-                )),
-            ),
+            ("toroids", "planes:1,2", toroid_at(2)),
+            ("toroids:1,3", "planes:1,2", toroid_at(3)),
         ];
         for (name, partner, n) in normals {
             let set = EstimatorSet::parse(&format!("{name}+{partner}"), Combine::Mis, 0.1).unwrap();
