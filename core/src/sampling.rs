@@ -127,8 +127,12 @@ impl Discrete {
 
     /// Picks an item for `u` in [0, 1); returns it with its probability.
     pub fn sample(&self, u: f32) -> Option<(usize, f32)> {
-        if self.cdf.is_empty() {
-            return None;
+        match self.cdf.len() {
+            0 => return None,
+            // One item (one light, a one-shape area light): the search's
+            // answer, without it.
+            1 => return Some((0, self.cdf[0])),
+            _ => {}
         }
         let i = self.cdf.partition_point(|&c| c <= u).min(self.cdf.len() - 1);
         // Skip zero-probability items that share a CDF value.
@@ -144,7 +148,22 @@ impl Discrete {
 
 #[cfg(test)]
 mod tests {
-    use super::power_heuristic;
+    use super::{Discrete, power_heuristic};
+
+    /// One item, of any weight (zero included: uniform), is picked with
+    /// probability 1 for every u, as by the search over two or more.
+    #[test]
+    fn one_item_is_always_picked() {
+        for w in [1.0f32, 7.5, 0.0, f32::NAN] {
+            let d = Discrete::new(&[w]);
+            for u in [0.0f32, 0.3, 0.999_999_94, 1.0] {
+                assert_eq!(d.sample(u), Some((0, 1.0)), "weight {w}, u {u}");
+            }
+        }
+        let d = Discrete::new(&[1.0, 3.0]);
+        assert_eq!(d.sample(0.1), Some((0, 0.25)));
+        assert_eq!(d.sample(0.5), Some((1, 0.75)));
+    }
 
     /// The two weights of a pair sum to 1 (within rounding) for pdfs whose
     /// squares overflow f32 as for ordinary ones, and a NaN weighs 0.
