@@ -928,9 +928,7 @@ impl<'a> Renderer<'a> {
         if self.settings.simd {
             bvh.intersect_lanes(rays, f32::INFINITY, lanes)
         } else {
-            let mut hits = [None; LANES];
-            lanes.for_each(|k| hits[k] = bvh.intersect(&rays[k], f32::INFINITY));
-            hits
+            psurf_core::scene::intersect_each(&**bvh, rays, f32::INFINITY, lanes)
         }
     }
 

@@ -267,24 +267,16 @@ pub struct RayLanes<L> {
     pub s_max: L,
 }
 
-impl<L: Lane> RayLanes<L> {
-    /// One ray in every lane.
-    #[inline(always)]
-    pub fn splat(o: crate::Vec3, d: crate::Vec3, s_min: f32, s_max: f32) -> Self {
-        RayLanes {
-            o: splat3(o),
-            d: splat3(d),
-            s_min: L::splat(s_min),
-            s_max: L::splat(s_max),
-        }
-    }
-}
-
 impl RayLanes<f32> {
     /// The scalar kernels' ray: one lane.
     #[inline(always)]
     pub fn one(o: crate::Vec3, d: crate::Vec3, s_min: f32, s_max: f32) -> Self {
-        RayLanes::splat(o, d, s_min, s_max)
+        RayLanes {
+            o: splat3(o),
+            d: splat3(d),
+            s_min,
+            s_max,
+        }
     }
 }
 
@@ -793,13 +785,8 @@ impl LaneSet {
 
     /// Calls `f` for every lane in the set, lowest first.
     #[inline(always)]
-    pub fn for_each(self, mut f: impl FnMut(usize)) {
-        let mut m = self.0;
-        while m != 0 {
-            let l = m.trailing_zeros() as usize;
-            m &= m - 1;
-            f(l);
-        }
+    pub fn for_each(self, f: impl FnMut(usize)) {
+        self.into_iter().for_each(f);
     }
 }
 

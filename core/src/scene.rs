@@ -57,9 +57,7 @@ pub trait SceneGeometry: Sync {
     /// each lane `l` set in `lanes` (the other lanes `None`). Must agree
     /// with [`SceneGeometry::intersect`] lane by lane; the default calls it.
     fn intersect_lanes(&self, rays: &[Ray; 8], tmax: f32, lanes: LaneSet) -> [Option<SurfaceHit>; 8] {
-        let mut out = [None; 8];
-        lanes.for_each(|l| out[l] = self.intersect(&rays[l], tmax));
-        out
+        intersect_each(self, rays, tmax, lanes)
     }
     /// Up to 8 shadow rays with one direction: for each lane `l` set in
     /// `lanes`, whether the segment from `o[l]` along the unit `d` of length
@@ -77,7 +75,7 @@ pub trait SceneGeometry: Sync {
 
     /// Up to 8 shadow rays, one per lane: for each lane `l` set in `lanes`,
     /// whether the segment from `o[·][l]` along the unit `d[·][l]` of length
-    /// `tmax[l]` is occluded (lane `l`'s bit of the result; the vectors are
+    /// `tmax[l]` is occluded (lane `l` in the result; the vectors are
     /// given component by component). Must agree with
     /// [`SceneGeometry::occluded`] lane by lane; the default calls it.
     fn occluded_lanes(&self, o: &[[f32; 8]; 3], d: &[[f32; 8]; 3], tmax: &[f32; 8], lanes: LaneSet) -> LaneSet {
@@ -90,6 +88,19 @@ pub trait SceneGeometry: Sync {
         });
         occ
     }
+}
+
+/// [`SceneGeometry::intersect_lanes`] one ray at a time: `geometry`'s
+/// nearest hit of `rays[l]` for each lane `l` of `lanes`.
+pub fn intersect_each<G: SceneGeometry + ?Sized>(
+    geometry: &G,
+    rays: &[Ray; 8],
+    tmax: f32,
+    lanes: LaneSet,
+) -> [Option<SurfaceHit>; 8] {
+    let mut out = [None; 8];
+    lanes.for_each(|l| out[l] = geometry.intersect(&rays[l], tmax));
+    out
 }
 
 /// A brute-force [`SceneGeometry`] over a primitive list: the reference the

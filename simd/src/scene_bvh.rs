@@ -13,7 +13,7 @@ use obvhs::ray::{Ray as ORay, RayHit};
 use psurf_core::geometry::{Ray, Shape};
 use psurf_core::lanes::LaneSet;
 use psurf_core::math::max_abs;
-use psurf_core::scene::{Primitive, SceneGeometry, SurfaceHit};
+use psurf_core::scene::{Primitive, SceneGeometry, SurfaceHit, intersect_each};
 
 /// Reciprocal direction components are capped at this magnitude (as in
 /// Embree), so that axis-parallel rays give large-but-finite slab distances
@@ -312,11 +312,7 @@ impl SceneGeometry for SceneBvh {
     fn intersect_lanes(&self, rays: &[Ray; 8], tmax: f32, lanes: LaneSet) -> [Option<SurfaceHit>; 8] {
         match &self.accel {
             Accel::Flat(f) => f.intersect_lanes(&self.prims, rays, tmax, lanes),
-            _ => {
-                let mut out = [None; 8];
-                lanes.for_each(|l| out[l] = self.intersect(&rays[l], tmax));
-                out
-            }
+            _ => intersect_each(self, rays, tmax, lanes),
         }
     }
 
