@@ -180,13 +180,11 @@ pub struct HyperboloidCrossing<L: Lane> {
     pub sin: L,
 }
 
+super::path_origin!(HyperboloidPrim);
+
 impl SpunChain for HyperboloidPrim {
     type Roots<L: Lane> = [L; 2];
     type Crossing<L: Lane> = HyperboloidCrossing<L>;
-
-    fn path_key(&self) -> PathKey {
-        self.key
-    }
 
     fn spin_index(&self) -> usize {
         self.i as usize

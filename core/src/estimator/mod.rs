@@ -145,21 +145,17 @@ macro_rules! kernel_surface {
 }
 pub(crate) use kernel_surface;
 
-/// `Surface` for a [`mis::Spinning`] kind: its crossings are the two
-/// NaN-coded roots `$roots` (an expression of the primitive `$p` and the
-/// segment `$seg`), each shaded by [`mis::Spinning::shade_crossing`]; its
-/// bounds are its `bbox`; [`mis::PathOrigin`] is its `key` (and with
-/// `at_emitter`, its `emitter`).
-macro_rules! spinning_surface {
-    ($prim:ty, |$p:ident, $seg:ident| $roots:expr) => {
+/// [`mis::PathOrigin`] from a primitive's `key` field (and with
+/// `at_emitter`, its `emitter` field).
+macro_rules! path_origin {
+    ($prim:ty) => {
         impl $crate::estimator::mis::PathOrigin for $prim {
             fn path_key(&self) -> $crate::estimator::mis::PathKey {
                 self.key
             }
         }
-        $crate::estimator::spinning_surface!(@surface $prim, |$p, $seg| $roots);
     };
-    ($prim:ty, at_emitter, |$p:ident, $seg:ident| $roots:expr) => {
+    ($prim:ty, at_emitter) => {
         impl $crate::estimator::mis::PathOrigin for $prim {
             fn path_key(&self) -> $crate::estimator::mis::PathKey {
                 self.key
@@ -169,6 +165,22 @@ macro_rules! spinning_surface {
                 Some(self.emitter)
             }
         }
+    };
+}
+pub(crate) use path_origin;
+
+/// `Surface` for a [`mis::Spinning`] kind: its crossings are the two
+/// NaN-coded roots `$roots` (an expression of the primitive `$p` and the
+/// segment `$seg`), each shaded by [`mis::Spinning::shade_crossing`]; its
+/// bounds are its `bbox`; [`mis::PathOrigin`] is its `key` (and with
+/// `at_emitter`, its `emitter`).
+macro_rules! spinning_surface {
+    ($prim:ty, |$p:ident, $seg:ident| $roots:expr) => {
+        $crate::estimator::path_origin!($prim);
+        $crate::estimator::spinning_surface!(@surface $prim, |$p, $seg| $roots);
+    };
+    ($prim:ty, at_emitter, |$p:ident, $seg:ident| $roots:expr) => {
+        $crate::estimator::path_origin!($prim, at_emitter);
         $crate::estimator::spinning_surface!(@surface $prim, |$p, $seg| $roots);
     };
     (@surface $prim:ty, |$p:ident, $seg:ident| $roots:expr) => {

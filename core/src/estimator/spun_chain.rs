@@ -17,8 +17,9 @@ use crate::medium::Medium;
 use crate::photon::PhotonVertex;
 use crate::scene::SceneGeometry;
 
-/// A kind that spins the stored chain about x_i.
-pub trait SpunChain {
+/// A kind that spins the stored chain about x_i (its photon path from
+/// [`mis::PathOrigin`]).
+pub trait SpunChain: mis::PathOrigin {
     /// What the intersection test gives per crossing, in lanes of `L`:
     /// its distance s along the camera ray first, then the kind's own
     /// parameters ((s, t) for hyperboloids, (s, cos β, sin β) for toroids).
@@ -26,8 +27,6 @@ pub trait SpunChain {
     /// A crossing in lanes of `L`, before its shadow rays.
     type Crossing<L: Lane>;
 
-    /// The photon path the primitive came from.
-    fn path_key(&self) -> PathKey;
     /// The spin vertex's index i (the chain x_i → … → x_1 is spun).
     fn spin_index(&self) -> usize;
     /// x_i, where the spun chain starts.

@@ -996,13 +996,11 @@ impl ToroidPrim {
     }
 }
 
+super::path_origin!(ToroidPrim);
+
 impl SpunChain for ToroidPrim {
     type Roots<L: Lane> = [L; 3];
     type Crossing<L: Lane> = ToroidCrossing<L>;
-
-    fn path_key(&self) -> PathKey {
-        self.key
-    }
 
     fn spin_index(&self) -> usize {
         self.i as usize
