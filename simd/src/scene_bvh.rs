@@ -251,9 +251,7 @@ impl SceneBvh {
     pub fn primitives(&self) -> &[Primitive] {
         &self.prims
     }
-}
 
-impl SceneBvh {
     /// The nearest of `best` (the flat walls' hit of a hybrid layout, or
     /// `None`) and the hierarchy's hits in `(0, tmax)`, `tmax` already
     /// shortened to `best`'s distance.
